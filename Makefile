@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.stamp-$(shell cksum pyproject.toml | cut -d' ' -f1)
-EXTRAS ?= dev,viz,mavlink
+EXTRAS ?= dev,viz,mavlink,geo
 
 .PHONY: demo test lint typecheck pytest bench install clean images
 
@@ -35,6 +35,7 @@ test: lint typecheck pytest
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS),bench]'
+	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements-nodeps.txt
 	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:

@@ -48,5 +48,9 @@ def test_boundary_touch_is_free_interior_is_not():
     assert idx.segment_free((-5, -5), (0, 0))  # ends on a vertex
     assert not idx.segment_free((0, 0), (10, 10))  # diagonal through the interior
     hit = idx.first_hit((-5, 5), (15, 5))
-    assert hit is not None and hit.point == pytest.approx((0.0, 5.0)) and hit.distance == pytest.approx(5.0)
+    assert (
+        hit is not None
+        and hit.point == pytest.approx((0.0, 5.0))
+        and hit.distance == pytest.approx(5.0)
+    )
     assert idx.clearance((13, 5)) == pytest.approx(3.0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import shapely
 from shapely.geometry import Polygon
@@ -20,7 +21,7 @@ from uavfleet.geometry.index import DEFAULT_TOL, ObstacleIndex
 from uavfleet.geometry.inflate import DEFAULT_QUAD_SEGS, inflate_one, merge
 from uavfleet.world import Point
 
-PolygonLike = Polygon | Iterable[Point]
+PolygonLike: TypeAlias = Polygon | Iterable[Point]
 
 
 def as_polygon(p: PolygonLike) -> Polygon:

@@ -35,6 +35,8 @@ class Agent:
     capabilities: frozenset[str] = frozenset()
     current_task: str | None = None
     speed_mps: float = 1.0
+    excluded_tasks: frozenset[str] = frozenset()
+    """Tasks this agent reported unreachable (no path, or no progress): cost inf for it."""
 
 
 @dataclass(frozen=True)

@@ -1,3 +1,4 @@
 """Imports every command module so that each registers itself on the group."""
 
 # One import per command module; keep sorted.
+from uavfleet.cli import link_commands as _link_commands  # noqa: F401

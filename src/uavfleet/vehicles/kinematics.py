@@ -1,0 +1,220 @@
+"""Vehicle kinematics: how a commanded turn rate and speed move a UAV over one tick.
+
+Frame and units: local east-north plane, metres, seconds, m/s, radians; headings are
+counter-clockwise from east (+x) and wrapped to ``[-pi, pi)``; a positive turn rate turns
+left (CCW).
+
+Integration scheme (both kinds): over one tick of length ``dt`` the turn rate ``w`` and the
+acceleration ``a`` are held constant, so heading and speed are
+``h(s) = h0 + w s`` and ``v(s) = v0 + a s`` for ``0 <= s <= dt``, and the displacement is the
+closed form of ``integral_0^s (v0 + a u) * exp(i h(u)) du`` (complex notation, x + iy)::
+
+    D(s) = exp(i h0) * [ ((v0 + a s) exp(i w s) - v0) / (i w) + a (exp(i w s) - 1) / w^2 ]
+
+with a second-order series in ``w`` when ``|w s| < 1e-3`` (avoids the cancellation of the
+closed form). The scheme is exact for the commanded motion: no integration error at any
+``dt`` (tests compare it with fine Euler integration and with exact circles).
+
+* ``fixed_wing``: constant airspeed ``spec.speed_mps`` (``a = 0``, the command's speed is
+  ignored: a fixed-wing never slows or stops); turn rate clipped to
+  ``±spec.max_turn_rate_rad_s``, so each tick flies an exact circular arc of radius
+  ``v / |w|`` (a straight line for ``w = 0``).
+* ``multirotor``: the commanded speed is clipped to ``[0, spec.speed_mps]``; the speed moves
+  toward it at constant acceleration ``a = clip((v_cmd - v0) / dt, ±spec.max_accel_mps2)``
+  (reaching it at the end of the tick when the acceleration bound allows). The heading is
+  the direction of travel and its rate is bounded by ``spec.max_turn_rate_rad_s`` too
+  (a simplification: real multirotors can translate sideways; this keeps both kinds one
+  model). Speed 0 is a hover; the heading can still turn while hovering.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from uavfleet.avoidance.base import Command
+from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+
+FloatArray = npt.NDArray[np.float64]
+
+_SMALL_TURN = 1e-3  # |w * s| below this: series instead of the closed form
+
+
+def wrap_angle(a: float) -> float:
+    """``a`` (rad) wrapped to ``[-pi, pi)``."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _wrap(a: FloatArray) -> FloatArray:
+    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
+
+
+def tick_rates(
+    spec: UAVSpec, speed_mps: FloatArray, turn_cmd: FloatArray, speed_cmd: FloatArray, dt_s: float
+) -> tuple[FloatArray, FloatArray]:
+    """The turn rate (rad/s) and acceleration (m/s^2) held over one tick, after the limits.
+
+    Vectorised over arrays of current speeds and commands (same shape)."""
+    w = np.clip(turn_cmd, -spec.max_turn_rate_rad_s, spec.max_turn_rate_rad_s)
+    if spec.kind is VehicleKind.FIXED_WING:
+        return np.asarray(w, dtype=np.float64), np.zeros_like(w, dtype=np.float64)
+    target = np.clip(speed_cmd, 0.0, spec.speed_mps)
+    a = np.clip((target - speed_mps) / dt_s, -spec.max_accel_mps2, spec.max_accel_mps2)
+    return np.asarray(w, dtype=np.float64), np.asarray(a, dtype=np.float64)
+
+
+def displacement(
+    heading: FloatArray, v0: FloatArray, a: FloatArray, w: FloatArray, s: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Closed-form displacement (dx, dy) in m after ``s`` seconds of constant turn rate ``w``
+    and acceleration ``a`` from heading ``heading`` and speed ``v0`` (see the module doc).
+    All arguments broadcast."""
+    heading, v0, a, w, s = np.broadcast_arrays(
+        *(np.asarray(x, dtype=np.float64) for x in (heading, v0, a, w, s))
+    )
+    ws = w * s
+    small = np.abs(ws) < _SMALL_TURN
+    w_safe = np.where(small, 1.0, w)
+    e = np.exp(1j * ws)
+    closed = ((v0 + a * s) * e - v0) / (1j * w_safe) + a * (e - 1.0) / (w_safe * w_safe)
+    series = (
+        v0 * s
+        + 0.5 * a * s**2
+        + 1j * w * (0.5 * v0 * s**2 + a * s**3 / 3.0)
+        - 0.5 * w**2 * (v0 * s**3 / 3.0 + 0.25 * a * s**4)
+    )
+    d = np.exp(1j * heading) * np.where(small, series, closed)
+    return np.asarray(d.real, dtype=np.float64), np.asarray(d.imag, dtype=np.float64)
+
+
+def step(spec: UAVSpec, state: UAVState, command: Command, dt_s: float) -> UAVState:
+    """The state ``dt_s`` seconds later under ``command`` (limits applied, exact arc).
+
+    ``state.t_s`` advances by ``dt_s``; a dead UAV (``alive=False``) is returned unchanged
+    except for the time."""
+    if dt_s <= 0.0:
+        raise ValueError(f"dt_s: must be positive, got {dt_s}")
+    if not state.alive:
+        return UAVState(state.id, state.t_s + dt_s, state.position, state.heading_rad, 0.0, False)
+    v0 = np.array(spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
+    w, a = tick_rates(
+        spec, v0, np.array(command.turn_rate_rad_s), np.array(command.speed_mps), dt_s
+    )
+    dx, dy = displacement(np.array(state.heading_rad), v0, a, w, np.array(dt_s))
+    x, y = state.position
+    return UAVState(
+        id=state.id,
+        t_s=state.t_s + dt_s,
+        position=(x + float(dx), y + float(dy)),
+        heading_rad=wrap_angle(state.heading_rad + float(w) * dt_s),
+        speed_mps=max(0.0, float(v0 + a * dt_s)),
+        alive=True,
+    )
+
+
+def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int) -> FloatArray:
+    """Positions (m) along the tick that :func:`step` would fly: an ``(n + 1, 2)`` array at
+    times ``k * dt_s / n`` for ``k = 0..n`` (row 0 is the start, row ``n`` the end), for
+    checking the path between samples against obstacles and other UAVs."""
+    if n < 1:
+        raise ValueError(f"n: must be at least 1, got {n}")
+    if dt_s <= 0.0:
+        raise ValueError(f"dt_s: must be positive, got {dt_s}")
+    v0 = np.array(spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
+    w, a = tick_rates(
+        spec, v0, np.array(command.turn_rate_rad_s), np.array(command.speed_mps), dt_s
+    )
+    s = np.linspace(0.0, dt_s, n + 1)
+    dx, dy = displacement(np.array(state.heading_rad), v0, a, w, s)
+    return np.stack([state.position[0] + dx, state.position[1] + dy], axis=1)
+
+
+def rollout(
+    spec: UAVSpec,
+    state: UAVState,
+    turn_rates: npt.ArrayLike,
+    speeds: npt.ArrayLike,
+    dt_s: float,
+    steps: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Fly ``C`` constant commands (``turn_rates[c]``, ``speeds[c]``) for ``steps`` ticks each,
+    exactly as repeated :func:`step` calls would.
+
+    Returns ``(positions (C, steps+1, 2) m, headings (C, steps+1) rad, speeds (C, steps+1)
+    m/s)``; index 0 is the current state. Vectorised over candidates (used by the avoider)."""
+    w_cmd = np.atleast_1d(np.asarray(turn_rates, dtype=np.float64))
+    v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), w_cmd.shape)
+    c = w_cmd.shape[0]
+    pos = np.empty((c, steps + 1, 2))
+    hdg = np.empty((c, steps + 1))
+    spd = np.empty((c, steps + 1))
+    v = np.full(c, spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
+    h = np.full(c, state.heading_rad)
+    x = np.full(c, state.position[0])
+    y = np.full(c, state.position[1])
+    pos[:, 0, 0], pos[:, 0, 1], hdg[:, 0], spd[:, 0] = x, y, h, v
+    for k in range(1, steps + 1):
+        w, a = tick_rates(spec, v, w_cmd, v_cmd, dt_s)
+        dx, dy = displacement(h, v, a, w, np.array(dt_s))
+        x, y = x + dx, y + dy
+        h = _wrap(h + w * dt_s)
+        v = np.maximum(0.0, v + a * dt_s)
+        pos[:, k, 0], pos[:, k, 1], hdg[:, k], spd[:, k] = x, y, h, v
+    return pos, hdg, spd
+
+
+def velocity(state: UAVState) -> Point:
+    """Ground velocity (m/s) of a state: speed along the heading."""
+    return (
+        state.speed_mps * math.cos(state.heading_rad),
+        state.speed_mps * math.sin(state.heading_rad),
+    )
+
+
+def initial_state(spec: UAVSpec, t_s: float = 0.0) -> UAVState:
+    """The state of ``spec`` at mission start: a fixed-wing flies at its airspeed, a
+    multirotor starts hovering."""
+    speed = spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else 0.0
+    return UAVState(spec.id, t_s, spec.position, wrap_angle(spec.heading_rad), speed)
+
+
+def loiter_radius(spec: UAVSpec) -> float:
+    """Default loiter radius (m): 1.5 minimum turn radii (some authority left to correct
+    drift); 0 for a multirotor, which hovers instead."""
+    return 1.5 * spec.min_turn_radius_m
+
+
+def loiter_command(
+    spec: UAVSpec, state: UAVState, center: Point, radius: float | None = None
+) -> Command:
+    """Command that keeps a UAV waiting at ``center`` (m) while it has no task.
+
+    A fixed-wing circles ``center`` counter-clockwise at ``radius`` (m, default
+    :func:`loiter_radius`, never below the minimum turn radius): the desired heading is the
+    CCW tangent rotated toward the centre by ``atan(2 (d - r) / r)`` (so from far away it
+    flies at the centre), plus the feed-forward turn rate ``v / r``. A multirotor flies to
+    ``center`` and hovers there (speed tapered by the stopping distance ``sqrt(2 a d)``).
+    """
+    dx, dy = state.position[0] - center[0], state.position[1] - center[1]
+    d = math.hypot(dx, dy)
+    if spec.kind is VehicleKind.MULTIROTOR:
+        if d < 1e-6:
+            return Command(0.0, 0.0)
+        bearing = math.atan2(-dy, -dx)
+        err = wrap_angle(bearing - state.heading_rad)
+        w = _clip(4.0 * err, spec.max_turn_rate_rad_s)
+        v = min(spec.speed_mps, math.sqrt(2.0 * spec.max_accel_mps2 * d), 2.0 * d)
+        return Command(w, v * max(0.0, math.cos(err)))
+    r = max(radius if radius is not None else loiter_radius(spec), spec.min_turn_radius_m)
+    v = spec.speed_mps
+    phi = math.atan2(dy, dx)
+    desired = phi + 0.5 * math.pi + math.atan(2.0 * (d - r) / r)
+    err = wrap_angle(desired - state.heading_rad)
+    w = v / r + 3.0 * err
+    return Command(_clip(w, spec.max_turn_rate_rad_s), v)
+
+
+def _clip(x: float, limit: float) -> float:
+    return max(-limit, min(limit, x))

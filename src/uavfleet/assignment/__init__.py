@@ -1,4 +1,4 @@
-"""Task assignment (paper §3)."""
+"""Task assignment (paper §3): protocol, Eq. 1 costs, the paper's negotiation and baselines."""
 
 from uavfleet.assignment.base import (
     ASSIGNERS,
@@ -8,5 +8,28 @@ from uavfleet.assignment.base import (
     AssignmentProblem,
     CostOracle,
 )
+from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts, cost_matrix
+from uavfleet.assignment.negotiation import (
+    NegotiationAgent,
+    NegotiationAssigner,
+    NegotiationResult,
+    negotiate,
+    negotiate_detailed,
+)
 
-__all__ = ["ASSIGNERS", "Agent", "Assigner", "Assignment", "AssignmentProblem", "CostOracle"]
+__all__ = [
+    "ASSIGNERS",
+    "Agent",
+    "Assigner",
+    "Assignment",
+    "AssignmentProblem",
+    "CostOracle",
+    "EuclideanCosts",
+    "NegotiationAgent",
+    "NegotiationAssigner",
+    "NegotiationResult",
+    "PlannerCosts",
+    "cost_matrix",
+    "negotiate",
+    "negotiate_detailed",
+]

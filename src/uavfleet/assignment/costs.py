@@ -1,0 +1,164 @@
+"""Travel-cost oracles and the task cost of paper Eq. 1.
+
+Owns: :class:`EuclideanCosts` (straight-line distance), :class:`PlannerCosts` (path length
+around the known obstacles, from any planner with a batch ``lengths`` query, cached per
+obstacle-map version) and :func:`cost_matrix`, which turns a problem and an oracle into the
+UAV x task matrix ``J = w_d * J_dist + w_c * J_character`` (Eq. 1).
+
+All distances are metres in the local east-north frame; costs are metre-equivalents.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from uavfleet.assignment.base import Agent, AssignmentProblem, CostOracle
+from uavfleet.world import AssignmentConfig, Point, Task
+
+FloatMatrix = npt.NDArray[np.float64]
+
+
+def _as_array(points: Sequence[Point]) -> FloatMatrix:
+    return np.asarray(points, dtype=np.float64).reshape(-1, 2)
+
+
+class EuclideanCosts:
+    """Straight-line distances (m) between points; never inf.
+
+    >>> EuclideanCosts().costs([(0.0, 0.0)], [(3.0, 4.0), (0.0, 1.0)]).tolist()
+    [[5.0, 1.0]]
+    """
+
+    def costs(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix:
+        a = _as_array(origins)
+        b = _as_array(destinations)
+        diff = a[:, None, :] - b[None, :, :]
+        return np.asarray(np.hypot(diff[..., 0], diff[..., 1]), dtype=np.float64)
+
+    def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
+        """The straight segment from ``origin`` to ``destination``."""
+        return (origin, destination)
+
+
+class _VersionedMap(Protocol):
+    @property
+    def version(self) -> int: ...
+
+
+class BatchPlanner(Protocol):
+    """What :class:`PlannerCosts` needs from a planner (``uavfleet.planning.Planner`` fits)."""
+
+    @property
+    def obstacle_map(self) -> _VersionedMap: ...
+
+    def lengths(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix: ...
+
+
+class PlannerCosts:
+    """Path lengths (m) around the known obstacles, from ``planner.lengths`` (batch query).
+
+    Results are cached per (origin, destination) pair and the cache is dropped whenever
+    ``planner.obstacle_map.version`` changes (an obstacle added or removed), so within one
+    event and between events on an unchanged map each pair is planned once. Only the
+    missing pairs are sent to the planner, as one batch over the origins and destinations
+    that have any missing pair. ``inf`` where the planner finds no path.
+
+    ``path(a, b)`` uses ``planner.plan`` when the planner has it (the mission evaluator
+    interpolates positions along it), else the straight segment.
+    """
+
+    def __init__(self, planner: BatchPlanner) -> None:
+        self.planner = planner
+        self._version: int | None = None
+        self._cache: dict[tuple[Point, Point], float] = {}
+        self.queries = 0
+        """Number of batch calls made to the planner (for benchmarks)."""
+
+    def _check_version(self) -> None:
+        v = self.planner.obstacle_map.version
+        if v != self._version:
+            self._cache.clear()
+            self._version = v
+
+    def costs(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix:
+        self._check_version()
+        orig = [(float(x), float(y)) for x, y in origins]
+        dest = [(float(x), float(y)) for x, y in destinations]
+        out = np.empty((len(orig), len(dest)), dtype=np.float64)
+        missing_o: dict[Point, None] = {}
+        missing_d: dict[Point, None] = {}
+        for i, o in enumerate(orig):
+            for j, d in enumerate(dest):
+                v = self._cache.get((o, d))
+                if v is None:
+                    missing_o[o] = None
+                    missing_d[d] = None
+                    out[i, j] = math.nan
+                else:
+                    out[i, j] = v
+        if missing_o:
+            mo, md = list(missing_o), list(missing_d)
+            self.queries += 1
+            got = np.asarray(self.planner.lengths(mo, md), dtype=np.float64)
+            for a, o in enumerate(mo):
+                for b, d in enumerate(md):
+                    self._cache[(o, d)] = float(got[a, b])
+            for i, o in enumerate(orig):
+                for j, d in enumerate(dest):
+                    if math.isnan(out[i, j]):
+                        out[i, j] = self._cache[(o, d)]
+        return out
+
+    def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
+        plan = getattr(self.planner, "plan", None)
+        if plan is None:
+            return (origin, destination)
+        res = plan(origin, destination)
+        path = tuple(getattr(res, "path", ()) or ())
+        return path if len(path) >= 2 else (origin, destination)
+
+
+def capable(agent: Agent, task: Task) -> bool:
+    """A task with a type needs a UAV with that capability; an untyped task suits any UAV."""
+    return task.type is None or task.type in agent.capabilities
+
+
+def character_costs(
+    agents: Sequence[Agent], tasks: Sequence[Task], config: AssignmentConfig
+) -> FloatMatrix:
+    """``J_character`` (m-equivalent) per UAV x task: ``config.character_costs[task.type]``
+    (0 for an untyped task or an unlisted type), ``inf`` where the UAV lacks the task's type."""
+    out = np.zeros((len(agents), len(tasks)), dtype=np.float64)
+    for j, t in enumerate(tasks):
+        extra = float(config.character_costs.get(t.type, 0.0)) if t.type is not None else 0.0
+        for i, a in enumerate(agents):
+            out[i, j] = extra if capable(a, t) else math.inf
+    return out
+
+
+def cost_matrix(problem: AssignmentProblem, oracle: CostOracle) -> tuple[FloatMatrix, FloatMatrix]:
+    """Eq. 1 for every UAV x task of ``problem``: ``(J, dist)``.
+
+    ``dist[i, j]`` is the oracle's travel distance (m) from agent i's position to task j;
+    ``J[i, j] = w_d * dist[i, j] + w_c * J_character[i, j]`` with ``J_character`` from
+    :func:`character_costs`. ``J`` is ``inf`` where the task is infeasible for the UAV
+    (missing capability, or no path). Rows follow ``problem.agents``, columns
+    ``problem.tasks``.
+    """
+    agents, tasks, cfg = problem.agents, problem.tasks, problem.config
+    if not agents or not tasks:
+        empty = np.zeros((len(agents), len(tasks)), dtype=np.float64)
+        return empty, empty.copy()
+    dist = np.asarray(
+        oracle.costs([a.position for a in agents], [t.position for t in tasks]), dtype=np.float64
+    )
+    char = character_costs(agents, tasks, cfg)
+    with np.errstate(invalid="ignore"):
+        j = cfg.w_d * dist + np.where(np.isinf(char), 0.0, cfg.w_c * char)
+    j = np.where(np.isinf(char) | ~np.isfinite(dist), math.inf, j)
+    return np.asarray(j, dtype=np.float64), dist

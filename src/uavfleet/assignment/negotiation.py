@@ -1,0 +1,303 @@
+"""The paper's negotiation-based task assignment (§3, Fig. 1) as a message exchange.
+
+Each UAV is a :class:`NegotiationAgent`, a small pure state machine that knows only its own
+cost row (it "calculates the cost individually", Fig. 1) and what it has heard. A
+synchronous driver (:func:`negotiate_detailed`) runs exchanges until nobody has anything
+left to say; a later process-per-UAV version replaces the driver by a message bus and keeps
+the agents unchanged.
+
+One exchange:
+
+1. every agent without a task that still has a task it could win broadcasts
+   ``Bid(uav, task, cost)`` to all other agents (one message, ``n - 1`` deliveries);
+2. every agent applies the same rule to the bids it received and to the standing claims it
+   knows: a task goes to the lowest ``(cost, uav id)``. No extra message is needed because
+   every agent sees the same bids. A bid that wins becomes the standing claim on the task;
+   a bidder that loses, or a standing holder that is outbid ("forced to choose a task other
+   than A", §3), drops that task for good and bids again in the next exchange.
+
+An agent never bids on a task whose standing claim it cannot beat and never bids ``inf``
+(infeasible); an agent with no task left loiters (``None``). The process ends after the
+first exchange in which nobody bids. Costs are ``J`` of Eq. 1 (any unit, lower is better).
+
+Counting: ``exchanges`` is the number of bid broadcasts rounds; ``rounds`` counts the
+exchanges in which at least one conflict (two parties for one task) had to be resolved, i.e.
+the "negotiations" of Fig. 1 (its final, uncontested choice of task B is the third
+exchange but no negotiation). ``messages`` counts broadcasts (one per bid), ``deliveries``
+point-to-point receptions.
+
+Tie-breaks are total and deterministic: pairs are ordered by ``(cost, uav id, task id)``
+(ids ordered as sorted labels: ints before strings, each in natural order). An agent picks
+among equal costs the lower task id; a task goes among equal costs to the lower uav id.
+
+Equivalence: this is deferred acceptance with UAVs proposing, and both sides rank by the
+same pair order, so the outcome is the unique stable matching, which is exactly the greedy
+matching that takes the cheapest remaining feasible ``(cost, uav id, task id)`` pair first
+(tested, ties included). It is not the minimum-sum matching in general.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from uavfleet.assignment.base import (
+    ASSIGNERS,
+    Assignment,
+    AssignmentProblem,
+    CostOracle,
+)
+from uavfleet.assignment.costs import cost_matrix
+from uavfleet.errors import InputError
+
+Label = str | int
+CostsInput = Mapping[Label, Mapping[Label, float]] | npt.ArrayLike
+
+
+def label_key(label: Label) -> tuple[int, int, str]:
+    """Sort key for ids: ints (natural order) before strings (lexicographic)."""
+    if isinstance(label, bool) or not isinstance(label, int | str):
+        raise InputError(f"id {label!r}: must be a str or an int")
+    if isinstance(label, int):
+        return (0, label, "")
+    return (1, 0, label)
+
+
+@dataclass(frozen=True, order=True)
+class Bid:
+    """A broadcast: ``uav`` claims ``task`` at ``cost``. Internally uav/task are ranks."""
+
+    uav: int
+    task: int
+    cost: float
+
+
+class NegotiationAgent:
+    """One UAV's side of the negotiation; pure (state changes only in propose/observe).
+
+    ``rank`` is the UAV's position in the sorted fleet ids and ``row[j]`` its own cost for the
+    task of rank ``j`` (inf: infeasible). Its knowledge of the others is only what it heard.
+    """
+
+    def __init__(self, rank: int, row: Sequence[float]) -> None:
+        self.rank = rank
+        self.row = [float(c) for c in row]
+        arr = np.asarray(self.row, dtype=np.float64)
+        order = np.argsort(arr, kind="stable")
+        self._order = [int(j) for j in order if math.isfinite(arr[j])]
+        self._ptr = 0
+        self._claims: dict[int, tuple[float, int]] = {}
+        self._pending: int | None = None
+        self.task: int | None = None
+
+    def propose(self) -> Bid | None:
+        """The bid to broadcast this exchange, or None (holding a task, or nothing left)."""
+        if self.task is not None:
+            return None
+        while self._ptr < len(self._order):
+            j = self._order[self._ptr]
+            c = self.row[j]
+            held = self._claims.get(j)
+            if held is None or (c, self.rank) < held:
+                self._pending = j
+                return Bid(self.rank, j, c)
+            self._ptr += 1  # claims only get cheaper: this task is lost for good
+        return None
+
+    def observe(self, bids: Sequence[Bid]) -> None:
+        """Receive every bid of the exchange (own included) and apply the claim rule."""
+        for b in bids:
+            key = (b.cost, b.uav)
+            held = self._claims.get(b.task)
+            if held is None or key < held:
+                self._claims[b.task] = key
+        if self._pending is not None:
+            if self._claims[self._pending][1] == self.rank:
+                self.task = self._pending
+            else:
+                self._ptr += 1
+            self._pending = None
+        elif self.task is not None and self._claims[self.task][1] != self.rank:
+            self.task = None  # outbid on a standing claim
+            self._ptr += 1
+
+
+@dataclass(frozen=True)
+class ExchangeLog:
+    """One exchange: bids broadcast, contested tasks with all their parties (best first),
+    the winner of every task bid on, and the agents that lost a bid or a standing claim."""
+
+    index: int
+    bids: tuple[tuple[Label, Label, float], ...]
+    conflicts: Mapping[Label, tuple[Label, ...]]
+    winners: Mapping[Label, Label]
+    displaced: tuple[Label, ...]
+
+
+@dataclass(frozen=True)
+class NegotiationResult:
+    """``assignment[uav]`` = task or None; ``costs[uav]`` the cost of the claimed task."""
+
+    assignment: Mapping[Label, Label | None]
+    costs: Mapping[Label, float]
+    log: tuple[ExchangeLog, ...] = field(default=())
+    rounds: int = 0
+    exchanges: int = 0
+    messages: int = 0
+    deliveries: int = 0
+
+
+def _normalise(
+    costs: CostsInput, uavs: Sequence[Label] | None, tasks: Sequence[Label] | None
+) -> tuple[npt.NDArray[np.float64], list[Label], list[Label]]:
+    """Matrix with rows/cols in sorted-id order plus those ids."""
+    if isinstance(costs, Mapping):
+        u_labels = list(costs)
+        t_set: dict[Label, None] = {}
+        for u in u_labels:
+            row = costs[u]
+            if not isinstance(row, Mapping):
+                raise InputError(f"costs[{u!r}]: must be a mapping task -> cost")
+            for t in row:
+                t_set[t] = None
+        t_labels = list(t_set)
+        mat = np.full((len(u_labels), len(t_labels)), math.inf)
+        tpos = {t: k for k, t in enumerate(t_labels)}
+        for i, u in enumerate(u_labels):
+            for t, c in costs[u].items():
+                mat[i, tpos[t]] = float(c)
+    else:
+        mat = np.array(costs, dtype=np.float64)
+        if mat.ndim != 2:
+            raise InputError(f"costs: must be a 2-D matrix (uav x task), got shape {mat.shape}")
+        u_labels = list(uavs) if uavs is not None else list(range(mat.shape[0]))
+        t_labels = list(tasks) if tasks is not None else list(range(mat.shape[1]))
+        if len(u_labels) != mat.shape[0]:
+            raise InputError(f"uavs: {len(u_labels)} labels for {mat.shape[0]} matrix rows")
+        if len(t_labels) != mat.shape[1]:
+            raise InputError(f"tasks: {len(t_labels)} labels for {mat.shape[1]} matrix columns")
+    for name, labels in (("uavs", u_labels), ("tasks", t_labels)):
+        if len(set(labels)) != len(labels):
+            raise InputError(f"{name}: duplicate ids")
+    if np.isnan(mat).any():
+        raise InputError("costs: NaN is not a cost (use inf for infeasible)")
+    if (mat == -math.inf).any():
+        raise InputError("costs: -inf is not a cost")
+    ur = sorted(range(len(u_labels)), key=lambda i: label_key(u_labels[i]))
+    tr = sorted(range(len(t_labels)), key=lambda j: label_key(t_labels[j]))
+    mat = mat[np.ix_(ur, tr)] if mat.size else mat.reshape(len(ur), len(tr))
+    return mat, [u_labels[i] for i in ur], [t_labels[j] for j in tr]
+
+
+def negotiate_detailed(
+    costs: CostsInput,
+    uavs: Sequence[Label] | None = None,
+    tasks: Sequence[Label] | None = None,
+) -> NegotiationResult:
+    """Run the negotiation and keep the per-exchange log (see the module docstring).
+
+    ``costs``: ``{uav: {task: cost}}`` (missing entries are infeasible) or a UAV x task
+    matrix with optional ``uavs``/``tasks`` labels (default: row/column indices).
+    """
+    mat, u_labels, t_labels = _normalise(costs, uavs, tasks)
+    n = len(u_labels)
+    agents = [NegotiationAgent(i, mat[i].tolist()) for i in range(n)]
+    monitor: dict[int, tuple[float, int]] = {}  # the bus' view, for the log only
+    holder: dict[int, int] = {}
+    log: list[ExchangeLog] = []
+    messages = deliveries = rounds = 0
+    while True:
+        bids = [b for a in agents if (b := a.propose()) is not None]
+        if not bids:
+            break
+        messages += len(bids)
+        deliveries += len(bids) * (n - 1)
+        for a in agents:
+            a.observe(bids)
+        # the log: who contested what, from the monitor's view before this exchange
+        parties: dict[int, list[tuple[float, int]]] = {}
+        for b in bids:
+            parties.setdefault(b.task, []).append((b.cost, b.uav))
+        conflicts: dict[Label, tuple[Label, ...]] = {}
+        winners: dict[Label, Label] = {}
+        displaced: list[int] = []
+        for task in sorted(parties):
+            ps = list(parties[task])
+            if task in monitor:
+                ps.append(monitor[task])
+            ps.sort()
+            win = ps[0]
+            monitor[task] = win
+            holder[task] = win[1]
+            winners[t_labels[task]] = u_labels[win[1]]
+            if len(ps) > 1:
+                conflicts[t_labels[task]] = tuple(u_labels[u] for _, u in ps)
+                displaced += [u for _, u in ps[1:]]
+        if conflicts:
+            rounds += 1
+        log.append(
+            ExchangeLog(
+                index=len(log) + 1,
+                bids=tuple((u_labels[b.uav], t_labels[b.task], b.cost) for b in bids),
+                conflicts=conflicts,
+                winners=winners,
+                displaced=tuple(u_labels[u] for u in sorted(displaced)),
+            )
+        )
+    assignment: dict[Label, Label | None] = {}
+    won: dict[Label, float] = {}
+    for a in agents:
+        u = u_labels[a.rank]
+        assignment[u] = None if a.task is None else t_labels[a.task]
+        if a.task is not None:
+            won[u] = a.row[a.task]
+    return NegotiationResult(
+        assignment=assignment,
+        costs=won,
+        log=tuple(log),
+        rounds=rounds,
+        exchanges=len(log),
+        messages=messages,
+        deliveries=deliveries,
+    )
+
+
+def negotiate(
+    costs: CostsInput,
+    uavs: Sequence[Label] | None = None,
+    tasks: Sequence[Label] | None = None,
+) -> dict[Label, Label | None]:
+    """``{uav: task or None}`` from the paper's negotiation (see the module docstring).
+
+    >>> negotiate({"u1": {"A": 1.0, "B": 2.0}, "u2": {"A": 1.5, "B": 9.0}})
+    {'u1': 'A', 'u2': 'B'}
+    """
+    return dict(negotiate_detailed(costs, uavs, tasks).assignment)
+
+
+@ASSIGNERS.register("negotiation")
+class NegotiationAssigner:
+    """The paper's assigner: one task per UAV, costs of Eq. 1 from the injected oracle.
+
+    Every UAV of the problem takes part, busy ones included (their current task is open
+    again and they bid from where they are); spare UAVs get ``None`` (loiter).
+    """
+
+    def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
+        t0 = time.perf_counter()
+        j, _ = cost_matrix(problem, costs)
+        res = negotiate_detailed(
+            j, uavs=[a.id for a in problem.agents], tasks=[t.id for t in problem.tasks]
+        )
+        return Assignment(
+            tasks={str(u): (None if t is None else str(t)) for u, t in res.assignment.items()},
+            costs={str(u): c for u, c in res.costs.items()},
+            rounds=res.rounds,
+            messages=res.messages,
+            compute_s=time.perf_counter() - t0,
+        )

@@ -185,3 +185,61 @@ def test_multirotor_loiter_hovers_at_center() -> None:
         s = step(MR, s, loiter_command(MR, s, (30.0, 10.0)), 0.1)
     assert math.dist(s.position, (30.0, 10.0)) < 0.2
     assert s.speed_mps < 0.2
+
+
+# -- guidance --------------------------------------------------------------------------------
+
+ZIGZAG = [(0.0, 0.0), (80.0, 0.0), (80.0, 70.0), (-20.0, 90.0), (-30.0, -40.0), (40.0, -45.0)]
+
+
+@pytest.mark.parametrize("spec", [FW, MR], ids=["fixed_wing", "multirotor"])
+def test_follower_reaches_every_vertex(spec: UAVSpec) -> None:
+    from uavfleet.vehicles.guidance import PathFollower, follow
+
+    s = UAVState(spec.id, 0.0, ZIGZAG[0], 0.0, 0.0 if spec is MR else spec.speed_mps)
+    f = PathFollower.start(ZIGZAG, acceptance_m=2.0)
+    reached_at: dict[int, int] = {}
+    closest = [math.inf] * len(ZIGZAG)
+    for k in range(4000):
+        f, cmd = follow(spec, s, f)
+        for i in range(f.index):
+            reached_at.setdefault(i, k)
+        if f.done:
+            break
+        pts = sweep(spec, s, cmd, 0.1, 4)
+        for i, v in enumerate(ZIGZAG):
+            closest[i] = min(closest[i], float(np.min(np.hypot(*(pts - v).T))))
+        s = step(spec, s, cmd, 0.1)
+    assert f.done, "the follower never reached the final vertex"
+    order = [reached_at[i] for i in range(1, len(ZIGZAG))]
+    assert order == sorted(order)
+    assert math.dist(s.position, ZIGZAG[-1]) <= 2.0 + 1e-9
+    # a multirotor touches every corner; a fixed-wing passes each within a turn radius
+    slack = 2.0 if spec is MR else 2.0 + spec.min_turn_radius_m
+    assert max(closest[1:]) <= slack
+
+
+def test_follower_passing_rule_and_purity() -> None:
+    from uavfleet.vehicles.guidance import PathFollower
+
+    f = PathFollower.start([(0, 0), (10, 0), (10, 10)], acceptance_m=1.0)
+    assert f.target == (10.0, 0.0)
+    g = f.update((10.5, 5.0))  # abeam-and-beyond the first corner, 5 m off it
+    assert g.target == (10.0, 10.0) and f.target == (10.0, 0.0)
+    h = g.update((10.0, 12.0))  # beyond the final vertex but not within acceptance
+    assert not h.done
+    assert h.update((10.2, 10.3)).done
+    assert f.update((3.0, 1.0)) is f
+
+
+def test_heading_command_turn_limits_and_straight_when_target_inside_turn_circle() -> None:
+    from uavfleet.vehicles.guidance import heading_command
+
+    s = UAVState("fw", 0.0, (0.0, 0.0), 0.0, FW.speed_mps)
+    cmd = heading_command(FW, s, (-100.0, 1.0))
+    assert cmd.turn_rate_rad_s == pytest.approx(FW.max_turn_rate_rad_s)
+    assert heading_command(FW, s, (100.0, -1.0)).turn_rate_rad_s < 0.0
+    assert heading_command(FW, s, (3.0, 3.0)).turn_rate_rad_s == 0.0  # inside left circle
+    m = UAVState("mr", 0.0, (0.0, 0.0), 0.0, 0.0)
+    assert heading_command(MR, m, (-10.0, 0.0)).speed_mps == 0.0  # turn first
+    assert heading_command(MR, m, (0.5, 0.0), stop_at_target=True).speed_mps < 2.0

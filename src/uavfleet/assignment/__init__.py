@@ -9,6 +9,7 @@ from uavfleet.assignment.base import (
     CostOracle,
 )
 from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts, cost_matrix
+from uavfleet.assignment.hungarian import HungarianAssigner, optimal_matching
 from uavfleet.assignment.negotiation import (
     NegotiationAgent,
     NegotiationAssigner,
@@ -25,6 +26,7 @@ __all__ = [
     "AssignmentProblem",
     "CostOracle",
     "EuclideanCosts",
+    "HungarianAssigner",
     "NegotiationAgent",
     "NegotiationAssigner",
     "NegotiationResult",
@@ -32,4 +34,5 @@ __all__ = [
     "cost_matrix",
     "negotiate",
     "negotiate_detailed",
+    "optimal_matching",
 ]

@@ -205,6 +205,17 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class Origin:
+    """Where the local frame's (0, 0) sits on the earth: WGS-84 latitude and longitude
+    (degrees, north and east positive) and ellipsoidal height (m). Stored with a scenario;
+    conversions live at the edges (``uavfleet.io``)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole mission description (schema_version 1), validated."""
 
@@ -217,6 +228,7 @@ class Scenario:
     events: tuple[ScheduledEvent, ...] = ()
     area_m: tuple[float, float, float, float] | None = None
     description: str = ""
+    origin: Origin | None = None
     assignment: AssignmentConfig = field(default_factory=AssignmentConfig)
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     avoidance: AvoidanceConfig = field(default_factory=AvoidanceConfig)

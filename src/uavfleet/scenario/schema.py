@@ -1,0 +1,221 @@
+"""The scenario file format, schema_version 1, as pydantic models (the parsing edge).
+
+These models check structure and types only: every key known (``extra="forbid"``),
+numbers finite, points ``[x, y]``. Meaning (positive speeds, polygons that are simple,
+ids that are unique, UAVs outside obstacles, ...) is checked on the core values by
+:mod:`uavfleet.scenario.validate`, so a scenario built in code gets the same checks.
+
+Units are in the key names: metres (``_m``), seconds (``_s``), metres per second
+(``_mps``), degrees (``_deg``, ``_dps`` = degrees per second). Positions are in the local
+east-north frame (x east, y north, m); headings are counter-clockwise from east. The
+core works in radians; the conversion happens in :mod:`uavfleet.scenario.load`.
+
+Defaults of the config sections are read from the core dataclasses
+(:class:`~uavfleet.world.SimConfig` etc.), so the file format and the core cannot drift.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, Strict
+
+from uavfleet.world import (
+    AssignmentConfig,
+    AvoidanceConfig,
+    PlanningConfig,
+    SimConfig,
+    VehicleKind,
+)
+
+SCHEMA_VERSION = 1
+
+# Strict scalars: YAML ``true`` is not a number and ``"5"`` is not a speed. An int is
+# still accepted where a float is expected.
+Num = Annotated[float, Strict()]
+Int = Annotated[int, Strict()]
+Bool = Annotated[bool, Strict()]
+Str = Annotated[str, Strict()]
+Id = Annotated[str, Strict(), Field(min_length=1)]
+XY = tuple[Num, Num]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class OriginModel(_Model):
+    """``origin:`` the geodetic point of the local frame's (0, 0): degrees, degrees, m."""
+
+    lat_deg: Num = Field(ge=-90.0, le=90.0)
+    lon_deg: Num = Field(ge=-180.0, le=360.0)
+    alt_m: Num = 0.0
+
+
+class ObstacleModel(_Model):
+    """``obstacles[i]``: a known obstacle or no-fly zone; vertices in m, any orientation."""
+
+    id: Id
+    polygon: list[XY]
+    holes: list[list[XY]] = []
+
+
+class PopUpModel(_Model):
+    """``popups[i]``: unknown at start; exists from ``appears_s`` (s), optionally moving."""
+
+    id: Id
+    polygon: list[XY]
+    appears_s: Num = 0.0
+    velocity_mps: XY = (0.0, 0.0)
+
+
+class UAVModel(_Model):
+    """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind."""
+
+    id: Id
+    position: XY
+    heading_deg: Num = 0.0
+    speed_mps: Num
+    kind: VehicleKind = VehicleKind.FIXED_WING
+    max_turn_rate_dps: Num | None = None
+    max_accel_mps2: Num | None = None
+    capabilities: list[Str] = []
+
+
+class TaskModel(_Model):
+    """``tasks[i]``: a waypoint to visit; ``type`` names a capability the visitor needs."""
+
+    id: Id
+    position: XY
+    type: Str | None = None
+
+
+class EventModel(_Model):
+    """``events[i]``: ``{at_s, type: uav_lost, uav}`` or ``{at_s, type: task_added, task}``.
+
+    One flat model (not a tagged union) so that error paths stay ``events[3].uav``;
+    which keys a type needs is checked when converting.
+    """
+
+    at_s: Num
+    type: Literal["uav_lost", "task_added"]
+    uav: Id | None = None
+    task: TaskModel | None = None
+
+
+_A, _P, _V, _S = AssignmentConfig(), PlanningConfig(), AvoidanceConfig(), SimConfig()
+
+
+class AssignmentModel(_Model):
+    """``assignment:`` see :class:`~uavfleet.world.AssignmentConfig`."""
+
+    algorithm: Str = _A.algorithm
+    w_d: Num = _A.w_d
+    w_c: Num = _A.w_c
+    cost: Literal["planner", "euclidean"] = "planner"  # = AssignmentConfig().cost (tested)
+    character_costs: dict[Str, Num] = Field(default_factory=lambda: dict(_A.character_costs))
+    budget_s: Num = _A.budget_s
+
+
+class PlanningModel(_Model):
+    """``planning:`` see :class:`~uavfleet.world.PlanningConfig`."""
+
+    algorithm: Str = _P.algorithm
+    budget_s: Num = _P.budget_s
+
+
+class AvoidanceModel(_Model):
+    """``avoidance:`` see :class:`~uavfleet.world.AvoidanceConfig`."""
+
+    algorithm: Str = _V.algorithm
+    horizon_s: Num = _V.horizon_s
+    candidates: Int = _V.candidates
+    c_obstacle: Num = _V.c_obstacle
+    w_waypoint: Num = _V.w_waypoint
+    w_obstacle: Num = _V.w_obstacle
+    w_uav: Num = _V.w_uav
+    influence_m: Num = _V.influence_m
+
+
+class SimModel(_Model):
+    """``sim:`` see :class:`~uavfleet.world.SimConfig`."""
+
+    dt_s: Num = _S.dt_s
+    t_max_s: Num = _S.t_max_s
+    task_radius_m: Num = _S.task_radius_m
+    separation_m: Num = _S.separation_m
+    sensor_range_m: Num = _S.sensor_range_m
+    sensing: Bool = _S.sensing
+    share_detections: Bool = _S.share_detections
+    stall_timeout_s: Num = _S.stall_timeout_s
+    seed: Int = _S.seed
+
+
+DEFAULT_MARGIN_M = 2.0
+
+
+class ScenarioModel(_Model):
+    """A whole scenario file (the top-level mapping)."""
+
+    schema_version: Int
+    name: Id
+    description: Str = ""
+    origin: OriginModel | None = None
+    area_m: tuple[Num, Num, Num, Num] | None = None
+    margin_m: Num = DEFAULT_MARGIN_M
+    obstacles: list[ObstacleModel] = []
+    popups: list[PopUpModel] = []
+    uavs: list[UAVModel]
+    tasks: list[TaskModel] = []
+    events: list[EventModel] = []
+    assignment: AssignmentModel = Field(default_factory=AssignmentModel)
+    planning: PlanningModel = Field(default_factory=PlanningModel)
+    avoidance: AvoidanceModel = Field(default_factory=AvoidanceModel)
+    sim: SimModel = Field(default_factory=SimModel)
+
+
+def model_at(loc: tuple[int | str, ...]) -> type[BaseModel] | None:
+    """The model class that holds the mapping at ``loc`` (a pydantic error location
+    without its last element), or None if ``loc`` does not lead to a model."""
+    import typing
+
+    tp: Any = ScenarioModel
+    for part in loc:
+        tp = _unwrap(tp)
+        if isinstance(part, int):
+            args = typing.get_args(tp)
+            if not args:
+                return None
+            tp = args[0]
+        elif isinstance(tp, type) and issubclass(tp, BaseModel):
+            f = tp.model_fields.get(part)
+            if f is None:
+                return None
+            tp = f.annotation
+        else:
+            return None
+    tp = _unwrap(tp)
+    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
+
+
+def _unwrap(tp: Any) -> Any:
+    """Strip ``X | None`` and ``Annotated[X, ...]`` down to ``X``."""
+    import types
+    import typing
+
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is typing.Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if len(args) != 1:
+                return tp
+            tp = args[0]
+        else:
+            return tp
+
+
+def keys_of(model: type[BaseModel]) -> list[str]:
+    """The keys a mapping of this model accepts, in declaration order."""
+    return list(model.model_fields)

@@ -41,13 +41,18 @@ class Agent:
 
 @dataclass(frozen=True)
 class AssignmentProblem:
-    """Agents taking part (alive ones, sorted by id) and the open tasks at time ``t_s``."""
+    """Agents taking part (alive ones, sorted by id) and the open tasks at time ``t_s``.
+
+    ``previous_routes`` (optional): the routes of the previous event's assignment with
+    completed tasks removed; sequence planners warm-start from them (others ignore them).
+    """
 
     agents: tuple[Agent, ...]
     tasks: tuple[Task, ...]
     config: AssignmentConfig = field(default_factory=AssignmentConfig)
     t_s: float = 0.0
     trigger: str = "mission_start"
+    previous_routes: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

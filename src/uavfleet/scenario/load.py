@@ -560,11 +560,16 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
 
 
 class _Dumper(yaml.SafeDumper):
-    """Block style for structure, flow style for short lists of numbers (points)."""
+    """Block style for structure, flow style for points and lists of points (polygons)."""
 
 
 def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
-    flow = len(data) <= 4 and all(isinstance(x, int | float | str) for x in data)
+    def numbers(xs: list[Any]) -> bool:
+        return len(xs) <= 4 and all(isinstance(x, int | float) for x in xs)
+
+    flow = numbers(data) or (
+        bool(data) and all(isinstance(x, list) and len(x) == 2 and numbers(x) for x in data)
+    )
     return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 
 

@@ -96,7 +96,7 @@ def synthetic_trace(
     uavs = []
     for u in ids:
         p = polys[u]
-        h = math.atan2(p[1, 1] - p[0, 1], p[1, 0] - p[0, 0])
+        h = math.atan2(p[1, 1] - p[0, 1], p[1, 0] - p[0, 0]) if len(p) > 1 else 0.0
         uavs.append(UAVSpec(u, (float(p[0, 0]), float(p[0, 1])), h, speed_mps))
     scenario = Scenario(
         name=name,

@@ -10,6 +10,7 @@ from uavfleet.assignment.base import (
 )
 from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts, cost_matrix
 from uavfleet.assignment.hungarian import HungarianAssigner, optimal_matching
+from uavfleet.assignment.mission import MissionEvent, MissionResult, run_mission
 from uavfleet.assignment.negotiation import (
     NegotiationAgent,
     NegotiationAssigner,
@@ -17,6 +18,7 @@ from uavfleet.assignment.negotiation import (
     negotiate,
     negotiate_detailed,
 )
+from uavfleet.assignment.sequence import SequenceAssigner
 
 __all__ = [
     "ASSIGNERS",
@@ -27,12 +29,16 @@ __all__ = [
     "CostOracle",
     "EuclideanCosts",
     "HungarianAssigner",
+    "MissionEvent",
+    "MissionResult",
     "NegotiationAgent",
     "NegotiationAssigner",
     "NegotiationResult",
     "PlannerCosts",
+    "SequenceAssigner",
     "cost_matrix",
     "negotiate",
     "negotiate_detailed",
     "optimal_matching",
+    "run_mission",
 ]

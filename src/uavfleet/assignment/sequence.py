@@ -1,0 +1,465 @@
+"""A sequence planner: whole ordered task lists per UAV that minimise the mission time.
+
+Owns :class:`SequenceAssigner` (registered ``"sequence"``). Where the paper's negotiation
+gives each UAV one task per event, this plans every UAV's full route (an open route from
+its current position through its tasks; it does not return) and minimises the makespan
+``max_k L_k / v_k`` (``L_k``: route length in m along the oracle distances, ``v_k``: speed
+in m/s), with ``0.01 * mean_k L_k / v_k`` added to break ties towards shorter routes.
+Capabilities are hard constraints (a typed task only goes to a UAV with that type);
+``J_character`` of Eq. 1 does not enter the makespan.
+
+Algorithm, per event, within ``config.budget_s`` (or exactly ``iterations`` perturbations):
+
+1. start from ``problem.previous_routes`` (the last event's plan, completed tasks removed)
+   and insert every task not in it by regret-2 insertion (insertion cost: makespan
+   increase plus the tie-break term); with no previous plan this is the whole construction;
+2. local search until no improving move: 2-opt inside each route, and moves between the
+   critical (longest) route and every other: relocate a task, swap two tasks, exchange
+   route tails (2-opt*);
+3. ruin and recreate: remove a seed task (half the time from the critical route) and its
+   nearest neighbours, reinsert them by regret insertion, re-run the local search, keep the
+   result if it is better. Repeat until the budget or the iteration count is spent.
+
+Distances between tasks are assumed symmetric (2-opt reverses route segments).
+
+Determinism: with ``iterations`` set the result depends only on the input and ``seed``.
+With the default time budget the number of perturbations depends on the machine's speed;
+the construction and the first local search are always deterministic.
+
+Decentralising it: every step only needs the shared state (UAV positions and speeds, open
+tasks, the previous plan), which each UAV already broadcasts once per event. Run with
+``iterations`` set, every UAV computes the same plan locally and flies its own route
+(implicit coordination); the UAVs then exchange a digest of the plan and fall back to the
+negotiation if digests differ. The moves themselves are pairwise (relocate, swap and tail
+exchange touch two routes), so a message-passing version can also run them as pairwise
+trades between the critical UAV and the others, the makespan being a max-consensus. The
+counts reported per event are that scheme's: one round, ``n`` state broadcasts.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from uavfleet.assignment.base import ASSIGNERS, Assignment, AssignmentProblem, CostOracle
+from uavfleet.assignment.costs import capable
+from uavfleet.errors import InputError
+from uavfleet.world import Point
+
+F64 = npt.NDArray[np.float64]
+TIE_WEIGHT = 0.01
+_IMPROVE = 1e-9
+
+
+class _DistanceMemo:
+    """Task-to-task distances, reused across events while the task set only shrinks."""
+
+    def __init__(self) -> None:
+        self.key: tuple[int, object] | None = None
+        self.index: dict[Point, int] = {}
+        self.matrix: F64 = np.zeros((0, 0))
+
+    def get(self, oracle: CostOracle, points: Sequence[Point]) -> F64:
+        key = (id(oracle), getattr(oracle, "version", None))
+        if key == self.key and all(p in self.index for p in points):
+            idx = np.fromiter((self.index[p] for p in points), dtype=np.intp, count=len(points))
+            return self.matrix[np.ix_(idx, idx)]
+        mat = np.asarray(oracle.costs(points, points), dtype=np.float64)
+        self.key = key
+        self.index = {p: i for i, p in enumerate(points)}
+        self.matrix = mat
+        return mat
+
+
+Move = tuple[str, int, int, int, int]  # (kind, critical route, its position, other, position)
+
+
+@dataclass
+class _State:
+    """Routes (lists of task indices per agent) with their lengths (m)."""
+
+    routes: list[list[int]]
+    length: F64
+
+
+class _Solver:
+    def __init__(self, start: F64, dist: F64, speed: F64, cap: npt.NDArray[np.bool_]) -> None:
+        self.S = np.where(cap, start, math.inf)  # agent -> task (m)
+        self.D = dist  # task -> task (m)
+        self.v = speed
+        self.cap = cap & np.isfinite(self.S)
+        self.n, self.m = self.S.shape
+        self.w = TIE_WEIGHT / max(1, self.n)
+
+    # -- evaluation ------------------------------------------------------------------
+    def route_length(self, k: int, seq: Sequence[int]) -> float:
+        if not seq:
+            return 0.0
+        a = np.asarray(seq, dtype=np.intp)
+        return float(self.S[k, a[0]] + self.D[a[:-1], a[1:]].sum())
+
+    def objective(self, length: F64) -> float:
+        t = length / self.v
+        return float(t.max() + self.w * t.sum()) if len(t) else 0.0
+
+    # -- insertion -------------------------------------------------------------------
+    def insertion(self, k: int, seq: Sequence[int], tasks: F64 | npt.NDArray[np.intp]) -> F64:
+        """Matrix (positions x tasks) of the length increase of inserting each task."""
+        J = np.asarray(tasks, dtype=np.intp)
+        if not seq:
+            out = self.S[k, J][None, :].copy()
+        else:
+            a = np.asarray(seq, dtype=np.intp)
+            first = self.S[k, J] + self.D[J, a[0]] - self.S[k, a[0]]
+            rows = [first[None, :]]
+            if len(a) > 1:
+                mid = (
+                    self.D[np.ix_(a[:-1], J)]
+                    + self.D[np.ix_(a[1:], J)]
+                    - self.D[a[:-1], a[1:]][:, None]
+                )
+                rows.append(mid)
+            rows.append(self.D[a[-1], J][None, :])
+            out = np.vstack(rows)
+        out[:, ~self.cap[k, J]] = math.inf
+        return np.asarray(out, dtype=np.float64)
+
+    def insert_all(self, st: _State, pending: list[int]) -> list[int]:
+        """Regret-2 insertion of ``pending``; returns the tasks no UAV can take."""
+        if not pending:
+            return []
+        J = np.asarray(pending, dtype=np.intp)
+        alive = np.ones(len(J), dtype=bool)
+        delta = np.empty((self.n, len(J)))
+        pos = np.empty((self.n, len(J)), dtype=np.intp)
+        for k in range(self.n):
+            ins = self.insertion(k, st.routes[k], J)
+            delta[k] = ins.min(0)
+            pos[k] = ins.argmin(0)
+        dropped: list[int] = []
+        for _ in range(len(J)):
+            t = st.length / self.v
+            mk = float(t.max()) if len(t) else 0.0
+            new_t = (st.length[:, None] + delta) / self.v[:, None]
+            cost = np.maximum(new_t, mk) - mk + self.w * delta / self.v[:, None]
+            cost[:, ~alive] = math.inf
+            if self.n > 1:
+                two = np.partition(cost, 1, axis=0)[:2]
+                best, second = two[0], two[1]
+            else:
+                best = cost[0]
+                second = np.full_like(best, math.inf)
+            with np.errstate(invalid="ignore"):
+                regret = np.where(np.isfinite(second), second - best, 1e18)
+            regret = np.where(np.isfinite(best), regret, -math.inf)
+            regret[~alive] = -math.inf
+            c = int(np.argmax(regret))
+            if not math.isfinite(regret[c]):
+                dropped += [int(J[i]) for i in np.flatnonzero(alive)]
+                break
+            k = int(np.argmin(cost[:, c]))
+            st.routes[k].insert(int(pos[k, c]), int(J[c]))
+            st.length[k] += delta[k, c]
+            alive[c] = False
+            ins = self.insertion(k, st.routes[k], J)
+            delta[k] = ins.min(0)
+            pos[k] = ins.argmin(0)
+        return dropped
+
+    # -- intra-route -----------------------------------------------------------------
+    def _node_matrix(self, k: int, seq: Sequence[int]) -> F64:
+        """Distances among [start, tasks..., open end] (open end: 0 from everything)."""
+        a = np.asarray(seq, dtype=np.intp)
+        L = len(a)
+        M = np.zeros((L + 2, L + 2))
+        M[0, 1 : L + 1] = self.S[k, a]
+        M[1 : L + 1, 1 : L + 1] = self.D[np.ix_(a, a)]
+        return M
+
+    def two_opt(self, st: _State, k: int) -> bool:
+        seq = st.routes[k]
+        changed = False
+        while len(seq) >= 2:
+            L = len(seq)
+            M = self._node_matrix(k, seq)
+            i, j = np.triu_indices(L + 1, 1)
+            keep = i >= 1
+            i, j = i[keep], j[keep]
+            delta = M[i - 1, j] + M[i, j + 1] - M[i - 1, i] - M[j, j + 1]
+            b = int(np.argmin(delta))
+            if delta[b] >= -_IMPROVE * max(1.0, st.length[k]):
+                break
+            ii, jj = int(i[b]), int(j[b])
+            seq[ii - 1 : jj] = seq[ii - 1 : jj][::-1]
+            st.length[k] = self.route_length(k, seq)
+            changed = True
+        return changed
+
+    # -- inter-route -----------------------------------------------------------------
+    def _removal_gain(self, k: int, seq: Sequence[int]) -> F64:
+        M = self._node_matrix(k, seq)
+        p = np.arange(1, len(seq) + 1)
+        return np.asarray(M[p - 1, p] + M[p, p + 1] - M[p - 1, p + 1], dtype=np.float64)
+
+    def best_critical_move(self, st: _State) -> tuple[float, Move] | None:
+        t = st.length / self.v
+        c = int(np.argmax(t))
+        cs = st.routes[c]
+        if not cs:
+            return None
+        f0 = self.objective(st.length)
+        best: tuple[float, Move] | None = None
+        ca = np.asarray(cs, dtype=np.intp)
+        gain_c = self._removal_gain(c, cs)
+        Mc = self._node_matrix(c, cs)
+        Lc = len(cs)
+        total_t = float(t.sum())
+        order = np.argsort(-t)
+        for k in range(self.n):
+            if k == c:
+                continue
+            others = next((float(t[o]) for o in order if o != c and o != k), 0.0)
+            ks = st.routes[k]
+            ka = np.asarray(ks, dtype=np.intp)
+            base_sum = total_t - t[c] - t[k]
+            # relocate a task of c into k
+            ins = self.insertion(k, ks, ca)
+            d_k = ins.min(0)
+            new_c = (st.length[c] - gain_c) / self.v[c]
+            new_k = (st.length[k] + d_k) / self.v[k]
+            f = np.maximum(np.maximum(new_c, new_k), others) + self.w * (base_sum + new_c + new_k)
+            p = int(np.argmin(f))
+            if f[p] < f0 - _IMPROVE and (best is None or f[p] < best[0]):
+                best = (float(f[p]), ("relocate", c, p, k, int(ins[:, p].argmin())))
+            if not ks:
+                continue
+            Mk = self._node_matrix(k, ks)
+            Lk = len(ks)
+            pc = np.arange(1, Lc + 1)
+            pk = np.arange(1, Lk + 1)
+            # swap: task at c[p] <-> k[q]; replacement cost in each route
+            prev_c = np.concatenate([[-1], ca[:-1]])
+            next_c = np.concatenate([ca[1:], [-1]])
+            prev_k = np.concatenate([[-1], ka[:-1]])
+            next_k = np.concatenate([ka[1:], [-1]])
+            rep_c = (
+                self._replace(c, prev_c, next_c, ka) - (Mc[pc - 1, pc] + Mc[pc, pc + 1])[:, None]
+            )  # (Lc, Lk): put k[q] at c's position p
+            rep_k = (
+                self._replace(k, prev_k, next_k, ca) - (Mk[pk - 1, pk] + Mk[pk, pk + 1])[:, None]
+            )  # (Lk, Lc)
+            new_c2 = (st.length[c] + rep_c) / self.v[c]
+            new_k2 = (st.length[k] + rep_k.T) / self.v[k]
+            f2 = np.maximum(np.maximum(new_c2, new_k2), others) + self.w * (
+                base_sum + new_c2 + new_k2
+            )
+            idx = int(np.argmin(f2))
+            if f2.flat[idx] < f0 - _IMPROVE and (best is None or f2.flat[idx] < best[0]):
+                best = (float(f2.flat[idx]), ("swap", c, idx // Lk, k, idx % Lk))
+            # tail exchange (2-opt*): c[:p] + k[q:], k[:q] + c[p:]
+            f3, move = self._tail_exchange(st, c, k, others, base_sum)
+            if f3 < f0 - _IMPROVE and (best is None or f3 < best[0]):
+                best = (f3, move)
+        return best
+
+    def _replace(
+        self,
+        k: int,
+        prev: npt.NDArray[np.intp],
+        nxt: npt.NDArray[np.intp],
+        new: npt.NDArray[np.intp],
+    ) -> F64:
+        """(positions x new tasks): length of prev->new->next links in route k."""
+        into = np.where(
+            (prev < 0)[:, None], self.S[k, new][None, :], self.D[np.maximum(prev, 0)][:, new]
+        )
+        out = np.where((nxt < 0)[:, None], 0.0, self.D[np.maximum(nxt, 0)][:, new])
+        res = into + out
+        res[:, ~self.cap[k, new]] = math.inf
+        return np.asarray(res, dtype=np.float64)
+
+    def _prefix(self, k: int, seq: Sequence[int]) -> F64:
+        a = np.asarray(seq, dtype=np.intp)
+        if not len(a):
+            return np.zeros(1)
+        legs = np.concatenate([[self.S[k, a[0]]], self.D[a[:-1], a[1:]]])
+        return np.concatenate([[0.0], np.cumsum(legs)])
+
+    def _tail_exchange(
+        self, st: _State, c: int, k: int, others: float, base_sum: float
+    ) -> tuple[float, Move]:
+        cs, ks = st.routes[c], st.routes[k]
+        ca, ka = np.asarray(cs, dtype=np.intp), np.asarray(ks, dtype=np.intp)
+        Pc, Pk = self._prefix(c, cs), self._prefix(k, ks)  # length of the first p nodes
+        # suffix within the tail (excluding link into it): Pc[-1] - Pc[p+1] for tail c[p:]
+        Lc, Lk = len(ca), len(ka)
+        # tails start at p in 0..Lc (p == Lc: empty tail)
+        tail_c = np.concatenate([Pc[-1] - Pc[1:], [0.0]])  # internal length of c[p:]
+        tail_k = np.concatenate([Pk[-1] - Pk[1:], [0.0]])
+        # capability of the receiving agent for whole tails
+        ok_c_for_k = np.concatenate([np.flip(np.cumprod(np.flip(self.cap[k, ca]))), [1]]).astype(
+            bool
+        )
+        ok_k_for_c = np.concatenate([np.flip(np.cumprod(np.flip(self.cap[c, ka]))), [1]]).astype(
+            bool
+        )
+        # link from the last kept node of c (or c's start) to the first node of k's tail
+        last_c = np.concatenate([[-1], ca])  # kept prefix c[:p] ends at index p-1
+        last_k = np.concatenate([[-1], ka])
+        first_k = np.concatenate([ka, [-1]])
+        first_c = np.concatenate([ca, [-1]])
+        link_c = self._link(c, last_c, first_k)  # (Lc+1, Lk+1)
+        link_k = self._link(k, last_k, first_c)  # (Lk+1, Lc+1)
+        new_c = (Pc[:, None] + link_c + tail_k[None, :]) / self.v[c]
+        new_k = (Pk[:, None] + link_k + tail_c[None, :]) / self.v[k]
+        new_k = new_k.T  # (Lc+1, Lk+1): [p, q]
+        feas = ok_k_for_c[None, :] & ok_c_for_k[:, None]
+        f = np.maximum(np.maximum(new_c, new_k), others) + self.w * (base_sum + new_c + new_k)
+        f = np.where(feas, f, math.inf)
+        f[Lc, Lk] = math.inf  # both tails empty: no change
+        idx = int(np.argmin(f))
+        return float(f.flat[idx]), ("tails", c, idx // (Lk + 1), k, idx % (Lk + 1))
+
+    def _link(self, k: int, last: npt.NDArray[np.intp], first: npt.NDArray[np.intp]) -> F64:
+        fi = np.maximum(first, 0)
+        from_start = self.S[k, fi][None, :]
+        from_task = self.D[np.maximum(last, 0)][:, fi]
+        out = np.where((last < 0)[:, None], from_start, from_task)
+        out = np.where((first < 0)[None, :], 0.0, out)
+        return np.asarray(out, dtype=np.float64)
+
+    def apply(self, st: _State, move: Move) -> tuple[int, int]:
+        kind, c, p, k, q = move
+        cs, ks = st.routes[c], st.routes[k]
+        if kind == "relocate":
+            task = cs.pop(p)
+            ks.insert(q, task)
+        elif kind == "swap":
+            cs[p], ks[q] = ks[q], cs[p]
+        else:
+            st.routes[c], st.routes[k] = cs[:p] + ks[q:], ks[:q] + cs[p:]
+        st.length[c] = self.route_length(c, st.routes[c])
+        st.length[k] = self.route_length(k, st.routes[k])
+        return c, k
+
+    def local_search(
+        self, st: _State, deadline: float, routes: Sequence[int] | None = None
+    ) -> None:
+        for k in range(self.n) if routes is None else list(routes):
+            self.two_opt(st, k)
+        while time.perf_counter() < deadline:
+            mv = self.best_critical_move(st)
+            if mv is None:
+                break
+            a, b = self.apply(st, mv[1])
+            self.two_opt(st, a)
+            self.two_opt(st, b)
+
+    def ruin_recreate(self, st: _State, rng: np.random.Generator, deadline: float) -> bool:
+        routed = [j for r in st.routes for j in r]
+        if len(routed) < 2:
+            return False
+        t = st.length / self.v
+        c = int(np.argmax(t))
+        if st.routes[c] and rng.random() < 0.5:
+            seed = st.routes[c][int(rng.integers(len(st.routes[c])))]
+        else:
+            seed = routed[int(rng.integers(len(routed)))]
+        q = int(rng.integers(2, min(len(routed), 4 + len(routed) // 10) + 1))
+        r_idx = np.asarray(routed, dtype=np.intp)
+        near = r_idx[np.argsort(self.D[seed, r_idx], kind="stable")[:q]]
+        removed = set(int(x) for x in near)
+        trial = _State([[j for j in r if j not in removed] for r in st.routes], st.length.copy())
+        touched = [k for k in range(self.n) if len(trial.routes[k]) != len(st.routes[k])]
+        for k in touched:
+            trial.length[k] = self.route_length(k, trial.routes[k])
+        pending = sorted(removed)
+        self.insert_all(trial, pending)
+        self.local_search(trial, deadline, routes=touched)
+        if self.objective(trial.length) < self.objective(st.length) - _IMPROVE:
+            st.routes, st.length = trial.routes, trial.length
+            return True
+        return False
+
+
+@ASSIGNERS.register("sequence")
+class SequenceAssigner:
+    """Ordered task lists per UAV minimising the makespan (module docstring).
+
+    ``budget_s`` overrides ``config.budget_s`` (s of wall time per event); ``iterations``
+    fixes the number of ruin-and-recreate steps instead (deterministic); ``seed`` seeds
+    the perturbations.
+    """
+
+    def __init__(
+        self, budget_s: float | None = None, iterations: int | None = None, seed: int = 0
+    ) -> None:
+        if budget_s is not None and not budget_s >= 0:
+            raise InputError(f"budget_s: must be >= 0, got {budget_s}")
+        if iterations is not None and iterations < 0:
+            raise InputError(f"iterations: must be >= 0, got {iterations}")
+        self.budget_s = budget_s
+        self.iterations = iterations
+        self.seed = seed
+        self._memo = _DistanceMemo()
+
+    def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
+        t0 = time.perf_counter()
+        budget = self.budget_s if self.budget_s is not None else problem.config.budget_s
+        # stop early enough that the last move and the bookkeeping fit in the budget
+        deadline = math.inf if self.iterations is not None else t0 + 0.8 * budget
+        agents, tasks = problem.agents, problem.tasks
+        empty: dict[str, str | None] = {a.id: None for a in agents}
+        if not agents or not tasks:
+            return Assignment(
+                tasks=empty, routes={a.id: () for a in agents}, messages=len(agents), rounds=1
+            )
+        start = np.asarray(
+            costs.costs([a.position for a in agents], [t.position for t in tasks]), dtype=np.float64
+        )
+        dist = self._memo.get(costs, [t.position for t in tasks])
+        cap = np.array([[capable(a, t) for t in tasks] for a in agents], dtype=bool)
+        speed = np.array([a.speed_mps for a in agents], dtype=np.float64)
+        solver = _Solver(start, dist, speed, cap)
+        st = self._warm_start(solver, problem)
+        placed = {j for r in st.routes for j in r}
+        solver.insert_all(st, [j for j in range(len(tasks)) if j not in placed])
+        solver.local_search(st, deadline)
+        rng = np.random.default_rng(self.seed)
+        it = 0
+        while (self.iterations is None or it < self.iterations) and time.perf_counter() < deadline:
+            solver.ruin_recreate(st, rng, deadline)
+            it += 1
+        routes = {a.id: tuple(tasks[j].id for j in st.routes[k]) for k, a in enumerate(agents)}
+        first = {u: (r[0] if r else None) for u, r in routes.items()}
+        return Assignment(
+            tasks=first,
+            routes=routes,
+            costs={a.id: float(st.length[k]) for k, a in enumerate(agents)},
+            rounds=1,
+            messages=len(agents),
+            compute_s=time.perf_counter() - t0,
+        )
+
+    @staticmethod
+    def _warm_start(solver: _Solver, problem: AssignmentProblem) -> _State:
+        index = {t.id: j for j, t in enumerate(problem.tasks)}
+        used: set[int] = set()
+        routes: list[list[int]] = []
+        for k, a in enumerate(problem.agents):
+            seq: list[int] = []
+            for tid in problem.previous_routes.get(a.id, ()):
+                j = index.get(tid)
+                if j is not None and j not in used and solver.cap[k, j]:
+                    seq.append(j)
+                    used.add(j)
+            routes.append(seq)
+        length = np.array(
+            [solver.route_length(k, r) for k, r in enumerate(routes)], dtype=np.float64
+        )
+        return _State(routes, length)

@@ -1,5 +1,33 @@
-"""Path planning among polygon obstacles (paper §4)."""
+"""Path planning among polygon obstacles (paper §4).
 
+>>> from uavfleet.planning import make_planner
+>>> p = make_planner("intersection", [[(0, 0), (10, 0), (10, 10), (0, 10)]], margin=0.0)
+>>> r = p.plan((-5, 5), (15, 5))
+>>> r.status.value, round(r.length, 3), r.path[1]
+('exact', 24.142, (0.0, 10.0))
+"""
+
+from uavfleet.planning._common import ObstaclesLike
 from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
+from uavfleet.planning.intersection import IntersectionPlanner
+from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
-__all__ = ["PLANNERS", "PlanResult", "PlanStatus", "Planner"]
+DEFAULT_PLANNER = "intersection"
+
+
+def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) -> Planner:
+    """The registered planner ``name`` over ``obstacles`` inflated by ``margin`` (m);
+    :class:`~uavfleet.errors.InputError` naming the known planners if ``name`` is unknown."""
+    return PLANNERS.get(name)(obstacles, margin=margin)
+
+
+__all__ = [
+    "DEFAULT_PLANNER",
+    "PLANNERS",
+    "IntersectionPlanner",
+    "PlanResult",
+    "PlanStatus",
+    "Planner",
+    "VisibilityGraphPlanner",
+    "make_planner",
+]

@@ -1,0 +1,302 @@
+"""Shared machinery of the planners: input conversion, the candidate vertices of the
+inflated map with their tangent geometry, the segment checker and the free-space regions.
+
+Frame and units: the local east-north frame of :mod:`uavfleet.world`, metres.
+
+Semantics (the same as :class:`uavfleet.geometry.ObstacleIndex`): a point or segment is
+free when it does not reach deeper than ``tol`` into the interior of any inflated
+polygon; running along an edge or through a vertex is free. Internally each polygon is
+eroded by ``tol`` once and "blocked" means "intersects the eroded polygon".
+
+Candidate vertices. A shortest path among polygons is a polyline whose interior
+vertices are *convex* vertices of the obstacles (the obstacle's interior angle there is
+below 180°), and every segment of it is *tangent* at each obstacle vertex it ends on
+(both ring neighbours of that vertex lie on one side of the segment's line). Rings are
+oriented so the obstacle material is always on the left (exterior counter-clockwise,
+holes clockwise); a vertex is convex when its ring turns left there.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from shapely.geometry import Point as ShPoint
+from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
+
+from uavfleet.errors import InputError
+from uavfleet.geometry import ObstacleMap
+from uavfleet.geometry.obstacle_map import PolygonLike
+from uavfleet.world import Point
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+ObstaclesLike = ObstacleMap | Mapping[str, PolygonLike] | Iterable[PolygonLike]
+
+# Angular slack (sine of the angle) of the tangency and tautness tests. They only prune
+# candidates, so erring towards "keep" is always safe: the segment check decides.
+ANGLE_EPS = 1e-9
+# Consecutive ring points closer than this (m) are one point.
+DEDUP_M = 1e-9
+
+
+def as_point(p: object, name: str) -> Point:
+    """``p`` as a finite (x, y) float pair (m); :class:`InputError` naming ``name`` if not."""
+    try:
+        seq = list(p)  # type: ignore[call-overload]
+        if len(seq) != 2:
+            raise ValueError
+        x, y = float(seq[0]), float(seq[1])
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a point (x, y) in metres, got {p!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{name}: coordinates must be finite, got ({x}, {y})")
+    return (x, y)
+
+
+def checked_polygon(p: object, where: str) -> Polygon:
+    if isinstance(p, Polygon):
+        poly = p
+    else:
+        try:
+            pts = [as_point(q, where) for q in p]  # type: ignore[attr-defined]
+        except TypeError:
+            raise InputError(f"{where}: expected a polygon or a list of (x, y)") from None
+        if len(pts) < 3:
+            raise InputError(f"{where}: a polygon needs at least 3 vertices, got {len(pts)}")
+        poly = Polygon(pts)
+    if poly.is_empty:
+        raise InputError(f"{where}: empty polygon")
+    coords = np.asarray(shapely.get_coordinates(poly))
+    if not np.isfinite(coords).all():
+        raise InputError(f"{where}: coordinates must be finite")
+    if poly.area <= 0.0:
+        raise InputError(f"{where}: polygon has zero area")
+    return poly
+
+
+def as_obstacle_map(obstacles: ObstaclesLike, margin: float) -> ObstacleMap:
+    """An :class:`ObstacleMap` from polygons ([(x, y), ...] or shapely), a mapping
+    id → polygon, or an existing map (used as is: its own margin applies)."""
+    if isinstance(obstacles, ObstacleMap):
+        return obstacles
+    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
+        raise InputError(f"margin: must be a finite number >= 0 (m), got {margin!r}")
+    if isinstance(obstacles, Polygon):
+        obstacles = [obstacles]
+    if isinstance(obstacles, Mapping):
+        items = {str(k): checked_polygon(v, f"obstacles[{k!r}]") for k, v in obstacles.items()}
+        return ObstacleMap(items, margin=float(margin))
+    polys = [checked_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles)]
+    return ObstacleMap(polys, margin=float(margin))
+
+
+def dedup_path(path: Sequence[Point]) -> tuple[Point, ...]:
+    """``path`` without consecutive repeated vertices (first and last kept)."""
+    out: list[Point] = []
+    for q in path:
+        if not out or out[-1] != q:
+            out.append(q)
+    if len(out) == 1 and len(path) > 1:
+        out.append(path[-1])
+    return tuple(out)
+
+
+def polyline_length(path: Sequence[Point]) -> float:
+    """Length (m) of the polyline through ``path``."""
+    if len(path) < 2:
+        return 0.0
+    a = np.asarray(path, dtype=float)
+    return float(np.hypot(*(a[1:] - a[:-1]).T).sum())
+
+
+def _ring_vertices(coords: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Ring points without closing duplicate and repeats, with their previous/next points."""
+    pts = coords[:-1] if len(coords) > 1 and np.array_equal(coords[0], coords[-1]) else coords
+    keep: list[FloatArray] = []
+    for q in pts:
+        if not keep or math.dist(keep[-1], q) > DEDUP_M:
+            keep.append(q)
+    while len(keep) > 1 and math.dist(keep[0], keep[-1]) <= DEDUP_M:
+        keep.pop()
+    x = np.asarray(keep, dtype=float).reshape(-1, 2)
+    return x, np.roll(x, 1, axis=0), np.roll(x, -1, axis=0)
+
+
+@dataclass
+class VertexSet:
+    """Convex vertices of oriented rings: positions ``xy``, unit vectors towards the
+    previous and next ring points ``up``/``un`` (all ``(n, 2)``), and which component each
+    vertex belongs to (``comp``, an opaque key)."""
+
+    xy: FloatArray
+    up: FloatArray
+    un: FloatArray
+    comp: IntArray
+
+    @staticmethod
+    def empty() -> VertexSet:
+        z = np.zeros((0, 2))
+        return VertexSet(z, z.copy(), z.copy(), np.zeros(0, dtype=np.int64))
+
+    def __len__(self) -> int:
+        return len(self.xy)
+
+
+def convex_vertices(polygon: Polygon, key: int) -> VertexSet:
+    """The convex vertices (free-space corners) of one inflated polygon, holes included."""
+    poly = orient(polygon, sign=1.0)
+    rings = [poly.exterior, *poly.interiors]
+    xs, ups, uns = [], [], []
+    for ring in rings:
+        x, p, n = _ring_vertices(np.asarray(ring.coords, dtype=float))
+        if len(x) < 3:
+            continue
+        ep, en = p - x, n - x
+        lp = np.hypot(ep[:, 0], ep[:, 1])
+        ln = np.hypot(en[:, 0], en[:, 1])
+        ep /= lp[:, None]
+        en /= ln[:, None]
+        # left turn at x (material on the left): cross(x - p, n - x) > 0, i.e. the sine
+        # cross(-ep, en) of the turning angle is positive
+        turn = en[:, 0] * ep[:, 1] - en[:, 1] * ep[:, 0]
+        convex = turn > 1e-12
+        xs.append(x[convex])
+        ups.append(ep[convex])
+        uns.append(en[convex])
+    if not xs:
+        return VertexSet.empty()
+    xy = np.concatenate(xs)
+    return VertexSet(
+        xy, np.concatenate(ups), np.concatenate(uns), np.full(len(xy), key, dtype=np.int64)
+    )
+
+
+def concat(sets: Sequence[VertexSet]) -> VertexSet:
+    sets = [s for s in sets if len(s)]
+    if not sets:
+        return VertexSet.empty()
+    return VertexSet(
+        np.concatenate([s.xy for s in sets]),
+        np.concatenate([s.up for s in sets]),
+        np.concatenate([s.un for s in sets]),
+        np.concatenate([s.comp for s in sets]),
+    )
+
+
+def _cross(ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray) -> FloatArray:
+    return np.asarray(ax * by - ay * bx, dtype=float)
+
+
+def tangent_at(
+    dx: FloatArray, dy: FloatArray, up: FloatArray, un: FloatArray, eps: float = ANGLE_EPS
+) -> BoolArray:
+    """Whether the lines of direction (``dx``, ``dy``) (unit vectors) through vertices with
+    neighbour directions ``up``/``un`` are tangent there (both neighbours on one side)."""
+    a1 = _cross(dx, dy, up[..., 0], up[..., 1])
+    a2 = _cross(dx, dy, un[..., 0], un[..., 1])
+    crossing = ((a1 > eps) & (a2 < -eps)) | ((a1 < -eps) & (a2 > eps))
+    return np.asarray(~crossing)
+
+
+def material_side(dx: float, dy: float, up: FloatArray, un: FloatArray) -> float:
+    """+1 if the obstacle at a vertex lies left of a tangent line of direction (dx, dy),
+    -1 if right, 0 if undecided."""
+    s = float(dx * up[1] - dy * up[0]) + float(dx * un[1] - dy * un[0])
+    if s > ANGLE_EPS:
+        return 1.0
+    if s < -ANGLE_EPS:
+        return -1.0
+    return 0.0
+
+
+def unit(d: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Unit components and lengths of an ``(n, 2)`` array of vectors (zero stays zero)."""
+    length = np.hypot(d[..., 0], d[..., 1])
+    safe = np.where(length > 0, length, 1.0)
+    return d[..., 0] / safe, d[..., 1] / safe, length
+
+
+class Blocker:
+    """Segment and point checks against eroded polygons (see the module doc), with the
+    eroded copies cached per polygon object so a map change erodes only what changed."""
+
+    def __init__(self, tol: float) -> None:
+        self.tol = tol
+        self._shrunk: dict[int, tuple[Polygon, object]] = {}
+        self._tree: shapely.STRtree | None = None
+        self._geoms: list[object] = []
+
+    def shrunk(self, poly: Polygon) -> object:
+        hit = self._shrunk.get(id(poly))
+        if hit is None or hit[0] is not poly:
+            g = shapely.buffer(poly, -self.tol, join_style="mitre")
+            shapely.prepare(g)
+            hit = (poly, g)
+            self._shrunk[id(poly)] = hit
+        return hit[1]
+
+    def rebuild(self, polygons: Sequence[Polygon]) -> None:
+        live = {id(p) for p in polygons}
+        geoms = [self.shrunk(p) for p in polygons]
+        self._shrunk = {k: v for k, v in self._shrunk.items() if k in live}
+        self._geoms = geoms
+        self._tree = shapely.STRtree(geoms) if geoms else None
+
+    def point_free(self, p: Point) -> bool:
+        if self._tree is None:
+            return True
+        return len(self._tree.query(ShPoint(p), predicate="intersects")) == 0
+
+    def segment_free(self, a: Point, b: Point) -> bool:
+        if self._tree is None:
+            return True
+        if a == b:
+            return self.point_free(a)
+        line = shapely.linestrings([a, b])
+        return len(self._tree.query(line, predicate="intersects")) == 0
+
+    def segments_free(self, a: FloatArray, b: FloatArray) -> BoolArray:
+        """Vectorised :meth:`segment_free` over ``(n, 2)`` arrays."""
+        n = len(a)
+        free = np.ones(n, dtype=bool)
+        if n == 0 or self._tree is None:
+            return free
+        chunk = 200_000
+        for lo in range(0, n, chunk):
+            pa, pb = a[lo : lo + chunk], b[lo : lo + chunk]
+            lines = shapely.linestrings(np.stack([pa, pb], axis=1))
+            idx = self._tree.query(lines, predicate="intersects")
+            free[lo + idx[0]] = False
+        return free
+
+
+@dataclass
+class Regions:
+    """Connected regions of free space: outside every polygon (-1) or inside one hole
+    (pocket) of a merged polygon. Two free points are connected iff they share a region
+    (a hole touching its own shell in a single point is treated as closed)."""
+
+    holes: list[Polygon] = field(default_factory=list)
+    tree: shapely.STRtree | None = None
+
+    @staticmethod
+    def of(polygons: Sequence[Polygon]) -> Regions:
+        holes = [Polygon(r) for p in polygons for r in p.interiors]
+        holes = [h for h in holes if h.area > 0]
+        return Regions(holes, shapely.STRtree(holes) if holes else None)
+
+    def locate(self, p: Point) -> int:
+        if self.tree is None:
+            return -1
+        hits = self.tree.query(ShPoint(p), predicate="intersects")
+        if len(hits) == 0:
+            return -1
+        return int(min(hits, key=lambda i: (self.holes[int(i)].area, int(i))))

@@ -1,0 +1,504 @@
+"""The paper's intersection-based planner (§4, Algorithm 1), made exact and incremental.
+
+Lengths in metres, local east-north frame. Obstacles are inflated by the margin and
+merged by :class:`~uavfleet.geometry.ObstacleMap`; free means "not deeper than ``tol``
+inside an inflated polygon" (see :mod:`uavfleet.planning._common`).
+
+The procedure
+-------------
+A* over path vertices with ``f = g + h`` (Eqs. 3-4): ``g`` the length flown from the start,
+``h`` the straight distance to the goal. Expanding a node ``x``:
+
+1. *DrawLine* (Eq. 2): test the segment ``x → goal``. If it is free, the goal is the only
+   successor of ``x``: no path from ``x`` to the goal is shorter than the straight line.
+2. Otherwise the line hits an obstacle, and the candidate waypoints are the obstacle
+   corners the path can pass on either side. The paper takes the two tangent points of
+   the first obstacle hit; here the candidates are **every corner that can follow x on a
+   taut path**: convex vertices ``c`` with segment ``x-c`` tangent at both ends, on the
+   side that makes the path wrap around ``x``'s obstacle (turn towards it) — a superset of
+   the first-hit obstacle's two tangent points, computed with a few numpy operations.
+3. Candidates are evaluated **lazily**: they enter the open list with their ``f`` before
+   anyone checks that ``x`` sees them; the segment test runs only when a candidate is
+   popped (batched with the next few of the same expansion). Only candidates with
+   ``f <= L*`` (the optimal length) are ever tested, which is what keeps a query cheap.
+
+Why it is exact
+---------------
+(a) *The successor sets contain every shortest path.* A shortest path among polygons is a
+polyline whose interior vertices are convex obstacle vertices; at each of them the path is
+taut (it turns towards the obstacle and both adjacent segments are tangent there, or a
+local shortcut would exist), and its last segment reaches the goal. So consecutive
+vertices ``v_i, v_{i+1}`` are bitangent and satisfy the turn condition w.r.t. ``v_{i-1}``,
+and if ``v_k`` sees the goal the straight segment is the rest of that path (rule 1 only
+discards continuations that are not shorter). Concave obstacles, merged margins and holes
+need no special case: their convex corners (of the outer ring and of holes) are vertices.
+Candidates hidden behind a second obstacle are no longer missed, because candidates are not
+restricted to the first obstacle hit.
+(b) *Lazy A* is exact.* The heuristic is the Euclidean distance, consistent on any graph
+whose edge costs are Euclidean lengths. Entries are popped in non-decreasing ``f``; an entry
+``(x → c)`` whose segment is blocked is dropped, a free one closes ``c`` if it is still
+open. By consistency, the first free entry popped for ``c`` carries the least ``g`` over all
+closed predecessors, exactly as in eager A* over the same (visibility) graph; the first goal
+entry popped is therefore optimal. Ties between equal-length predecessors cannot hide a
+continuation: a path that is not taut at ``c`` is strictly longer than one that is.
+(c) *Connectivity.* A goal in a different free region (inside a pocket the start is not in)
+returns NO_PATH before any search; otherwise exhausting the open list proves no path exists.
+
+Incremental repair
+------------------
+The planner caches, across queries, (i) the bitangent candidate lists of every vertex it
+has expanded and (ii) the outcome of every vertex-to-vertex segment test. Vertex ids are
+append-only. After ``add_obstacle`` the map re-merges only the touched components; here the
+swallowed components' vertices die, the new ones are appended, cached *free* segments are
+re-tested against the new polygon only, and cached candidate lists are extended by the new
+vertices. After ``remove_obstacle`` cached *blocked* segments that crossed the removed
+component are forgotten (they may be free now). Nothing else is recomputed.
+
+Tolerance: the tangency and turn tests use an angular slack of 1e-9 (sine), erring towards
+keeping a candidate; validity is decided by the segment test, shared with the oracle.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from shapely.geometry import Polygon
+
+from uavfleet.errors import InputError
+from uavfleet.geometry.obstacle_map import PolygonLike
+from uavfleet.planning._common import (
+    ANGLE_EPS,
+    Blocker,
+    BoolArray,
+    FloatArray,
+    IntArray,
+    ObstaclesLike,
+    Regions,
+    as_obstacle_map,
+    as_point,
+    checked_polygon,
+    convex_vertices,
+    dedup_path,
+    material_side,
+    polyline_length,
+    tangent_at,
+    unit,
+)
+from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
+from uavfleet.world import Point
+
+_START = -1
+_M = 1 << 31  # pair code: min(u, w) * _M + max(u, w)
+_GOAL, _BATCH, _TARGETS = 0, 1, 2
+
+
+class _Timeout(Exception):
+    pass
+
+
+class _Batch:
+    """The candidates of one expansion, sorted by f; ``k`` is the next one to pop."""
+
+    __slots__ = ("f", "ids", "k", "kind", "u")
+
+    def __init__(self, u: int, ids: IntArray, f: FloatArray, kind: int) -> None:
+        self.u, self.ids, self.f, self.k, self.kind = u, ids, f, 0, kind
+
+
+class IntersectionPlanner:
+    """Exact, lazy, intersection-driven shortest paths (m) among ``obstacles`` inflated by
+    ``margin`` (m), with cheap map changes (see the module doc).
+
+    ``obstacles``: polygons as ``[(x, y), ...]`` or shapely Polygons, a mapping id → polygon,
+    or an :class:`~uavfleet.geometry.ObstacleMap` (used as is, with its own margin).
+    ``lookahead``: how many pending candidates of one expansion are segment-tested together.
+    """
+
+    name = "intersection"
+
+    def __init__(
+        self, obstacles: ObstaclesLike = (), margin: float = 2.0, lookahead: int = 8
+    ) -> None:
+        self.obstacle_map = as_obstacle_map(obstacles, margin)
+        self.lookahead = max(1, int(lookahead))
+        self._blocker = Blocker(self.obstacle_map.tol)
+        self._xy: FloatArray = np.zeros((0, 2))
+        self._up: FloatArray = np.zeros((0, 2))
+        self._un: FloatArray = np.zeros((0, 2))
+        self._alive: BoolArray = np.zeros(0, dtype=bool)
+        self._comps: dict[int, tuple[Polygon, IntArray]] = {}
+        self._vis_yes: set[int] = set()
+        self._vis_no: set[int] = set()
+        self._cands: dict[int, IntArray] = {}
+        self._regions = Regions()
+        self._version = -1
+        self._sync()
+
+    # -- keeping up with the map ----------------------------------------------------------
+    def _sync(self) -> None:
+        m = self.obstacle_map
+        if m.version == self._version:
+            return
+        polys = list(m.polygons)
+        current = {id(p): p for p in polys}
+        removed: list[Polygon] = []
+        for key in list(self._comps):
+            poly, ids = self._comps[key]
+            if current.get(key) is not poly:
+                self._alive[ids] = False
+                removed.append(poly)
+                del self._comps[key]
+        added = [p for p in polys if id(p) not in self._comps]
+        first_new = len(self._xy)
+        xs, ups, uns = [self._xy], [self._up], [self._un]
+        n = first_new
+        for p in added:
+            vs = convex_vertices(p, 0)
+            self._comps[id(p)] = (p, np.arange(n, n + len(vs), dtype=np.int64))
+            n += len(vs)
+            xs.append(vs.xy)
+            ups.append(vs.up)
+            uns.append(vs.un)
+        self._xy = np.concatenate(xs)
+        self._up = np.concatenate(ups)
+        self._un = np.concatenate(uns)
+        self._alive = np.concatenate([self._alive, np.ones(n - first_new, dtype=bool)])
+        self._blocker.rebuild(polys)
+        self._regions = Regions.of(polys)
+        if self._version >= 0:
+            self._repair(removed, [self._blocker.shrunk(p) for p in added], first_new)
+        self._version = m.version
+
+    def _pair_arrays(self, codes: set[int]) -> tuple[IntArray, IntArray, IntArray]:
+        c = np.fromiter(codes, dtype=np.int64, count=len(codes))
+        return c, c // _M, c % _M
+
+    def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
+        """Which segments ``xy[u]-xy[w]`` intersect any of ``geoms``."""
+        out = np.zeros(len(u), dtype=bool)
+        if not geoms or len(u) == 0:
+            return out
+        b = np.asarray(shapely.bounds(np.array(geoms, dtype=object)))
+        lo, hi = b[:, :2].min(axis=0), b[:, 2:].max(axis=0)
+        a, c = self._xy[u], self._xy[w]
+        near = (
+            (np.minimum(a[:, 0], c[:, 0]) <= hi[0])
+            & (np.maximum(a[:, 0], c[:, 0]) >= lo[0])
+            & (np.minimum(a[:, 1], c[:, 1]) <= hi[1])
+            & (np.maximum(a[:, 1], c[:, 1]) >= lo[1])
+        )
+        k = np.nonzero(near)[0]
+        if len(k):
+            tree = shapely.STRtree(geoms)
+            lines = shapely.linestrings(np.stack([a[k], c[k]], axis=1))
+            hit = tree.query(lines, predicate="intersects")[0]
+            out[k[hit]] = True
+        return out
+
+    def _repair(self, removed: list[Polygon], added: list[object], first_new: int) -> None:
+        alive = self._alive
+        if self._vis_yes:
+            c, u, w = self._pair_arrays(self._vis_yes)
+            live = alive[u] & alive[w]
+            now_blocked = np.zeros(len(c), dtype=bool)
+            now_blocked[live] = self._crossing(added, u[live], w[live])
+            self._vis_yes = set(c[live & ~now_blocked].tolist())
+            self._vis_no.update(c[live & now_blocked].tolist())
+        if self._vis_no:
+            c, u, w = self._pair_arrays(self._vis_no)
+            live = alive[u] & alive[w]
+            maybe_free = np.zeros(len(c), dtype=bool)
+            maybe_free[live] = self._crossing(list(removed), u[live], w[live])
+            self._vis_no = set(c[live & ~maybe_free].tolist())
+        new = np.arange(first_new, len(self._xy), dtype=np.int64)
+        keys = [k for k in self._cands if alive[k]]
+        self._cands = {k: v[alive[v]] for k, v in ((k, self._cands[k]) for k in keys)}
+        if len(new) and keys:
+            ks = np.asarray(keys, dtype=np.int64)
+            d = self._xy[new][None, :, :] - self._xy[ks][:, None, :]
+            dx, dy, length = unit(d)
+            ok = tangent_at(dx, dy, self._up[ks][:, None, :], self._un[ks][:, None, :])
+            ok &= tangent_at(dx, dy, self._up[new][None, :, :], self._un[new][None, :, :])
+            ok &= length > 0
+            for r, k in enumerate(keys):
+                extra = new[ok[r]]
+                if len(extra):
+                    self._cands[k] = np.concatenate([self._cands[k], extra])
+
+    # -- geometry helpers -----------------------------------------------------------------
+    def _candidates(self, x: int) -> IntArray:
+        """Vertices bitangent with vertex ``x`` (cached until the map changes)."""
+        hit = self._cands.get(x)
+        if hit is None:
+            dx, dy, length = unit(self._xy - self._xy[x])
+            ok = tangent_at(dx, dy, self._up[x], self._un[x])
+            ok &= tangent_at(dx, dy, self._up, self._un)
+            ok &= self._alive & (length > 0)
+            hit = np.nonzero(ok)[0].astype(np.int64)
+            self._cands[x] = hit
+        return hit
+
+    def _seen_from_point(self, p: FloatArray) -> IntArray:
+        """Live vertices whose segment to the free point ``p`` is tangent at the vertex."""
+        dx, dy, _ = unit(self._xy - p)
+        ok = tangent_at(dx, dy, self._up, self._un) & self._alive
+        return np.nonzero(ok)[0].astype(np.int64)
+
+    def _vertex_vis(self, u: int, ws: list[int]) -> list[bool]:
+        """Segment tests vertex ``u`` → each of ``ws``, through the cross-query cache."""
+        codes = [min(u, w) * _M + max(u, w) for w in ws]
+        unknown = [
+            i for i, c in enumerate(codes) if c not in self._vis_yes and c not in self._vis_no
+        ]
+        if unknown:
+            tgt = self._xy[[ws[i] for i in unknown]]
+            free = self._blocker.segments_free(np.broadcast_to(self._xy[u], tgt.shape), tgt)
+            for i, f in zip(unknown, free.tolist(), strict=True):
+                (self._vis_yes if f else self._vis_no).add(codes[i])
+        return [c in self._vis_yes for c in codes]
+
+    # -- the search -----------------------------------------------------------------------
+    def _search(
+        self,
+        s: Point,
+        targets: FloatArray,
+        single: bool,
+        deadline: float,
+    ) -> tuple[FloatArray, list[tuple[int, int]], int]:
+        """Lazy A* (``single``: one target, DrawLine pruning, Euclidean heuristic) or lazy
+        Dijkstra to several targets. Returns target distances, for each target its
+        (last vertex, -) pair for path reconstruction, and the number of closed nodes; the
+        parent map is left in ``self._last_parent``."""
+        xy = self._xy
+        sp = np.asarray(s, dtype=float)
+        nt = len(targets)
+        dist_t = np.full(nt, np.inf)
+        last = [(_START, -1)] * nt
+        settled = np.zeros(nt, dtype=bool)
+        goal = targets[0] if single else None
+        closed = np.zeros(len(xy), dtype=bool)
+        gcost: dict[int, float] = {_START: 0.0}
+        parent: dict[int, int] = {_START: _START}
+        self._last_parent = parent
+        heap: list[tuple[float, int, int, int]] = []
+        batches: list[_Batch] = []
+        start_vis: dict[int, bool] = {}
+        target_vis: dict[tuple[int, int], bool] = {}
+        seq = 0
+        ub = np.inf
+        remaining = nt
+
+        def pos(node: int) -> FloatArray:
+            return sp if node == _START else xy[node]
+
+        def push_batch(u: int, ids: IntArray, f: FloatArray, kind: int) -> None:
+            nonlocal seq
+            if len(ids) == 0:
+                return
+            order = np.argsort(f, kind="stable")
+            ids, f = ids[order], f[order]
+            batches.append(_Batch(u, ids, f, kind))
+            heapq.heappush(heap, (float(f[0]), seq, _BATCH, len(batches) - 1))
+            seq += 1
+
+        def expand(x: int) -> None:
+            nonlocal ub, seq
+            px = pos(x)
+            gx = gcost[x]
+            if single:
+                assert goal is not None
+                if self._blocker.segment_free((float(px[0]), float(px[1])), (goal[0], goal[1])):
+                    fg = gx + float(np.hypot(*(goal - px)))
+                    if fg < ub:
+                        ub = fg
+                        heapq.heappush(heap, (fg, seq, _GOAL, x))
+                        seq += 1
+                    return
+            else:
+                open_t = np.nonzero(~settled)[0]
+                if x != _START and len(open_t):
+                    tdx, tdy, tl = unit(targets[open_t] - px)
+                    ok = tangent_at(tdx, tdy, self._up[x], self._un[x])
+                    push_batch(x, open_t[ok], gx + tl[ok], _TARGETS)
+            if x == _START:
+                cand = self._seen_from_point(sp)
+                cand = cand[np.any(xy[cand] != sp, axis=1)] if len(cand) else cand
+            else:
+                cand = self._candidates(x)
+                cand = cand[~closed[cand]]
+                if len(cand):
+                    d = px - pos(parent[x])
+                    norm = float(np.hypot(d[0], d[1]))
+                    if norm > 0:
+                        side = material_side(d[0] / norm, d[1] / norm, self._up[x], self._un[x])
+                        if side != 0.0:
+                            cx, cy, _ = unit(xy[cand] - px)
+                            turn = (d[0] * cy - d[1] * cx) / norm * side
+                            cand = cand[turn >= -ANGLE_EPS]
+            if len(cand) == 0:
+                return
+            step = np.hypot(*(xy[cand] - px).T)
+            f = gx + step
+            if single:
+                assert goal is not None
+                f = f + np.hypot(*(xy[cand] - goal).T)
+                keep = f < ub
+                cand, f = cand[keep], f[keep]
+            push_batch(x, cand, f, _BATCH)
+
+        def visible(u: int, ids: IntArray, k: int, kind: int) -> bool:
+            """Segment test u → ids[k], batching the next few open candidates."""
+            if kind == _TARGETS:
+                key = (u, int(ids[k]))
+                if key not in target_vis:
+                    more = [int(t) for t in ids[k : k + self.lookahead] if not settled[t]]
+                    pts = targets[more]
+                    free = self._blocker.segments_free(np.broadcast_to(xy[u], pts.shape), pts)
+                    for t, fr in zip(more, free.tolist(), strict=True):
+                        target_vis[(u, t)] = fr
+                return target_vis[key]
+            w = int(ids[k])
+            more = [w] + [int(v) for v in ids[k + 1 : k + self.lookahead] if not closed[v]]
+            if u == _START:
+                if w not in start_vis:
+                    fresh = [v for v in more if v not in start_vis]
+                    pts = xy[fresh]
+                    free = self._blocker.segments_free(np.broadcast_to(sp, pts.shape), pts)
+                    start_vis.update(zip(fresh, free.tolist(), strict=True))
+                return start_vis[w]
+            return self._vertex_vis(u, more)[0]
+
+        expand(_START)
+        pops = 0
+        n_closed = 0
+        while heap and remaining:
+            pops += 1
+            if pops % 64 == 0 and time.perf_counter() >= deadline:
+                raise _Timeout
+            f, _, kind, payload = heapq.heappop(heap)
+            if kind == _GOAL:
+                dist_t[0] = f
+                last[0] = (payload, 0)
+                break
+            b = batches[payload]
+            u, ids, fs, k, bkind = b.u, b.ids, b.f, b.k, b.kind
+            b.k = k + 1
+            if k + 1 < len(ids):
+                heapq.heappush(heap, (float(fs[k + 1]), seq, _BATCH, payload))
+                seq += 1
+            if bkind == _TARGETS:
+                t = int(ids[k])
+                if settled[t] or not visible(u, ids, k, _TARGETS):
+                    continue
+                settled[t] = True
+                dist_t[t] = float(fs[k])
+                last[t] = (u, t)
+                remaining -= 1
+                continue
+            w = int(ids[k])
+            if closed[w] or not visible(u, ids, k, _BATCH):
+                continue
+            closed[w] = True
+            n_closed += 1
+            pw = xy[w]
+            gcost[w] = gcost[u] + float(np.hypot(*(pw - pos(u))))
+            parent[w] = u
+            expand(w)
+        return dist_t, last, n_closed
+
+    def _path(self, s: Point, g: Point, last: int) -> tuple[Point, ...]:
+        parent = self._last_parent
+        chain = []
+        node = last
+        while node != _START:
+            chain.append(node)
+            node = parent[node]
+        chain.reverse()
+        mid = [(float(self._xy[k, 0]), float(self._xy[k, 1])) for k in chain]
+        return dedup_path((s, *mid, g))
+
+    # -- public queries -------------------------------------------------------------------
+    def plan(self, start: Point, goal: Point, budget_s: float | None = None) -> PlanResult:
+        """Shortest free path from ``start`` to ``goal`` (m); TIMEOUT once ``budget_s``
+        (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`."""
+        t0 = time.perf_counter()
+        s = as_point(start, "start")
+        g = as_point(goal, "goal")
+        if budget_s is not None and not budget_s == budget_s:  # NaN
+            raise InputError("budget_s: must be a number of seconds, got NaN")
+        self._sync()
+        deadline = t0 + budget_s if budget_s is not None else float("inf")
+
+        def done(status: PlanStatus, path: tuple[Point, ...] = (), n: int = 0) -> PlanResult:
+            length = polyline_length(path) if path else float("inf")
+            return PlanResult(status, path, length, n, time.perf_counter() - t0)
+
+        if not self._blocker.point_free(s):
+            return done(PlanStatus.INVALID_START)
+        if not self._blocker.point_free(g):
+            return done(PlanStatus.INVALID_GOAL)
+        if time.perf_counter() >= deadline:
+            return done(PlanStatus.TIMEOUT)
+        if s == g or self._blocker.segment_free(s, g):
+            return done(PlanStatus.EXACT, (s, g))
+        if self._regions.locate(s) != self._regions.locate(g):
+            return done(PlanStatus.NO_PATH)
+        try:
+            dist, last, n = self._search(s, np.asarray([g], dtype=float), True, deadline)
+        except _Timeout:
+            return done(PlanStatus.TIMEOUT)
+        if not np.isfinite(dist[0]):
+            return done(PlanStatus.NO_PATH, n=n)
+        return done(PlanStatus.EXACT, self._path(s, g, last[0][0]), n)
+
+    def lengths(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> npt.NDArray[np.float64]:
+        """Matrix ``[i, j]`` of shortest lengths (m) origin i → destination j; inf where
+        there is no path or an endpoint is not free. One lazy Dijkstra tree per origin
+        settles every destination; segment tests are shared through the cache."""
+        os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
+        ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
+        self._sync()
+        out = np.full((len(os_), len(ds)), np.inf)
+        if not os_ or not ds:
+            return out
+        d_ok = np.array([self._blocker.point_free(d) for d in ds], dtype=bool)
+        d_reg = np.array([self._regions.locate(d) for d in ds])
+        dxy = np.asarray(ds, dtype=float)
+        for i, o in enumerate(os_):
+            if not self._blocker.point_free(o):
+                continue
+            want = np.nonzero(d_ok & (d_reg == self._regions.locate(o)))[0]
+            if len(want) == 0:
+                continue
+            op = np.asarray(o, dtype=float)
+            direct = self._blocker.segments_free(np.broadcast_to(op, dxy[want].shape), dxy[want])
+            out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - op).T)
+            rest = want[~direct]
+            if len(rest):
+                dist, _, _ = self._search(o, dxy[rest], False, float("inf"))
+                out[i, rest] = dist
+        return out
+
+    # -- changing the map -----------------------------------------------------------------
+    def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
+        """Add (or replace) a raw obstacle, inflated by the map's margin; caches are
+        repaired locally (see the module doc)."""
+        self.obstacle_map.add(oid, checked_polygon(polygon, f"obstacle {oid!r}"))
+        self._sync()
+
+    def remove_obstacle(self, oid: str) -> None:
+        """Remove obstacle ``oid``; caches are repaired locally."""
+        if oid not in self.obstacle_map:
+            raise InputError(f"obstacle {oid!r}: not on the map")
+        self.obstacle_map.remove(oid)
+        self._sync()
+
+
+PLANNERS.register("intersection")(IntersectionPlanner)

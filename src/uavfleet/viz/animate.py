@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -27,7 +28,7 @@ Progress = Callable[[int, int], None]
 FORMATS = (".gif", ".mp4")
 DEFAULT_MAX_DURATION_S = 15.0
 
-_TICKER = {
+_TICKER: dict[str, Callable[[Mapping[str, Any]], str]] = {
     ev.TASK_COMPLETED: lambda d: f"{d.get('uav')} completed {d.get('task')}",
     ev.OBSTACLE_APPEARED: lambda d: f"pop-up {d.get('obstacle')} appeared",
     ev.OBSTACLE_DETECTED: lambda d: f"{d.get('uav')} detected {d.get('obstacle')}",
@@ -118,7 +119,7 @@ def animate_mission(
     trace: Trace,
     path: str | os.PathLike[str],
     *,
-    fps: float = 10.0,
+    fps: int = 10,
     duration_s: float | None = None,
     max_frames: int | None = None,
     size_px: tuple[int, int] = (800, 600),

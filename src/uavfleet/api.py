@@ -1,0 +1,78 @@
+"""The product's front door: load, plan, simulate, write. The CLI is a thin shell on this.
+
+>>> from uavfleet import api
+>>> s = api.load_scenario("scenarios/paper_simulation.yaml")  # doctest: +SKIP
+>>> trace = api.simulate(s, seed=1)                              # doctest: +SKIP
+>>> api.write_outputs(trace, "out/paper")                        # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from uavfleet.planning import PLANNERS, Planner, PlanResult
+from uavfleet.scenario import load_scenario, parse_scenario
+from uavfleet.sim import Trace, read_run, write_run
+from uavfleet.sim.engine import ProgressFn, Simulator
+from uavfleet.world import Point, Scenario
+
+__all__ = [
+    "load_scenario",
+    "make_planner",
+    "parse_scenario",
+    "plan_path",
+    "read_run",
+    "simulate",
+    "write_outputs",
+]
+
+
+def _register_defaults() -> None:
+    """Import the modules that register the default implementations."""
+    import uavfleet.assignment.negotiation
+    import uavfleet.avoidance.potential_field
+    import uavfleet.planning.intersection  # noqa: F401
+
+
+def make_planner(scenario: Scenario, algorithm: str | None = None) -> Planner:
+    """A planner over the scenario's known obstacles, inflated by its margin."""
+    _register_defaults()
+    factory = PLANNERS.get(algorithm or scenario.planning.algorithm)
+    planner: Planner = factory(
+        {o.id: o.shape() for o in scenario.obstacles}, margin=scenario.margin_m
+    )
+    return planner
+
+
+def plan_path(
+    scenario: Scenario, start: Point, goal: Point, algorithm: str | None = None
+) -> PlanResult:
+    """Shortest admissible path from ``start`` to ``goal`` (m) among the scenario's obstacles."""
+    return make_planner(scenario, algorithm).plan(start, goal, budget_s=scenario.planning.budget_s)
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    progress: ProgressFn | None = None,
+    **components: Any,
+) -> Trace:
+    """Run the whole mission; ``seed`` defaults to the scenario's ``sim.seed``."""
+    _register_defaults()
+    return Simulator(scenario, seed=seed, progress=progress, **components).run()
+
+
+def write_outputs(trace: Trace, out_dir: str | os.PathLike[str], *, picture: bool = True) -> Path:
+    """Write the run directory (trajectory.csv, events.jsonl, summary.json, scenario.yaml)
+    and, when matplotlib is installed and ``picture`` is set, mission.png."""
+    out = write_run(trace, out_dir)
+    if picture:
+        try:
+            from uavfleet.viz.mission_map import save_mission_png
+        except ImportError:
+            return out
+        save_mission_png(trace, out / "mission.png")
+    return out

@@ -1,0 +1,140 @@
+"""``uavfleet run`` and ``uavfleet demo``: simulate a mission and write its run directory."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from uavfleet.cli.app import app
+from uavfleet.errors import InputError
+
+
+def find_shipped(name: str) -> Path:
+    """A shipped scenario: ``./scenarios/NAME`` or the one beside the source tree."""
+    here = Path(__file__).resolve()
+    for base in (Path.cwd(), *here.parents):
+        p = base / "scenarios" / name
+        if p.is_file():
+            return p
+    raise InputError(f"shipped scenario {name!r} not found (looked in ./scenarios)")
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """The summary as aligned ``key: value`` lines for a terminal."""
+    lines = []
+    for key in (
+        "scenario",
+        "seed",
+        "mission_completed",
+        "tasks_total",
+        "tasks_completed",
+        "tasks_unreachable",
+        "makespan_s",
+        "distance_m",
+        "tasks_per_uav",
+        "uavs_lost",
+        "min_separation_m",
+        "min_obstacle_clearance_m",
+        "obstacle_intrusions",
+        "negotiations",
+        "negotiation_ms",
+        "planning_ms",
+        "wall_s",
+    ):
+        if key not in summary:
+            continue
+        v = summary[key]
+        if isinstance(v, dict):
+            v = ", ".join(
+                f"{k}={_fmt(x)}" for k, x in v.items() if not (key.endswith("_ms") and k == "count")
+            )
+        elif isinstance(v, list):
+            v = ", ".join(map(str, v)) or "none"
+        lines.append(f"  {key:<26} {_fmt(v)}")
+    return "\n".join(lines)
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.1f}"
+    if isinstance(v, list):
+        return "[" + ", ".join(map(str, v)) + "]"
+    return str(v)
+
+
+def run_mission(
+    scenario_path: Path, out: Path, seed: int | None, quiet: bool, picture: bool
+) -> dict[str, Any]:
+    from uavfleet import api
+
+    scenario = api.load_scenario(scenario_path)
+    bar: Any
+    with click.progressbar(
+        length=1000,
+        label=f"simulating {scenario.name}",
+        file=sys.stderr,
+        hidden=quiet,
+        show_eta=True,
+    ) as bar:
+        done = [0]
+
+        def progress(t: float, total: float) -> None:
+            k = int(1000 * min(1.0, t / max(total, 1e-9)))
+            if k > done[0]:
+                bar.update(k - done[0])
+                done[0] = k
+
+        trace = api.simulate(scenario, seed=seed, progress=progress)
+        bar.update(1000 - done[0])
+    api.write_outputs(trace, out, picture=picture)
+    return dict(trace.summary)
+
+
+@app.command()
+@click.argument("scenario", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Run directory to write.",
+)
+@click.option(
+    "--seed", type=int, default=None, help="Random seed (default: the scenario's sim.seed)."
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option("--no-picture", is_flag=True, help="Do not draw mission.png.")
+def run(
+    scenario: Path, out: Path, seed: int | None, as_json: bool, quiet: bool, no_picture: bool
+) -> None:
+    """Simulate SCENARIO's whole mission and write OUT/trajectory.csv, events.jsonl,
+    summary.json, scenario.yaml and mission.png."""
+    summary = run_mission(scenario, out, seed, quiet, not no_picture)
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        click.echo(f"wrote {out}/")
+        click.echo(format_summary(summary))
+
+
+@app.command()
+@click.option(
+    "--out",
+    "out",
+    default=Path("out/demo"),
+    show_default=True,
+    type=click.Path(file_okay=False, path_type=Path),
+)
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def demo(out: Path, quiet: bool) -> None:
+    """Fly the paper's simulation scenario (3 UAVs, 10 obstacles, 10 tasks) and print its
+    summary."""
+    path = find_shipped("paper_simulation.yaml")
+    summary = run_mission(path, out / "paper_simulation", None, quiet, True)
+    click.echo(f"paper simulation ({path.name}) -> {out / 'paper_simulation'}/")
+    click.echo(format_summary(summary))

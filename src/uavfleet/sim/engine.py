@@ -1,0 +1,776 @@
+"""The mission simulator: the paper's hierarchy (Fig. 4) on one event queue.
+
+Layers and when each runs:
+
+* **task assignment** (negotiation by default) on an event: mission start, a task
+  completed, a task added, a UAV lost, a UAV reporting its task unreachable;
+* **path planning** with the obstacles known so far, for a UAV whose task changed and
+  for every UAV whose remaining path a newly known static pop-up blocks;
+* **collision avoidance** every tick for every UAV, against other UAVs, moving threats,
+  pop-ups not yet in the planner's map and known obstacles near the vehicle.
+
+Time: one heap ordered by ``(time, priority, sequence)``; periodic ticks are entries of
+the same heap (lowest priority at their time), so scheduled events (pop-ups, UAV loss,
+new tasks) and derived ones (task completed, renegotiation) interleave deterministically.
+Tick ``k`` runs at ``k * dt_s`` exactly (no accumulated float drift). UAVs are always
+visited in sorted id order. The clock is injected: a :class:`~uavfleet.sim.clock.SimClock`
+runs as fast as possible, a wall clock paces the same loop for a ground station.
+
+Outputs: an immutable :class:`~uavfleet.sim.trace.Trace` and nothing else.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import nearest_points
+
+from uavfleet.assignment.base import ASSIGNERS, Agent, Assigner, AssignmentProblem, CostOracle
+from uavfleet.avoidance.base import AVOIDERS, Avoider, Command, Neighbour, ObstacleView, Situation
+from uavfleet.geometry import ObstacleIndex, inflate_one
+from uavfleet.planning.base import PLANNERS, Planner
+from uavfleet.sim import events as ev
+from uavfleet.sim.clock import Clock, SimClock
+from uavfleet.sim.trace import Trace, TraceEvent
+from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
+from uavfleet.vehicles.guidance import PathFollower
+from uavfleet.world import (
+    PopUp,
+    Scenario,
+    Task,
+    TaskAddedEvent,
+    UAVLostEvent,
+    UAVSpec,
+    UAVState,
+    VehicleKind,
+)
+
+# Priorities at equal time: losses first (a lost UAV must not win a negotiation), then
+# new knowledge, then derived work, the tick last.
+_P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_TICK = 0, 1, 2, 5, 9
+
+ProgressFn = Callable[[float, float], None]
+
+
+@dataclass(order=True)
+class _Entry:
+    t_s: float
+    priority: int
+    seq: int
+    kind: str = field(compare=False)
+    payload: Any = field(compare=False, default=None)
+
+
+@dataclass
+class _UAV:
+    """Per-run bookkeeping of one vehicle (private, mutable)."""
+
+    spec: UAVSpec
+    driver: VehicleDriver
+    alive: bool = True
+    task: str | None = None
+    route: tuple[str, ...] = ()
+    follower: PathFollower | None = None
+    loiter_center: tuple[float, float] | None = None
+    best_remaining: float = math.inf
+    best_t: float = 0.0
+    excluded: set[str] = field(default_factory=set)
+    distance_m: float = 0.0
+    completed: list[str] = field(default_factory=list)
+
+    @property
+    def id(self) -> str:
+        return self.spec.id
+
+
+@dataclass
+class _PopUpTrack:
+    popup: PopUp
+    appeared: bool = False
+    known: bool = False
+    in_planner: bool = False
+    seen_by: set[str] = field(default_factory=set)
+
+
+def _dist(a: Sequence[float], b: Sequence[float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def _path_length(path: Sequence[Sequence[float]]) -> float:
+    return sum(_dist(path[i], path[i + 1]) for i in range(len(path) - 1))
+
+
+class Simulator:
+    """One mission run. Build it, call :meth:`run` once, get a :class:`Trace`."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        seed: int | None = None,
+        planner: Planner | None = None,
+        assigner: Assigner | None = None,
+        avoider: Avoider | None = None,
+        costs: CostOracle | None = None,
+        clock: Clock | None = None,
+        drivers: Mapping[str, VehicleDriver] | None = None,
+        progress: ProgressFn | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.cfg = scenario.sim
+        self.seed = scenario.sim.seed if seed is None else int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.clock = clock or SimClock()
+        self.progress = progress
+        margin = scenario.margin_m
+        known = {o.id: o.shape() for o in scenario.obstacles}
+        self.planner: Planner = planner or PLANNERS.get(scenario.planning.algorithm)(
+            known, margin=margin
+        )
+        self.assigner: Assigner = assigner or ASSIGNERS.get(scenario.assignment.algorithm)()
+        self.avoider: Avoider = avoider or AVOIDERS.get(scenario.avoidance.algorithm)()
+        if costs is None:
+            from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
+
+            costs = (
+                PlannerCosts(self.planner)
+                if scenario.assignment.cost == "planner"
+                else EuclideanCosts()
+            )
+        self.costs: CostOracle = costs
+        # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
+        self._raw_static = ObstacleIndex([o.shape() for o in scenario.obstacles], tol=1e-9)
+        self._raw_ids = [o.id for o in scenario.obstacles]
+        self.uavs: dict[str, _UAV] = {}
+        for spec in sorted(scenario.uavs, key=lambda u: u.id):
+            drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
+            self.uavs[spec.id] = _UAV(spec=spec, driver=drv)
+        self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
+        self.open: set[str] = set(self.tasks)
+        self.completed: dict[str, str] = {}  # task -> uav
+        self.unreachable: set[str] = set()
+        self.popups = {p.id: _PopUpTrack(p) for p in sorted(scenario.popups, key=lambda p: p.id)}
+        self.events: list[TraceEvent] = []
+        self._heap: list[_Entry] = []
+        self._seq = itertools.count()
+        self._negotiation_at: float | None = None
+        self._pending_triggers: list[str] = []
+        self.negotiations = 0
+        self.neg_ms: list[float] = []
+        self.plan_ms: list[float] = []
+        self.min_sep = math.inf
+        self.min_clear = math.inf
+        self.intrusions = 0
+        self._intruding: set[tuple[str, str]] = set()
+        self._sep_lost: set[tuple[str, str]] = set()
+        self._pending_task_events = sum(1 for e in scenario.events if isinstance(e, TaskAddedEvent))
+        self.t_end = 0.0
+        self.makespan = 0.0
+        self.finished = False
+
+    # -- queue ------------------------------------------------------------------------------
+    def _push(self, t_s: float, priority: int, kind: str, payload: Any = None) -> None:
+        heapq.heappush(self._heap, _Entry(t_s, priority, next(self._seq), kind, payload))
+
+    def _emit(self, t_s: float, type_: str, **data: Any) -> None:
+        self.events.append(TraceEvent(t_s, type_, data))
+
+    def _request_negotiation(self, t_s: float, trigger: str) -> None:
+        self._pending_triggers.append(trigger)
+        if self._negotiation_at is None:
+            self._negotiation_at = t_s
+            self._push(t_s, _P_NEGOTIATE, "negotiate")
+
+    # -- run --------------------------------------------------------------------------------
+    def run(self) -> Trace:
+        cfg = self.cfg
+        dt = cfg.dt_s
+        n_ticks = math.floor(cfg.t_max_s / dt + 1e-9)
+        for e in self.scenario.events:
+            if isinstance(e, UAVLostEvent):
+                self._push(e.at_s, _P_LOST, "uav_lost", e.uav)
+            elif isinstance(e, TaskAddedEvent):
+                self._push(e.at_s, _P_TASK_ADDED, "task_added", e.task)
+        for tr in self.popups.values():
+            self._push(tr.popup.appears_s, _P_POPUP, "popup", tr.popup.id)
+        ids = tuple(self.uavs)
+        states = np.full((n_ticks + 1, len(ids), 4), np.nan)
+        alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
+        self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
+        self._request_negotiation(0.0, "mission_start")
+        self._push(0.0, _P_TICK, "tick", 0)
+        self.clock.start()
+        wall0 = time.perf_counter()
+        last_k = 0
+        while self._heap:
+            entry = heapq.heappop(self._heap)
+            t = entry.t_s
+            if entry.kind == "tick":
+                k = int(entry.payload)
+                self.clock.wait_until(t)
+                self._record(states, alive, k)
+                last_k = k
+                if self._mission_done():
+                    self._finish(t)
+                    break
+                if k >= n_ticks:
+                    break
+                self._tick(t, dt)
+                self._push((k + 1) * dt, _P_TICK, "tick", k + 1)
+                if self.progress is not None and k % 50 == 0:
+                    self.progress(t, cfg.t_max_s)
+            elif entry.kind == "negotiate":
+                self._negotiate(t)
+            elif entry.kind == "uav_lost":
+                self._on_uav_lost(t, str(entry.payload))
+            elif entry.kind == "task_added":
+                self._on_task_added(t, entry.payload)
+            elif entry.kind == "popup":
+                self._on_popup(t, str(entry.payload))
+        if not self.finished:
+            self.t_end = last_k * dt
+            self._emit(
+                self.t_end, ev.MISSION_TIMED_OUT, t_max_s=cfg.t_max_s, tasks_open=sorted(self.open)
+            )
+        wall = time.perf_counter() - wall0
+        if self.progress is not None:
+            self.progress(cfg.t_max_s, cfg.t_max_s)
+        times = np.arange(last_k + 1, dtype=np.float64) * dt
+        states = states[: last_k + 1]
+        alive = alive[: last_k + 1]
+        summary = self._summary(wall)
+        return Trace(
+            scenario=self.scenario,
+            seed=self.seed,
+            times=times,
+            uav_ids=ids,
+            states=states,
+            alive=alive,
+            events=tuple(self.events),
+            summary=summary,
+        )
+
+    def _mission_done(self) -> bool:
+        return not self.open and self._pending_task_events == 0
+
+    def _finish(self, t: float) -> None:
+        self.finished = True
+        self.t_end = t
+        self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+
+    def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
+        for j, u in enumerate(self.uavs.values()):
+            if u.alive:
+                s = u.driver.state()
+                states[k, j] = (s.position[0], s.position[1], s.heading_rad, s.speed_mps)
+                alive[k, j] = True
+
+    # -- events -----------------------------------------------------------------------------
+    def _on_uav_lost(self, t: float, uid: str) -> None:
+        u = self.uavs.get(uid)
+        if u is None or not u.alive:
+            return
+        u.alive = False
+        self._emit(t, ev.UAV_LOST, uav=uid, task=u.task)
+        u.task, u.route, u.follower = None, (), None
+        if not any(v.alive for v in self.uavs.values()):
+            for tid in sorted(self.open):
+                self._mark_unreachable(t, tid, None, "no UAV left")
+            return
+        self._request_negotiation(t, "uav_lost")
+
+    def _on_task_added(self, t: float, task: Task) -> None:
+        self._pending_task_events -= 1
+        self.tasks[task.id] = task
+        self.open.add(task.id)
+        self._emit(
+            t, ev.TASK_ADDED, task=task.id, position=list(task.position), task_type=task.type
+        )
+        self._request_negotiation(t, "task_added")
+
+    def _on_popup(self, t: float, pid: str) -> None:
+        tr = self.popups[pid]
+        tr.appeared = True
+        p = tr.popup
+        self._emit(
+            t,
+            ev.OBSTACLE_APPEARED,
+            obstacle=pid,
+            polygon=[list(v) for v in p.polygon_at(t)],
+            velocity_mps=list(p.velocity_mps),
+        )
+        if not self.cfg.sensing:
+            self._learn_popup(t, tr, None)
+
+    def _learn_popup(self, t: float, tr: _PopUpTrack, uid: str | None) -> None:
+        """A pop-up becomes known: static ones join the planner's map (then replan)."""
+        tr.known = True
+        if uid is not None:
+            tr.seen_by.add(uid)
+        p = tr.popup
+        self._emit(
+            t,
+            ev.OBSTACLE_DETECTED,
+            obstacle=p.id,
+            uav=uid,
+            polygon=[list(v) for v in p.polygon_at(t)],
+            moving=p.moving,
+        )
+        if p.moving:
+            return  # moving threats are the avoidance layer's (paper §6)
+        self.planner.add_obstacle(p.id, p.shape_at(t))
+        tr.in_planner = True
+        grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
+        for u in self._alive():
+            if u.task is None or u.follower is None:
+                continue
+            f = u.follower
+            rest = [u.driver.state().position, *f.path[f.index :]]
+            if LineString(rest).intersects(grown):
+                self._plan(t, u, reason="popup")
+        # Task positions swallowed by the new obstacle can no longer be reached.
+        for tid in sorted(self.open):
+            if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
+                self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
+
+    # -- assignment -------------------------------------------------------------------------
+    def _alive(self) -> list[_UAV]:
+        return [u for u in self.uavs.values() if u.alive]
+
+    def _anchor(self, p: tuple[float, float]) -> tuple[float, float]:
+        """A free point to plan from: ``p`` itself, or the nearest boundary point of the
+        inflated obstacle it strayed into (a fixed-wing cutting a corner flies inside the
+        margin, never inside the obstacle)."""
+        index = self.planner.obstacle_map.index
+        i = index.containing(p)
+        if i is None:
+            return p
+        poly = index.polygons[i]
+        q = nearest_points(poly.boundary, Point(p))[0]
+        return (float(q.x), float(q.y))
+
+    def _negotiate(self, t: float) -> None:
+        self._negotiation_at = None
+        triggers = self._pending_triggers
+        self._pending_triggers = []
+        alive = self._alive()
+        if not alive or not self.open:
+            for u in alive:
+                self._set_task(t, u, None, 0)
+            return
+        self.negotiations += 1
+        k = self.negotiations
+        agents = tuple(
+            Agent(
+                id=u.id,
+                position=self._anchor(u.driver.state().position),
+                capabilities=u.spec.capabilities,
+                current_task=u.task,
+                speed_mps=u.spec.speed_mps,
+                excluded_tasks=frozenset(u.excluded),
+            )
+            for u in alive
+        )
+        tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
+        problem = AssignmentProblem(
+            agents=agents,
+            tasks=tasks,
+            config=self.scenario.assignment,
+            t_s=t,
+            trigger=triggers[0],
+        )
+        t0 = time.perf_counter()
+        result = self.assigner.assign(problem, self.costs)
+        ms = (time.perf_counter() - t0) * 1e3
+        self.neg_ms.append(ms)
+        self._emit(
+            t,
+            ev.NEGOTIATION_HELD,
+            k=k,
+            trigger=triggers[0],
+            triggers=triggers,
+            rounds=result.rounds,
+            messages=result.messages,
+            compute_ms=round(ms, 4),
+            assignment={a.id: result.tasks.get(a.id) for a in agents},
+            routes={uid: list(r) for uid, r in sorted(result.routes.items())},
+        )
+        # Tasks no UAV can do at all (capability or no path from anywhere) are reported.
+        self._report_infeasible(t, agents, tasks)
+        for u in alive:
+            tid = result.tasks.get(u.id)
+            if tid is not None and tid not in self.open:
+                tid = None
+            u.route = tuple(result.routes.get(u.id, (tid,) if tid else ()))
+            self._set_task(t, u, tid, k, cost=result.costs.get(u.id))
+
+    def _report_infeasible(self, t: float, agents: Sequence[Agent], tasks: Sequence[Task]) -> None:
+        if not tasks:
+            return
+        d = self.costs.costs([a.position for a in agents], [tk.position for tk in tasks])
+        for j, tk in enumerate(tasks):
+            ok = False
+            for i, a in enumerate(agents):
+                if tk.id in a.excluded_tasks:
+                    continue
+                if tk.type is not None and tk.type not in a.capabilities:
+                    continue
+                if math.isfinite(float(d[i, j])):
+                    ok = True
+                    break
+            if not ok:
+                self._mark_unreachable(t, tk.id, None, "no UAV can reach it")
+
+    def _mark_unreachable(self, t: float, tid: str, uid: str | None, reason: str) -> None:
+        if tid not in self.open:
+            return
+        self.open.discard(tid)
+        self.unreachable.add(tid)
+        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=uid, reason=reason)
+        for u in self._alive():
+            if u.task == tid:
+                self._set_task(t, u, None, self.negotiations)
+
+    def _set_task(
+        self, t: float, u: _UAV, tid: str | None, k: int, cost: float | None = None
+    ) -> None:
+        changed = tid != u.task
+        u.task = tid
+        if tid is None:
+            if changed or u.loiter_center is None:
+                u.follower = None
+                self._start_loiter(u)
+            return
+        u.loiter_center = None
+        if changed:
+            self._emit(
+                t,
+                ev.TASK_ASSIGNED,
+                uav=u.id,
+                task=tid,
+                negotiation=k,
+                cost_m=None if cost is None or not math.isfinite(cost) else round(cost, 6),
+            )
+            u.best_remaining, u.best_t = math.inf, t
+            self._plan(t, u, reason="assignment")
+        elif u.follower is None:
+            self._plan(t, u, reason="assignment")
+
+    def _start_loiter(self, u: _UAV) -> None:
+        s = u.driver.state()
+        if u.spec.kind is VehicleKind.MULTIROTOR:
+            u.loiter_center = s.position
+            return
+        from uavfleet.vehicles.kinematics import loiter_radius
+
+        r = max(loiter_radius(u.spec), 1e-6)
+        # Circle to the left of the current heading: the turn starts at once, no overshoot.
+        h = s.heading_rad
+        u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
+
+    # -- planning ---------------------------------------------------------------------------
+    def _plan(self, t: float, u: _UAV, reason: str) -> None:
+        assert u.task is not None
+        task = self.tasks[u.task]
+        pos = u.driver.state().position
+        start = self._anchor(pos)
+        t0 = time.perf_counter()
+        res = self.planner.plan(start, task.position, budget_s=self.scenario.planning.budget_s)
+        ms = (time.perf_counter() - t0) * 1e3
+        self.plan_ms.append(ms)
+        path = tuple(res.path)
+        if res.ok and start != pos:
+            path = (pos, *path)
+        self._emit(
+            t,
+            ev.PATH_PLANNED,
+            uav=u.id,
+            task=u.task,
+            status=str(res.status),
+            path=[[round(x, 6), round(y, 6)] for x, y in path],
+            length_m=round(res.length, 6) if math.isfinite(res.length) else None,
+            compute_ms=round(ms, 4),
+            reason=reason,
+        )
+        if not res.ok:
+            self._unreachable_for(t, u, u.task, f"planner: {res.status}")
+            return
+        accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
+        u.follower = PathFollower.start(path, acceptance_m=accept)
+
+    def _unreachable_for(self, t: float, u: _UAV, tid: str, reason: str) -> None:
+        """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
+        u.excluded.add(tid)
+        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
+        u.task, u.follower, u.route = None, None, ()
+        self._start_loiter(u)
+        self._request_negotiation(t, "task_unreachable")
+
+    # -- the tick ---------------------------------------------------------------------------
+    def _tick(self, t: float, dt: float) -> None:
+        cfg = self.cfg
+        alive = self._alive()
+        if not alive:
+            return
+        states = {u.id: u.driver.state() for u in alive}
+        self._sense(t, alive, states)
+        views = self._obstacle_views(t)
+        new_states: dict[str, UAVState] = {}
+        for u in alive:
+            s = states[u.id]
+            target = self._target(u, s)
+            neighbours = tuple(
+                Neighbour(
+                    id=o.id,
+                    position=states[o.id].position,
+                    velocity=(
+                        states[o.id].speed_mps * math.cos(states[o.id].heading_rad),
+                        states[o.id].speed_mps * math.sin(states[o.id].heading_rad),
+                    ),
+                )
+                for o in alive
+                if o.id != u.id
+            )
+            near = tuple(
+                v
+                for v in views
+                if v.polygon.distance(Point(s.position)) <= self.scenario.avoidance.influence_m
+            )
+            if u.task is None and u.loiter_center is not None:
+                cmd = self._loiter(u, s, near, neighbours, dt)
+            else:
+                situation = Situation(
+                    state=s,
+                    spec=u.spec,
+                    waypoint=target,
+                    obstacles=near,
+                    neighbours=neighbours,
+                    dt_s=dt,
+                    margin_m=self.scenario.margin_m,
+                    separation_m=cfg.separation_m,
+                    config=self.scenario.avoidance,
+                )
+                cmd = self.avoider.command(situation)
+            new_states[u.id] = u.driver.apply(cmd, target, t, dt)
+        t1 = t + dt
+        for u in alive:
+            a, b = states[u.id].position, new_states[u.id].position
+            u.distance_m += _dist(a, b)
+            self._check_safety(t1, u, a, b)
+        self._check_separation(t1, alive, new_states)
+        self._check_tasks(t1, alive, states, new_states)
+        self._check_progress(t1, alive, new_states)
+
+    def _loiter(
+        self,
+        u: _UAV,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> Command:
+        from uavfleet.vehicles.kinematics import loiter_command
+
+        assert u.loiter_center is not None
+        close = [
+            n
+            for n in neighbours
+            if _dist(n.position, s.position) < self.scenario.avoidance.influence_m
+        ]
+        if not near and not close:
+            return loiter_command(u.spec, s, u.loiter_center)
+        situation = Situation(
+            state=s,
+            spec=u.spec,
+            waypoint=u.loiter_center,
+            obstacles=near,
+            neighbours=neighbours,
+            dt_s=dt,
+            margin_m=self.scenario.margin_m,
+            separation_m=self.cfg.separation_m,
+            config=self.scenario.avoidance,
+        )
+        return self.avoider.command(situation)
+
+    def _target(self, u: _UAV, s: UAVState) -> tuple[float, float] | None:
+        """The path vertex to steer for (the follower skips vertices reached or passed)."""
+        if u.follower is None or u.task is None:
+            return u.loiter_center
+        u.follower = u.follower.update(s.position)
+        return u.follower.target
+
+    def _sense(self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]) -> None:
+        if not self.cfg.sensing:
+            return
+        rng = self.cfg.sensor_range_m
+        for tr in self.popups.values():
+            if not tr.appeared:
+                continue
+            shape = tr.popup.shape_at(t)
+            for u in alive:
+                if tr.known and (self.cfg.share_detections or u.id in tr.seen_by):
+                    continue
+                if shape.distance(Point(states[u.id].position)) <= rng:
+                    if not tr.known:
+                        self._learn_popup(t, tr, u.id)
+                    else:
+                        tr.seen_by.add(u.id)
+                    break
+
+    def _obstacle_views(self, t: float) -> list[ObstacleView]:
+        views = [
+            ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in self.scenario.obstacles
+        ]
+        for tr in self.popups.values():
+            if tr.appeared and tr.known:
+                views.append(
+                    ObstacleView(
+                        id=tr.popup.id,
+                        polygon=tr.popup.shape_at(t),
+                        velocity=tr.popup.velocity_mps,
+                        known=tr.in_planner,
+                    )
+                )
+        return views
+
+    # -- measurements -----------------------------------------------------------------------
+    def _check_safety(
+        self, t: float, u: _UAV, a: tuple[float, float], b: tuple[float, float]
+    ) -> None:
+        seg = LineString([a, b]) if a != b else Point(b)
+        # Static obstacles: the swept segment must not enter a raw obstacle.
+        clear = self._raw_static.clearance(b)
+        for i in self._raw_static.blocking(a, b):
+            self._intrusion(t, u, self._raw_ids[i], b)
+        for tr in self.popups.values():
+            if not tr.appeared:
+                continue
+            shape: Polygon = tr.popup.shape_at(t)
+            clear = min(clear, shape.distance(Point(b)))
+            if shape.intersects(seg) and not shape.exterior.contains(seg):
+                depth = shape.intersection(seg)
+                if not depth.is_empty and (depth.length > 1e-9 or shape.contains(Point(b))):
+                    self._intrusion(t, u, tr.popup.id, b)
+                    continue
+            self._intruding.discard((u.id, tr.popup.id))
+        self.min_clear = min(self.min_clear, clear)
+
+    def _intrusion(self, t: float, u: _UAV, oid: str, p: tuple[float, float]) -> None:
+        key = (u.id, oid)
+        if key in self._intruding:
+            return
+        self._intruding.add(key)
+        self.intrusions += 1
+        self._emit(t, ev.OBSTACLE_INTRUSION, uav=u.id, obstacle=oid, position=list(p))
+
+    def _check_separation(
+        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+    ) -> None:
+        for i, a in enumerate(alive):
+            for b in alive[i + 1 :]:
+                d = _dist(states[a.id].position, states[b.id].position)
+                self.min_sep = min(self.min_sep, d)
+                key = (a.id, b.id)
+                if d < self.cfg.separation_m:
+                    if key not in self._sep_lost:
+                        self._sep_lost.add(key)
+                        self._emit(t, ev.SEPARATION_LOST, uavs=[a.id, b.id], distance_m=round(d, 6))
+                else:
+                    self._sep_lost.discard(key)
+
+    def _check_tasks(
+        self,
+        t: float,
+        alive: Sequence[_UAV],
+        before: Mapping[str, UAVState],
+        after: Mapping[str, UAVState],
+    ) -> None:
+        """A task is done when a UAV passes within ``task_radius_m`` of it during the tick
+        (the swept segment, so a fast UAV cannot skip over it between samples)."""
+        r = self.cfg.task_radius_m
+        done_any = False
+        for u in alive:
+            seg = LineString([before[u.id].position, after[u.id].position])
+            for tid in sorted(self.open):
+                task = self.tasks[tid]
+                if task.type is not None and task.type not in u.spec.capabilities:
+                    continue
+                if seg.distance(Point(task.position)) <= r:
+                    self.open.discard(tid)
+                    self.completed[tid] = u.id
+                    u.completed.append(tid)
+                    self.makespan = t
+                    self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
+                    done_any = True
+                    for v in alive:
+                        if v.task == tid:
+                            v.task, v.follower, v.route = None, None, ()
+                            self._start_loiter(v)
+        if done_any:
+            self._request_negotiation(t, "task_completed")
+
+    def _check_progress(
+        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+    ) -> None:
+        """No progress toward the task for ``stall_timeout_s``: the UAV reports it unreachable."""
+        for u in alive:
+            if u.task is None or u.follower is None:
+                continue
+            f = u.follower
+            pos = states[u.id].position
+            rest = _dist(pos, f.target) + _path_length(f.path[f.index :])
+            if rest < u.best_remaining - 0.5:
+                u.best_remaining, u.best_t = rest, t
+            elif t - u.best_t > self.cfg.stall_timeout_s:
+                self._unreachable_for(t, u, u.task, "no progress")
+
+    # -- summary ----------------------------------------------------------------------------
+    def _summary(self, wall_s: float) -> dict[str, Any]:
+        def stats(xs: list[float]) -> dict[str, float]:
+            if not xs:
+                return {"mean": 0.0, "max": 0.0, "count": 0}
+            return {"mean": float(np.mean(xs)), "max": float(np.max(xs)), "count": len(xs)}
+
+        return {
+            "scenario": self.scenario.name,
+            "seed": self.seed,
+            "tasks_total": len(self.tasks),
+            "tasks_completed": len(self.completed),
+            "tasks_unreachable": sorted(self.unreachable),
+            "tasks_open": sorted(self.open),
+            "mission_completed": self.finished,
+            "makespan_s": round(self.makespan, 6),
+            "t_end_s": round(self.t_end, 6),
+            "distance_m": {u.id: round(u.distance_m, 3) for u in self.uavs.values()},
+            "tasks_per_uav": {u.id: list(u.completed) for u in self.uavs.values()},
+            "uavs_lost": sorted(u.id for u in self.uavs.values() if not u.alive),
+            "min_separation_m": None if math.isinf(self.min_sep) else round(self.min_sep, 6),
+            "separation_m": self.cfg.separation_m,
+            "min_obstacle_clearance_m": None
+            if math.isinf(self.min_clear)
+            else round(self.min_clear, 6),
+            "obstacle_intrusions": self.intrusions,
+            "negotiations": self.negotiations,
+            "negotiation_ms": stats(self.neg_ms),
+            "planning_ms": stats(self.plan_ms),
+            "wall_s": round(wall_s, 4),
+        }
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    progress: ProgressFn | None = None,
+    **components: Any,
+) -> Trace:
+    """Run ``scenario`` to completion (or ``sim.t_max_s``) and return its trace."""
+    return Simulator(scenario, seed=seed, progress=progress, **components).run()

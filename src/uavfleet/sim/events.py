@@ -1,0 +1,39 @@
+"""The event vocabulary of a trace: past-tense facts and the fields each carries.
+
+Positions are [x_m, y_m] lists in the local east-north frame; polygons are lists of
+such points. Keys ending in ``_ms`` are measured wall-clock times (not deterministic).
+"""
+
+from __future__ import annotations
+
+MISSION_STARTED = "MissionStarted"  # uavs: [id], tasks: [id]
+NEGOTIATION_HELD = "NegotiationHeld"  # k, trigger, rounds, messages, compute_ms, assignment {uav: task|None}, routes {uav: [task]}
+TASK_ASSIGNED = "TaskAssigned"  # uav, task, cost_m, negotiation (k)
+PATH_PLANNED = "PathPlanned"  # uav, task, status, path [[x, y]], length_m, compute_ms, reason
+TASK_COMPLETED = "TaskCompleted"  # uav, task
+TASK_ADDED = "TaskAdded"  # task, position, task_type
+TASK_UNREACHABLE = "TaskUnreachable"  # task, uav (or null: for every UAV), reason
+OBSTACLE_APPEARED = "ObstacleAppeared"  # obstacle, polygon, velocity_mps
+OBSTACLE_DETECTED = "ObstacleDetected"  # obstacle, uav, polygon (at detection), moving
+UAV_LOST = "UAVLost"  # uav, task (the task it held, or null)
+OBSTACLE_INTRUSION = "ObstacleIntrusion"  # uav, obstacle, position
+SEPARATION_LOST = "SeparationLost"  # uavs [a, b], distance_m
+MISSION_COMPLETED = "MissionCompleted"  # makespan_s
+MISSION_TIMED_OUT = "MissionTimedOut"  # t_max_s, tasks_open [id]
+
+ALL = (
+    MISSION_STARTED,
+    NEGOTIATION_HELD,
+    TASK_ASSIGNED,
+    PATH_PLANNED,
+    TASK_COMPLETED,
+    TASK_ADDED,
+    TASK_UNREACHABLE,
+    OBSTACLE_APPEARED,
+    OBSTACLE_DETECTED,
+    UAV_LOST,
+    OBSTACLE_INTRUSION,
+    SEPARATION_LOST,
+    MISSION_COMPLETED,
+    MISSION_TIMED_OUT,
+)

@@ -162,8 +162,15 @@ def _yaml_message(exc: yaml.MarkedYAMLError) -> str:
     where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
     what = exc.problem or exc.context or "invalid YAML"
     if exc.context and exc.problem:
-        what = f"{exc.problem} ({exc.context})"
-    return f"YAML syntax error{where}: {what}"
+        ctx = exc.context
+        cm = exc.context_mark
+        if cm is not None and (mark is None or cm.line != mark.line):
+            ctx += f" started at line {cm.line + 1}"
+        what = f"{exc.problem} ({ctx})"
+    kind = (
+        "YAML error" if isinstance(exc, yaml.constructor.ConstructorError) else "YAML syntax error"
+    )
+    return f"{kind}{where}: {what}"
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:

@@ -1,0 +1,43 @@
+# mistake: a task in a pocket enclosed by merged walls
+# expect: tasks[1].position: inside an enclosed pocket of obstacle(s)
+schema_version: 1
+name: base
+area_m: [0, 0, 100, 100]
+margin_m: 2.0
+obstacles:
+  - id: hangar
+    polygon: [[20, 20], [40, 20], [40, 40], [20, 40]]
+  - id: tower
+    polygon: [[60, 60], [70, 60], [65, 72]]
+  - id: wall_s   # four walls whose margins merge into a closed ring around t2
+    polygon: [[0, 80], [20, 80], [20, 82], [0, 82]]
+  - id: wall_n
+    polygon: [[0, 98], [20, 98], [20, 100], [0, 100]]
+  - id: wall_w
+    polygon: [[0, 80], [2, 80], [2, 100], [0, 100]]
+  - id: wall_e
+    polygon: [[18, 80], [20, 80], [20, 100], [18, 100]]
+popups:
+  - id: threat1
+    appears_s: 10
+    polygon: [[70, 20], [80, 20], [75, 30]]
+uavs:
+  - id: uav1
+    position: [5, 5]
+    heading_deg: 45
+    speed_mps: 5.0
+    kind: fixed_wing
+    capabilities: [camera]
+  - id: uav2
+    position: [95, 5]
+    speed_mps: 4.0
+    kind: multirotor
+tasks:
+  - id: t1
+    position: [50, 50]
+    type: camera
+  - id: t2
+    position: [10, 90]
+events:
+  - {at_s: 40, type: uav_lost, uav: uav2}
+  - {at_s: 20, type: task_added, task: {id: t3, position: [90, 90]}}

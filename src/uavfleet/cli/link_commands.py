@@ -52,3 +52,112 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
 
         atomic_write_text(out, text)
         click.echo(f"{note}; wrote {out}")
+
+
+@app.command("sim-vehicle")
+@click.option("--id", "uav_id", default="uav1", show_default=True, help="Vehicle name.")
+@click.option(
+    "--port",
+    type=click.IntRange(1, 65535),
+    default=14551,
+    show_default=True,
+    help="UDP port of the ground station on --host (the vehicle sends there first).",
+)
+@click.option("--host", default="127.0.0.1", show_default=True)
+@click.option("--url", help="A pymavlink address instead of udpout:HOST:PORT.")
+@click.option("--lat", type=float, required=True, help="Start latitude (deg).")
+@click.option("--lon", type=float, required=True, help="Start longitude (deg).")
+@click.option(
+    "--alt", "alt_m", type=float, default=100.0, show_default=True, help="Height above home (m)."
+)
+@click.option(
+    "--heading", "heading_deg", type=float, default=0.0, show_default=True, help="Compass deg."
+)
+@click.option(
+    "--speed", "speed_mps", type=click.FloatRange(min=0.1), default=15.0, show_default=True
+)
+@click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), default=30.0, show_default=True)
+@click.option("--system-id", type=click.IntRange(1, 254), default=1, show_default=True)
+@click.option(
+    "--key",
+    "key_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="MAVLink 2 signing key file (32 bytes raw or 64 hex digits, mode 0600).",
+)
+@click.option(
+    "--duration", type=float, help="Stop after this many seconds (default: run until killed)."
+)
+def sim_vehicle(
+    uav_id: str,
+    port: int,
+    host: str,
+    url: str | None,
+    lat: float,
+    lon: float,
+    alt_m: float,
+    heading_deg: float,
+    speed_mps: float,
+    turn_rate_dps: float,
+    system_id: int,
+    key_file: Path | None,
+    duration: float | None,
+) -> None:
+    """Run a simulated fixed-wing aircraft that speaks MAVLink 2 over UDP.
+
+    It loiters at its start point until commanded; a ground station listening on
+    udpin:HOST:PORT can read its position and send guided go-to, loiter and missions.
+    """
+    import signal
+    import threading
+    import time
+
+    from uavfleet.errors import InputError
+    from uavfleet.link.signing import load_key
+    from uavfleet.link.sim_vehicle import SimVehicle, SimVehicleConfig
+
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise InputError(f"--lat/--lon: ({lat}, {lon}) is not a point on Earth")
+    key = load_key(key_file) if key_file is not None else None
+    address = url or f"udpout:{host}:{port}"
+    config = SimVehicleConfig(
+        id=uav_id,
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_m=alt_m,
+        heading_deg=heading_deg,
+        speed_mps=speed_mps,
+        turn_rate_dps=turn_rate_dps,
+        system_id=system_id,
+    )
+    stop = threading.Event()
+
+    def _stop(_sig: int, _frame: object) -> None:
+        stop.set()
+
+    old = signal.signal(signal.SIGTERM, _stop)
+    vehicle = SimVehicle(config, address, key=key)
+    click.echo(
+        f"{uav_id}: simulated fixed-wing, MAVLink 2 system {system_id} on {address}"
+        f"{' (signed)' if key else ''}; Ctrl-C to stop",
+        err=True,
+    )
+    timer = threading.Timer(duration, stop.set) if duration is not None else None
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        vehicle.serve(stop)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        stop.set()
+        if timer is not None:
+            timer.cancel()
+        vehicle.close()
+        signal.signal(signal.SIGTERM, old)
+    rejected = vehicle.signing.rejected if vehicle.signing else 0
+    click.echo(
+        f"{uav_id}: stopped after {time.monotonic() - vehicle._t0:.1f} s; "
+        f"{len(vehicle.stats.commands_accepted)} commands accepted, {rejected} messages rejected",
+        err=True,
+    )

@@ -8,5 +8,14 @@ from uavfleet.avoidance.base import (
     ObstacleView,
     Situation,
 )
+from uavfleet.avoidance.potential_field import PotentialFieldAvoider
 
-__all__ = ["AVOIDERS", "Avoider", "Command", "Neighbour", "ObstacleView", "Situation"]
+__all__ = [
+    "AVOIDERS",
+    "Avoider",
+    "Command",
+    "Neighbour",
+    "ObstacleView",
+    "PotentialFieldAvoider",
+    "Situation",
+]

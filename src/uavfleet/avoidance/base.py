@@ -44,6 +44,9 @@ class Situation:
     margin_m: float = 0.0
     separation_m: float = 2.0
     config: AvoidanceConfig = field(default_factory=AvoidanceConfig)
+    nominal: Command | None = None
+    """The command plain guidance would fly this tick (path following or loitering); None:
+    the avoider steers for ``waypoint`` itself (or holds course/hovers without one)."""
 
 
 @dataclass(frozen=True)

@@ -165,6 +165,38 @@ def rollout(
     return pos, hdg, spd
 
 
+def rollout_headings(
+    spec: UAVSpec,
+    state: UAVState,
+    headings: npt.ArrayLike,
+    speeds: npt.ArrayLike,
+    dt_s: float,
+    steps: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Like :func:`rollout`, but each candidate turns toward a target heading (rad) as fast
+    as the turn-rate limit allows and then holds it (the command each tick is
+    ``wrap(heading_c - h) / dt_s``, clipped). Used for multirotor candidates."""
+    h_tgt = np.atleast_1d(np.asarray(headings, dtype=np.float64))
+    v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), h_tgt.shape)
+    c = h_tgt.shape[0]
+    pos = np.empty((c, steps + 1, 2))
+    hdg = np.empty((c, steps + 1))
+    spd = np.empty((c, steps + 1))
+    v = np.full(c, spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
+    h = np.full(c, state.heading_rad)
+    x = np.full(c, state.position[0])
+    y = np.full(c, state.position[1])
+    pos[:, 0, 0], pos[:, 0, 1], hdg[:, 0], spd[:, 0] = x, y, h, v
+    for k in range(1, steps + 1):
+        w, a = tick_rates(spec, v, _wrap(h_tgt - h) / dt_s, v_cmd, dt_s)
+        dx, dy = displacement(h, v, a, w, np.array(dt_s))
+        x, y = x + dx, y + dy
+        h = _wrap(h + w * dt_s)
+        v = np.maximum(0.0, v + a * dt_s)
+        pos[:, k, 0], pos[:, k, 1], hdg[:, k], spd[:, k] = x, y, h, v
+    return pos, hdg, spd
+
+
 def velocity(state: UAVState) -> Point:
     """Ground velocity (m/s) of a state: speed along the heading."""
     return (

@@ -1,0 +1,303 @@
+"""Task assignment: the paper's negotiation, Hungarian and the sequence planner, against
+OR-Tools routing and PyVRP as quality anchors and a lower bound.
+
+Each assigner flies a whole event-driven, constant-speed mission (``run_mission``: an event
+at every task completion, all UAVs re-assigned). The anchors solve the same instance as a
+static min-makespan open-route problem (UAVs start at their positions, do not return):
+OR-Tools with a global span cost on the distance dimension, PyVRP with a maximum route
+distance tightened by bisection (five solves sharing the time limit). Lower bound: the
+larger of the farthest task's nearest-UAV time and the minimum spanning forest rooted at
+the UAVs divided by the fleet's total speed.
+
+Run: ``make bench`` (installs the ``bench`` extra) or ``.venv/bin/python
+benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+import warnings
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.sparse.csgraph import minimum_spanning_tree
+
+from uavfleet.assignment import (
+    Agent,
+    EuclideanCosts,
+    HungarianAssigner,
+    NegotiationAssigner,
+    PlannerCosts,
+    SequenceAssigner,
+    run_mission,
+)
+from uavfleet.assignment.base import Assigner, CostOracle
+from uavfleet.world import Task
+
+SPEED = 15.0
+SCALE = 100  # integer distances for the solvers: centimetres
+
+
+def instance(seed: int, n: int, m: int, side: float, free=None):
+    rng = np.random.default_rng(seed)
+
+    def point():
+        while True:
+            p = (float(rng.uniform(0, side)), float(rng.uniform(0, side)))
+            if free is None or free(p):
+                return p
+
+    agents = [Agent(f"u{i:02d}", point(), speed_mps=SPEED) for i in range(n)]
+    tasks = [Task(f"t{j:04d}", point()) for j in range(m)]
+    return agents, tasks
+
+
+def full_matrix(oracle: CostOracle, agents, tasks):
+    pts = [a.position for a in agents] + [t.position for t in tasks]
+    return np.asarray(oracle.costs(pts, pts), dtype=float)
+
+
+def makespan_of(routes: Sequence[Sequence[int]], mat: np.ndarray, n: int) -> tuple[float, float]:
+    """Routes as node indices (agents 0..n-1 start, tasks n..); (makespan s, total m)."""
+    worst, total = 0.0, 0.0
+    for k, r in enumerate(routes):
+        d, prev = 0.0, k
+        for node in r:
+            d += mat[prev, node]
+            prev = node
+        worst = max(worst, d / SPEED)
+        total += d
+    return worst, total
+
+
+def lower_bound(mat: np.ndarray, n: int) -> float:
+    m = mat.shape[0] - n
+    far = float(np.max(np.min(mat[:n, n:], axis=0))) / SPEED
+    g = np.zeros((1 + n + m, 1 + n + m))
+    g[1:, 1:] = np.where(np.isfinite(mat), np.maximum(mat, 1e-9), 0.0)
+    g[0, 1 : n + 1] = 1e-9
+    g[1 : n + 1, 1 : n + 1] = 0.0
+    for k in range(n):
+        g[1 + k, 1 + k] = 0.0
+    forest = float(minimum_spanning_tree(g).sum())
+    return max(far, forest / (n * SPEED))
+
+
+def ortools_solve(mat: np.ndarray, n: int, seconds: float):
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    size = mat.shape[0] + 1  # node 0: a free end depot
+    big = np.zeros((size, size), dtype=np.int64)
+    big[1:, 1:] = np.rint(np.where(np.isfinite(mat), mat, 1e7) * SCALE)
+    big[:, 0] = 0
+    rows = big.tolist()
+    manager = pywrapcp.RoutingIndexManager(size, n, list(range(1, n + 1)), [0] * n)
+    routing = pywrapcp.RoutingModel(manager)
+
+    def cb(i: int, j: int) -> int:
+        return rows[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    idx = routing.RegisterTransitCallback(cb)
+    routing.SetArcCostEvaluatorOfAllVehicles(idx)
+    routing.AddDimension(idx, 0, int(big.max()) * size, True, "distance")
+    routing.GetDimensionOrDie("distance").SetGlobalSpanCostCoefficient(100)
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = (
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    )
+    params.time_limit.FromMilliseconds(int(seconds * 1000))
+    sol = routing.SolveWithParameters(params)
+    if sol is None:
+        return None
+    routes = []
+    for k in range(n):
+        i = routing.Start(k)
+        r = []
+        i = sol.Value(routing.NextVar(i))
+        while not routing.IsEnd(i):
+            r.append(manager.IndexToNode(i) - 1)
+            i = sol.Value(routing.NextVar(i))
+        routes.append(r)
+    return makespan_of(routes, mat, n)
+
+
+def pyvrp_solve(mat: np.ndarray, n: int, seconds: float, lb: float):
+    from pyvrp import Model
+    from pyvrp.stop import MaxRuntime
+
+    size = mat.shape[0]
+    dist = np.rint(np.where(np.isfinite(mat), mat, 1e7) * SCALE).astype(np.int64).tolist()
+    steps = 5
+    best: tuple[float, float] | None = None
+    lo, hi = lb * SPEED, math.inf
+    for step in range(steps):
+        limit = None if step == 0 or not math.isfinite(hi) else (lo + hi) / 2
+        model = Model()
+        end_loc = model.add_location(x=0, y=0)
+        locs = [model.add_location(x=0, y=0) for _ in range(size)]  # our matrix order
+        end = model.add_depot(end_loc)
+        starts = [model.add_depot(locs[k]) for k in range(n)]
+        for k in range(n):
+            kw = {} if limit is None else {"max_distance": int(limit * SCALE)}
+            model.add_vehicle_type(num_available=1, start_depot=starts[k], end_depot=end, **kw)
+        for c in range(n, size):
+            model.add_client(locs[c])
+        for a, la in enumerate(locs):
+            model.add_edge(la, end_loc, distance=0)
+            model.add_edge(end_loc, la, distance=0)
+            row = dist[a]
+            for b, lb in enumerate(locs):
+                if a != b:
+                    model.add_edge(la, lb, distance=row[b])
+        res = model.solve(stop=MaxRuntime(seconds / steps), display=False, seed=0)
+        if not res.is_feasible():
+            lo = limit if limit is not None else lo
+            continue
+        routes: list[list[int]] = [[] for _ in range(n)]
+        for r in res.best.routes():
+            k = r.vehicle_type()
+            routes[k] = [n + int(act.idx) for act in r if act.is_client()]
+        ms = makespan_of(routes, mat, n)
+        if best is None or ms[0] < best[0]:
+            best = ms
+        hi = ms[0] * SPEED - 1.0 / SCALE
+    return best
+
+
+def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float):
+    out = {}
+    makers: dict[str, Callable[[], Assigner]] = {
+        "negotiation (paper)": NegotiationAssigner,
+        "hungarian": HungarianAssigner,
+        f"sequence ({budget_s * 1000:.0f} ms)": lambda: SequenceAssigner(budget_s=budget_s),
+    }
+    for name, make in makers.items():
+        t0 = time.perf_counter()
+        res = run_mission(agents, tasks, make(), oracle_factory())
+        ms = [c * 1000 for c in res.compute_s]
+        out[name] = {
+            "makespan": res.makespan_s,
+            "distance": res.total_distance_m,
+            "median_ms": statistics.median(ms),
+            "max_ms": max(ms),
+            "rounds": res.rounds,
+            "messages": res.messages,
+            "events": len(res.events),
+            "done": len(res.completed),
+            "wall": time.perf_counter() - t0,
+        }
+    return out
+
+
+def table(title: str, rows: list[tuple]) -> None:
+    print(f"\n### {title}\n")
+    head = (
+        "| size | method | makespan s | vs best anchor | vs LB | distance m "
+        "| ms/event median | max | rounds | messages |"
+    )
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+
+
+def bench(
+    label: str,
+    sizes: Sequence[tuple[int, int]],
+    make_oracle: Callable[[int, int, int], tuple[Callable[[], CostOracle], Callable | None, float]],
+    anchors: Sequence[float],
+    skip_long_at: int,
+    budget_s: float,
+) -> None:
+    rows: list[tuple] = []
+    for n, m in sizes:
+        seed = 1000 * n + m
+        factory, free, side = make_oracle(n, m, seed)
+        agents, tasks = instance(seed, n, m, side, free)
+        mat = full_matrix(factory(), agents, tasks)
+        lb = lower_bound(mat, n)
+        anchor_res: dict[str, tuple[float, float] | None] = {}
+        for secs in anchors:
+            if secs > 1 and m >= skip_long_at:
+                anchor_res[f"OR-Tools {secs:.0f} s"] = None
+                anchor_res[f"PyVRP {secs:.0f} s"] = None
+                continue
+            anchor_res[f"OR-Tools {secs:.0f} s"] = ortools_solve(mat, n, secs)
+            anchor_res[f"PyVRP {secs:.0f} s"] = pyvrp_solve(mat, n, secs, lb)
+        found = [v[0] for v in anchor_res.values() if v is not None]
+        best = min(found) if found else math.nan
+        ours = run_assigners(agents, tasks, factory, budget_s)
+        size = f"{n}×{m}"
+        for name, r in ours.items():
+            rows.append(
+                (
+                    size,
+                    name,
+                    f"{r['makespan']:.1f}",
+                    f"{(r['makespan'] / best - 1) * 100:+.1f} %",
+                    f"{(r['makespan'] / lb - 1) * 100:+.1f} %",
+                    f"{r['distance']:.0f}",
+                    f"{r['median_ms']:.2f}",
+                    f"{r['max_ms']:.1f}",
+                    str(r["rounds"]),
+                    str(r["messages"]),
+                )
+            )
+        for name, v in anchor_res.items():
+            if v is None:
+                rows.append(
+                    (size, name, "skipped" if m >= skip_long_at else "no solution", *["—"] * 7)
+                )
+                continue
+            rows.append(
+                (
+                    size,
+                    name,
+                    f"{v[0]:.1f}",
+                    f"{(v[0] / best - 1) * 100:+.1f} %",
+                    f"{(v[0] / lb - 1) * 100:+.1f} %",
+                    f"{v[1]:.0f}",
+                    *["(static plan)", "", "", ""],
+                )
+            )
+        rows.append((size, "lower bound", f"{lb:.1f}", "", "", "", "", "", "", ""))
+        print(f"[{label}] {size} done", flush=True)
+    table(label, rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="small sizes, 1 s anchors only")
+    args = ap.parse_args()
+    warnings.filterwarnings("ignore", module="pyvrp")  # penalty warnings while bisecting
+    sizes = [(3, 10), (10, 50), (20, 200), (50, 1000)]
+    anchors = [1.0, 10.0]
+    obstacle_sizes = [(3, 10), (10, 50), (20, 200)]
+    if args.quick:
+        sizes, anchors, obstacle_sizes = sizes[:2], [1.0], obstacle_sizes[:1]
+
+    def free_space(n: int, m: int, seed: int):
+        return (lambda: EuclideanCosts()), None, 1000.0
+
+    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, 0.05)
+
+    from uavfleet.planning import IntersectionPlanner
+    from uavfleet.planning.random_maps import map_side, random_obstacles
+
+    def with_obstacles(n: int, m: int, seed: int):
+        count = 40
+        rng = np.random.default_rng(seed)
+        planner = IntersectionPlanner(random_obstacles(count, rng, spacing=150.0), margin=2.0)
+        oracle = PlannerCosts(planner)
+        idx = planner.obstacle_map.index
+        return (lambda: oracle), idx.is_free, map_side(count, 150.0)
+
+    bench("40 obstacles (planner costs)", obstacle_sizes, with_obstacles, anchors, 1000, 0.05)
+
+
+if __name__ == "__main__":
+    main()

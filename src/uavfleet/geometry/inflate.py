@@ -25,6 +25,8 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
+from uavfleet.errors import InputError
+
 DEFAULT_QUAD_SEGS = 4
 
 
@@ -58,11 +60,17 @@ def inflate_one(polygon: Polygon, margin: float, quad_segs: int = DEFAULT_QUAD_S
     poly = shapely.make_valid(polygon) if not polygon.is_valid else polygon
     r = inflation_radius(margin, quad_segs)
     grown = poly.buffer(r, quad_segs=quad_segs, join_style="round") if r > 0 else poly.buffer(0)
+    if r > 0 and grown.area < poly.area:
+        # GEOS returns an empty buffer for distances that are tiny relative to the
+        # coordinates (1e-12 m at 2e4 m): never let an obstacle shrink or vanish.
+        grown = shapely.union(grown, poly.buffer(0))
     parts = polygons_of(grown)
     if len(parts) == 1:
         return parts[0]
     merged = shapely.unary_union(parts)
     out = polygons_of(merged)
+    if not out:
+        raise InputError("an obstacle polygon with zero area cannot be inflated by a zero margin")
     return out[0] if len(out) == 1 else max(out, key=lambda p: p.area)
 
 

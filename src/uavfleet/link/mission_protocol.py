@@ -316,7 +316,8 @@ class MissionServer:
     """The vehicle side of the mission protocol, driven by :meth:`handle` and :meth:`tick`.
 
     Stores one list of items per mission type. ``drop_once`` holds item numbers whose first
-    arrival is ignored (to exercise the resend paths in tests).
+    arrival is ignored (to exercise the resend paths in tests); ``legacy_requests`` asks
+    with ``MISSION_REQUEST`` instead of ``MISSION_REQUEST_INT``.
     """
 
     def __init__(
@@ -325,20 +326,26 @@ class MissionServer:
         request_timeout_s: float = 0.5,
         max_resends: int = 5,
         drop_once: Sequence[int] = (),
+        legacy_requests: bool = False,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.conn = conn
+        self.legacy_requests = legacy_requests
         self.request_timeout_s = request_timeout_s
         self.max_resends = max_resends
         self.missions: dict[int, list[MissionItem]] = {MISSION: [], FENCE: [], RALLY: []}
         self.completed_uploads = 0
+        self.dropped = 0
         self._uploads: dict[int, _Upload] = {}
         self._drop = set(drop_once)
         self._clock = clock
 
     def _request(self, up: _Upload, mission_type: int) -> None:
         ts, tc = up.peer
-        self.conn.mav.mission_request_int_send(ts, tc, len(up.items), mission_type)
+        if self.legacy_requests:  # as older autopilots do: the answer is a float MISSION_ITEM
+            self.conn.mav.mission_request_send(ts, tc, len(up.items), mission_type)
+        else:
+            self.conn.mav.mission_request_int_send(ts, tc, len(up.items), mission_type)
         up.last_request_s = self._clock()
 
     def handle(self, msg: Any) -> bool:
@@ -368,6 +375,7 @@ class MissionServer:
             item = MissionItem.from_message(msg)
             if item.seq == len(up.items) and item.seq in self._drop:
                 self._drop.discard(item.seq)
+                self.dropped += 1
                 return True
             if item.seq != len(up.items):
                 self._request(up, mtype)  # out of order: ask again for the one we need

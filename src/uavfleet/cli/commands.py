@@ -4,4 +4,5 @@
 from uavfleet.cli import generate as _generate  # noqa: F401
 from uavfleet.cli import link_commands as _link_commands  # noqa: F401
 from uavfleet.cli import mission as _mission  # noqa: F401
+from uavfleet.cli import plan as _plan  # noqa: F401
 from uavfleet.cli import validate as _validate  # noqa: F401

@@ -24,7 +24,9 @@ from scipy.sparse.csgraph import dijkstra
 from uavfleet.errors import InputError
 from uavfleet.geometry.obstacle_map import PolygonLike
 from uavfleet.planning._common import (
+    ANGLE_EPS,
     Blocker,
+    BoolArray,
     FloatArray,
     IntArray,
     ObstaclesLike,
@@ -46,24 +48,36 @@ from uavfleet.world import Point
 _BLOCK = 4_000_000  # pair evaluations per numpy block
 
 
+def _crossing(
+    dx: FloatArray, dy: FloatArray, thr: FloatArray, up: FloatArray, un: FloatArray
+) -> BoolArray:
+    """Lines of direction (dx, dy) (any length, ``thr`` = slack x length) that separate a
+    vertex's neighbours (directions ``up``, ``un``): not tangent there."""
+    a1 = dx * up[..., 1] - dy * up[..., 0]
+    a2 = dx * un[..., 1] - dy * un[..., 0]
+    return np.asarray(((a1 > thr) & (a2 < -thr)) | ((a1 < -thr) & (a2 > thr)))
+
+
 def bitangent_pairs(vs: VertexSet) -> tuple[IntArray, IntArray]:
     """All pairs ``i < j`` of vertices whose joining segment is tangent at both ends."""
     n = len(vs)
     rows: list[IntArray] = []
     cols: list[IntArray] = []
+    x, y = vs.xy[:, 0].copy(), vs.xy[:, 1].copy()
     step = max(1, _BLOCK // max(n, 1))
     for lo in range(0, n, step):
         hi = min(n, lo + step)
-        i = np.arange(lo, hi)
-        d = vs.xy[None, :, :] - vs.xy[i, None, :]
-        dx, dy, length = unit(d)
-        ok = tangent_at(dx, dy, vs.up[i, None, :], vs.un[i, None, :])
-        ok &= tangent_at(dx, dy, vs.up[None, :, :], vs.un[None, :, :])
-        ok &= length > 0
-        ok &= np.arange(n)[None, :] > i[:, None]
+        # columns j > i only; the test at i first, the test at j on its survivors
+        dx = x[None, lo:] - x[lo:hi, None]
+        dy = y[None, lo:] - y[lo:hi, None]
+        length = np.sqrt(dx * dx + dy * dy)
+        thr = ANGLE_EPS * length
+        ok = ~_crossing(dx, dy, thr, vs.up[lo:hi, None, :], vs.un[lo:hi, None, :])
+        ok &= np.arange(n - lo)[None, :] > np.arange(hi - lo)[:, None]
         r, c = np.nonzero(ok)
-        rows.append(r + lo)
-        cols.append(c)
+        keep = ~_crossing(dx[r, c], dy[r, c], thr[r, c], vs.up[c + lo], vs.un[c + lo])
+        rows.append(r[keep] + lo)
+        cols.append(c[keep] + lo)
     if not rows:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     return np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)

@@ -277,6 +277,10 @@ class MissionArtist:
             lost = view.is_lost(uid, t_s)
             pose = None if lost else view.pose_at(uid, t_s)
             plan = None if lost else view.plan_at(uid, t_s)
+            if plan is not None and plan.task is not None:
+                done_t = view.completed.get(plan.task)
+                if done_t is not None and done_t <= t_s:
+                    plan = None  # its task is done: the plan is history, not intent
             if plan is not None and len(plan.points) >= 2:
                 self.plans[uid].set_data(plan.points[:, 0], plan.points[:, 1])
             else:

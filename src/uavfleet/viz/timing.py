@@ -130,8 +130,14 @@ def timing_figure(trace: Trace, size_px: tuple[int, int] = (1200, 800), dpi: int
     if not by_uav:
         ax_p.text(0.5, 0.5, "no plans recorded", transform=ax_p.transAxes, ha="center")
     else:
-        top = max(m for pts in by_uav.values() for _, m, _ in pts)
-        ax_p.set_ylim(0.0, top * 1.15 if top > 0 else 1.0)
+        vals = [m for pts in by_uav.values() for _, m, _ in pts]
+        top, low = max(vals), min(vals)
+        if low > 0 and top / low > 30:
+            # plans span orders of magnitude (a cold first plan, cached replans): log scale
+            ax_p.set_yscale("log")
+            ax_p.set_ylim(low / 1.5, top * 1.5)
+        else:
+            ax_p.set_ylim(0.0, top * 1.15 if top > 0 else 1.0)
     if len(trace.uav_ids) > LEGEND_MAX_UAVS:
         p_handles.append(
             Line2D([], [], ls="none", marker="o", color="0.4", label="plan (colour = UAV)")

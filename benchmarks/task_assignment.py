@@ -23,7 +23,6 @@ import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.sparse.csgraph import minimum_spanning_tree
 
 from uavfleet.assignment import (
     Agent,
@@ -76,13 +75,16 @@ def makespan_of(routes: Sequence[Sequence[int]], mat: np.ndarray, n: int) -> tup
 def lower_bound(mat: np.ndarray, n: int) -> float:
     m = mat.shape[0] - n
     far = float(np.max(np.min(mat[:n, n:], axis=0))) / SPEED
-    g = np.zeros((1 + n + m, 1 + n + m))
-    g[1:, 1:] = np.where(np.isfinite(mat), np.maximum(mat, 1e-9), 0.0)
-    g[0, 1 : n + 1] = 1e-9
-    g[1 : n + 1, 1 : n + 1] = 0.0
-    for k in range(n):
-        g[1 + k, 1 + k] = 0.0
-    forest = float(minimum_spanning_tree(g).sum())
+    # Prim's algorithm over the tasks, all UAV starts merged into one root (dense, O(m^2))
+    tt = np.where(np.isfinite(mat[n:, n:]), mat[n:, n:], np.inf)
+    best = np.min(mat[:n, n:], axis=0).astype(float)  # distance of each task to the tree
+    in_tree = np.zeros(m, dtype=bool)
+    forest = 0.0
+    for _ in range(m):
+        j = int(np.argmin(np.where(in_tree, np.inf, best)))
+        forest += float(best[j])
+        in_tree[j] = True
+        best = np.minimum(best, tt[j])
     return max(far, forest / (n * SPEED))
 
 

@@ -244,12 +244,11 @@ class TraceView:
         return self.scenario.margin_m if self.scenario is not None else 0.0
 
     def extent(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) in metres covering everything drawn, padded by 5 %."""
-        if self.scenario is not None and self.scenario.area_m is not None:
-            x0, y0, x1, y1 = self.scenario.area_m
-            return (float(x0), float(y0), float(x1), float(y1))
+        """(xmin, ymin, xmax, ymax) in metres: the scenario's area when everything lies in
+        it, else everything drawn (tracks, obstacles, margins, tasks, pop-ups) padded by 3 %."""
         xs: list[float] = []
         ys: list[float] = []
+        area = self.scenario.area_m if self.scenario is not None else None
         pos = self.trace.states[..., :2].reshape(-1, 2)
         pos = pos[np.isfinite(pos).all(axis=1)]
         if len(pos):
@@ -267,10 +266,18 @@ class TraceView:
                 b = Polygon(pu.polygon_at(tt)).bounds
                 xs += [b[0], b[2]]
                 ys += [b[1], b[3]]
-        if not xs:
+        if area is not None:
+            # the scenario's area, grown to whatever was flown or drawn outside it
+            ax0, ay0, ax1, ay1 = (float(v) for v in area)
+            x0, x1 = min([ax0, *xs]), max([ax1, *xs])
+            y0, y1 = min([ay0, *ys]), max([ay1, *ys])
+            if (x0, y0, x1, y1) == (ax0, ay0, ax1, ay1):
+                return (ax0, ay0, ax1, ay1)
+        elif not xs:
             return (-1.0, -1.0, 1.0, 1.0)
-        x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
-        pad = 0.05 * max(x1 - x0, y1 - y0, 1.0)
+        else:
+            x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+        pad = 0.03 * max(x1 - x0, y1 - y0, 1.0)
         return (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
 
     # -- state at time t --------------------------------------------------------------------

@@ -70,7 +70,9 @@ def test_ring_swap_no_loss_of_separation_no_deadlock(n, make, radius) -> None:
     assert r.deadlocked == 0, r.arrival_s
 
 
-def test_four_way_crossing() -> None:
+def test_two_streams_crossing() -> None:
+    plain = run(crossing(200.0), None, t_max_s=30.0, separation_m=SEP)
+    assert plain.min_separation_m < SEP
     r = run(crossing(200.0), PotentialFieldAvoider(), t_max_s=80.0, separation_m=SEP)
     assert r.min_separation_m >= SEP
     assert r.deadlocked == 0

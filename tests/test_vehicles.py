@@ -243,3 +243,21 @@ def test_heading_command_turn_limits_and_straight_when_target_inside_turn_circle
     m = UAVState("mr", 0.0, (0.0, 0.0), 0.0, 0.0)
     assert heading_command(MR, m, (-10.0, 0.0)).speed_mps == 0.0  # turn first
     assert heading_command(MR, m, (0.5, 0.0), stop_at_target=True).speed_mps < 2.0
+
+
+def test_rollout_headings_equals_repeated_steps_with_the_heading_command() -> None:
+    from uavfleet.vehicles.kinematics import rollout_headings
+
+    targets = [0.3 + 2.5, 0.3 - 3.0, 0.3, 0.3 + math.pi]
+    speeds_ = [8.0, 0.0, 4.0, 20.0]
+    for spec in (FW, MR):
+        s0 = UAVState(spec.id, 0.0, (1.0, -2.0), 0.3, 3.0 if spec is MR else spec.speed_mps)
+        pos, hdg, spd = rollout_headings(spec, s0, targets, speeds_, 0.1, 25)
+        for c, (ht, v) in enumerate(zip(targets, speeds_, strict=True)):
+            s = s0
+            for k in range(1, 26):
+                cmd = Command(wrap_angle(ht - s.heading_rad) / 0.1, v)
+                s = step(spec, s, cmd, 0.1)
+                assert pos[c, k] == pytest.approx(s.position, abs=1e-9)
+                assert abs(wrap_angle(hdg[c, k] - s.heading_rad)) < 1e-9
+                assert spd[c, k] == pytest.approx(s.speed_mps, abs=1e-9)

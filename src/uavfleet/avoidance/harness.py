@@ -226,12 +226,19 @@ def head_on(distance_m: float, make: SpecFactory = fixed_wing) -> list[Agent]:
     return [Agent(make("a", a, 0.0), (a, b)), Agent(make("b", b, math.pi), (b, a))]
 
 
-def crossing(distance_m: float, make: SpecFactory = fixed_wing) -> list[Agent]:
-    """Four agents crossing at right angles through the origin (two head-on pairs)."""
+def crossing(
+    distance_m: float, make: SpecFactory = fixed_wing, per_stream: int = 3, spacing_m: float = 20.0
+) -> list[Agent]:
+    """Two perpendicular streams of ``per_stream`` agents side by side (``spacing_m`` apart),
+    one flying east and one flying north, crossing around the origin; each agent flies
+    ``distance_m``."""
     h = distance_m / 2.0
-    starts = [((-h, 0.0), 0.0), ((0.0, -h), 0.5 * math.pi), ((h, 0.0), math.pi)]
-    starts.append(((0.0, h), -0.5 * math.pi))
-    return [Agent(make(f"c{i}", p, hd), (p, (-p[0], -p[1]))) for i, (p, hd) in enumerate(starts)]
+    offs = [(j - (per_stream - 1) / 2.0) * spacing_m for j in range(per_stream)]
+    out = [Agent(make(f"e{j}", (-h, o), 0.0), ((-h, o), (h, o))) for j, o in enumerate(offs)]
+    out += [
+        Agent(make(f"n{j}", (o, -h), 0.5 * math.pi), ((o, -h), (o, h))) for j, o in enumerate(offs)
+    ]
+    return out
 
 
 def box(cx: float, cy: float, w: float, h: float) -> Polygon:

@@ -131,6 +131,41 @@ def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int)
     return np.stack([state.position[0] + dx, state.position[1] + dy], axis=1)
 
 
+def _profiles(
+    spec: UAVSpec, state: UAVState, dh: FloatArray, v_cmd: FloatArray, dt_s: float, steps: int
+) -> tuple[FloatArray, FloatArray]:
+    """Unwrapped headings and speeds ``(C, steps+1)`` at the tick boundaries when each
+    candidate wants to change heading by ``dh[c]`` (rad; ``±inf``: keep turning) and reach
+    speed ``v_cmd[c]``, as fast as the limits allow (what repeated :func:`step` calls with
+    the per-tick command ``remaining / dt`` do)."""
+    k = np.arange(steps + 1, dtype=np.float64)[None, :]
+    turn_reach = k * spec.max_turn_rate_rad_s * dt_s
+    h = state.heading_rad + np.clip(dh[:, None], -turn_reach, turn_reach)
+    if spec.kind is VehicleKind.FIXED_WING:
+        v = np.full(h.shape, spec.speed_mps)
+    else:
+        dv = np.clip(v_cmd, 0.0, spec.speed_mps) - state.speed_mps
+        acc_reach = k * spec.max_accel_mps2 * dt_s
+        v = np.maximum(0.0, state.speed_mps + np.clip(dv[:, None], -acc_reach, acc_reach))
+    return np.asarray(h, dtype=np.float64), np.asarray(v, dtype=np.float64)
+
+
+def _integrate(
+    state: UAVState, h: FloatArray, v: FloatArray, dt_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Positions from tick-boundary headings and speeds: per tick, constant turn rate and
+    acceleration (the module's scheme), all ticks in one vectorised call, then summed."""
+    w = np.diff(h, axis=1) / dt_s
+    a = np.diff(v, axis=1) / dt_s
+    dx, dy = displacement(h[:, :-1], v[:, :-1], a, w, np.array(dt_s))
+    c = h.shape[0]
+    pos = np.empty((c, h.shape[1], 2))
+    pos[:, 0, 0], pos[:, 0, 1] = state.position
+    pos[:, 1:, 0] = state.position[0] + np.cumsum(dx, axis=1)
+    pos[:, 1:, 1] = state.position[1] + np.cumsum(dy, axis=1)
+    return pos, _wrap(h), v
+
+
 def rollout(
     spec: UAVSpec,
     state: UAVState,
@@ -140,29 +175,18 @@ def rollout(
     steps: int,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Fly ``C`` constant commands (``turn_rates[c]``, ``speeds[c]``) for ``steps`` ticks each,
-    exactly as repeated :func:`step` calls would.
+    as repeated :func:`step` calls would (same limits, same scheme, to rounding).
 
     Returns ``(positions (C, steps+1, 2) m, headings (C, steps+1) rad, speeds (C, steps+1)
-    m/s)``; index 0 is the current state. Vectorised over candidates (used by the avoider)."""
+    m/s)``; index 0 is the current state. Vectorised over candidates and ticks (used by the
+    avoider every tick)."""
     w_cmd = np.atleast_1d(np.asarray(turn_rates, dtype=np.float64))
     v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), w_cmd.shape)
-    c = w_cmd.shape[0]
-    pos = np.empty((c, steps + 1, 2))
-    hdg = np.empty((c, steps + 1))
-    spd = np.empty((c, steps + 1))
-    v = np.full(c, spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
-    h = np.full(c, state.heading_rad)
-    x = np.full(c, state.position[0])
-    y = np.full(c, state.position[1])
-    pos[:, 0, 0], pos[:, 0, 1], hdg[:, 0], spd[:, 0] = x, y, h, v
-    for k in range(1, steps + 1):
-        w, a = tick_rates(spec, v, w_cmd, v_cmd, dt_s)
-        dx, dy = displacement(h, v, a, w, np.array(dt_s))
-        x, y = x + dx, y + dy
-        h = _wrap(h + w * dt_s)
-        v = np.maximum(0.0, v + a * dt_s)
-        pos[:, k, 0], pos[:, k, 1], hdg[:, k], spd[:, k] = x, y, h, v
-    return pos, hdg, spd
+    w = np.clip(w_cmd, -spec.max_turn_rate_rad_s, spec.max_turn_rate_rad_s)
+    k = np.arange(steps + 1, dtype=np.float64)[None, :]
+    h = state.heading_rad + w[:, None] * k * dt_s
+    _, v = _profiles(spec, state, np.zeros_like(w), v_cmd, dt_s, steps)
+    return _integrate(state, h, v, dt_s)
 
 
 def rollout_headings(
@@ -173,28 +197,13 @@ def rollout_headings(
     dt_s: float,
     steps: int,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Like :func:`rollout`, but each candidate turns toward a target heading (rad) as fast
-    as the turn-rate limit allows and then holds it (the command each tick is
-    ``wrap(heading_c - h) / dt_s``, clipped). Used for multirotor candidates."""
+    """Like :func:`rollout`, but each candidate turns toward a target heading (rad) the short
+    way round as fast as the turn-rate limit allows and then holds it (the command each tick
+    is ``wrap(heading_c - h) / dt_s``, clipped). Used for multirotor candidates."""
     h_tgt = np.atleast_1d(np.asarray(headings, dtype=np.float64))
     v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), h_tgt.shape)
-    c = h_tgt.shape[0]
-    pos = np.empty((c, steps + 1, 2))
-    hdg = np.empty((c, steps + 1))
-    spd = np.empty((c, steps + 1))
-    v = np.full(c, spec.speed_mps if spec.kind is VehicleKind.FIXED_WING else state.speed_mps)
-    h = np.full(c, state.heading_rad)
-    x = np.full(c, state.position[0])
-    y = np.full(c, state.position[1])
-    pos[:, 0, 0], pos[:, 0, 1], hdg[:, 0], spd[:, 0] = x, y, h, v
-    for k in range(1, steps + 1):
-        w, a = tick_rates(spec, v, _wrap(h_tgt - h) / dt_s, v_cmd, dt_s)
-        dx, dy = displacement(h, v, a, w, np.array(dt_s))
-        x, y = x + dx, y + dy
-        h = _wrap(h + w * dt_s)
-        v = np.maximum(0.0, v + a * dt_s)
-        pos[:, k, 0], pos[:, k, 1], hdg[:, k], spd[:, k] = x, y, h, v
-    return pos, hdg, spd
+    h, v = _profiles(spec, state, _wrap(h_tgt - state.heading_rad), v_cmd, dt_s, steps)
+    return _integrate(state, h, v, dt_s)
 
 
 def velocity(state: UAVState) -> Point:

@@ -185,3 +185,27 @@ def test_swept_trail_covers_every_intermediate_position(vx, vy, dt, f):
     # and it is no bigger than the hull of the two end positions
     hull = Polygon(pu.polygon_at(5.0)).union(Polygon(pu.polygon_at(5.0 + dt))).convex_hull
     assert sweep.area <= hull.area + 1e-6
+
+
+def test_popup_pale_until_sensed(trace):
+    from dataclasses import replace
+
+    from uavfleet.sim import events as ev
+    from uavfleet.sim.trace import TraceEvent
+
+    seen = TraceEvent(65.0, ev.OBSTACLE_DETECTED, {"obstacle": "wall", "uav": "uav2"})
+    tr = replace(trace, events=tuple(sorted((*trace.events, seen), key=lambda e: e.t_s)))
+    assert TraceView(tr).sensed("wall", 64.0) is False
+    assert TraceView(tr).sensed("wall", 65.0) is True
+    assert TraceView(trace).sensed("wall", 61.0) is True  # no detections recorded at all
+
+    def colour_at(t):
+        fig = mission_figure(tr, t_s=t)
+        img = render_rgb(fig)
+        # average over a small patch: the hatch lines are thin
+        r, c = pixel_of(fig.axes[0], 73.0, 56.0, img.shape[0])
+        return img[r - 4 : r + 5, c - 4 : c + 5].reshape(-1, 3).mean(axis=0)
+
+    pale, known = colour_at(62.0), colour_at(70.0)
+    assert pale[1] > known[1] + 60  # much lighter (more green/blue) before it is sensed
+    assert known[0] > 180 and known[1] < 130

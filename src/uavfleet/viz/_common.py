@@ -174,6 +174,7 @@ class TraceView:
         self.lost: dict[str, float] = {}
         self.plans: dict[str, list[PlannedPath]] = {u: [] for u in trace.uav_ids}
         self.appeared: dict[str, TraceEvent] = {}
+        self.detected: dict[str, float] = {}
         for e in trace.events:
             d = e.data
             if e.type == ev.TASK_ADDED:
@@ -198,6 +199,8 @@ class TraceView:
                 )
             elif e.type == ev.OBSTACLE_APPEARED:
                 self.appeared.setdefault(str(d.get("obstacle")), e)
+            elif e.type == ev.OBSTACLE_DETECTED:
+                self.detected.setdefault(str(d.get("obstacle")), e.t_s)
         if sc is not None:
             for e2 in sc.events:
                 task2 = getattr(e2, "task", None)
@@ -325,6 +328,14 @@ class TraceView:
                 done_t = self.completed.get(task.id)
                 out.append((i, task, done_t is not None and done_t <= t_s))
         return out
+
+    def sensed(self, popup_id: str, t_s: float) -> bool:
+        """Whether the fleet knows the pop-up at ``t_s``: detected by then, or (when the run
+        records no detection of it at all) from its appearance on."""
+        if not self.detected:
+            return True
+        dt = self.detected.get(popup_id)
+        return dt is not None and dt <= t_s
 
     def popups_at(self, t_s: float) -> list[PopUp]:
         return [p for p in self.popups if p.appears_s <= t_s]

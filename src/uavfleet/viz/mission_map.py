@@ -210,6 +210,10 @@ class MissionArtist:
             )
         if view.popups:
             handles.append(Patch(fc=POPUP_FACE, alpha=0.85, label="pop-up"))
+            if view.detected:
+                handles.append(
+                    Patch(fc=POPUP_FACE, alpha=0.3, hatch="///", label="pop-up, not yet sensed")
+                )
             if any(p.moving for p in view.popups):
                 handles.append(Patch(fc=POPUP_TRAIL, alpha=0.6, label="pop-up swept"))
         if view.tasks:
@@ -247,6 +251,10 @@ class MissionArtist:
                 continue
             shape = pu.shape_at(t_s)
             body.set_path(polygon_path(shape))
+            # not yet sensed by any UAV: drawn pale and hatched
+            known = view.sensed(pu.id, t_s)
+            body.set_alpha(0.85 if known else 0.3)
+            body.set_hatch(None if known else "///")
             if view.margin_m > 0:
                 from uavfleet.geometry import inflate
 

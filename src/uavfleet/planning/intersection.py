@@ -63,6 +63,7 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -94,11 +95,18 @@ from uavfleet.world import Point
 
 _START = -1
 _M = 1 << 31  # pair code: min(u, w) * _M + max(u, w)
-_GOAL, _BATCH, _TARGETS = 0, 1, 2
+_GOAL, _BATCH = 0, 1
 
 
 class _Timeout(Exception):
     pass
+
+
+@dataclass
+class _StartCache:
+    xy: FloatArray
+    cand: IntArray
+    vis: dict[int, bool]
 
 
 class _Batch:
@@ -263,71 +271,49 @@ class IntersectionPlanner:
         return [c in self._vis_yes for c in codes]
 
     # -- the search -----------------------------------------------------------------------
-    def _search(
-        self,
-        s: Point,
-        targets: FloatArray,
-        single: bool,
-        deadline: float,
-    ) -> tuple[FloatArray, list[tuple[int, int]], int]:
-        """Lazy A* (``single``: one target, DrawLine pruning, Euclidean heuristic) or lazy
-        Dijkstra to several targets. Returns target distances, for each target its
-        (last vertex, -) pair for path reconstruction, and the number of closed nodes; the
+    def _start_cache(self, s: Point) -> _StartCache:
+        """What a start point sees: its tangent candidates and their segment tests so far
+        (shared by every query from the same point)."""
+        sp = np.asarray(s, dtype=float)
+        cand = self._seen_from_point(sp)
+        if len(cand):
+            cand = cand[np.any(self._xy[cand] != sp, axis=1)]
+        return _StartCache(sp, cand, {})
+
+    def _search(self, start: _StartCache, goal: Point, deadline: float) -> tuple[float, int, int]:
+        """Lazy A* from ``start`` to ``goal`` (see the module doc). Returns the length (inf
+        if none), the last vertex before the goal and the number of closed vertices; the
         parent map is left in ``self._last_parent``."""
         xy = self._xy
-        sp = np.asarray(s, dtype=float)
-        nt = len(targets)
-        dist_t = np.full(nt, np.inf)
-        last = [(_START, -1)] * nt
-        settled = np.zeros(nt, dtype=bool)
-        goal = targets[0] if single else None
+        sp = start.xy
+        gp = np.asarray(goal, dtype=float)
         closed = np.zeros(len(xy), dtype=bool)
         gcost: dict[int, float] = {_START: 0.0}
         parent: dict[int, int] = {_START: _START}
         self._last_parent = parent
         heap: list[tuple[float, int, int, int]] = []
         batches: list[_Batch] = []
-        start_vis: dict[int, bool] = {}
-        target_vis: dict[tuple[int, int], bool] = {}
+        start_vis = start.vis
         seq = 0
         ub = np.inf
-        remaining = nt
 
         def pos(node: int) -> FloatArray:
             return sp if node == _START else xy[node]
-
-        def push_batch(u: int, ids: IntArray, f: FloatArray, kind: int) -> None:
-            nonlocal seq
-            if len(ids) == 0:
-                return
-            order = np.argsort(f, kind="stable")
-            ids, f = ids[order], f[order]
-            batches.append(_Batch(u, ids, f, kind))
-            heapq.heappush(heap, (float(f[0]), seq, _BATCH, len(batches) - 1))
-            seq += 1
 
         def expand(x: int) -> None:
             nonlocal ub, seq
             px = pos(x)
             gx = gcost[x]
-            if single:
-                assert goal is not None
-                if self._blocker.segment_free((float(px[0]), float(px[1])), (goal[0], goal[1])):
-                    fg = gx + float(np.hypot(*(goal - px)))
-                    if fg < ub:
-                        ub = fg
-                        heapq.heappush(heap, (fg, seq, _GOAL, x))
-                        seq += 1
-                    return
-            else:
-                open_t = np.nonzero(~settled)[0]
-                if x != _START and len(open_t):
-                    tdx, tdy, tl = unit(targets[open_t] - px)
-                    ok = tangent_at(tdx, tdy, self._up[x], self._un[x])
-                    push_batch(x, open_t[ok], gx + tl[ok], _TARGETS)
+            # DrawLine (Eq. 2): a free line to the goal is the only continuation worth having
+            if self._blocker.segment_free((float(px[0]), float(px[1])), goal):
+                fg = gx + float(np.hypot(*(gp - px)))
+                if fg < ub:
+                    ub = fg
+                    heapq.heappush(heap, (fg, seq, _GOAL, x))
+                    seq += 1
+                return
             if x == _START:
-                cand = self._seen_from_point(sp)
-                cand = cand[np.any(xy[cand] != sp, axis=1)] if len(cand) else cand
+                cand = start.cand
             else:
                 cand = self._candidates(x)
                 cand = cand[~closed[cand]]
@@ -342,26 +328,19 @@ class IntersectionPlanner:
                             cand = cand[turn >= -ANGLE_EPS]
             if len(cand) == 0:
                 return
-            step = np.hypot(*(xy[cand] - px).T)
-            f = gx + step
-            if single:
-                assert goal is not None
-                f = f + np.hypot(*(xy[cand] - goal).T)
-                keep = f < ub
-                cand, f = cand[keep], f[keep]
-            push_batch(x, cand, f, _BATCH)
+            q = xy[cand]
+            f = gx + np.hypot(*(q - px).T) + np.hypot(*(q - gp).T)  # Eq. 4: g + h
+            keep = f < ub
+            cand, f = cand[keep], f[keep]
+            if len(cand) == 0:
+                return
+            order = np.argsort(f, kind="stable")
+            batches.append(_Batch(x, cand[order], f[order], _BATCH))
+            heapq.heappush(heap, (float(f[order[0]]), seq, _BATCH, len(batches) - 1))
+            seq += 1
 
-        def visible(u: int, ids: IntArray, k: int, kind: int) -> bool:
-            """Segment test u → ids[k], batching the next few open candidates."""
-            if kind == _TARGETS:
-                key = (u, int(ids[k]))
-                if key not in target_vis:
-                    more = [int(t) for t in ids[k : k + self.lookahead] if not settled[t]]
-                    pts = targets[more]
-                    free = self._blocker.segments_free(np.broadcast_to(xy[u], pts.shape), pts)
-                    for t, fr in zip(more, free.tolist(), strict=True):
-                        target_vis[(u, t)] = fr
-                return target_vis[key]
+        def visible(u: int, ids: IntArray, k: int) -> bool:
+            """Segment test u → ids[k], batched with the next few open candidates."""
             w = int(ids[k])
             more = [w] + [int(v) for v in ids[k + 1 : k + self.lookahead] if not closed[v]]
             if u == _START:
@@ -376,40 +355,28 @@ class IntersectionPlanner:
         expand(_START)
         pops = 0
         n_closed = 0
-        while heap and remaining:
+        while heap:
             pops += 1
             if pops % 64 == 0 and time.perf_counter() >= deadline:
                 raise _Timeout
             f, _, kind, payload = heapq.heappop(heap)
             if kind == _GOAL:
-                dist_t[0] = f
-                last[0] = (payload, 0)
-                break
+                return f, payload, n_closed
             b = batches[payload]
-            u, ids, fs, k, bkind = b.u, b.ids, b.f, b.k, b.kind
+            u, ids, fs, k = b.u, b.ids, b.f, b.k
             b.k = k + 1
             if k + 1 < len(ids):
                 heapq.heappush(heap, (float(fs[k + 1]), seq, _BATCH, payload))
                 seq += 1
-            if bkind == _TARGETS:
-                t = int(ids[k])
-                if settled[t] or not visible(u, ids, k, _TARGETS):
-                    continue
-                settled[t] = True
-                dist_t[t] = float(fs[k])
-                last[t] = (u, t)
-                remaining -= 1
-                continue
             w = int(ids[k])
-            if closed[w] or not visible(u, ids, k, _BATCH):
+            if closed[w] or not visible(u, ids, k):
                 continue
             closed[w] = True
             n_closed += 1
-            pw = xy[w]
-            gcost[w] = gcost[u] + float(np.hypot(*(pw - pos(u))))
+            gcost[w] = gcost[u] + float(np.hypot(*(xy[w] - pos(u))))
             parent[w] = u
             expand(w)
-        return dist_t, last, n_closed
+        return np.inf, _START, n_closed
 
     def _path(self, s: Point, g: Point, last: int) -> tuple[Point, ...]:
         parent = self._last_parent
@@ -449,19 +416,25 @@ class IntersectionPlanner:
         if self._regions.locate(s) != self._regions.locate(g):
             return done(PlanStatus.NO_PATH)
         try:
-            dist, last, n = self._search(s, np.asarray([g], dtype=float), True, deadline)
+            dist, last, n = self._search(self._start_cache(s), g, deadline)
         except _Timeout:
             return done(PlanStatus.TIMEOUT)
-        if not np.isfinite(dist[0]):
+        if not np.isfinite(dist):
             return done(PlanStatus.NO_PATH, n=n)
-        return done(PlanStatus.EXACT, self._path(s, g, last[0][0]), n)
+        return done(PlanStatus.EXACT, self._path(s, g, last), n)
 
     def lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> npt.NDArray[np.float64]:
         """Matrix ``[i, j]`` of shortest lengths (m) origin i → destination j; inf where
-        there is no path or an endpoint is not free. One lazy Dijkstra tree per origin
-        settles every destination; segment tests are shared through the cache."""
+        there is no path or an endpoint is not free.
+
+        Work shared between queries: endpoint and region checks once per point, the
+        straight lines of each origin in one vectorised test, what each origin sees
+        computed once for all its destinations, and the cross-query caches (candidate
+        lists, vertex-vertex segment tests). The remaining pairs run the lazy A*, which
+        measured faster than one full Dijkstra tree per origin: A* only tests candidates
+        with f <= L* (an ellipse around the pair), a tree tests the whole map."""
         os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
         ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
         self._sync()
@@ -482,8 +455,9 @@ class IntersectionPlanner:
             out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - op).T)
             rest = want[~direct]
             if len(rest):
-                dist, _, _ = self._search(o, dxy[rest], False, float("inf"))
-                out[i, rest] = dist
+                sc = self._start_cache(o)
+                for j in rest.tolist():
+                    out[i, j] = self._search(sc, ds[j], float("inf"))[0]
         return out
 
     # -- changing the map -----------------------------------------------------------------

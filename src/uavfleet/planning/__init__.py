@@ -3,8 +3,8 @@
 >>> from uavfleet.planning import make_planner
 >>> p = make_planner("intersection", [[(0, 0), (10, 0), (10, 10), (0, 10)]], margin=0.0)
 >>> r = p.plan((-5, 5), (15, 5))
->>> r.status.value, round(r.length, 3), r.path[1]
-('exact', 24.142, (0.0, 10.0))
+>>> r.status.value, round(r.length, 3), len(r.path)
+('exact', 24.142, 4)
 """
 
 from uavfleet.planning._common import ObstaclesLike

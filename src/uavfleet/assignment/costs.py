@@ -124,7 +124,10 @@ class PlannerCosts:
 
 
 def capable(agent: Agent, task: Task) -> bool:
-    """A task with a type needs a UAV with that capability; an untyped task suits any UAV."""
+    """A task with a type needs a UAV with that capability; an untyped task suits any UAV.
+    A task the agent reported unreachable (``agent.excluded_tasks``) is never suitable."""
+    if task.id in agent.excluded_tasks:
+        return False
     return task.type is None or task.type in agent.capabilities
 
 

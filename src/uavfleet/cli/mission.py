@@ -67,7 +67,12 @@ def _fmt(v: object) -> str:
 
 
 def run_mission(
-    scenario_path: Path, out: Path, seed: int | None, quiet: bool, picture: bool
+    scenario_path: Path,
+    out: Path,
+    seed: int | None,
+    quiet: bool,
+    picture: bool,
+    animate: bool = False,
 ) -> dict[str, Any]:
     from uavfleet import api
 
@@ -91,6 +96,21 @@ def run_mission(
         trace = api.simulate(scenario, seed=seed, progress=progress)
         bar.update(1000 - done[0])
     api.write_outputs(trace, out, picture=picture)
+    if animate:
+        from uavfleet.viz import animate_mission
+
+        with click.progressbar(
+            length=1000, label="animating", file=sys.stderr, hidden=quiet
+        ) as abar:
+            seen = [0]
+
+            def aprogress(done: int, total: int) -> None:
+                k = int(1000 * done / max(total, 1))
+                if k > seen[0]:
+                    abar.update(k - seen[0])
+                    seen[0] = k
+
+            animate_mission(trace, out / "animation.gif", progress=aprogress)
     return dict(trace.summary)
 
 
@@ -109,12 +129,19 @@ def run_mission(
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--no-picture", is_flag=True, help="Do not draw mission.png.")
+@click.option("--animate", is_flag=True, help="Also write OUT/animation.gif.")
 def run(
-    scenario: Path, out: Path, seed: int | None, as_json: bool, quiet: bool, no_picture: bool
+    scenario: Path,
+    out: Path,
+    seed: int | None,
+    as_json: bool,
+    quiet: bool,
+    no_picture: bool,
+    animate: bool,
 ) -> None:
     """Simulate SCENARIO's whole mission and write OUT/trajectory.csv, events.jsonl,
-    summary.json, scenario.yaml and mission.png."""
-    summary = run_mission(scenario, out, seed, quiet, not no_picture)
+    summary.json, scenario.yaml and mission.png (and animation.gif with --animate)."""
+    summary = run_mission(scenario, out, seed, quiet, not no_picture, animate)
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:

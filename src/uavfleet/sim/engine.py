@@ -386,6 +386,9 @@ class Simulator:
             config=self.scenario.assignment,
             t_s=t,
             trigger=triggers[0],
+            previous_routes={
+                u.id: tuple(x for x in u.route if x in self.open) for u in alive if u.route
+            },
         )
         t0 = time.perf_counter()
         result = self.assigner.assign(problem, self.costs)

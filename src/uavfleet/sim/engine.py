@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
 
@@ -149,6 +150,10 @@ class Simulator:
         # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
         self._raw_static = ObstacleIndex([o.shape() for o in scenario.obstacles], tol=1e-9)
         self._raw_ids = [o.id for o in scenario.obstacles]
+        self._static_views = [
+            ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
+        ]
+        self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
         self.uavs: dict[str, _UAV] = {}
         for spec in sorted(scenario.uavs, key=lambda u: u.id):
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
@@ -542,11 +547,7 @@ class Simulator:
                 for o in alive
                 if o.id != u.id
             )
-            near = tuple(
-                v
-                for v in views
-                if v.polygon.distance(Point(s.position)) <= self.scenario.avoidance.influence_m
-            )
+            near = self._near(s, views)
             if u.task is None and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
             else:
@@ -628,10 +629,21 @@ class Simulator:
                         tr.seen_by.add(u.id)
                     break
 
+    def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
+        """Obstacles the avoider should see: within what the vehicle can cover over the
+        horizon plus the influence distance and the margin (the avoider filters finer)."""
+        av = self.scenario.avoidance
+        reach = s.speed_mps * max(av.horizon_s, 2.0) + av.influence_m + self.scenario.margin_m
+        p = Point(s.position)
+        static: list[ObstacleView] = []
+        if self._static_views:
+            idx = self._static_tree.query(p, predicate="dwithin", distance=reach)
+            static = [self._static_views[int(i)] for i in sorted(idx)]
+        return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
+
     def _obstacle_views(self, t: float) -> list[ObstacleView]:
-        views = [
-            ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in self.scenario.obstacles
-        ]
+        """Pop-ups known so far, at their position at ``t`` (static obstacles are cached)."""
+        views: list[ObstacleView] = []
         for tr in self.popups.values():
             if tr.appeared and tr.known:
                 views.append(

@@ -233,6 +233,7 @@ class Blocker:
         self._shrunk: dict[int, tuple[Polygon, object]] = {}
         self._tree: shapely.STRtree | None = None
         self._geoms: list[object] = []
+        self._garr: npt.NDArray[np.object_] = np.zeros(0, dtype=object)
 
     def shrunk(self, poly: Polygon) -> object:
         hit = self._shrunk.get(id(poly))
@@ -248,6 +249,7 @@ class Blocker:
         geoms = [self.shrunk(p) for p in polygons]
         self._shrunk = {k: v for k, v in self._shrunk.items() if k in live}
         self._geoms = geoms
+        self._garr = np.array(geoms, dtype=object)
         self._tree = shapely.STRtree(geoms) if geoms else None
 
     def point_free(self, p: Point) -> bool:
@@ -273,8 +275,15 @@ class Blocker:
         for lo in range(0, n, chunk):
             pa, pb = a[lo : lo + chunk], b[lo : lo + chunk]
             lines = shapely.linestrings(np.stack([pa, pb], axis=1))
-            idx = self._tree.query(lines, predicate="intersects")
-            free[lo + idx[0]] = False
+            if len(lines) < 32:
+                idx = self._tree.query(lines, predicate="intersects")
+                free[lo + idx[0]] = False
+                continue
+            # many lines: bounding boxes from the tree, then the predicate with the
+            # (prepared) polygon first, which is faster than preparing every line
+            li, gi = self._tree.query(lines)
+            hit = shapely.intersects(self._garr[gi], lines[li])
+            free[lo + li[hit]] = False
         return free
 
 

@@ -178,3 +178,28 @@ def test_multirotor_hovers_when_unassigned():
     tr = api.simulate(sc)
     j = tr.uav_ids.index("u2")
     assert np.nanmax(np.abs(tr.states[:, j, :2] - np.array([0, 20]))) < 1.0
+
+
+@pytest.mark.parametrize("share", [True, False])
+def test_detections_shared_or_private(share):
+    pop = PopUp("threat", ((14, -4), (18, -4), (18, 4), (14, 4)), appears_s=2.0)
+    sim = SimConfig(
+        dt_s=0.1, t_max_s=200, task_radius_m=1.0, separation_m=2.0, share_detections=share
+    )
+    sc = scenario(
+        uavs=(uav("u1", 0, 0), uav("u2", 16, -60, heading_deg=90)),
+        tasks=(Task("t1", (40, 0)), Task("t2", (16, 40))),
+        popups=(pop,),
+        sim=sim,
+    )
+    tr = api.simulate(sc)
+    assert tr.summary["tasks_completed"] == 2 and tr.summary["obstacle_intrusions"] == 0
+    replans = [e for e in types(tr, ev.PATH_PLANNED) if e.data["reason"] == "popup"]
+    u2 = [e.t_s for e in replans if e.data["uav"] == "u2"]
+    detections = [(e.data["uav"], e.t_s) for e in types(tr, ev.OBSTACLE_DETECTED)]
+    assert detections[0] == ("u1", pytest.approx(2.0, abs=0.11))
+    if share:  # u2 learns it from u1 and replans at once
+        assert u2 == [pytest.approx(2.0, abs=0.11)] and len(detections) == 1
+    else:  # u2 replans only once its own sensor (20 m) sees it: 36 m flown at 2 m/s
+        assert len(u2) == 1 and u2[0] == pytest.approx(18.0, abs=0.3)
+        assert detections[1][0] == "u2"

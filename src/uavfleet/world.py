@@ -189,7 +189,9 @@ class SimConfig:
     when a UAV passes this close; ``separation_m``: required UAV-UAV distance;
     ``sensor_range_m``: pop-ups closer than this are detected (``sensing: false`` makes
     every pop-up known at ``appears_s``); ``share_detections``: a detection is known to
-    every UAV; ``stall_timeout_s``: a UAV that makes no progress to its task for this
+    every UAV at once (they replan and avoid it); when false, only the UAVs that sensed a
+    pop-up themselves react to it (the planner's map is still the ground station's fused
+    one, so later plans of any UAV avoid a reported static pop-up); ``stall_timeout_s``: a UAV that makes no progress to its task for this
     long reports it unreachable.
     """
 

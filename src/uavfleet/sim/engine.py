@@ -99,6 +99,7 @@ class _PopUpTrack:
     known: bool = False
     in_planner: bool = False
     seen_by: set[str] = field(default_factory=set)
+    grown: Polygon | None = None  # inflated footprint, once in the planner's map
 
 
 def _dist(a: Sequence[float], b: Sequence[float]) -> float:
@@ -333,18 +334,29 @@ class Simulator:
             return  # moving threats are the avoidance layer's (paper §6)
         self.planner.add_obstacle(p.id, p.shape_at(t))
         tr.in_planner = True
-        grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
+        tr.grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
         for u in self._alive():
-            if u.task is None or u.follower is None:
-                continue
-            f = u.follower
-            rest = [u.driver.state().position, *f.path[f.index :]]
-            if LineString(rest).intersects(grown):
-                self._plan(t, u, reason="popup")
+            if self._knows(u, tr):
+                self._replan_if_blocked(t, u, tr)
         # Task positions swallowed by the new obstacle can no longer be reached.
         for tid in sorted(self.open):
             if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
                 self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
+
+    def _knows(self, u: _UAV, tr: _PopUpTrack) -> bool:
+        """Whether ``u`` knows pop-up ``tr``: everybody once it is known and detections are
+        shared (or sensing is off), else only the UAVs that sensed it themselves."""
+        return tr.known and (
+            self.cfg.share_detections or not self.cfg.sensing or u.id in tr.seen_by
+        )
+
+    def _replan_if_blocked(self, t: float, u: _UAV, tr: _PopUpTrack) -> None:
+        if u.task is None or u.follower is None or tr.grown is None:
+            return
+        f = u.follower
+        rest = [u.driver.state().position, *f.path[f.index :]]
+        if LineString(rest).intersects(tr.grown):
+            self._plan(t, u, reason="popup")
 
     # -- assignment -------------------------------------------------------------------------
     def _alive(self) -> list[_UAV]:
@@ -547,7 +559,7 @@ class Simulator:
                 for o in alive
                 if o.id != u.id
             )
-            near = self._near(s, views)
+            near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
             if u.task is None and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
             else:
@@ -625,9 +637,17 @@ class Simulator:
                 if shape.distance(Point(states[u.id].position)) <= rng:
                     if not tr.known:
                         self._learn_popup(t, tr, u.id)
-                    else:
+                    else:  # a second UAV senses it itself (detections not shared)
                         tr.seen_by.add(u.id)
-                    break
+                        self._emit(
+                            t,
+                            ev.OBSTACLE_DETECTED,
+                            obstacle=tr.popup.id,
+                            uav=u.id,
+                            polygon=[list(v) for v in tr.popup.polygon_at(t)],
+                            moving=tr.popup.moving,
+                        )
+                        self._replan_if_blocked(t, u, tr)
 
     def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
         """Obstacles the avoider should see: within what the vehicle can cover over the
@@ -641,17 +661,20 @@ class Simulator:
             static = [self._static_views[int(i)] for i in sorted(idx)]
         return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
 
-    def _obstacle_views(self, t: float) -> list[ObstacleView]:
+    def _obstacle_views(self, t: float) -> list[tuple[_PopUpTrack, ObstacleView]]:
         """Pop-ups known so far, at their position at ``t`` (static obstacles are cached)."""
-        views: list[ObstacleView] = []
+        views: list[tuple[_PopUpTrack, ObstacleView]] = []
         for tr in self.popups.values():
             if tr.appeared and tr.known:
                 views.append(
-                    ObstacleView(
-                        id=tr.popup.id,
-                        polygon=tr.popup.shape_at(t),
-                        velocity=tr.popup.velocity_mps,
-                        known=tr.in_planner,
+                    (
+                        tr,
+                        ObstacleView(
+                            id=tr.popup.id,
+                            polygon=tr.popup.shape_at(t),
+                            velocity=tr.popup.velocity_mps,
+                            known=tr.in_planner,
+                        ),
                     )
                 )
         return views

@@ -7,6 +7,9 @@ description: >-
   upper left to visit six reconnaissance check points, with a no-fly zone on the left.
   Realistic small fixed-wing aircraft: 15 m/s, 28.6 deg/s (turn radius about 30 m); a
   check point counts as visited within 15 m.
+# Where the local frame's (0, 0) is on the earth, so the ground station can fly it with
+# MAVLink (an open field near Zurich, the PX4 simulator's default home); x east, y north.
+origin: {lat_deg: 47.397742, lon_deg: 8.545594, alt_m: 488.0}
 area_m: [0, 0, 800, 800]
 margin_m: 10.0
 obstacles:

@@ -32,6 +32,7 @@ import yaml
 from pydantic import ValidationError
 
 from uavfleet.errors import InputError, Problem, ScenarioError
+from uavfleet.io.geo import GeoOrigin
 from uavfleet.scenario.schema import (
     SCHEMA_VERSION,
     AssignmentModel,
@@ -239,6 +240,9 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenar
         model = ScenarioModel.model_validate(dict(data))
     except ValidationError as exc:
         raise ScenarioError(problems_of(exc), source) from None
+    geo = geodetic_problems(model)
+    if geo:
+        raise ScenarioError(geo, source)
     scenario, problems = from_model(model)
     problems += check_scenario(scenario)
     if problems:
@@ -358,11 +362,84 @@ def _xy(p: tuple[float, float]) -> tuple[float, float]:
     return (float(p[0]), float(p[1]))
 
 
-def _task(t: TaskModel) -> Task:
-    return Task(id=t.id, position=_xy(t.position), type=t.type)
+# -- geodetic files (``coordinates: geodetic``) -------------------------------------------
 
 
-def _event(i: int, e: EventModel, problems: list[Problem]) -> ScheduledEvent | None:
+def _geodetic_points(m: ScenarioModel) -> list[tuple[str, tuple[float, float]]]:
+    """Every (field path, [lat, lon] pair) a geodetic file gives, in file order."""
+    out: list[tuple[str, tuple[float, float]]] = []
+
+    def ring(path: str, pts: list[tuple[float, float]]) -> None:
+        out.extend((f"{path}[{k}]", p) for k, p in enumerate(pts))
+
+    for i, o in enumerate(m.obstacles):
+        ring(f"obstacles[{i}].polygon", o.polygon)
+        for j, h in enumerate(o.holes):
+            ring(f"obstacles[{i}].holes[{j}]", h)
+    for i, q in enumerate(m.popups):
+        ring(f"popups[{i}].polygon", q.polygon)
+    out.extend((f"uavs[{i}].position", u.position) for i, u in enumerate(m.uavs))
+    out.extend((f"tasks[{i}].position", t.position) for i, t in enumerate(m.tasks))
+    out.extend(
+        (f"events[{i}].task.position", e.task.position)
+        for i, e in enumerate(m.events)
+        if e.task is not None
+    )
+    return out
+
+
+def geodetic_problems(m: ScenarioModel) -> list[Problem]:
+    """What stops a ``coordinates: geodetic`` file from being converted (none for local
+    files): a missing origin, or pairs that are not a latitude and a longitude."""
+    if m.coordinates != "geodetic":
+        return []
+    if m.origin is None:
+        return [
+            Problem(
+                "coordinates",
+                "geodetic coordinates need an origin: {lat_deg, lon_deg, alt_m} "
+                "(the point the local frame is centred on)",
+            )
+        ]
+    problems: list[Problem] = []
+    for path, (lat, lon) in _geodetic_points(m):
+        if not -90.0 <= lat <= 90.0:
+            problems.append(Problem(path, f"latitude {lat:g} is outside [-90, 90] ([lat, lon])"))
+        elif not -180.0 <= lon <= 360.0:
+            problems.append(Problem(path, f"longitude {lon:g} is outside [-180, 360] ([lat, lon])"))
+    return problems
+
+
+class _ToLocal:
+    """Point conversion for :func:`from_model`: identity for local files; for geodetic
+    files [lat_deg, lon_deg] → (east, north) m about the origin (pymap3d, WGS-84)."""
+
+    def __init__(self, m: ScenarioModel) -> None:
+        self.origin: GeoOrigin | None = None
+        if m.coordinates == "geodetic" and m.origin is not None:
+            o = m.origin
+            self.origin = GeoOrigin(float(o.lat_deg), float(o.lon_deg), float(o.alt_m))
+
+    def point(self, p: tuple[float, float]) -> tuple[float, float]:
+        if self.origin is None:
+            return _xy(p)
+        return self.origin.point_to_local(float(p[0]), float(p[1]))
+
+    def ring(self, pts: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+        if self.origin is None or not pts:
+            return tuple(_xy(q) for q in pts)
+        e, n, _ = self.origin.to_local([p[0] for p in pts], [p[1] for p in pts])
+        return tuple((float(x), float(y)) for x, y in zip(e, n, strict=True))
+
+
+def _task(t: TaskModel, conv: _ToLocal | None = None) -> Task:
+    pos = conv.point(t.position) if conv is not None else _xy(t.position)
+    return Task(id=t.id, position=pos, type=t.type)
+
+
+def _event(
+    i: int, e: EventModel, problems: list[Problem], conv: _ToLocal | None = None
+) -> ScheduledEvent | None:
     path = f"events[{i}]"
     if e.type == "uav_lost":
         if e.task is not None:
@@ -376,16 +453,19 @@ def _event(i: int, e: EventModel, problems: list[Problem]) -> ScheduledEvent | N
     if e.task is None:
         problems.append(Problem(f"{path}.task", "required for type 'task_added'"))
         return None
-    return TaskAddedEvent(at_s=float(e.at_s), task=_task(e.task))
+    return TaskAddedEvent(at_s=float(e.at_s), task=_task(e.task, conv))
 
 
 def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
-    """Convert a parsed file to core values; also returns conversion problems (events)."""
+    """Convert a parsed file to core values; also returns conversion problems (events).
+
+    A ``coordinates: geodetic`` file must have passed :func:`geodetic_problems`."""
     problems: list[Problem] = []
+    conv = _ToLocal(m)
     uavs = tuple(
         UAVSpec(
             id=u.id,
-            position=_xy(u.position),
+            position=conv.point(u.position),
             heading_rad=math.radians(u.heading_deg),
             speed_mps=float(u.speed_mps),
             kind=u.kind,
@@ -401,25 +481,25 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
         )
         for u in m.uavs
     )
-    events = [_event(i, e, problems) for i, e in enumerate(m.events)]
+    events = [_event(i, e, problems, conv) for i, e in enumerate(m.events)]
     a, p, v, s = m.assignment, m.planning, m.avoidance, m.sim
     scenario = Scenario(
         name=m.name,
         margin_m=float(m.margin_m),
         uavs=uavs,
-        tasks=tuple(_task(t) for t in m.tasks),
+        tasks=tuple(_task(t, conv) for t in m.tasks),
         obstacles=tuple(
             Obstacle(
                 id=o.id,
-                polygon=tuple(_xy(q) for q in o.polygon),
-                holes=tuple(tuple(_xy(q) for q in h) for h in o.holes),
+                polygon=conv.ring(o.polygon),
+                holes=tuple(conv.ring(h) for h in o.holes),
             )
             for o in m.obstacles
         ),
         popups=tuple(
             PopUp(
                 id=q.id,
-                polygon=tuple(_xy(c) for c in q.polygon),
+                polygon=conv.ring(q.polygon),
                 appears_s=float(q.appears_s),
                 velocity_mps=_xy(q.velocity_mps),
             )

@@ -10,6 +10,11 @@ Units are in the key names: metres (``_m``), seconds (``_s``), metres per second
 east-north frame (x east, y north, m); headings are counter-clockwise from east. The
 core works in radians; the conversion happens in :mod:`uavfleet.scenario.load`.
 
+``coordinates: geodetic`` (with an ``origin:``) means every ``position``, ``polygon`` and
+``holes`` pair is ``[lat_deg, lon_deg]`` instead (WGS-84), converted at load time to local
+east-north metres about the origin (pymap3d, the ``geo`` extra). Everything else keeps its
+unit: ``area_m`` stays metres about the origin, ``velocity_mps`` stays east/north m/s.
+
 Defaults of the config sections are read from the core dataclasses
 (:class:`~uavfleet.world.SimConfig` etc.), so the file format and the core cannot drift.
 """
@@ -161,6 +166,7 @@ class ScenarioModel(_Model):
     name: Id
     description: Str = ""
     origin: OriginModel | None = None
+    coordinates: Literal["local", "geodetic"] = "local"
     area_m: tuple[Num, Num, Num, Num] | None = None
     margin_m: Num = DEFAULT_MARGIN_M
     obstacles: list[ObstacleModel] = []

@@ -59,6 +59,11 @@ from uavfleet.world import (
 _P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_TICK = 0, 1, 2, 5, 9
 
 ProgressFn = Callable[[float, float], None]
+MonitorFn = Callable[[float], Sequence[tuple[str, str]]]
+"""Called at each tick's mission time ``t_s`` (after the clock's wait, before the tick) with
+news from outside the simulation, as ``(kind, uav)`` pairs: ``("lost", id)`` (the link
+fell silent), ``("rejoined", id)`` (heard again), ``("stop", reason)`` (end the run now,
+e.g. Ctrl-C at a ground station). A ground station's link watchdog is one."""
 
 
 @dataclass(order=True)
@@ -125,8 +130,11 @@ class Simulator:
         clock: Clock | None = None,
         drivers: Mapping[str, VehicleDriver] | None = None,
         progress: ProgressFn | None = None,
+        monitor: MonitorFn | None = None,
     ) -> None:
         self.scenario = scenario
+        self.monitor = monitor
+        self._stopped: str | None = None
         self.cfg = scenario.sim
         self.seed = scenario.sim.seed if seed is None else int(seed)
         self.rng = np.random.default_rng(self.seed)
@@ -222,8 +230,12 @@ class Simulator:
             if entry.kind == "tick":
                 k = int(entry.payload)
                 self.clock.wait_until(t)
+                if self.monitor is not None:
+                    self._on_news(t, self.monitor(t))
                 self._record(states, alive, k)
                 last_k = k
+                if self._stopped is not None:
+                    break
                 if self._mission_done():
                     self._finish(t)
                     break
@@ -241,7 +253,10 @@ class Simulator:
                 self._on_task_added(t, entry.payload)
             elif entry.kind == "popup":
                 self._on_popup(t, str(entry.payload))
-        if not self.finished:
+        if not self.finished and self._stopped is not None:
+            self.t_end = last_k * dt
+            self._emit(self.t_end, ev.MISSION_STOPPED, reason=self._stopped)
+        elif not self.finished:
             self.t_end = last_k * dt
             self._emit(
                 self.t_end, ev.MISSION_TIMED_OUT, t_max_s=cfg.t_max_s, tasks_open=sorted(self.open)
@@ -292,6 +307,29 @@ class Simulator:
                 self._mark_unreachable(t, tid, None, "no UAV left")
             return
         self._request_negotiation(t, "uav_lost")
+
+    def _on_news(self, t: float, news: Sequence[tuple[str, str]]) -> None:
+        """Facts from the monitor (see :data:`MonitorFn`), in the order given."""
+        for kind, arg in news:
+            if kind == "lost":
+                self._on_uav_lost(t, arg)
+            elif kind == "rejoined":
+                self._on_uav_rejoined(t, arg)
+            elif kind == "stop":
+                self._stopped = arg or "stopped"
+            else:
+                raise ValueError(f"monitor: unknown news {kind!r}")
+
+    def _on_uav_rejoined(self, t: float, uid: str) -> None:
+        """A lost UAV is heard again: it loiters where it is until the renegotiation."""
+        u = self.uavs.get(uid)
+        if u is None or u.alive:
+            return
+        u.alive = True
+        u.task, u.route, u.follower, u.loiter_center = None, (), None, None
+        self._emit(t, ev.UAV_REJOINED, uav=uid)
+        self._start_loiter(u)
+        self._request_negotiation(t, "uav_rejoined")
 
     def _on_task_added(self, t: float, task: Task) -> None:
         self._pending_task_events -= 1

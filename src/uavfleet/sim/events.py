@@ -20,6 +20,8 @@ OBSTACLE_INTRUSION = "ObstacleIntrusion"  # uav, obstacle, position
 SEPARATION_LOST = "SeparationLost"  # uavs [a, b], distance_m
 MISSION_COMPLETED = "MissionCompleted"  # makespan_s
 MISSION_TIMED_OUT = "MissionTimedOut"  # t_max_s, tasks_open [id]
+UAV_REJOINED = "UAVRejoined"  # uav (a lost UAV heard again; it is renegotiated)
+MISSION_STOPPED = "MissionStopped"  # reason (ended from outside, e.g. Ctrl-C)
 
 ALL = (
     MISSION_STARTED,
@@ -36,4 +38,6 @@ ALL = (
     SEPARATION_LOST,
     MISSION_COMPLETED,
     MISSION_TIMED_OUT,
+    UAV_REJOINED,
+    MISSION_STOPPED,
 )

@@ -54,6 +54,16 @@ from uavfleet.world import Point
 F64 = npt.NDArray[np.float64]
 TIE_WEIGHT = 0.01
 _IMPROVE = 1e-9
+_NEIGHBOURS = 40  # neighbour list length per task (string removal around a seed)
+_AVG_REMOVED = 10.0  # SISR: average number of tasks removed per ruin
+_MAX_STRING = 10  # SISR: longest string removed from one route
+_BLINK = 0.01  # probability of skipping an insertion position (SISR's blinks)
+_CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical route
+_T0 = 0.01  # simulated annealing temperature, start and end, relative to the objective
+_TF = 0.0005
+DEFAULT_ITERATIONS = 100
+_LOCAL_SEARCH = False
+_REGRET_MAX = 30  # more pending tasks than this: greedy insertion instead of regret-2
 
 
 class _DistanceMemo:
@@ -387,6 +397,165 @@ class _Solver:
         return False
 
 
+class _Lns:
+    """Ruin (string removal around a seed) and recreate (greedy insertion with blinks).
+
+    After Christiaens & Vanden Berghe's SISR, on the min-max objective: every insertion
+    position of the whole plan is one edge ``(prev, next)`` of a flat edge list, so the cost
+    of inserting a task everywhere is one vectorised expression. Node ids: tasks ``0..m-1``,
+    UAV ``k``'s start ``m + k``, the open route end ``m + n`` (0 m from everything), and
+    ``m + n + 1`` for retired edges (infinitely far from every task).
+    """
+
+    def __init__(self, solver: _Solver, rng: np.random.Generator) -> None:
+        self.s = solver
+        self.rng = rng
+        n, m = solver.n, solver.m
+        self.end = m + n
+        self.dead = m + n + 1
+        X = np.full((m + n + 2, m + n + 2), math.inf)
+        X[:m, :m] = solver.D
+        X[m : m + n, :m] = solver.S
+        X[:, self.end] = 0.0
+        self.X = X
+        self.XT = np.ascontiguousarray(X.T)
+        self.pen: F64 | None = (
+            None if solver.cap.all() else np.where(solver.cap.T, 0.0, math.inf)
+        )  # task x agent: inf where the agent cannot take the task
+        k = min(m - 1, _NEIGHBOURS)
+        if k >= 1:
+            part = np.argpartition(solver.D + np.diag(np.full(m, math.inf)), k - 1, axis=1)[:, :k]
+            rows = np.take_along_axis(solver.D, part, axis=1)
+            self.near = np.take_along_axis(part, np.argsort(rows, axis=1, kind="stable"), axis=1)
+        else:
+            self.near = np.zeros((m, 0), dtype=np.intp)
+        self.near_l = self.near.tolist()
+        self.ruined: set[int] = set()
+
+    # -- flat edges ------------------------------------------------------------------
+    def recreate(self, st: _State, pending: list[int]) -> set[int] | None:
+        """Insert ``pending`` one by one at the cheapest position (min-max cost, some
+        positions skipped at random); the routes changed, or None if a task fits nowhere.
+
+        Edges live in preallocated arrays: an insertion appends its two new edges and
+        retires the old one to the ``dead`` node (infinitely far from every task)."""
+        s = self.s
+        m, dead, end = s.m, self.dead, self.end
+        cap = sum(len(r) for r in st.routes) + s.n + 2 * len(pending)
+        P = np.empty(cap, dtype=np.intp)
+        N = np.empty(cap, dtype=np.intp)
+        R = np.empty(cap, dtype=np.intp)
+        E = 0
+        for k, r in enumerate(st.routes):
+            L = len(r)
+            P[E] = m + k
+            P[E + 1 : E + L + 1] = r
+            N[E : E + L] = r
+            N[E + L] = end
+            R[E : E + L + 1] = k
+            E += L + 1
+        X, XT = self.X, self.XT
+        PN = np.empty(cap)
+        PN[:E] = X[P[:E], N[:E]]
+        inv = 1.0 / s.v
+        IV = np.empty(cap)
+        IV[:E] = inv.take(R[:E])
+        w = s.w
+        length = st.length
+        t = length * inv
+        mk = float(t.max())
+        touched: set[int] = set()
+        pen = self.pen
+        for j in pending:
+            Pe, Ne, Re = P[:E], N[:E], R[:E]
+            delta = XT[j].take(Pe) + X[j].take(Ne) - PN[:E]
+            nd = delta * IV[:E]
+            cost = np.maximum(t.take(Re) + nd, mk) + w * nd
+            if pen is not None:
+                cost += pen[j].take(Re)
+            e = int(np.argmin(cost))
+            if not cost[e] < math.inf:
+                return None
+            if E > 4:
+                blink = np.flatnonzero(self.rng.random(E) < _BLINK)
+                if len(blink):
+                    saved = cost[e]
+                    cost[blink] = math.inf
+                    e2 = int(np.argmin(cost))
+                    if cost[e2] < math.inf:
+                        e = e2
+                    elif saved < math.inf:
+                        pass
+            k = int(Re[e])
+            a, b = int(Pe[e]), int(Ne[e])
+            route = st.routes[k]
+            route.insert(0 if a >= m else route.index(a) + 1, j)
+            length[k] += float(delta[e])
+            t[k] = length[k] * inv[k]
+            mk = max(mk, float(t[k]))
+            touched.add(k)
+            P[E], N[E], PN[E], R[E], IV[E] = a, j, X[a, j], k, inv[k]
+            P[E + 1], N[E + 1], PN[E + 1], R[E + 1], IV[E + 1] = j, b, X[j, b], k, inv[k]
+            P[e], N[e], PN[e] = dead, end, 0.0
+            E += 2
+        return touched
+
+    def ruin(self, st: _State) -> tuple[_State, list[int]]:
+        """Remove strings of consecutive tasks from the routes near a seed task."""
+        s, rng = self.s, self.rng
+        routes = st.routes
+        card = [len(r) for r in routes if r]
+        routed = sum(card)
+        if routed == 0:
+            return _State([list(r) for r in routes], st.length.copy()), []
+        where: dict[int, int] = {}
+        for k, r in enumerate(routes):
+            for j in r:
+                where[j] = k
+        t = st.length / s.v
+        c = int(np.argmax(t))
+        if routes[c] and rng.random() < _CRITICAL_SEED:
+            seed = routes[c][int(rng.integers(len(routes[c])))]
+        else:
+            seed = list(where)[int(rng.integers(routed))]
+        ls_max = min(float(_MAX_STRING), routed / max(1, len(card)))
+        ks_max = 4.0 * _AVG_REMOVED / (1.0 + ls_max) - 1.0
+        ks = int(rng.uniform(1.0, ks_max + 1.0))
+        new_routes = [list(r) for r in routes]
+        removed: list[int] = []
+        ruined: set[int] = set()
+        for j in [seed, *self.near_l[seed]]:
+            if len(ruined) >= ks:
+                break
+            owner = where.get(j)
+            if owner is None or owner in ruined:
+                continue
+            r = new_routes[owner]
+            if j not in r:
+                continue
+            ell = int(rng.uniform(1.0, min(float(len(r)), ls_max) + 1.0))
+            i = r.index(j)
+            lo = int(rng.integers(max(0, i - ell + 1), min(i, len(r) - ell) + 1))
+            removed.extend(r[lo : lo + ell])
+            del r[lo : lo + ell]
+            ruined.add(owner)
+        length = st.length.copy()
+        for k in ruined:
+            length[k] = s.route_length(k, new_routes[k])
+        self.ruined = ruined
+        return _State(new_routes, length), removed
+
+    def order(self, removed: list[int], st: _State) -> list[int]:
+        """SISR's insertion orders: random, far from / close to the nearest start."""
+        u = self.rng.random()
+        if u < 0.5:
+            return [removed[i] for i in self.rng.permutation(len(removed))]
+        m = self.s.m
+        home = self.X[m : m + self.s.n, removed].min(axis=0)
+        idx = np.argsort(-home if u < 0.85 else home, kind="stable")
+        return [removed[i] for i in idx]
+
+
 @ASSIGNERS.register("sequence")
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
@@ -403,6 +572,8 @@ class SequenceAssigner:
             raise InputError(f"budget_s: must be >= 0, got {budget_s}")
         if iterations is not None and iterations < 0:
             raise InputError(f"iterations: must be >= 0, got {iterations}")
+        if seed < 0:
+            raise InputError(f"seed: must be >= 0, got {seed}")
         self.budget_s = budget_s
         self.iterations = iterations
         self.seed = seed
@@ -428,13 +599,22 @@ class SequenceAssigner:
         solver = _Solver(start, dist, speed, cap)
         st = self._warm_start(solver, problem)
         placed = {j for r in st.routes for j in r}
-        solver.insert_all(st, [j for j in range(len(tasks)) if j not in placed])
-        solver.local_search(st, deadline)
-        rng = np.random.default_rng(self.seed)
-        it = 0
-        while (self.iterations is None or it < self.iterations) and time.perf_counter() < deadline:
-            solver.ruin_recreate(st, rng, deadline)
-            it += 1
+        pending = [j for j in range(len(tasks)) if j not in placed]
+        # a fresh stream per event (the same perturbations every event would be wasted),
+        # derived from the shared state only, so every UAV can derive it too
+        rng = np.random.default_rng(
+            [self.seed, len(agents), len(tasks), round(problem.t_s * 1000.0) % 2**32]
+        )
+        lns = _Lns(solver, rng)
+        st = self._construct(solver, lns, st, pending)
+        if _LOCAL_SEARCH:
+            solver.local_search(st, deadline)
+        iterations = self.iterations if self.iterations is not None else DEFAULT_ITERATIONS
+        st = self._anneal(solver, lns, st, iterations, deadline)
+        for k in range(solver.n):
+            solver.two_opt(st, k)
+        if _LOCAL_SEARCH:
+            solver.local_search(st, deadline)
         routes = {a.id: tuple(tasks[j].id for j in st.routes[k]) for k, a in enumerate(agents)}
         first = {u: (r[0] if r else None) for u, r in routes.items()}
         return Assignment(
@@ -445,6 +625,51 @@ class SequenceAssigner:
             messages=len(agents),
             compute_s=time.perf_counter() - t0,
         )
+
+    @staticmethod
+    def _construct(solver: _Solver, lns: _Lns, st: _State, pending: list[int]) -> _State:
+        """Insert the tasks missing from the warm start: regret-2 insertion for a few, the
+        cheap greedy insertion (farthest from the fleet first) for many."""
+        if len(pending) <= _REGRET_MAX:
+            solver.insert_all(st, pending)
+            return st
+        feasible = [j for j in pending if solver.cap[:, j].any()]
+        home = solver.S[:, feasible].min(axis=0)
+        order = [feasible[i] for i in np.argsort(-home, kind="stable")]
+        trial = _State([list(r) for r in st.routes], st.length.copy())
+        touched = lns.recreate(trial, order)
+        if touched is None:  # some pair unreachable on the way: the careful insertion
+            solver.insert_all(st, pending)
+            return st
+        for k in touched:
+            trial.length[k] = solver.route_length(k, trial.routes[k])
+        return trial
+
+    @staticmethod
+    def _anneal(solver: _Solver, lns: _Lns, st: _State, iterations: int, deadline: float) -> _State:
+        """Ruin and recreate under simulated annealing on the objective; the best plan."""
+        if iterations <= 0 or sum(len(r) for r in st.routes) < 2:
+            return st
+        rng = lns.rng
+        cur, f_cur = st, solver.objective(st.length)
+        best, f_best = cur, f_cur
+        t0, tf = _T0 * f_cur, _TF * f_cur
+        for it in range(iterations):
+            if time.perf_counter() >= deadline:
+                break
+            temp = t0 * (tf / t0) ** (it / iterations)
+            trial, removed = lns.ruin(cur)
+            touched = lns.recreate(trial, lns.order(removed, trial)) if removed else None
+            if touched is None:
+                continue
+            for k in touched:  # exact lengths (no drift from summed deltas)
+                trial.length[k] = solver.route_length(k, trial.routes[k])
+            f = solver.objective(trial.length)
+            if f < f_cur - temp * math.log(1.0 - rng.random()):
+                cur, f_cur = trial, f
+                if f < f_best - _IMPROVE:
+                    best, f_best = trial, f
+        return best
 
     @staticmethod
     def _warm_start(solver: _Solver, problem: AssignmentProblem) -> _State:

@@ -164,3 +164,28 @@ def animate_mission(
     finally:
         tmp.unlink(missing_ok=True)
     return out
+
+
+def save_frame_png(
+    trace: Trace,
+    path: str | os.PathLike[str],
+    t_s: float | None = None,
+    *,
+    size_px: tuple[int, int] = (800, 600),
+    dpi: int = 100,
+    trail_s: float | None = None,
+) -> Path:
+    """Write the single animation frame at mission time ``t_s`` (s; the end when ``None``) as
+    a PNG of exactly ``size_px`` pixels: the same picture as that frame of
+    :func:`animate_mission` (time stamp, trails, event ticker)."""
+    if len(trace.times) == 0:
+        raise InputError("trace: no samples to draw (times is empty)")
+    t = float(trace.times[-1]) if t_s is None else float(t_s)
+    if not math.isfinite(t):
+        raise InputError(f"t_s: must be a finite mission time in seconds, got {t_s}")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    frames = MissionFrames(trace, size_px, dpi, trail_s=trail_s)
+    frames.update(t)
+    frames.fig.savefig(out, dpi=dpi, format="png")
+    return out

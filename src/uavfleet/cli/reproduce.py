@@ -1,0 +1,79 @@
+"""``uavfleet reproduce --out DIR``: the paper's three experiments rerun and compared.
+
+Runs the shipped paper scenarios one after the other (a progress bar each), writes a run
+directory per scenario under DIR with its figures and HTML report, then ``DIR/paper.md``,
+which sets uavfleet's numbers beside the paper's. Bad input (DIR is a file, the scenarios
+are missing) exits 2 with a one-line message.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from uavfleet.cli.app import app
+from uavfleet.reproduce import SCENARIO_KEYS, Progress
+
+
+def _bar_progress(bar: Any) -> Progress:
+    """A ``progress(fraction, stage)`` callback that moves ``bar`` (1000 steps)."""
+    seen = [0]
+
+    def progress(frac: float, stage: str) -> None:
+        k = int(1000 * frac)
+        if k > seen[0]:
+            bar.update(k - seen[0])
+            seen[0] = k
+
+    return progress
+
+
+@app.command()
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Directory to write (created): one run directory per scenario and paper.md.",
+)
+@click.option("--quiet", is_flag=True, help="No progress bars.")
+@click.option(
+    "--animate", is_flag=True, help="Also write animation.gif in each run (slow) and embed it."
+)
+@click.option(
+    "--scenario",
+    "scenarios",
+    multiple=True,
+    type=click.Choice(SCENARIO_KEYS),
+    help="Run only this paper scenario (repeatable).  [default: all three]",
+)
+def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...]) -> None:
+    """Rerun the paper's simulation and flight experiments and write OUT/paper.md, which
+    compares uavfleet's numbers with the paper's (negotiations, tasks per UAV, compute
+    time, Table 2, pop-up detours), with the figures of each run."""
+    from uavfleet import reproduce as rp
+
+    keys = scenarios or SCENARIO_KEYS
+    root = rp.prepare_out(out)
+    rp.find_scenario_dir()  # fail before any work when the scenarios are missing
+    runs = []
+    for key in keys:
+        bar: Any
+        with click.progressbar(
+            length=1000, label=f"{key:<20}", file=sys.stderr, hidden=quiet, show_eta=False
+        ) as bar:
+            runs.append(
+                rp.run_paper_scenario(key, root, animate=animate, progress=_bar_progress(bar))
+            )
+    md = rp.write_paper_md(root, runs)
+    for r in runs:
+        s = r.trace.summary
+        click.echo(
+            f"{r.spec.key}: {s.get('tasks_completed')}/{s.get('tasks_total')} tasks, "
+            f"{s.get('negotiations')} negotiations, makespan {s.get('makespan_s')} s -> "
+            f"{r.run_dir}/"
+        )
+    click.echo(f"wrote {md}")

@@ -65,18 +65,29 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
 )
 @click.option("--host", default="127.0.0.1", show_default=True)
 @click.option("--url", help="A pymavlink address instead of udpout:HOST:PORT.")
-@click.option("--lat", type=float, required=True, help="Start latitude (deg).")
-@click.option("--lon", type=float, required=True, help="Start longitude (deg).")
+@click.option(
+    "--scenario",
+    "scenario_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Start as the scenario's UAV --id (position, heading, speed, turn rate; the "
+    "scenario needs an origin). --lat/--lon and the others given still override.",
+)
+@click.option("--lat", type=float, help="Start latitude (deg).")
+@click.option("--lon", type=float, help="Start longitude (deg).")
 @click.option(
     "--alt", "alt_m", type=float, default=100.0, show_default=True, help="Height above home (m)."
 )
+@click.option("--heading", "heading_deg", type=float, help="Compass deg.  [default: 0]")
+@click.option("--speed", "speed_mps", type=click.FloatRange(min=0.1), help="m/s.  [default: 15]")
+@click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), help="[default: 30]")
 @click.option(
-    "--heading", "heading_deg", type=float, default=0.0, show_default=True, help="Compass deg."
+    "--rate",
+    type=click.FloatRange(min=0.01, max=1000.0),
+    default=1.0,
+    show_default=True,
+    help="Simulated time runs RATE times wall time (tests, demos); the ground station's "
+    "--rate must match.",
 )
-@click.option(
-    "--speed", "speed_mps", type=click.FloatRange(min=0.1), default=15.0, show_default=True
-)
-@click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), default=30.0, show_default=True)
 @click.option("--system-id", type=click.IntRange(1, 254), default=1, show_default=True)
 @click.option(
     "--key",
@@ -92,12 +103,14 @@ def sim_vehicle(
     port: int,
     host: str,
     url: str | None,
-    lat: float,
-    lon: float,
+    scenario_file: Path | None,
+    lat: float | None,
+    lon: float | None,
     alt_m: float,
-    heading_deg: float,
-    speed_mps: float,
-    turn_rate_dps: float,
+    heading_deg: float | None,
+    speed_mps: float | None,
+    turn_rate_dps: float | None,
+    rate: float,
     system_id: int,
     key_file: Path | None,
     duration: float | None,
@@ -107,14 +120,38 @@ def sim_vehicle(
     It loiters at its start point until commanded; a ground station listening on
     udpin:HOST:PORT can read its position and send guided go-to, loiter and missions.
     """
+    import math
     import signal
     import threading
-    import time
 
     from uavfleet.errors import InputError
+    from uavfleet.link.ground_station import ScaledClock
     from uavfleet.link.signing import load_key
-    from uavfleet.link.sim_vehicle import SimVehicle, SimVehicleConfig
+    from uavfleet.link.sim_vehicle import SimVehicle, SimVehicleConfig, compass_deg
 
+    if scenario_file is not None:
+        from uavfleet.io.geo import GeoOrigin
+        from uavfleet.scenario import load_scenario
+
+        sc = load_scenario(scenario_file)
+        if sc.origin is None:
+            raise InputError(f"--scenario: {scenario_file.name} has no origin: (lat/lon unknown)")
+        spec = next((u for u in sc.uavs if u.id == uav_id), None)
+        if spec is None:
+            ids = ", ".join(u.id for u in sc.uavs)
+            raise InputError(f"--id: no UAV {uav_id!r} in {scenario_file.name} (it has {ids})")
+        o = GeoOrigin(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.alt_m)
+        s_lat, s_lon = o.point_to_geodetic(*spec.position)
+        lat = s_lat if lat is None else lat
+        lon = s_lon if lon is None else lon
+        if heading_deg is None:
+            heading_deg = compass_deg(spec.heading_rad)
+        if speed_mps is None:
+            speed_mps = spec.speed_mps
+        if turn_rate_dps is None:
+            turn_rate_dps = math.degrees(spec.max_turn_rate_rad_s)
+    if lat is None or lon is None:
+        raise InputError("--lat and --lon (or --scenario with --id) are required")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise InputError(f"--lat/--lon: ({lat}, {lon}) is not a point on Earth")
     key = load_key(key_file) if key_file is not None else None
@@ -124,9 +161,9 @@ def sim_vehicle(
         lat_deg=lat,
         lon_deg=lon,
         alt_m=alt_m,
-        heading_deg=heading_deg,
-        speed_mps=speed_mps,
-        turn_rate_dps=turn_rate_dps,
+        heading_deg=0.0 if heading_deg is None else heading_deg,
+        speed_mps=15.0 if speed_mps is None else speed_mps,
+        turn_rate_dps=30.0 if turn_rate_dps is None else turn_rate_dps,
         system_id=system_id,
     )
     stop = threading.Event()
@@ -135,10 +172,11 @@ def sim_vehicle(
         stop.set()
 
     old = signal.signal(signal.SIGTERM, _stop)
-    vehicle = SimVehicle(config, address, key=key)
+    vehicle = SimVehicle(config, address, key=key, clock=ScaledClock(rate))
     click.echo(
-        f"{uav_id}: simulated fixed-wing, MAVLink 2 system {system_id} on {address}"
-        f"{' (signed)' if key else ''}; Ctrl-C to stop",
+        f"{uav_id}: simulated fixed-wing at {lat:.7f}, {lon:.7f}, MAVLink 2 system {system_id} "
+        f"on {address}{' (signed)' if key else ''}{f', {rate:g}x time' if rate != 1 else ''}; "
+        "Ctrl-C to stop",
         err=True,
     )
     timer = threading.Timer(duration, stop.set) if duration is not None else None
@@ -157,7 +195,7 @@ def sim_vehicle(
         signal.signal(signal.SIGTERM, old)
     rejected = vehicle.signing.rejected if vehicle.signing else 0
     click.echo(
-        f"{uav_id}: stopped after {time.monotonic() - vehicle._t0:.1f} s; "
+        f"{uav_id}: stopped after {vehicle._clock() - vehicle._t0:.1f} s; "
         f"{len(vehicle.stats.commands_accepted)} commands accepted, {rejected} messages rejected",
         err=True,
     )

@@ -20,6 +20,11 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/uavfleet demo
+	$(BIN)/uavfleet reproduce --out out/paper
+
+# The README's pictures of the paper simulation (committed; rerun after changing the look).
+images: $(STAMP)
+	$(BIN)/python -m uavfleet.reproduce docs/images
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -1014,12 +1014,26 @@ def write_readme_images(
         ),
     ]
     times, paper_times = snapshot_plan(trace)
-    fig = snapshots_figure(trace, times, panel_px=(420, 330))
-    _caption_snapshots(fig, times, paper_times, trace, 9)
+    fig = snapshots_figure(trace, times)
+    _caption_snapshots(fig, times, paper_times, trace, 11)
     snap = root / "paper_simulation_snapshots.png"
     fig.savefig(snap, dpi=100, format="png")
     paths.append(snap)
+    for p in paths:
+        _shrink_png(p)
     return paths
+
+
+def _shrink_png(path: Path, colours: int = 256) -> None:
+    """Re-save a PNG with an adaptive palette of ``colours`` (flat plots lose nothing
+    visible; the file shrinks to about a half). Deterministic."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        pal = im.convert("RGB").quantize(
+            colors=colours, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+        )
+    pal.save(path, format="PNG", optimize=True)
 
 
 if __name__ == "__main__":  # python -m uavfleet.reproduce [DIR]: the README images

@@ -620,17 +620,13 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     ]
     notes = [
         (
-            f"**Negotiations.** uavfleet held {f.count} negotiations for {f.tasks} tasks "
-            f"({'as' if f.count == PAPER['sim_negotiations'] else 'where'} the paper held "
-            f"{PAPER['sim_negotiations']}): one when the mission starts and one after every "
-            "completed task but the last. "
-            + (
-                "Task swaps happen in the same number of negotiations but at other steps, "
-                if len(f.swaps) == len(PAPER["sim_swaps_at"]) and f.swaps != PAPER["sim_swaps_at"]
-                else ""
-            )
-            + "which tasks are swapped, and when, depends on where the tasks and obstacles "
-            "are; the paper does not publish its layout."
+            f"**Negotiations.** uavfleet held {f.count} negotiations for {f.tasks} tasks, "
+            f"the paper {PAPER['sim_negotiations']} for {PAPER['sim_tasks']}: one when the "
+            "mission starts and one after every completed task but the last. A held, "
+            f"unfinished task changed hands in {len(f.swaps)} of ours ({swaps}) and in "
+            f"{len(PAPER['sim_swaps_at'])} of the paper's ({paper_swaps}); which tasks are "
+            "swapped, and when, depends on where the tasks and obstacles are, and the paper "
+            "does not publish its layout."
         ),
         (
             f"**Compute time.** Our slowest negotiation took {_ms(f.max_ms)}, the paper's "
@@ -648,9 +644,16 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
             + " one simulator tick."
         ),
         (
-            f"**Tasks per UAV** are {our_split} against the paper's {paper_split}. Our task "
-            "numbers name our own task points, so task 4 here is not the paper's task 4; "
-            "only the counts compare."
+            f"**Tasks per UAV** are {our_split} against the paper's {paper_split}"
+            + (
+                ""
+                if our_split == paper_split
+                else " (the same split, by other UAVs)"
+                if sorted(our_split.split("/")) == sorted(paper_split.split("/"))
+                else ""
+            )
+            + ". Our task numbers name our own task points, so task 4 here is not the "
+            "paper's task 4; only the counts compare."
         ),
     ]
     return ("\n".join(text), notes)

@@ -16,6 +16,7 @@ benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import statistics
 import time
@@ -29,11 +30,11 @@ from uavfleet.assignment import (
     EuclideanCosts,
     HungarianAssigner,
     NegotiationAssigner,
-    PlannerCosts,
     SequenceAssigner,
     run_mission,
 )
 from uavfleet.assignment.base import Assigner, CostOracle
+from uavfleet.assignment.sequence import DEFAULT_ITERATIONS
 from uavfleet.world import Task
 
 SPEED = 15.0
@@ -170,12 +171,95 @@ def pyvrp_solve(mat: np.ndarray, n: int, seconds: float, lb: float):
     return best
 
 
+Pt = tuple[float, float]
+
+
+class MatrixCosts:
+    """A precomputed all-pairs matrix over the instance's points (UAV starts and tasks),
+    from one batch ``planner.lengths`` call, standing in for the planner during missions.
+
+    A UAV re-assigned in mid-leg is modelled as finishing its current leg first: from a
+    point on a leg this oracle handed out (``path``), the cost to X is the rest of that
+    leg plus the matrix entry from the leg's end to X, and ``path`` is that polyline. Every
+    assigner sees the same oracle. Other unknown origins go to the planner (counted).
+    """
+
+    def __init__(self, planner, points: Sequence[Pt], matrix: np.ndarray | None = None) -> None:
+        self.planner = planner
+        self.points = [(float(x), float(y)) for x, y in points]
+        self.index = {p: i for i, p in enumerate(self.points)}
+        if matrix is None:
+            matrix = np.asarray(planner.lengths(self.points, self.points), dtype=float)
+        self.matrix = matrix
+        self.legs: dict[Pt, np.ndarray] = {}  # leg end -> polyline of the latest leg to it
+        self.on_leg: dict[Pt, tuple[Pt, list[Pt], float]] = {}  # point -> (end, rest, m)
+        self.extra: dict[Pt, np.ndarray] = {}
+        self.planner_calls = 0
+
+    def fresh(self) -> MatrixCosts:
+        """The same matrix, no legs: one per mission."""
+        return MatrixCosts(self.planner, self.points, self.matrix)
+
+    def _locate(self, p: Pt) -> tuple[Pt, list[Pt], float] | None:
+        q = np.asarray(p, dtype=float)
+        for end, pts in reversed(self.legs.items()):
+            seg = pts[1:] - pts[:-1]
+            ln2 = np.maximum((seg**2).sum(1), 1e-18)
+            f = np.clip(((q - pts[:-1]) * seg).sum(1) / ln2, 0.0, 1.0)
+            d = np.hypot(*(pts[:-1] + f[:, None] * seg - q).T)
+            k = int(np.argmin(d))
+            if d[k] < 1e-6:
+                rest = [(float(x), float(y)) for x, y in pts[k + 1 :]]
+                dist = math.dist(p, rest[0]) + sum(
+                    math.dist(a, b) for a, b in itertools.pairwise(rest)
+                )
+                return end, rest, dist
+        return None
+
+    def _row(self, p: Pt) -> np.ndarray:
+        i = self.index.get(p)
+        if i is not None:
+            return self.matrix[i]
+        row = self.extra.get(p)
+        if row is None:
+            leg = self._locate(p)
+            if leg is not None:
+                self.on_leg[p] = leg
+                row = leg[2] + self.matrix[self.index[leg[0]]]
+            else:
+                self.planner_calls += 1
+                row = np.asarray(self.planner.lengths([p], self.points), dtype=float)[0]
+            self.extra[p] = row
+        return row
+
+    def costs(self, origins, destinations) -> np.ndarray:
+        cols = [self.index[(float(x), float(y))] for x, y in destinations]
+        return np.array([self._row((float(x), float(y)))[cols] for x, y in origins])
+
+    def path(self, a, b) -> tuple[Pt, ...]:
+        a, b = (float(a[0]), float(a[1])), (float(b[0]), float(b[1]))
+        self._row(a)
+        head: list[Pt] = [a]
+        start = a
+        if a in self.on_leg:
+            end, rest, _ = self.on_leg[a]
+            head, start = [a, *rest[:-1]], end
+        res = self.planner.plan(start, b) if start != b else None
+        tail = list(getattr(res, "path", ()) or ()) or [start, b]
+        full = [*head, *tail] if start != a else tail
+        if len(full) < 2:
+            full = [a, b]
+        self.legs.pop(b, None)
+        self.legs[b] = np.asarray(full, dtype=float)
+        return tuple((float(x), float(y)) for x, y in full)
+
+
 def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float):
     out = {}
     makers: dict[str, Callable[[], Assigner]] = {
         "negotiation (paper)": NegotiationAssigner,
         "hungarian": HungarianAssigner,
-        f"sequence ({budget_s * 1000:.0f} ms)": lambda: SequenceAssigner(budget_s=budget_s),
+        f"sequence ({DEFAULT_ITERATIONS} it)": lambda: SequenceAssigner(budget_s=budget_s),
     }
     for name, make in makers.items():
         t0 = time.perf_counter()
@@ -210,7 +294,7 @@ def table(title: str, rows: list[tuple]) -> None:
 def bench(
     label: str,
     sizes: Sequence[tuple[int, int]],
-    make_oracle: Callable[[int, int, int], tuple[Callable[[], CostOracle], Callable | None, float]],
+    make_oracle: Callable[[int, int, int], tuple[Callable, Callable | None, float]],
     anchors: Sequence[float],
     skip_long_at: int,
     budget_s: float,
@@ -218,8 +302,11 @@ def bench(
     rows: list[tuple] = []
     for n, m in sizes:
         seed = 1000 * n + m
-        factory, free, side = make_oracle(n, m, seed)
+        build, free, side = make_oracle(n, m, seed)
         agents, tasks = instance(seed, n, m, side, free)
+        t_prep = time.perf_counter()
+        factory = build(agents, tasks)
+        t_prep = time.perf_counter() - t_prep
         mat = full_matrix(factory(), agents, tasks)
         lb = lower_bound(mat, n)
         anchor_res: dict[str, tuple[float, float] | None] = {}
@@ -267,7 +354,7 @@ def bench(
                 )
             )
         rows.append((size, "lower bound", f"{lb:.1f}", "", "", "", "", "", "", ""))
-        print(f"[{label}] {size} done", flush=True)
+        print(f"[{label}] {size} done (cost matrix {t_prep:.1f} s)", flush=True)
     table(label, rows)
 
 
@@ -283,9 +370,12 @@ def main() -> None:
         sizes, anchors, obstacle_sizes = sizes[:2], [1.0], obstacle_sizes[:1]
 
     def free_space(n: int, m: int, seed: int):
-        return (lambda: EuclideanCosts()), None, 1000.0
+        return (lambda agents, tasks: EuclideanCosts), None, 1000.0
 
-    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, 0.05)
+    # the time cap only guards against a stuck event: the fixed iteration count decides
+    # (deterministic), and the table shows the time actually taken
+    cap = 1.0
+    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, cap)
 
     from uavfleet.planning import IntersectionPlanner
     from uavfleet.planning.random_maps import map_side, random_obstacles
@@ -294,11 +384,16 @@ def main() -> None:
         count = 40
         rng = np.random.default_rng(seed)
         planner = IntersectionPlanner(random_obstacles(count, rng, spacing=150.0), margin=2.0)
-        oracle = PlannerCosts(planner)
         idx = planner.obstacle_map.index
-        return (lambda: oracle), idx.is_free, map_side(count, 150.0)
 
-    bench("40 obstacles (planner costs)", obstacle_sizes, with_obstacles, anchors, 1000, 0.05)
+        def build(agents, tasks):
+            pts = [a.position for a in agents] + [t.position for t in tasks]
+            oracle = MatrixCosts(planner, pts)  # one batch planner query per instance
+            return oracle.fresh
+
+        return build, idx.is_free, map_side(count, 150.0)
+
+    bench("40 obstacles (planner costs)", obstacle_sizes, with_obstacles, anchors, 1000, cap)
 
 
 if __name__ == "__main__":

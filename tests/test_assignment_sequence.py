@@ -119,3 +119,119 @@ def test_registered_and_validates_arguments():
     assert isinstance(ASSIGNERS.get("sequence")(), SequenceAssigner)
     with pytest.raises(InputError, match="iterations"):
         SequenceAssigner(iterations=-1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_default_is_deterministic_and_within_a_few_percent_of_brute_force(seed):
+    agents, tasks = random_instance(50 + seed, 2, 6)
+    problem = AssignmentProblem(agents, tasks)
+    # a generous time cap: the fixed iteration count decides, not the machine's speed
+    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    assert a.routes == b.routes
+    got = makespan(agents, tasks, a.routes)
+    best = brute_force_makespan(agents, tasks)
+    assert best - 1e-9 <= got <= best * 1.03
+
+
+def test_seed_changes_the_search_but_not_validity():
+    agents, tasks = random_instance(3, 4, 40)
+    problem = AssignmentProblem(agents, tasks)
+    plans = [
+        SequenceAssigner(iterations=30, seed=s).assign(problem, EuclideanCosts()) for s in (0, 1)
+    ]
+    for p in plans:
+        assert sorted(t for r in p.routes.values() for t in r) == sorted(t.id for t in tasks)
+    with pytest.raises(InputError, match="seed"):
+        SequenceAssigner(seed=-1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 4), st.integers(1, 25))
+def test_warm_start_never_worse_than_the_plan_it_starts_from(seed, n, m):
+    """The annealing returns its best plan, the warm start included."""
+    agents, tasks = random_instance(seed, n, m)
+    rng = np.random.default_rng(seed)
+    order = [tasks[int(i)].id for i in rng.permutation(m)]
+    prev = {a.id: tuple(order[k::n]) for k, a in enumerate(agents)}  # a poor plan
+    problem = AssignmentProblem(agents, tasks, previous_routes=prev)
+    got = SequenceAssigner(iterations=10).assign(problem, EuclideanCosts())
+    assert makespan(agents, tasks, got.routes) <= makespan(agents, tasks, prev) + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_warm_start_close_to_cold_start_on_a_changed_problem(seed):
+    """After an event (some tasks done, UAVs moved, tasks added) the warm start is not far
+    behind planning from scratch."""
+    agents, tasks = random_instance(200 + seed, 5, 60)
+    first = SequenceAssigner().assign(AssignmentProblem(agents, tasks), EuclideanCosts())
+    done = {r[0] for r in first.routes.values() if r}
+    moved = tuple(
+        Agent(
+            a.id,
+            next(t.position for t in tasks if t.id == first.routes[a.id][0]),
+            speed_mps=a.speed_mps,
+        )
+        if first.routes[a.id]
+        else a
+        for a in agents
+    )
+    _, extra = random_instance(900 + seed, 1, 5)
+    extra = tuple(Task(f"x{j}", t.position) for j, t in enumerate(extra))
+    left = tuple(t for t in tasks if t.id not in done) + extra
+    prev = {u: tuple(t for t in r if t not in done) for u, r in first.routes.items()}
+    warm = SequenceAssigner().assign(
+        AssignmentProblem(moved, left, t_s=1.0, previous_routes=prev), EuclideanCosts()
+    )
+    cold = SequenceAssigner().assign(AssignmentProblem(moved, left, t_s=1.0), EuclideanCosts())
+    assert sorted(t for r in warm.routes.values() for t in r) == sorted(t.id for t in left)
+    assert makespan(moved, left, warm.routes) <= makespan(moved, left, cold.routes) * 1.10
+
+
+def test_excluded_tasks_and_capabilities_are_kept():
+    agents, tasks = random_instance(11, 3, 30, typed=True)
+    # u0 (the only 'cam' UAV) reports t0 unreachable: nobody else may take it (typed)
+    # u1 reports t1 (untyped) unreachable: u0 or u2 must take it
+    agents = (
+        Agent(
+            agents[0].id,
+            agents[0].position,
+            agents[0].capabilities,
+            speed_mps=agents[0].speed_mps,
+            excluded_tasks=frozenset({"t0"}),
+        ),
+        Agent(
+            agents[1].id,
+            agents[1].position,
+            speed_mps=agents[1].speed_mps,
+            excluded_tasks=frozenset({"t1"}),
+        ),
+        agents[2],
+    )
+    got = SequenceAssigner().assign(AssignmentProblem(agents, tasks), EuclideanCosts())
+    routed = [t for r in got.routes.values() for t in r]
+    assert "t0" not in routed
+    assert sorted(routed) == sorted(t.id for t in tasks if t.id != "t0")
+    assert "t1" not in got.routes["u1"]
+    types = {t.id: t.type for t in tasks}
+    for u, r in got.routes.items():
+        caps = next(a.capabilities for a in agents if a.id == u)
+        assert all(types[t] is None or types[t] in caps for t in r)
+
+
+def test_larger_instance_routes_are_a_permutation_and_deterministic():
+    agents, tasks = random_instance(5, 8, 120, typed=True)
+    problem = AssignmentProblem(agents, tasks)
+    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    assert a.routes == b.routes
+    flat = [t for r in a.routes.values() for t in r]
+    assert sorted(flat) == sorted(t.id for t in tasks)
+    # the plan's reported lengths match the routes
+    pos = {t.id: t.position for t in tasks}
+    for ag in agents:
+        p, d = ag.position, 0.0
+        for t in a.routes[ag.id]:
+            d += math.dist(p, pos[t])
+            p = pos[t]
+        assert a.costs[ag.id] == pytest.approx(d, rel=1e-9, abs=1e-9)

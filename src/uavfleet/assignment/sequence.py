@@ -62,7 +62,8 @@ _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical rout
 _T0 = 0.01  # simulated annealing temperature, start and end, relative to the objective
 _TF = 0.0005
 DEFAULT_ITERATIONS = 100
-_LOCAL_SEARCH = False
+_SMALL = 200  # n x m up to this: the critical-route local search before and after
+_TRIAL_TWO_OPT = False
 _REGRET_MAX = 30  # more pending tasks than this: greedy insertion instead of regret-2
 
 
@@ -442,18 +443,20 @@ class _Lns:
         s = self.s
         m, dead, end = s.m, self.dead, self.end
         cap = sum(len(r) for r in st.routes) + s.n + 2 * len(pending)
+        Pl: list[int] = []
+        Nl: list[int] = []
+        Rl: list[int] = []
+        for k, r in enumerate(st.routes):
+            Pl.append(m + k)
+            Pl += r
+            Nl += r
+            Nl.append(end)
+            Rl += [k] * (len(r) + 1)
+        E = len(Pl)
         P = np.empty(cap, dtype=np.intp)
         N = np.empty(cap, dtype=np.intp)
         R = np.empty(cap, dtype=np.intp)
-        E = 0
-        for k, r in enumerate(st.routes):
-            L = len(r)
-            P[E] = m + k
-            P[E + 1 : E + L + 1] = r
-            N[E : E + L] = r
-            N[E + L] = end
-            R[E : E + L + 1] = k
-            E += L + 1
+        P[:E], N[:E], R[:E] = Pl, Nl, Rl
         X, XT = self.X, self.XT
         PN = np.empty(cap)
         PN[:E] = X[P[:E], N[:E]]
@@ -479,13 +482,10 @@ class _Lns:
             if E > 4:
                 blink = np.flatnonzero(self.rng.random(E) < _BLINK)
                 if len(blink):
-                    saved = cost[e]
                     cost[blink] = math.inf
                     e2 = int(np.argmin(cost))
                     if cost[e2] < math.inf:
                         e = e2
-                    elif saved < math.inf:
-                        pass
             k = int(Re[e])
             a, b = int(Pe[e]), int(Ne[e])
             route = st.routes[k]
@@ -607,13 +607,14 @@ class SequenceAssigner:
         )
         lns = _Lns(solver, rng)
         st = self._construct(solver, lns, st, pending)
-        if _LOCAL_SEARCH:
+        small = solver.n * solver.m <= _SMALL
+        if small:
             solver.local_search(st, deadline)
         iterations = self.iterations if self.iterations is not None else DEFAULT_ITERATIONS
         st = self._anneal(solver, lns, st, iterations, deadline)
         for k in range(solver.n):
             solver.two_opt(st, k)
-        if _LOCAL_SEARCH:
+        if small:
             solver.local_search(st, deadline)
         routes = {a.id: tuple(tasks[j].id for j in st.routes[k]) for k, a in enumerate(agents)}
         first = {u: (r[0] if r else None) for u, r in routes.items()}
@@ -664,6 +665,8 @@ class SequenceAssigner:
                 continue
             for k in touched:  # exact lengths (no drift from summed deltas)
                 trial.length[k] = solver.route_length(k, trial.routes[k])
+                if _TRIAL_TWO_OPT:
+                    solver.two_opt(trial, k)
             f = solver.objective(trial.length)
             if f < f_cur - temp * math.log(1.0 - rng.random()):
                 cur, f_cur = trial, f

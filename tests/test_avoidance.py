@@ -158,8 +158,10 @@ def test_obstacle_dead_ahead_makes_it_turn_and_never_picks_a_blocked_candidate()
 
 def test_eq6_attraction_prefers_progress_toward_the_waypoint() -> None:
     av = PotentialFieldAvoider()
-    # a neighbour far off to the side switches on full scoring without mattering
-    nb = Neighbour("n", (0.0, -40.0), (0.0, 0.0))
+    # a neighbour off to the side, within range, switches on full scoring (the attraction
+    # term does not depend on it); without anything in range the avoider takes the quiet
+    # short cut and leaves no scores
+    nb = Neighbour("n", (0.0, -30.0), (0.0, 0.0))
     for wp, sign in (((150.0, 60.0), 1.0), ((150.0, -60.0), -1.0)):
         av.command(_situation(waypoint=wp, neighbours=(nb,)))
         s = av.last_scores
@@ -186,7 +188,8 @@ def test_eq7_repulsion_larger_toward_than_away_and_decays_with_distance() -> Non
             margin_m=0.0,
         )
         av.command(sit)
-        assert av.last_scores is not None
+        if av.last_scores is None:  # the quiet short cut: nothing in range
+            return 0.0
         return float(av.last_scores.obstacle[0])  # candidate 0: the nominal command
 
     # the straight candidate flies ~18 m in the horizon: closest approach dist - 18

@@ -72,27 +72,31 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance.base import AVOIDERS, Command, ObstacleView, Situation
 from uavfleet.vehicles.guidance import heading_command
-from uavfleet.vehicles.kinematics import rollout, rollout_headings
+from uavfleet.vehicles.kinematics import heading_profiles, integrate_profiles, rate_profiles
 from uavfleet.world import VehicleKind
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
 
 HARD_PENALTY = 1e3
 RIGHT_OF_WAY_BIAS = 0.05
+PROGRESS_WEIGHT = 0.3
+DECAY_FRACTION = 1.0 / 3.0
 MAX_SAMPLES = 40
 _FAR = 1e12
+_CACHE_SIZE = 4096
 
 
 @dataclass(frozen=True)
 class Scores:
-    """Per-candidate cost terms of the last decision (for tests and plots)."""
+    """Per-candidate cost terms of the last full decision (for tests and plots)."""
 
     attraction: FloatArray
+    progress: FloatArray
     obstacle: FloatArray
     uav: FloatArray
     hard: FloatArray
@@ -100,21 +104,120 @@ class Scores:
 
     @property
     def total(self) -> FloatArray:
-        return np.asarray(self.attraction + self.obstacle + self.uav + self.hard + self.bias)
+        return np.asarray(
+            self.attraction + self.progress + self.obstacle + self.uav + self.hard + self.bias
+        )
 
 
 @dataclass(frozen=True)
-class _Candidates:
-    turn: FloatArray  # first-tick turn-rate command (rad/s)
-    speed: FloatArray  # speed command (m/s)
-    lean: FloatArray  # signed turn in [-1, 1] (positive = left) for the right-of-way rule
-    pos: FloatArray  # (C, K+1, 2)
-    hdg: FloatArray  # (C, K+1)
-    spd: FloatArray  # (C, K+1)
+class _Edges:
+    """One polygon's boundary edges (exterior and holes) as flat arrays (m): starts
+    ``(ax, ay)``, directions ``(dx, dy)``, ``1 / |d|^2``, ``dx / dy`` (0 for horizontal
+    edges) and the bounding box."""
+
+    ax: FloatArray
+    ay: FloatArray
+    dx: FloatArray
+    dy: FloatArray
+    inv_ll: FloatArray
+    slope: FloatArray
+    bounds: tuple[float, float, float, float]
+
+    @classmethod
+    def of(cls, poly: Polygon) -> _Edges:
+        rings = [np.asarray(poly.exterior.coords, dtype=np.float64)]
+        rings += [np.asarray(r.coords, dtype=np.float64) for r in poly.interiors]
+        segs = [np.stack([r[:-1], r[1:]], axis=1) for r in rings if len(r) > 1]
+        e = np.concatenate(segs, axis=0) if segs else np.full((1, 2, 2), _FAR)
+        a, b = e[:, 0], e[:, 1]
+        d = b - a
+        ll = np.maximum(d[:, 0] ** 2 + d[:, 1] ** 2, 1e-300)
+        flat = d[:, 1] == 0.0
+        slope = np.where(flat, 0.0, d[:, 0] / np.where(flat, 1.0, d[:, 1]))
+        x0, y0, x1, y1 = poly.bounds if not poly.is_empty else (_FAR, _FAR, _FAR, _FAR)
+        return cls(
+            a[:, 0].copy(),
+            a[:, 1].copy(),
+            d[:, 0].copy(),
+            d[:, 1].copy(),
+            1.0 / ll,
+            slope,
+            (float(x0), float(y0), float(x1), float(y1)),
+        )
+
+    def box_distance(self, x: float, y: float) -> float:
+        """Distance (m) from ``(x, y)`` to the bounding box: a lower bound of the distance
+        to the polygon."""
+        x0, y0, x1, y1 = self.bounds
+        ddx = max(x0 - x, 0.0, x - x1)
+        ddy = max(y0 - y, 0.0, y - y1)
+        return math.hypot(ddx, ddy)
+
+
+@dataclass(frozen=True)
+class _EdgeSet:
+    """Several obstacles' edges concatenated; ``starts[o]`` indexes obstacle ``o``'s first
+    edge; ``vx, vy`` per edge (the obstacle's velocity, m/s)."""
+
+    ax: FloatArray
+    ay: FloatArray
+    dx: FloatArray
+    dy: FloatArray
+    inv_ll: FloatArray
+    slope: FloatArray
+    vx: FloatArray
+    vy: FloatArray
+    starts: IntArray
+    moving: bool
+
+    @classmethod
+    def of(cls, edges: Sequence[_Edges], velocities: Sequence[tuple[float, float]]) -> _EdgeSet:
+        lens = [len(e.ax) for e in edges]
+        starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.intp)
+        vx = np.repeat([v[0] for v in velocities], lens).astype(np.float64)
+        vy = np.repeat([v[1] for v in velocities], lens).astype(np.float64)
+        return cls(
+            np.concatenate([e.ax for e in edges]),
+            np.concatenate([e.ay for e in edges]),
+            np.concatenate([e.dx for e in edges]),
+            np.concatenate([e.dy for e in edges]),
+            np.concatenate([e.inv_ll for e in edges]),
+            np.concatenate([e.slope for e in edges]),
+            vx,
+            vy,
+            starts,
+            any(v != (0.0, 0.0) for v in velocities),
+        )
+
+    def signed_clearance(self, x: FloatArray, y: FloatArray, t: FloatArray) -> FloatArray:
+        """Signed distance (m, negative inside, even-odd rule) from every sample ``(C, K)``
+        at times ``t`` ``(K,)`` to every obstacle's boundary, moving obstacles at their
+        predicted position: ``(C, K, O)``."""
+        if self.moving:
+            ax = self.ax + t[:, None] * self.vx
+            ay = self.ay + t[:, None] * self.vy
+        else:
+            ax, ay = self.ax, self.ay
+        qax = x[..., None] - ax
+        qay = y[..., None] - ay
+        u = (qax * self.dx + qay * self.dy) * self.inv_ll
+        np.clip(u, 0.0, 1.0, out=u)
+        ex = u * self.dx
+        ex -= qax
+        ey = u * self.dy
+        ey -= qay
+        ex *= ex
+        ey *= ey
+        ex += ey
+        d2 = np.minimum.reduceat(ex, self.starts, axis=-1)
+        cross = ((qay < 0.0) != (qay < self.dy)) & (qax < qay * self.slope)
+        odd = np.add.reduceat(cross, self.starts, axis=-1, dtype=np.intp) & 1
+        sd = np.sqrt(d2)
+        return np.asarray(np.where(odd == 1, -sd, sd), dtype=np.float64)
 
 
 def _decay(d: FloatArray, r: float) -> FloatArray:
-    lam = r / 3.0
+    lam = r * DECAY_FRACTION
     floor = math.exp(-r / lam)
     g = (np.exp(-d / lam) - floor) / (1.0 - floor)
     return np.asarray(np.where(d < r, np.maximum(g, 0.0), 0.0), dtype=np.float64)
@@ -128,7 +231,8 @@ def _rings(poly: Polygon) -> list[FloatArray]:
 
 def _edge_table(obstacles: Sequence[ObstacleView]) -> tuple[FloatArray, FloatArray]:
     """Edges padded to one table: starts and ends ``(O, E_max, 2)``; padding edges are
-    degenerate points far away (never nearest, never crossed)."""
+    degenerate points far away (never nearest, never crossed). (For
+    :func:`signed_clearance`, the plain reference the fast path is tested against.)"""
     per = []
     for o in obstacles:
         segs = [np.stack([r[:-1], r[1:]], axis=1) for r in _rings(o.polygon) if len(r) > 1]
@@ -144,7 +248,7 @@ def signed_clearance(
     points: FloatArray, a: FloatArray, b: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Signed distance (m) from every point to every polygon boundary and the vector from
-    the point to the nearest boundary point.
+    the point to the nearest boundary point (plain reference implementation).
 
     ``points``: ``(..., O, 2)`` (each point already shifted into obstacle ``o``'s frame);
     ``a``, ``b``: edge tables ``(O, E, 2)``. Returns ``(sd (..., O), n (..., O, 2))`` with
@@ -170,15 +274,52 @@ def signed_clearance(
     return np.where(inside, -dmin, dmin), n
 
 
+def _nearest_vector(e: _Edges, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Vector (m) from each point ``(N,)`` to the nearest point of ``e``'s boundary."""
+    qax = x[:, None] - e.ax
+    qay = y[:, None] - e.ay
+    u = np.clip((qax * e.dx + qay * e.dy) * e.inv_ll, 0.0, 1.0)
+    ex = u * e.dx - qax
+    ey = u * e.dy - qay
+    k = np.argmin(ex * ex + ey * ey, axis=1)
+    r = np.arange(len(x))
+    return ex[r, k], ey[r, k]
+
+
+@dataclass
+class _Candidates:
+    turn: FloatArray  # first-tick turn-rate command (rad/s)
+    speed: FloatArray  # speed command (m/s)
+    lean: FloatArray  # signed sideways motion in [-1, 1] (positive = left), right-of-way rule
+    x: FloatArray  # (C, K+1) m
+    y: FloatArray
+    cos: FloatArray  # (C, K+1) heading cosine / sine
+    sin: FloatArray
+    spd: FloatArray  # (C, K+1) m/s
+
+
 class PotentialFieldAvoider:
     """The paper's potential field over candidate paths (see the module doc).
 
-    Stateless: the same :class:`Situation` always gives the same :class:`Command`.
-    ``last_scores`` holds the cost terms of the most recent call (diagnostics only; it
-    never influences a decision)."""
+    Decisions are pure: the same :class:`Situation` always gives the same :class:`Command`.
+    The instance keeps a bounded cache of obstacle edge arrays (keyed by polygon identity,
+    holding the polygon so the key cannot be reused) and ``last_scores``, the cost terms of
+    the most recent full decision (``None`` when the last call took the quiet short cut);
+    neither ever influences a decision."""
 
     def __init__(self) -> None:
         self.last_scores: Scores | None = None
+        self._edges: dict[int, tuple[Polygon, _Edges]] = {}
+
+    def _edges_of(self, poly: Polygon) -> _Edges:
+        hit = self._edges.get(id(poly))
+        if hit is not None and hit[0] is poly:
+            return hit[1]
+        e = _Edges.of(poly)
+        if len(self._edges) >= _CACHE_SIZE:
+            self._edges.pop(next(iter(self._edges)))
+        self._edges[id(poly)] = (poly, e)
+        return e
 
     # -- candidates ---------------------------------------------------------------------
     def _nominal(self, sit: Situation) -> Command:
@@ -202,7 +343,9 @@ class PotentialFieldAvoider:
             steps = MAX_SAMPLES
         return t / steps, steps
 
-    def _candidates(self, sit: Situation, nominal: Command, dt: float, k: int) -> _Candidates:
+    def _candidates(
+        self, sit: Situation, nominal: Command, dt: float, k: int, ref: tuple[float, float]
+    ) -> _Candidates:
         spec, st = sit.spec, sit.state
         wmax = spec.max_turn_rate_rad_s
         n = max(3, sit.config.candidates)
@@ -211,26 +354,35 @@ class PotentialFieldAvoider:
             turns = np.concatenate([[nominal.turn_rate_rad_s], np.linspace(-wmax, wmax, n)])
             turns = np.clip(turns, -wmax, wmax)
             speeds = np.full(len(turns), spec.speed_mps)
-            pos, hdg, spd = rollout(spec, st, turns, speeds, dt, k)
-            return _Candidates(turns, speeds, turns / wmax, pos, hdg, spd)
+            h, v = rate_profiles(spec, st, turns, speeds, dt, k)
+            x, y, ch, sh = integrate_profiles(st, h, v, dt)
+            return _Candidates(turns, speeds, turns / wmax, x, y, ch, sh, v)
         # multirotor: target headings x speeds, plus the nominal command as flown
         offsets = np.linspace(-math.pi, math.pi, n + 1)[:-1]
         offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
         levels = np.array([1.0, 0.5, 0.0]) * spec.speed_mps
         off = np.repeat(offsets, len(levels))
         sp = np.tile(levels, len(offsets))
-        pos_h, hdg_h, spd_h = rollout_headings(spec, st, st.heading_rad + off, sp, dt, k)
-        turn_h = np.clip(off / sit.dt_s, -wmax, wmax)
-        pos_n, hdg_n, spd_n = rollout(
-            spec, st, [nominal.turn_rate_rad_s], [nominal.speed_mps], dt, k
+        hn, vn = rate_profiles(
+            spec, st, np.array([nominal.turn_rate_rad_s]), np.array([nominal.speed_mps]), dt, k
         )
+        hh, vh = heading_profiles(spec, st, off, sp, dt, k)
+        h = np.concatenate([hn, hh])
+        v = np.concatenate([vn, vh])
+        x, y, ch, sh = integrate_profiles(st, h, v, dt)
+        # sideways motion of the end point relative to the reference direction, so that a
+        # hover (no motion) is neutral and only actually moving right is favoured
+        reach = max(spec.speed_mps * dt * k, 1e-9)
+        side = ref[0] * (y[:, -1] - st.position[1]) - ref[1] * (x[:, -1] - st.position[0])
         return _Candidates(
-            turn=np.concatenate([[nominal.turn_rate_rad_s], turn_h]),
+            turn=np.concatenate([[nominal.turn_rate_rad_s], np.clip(off / sit.dt_s, -wmax, wmax)]),
             speed=np.concatenate([[nominal.speed_mps], sp]),
-            lean=np.concatenate([[np.clip(nominal.turn_rate_rad_s / wmax, -1, 1)], off / math.pi]),
-            pos=np.concatenate([pos_n, pos_h]),
-            hdg=np.concatenate([hdg_n, hdg_h]),
-            spd=np.concatenate([spd_n, spd_h]),
+            lean=np.clip(side / reach, -1.0, 1.0),
+            x=x,
+            y=y,
+            cos=ch,
+            sin=sh,
+            spd=v,
         )
 
     # -- the decision -------------------------------------------------------------------
@@ -241,89 +393,136 @@ class PotentialFieldAvoider:
         nominal = self._nominal(sit)
         dt, k = self._horizon(sit)
         horizon = dt * k
-        cand = self._candidates(sit, nominal, dt, k)
-        c = len(cand.turn)
-        t = np.arange(k + 1) * dt
-        vel = np.stack([cand.spd * np.cos(cand.hdg), cand.spd * np.sin(cand.hdg)], axis=-1)
-        r_inf = cfg.influence_m
-
-        # Eq. 6 (corrected): attraction to the waypoint
-        if sit.waypoint is not None:
-            wp = np.asarray(sit.waypoint, dtype=np.float64)
-            d0 = max(float(np.hypot(*(wp - np.asarray(st.position)))), 1e-6)
-            dc = np.min(np.hypot(*(cand.pos[:, 1:] - wp).transpose(2, 0, 1)), axis=1)
-        else:
-            target = cand.pos[0, -1]
-            d0 = max(spec.speed_mps * horizon, 1e-6)
-            dc = np.hypot(*(cand.pos[:, -1] - target).T)
-        attraction = cfg.w_waypoint * (1.0 - np.exp(-dc / d0))
-
-        obstacle = np.zeros(c)
-        uav = np.zeros(c)
-        hard = np.zeros(c)
         reach = spec.speed_mps * horizon
+        r_inf = cfg.influence_m
+        px, py = st.position
 
-        # obstacles and threats: signed clearance of every sample, moving ones shifted
-        here = ShapelyPoint(st.position)
-        obs = [
-            o
-            for o in sit.obstacles
-            if o.polygon.distance(here)
-            <= reach + math.hypot(*o.velocity) * horizon + r_inf + sit.margin_m
-        ]
-        if obs:
-            a, b = _edge_table(obs)
-            ov = np.asarray([o.velocity for o in obs], dtype=np.float64)  # (O, 2)
-            shifted = cand.pos[:, :, None, :] - ov[None, None] * t[None, :, None, None]
-            sd, n_vec = signed_clearance(shifted, a, b)  # (C, K+1, O), (C, K+1, O, 2)
-            viol = np.maximum(sit.margin_m - sd[:, 1:], 0.0)  # (C, K, O)
-            hard += _hard(viol, max(sit.margin_m, 1.0))
-            unknown = np.array([not o.known for o in obs])
-            if unknown.any():
-                kstar = np.argmin(sd[:, 1:], axis=1) + 1  # (C, O)
-                d_at = np.take_along_axis(sd, kstar[:, None, :], axis=1)[:, 0]  # (C, O)
-                n_at = np.take_along_axis(n_vec, kstar[:, None, :, None], axis=1)[:, 0]
-                v_at = vel[np.arange(c)[:, None], kstar]  # (C, O, 2)
-                v_rel = v_at - ov[None]
-                cos = _cos(n_at, v_rel)
-                g = _decay(np.maximum(d_at - sit.margin_m, 0.0), r_inf)
-                term = (0.5 * cos + 0.5 + cfg.c_obstacle) * g
-                obstacle = cfg.w_obstacle * np.sum(term * unknown[None], axis=1)
-
-        # other UAVs, predicted at constant velocity
+        # What can matter at all (exact bounds: anything dropped contributes exactly 0).
+        # A candidate stays within ``reach`` of the UAV, an object moves at most |v| T.
+        known: list[tuple[_Edges, tuple[float, float]]] = []
+        unknown: list[tuple[_Edges, tuple[float, float]]] = []
+        for o in sit.obstacles:
+            slack = reach + math.hypot(*o.velocity) * horizon + sit.margin_m
+            e = self._edges_of(o.polygon)
+            lb = e.box_distance(px, py)
+            if not o.known and lb <= slack + r_inf:
+                unknown.append((e, o.velocity))
+            elif o.known and lb <= slack:
+                known.append((e, o.velocity))
         nbs = [
             nb
             for nb in sit.neighbours
             if math.dist(nb.position, st.position)
             <= reach + math.hypot(*nb.velocity) * horizon + r_inf + sit.separation_m
         ]
+        t = np.arange(1, k + 1, dtype=np.float64) * dt
+
+        if not nbs and not unknown:
+            # quiet unless the nominal path itself breaks the margin of a known obstacle
+            h, v = rate_profiles(
+                spec, st, np.array([nominal.turn_rate_rad_s]), np.array([nominal.speed_mps]), dt, k
+            )
+            x, y, _, _ = integrate_profiles(st, h, v, dt)
+            free = True
+            if known:
+                es = _EdgeSet.of([e for e, _ in known], [vo for _, vo in known])
+                sd = es.signed_clearance(x[:, 1:], y[:, 1:], t)
+                free = not bool(np.any(sd < sit.margin_m))
+            if free:
+                self.last_scores = None
+                return Command(nominal.turn_rate_rad_s, nominal.speed_mps, _preview(x[0], y[0]))
+
+        if sit.waypoint is not None:
+            wx, wy = sit.waypoint
+            d_wp = math.hypot(wx - px, wy - py)
+            ref = ((wx - px) / d_wp, (wy - py) / d_wp) if d_wp > 1e-9 else _unit(st.heading_rad)
+        else:
+            ref = _unit(st.heading_rad)
+        cand = self._candidates(sit, nominal, dt, k, ref)
+        c = len(cand.turn)
+        xs, ys = cand.x[:, 1:], cand.y[:, 1:]
+        vx = cand.spd[:, 1:] * cand.cos[:, 1:]
+        vy = cand.spd[:, 1:] * cand.sin[:, 1:]
+        rows = np.arange(c)[:, None]
+
+        # Eq. 6 (corrected): attraction to the waypoint, and the progress term
+        if sit.waypoint is not None:
+            d0 = max(d_wp, 1e-6)
+            dc = np.sqrt(np.min((xs - wx) ** 2 + (ys - wy) ** 2, axis=1))
+            attraction = cfg.w_waypoint * (1.0 - np.exp(-dc / d0))
+            gain = (d0 - dc) / max(min(reach, d0), 1e-6)
+            progress = PROGRESS_WEIGHT * np.clip(1.0 - gain, 0.0, 2.0)
+        else:
+            tx, ty = cand.x[0, -1], cand.y[0, -1]
+            d0 = max(reach, 1e-6)
+            dc = np.hypot(cand.x[:, -1] - tx, cand.y[:, -1] - ty)
+            attraction = cfg.w_waypoint * (1.0 - np.exp(-dc / d0))
+            progress = np.zeros(c)
+
+        obstacle = np.zeros(c)
+        uav = np.zeros(c)
+        hard = np.zeros(c)
+
+        # obstacles and threats: signed clearance of every sample, moving ones predicted
+        every = known + unknown
+        if every:
+            es = _EdgeSet.of([e for e, _ in every], [vo for _, vo in every])
+            sd = es.signed_clearance(xs, ys, t)  # (C, K, O)
+            hard += _hard(np.maximum(sit.margin_m - sd, 0.0), max(sit.margin_m, 1.0))
+            for j, (e, (ovx, ovy)) in enumerate(unknown, start=len(known)):
+                kstar = np.argmin(sd[:, :, j], axis=1)  # (C,)
+                d_at = sd[rows[:, 0], kstar, j]
+                tk = t[kstar]
+                nx, ny = _nearest_vector(
+                    e, xs[rows[:, 0], kstar] - ovx * tk, ys[rows[:, 0], kstar] - ovy * tk
+                )
+                rvx = vx[rows[:, 0], kstar] - ovx
+                rvy = vy[rows[:, 0], kstar] - ovy
+                cos = _cos(nx, ny, rvx, rvy)
+                g = _decay(np.maximum(d_at - sit.margin_m, 0.0), r_inf)
+                obstacle += cfg.w_obstacle * (0.5 * cos + 0.5 + cfg.c_obstacle) * g
+
+        # other UAVs, predicted at constant velocity
         conflict = False
         if nbs:
-            p_nb = np.asarray([nb.position for nb in nbs], dtype=np.float64)  # (J, 2)
-            v_nb = np.asarray([nb.velocity for nb in nbs], dtype=np.float64)
-            pred = p_nb[None] + t[:, None, None] * v_nb[None]  # (K+1, J, 2)
-            rel = pred[None] - cand.pos[:, :, None, :]  # (C, K+1, J, 2)
-            dist = np.hypot(rel[..., 0], rel[..., 1])
-            viol = np.maximum(sit.separation_m - dist[:, 1:], 0.0)
+            nbx = np.array([nb.position[0] for nb in nbs])
+            nby = np.array([nb.position[1] for nb in nbs])
+            nvx = np.array([nb.velocity[0] for nb in nbs])
+            nvy = np.array([nb.velocity[1] for nb in nbs])
+            relx = (nbx + t[:, None] * nvx)[None] - xs[:, :, None]  # (C, K, J)
+            rely = (nby + t[:, None] * nvy)[None] - ys[:, :, None]
+            d2 = relx * relx + rely * rely
+            viol = np.maximum(sit.separation_m - np.sqrt(np.min(d2, axis=2)), 0.0)  # (C, K)
             hard += _hard(viol, max(sit.separation_m, 1.0))
-            kstar = np.argmin(dist[:, 1:], axis=1) + 1  # (C, J)
-            d_at = np.take_along_axis(dist, kstar[:, None, :], axis=1)[:, 0]
-            n_at = np.take_along_axis(rel, kstar[:, None, :, None], axis=1)[:, 0]
-            v_rel = vel[np.arange(c)[:, None], kstar] - v_nb[None]
-            cos = _cos(n_at, v_rel)
+            kstar = np.argmin(d2, axis=1)  # (C, J)
+            cols = np.arange(len(nbs))[None, :]
+            d_at = np.sqrt(d2[rows, kstar, cols])
+            rvx = vx[rows, kstar] - nvx
+            rvy = vy[rows, kstar] - nvy
+            cos = _cos(relx[rows, kstar, cols], rely[rows, kstar, cols], rvx, rvy)
             g = _decay(np.maximum(d_at - sit.separation_m, 0.0), r_inf)
             uav = cfg.w_uav * np.sum((0.5 * cos + 0.5 + cfg.c_obstacle) * g, axis=1)
             conflict = bool(np.any(g > 0.0) or np.any(viol > 0.0))
 
         threat = bool(np.any(obstacle > 0.0))
-        bias = RIGHT_OF_WAY_BIAS * cand.lean if (conflict or threat) else np.zeros(c)
-        scores = Scores(attraction, obstacle, uav, hard, bias)
+        active = conflict or threat
+        bias = RIGHT_OF_WAY_BIAS * cand.lean if active else np.zeros(c)
+        if not active:
+            progress = np.zeros(c)
+        scores = Scores(attraction, progress, obstacle, uav, hard, bias)
         self.last_scores = scores
-        quiet = not conflict and not threat and hard[0] == 0.0
-        if quiet:
-            return Command(nominal.turn_rate_rad_s, nominal.speed_mps, _preview(cand.pos[0]))
+        if not active and hard[0] == 0.0:
+            return Command(
+                nominal.turn_rate_rad_s, nominal.speed_mps, _preview(cand.x[0], cand.y[0])
+            )
         best = int(np.argmin(scores.total))
-        return Command(float(cand.turn[best]), float(cand.speed[best]), _preview(cand.pos[best]))
+        return Command(
+            float(cand.turn[best]), float(cand.speed[best]), _preview(cand.x[best], cand.y[best])
+        )
+
+
+def _unit(heading: float) -> tuple[float, float]:
+    return (math.cos(heading), math.sin(heading))
 
 
 def _hard(viol: FloatArray, scale: float) -> FloatArray:
@@ -332,22 +531,23 @@ def _hard(viol: FloatArray, scale: float) -> FloatArray:
     v = viol.reshape(viol.shape[0], viol.shape[1], -1).max(axis=2)  # (C, K)
     any_v = v > 0.0
     k = v.shape[1]
-    first = np.where(any_v.any(axis=1), np.argmax(any_v, axis=1), k)
+    hit = any_v.any(axis=1)
+    first = np.where(hit, np.argmax(any_v, axis=1), k)
     return np.asarray(
-        HARD_PENALTY * (any_v.any(axis=1) * (1.0 + (k - first) / k) + v.mean(axis=1) / scale),
+        HARD_PENALTY * (hit * (1.0 + (k - first) / k) + v.mean(axis=1) / scale),
         dtype=np.float64,
     )
 
 
-def _cos(n: FloatArray, v: FloatArray) -> FloatArray:
-    """Cosine of the angle between ``n`` and ``v`` (last axis); 0 where either is ~0."""
-    num = np.sum(n * v, axis=-1)
-    den = np.hypot(n[..., 0], n[..., 1]) * np.hypot(v[..., 0], v[..., 1])
+def _cos(nx: FloatArray, ny: FloatArray, vx: FloatArray, vy: FloatArray) -> FloatArray:
+    """Cosine of the angle between ``n`` and ``v``; 0 where either is ~0."""
+    num = nx * vx + ny * vy
+    den = np.sqrt((nx * nx + ny * ny) * (vx * vx + vy * vy))
     return np.asarray(np.where(den > 1e-12, num / np.maximum(den, 1e-12), 0.0), dtype=np.float64)
 
 
-def _preview(pos: FloatArray) -> tuple[tuple[float, float], ...]:
-    return tuple((float(x), float(y)) for x, y in pos)
+def _preview(x: FloatArray, y: FloatArray) -> tuple[tuple[float, float], ...]:
+    return tuple(zip(x.tolist(), y.tolist(), strict=True))
 
 
 @AVOIDERS.register("potential_field")

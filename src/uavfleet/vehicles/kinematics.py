@@ -131,39 +131,100 @@ def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int)
     return np.stack([state.position[0] + dx, state.position[1] + dy], axis=1)
 
 
-def _profiles(
-    spec: UAVSpec, state: UAVState, dh: FloatArray, v_cmd: FloatArray, dt_s: float, steps: int
+def rate_profiles(
+    spec: UAVSpec,
+    state: UAVState,
+    turn_rates: FloatArray,
+    speeds: FloatArray,
+    dt_s: float,
+    steps: int,
 ) -> tuple[FloatArray, FloatArray]:
-    """Unwrapped headings and speeds ``(C, steps+1)`` at the tick boundaries when each
-    candidate wants to change heading by ``dh[c]`` (rad; ``±inf``: keep turning) and reach
-    speed ``v_cmd[c]``, as fast as the limits allow (what repeated :func:`step` calls with
-    the per-tick command ``remaining / dt`` do)."""
-    k = np.arange(steps + 1, dtype=np.float64)[None, :]
-    turn_reach = k * spec.max_turn_rate_rad_s * dt_s
+    """Unwrapped headings (rad) and speeds (m/s) ``(C, steps+1)`` at the tick boundaries when
+    each candidate holds the turn-rate command ``turn_rates[c]`` (rad/s, clipped to the
+    limit) and speed command ``speeds[c]`` (m/s) for ``steps`` ticks of ``dt_s`` s."""
+    w = np.clip(turn_rates, -spec.max_turn_rate_rad_s, spec.max_turn_rate_rad_s)
+    t = np.arange(steps + 1, dtype=np.float64) * dt_s
+    h = state.heading_rad + w[:, None] * t[None, :]
+    return h, _speed_profile(spec, state, speeds, t)
+
+
+def heading_profiles(
+    spec: UAVSpec, state: UAVState, dh: FloatArray, speeds: FloatArray, dt_s: float, steps: int
+) -> tuple[FloatArray, FloatArray]:
+    """Unwrapped headings (rad) and speeds (m/s) ``(C, steps+1)`` at the tick boundaries when
+    each candidate wants to change heading by ``dh[c]`` (rad) and reach speed ``speeds[c]``
+    (m/s), as fast as the limits allow (what repeated :func:`step` calls with the per-tick
+    command ``remaining / dt`` do)."""
+    t = np.arange(steps + 1, dtype=np.float64) * dt_s
+    turn_reach = t * spec.max_turn_rate_rad_s
     h = state.heading_rad + np.clip(dh[:, None], -turn_reach, turn_reach)
+    return h, _speed_profile(spec, state, speeds, t)
+
+
+def _speed_profile(spec: UAVSpec, state: UAVState, speeds: FloatArray, t: FloatArray) -> FloatArray:
+    c = len(speeds)
     if spec.kind is VehicleKind.FIXED_WING:
-        v = np.full(h.shape, spec.speed_mps)
-    else:
-        dv = np.clip(v_cmd, 0.0, spec.speed_mps) - state.speed_mps
-        acc_reach = k * spec.max_accel_mps2 * dt_s
-        v = np.maximum(0.0, state.speed_mps + np.clip(dv[:, None], -acc_reach, acc_reach))
-    return np.asarray(h, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        return np.full((c, len(t)), spec.speed_mps)
+    dv = np.clip(speeds, 0.0, spec.speed_mps) - state.speed_mps
+    acc_reach = t * spec.max_accel_mps2
+    v = state.speed_mps + np.clip(dv[:, None], -acc_reach, acc_reach)
+    return np.asarray(np.maximum(v, 0.0), dtype=np.float64)
 
 
-def _integrate(
+def integrate_profiles(
     state: UAVState, h: FloatArray, v: FloatArray, dt_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Positions along tick-boundary heading and speed profiles ``(C, K+1)``: per tick the
+    turn rate and acceleration are constant (the module's scheme), written in real arithmetic
+    on the boundary headings, all ticks at once, then summed.
+
+    Returns ``(x, y, cos h, sin h)``, each ``(C, K+1)`` (m, m, -, -); column 0 is the current
+    state. With ``h0, h1`` and ``v0, v1`` the headings and speeds at the ends of a tick,
+    ``w = (h1 - h0) / dt`` and ``a = (v1 - v0) / dt``, the tick's displacement is
+    ``dx = (v1 sin h1 - v0 sin h0) / w + a (cos h1 - cos h0) / w^2``,
+    ``dy = (v0 cos h0 - v1 cos h1) / w + a (sin h1 - sin h0) / w^2`` (the complex closed form
+    of :func:`displacement`), and its second-order series in ``w`` when ``|w dt| < 1e-3``."""
+    ch, sh = np.cos(h), np.sin(h)
+    c0, s0, c1, s1 = ch[:, :-1], sh[:, :-1], ch[:, 1:], sh[:, 1:]
+    v0, v1 = v[:, :-1], v[:, 1:]
+    wdt = h[:, 1:] - h[:, :-1]
+    a = (v1 - v0) / dt_s
+    small = np.abs(wdt) < _SMALL_TURN
+    if small.all():
+        dx, dy = _series(c0, s0, v0, a, wdt / dt_s, dt_s)
+    else:
+        w = np.where(small, 1.0, wdt / dt_s)
+        iw = 1.0 / w
+        aw2 = a * iw * iw
+        dx = (v1 * s1 - v0 * s0) * iw + aw2 * (c1 - c0)
+        dy = (v0 * c0 - v1 * c1) * iw + aw2 * (s1 - s0)
+        if small.any():
+            sx, sy = _series(c0, s0, v0, a, wdt / dt_s, dt_s)
+            dx = np.where(small, sx, dx)
+            dy = np.where(small, sy, dy)
+    n, k1 = h.shape
+    x = np.empty((n, k1))
+    y = np.empty((n, k1))
+    x[:, 0], y[:, 0] = state.position
+    np.cumsum(dx, axis=1, out=x[:, 1:])
+    np.cumsum(dy, axis=1, out=y[:, 1:])
+    x[:, 1:] += state.position[0]
+    y[:, 1:] += state.position[1]
+    return x, y, ch, sh
+
+
+def _series(
+    c0: FloatArray, s0: FloatArray, v0: FloatArray, a: FloatArray, w: FloatArray, s: float
+) -> tuple[FloatArray, FloatArray]:
+    re = v0 * s + 0.5 * a * s**2 - 0.5 * w**2 * (v0 * s**3 / 3.0 + 0.25 * a * s**4)
+    im = w * (0.5 * v0 * s**2 + a * s**3 / 3.0)
+    return c0 * re - s0 * im, s0 * re + c0 * im
+
+
+def _pack(
+    x: FloatArray, y: FloatArray, h: FloatArray, v: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Positions from tick-boundary headings and speeds: per tick, constant turn rate and
-    acceleration (the module's scheme), all ticks in one vectorised call, then summed."""
-    w = np.diff(h, axis=1) / dt_s
-    a = np.diff(v, axis=1) / dt_s
-    dx, dy = displacement(h[:, :-1], v[:, :-1], a, w, np.array(dt_s))
-    c = h.shape[0]
-    pos = np.empty((c, h.shape[1], 2))
-    pos[:, 0, 0], pos[:, 0, 1] = state.position
-    pos[:, 1:, 0] = state.position[0] + np.cumsum(dx, axis=1)
-    pos[:, 1:, 1] = state.position[1] + np.cumsum(dy, axis=1)
-    return pos, _wrap(h), v
+    return np.stack([x, y], axis=-1), _wrap(h), v
 
 
 def rollout(
@@ -178,15 +239,13 @@ def rollout(
     as repeated :func:`step` calls would (same limits, same scheme, to rounding).
 
     Returns ``(positions (C, steps+1, 2) m, headings (C, steps+1) rad, speeds (C, steps+1)
-    m/s)``; index 0 is the current state. Vectorised over candidates and ticks (used by the
-    avoider every tick)."""
+    m/s)``; index 0 is the current state. Vectorised over candidates and ticks (one
+    closed-form evaluation, :func:`integrate_profiles`)."""
     w_cmd = np.atleast_1d(np.asarray(turn_rates, dtype=np.float64))
     v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), w_cmd.shape)
-    w = np.clip(w_cmd, -spec.max_turn_rate_rad_s, spec.max_turn_rate_rad_s)
-    k = np.arange(steps + 1, dtype=np.float64)[None, :]
-    h = state.heading_rad + w[:, None] * k * dt_s
-    _, v = _profiles(spec, state, np.zeros_like(w), v_cmd, dt_s, steps)
-    return _integrate(state, h, v, dt_s)
+    h, v = rate_profiles(spec, state, w_cmd, v_cmd, dt_s, steps)
+    x, y, _, _ = integrate_profiles(state, h, v, dt_s)
+    return _pack(x, y, h, v)
 
 
 def rollout_headings(
@@ -202,8 +261,9 @@ def rollout_headings(
     is ``wrap(heading_c - h) / dt_s``, clipped). Used for multirotor candidates."""
     h_tgt = np.atleast_1d(np.asarray(headings, dtype=np.float64))
     v_cmd = np.broadcast_to(np.asarray(speeds, dtype=np.float64), h_tgt.shape)
-    h, v = _profiles(spec, state, _wrap(h_tgt - state.heading_rad), v_cmd, dt_s, steps)
-    return _integrate(state, h, v, dt_s)
+    h, v = heading_profiles(spec, state, _wrap(h_tgt - state.heading_rad), v_cmd, dt_s, steps)
+    x, y, _, _ = integrate_profiles(state, h, v, dt_s)
+    return _pack(x, y, h, v)
 
 
 def velocity(state: UAVState) -> Point:

@@ -327,6 +327,15 @@ class GroundStation:
         }
         return dataclasses.replace(trace, summary=summary)
 
+    @property
+    def events(self) -> tuple[Any, ...]:
+        """The trace events so far (live, while :meth:`run` flies in another thread)."""
+        return tuple(self._sim.events) if self._sim is not None else ()
+
+    def mission_time(self) -> float:
+        """Mission seconds since this ground station was built (the links' clock)."""
+        return self.clock()
+
     def link_status(self) -> list[LinkStatus]:
         out = []
         for uid, lk in sorted(self.links.items()):

@@ -189,6 +189,8 @@ def test_simulation_numbers_are_the_runs(repro, paper_md):
         f"{summary['negotiation_ms']['max']:.2f} ms"
     )
     assert math.isclose(max(ms), summary["negotiation_ms"]["max"], rel_tol=1e-3)
+    first = rows["compute of the first negotiation (before the mission)"]
+    assert first["uavfleet"] == f"{ms[0]:.2f} ms" and first["paper"].startswith("900.00 ms")
     slowest = 1 + int(np.argmax(ms))
     assert rows["slowest negotiation"]["uavfleet"].startswith(str(slowest))
     in_flight = rows["maximum compute of a negotiation during the mission"]["uavfleet"]

@@ -494,6 +494,7 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     paper_swaps = ", ".join(_ordinal(k) for k in PAPER["sim_swaps_at"])
     tick_ms = None if f.tick_s is None else 1000.0 * f.tick_s
     in_flight = f.in_flight_max_ms
+    first_ms = f.compute_ms[0] if f.compute_ms else None
     below = "yes" if in_flight is not None and tick_ms is not None and in_flight < tick_ms else "no"
     rows = [
         ["UAVs", str(PAPER["sim_uavs"]), str(len(ids)), _same(PAPER["sim_uavs"], len(ids))],
@@ -533,6 +534,12 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
             f"{1000 * PAPER['sim_max_negotiation_s']:.2f} ms (0.9 s)",
             _ms(f.max_ms),
             "differs",
+        ],
+        [
+            "compute of the first negotiation (before the mission)",
+            f"{1000 * PAPER['sim_max_negotiation_s']:.2f} ms (0.9 s)",
+            _ms(first_ms),
+            _same(1000 * PAPER["sim_max_negotiation_s"], first_ms),
         ],
         [
             "slowest negotiation",
@@ -632,11 +639,13 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
             f"**Compute time.** Our slowest negotiation took {_ms(f.max_ms)}, the paper's "
             f"{PAPER['sim_max_negotiation_s']} s; "
             + (
-                "both were the first one, "
+                "both were the 1st; "
                 if f.max_k == PAPER["sim_max_negotiation_k"]
-                else f"ours was the {_ordinal(f.max_k or 0)}, theirs the first, "
+                else f"ours was the {_ordinal(f.max_k or 0)} (the 1st took {_ms(first_ms)}), "
+                "theirs the 1st; "
             )
-            + "which also fills the path-cost cache before the UAVs set off. The gap is our "
+            + "the first negotiation also fills the path-cost cache before the UAVs set off. "
+            + "The gap is our "
             "machine and implementation (Python with vectorised shapely and cached path costs, "
             "not the authors' code and computer); only the ratio to the iteration time "
             "compares: our in-flight negotiations stay "

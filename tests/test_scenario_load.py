@@ -373,3 +373,17 @@ def test_degrees_exact_prefers_short_numbers() -> None:
     assert degrees_exact(math.radians(90)) == 90.0
     assert degrees_exact(math.radians(28.6)) == 28.6
     assert degrees_exact(math.radians(-135.25)) == -135.25
+
+
+@pytest.mark.parametrize("name", ["\x85", "a\u2028b", "x\u2029", "caf\u00e9"])
+def test_yaml_keeps_line_break_like_characters(name: str) -> None:
+    s = parse_scenario(
+        {
+            "schema_version": 1,
+            "name": name,
+            "margin_m": 0.0,
+            "uavs": [{"id": "u0", "position": [0, 0], "heading_deg": 0, "speed_mps": 1}],
+            "tasks": [],
+        }
+    )
+    assert parse_scenario(yaml.safe_load(scenario_to_yaml(s))).name == name

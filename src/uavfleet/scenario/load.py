@@ -664,14 +664,14 @@ _Dumper.add_representer(list, _represent_list)
 
 
 def scenario_to_yaml(s: Scenario, *, full: bool = False) -> str:
-    """The scenario as YAML text (see :func:`scenario_to_dict`)."""
-    return yaml.dump(
-        scenario_to_dict(s, full=full),
-        Dumper=_Dumper,
-        sort_keys=False,
-        allow_unicode=True,
-        width=100,
-    )
+    """The scenario as YAML text (see :func:`scenario_to_dict`).
+
+    Non-ASCII text is written as is, unless it holds a character YAML reads as a line
+    break (NEL, LINE/PARAGRAPH SEPARATOR): PyYAML would fold it into a space, so such a
+    file is written with escapes instead and still reads back exactly."""
+    data = scenario_to_dict(s, full=full)
+    unsafe = any(c in json.dumps(data, ensure_ascii=False) for c in "\x85\u2028\u2029")
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=not unsafe, width=100)
 
 
 def write_atomic(path: str | os.PathLike[str], text: str) -> None:

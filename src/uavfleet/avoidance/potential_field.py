@@ -76,8 +76,13 @@ from shapely.geometry import Polygon
 
 from uavfleet.avoidance.base import AVOIDERS, Command, ObstacleView, Situation
 from uavfleet.vehicles.guidance import heading_command
-from uavfleet.vehicles.kinematics import heading_profiles, integrate_profiles, rate_profiles
-from uavfleet.world import VehicleKind
+from uavfleet.vehicles.kinematics import (
+    arc_samples,
+    heading_profiles,
+    integrate_profiles,
+    rate_profiles,
+)
+from uavfleet.world import UAVState, VehicleKind
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -85,7 +90,7 @@ IntArray = npt.NDArray[np.intp]
 HARD_PENALTY = 1e3
 RIGHT_OF_WAY_BIAS = 0.05
 PROGRESS_WEIGHT = 0.3
-DECAY_FRACTION = 1.0 / 3.0
+DECAY_FRACTION = 0.2
 MAX_SAMPLES = 40
 _FAR = 1e12
 _CACHE_SIZE = 4096
@@ -307,9 +312,15 @@ class PotentialFieldAvoider:
     the most recent full decision (``None`` when the last call took the quiet short cut);
     neither ever influences a decision."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, shortcut: bool = True) -> None:
+        self.shortcut = shortcut
+        """Take the quiet short cut (only the nominal path is checked when no other UAV and
+        no unknown obstacle is in range). ``False`` scores every candidate every time: same
+        decisions, slower (the tests compare the two)."""
         self.last_scores: Scores | None = None
         self._edges: dict[int, tuple[Polygon, _Edges]] = {}
+        self._sets: dict[tuple[int, ...], tuple[tuple[_Edges, ...], _EdgeSet]] = {}
+        self._arcs: dict[tuple[float, ...], tuple[FloatArray, ...]] = {}
 
     def _edges_of(self, poly: Polygon) -> _Edges:
         hit = self._edges.get(id(poly))
@@ -320,6 +331,34 @@ class PotentialFieldAvoider:
             self._edges.pop(next(iter(self._edges)))
         self._edges[id(poly)] = (poly, e)
         return e
+
+    def _edge_set(self, group: Sequence[tuple[_Edges, tuple[float, float]]]) -> _EdgeSet:
+        key = tuple(id(e) for e, _ in group) + tuple(v for _, vo in group for v in vo)
+        hit = self._sets.get(key)  # type: ignore[arg-type]
+        edges = tuple(e for e, _ in group)
+        if hit is not None and all(a is b for a, b in zip(hit[0], edges, strict=True)):
+            return hit[1]
+        es = _EdgeSet.of(edges, [vo for _, vo in group])
+        if len(self._sets) >= _CACHE_SIZE:
+            self._sets.pop(next(iter(self._sets)))
+        self._sets[key] = (edges, es)  # type: ignore[index]
+        return es
+
+    def _spread_arcs(
+        self, speed: float, wmax: float, dt: float, k: int, n: int
+    ) -> tuple[FloatArray, ...]:
+        """Body-frame arcs (start at the origin heading east) of the ``n`` spread turn rates:
+        the same for every call with the same vehicle and horizon, rotated per call."""
+        key = (speed, wmax, dt, float(k), float(n))
+        hit = self._arcs.get(key)
+        if hit is None:
+            turns = np.linspace(-wmax, wmax, n)
+            t = np.arange(k + 1, dtype=np.float64) * dt
+            hit = (turns, *arc_samples((0.0, 0.0), 0.0, speed, turns, t))
+            if len(self._arcs) >= 64:
+                self._arcs.pop(next(iter(self._arcs)))
+            self._arcs[key] = hit
+        return hit
 
     # -- candidates ---------------------------------------------------------------------
     def _nominal(self, sit: Situation) -> Command:
@@ -351,12 +390,19 @@ class PotentialFieldAvoider:
         n = max(3, sit.config.candidates)
         n += 1 - n % 2  # odd: 0 is a candidate
         if spec.kind is VehicleKind.FIXED_WING:
-            turns = np.concatenate([[nominal.turn_rate_rad_s], np.linspace(-wmax, wmax, n)])
-            turns = np.clip(turns, -wmax, wmax)
-            speeds = np.full(len(turns), spec.speed_mps)
-            h, v = rate_profiles(spec, st, turns, speeds, dt, k)
-            x, y, ch, sh = integrate_profiles(st, h, v, dt)
-            return _Candidates(turns, speeds, turns / wmax, x, y, ch, sh, v)
+            w0 = min(max(nominal.turn_rate_rad_s, -wmax), wmax)
+            v0 = spec.speed_mps
+            nx, ny, nc, ns = _nominal_arc(st, v0, w0, dt, k)
+            spread, bx, by, bc, bs = self._spread_arcs(v0, wmax, dt, k, n)
+            c0, s0 = math.cos(st.heading_rad), math.sin(st.heading_rad)
+            px, py = st.position
+            x = np.concatenate([nx, px + c0 * bx - s0 * by])
+            y = np.concatenate([ny, py + s0 * bx + c0 * by])
+            ch = np.concatenate([nc, c0 * bc - s0 * bs])
+            sh = np.concatenate([ns, s0 * bc + c0 * bs])
+            turns = np.concatenate([[w0], spread])
+            speeds = np.full(len(turns), v0)
+            return _Candidates(turns, speeds, turns / wmax, x, y, ch, sh, np.full(x.shape, v0))
         # multirotor: target headings x speeds, plus the nominal command as flown
         offsets = np.linspace(-math.pi, math.pi, n + 1)[:-1]
         offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
@@ -417,17 +463,28 @@ class PotentialFieldAvoider:
         ]
         t = np.arange(1, k + 1, dtype=np.float64) * dt
 
-        if not nbs and not unknown:
+        if self.shortcut and not nbs and not unknown:
             # quiet unless the nominal path itself breaks the margin of a known obstacle
-            h, v = rate_profiles(
-                spec, st, np.array([nominal.turn_rate_rad_s]), np.array([nominal.speed_mps]), dt, k
-            )
-            x, y, _, _ = integrate_profiles(st, h, v, dt)
+            if spec.kind is VehicleKind.FIXED_WING:
+                w0 = min(
+                    max(nominal.turn_rate_rad_s, -spec.max_turn_rate_rad_s),
+                    spec.max_turn_rate_rad_s,
+                )
+                x, y, _, _ = _nominal_arc(st, spec.speed_mps, w0, dt, k)
+            else:
+                h, v = rate_profiles(
+                    spec,
+                    st,
+                    np.array([nominal.turn_rate_rad_s]),
+                    np.array([nominal.speed_mps]),
+                    dt,
+                    k,
+                )
+                x, y, _, _ = integrate_profiles(st, h, v, dt)
             free = True
             if known:
-                es = _EdgeSet.of([e for e, _ in known], [vo for _, vo in known])
-                sd = es.signed_clearance(x[:, 1:], y[:, 1:], t)
-                free = not bool(np.any(sd < sit.margin_m))
+                sd = self._edge_set(known).signed_clearance(x[:, 1:], y[:, 1:], t)
+                free = not bool((sd < sit.margin_m).any())
             if free:
                 self.last_scores = None
                 return Command(nominal.turn_rate_rad_s, nominal.speed_mps, _preview(x[0], y[0]))
@@ -466,8 +523,7 @@ class PotentialFieldAvoider:
         # obstacles and threats: signed clearance of every sample, moving ones predicted
         every = known + unknown
         if every:
-            es = _EdgeSet.of([e for e, _ in every], [vo for _, vo in every])
-            sd = es.signed_clearance(xs, ys, t)  # (C, K, O)
+            sd = self._edge_set(every).signed_clearance(xs, ys, t)  # (C, K, O)
             hard += _hard(np.maximum(sit.margin_m - sd, 0.0), max(sit.margin_m, 1.0))
             for j, (e, (ovx, ovy)) in enumerate(unknown, start=len(known)):
                 kstar = np.argmin(sd[:, :, j], axis=1)  # (C,)
@@ -519,6 +575,13 @@ class PotentialFieldAvoider:
         return Command(
             float(cand.turn[best]), float(cand.speed[best]), _preview(cand.x[best], cand.y[best])
         )
+
+
+def _nominal_arc(
+    st: UAVState, speed: float, w: float, dt: float, k: int
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    t = np.arange(k + 1, dtype=np.float64) * dt
+    return arc_samples(st.position, st.heading_rad, speed, np.array([w]), t)
 
 
 def _unit(heading: float) -> tuple[float, float]:

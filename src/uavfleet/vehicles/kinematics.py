@@ -221,6 +221,43 @@ def _series(
     return c0 * re - s0 * im, s0 * re + c0 * im
 
 
+def arc_samples(
+    position: Point, heading: float, speed: float, turn_rates: FloatArray, t: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Exact constant-speed, constant-turn-rate arcs from one pose, sampled at times ``t``
+    (s, ``(T,)``), one row per turn rate (rad/s, ``(C,)``, already within the limits):
+    ``(x, y, cos h, sin h)``, each ``(C, T)`` (m, m, -, -).
+
+    ``x = x0 + v (sin h - sin h0) / w``, ``y = y0 + v (cos h0 - cos h) / w`` with
+    ``h = h0 + w t``; rows with ``|w| t_max < 1e-3`` use the series to second order in ``w t``
+    (error below ``v t (w t)^3 / 24``). What :func:`rollout` gives a fixed-wing, in one
+    evaluation instead of a sum over ticks."""
+    w = turn_rates
+    wt = w[:, None] * t[None, :]
+    h = heading + wt
+    ch, sh = np.cos(h), np.sin(h)
+    c0, s0 = math.cos(heading), math.sin(heading)
+    t_max = float(t[-1]) if len(t) else 0.0
+    small = np.abs(w) * t_max < _SMALL_TURN
+    if small.all():
+        vt = speed * t
+        return (
+            position[0] + vt * (c0 - s0 * 0.5 * wt - c0 * wt * wt / 6.0),
+            position[1] + vt * (s0 + c0 * 0.5 * wt - s0 * wt * wt / 6.0),
+            ch,
+            sh,
+        )
+    r = speed / np.where(small, 1.0, w)[:, None]
+    x = position[0] + r * (sh - s0)
+    y = position[1] + r * (c0 - ch)
+    if small.any():
+        vt = speed * t
+        rows = small[:, None]
+        x = np.where(rows, position[0] + vt * (c0 - s0 * 0.5 * wt - c0 * wt * wt / 6.0), x)
+        y = np.where(rows, position[1] + vt * (s0 + c0 * 0.5 * wt - s0 * wt * wt / 6.0), y)
+    return x, y, ch, sh
+
+
 def _pack(
     x: FloatArray, y: FloatArray, h: FloatArray, v: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -102,6 +102,22 @@ class _Timeout(Exception):
     pass
 
 
+def _separates(
+    dx: FloatArray,
+    dy: FloatArray,
+    thr: FloatArray,
+    upx: FloatArray | float,
+    upy: FloatArray | float,
+    unx: FloatArray | float,
+    uny: FloatArray | float,
+) -> BoolArray:
+    """Whether lines of direction (dx, dy) (``thr`` = slack x length) separate a vertex's
+    two neighbours (unit directions ``up``, ``un``): then they are not tangent there."""
+    a1 = dx * upy - dy * upx
+    a2 = dx * uny - dy * unx
+    return np.asarray(((a1 > thr) & (a2 < -thr)) | ((a1 < -thr) & (a2 > thr)))
+
+
 @dataclass
 class _StartCache:
     xy: FloatArray
@@ -139,6 +155,7 @@ class IntersectionPlanner:
         self._up: FloatArray = np.zeros((0, 2))
         self._un: FloatArray = np.zeros((0, 2))
         self._alive: BoolArray = np.zeros(0, dtype=bool)
+        self._cols: tuple[FloatArray, ...] = ()
         self._comps: dict[int, tuple[Polygon, IntArray]] = {}
         self._vis_yes: set[int] = set()
         self._vis_no: set[int] = set()
@@ -176,6 +193,7 @@ class IntersectionPlanner:
         self._up = np.concatenate(ups)
         self._un = np.concatenate(uns)
         self._alive = np.concatenate([self._alive, np.ones(n - first_new, dtype=bool)])
+        self._cols = tuple(np.ascontiguousarray(a) for a in (*self._xy.T, *self._up.T, *self._un.T))
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
         if self._version >= 0:
@@ -243,18 +261,25 @@ class IntersectionPlanner:
         """Vertices bitangent with vertex ``x`` (cached until the map changes)."""
         hit = self._cands.get(x)
         if hit is None:
-            dx, dy, length = unit(self._xy - self._xy[x])
-            ok = tangent_at(dx, dy, self._up[x], self._un[x])
-            ok &= tangent_at(dx, dy, self._up, self._un)
-            ok &= self._alive & (length > 0)
-            hit = np.nonzero(ok)[0].astype(np.int64)
+            X, Y, upx, upy, unx, uny = self._cols
+            dx, dy = X - X[x], Y - Y[x]
+            thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+            # tangent at x (cheap, x's neighbours fixed), then at the survivors
+            ok = ~_separates(dx, dy, thr, upx[x], upy[x], unx[x], uny[x])
+            ok &= self._alive & (thr > 0)
+            idx = np.nonzero(ok)[0]
+            dx, dy, thr = dx[idx], dy[idx], thr[idx]
+            keep = ~_separates(dx, dy, thr, upx[idx], upy[idx], unx[idx], uny[idx])
+            hit = idx[keep].astype(np.int64)
             self._cands[x] = hit
         return hit
 
     def _seen_from_point(self, p: FloatArray) -> IntArray:
         """Live vertices whose segment to the free point ``p`` is tangent at the vertex."""
-        dx, dy, _ = unit(self._xy - p)
-        ok = tangent_at(dx, dy, self._up, self._un) & self._alive
+        X, Y, upx, upy, unx, uny = self._cols
+        dx, dy = X - p[0], Y - p[1]
+        thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+        ok = ~_separates(dx, dy, thr, upx, upy, unx, uny) & self._alive
         return np.nonzero(ok)[0].astype(np.int64)
 
     def _vertex_vis(self, u: int, ws: list[int]) -> list[bool]:

@@ -70,12 +70,109 @@ def test_ring_swap_no_loss_of_separation_no_deadlock(n, make, radius) -> None:
     assert r.deadlocked == 0, r.arrival_s
 
 
-def test_two_streams_crossing() -> None:
-    plain = run(crossing(200.0), None, t_max_s=30.0, separation_m=SEP)
-    assert plain.min_separation_m < SEP
-    r = run(crossing(200.0), PotentialFieldAvoider(), t_max_s=80.0, separation_m=SEP)
+@pytest.mark.parametrize(
+    ("n", "radius"), [(8, 50.0), (16, 60.0)], ids=["multirotor-8", "multirotor-16"]
+)
+def test_multirotor_ring_crowds_never_deadlock(n, radius) -> None:
+    """Packed multirotor rings used to end with several UAVs hovering for ever; the
+    progress term and the sideways right-hand lean make them circulate and pass."""
+    agents = ring(n, radius, multirotor)
+    r = run(agents, PotentialFieldAvoider(), t_max_s=120.0, separation_m=SEP)
     assert r.min_separation_m >= SEP
-    assert r.deadlocked == 0
+    assert r.deadlocked == 0, r.arrival_s
+    straight = 2.0 * radius / agents[0].spec.speed_mps
+    assert max(r.arrival_s) < 2.0 * straight  # not by luck after a long wander
+
+
+@pytest.mark.parametrize("make", [fixed_wing, multirotor], ids=["fixed_wing", "multirotor"])
+def test_two_streams_crossing(make) -> None:
+    agents = crossing(200.0, make)
+    straight = 200.0 / agents[0].spec.speed_mps
+    plain = run(agents, None, t_max_s=0.75 * straight, separation_m=SEP)
+    assert plain.min_separation_m < SEP
+    r = run(agents, PotentialFieldAvoider(), t_max_s=4.0 * straight, separation_m=SEP)
+    assert r.min_separation_m >= SEP
+    assert r.deadlocked == 0, r.arrival_s
+
+
+def test_hovering_standoff_is_broken_by_moving_right() -> None:
+    """Two multirotors hovering nose to nose, each with its goal behind the other: hovering
+    on is never chosen; both move off, each to its own right (rules of the air), and the
+    decisions are mirror images of each other."""
+    cmds = []
+    for me, other, heading in (((-3.0, 0.0), (3.0, 0.0), 0.0), ((3.0, 0.0), (-3.0, 0.0), math.pi)):
+        spec = multirotor("me", me, heading)
+        goal = (-me[0] * 20.0, 0.0)
+        sit = Situation(
+            state=UAVState("me", 0.0, me, heading, 0.0),
+            spec=spec,
+            waypoint=goal,
+            neighbours=(Neighbour("other", other, (0.0, 0.0)),),
+            margin_m=1.0,
+            separation_m=SEP,
+        )
+        av = PotentialFieldAvoider()
+        cmd = av.command(sit)
+        cmds.append(cmd)
+        assert cmd.speed_mps > 0.0
+        end = np.asarray(cmd.preview[-1]) - np.asarray(me)
+        ahead = np.array([math.cos(heading), math.sin(heading)])
+        right = np.array([ahead[1], -ahead[0]])
+        assert float(end @ right) > 2.0  # steps aside to its right ...
+        assert float(end @ ahead) > -1.0  # ... instead of backing away
+        assert min(math.dist(p, other) for p in cmd.preview) >= SEP
+    assert cmds[0].speed_mps == pytest.approx(cmds[1].speed_mps)
+    assert cmds[0].turn_rate_rad_s == pytest.approx(cmds[1].turn_rate_rad_s)
+
+
+coords = st.floats(-40.0, 40.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    kind=st.sampled_from(["fixed_wing", "multirotor"]),
+    heading=st.floats(-math.pi, math.pi),
+    wp=st.tuples(coords, coords),
+    nbs=st.lists(st.tuples(coords, coords, st.floats(-8, 8), st.floats(-8, 8)), max_size=3),
+    obs=st.lists(
+        st.tuples(coords, coords, st.floats(2.0, 12.0), st.booleans(), st.floats(-5, 5)),
+        max_size=3,
+    ),
+)
+def test_quiet_short_cut_decides_like_full_scoring(kind, heading, wp, nbs, obs) -> None:
+    """The short cut (nominal path only when nothing but known obstacles is in range) and
+    the per-call caches never change a decision: compared with full scoring of every
+    candidate, over random situations, many of them near the range bounds."""
+    make = fixed_wing if kind == "fixed_wing" else multirotor
+    spec = make("me", (0.0, 0.0), heading)
+    views = []
+    for i, (x, y, size, known, vx) in enumerate(obs):
+        poly = box(x * 2.0, y * 2.0, size, size)
+        if poly.distance(Point(0.0, 0.0)) < 3.0:
+            continue
+        views.append(ObstacleView(f"o{i}", poly, (vx, 0.0) if not known else (0.0, 0.0), known))
+    sit = Situation(
+        state=UAVState("me", 0.0, (0.0, 0.0), heading, spec.speed_mps * 0.5),
+        spec=spec,
+        waypoint=wp if math.hypot(*wp) > 1.0 else None,
+        obstacles=tuple(views),
+        neighbours=tuple(
+            Neighbour(f"n{i}", (x * 2.0, y * 2.0), (vx, vy))
+            for i, (x, y, vx, vy) in enumerate(nbs)
+            if math.hypot(x, y) > 2.0
+        ),
+        margin_m=1.0,
+        separation_m=SEP,
+    )
+    fast = PotentialFieldAvoider()
+    full = PotentialFieldAvoider(shortcut=False)
+    a = fast.command(sit)
+    a2 = fast.command(sit)  # warm caches
+    b = full.command(sit)
+    assert a == a2
+    assert a.turn_rate_rad_s == b.turn_rate_rad_s
+    assert a.speed_mps == b.speed_mps
+    assert np.allclose(a.preview, b.preview, atol=1e-9)
 
 
 @pytest.mark.parametrize("make", [fixed_wing, multirotor], ids=["fixed_wing", "multirotor"])

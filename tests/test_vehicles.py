@@ -261,3 +261,24 @@ def test_rollout_headings_equals_repeated_steps_with_the_heading_command() -> No
                 assert pos[c, k] == pytest.approx(s.position, abs=1e-9)
                 assert abs(wrap_angle(hdg[c, k] - s.heading_rad)) < 1e-9
                 assert spd[c, k] == pytest.approx(s.speed_mps, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    h=headings,
+    w=st.lists(st.one_of(turns, st.floats(-1e-4, 1e-4), st.just(0.0)), min_size=1, max_size=5),
+    steps=st.integers(1, 40),
+)
+def test_arc_samples_equal_rollout(h: float, w: list[float], steps: int) -> None:
+    """The one-shot closed-form arcs the avoider uses equal the tick-by-tick rollout."""
+    from uavfleet.vehicles.kinematics import arc_samples
+
+    s0 = UAVState("fw", 0.0, (3.0, -4.0), h, FW.speed_mps)
+    rates = np.clip(np.array(w), -FW.max_turn_rate_rad_s, FW.max_turn_rate_rad_s)
+    pos, hdg, _ = rollout(FW, s0, rates, FW.speed_mps, 0.1, steps)
+    t = np.arange(steps + 1) * 0.1
+    x, y, c, s = arc_samples(s0.position, h, FW.speed_mps, rates, t)
+    assert np.allclose(x, pos[..., 0], atol=1e-9)
+    assert np.allclose(y, pos[..., 1], atol=1e-9)
+    assert np.allclose(c, np.cos(hdg), atol=1e-12)
+    assert np.allclose(s, np.sin(hdg), atol=1e-12)

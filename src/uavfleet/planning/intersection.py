@@ -54,6 +54,10 @@ re-tested against the new polygon only, and cached candidate lists are extended 
 vertices. After ``remove_obstacle`` cached *blocked* segments that crossed the removed
 component are forgotten (they may be free now). Nothing else is recomputed.
 
+Many queries: ``lengths`` shares each origin's visible set and candidate tests across its
+destinations and everything above across origins; each pair still runs its own lazy A*,
+which tests only the candidates inside its ellipse ``f <= L*``.
+
 Tolerance: the tangency and turn tests use an angular slack of 1e-9 (sine), erring towards
 keeping a candidate; validity is decided by the segment test, shared with the oracle.
 """

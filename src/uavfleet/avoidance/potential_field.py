@@ -9,7 +9,9 @@ Each tick, for one UAV (:meth:`PotentialFieldAvoider.command`):
    target headings around the circle at three speeds (full, half, hover). The nominal
    command (plain guidance: ``Situation.nominal``, else the heading controller toward the
    waypoint) is always a candidate too. Each candidate is integrated with the vehicle
-   kinematics (:mod:`uavfleet.vehicles.kinematics`, exact arcs) over the horizon
+   kinematics (:mod:`uavfleet.vehicles.kinematics`, exact arcs, all candidates × samples in
+   one closed-form evaluation; a fixed-wing's spread of turn rates is computed once in the
+   body frame and rotated to the current pose) over the horizon
    ``T = max(config.horizon_s, T_turn)``, where for a fixed-wing ``T_turn = 1.25 / w_max +
    margin / v`` (a fixed-wing cannot stop: it must see an obstacle at least a turn radius
    plus the margin ahead to still turn away), sampled every ``dt`` (at most 40 samples).
@@ -24,22 +26,43 @@ Each tick, for one UAV (:meth:`PotentialFieldAvoider.command`):
      at the candidate's closest approach, ``θ`` the angle between ``n_i`` and the candidate's
      velocity there *relative to the object's velocity* (moving threats), and ``g`` the decay
      ``(exp(-d/λ) - exp(-R/λ)) / (1 - exp(-R/λ))`` of the clearance beyond the margin
-     ``d = max(|n_i| - margin, 0)``, ``R = influence_m``, ``λ = R / 3`` (0 beyond ``R``).
+     ``d = max(|n_i| - margin, 0)``, ``R = influence_m``, ``λ = R / 5`` (0 beyond ``R``;
+     ``R / 3`` kept vehicles 8-29 m apart where 2 m were required).
    * The same form for each other UAV, predicted forward at constant velocity: ``n`` from
      the candidate to the neighbour at the time of closest approach, the relative velocity
      in θ, the clearance beyond ``separation_m``; weight ``w_uav``.
    * A hard penalty (``1e3`` plus depth and earliness of the violation) for a candidate
      whose samples come closer than ``margin_m`` to any obstacle (known or not; moving ones
      at their predicted position) or than ``separation_m`` to another UAV's predicted path.
-   * A deliberate right-of-way rule when another UAV or an unknown obstacle is in play (any
-     neighbour or Eq. 7 term is non-zero): a bias of ``0.05`` per unit of left turn
-     (``+ω / ω_max``; for a multirotor the signed heading change / π), so exactly symmetric
-     geometries (head-on pairs, rings, a hovering multirotor facing the middle of an
-     obstacle) resolve by everybody turning right, as in the rules of the air, instead of by
-     argmin index order or rounding noise.
+   * A progress term when another UAV or an unknown obstacle is in play (any neighbour or
+     Eq. 7 term is non-zero): ``0.3 · (1 - (d_0 - d_c) / min(reach, d_0))`` (clipped to
+     ``[0, 2]``; ``reach`` = top speed × horizon): 0 for a candidate that closes in on the
+     waypoint as fast as the vehicle can, 0.3 for hovering or flying sideways, more for
+     backing away. Eq. 6 alone is scaled by ``d_0`` and is nearly flat far from the
+     waypoint, so repulsion used to win every trade: multirotors hovered or were herded
+     away in crowds (deadlocks).
+   * A deliberate right-of-way rule in the same situations: a bias of ``0.05`` per unit of
+     leftward motion, so exactly symmetric geometries (head-on pairs, rings, a hovering
+     multirotor facing the middle of an obstacle) resolve by everybody keeping right, as in
+     the rules of the air, instead of by argmin index order or rounding noise. For a
+     fixed-wing the lean is ``ω / ω_max``; for a multirotor it is the candidate's end-point
+     displacement across the direction to the waypoint, over ``reach``: hovering is neutral
+     and only actually moving right is favoured (a heading change while hovering used to
+     earn the bias, so hovering in place beat stepping aside). With the progress term, a
+     packed multirotor steps aside to its right instead of waiting; rings turn into a
+     roundabout. Neither term needs state: the same situation, the same choice.
 3. **Act.** The best candidate's first command is returned (its samples in ``preview``).
    When nothing is in range (no term active and the nominal candidate is free), the nominal
    command is returned unchanged: the avoider intervenes only when something is near.
+   **Quiet short cut**: objects are first screened with exact bounds (a candidate stays
+   within ``reach`` of the UAV, an object moves at most ``|v| T``; obstacles by their
+   bounding box): when no other UAV and no unknown obstacle can matter, only the nominal
+   path is rolled out and checked against the margin of the known obstacles near it, and
+   the rest is skipped. The decision is the same as with full scoring (tested).
+
+Speed: no shapely call in the hot path. Each polygon's edges become flat arrays once
+(cached on the avoider by polygon identity, holding the polygon) and the signed clearance of
+all samples to all edges is one numpy evaluation (even-odd crossings for inside).
 
 Corrections to the printed equations, and why:
 

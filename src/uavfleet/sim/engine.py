@@ -769,27 +769,28 @@ class Simulator:
         before: Mapping[str, UAVState],
         after: Mapping[str, UAVState],
     ) -> None:
-        """A task is done when a UAV passes within ``task_radius_m`` of it during the tick
-        (the swept segment, so a fast UAV cannot skip over it between samples)."""
+        """A task is done when the UAV commanded to it passes within ``task_radius_m`` of it
+        during the tick (paper §8: "if the UAV passes the commanded location within a
+        prescribed bound"); the swept segment is tested, so a fast UAV cannot skip over it
+        between samples. Flying over a task commanded to nobody, or to another UAV, does not
+        count: the assignment, the exported plans and Table 2 stay consistent."""
         r = self.cfg.task_radius_m
         done_any = False
         for u in alive:
+            tid = u.task
+            if tid is None or tid not in self.open:
+                continue
             seg = LineString([before[u.id].position, after[u.id].position])
-            for tid in sorted(self.open):
-                task = self.tasks[tid]
-                if task.type is not None and task.type not in u.spec.capabilities:
-                    continue
-                if seg.distance(Point(task.position)) <= r:
-                    self.open.discard(tid)
-                    self.completed[tid] = u.id
-                    u.completed.append(tid)
-                    self.makespan = t
-                    self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
-                    done_any = True
-                    for v in alive:
-                        if v.task == tid:
-                            v.task, v.follower, v.route = None, None, ()
-                            self._start_loiter(v)
+            if seg.distance(Point(self.tasks[tid].position)) > r:
+                continue
+            self.open.discard(tid)
+            self.completed[tid] = u.id
+            u.completed.append(tid)
+            self.makespan = t
+            self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
+            done_any = True
+            u.task, u.follower, u.route = None, None, ()
+            self._start_loiter(u)
         if done_any:
             self._request_negotiation(t, "task_completed")
 

@@ -16,7 +16,6 @@ benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
 from __future__ import annotations
 
 import argparse
-import itertools
 import math
 import statistics
 import time
@@ -175,13 +174,11 @@ Pt = tuple[float, float]
 
 
 class MatrixCosts:
-    """A precomputed all-pairs matrix over the instance's points (UAV starts and tasks),
-    from one batch ``planner.lengths`` call, standing in for the planner during missions.
-
-    A UAV re-assigned in mid-leg is modelled as finishing its current leg first: from a
-    point on a leg this oracle handed out (``path``), the cost to X is the rest of that
-    leg plus the matrix entry from the leg's end to X, and ``path`` is that polyline. Every
-    assigner sees the same oracle. Other unknown origins go to the planner (counted).
+    """Planner path lengths with the all-pairs matrix over the instance's points (UAV
+    starts and tasks) computed once, by one batch ``planner.lengths`` call, and shared by
+    the anchors, the lower bound and every mission. Only origins off those points (UAVs
+    re-planned in mid-leg) still go to the planner: one batch query per new origin, to the
+    destinations asked for, cached (``planner_calls`` counts them).
     """
 
     def __init__(self, planner, points: Sequence[Pt], matrix: np.ndarray | None = None) -> None:
@@ -191,67 +188,37 @@ class MatrixCosts:
         if matrix is None:
             matrix = np.asarray(planner.lengths(self.points, self.points), dtype=float)
         self.matrix = matrix
-        self.legs: dict[Pt, np.ndarray] = {}  # leg end -> polyline of the latest leg to it
-        self.on_leg: dict[Pt, tuple[Pt, list[Pt], float]] = {}  # point -> (end, rest, m)
-        self.extra: dict[Pt, np.ndarray] = {}
+        self.extra: dict[Pt, np.ndarray] = {}  # origin off the points -> row (nan: unknown)
         self.planner_calls = 0
 
     def fresh(self) -> MatrixCosts:
-        """The same matrix, no legs: one per mission."""
+        """The same matrix, an empty cache: one per mission."""
         return MatrixCosts(self.planner, self.points, self.matrix)
 
-    def _locate(self, p: Pt) -> tuple[Pt, list[Pt], float] | None:
-        q = np.asarray(p, dtype=float)
-        for end, pts in reversed(self.legs.items()):
-            seg = pts[1:] - pts[:-1]
-            ln2 = np.maximum((seg**2).sum(1), 1e-18)
-            f = np.clip(((q - pts[:-1]) * seg).sum(1) / ln2, 0.0, 1.0)
-            d = np.hypot(*(pts[:-1] + f[:, None] * seg - q).T)
-            k = int(np.argmin(d))
-            if d[k] < 1e-6:
-                rest = [(float(x), float(y)) for x, y in pts[k + 1 :]]
-                dist = math.dist(p, rest[0]) + sum(
-                    math.dist(a, b) for a, b in itertools.pairwise(rest)
-                )
-                return end, rest, dist
-        return None
-
-    def _row(self, p: Pt) -> np.ndarray:
+    def _row(self, p: Pt, cols: list[int]) -> np.ndarray:
         i = self.index.get(p)
         if i is not None:
-            return self.matrix[i]
+            return self.matrix[i, cols]
         row = self.extra.get(p)
         if row is None:
-            leg = self._locate(p)
-            if leg is not None:
-                self.on_leg[p] = leg
-                row = leg[2] + self.matrix[self.index[leg[0]]]
-            else:
-                self.planner_calls += 1
-                row = np.asarray(self.planner.lengths([p], self.points), dtype=float)[0]
-            self.extra[p] = row
-        return row
+            row = self.extra[p] = np.full(len(self.points), np.nan)
+        need = [c for c in cols if np.isnan(row[c])]
+        if need:
+            self.planner_calls += 1
+            got = self.planner.lengths([p], [self.points[c] for c in need])
+            row[need] = np.asarray(got, dtype=float)[0]
+        return row[cols]
 
     def costs(self, origins, destinations) -> np.ndarray:
         cols = [self.index[(float(x), float(y))] for x, y in destinations]
-        return np.array([self._row((float(x), float(y)))[cols] for x, y in origins])
+        return np.array([self._row((float(x), float(y)), cols) for x, y in origins]).reshape(
+            len(origins), len(cols)
+        )
 
     def path(self, a, b) -> tuple[Pt, ...]:
-        a, b = (float(a[0]), float(a[1])), (float(b[0]), float(b[1]))
-        self._row(a)
-        head: list[Pt] = [a]
-        start = a
-        if a in self.on_leg:
-            end, rest, _ = self.on_leg[a]
-            head, start = [a, *rest[:-1]], end
-        res = self.planner.plan(start, b) if start != b else None
-        tail = list(getattr(res, "path", ()) or ()) or [start, b]
-        full = [*head, *tail] if start != a else tail
-        if len(full) < 2:
-            full = [a, b]
-        self.legs.pop(b, None)
-        self.legs[b] = np.asarray(full, dtype=float)
-        return tuple((float(x), float(y)) for x, y in full)
+        res = self.planner.plan(a, b)
+        path = tuple(getattr(res, "path", ()) or ())
+        return path if len(path) >= 2 else (a, b)
 
 
 def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float):

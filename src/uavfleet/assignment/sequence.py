@@ -8,32 +8,44 @@ in m/s), with ``0.01 * mean_k L_k / v_k`` added to break ties towards shorter ro
 Capabilities are hard constraints (a typed task only goes to a UAV with that type);
 ``J_character`` of Eq. 1 does not enter the makespan.
 
-Algorithm, per event, within ``config.budget_s`` (or exactly ``iterations`` perturbations):
+Algorithm, per event (``iterations`` steps, ``DEFAULT_ITERATIONS`` unless given):
 
-1. start from ``problem.previous_routes`` (the last event's plan, completed tasks removed)
-   and insert every task not in it by regret-2 insertion (insertion cost: makespan
-   increase plus the tie-break term); with no previous plan this is the whole construction;
-2. local search until no improving move: 2-opt inside each route, and moves between the
-   critical (longest) route and every other: relocate a task, swap two tasks, exchange
-   route tails (2-opt*);
-3. ruin and recreate: remove a seed task (half the time from the critical route) and its
-   nearest neighbours, reinsert them by regret insertion, re-run the local search, keep the
-   result if it is better. Repeat until the budget or the iteration count is spent.
+1. start from ``problem.previous_routes`` (the last event's plan, completed tasks removed,
+   so most of the plan survives an event) and insert every task not in it: regret-2
+   insertion (cost: makespan increase plus the tie-break term) for up to ``_REGRET_MAX``
+   tasks, else greedy cheapest insertion, farthest-from-the-fleet first (the cold start);
+   on small instances (``n * m <= _SMALL``) a local search follows: 2-opt inside each
+   route and relocate / swap / tail exchange (2-opt*) between the critical (longest)
+   route and every other, best improvement;
+2. ruin and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
+   2020): remove strings of consecutive tasks from the routes around a seed task (half the
+   time a task of the critical route; the routes are the seed's nearest neighbours'), and
+   reinsert the removed tasks one by one at their cheapest position over the whole plan
+   (random, farthest- or closest-first order; 1 % of positions skipped at random). Every
+   position is an edge of one flat edge array, so one insertion is a single vectorised
+   O(1)-per-position delta over precomputed distance matrices. A plan is accepted when
+   its objective is below the current one plus ``-T ln U``; ``T`` falls geometrically from
+   1 % to 0.05 % of the starting objective over the event's iterations. The best plan seen
+   (the warm start included) is kept, so an event never returns a worse plan than the one
+   it started from;
+3. 2-opt on every route of the best plan (and the local search again on small instances).
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
 
-Determinism: with ``iterations`` set the result depends only on the input and ``seed``.
-With the default time budget the number of perturbations depends on the machine's speed;
-the construction and the first local search are always deterministic.
+Determinism: the result depends only on the input and ``seed``: the iteration count is
+fixed and the random stream of an event is seeded from ``seed``, the number of UAVs and
+tasks and the event time ``t_s`` (ms). The time budget (``budget_s``, else
+``config.budget_s``) is only a safety cap: the search stops at 80 % of it, and only then
+does the machine's speed change the result. ``DEFAULT_ITERATIONS`` is sized to take well
+under the default 50 ms at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the
+times).
 
 Decentralising it: every step only needs the shared state (UAV positions and speeds, open
-tasks, the previous plan), which each UAV already broadcasts once per event. Run with
-``iterations`` set, every UAV computes the same plan locally and flies its own route
+tasks, the previous plan), which each UAV already broadcasts once per event. As the
+result is deterministic, every UAV computes the same plan locally and flies its own route
 (implicit coordination); the UAVs then exchange a digest of the plan and fall back to the
-negotiation if digests differ. The moves themselves are pairwise (relocate, swap and tail
-exchange touch two routes), so a message-passing version can also run them as pairwise
-trades between the critical UAV and the others, the makespan being a max-consensus. The
-counts reported per event are that scheme's: one round, ``n`` state broadcasts.
+negotiation if digests differ. The counts reported per event are that scheme's: one
+round, ``n`` state broadcasts.
 """
 
 from __future__ import annotations
@@ -64,6 +76,7 @@ _TF = 0.0005
 DEFAULT_ITERATIONS = 100
 _SMALL = 200  # n x m up to this: the critical-route local search before and after
 _TRIAL_TWO_OPT = False
+_SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
 _REGRET_MAX = 30  # more pending tasks than this: greedy insertion instead of regret-2
 
 
@@ -371,32 +384,6 @@ class _Solver:
             self.two_opt(st, a)
             self.two_opt(st, b)
 
-    def ruin_recreate(self, st: _State, rng: np.random.Generator, deadline: float) -> bool:
-        routed = [j for r in st.routes for j in r]
-        if len(routed) < 2:
-            return False
-        t = st.length / self.v
-        c = int(np.argmax(t))
-        if st.routes[c] and rng.random() < 0.5:
-            seed = st.routes[c][int(rng.integers(len(st.routes[c])))]
-        else:
-            seed = routed[int(rng.integers(len(routed)))]
-        q = int(rng.integers(2, min(len(routed), 4 + len(routed) // 10) + 1))
-        r_idx = np.asarray(routed, dtype=np.intp)
-        near = r_idx[np.argsort(self.D[seed, r_idx], kind="stable")[:q]]
-        removed = set(int(x) for x in near)
-        trial = _State([[j for j in r if j not in removed] for r in st.routes], st.length.copy())
-        touched = [k for k in range(self.n) if len(trial.routes[k]) != len(st.routes[k])]
-        for k in touched:
-            trial.length[k] = self.route_length(k, trial.routes[k])
-        pending = sorted(removed)
-        self.insert_all(trial, pending)
-        self.local_search(trial, deadline, routes=touched)
-        if self.objective(trial.length) < self.objective(st.length) - _IMPROVE:
-            st.routes, st.length = trial.routes, trial.length
-            return True
-        return False
-
 
 class _Lns:
     """Ruin (string removal around a seed) and recreate (greedy insertion with blinks).
@@ -434,7 +421,7 @@ class _Lns:
         self.ruined: set[int] = set()
 
     # -- flat edges ------------------------------------------------------------------
-    def recreate(self, st: _State, pending: list[int]) -> set[int] | None:
+    def recreate(self, st: _State, pending: list[int], blink: bool = True) -> set[int] | None:
         """Insert ``pending`` one by one at the cheapest position (min-max cost, some
         positions skipped at random); the routes changed, or None if a task fits nowhere.
 
@@ -469,25 +456,33 @@ class _Lns:
         mk = float(t.max())
         touched: set[int] = set()
         pen = self.pen
-        for j in pending:
-            Pe, Ne, Re = P[:E], N[:E], R[:E]
-            delta = XT[j].take(Pe) + X[j].take(Ne) - PN[:E]
+        # blinks for every insertion drawn at once: +inf at the skipped positions
+        if blink:
+            blinks = np.where(self.rng.random((len(pending), cap)) < _BLINK, math.inf, 0.0)
+        else:
+            blinks = np.zeros((1, cap))
+        buf = np.empty(cap)
+        for i, j in enumerate(pending):
+            Re = R[:E]
+            delta = XT[j].take(P[:E])
+            delta += X[j].take(N[:E])
+            delta -= PN[:E]
             nd = delta * IV[:E]
-            cost = np.maximum(t.take(Re) + nd, mk) + w * nd
+            cost = t.take(Re)
+            cost += nd
+            np.maximum(cost, mk, out=cost)
+            nd *= w
+            cost += nd
             if pen is not None:
                 cost += pen[j].take(Re)
-            e = int(np.argmin(cost))
-            if not cost[e] < math.inf:
-                return None
-            if E > 4:
-                blink = np.flatnonzero(self.rng.random(E) < _BLINK)
-                if len(blink):
-                    cost[blink] = math.inf
-                    e2 = int(np.argmin(cost))
-                    if cost[e2] < math.inf:
-                        e = e2
+            tried = np.add(cost, blinks[i if blink else 0, :E], out=buf[:E])
+            e = int(np.argmin(tried))
+            if not tried[e] < math.inf:
+                e = int(np.argmin(cost))
+                if not cost[e] < math.inf:
+                    return None
             k = int(Re[e])
-            a, b = int(Pe[e]), int(Ne[e])
+            a, b = int(P[e]), int(N[e])
             route = st.routes[k]
             route.insert(0 if a >= m else route.index(a) + 1, j)
             length[k] += float(delta[e])
@@ -560,9 +555,10 @@ class _Lns:
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
 
-    ``budget_s`` overrides ``config.budget_s`` (s of wall time per event); ``iterations``
-    fixes the number of ruin-and-recreate steps instead (deterministic); ``seed`` seeds
-    the perturbations.
+    ``iterations``: ruin-and-recreate steps per event (default ``DEFAULT_ITERATIONS``,
+    with the time cap); given explicitly, exactly that many and no time cap. ``budget_s``
+    overrides ``config.budget_s`` (s of wall time per event), the safety cap of the
+    default. ``seed`` (>= 0) seeds the perturbations.
     """
 
     def __init__(
@@ -638,7 +634,7 @@ class SequenceAssigner:
         home = solver.S[:, feasible].min(axis=0)
         order = [feasible[i] for i in np.argsort(-home, kind="stable")]
         trial = _State([list(r) for r in st.routes], st.length.copy())
-        touched = lns.recreate(trial, order)
+        touched = lns.recreate(trial, order, blink=False)
         if touched is None:  # some pair unreachable on the way: the careful insertion
             solver.insert_all(st, pending)
             return st
@@ -652,8 +648,14 @@ class SequenceAssigner:
         if iterations <= 0 or sum(len(r) for r in st.routes) < 2:
             return st
         rng = lns.rng
-        cur, f_cur = st, solver.objective(st.length)
-        best, f_best = cur, f_cur
+        sa_w = _SA_TIE / max(1, solver.n)
+
+        def accept_value(length: F64) -> float:
+            t = length / solver.v
+            return float(t.max() + sa_w * t.sum())
+
+        cur, f_cur = st, accept_value(st.length)
+        best, f_best = cur, solver.objective(st.length)
         t0, tf = _T0 * f_cur, _TF * f_cur
         for it in range(iterations):
             if time.perf_counter() >= deadline:
@@ -667,11 +669,12 @@ class SequenceAssigner:
                 trial.length[k] = solver.route_length(k, trial.routes[k])
                 if _TRIAL_TWO_OPT:
                     solver.two_opt(trial, k)
-            f = solver.objective(trial.length)
+            f = accept_value(trial.length)
             if f < f_cur - temp * math.log(1.0 - rng.random()):
                 cur, f_cur = trial, f
-                if f < f_best - _IMPROVE:
-                    best, f_best = trial, f
+                fb = solver.objective(trial.length)
+                if fb < f_best - _IMPROVE:
+                    best, f_best = trial, fb
         return best
 
     @staticmethod

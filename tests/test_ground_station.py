@@ -262,7 +262,15 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
             vehicles.append(SimVehicle(cfg, url, key=key, clock=ScaledClock(RATE)).start())
         urls = {u: f"udpin:127.0.0.1:{p}" for u, p in ports.items()}
         with GroundStation(sc, urls, key=key, rate=RATE, t_max_s=400) as gs:
+            # a udpout socket is bound at its first send: wait for it, or the rogue would
+            # aim at port 0 and the test would prove nothing
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline and any(
+                v.conn.port.getsockname()[1] == 0 for v in vehicles
+            ):
+                time.sleep(0.05)
             addrs = [v.conn.port.getsockname() for v in vehicles]
+            assert all(port != 0 for _, port in addrs)
             rogue = Rogue(addrs, ports["uav1"])
             rogue.thread.start()
             tr = gs.run()

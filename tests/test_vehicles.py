@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavfleet.avoidance.base import Command
 from uavfleet.vehicles.kinematics import (
     initial_state,
     loiter_command,
@@ -18,7 +17,7 @@ from uavfleet.vehicles.kinematics import (
     sweep,
     wrap_angle,
 )
-from uavfleet.world import UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, UAVSpec, UAVState, VehicleKind
 
 FW = UAVSpec("fw", (0.0, 0.0), 0.3, 12.0, VehicleKind.FIXED_WING, math.radians(40.0))
 MR = UAVSpec("mr", (0.0, 0.0), 0.3, 8.0, VehicleKind.MULTIROTOR, math.radians(120.0), 2.5)

@@ -254,6 +254,17 @@ class Scenario:
 
 
 @dataclass(frozen=True)
+class Command:
+    """What a vehicle holds for the next tick: turn rate (rad/s, CCW positive) and speed
+    (m/s); ``preview`` is the path it expects to fly (m, for plots). Produced by guidance
+    and avoidance, consumed by the kinematics and vehicle drivers."""
+
+    turn_rate_rad_s: float
+    speed_mps: float
+    preview: tuple[Point, ...] = ()
+
+
+@dataclass(frozen=True)
 class UAVState:
     """One vehicle at one instant: position (m), heading (rad, CCW from east), speed (m/s)."""
 

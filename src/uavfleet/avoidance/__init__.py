@@ -3,12 +3,12 @@
 from uavfleet.avoidance.base import (
     AVOIDERS,
     Avoider,
-    Command,
     Neighbour,
     ObstacleView,
     Situation,
 )
 from uavfleet.avoidance.potential_field import PotentialFieldAvoider
+from uavfleet.world import Command
 
 __all__ = [
     "AVOIDERS",

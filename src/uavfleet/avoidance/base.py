@@ -8,7 +8,7 @@ from typing import Protocol, runtime_checkable
 from shapely.geometry import Polygon
 
 from uavfleet.registry import Registry
-from uavfleet.world import AvoidanceConfig, Point, UAVSpec, UAVState
+from uavfleet.world import AvoidanceConfig, Command, Point, UAVSpec, UAVState
 
 
 @dataclass(frozen=True)
@@ -47,16 +47,6 @@ class Situation:
     nominal: Command | None = None
     """The command plain guidance would fly this tick (path following or loitering); None:
     the avoider steers for ``waypoint`` itself (or holds course/hovers without one)."""
-
-
-@dataclass(frozen=True)
-class Command:
-    """Turn rate (rad/s, CCW positive) and speed (m/s) to hold for the next tick; the
-    chosen candidate path (for plots) in ``preview``."""
-
-    turn_rate_rad_s: float
-    speed_mps: float
-    preview: tuple[Point, ...] = ()
 
 
 @runtime_checkable

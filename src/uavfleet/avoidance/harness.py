@@ -24,10 +24,10 @@ import shapely
 from shapely.affinity import translate
 from shapely.geometry import LineString, Polygon
 
-from uavfleet.avoidance.base import Avoider, Command, Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
 from uavfleet.vehicles.guidance import PathFollower, heading_command
 from uavfleet.vehicles.kinematics import initial_state, loiter_command, step, sweep, velocity
-from uavfleet.world import AvoidanceConfig, Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import AvoidanceConfig, Command, Point, UAVSpec, UAVState, VehicleKind
 
 FloatArray = npt.NDArray[np.float64]
 

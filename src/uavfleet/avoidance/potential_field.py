@@ -97,7 +97,7 @@ import numpy as np
 import numpy.typing as npt
 from shapely.geometry import Polygon
 
-from uavfleet.avoidance.base import AVOIDERS, Command, ObstacleView, Situation
+from uavfleet.avoidance.base import AVOIDERS, ObstacleView, Situation
 from uavfleet.vehicles.guidance import heading_command
 from uavfleet.vehicles.kinematics import (
     arc_samples,
@@ -105,7 +105,7 @@ from uavfleet.vehicles.kinematics import (
     integrate_profiles,
     rate_profiles,
 )
-from uavfleet.world import UAVState, VehicleKind
+from uavfleet.world import Command, UAVState, VehicleKind
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]

@@ -39,13 +39,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from uavfleet.avoidance.base import Command
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.link.vehicle_link import LinkError, VehicleLink
 from uavfleet.sim.clock import WallClock
 from uavfleet.sim.trace import Trace
-from uavfleet.world import Point, Scenario, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
 
 class ScaledClock:

@@ -21,12 +21,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from uavfleet.avoidance.base import Command
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.link._mav import connect, mavlink
 from uavfleet.link.mission_protocol import MissionServer
 from uavfleet.link.signing import SigningStats, enable_signing
-from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 PLANE_MODE_AUTO = 10
 PLANE_MODE_LOITER = 12

@@ -35,7 +35,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
 
 from uavfleet.assignment.base import ASSIGNERS, Agent, Assigner, AssignmentProblem, CostOracle
-from uavfleet.avoidance.base import AVOIDERS, Avoider, Command, Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import AVOIDERS, Avoider, Neighbour, ObstacleView, Situation
 from uavfleet.geometry import ObstacleIndex, inflate_one
 from uavfleet.planning.base import PLANNERS, Planner
 from uavfleet.sim import events as ev
@@ -44,6 +44,7 @@ from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import (
+    Command,
     PopUp,
     Scenario,
     Task,

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from uavfleet.avoidance.base import Command
-from uavfleet.world import Point, UAVSpec, UAVState
+from uavfleet.world import Command, Point, UAVSpec, UAVState
 
 
 class VehicleDriver(Protocol):

@@ -20,9 +20,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from uavfleet.avoidance.base import Command
 from uavfleet.vehicles.kinematics import wrap_angle
-from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 DEFAULT_GAIN_PER_S = 2.0
 

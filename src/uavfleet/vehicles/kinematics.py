@@ -34,8 +34,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from uavfleet.avoidance.base import Command
-from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -235,3 +235,13 @@ def test_larger_instance_routes_are_a_permutation_and_deterministic():
             d += math.dist(p, pos[t])
             p = pos[t]
         assert a.costs[ag.id] == pytest.approx(d, rel=1e-9, abs=1e-9)
+
+
+def test_time_cap_still_gives_a_complete_plan_and_says_so():
+    agents, tasks = random_instance(8, 4, 50)
+    problem = AssignmentProblem(agents, tasks)
+    cut = SequenceAssigner(budget_s=0.0).assign(problem, EuclideanCosts())
+    assert cut.capped
+    assert sorted(t for r in cut.routes.values() for t in r) == sorted(t.id for t in tasks)
+    full = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    assert not full.capped

@@ -70,6 +70,8 @@ class Assignment:
     rounds: int = 0
     messages: int = 0
     compute_s: float = 0.0
+    capped: bool = False
+    """True when a time cap cut the search short (the result then depends on machine speed)."""
 
 
 @runtime_checkable

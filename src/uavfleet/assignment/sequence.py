@@ -8,7 +8,7 @@ in m/s), with ``0.01 * mean_k L_k / v_k`` added to break ties towards shorter ro
 Capabilities are hard constraints (a typed task only goes to a UAV with that type);
 ``J_character`` of Eq. 1 does not enter the makespan.
 
-Algorithm, per event (``iterations`` steps, ``DEFAULT_ITERATIONS`` unless given):
+Algorithm, per event:
 
 1. start from ``problem.previous_routes`` (the last event's plan, completed tasks removed,
    so most of the plan survives an event) and insert every task not in it: regret-2
@@ -17,7 +17,9 @@ Algorithm, per event (``iterations`` steps, ``DEFAULT_ITERATIONS`` unless given)
    on small instances (``n * m <= _SMALL``) a local search follows: 2-opt inside each
    route and relocate / swap / tail exchange (2-opt*) between the critical (longest)
    route and every other, best improvement;
-2. ruin and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
+2. ``DEFAULT_ITERATIONS`` steps (half as many at a cold start, where more than half the
+   tasks had to be inserted: the construction takes the other half of the time) of ruin
+   and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
    2020): remove strings of consecutive tasks from the routes around a seed task (half the
    time a task of the critical route; the routes are the seed's nearest neighbours'), and
    reinsert the removed tasks one by one at their cheapest position over the whole plan
@@ -25,9 +27,10 @@ Algorithm, per event (``iterations`` steps, ``DEFAULT_ITERATIONS`` unless given)
    position is an edge of one flat edge array, so one insertion is a single vectorised
    O(1)-per-position delta over precomputed distance matrices. A plan is accepted when
    its objective is below the current one plus ``-T ln U``; ``T`` falls geometrically from
-   1 % to 0.05 % of the starting objective over the event's iterations. The best plan seen
-   (the warm start included) is kept, so an event never returns a worse plan than the one
-   it started from;
+   0.2 % to 0.01 % of the starting objective over the event's iterations (low: an event
+   has only ~100 iterations, and the next event goes on from its result). The best plan
+   seen (the warm start included) is kept, so an event never returns a worse plan than
+   the one it started from;
 3. 2-opt on every route of the best plan (and the local search again on small instances).
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
@@ -35,10 +38,10 @@ Distances between tasks are assumed symmetric (2-opt reverses route segments).
 Determinism: the result depends only on the input and ``seed``: the iteration count is
 fixed and the random stream of an event is seeded from ``seed``, the number of UAVs and
 tasks and the event time ``t_s`` (ms). The time budget (``budget_s``, else
-``config.budget_s``) is only a safety cap: the search stops at 80 % of it, and only then
-does the machine's speed change the result. ``DEFAULT_ITERATIONS`` is sized to take well
-under the default 50 ms at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the
-times).
+``config.budget_s``) is only a safety cap: the search stops when it is spent, and only
+then does the machine's speed change the result (``Assignment.capped`` says so).
+``DEFAULT_ITERATIONS`` is sized to take well under the default 50 ms at 20 UAVs x 200
+tasks (benchmarks/task_assignment.py prints the times).
 
 Decentralising it: every step only needs the shared state (UAV positions and speeds, open
 tasks, the previous plan), which each UAV already broadcasts once per event. As the
@@ -71,13 +74,12 @@ _AVG_REMOVED = 10.0  # SISR: average number of tasks removed per ruin
 _MAX_STRING = 10  # SISR: longest string removed from one route
 _BLINK = 0.01  # probability of skipping an insertion position (SISR's blinks)
 _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical route
-_T0 = 0.01  # simulated annealing temperature, start and end, relative to the objective
-_TF = 0.0005
+_T0 = 0.002  # simulated annealing temperature, start and end, relative to the objective
+_TF = 0.0001
 DEFAULT_ITERATIONS = 100
 _SMALL = 200  # n x m up to this: the critical-route local search before and after
-_TRIAL_TWO_OPT = False
 _SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
-_REGRET_MAX = 30  # more pending tasks than this: greedy insertion instead of regret-2
+_REGRET_MAX = 300  # more pending tasks than this: greedy insertion instead of regret-2
 
 
 class _DistanceMemo:
@@ -158,21 +160,41 @@ class _Solver:
         if not pending:
             return []
         J = np.asarray(pending, dtype=np.intp)
-        alive = np.ones(len(J), dtype=bool)
-        delta = np.empty((self.n, len(J)))
-        pos = np.empty((self.n, len(J)), dtype=np.intp)
-        for k in range(self.n):
-            ins = self.insertion(k, st.routes[k], J)
-            delta[k] = ins.min(0)
-            pos[k] = ins.argmin(0)
+        DJ = self.D[:, J]  # task -> pending task (m), gathered once
+        SJ = self.S[:, J]
+        blocked = ~self.cap[:, J]
+        n, nj = self.n, len(J)
+        inv = 1.0 / self.v
+        alive = np.ones(nj, dtype=bool)
+        delta = np.empty((n, nj))
+        pos = np.empty((n, nj), dtype=np.intp)
+
+        def rows(k: int) -> None:
+            seq = st.routes[k]
+            if not seq:
+                delta[k] = SJ[k]
+                pos[k] = 0
+            else:
+                a = np.asarray(seq, dtype=np.intp)
+                out = np.empty((len(a) + 1, nj))
+                out[0] = SJ[k] + DJ[a[0]] - self.S[k, a[0]]
+                if len(a) > 1:
+                    out[1:-1] = DJ[a[:-1]] + DJ[a[1:]] - self.D[a[:-1], a[1:]][:, None]
+                out[-1] = DJ[a[-1]]
+                delta[k] = out.min(0)
+                pos[k] = out.argmin(0)
+            delta[k, blocked[k]] = math.inf
+
+        for k in range(n):
+            rows(k)
         dropped: list[int] = []
-        for _ in range(len(J)):
-            t = st.length / self.v
-            mk = float(t.max()) if len(t) else 0.0
-            new_t = (st.length[:, None] + delta) / self.v[:, None]
-            cost = np.maximum(new_t, mk) - mk + self.w * delta / self.v[:, None]
+        for _ in range(nj):
+            mk = float((st.length * inv).max()) if n else 0.0
+            scaled = delta * inv[:, None]
+            cost = np.maximum(st.length[:, None] * inv[:, None] + scaled, mk)
+            cost += self.w * scaled
             cost[:, ~alive] = math.inf
-            if self.n > 1:
+            if n > 1:
                 two = np.partition(cost, 1, axis=0)[:2]
                 best, second = two[0], two[1]
             else:
@@ -190,9 +212,7 @@ class _Solver:
             st.routes[k].insert(int(pos[k, c]), int(J[c]))
             st.length[k] += delta[k, c]
             alive[c] = False
-            ins = self.insertion(k, st.routes[k], J)
-            delta[k] = ins.min(0)
-            pos[k] = ins.argmin(0)
+            rows(k)
         return dropped
 
     # -- intra-route -----------------------------------------------------------------
@@ -418,7 +438,6 @@ class _Lns:
         else:
             self.near = np.zeros((m, 0), dtype=np.intp)
         self.near_l = self.near.tolist()
-        self.ruined: set[int] = set()
 
     # -- flat edges ------------------------------------------------------------------
     def recreate(self, st: _State, pending: list[int], blink: bool = True) -> set[int] | None:
@@ -537,7 +556,6 @@ class _Lns:
         length = st.length.copy()
         for k in ruined:
             length[k] = s.route_length(k, new_routes[k])
-        self.ruined = ruined
         return _State(new_routes, length), removed
 
     def order(self, removed: list[int], st: _State) -> list[int]:
@@ -579,7 +597,7 @@ class SequenceAssigner:
         t0 = time.perf_counter()
         budget = self.budget_s if self.budget_s is not None else problem.config.budget_s
         # stop early enough that the last move and the bookkeeping fit in the budget
-        deadline = math.inf if self.iterations is not None else t0 + 0.8 * budget
+        deadline = math.inf if self.iterations is not None else t0 + budget
         agents, tasks = problem.agents, problem.tasks
         empty: dict[str, str | None] = {a.id: None for a in agents}
         if not agents or not tasks:
@@ -590,7 +608,10 @@ class SequenceAssigner:
             costs.costs([a.position for a in agents], [t.position for t in tasks]), dtype=np.float64
         )
         dist = self._memo.get(costs, [t.position for t in tasks])
-        cap = np.array([[capable(a, t) for t in tasks] for a in agents], dtype=bool)
+        if all(t.type is None for t in tasks) and not any(a.excluded_tasks for a in agents):
+            cap = np.ones((len(agents), len(tasks)), dtype=bool)
+        else:
+            cap = np.array([[capable(a, t) for t in tasks] for a in agents], dtype=bool)
         speed = np.array([a.speed_mps for a in agents], dtype=np.float64)
         solver = _Solver(start, dist, speed, cap)
         st = self._warm_start(solver, problem)
@@ -606,8 +627,10 @@ class SequenceAssigner:
         small = solver.n * solver.m <= _SMALL
         if small:
             solver.local_search(st, deadline)
-        iterations = self.iterations if self.iterations is not None else DEFAULT_ITERATIONS
-        st = self._anneal(solver, lns, st, iterations, deadline)
+        iterations = self.iterations
+        if iterations is None:  # a cold start spends half the default on its construction
+            iterations = DEFAULT_ITERATIONS // (2 if 2 * len(pending) > len(tasks) else 1)
+        st, capped = self._anneal(solver, lns, st, iterations, deadline)
         for k in range(solver.n):
             solver.two_opt(st, k)
         if small:
@@ -621,6 +644,7 @@ class SequenceAssigner:
             rounds=1,
             messages=len(agents),
             compute_s=time.perf_counter() - t0,
+            capped=capped or time.perf_counter() >= deadline,
         )
 
     @staticmethod
@@ -643,10 +667,13 @@ class SequenceAssigner:
         return trial
 
     @staticmethod
-    def _anneal(solver: _Solver, lns: _Lns, st: _State, iterations: int, deadline: float) -> _State:
-        """Ruin and recreate under simulated annealing on the objective; the best plan."""
+    def _anneal(
+        solver: _Solver, lns: _Lns, st: _State, iterations: int, deadline: float
+    ) -> tuple[_State, bool]:
+        """Ruin and recreate under simulated annealing on the objective: the best plan, and
+        whether the deadline cut the iterations short."""
         if iterations <= 0 or sum(len(r) for r in st.routes) < 2:
-            return st
+            return st, time.perf_counter() >= deadline
         rng = lns.rng
         sa_w = _SA_TIE / max(1, solver.n)
 
@@ -659,7 +686,7 @@ class SequenceAssigner:
         t0, tf = _T0 * f_cur, _TF * f_cur
         for it in range(iterations):
             if time.perf_counter() >= deadline:
-                break
+                return best, True
             temp = t0 * (tf / t0) ** (it / iterations)
             trial, removed = lns.ruin(cur)
             touched = lns.recreate(trial, lns.order(removed, trial)) if removed else None
@@ -667,15 +694,13 @@ class SequenceAssigner:
                 continue
             for k in touched:  # exact lengths (no drift from summed deltas)
                 trial.length[k] = solver.route_length(k, trial.routes[k])
-                if _TRIAL_TWO_OPT:
-                    solver.two_opt(trial, k)
             f = accept_value(trial.length)
             if f < f_cur - temp * math.log(1.0 - rng.random()):
                 cur, f_cur = trial, f
                 fb = solver.objective(trial.length)
                 if fb < f_best - _IMPROVE:
                     best, f_best = trial, fb
-        return best
+        return best, False
 
     @staticmethod
     def _warm_start(solver: _Solver, problem: AssignmentProblem) -> _State:

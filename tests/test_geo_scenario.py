@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -110,12 +111,16 @@ def test_geodetic_points_convert_to_the_same_local_metres(
     }
     origin = GeoOrigin(lat0, lon0, 100.0)
     # lat/lon are taken at the origin's height while the tangent plane rises above the
-    # ellipsoid (d^2 / 2R): the round trip is off by about d^3 / R^2, 0.3 mm at 4 km.
+    # ellipsoid (d^2 / 2R): the round trip is off by about d^3 / R^2 (2 mm at 4.3 km).
     s = parse_scenario(geodetic_doc(local, origin))
-    assert math.dist(s.uavs[0].position, uav) < 1e-3  # see below
-    assert math.dist(s.tasks[0].position, task) < 1e-3  # see below
+
+    def tol(p: Sequence[float]) -> float:
+        return 1e-3 + math.hypot(*p) ** 3 / 6.371e6**2
+
+    assert math.dist(s.uavs[0].position, uav) < tol(uav)
+    assert math.dist(s.tasks[0].position, task) < tol(task)
     for p, q in zip(s.obstacles[0].polygon, square, strict=True):
-        assert math.dist(p, q) < 1e-3
+        assert math.dist(p, q) < tol(q)
 
 
 def test_geodetic_file_writes_back_as_local_and_round_trips() -> None:

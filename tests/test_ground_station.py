@@ -181,7 +181,8 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
     (back,) = tr.events_of(ev.UAV_REJOINED)
     assert back.data == {"uav": victim} and back.t_s > lost.t_s
     rejoin_neg = next(e for e in tr.events_of(ev.NEGOTIATION_HELD) if e.t_s >= back.t_s)
-    assert rejoin_neg.data["trigger"] == "uav_rejoined" and victim in rejoin_neg.data["assignment"]
+    # events at the same tick share one negotiation: the rejoin is one of its triggers
+    assert "uav_rejoined" in rejoin_neg.data["triggers"] and victim in rejoin_neg.data["assignment"]
     taken = [
         e
         for e in tr.events_of(ev.TASK_ASSIGNED)

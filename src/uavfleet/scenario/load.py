@@ -18,12 +18,10 @@ shortest decimal degrees that convert back to the same radians).
 
 from __future__ import annotations
 
-import contextlib
 import difflib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -31,7 +29,8 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from uavfleet.errors import InputError, Problem, ScenarioError
+from uavfleet.errors import Problem, ScenarioError
+from uavfleet.io.files import atomic_write_text as write_atomic
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.scenario.schema import (
     SCHEMA_VERSION,
@@ -672,30 +671,6 @@ def scenario_to_yaml(s: Scenario, *, full: bool = False) -> str:
     data = scenario_to_dict(s, full=full)
     unsafe = any(c in json.dumps(data, ensure_ascii=False) for c in "\x85\u2028\u2029")
     return yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=not unsafe, width=100)
-
-
-def write_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory and a rename,
-    so the file is either complete or untouched."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        os.chmod(tmp, 0o644)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, p)
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-        raise
 
 
 def dump_scenario(s: Scenario, path: str | os.PathLike[str], *, full: bool = False) -> None:

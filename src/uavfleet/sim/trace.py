@@ -17,7 +17,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from uavfleet.io.files import atomic_write_text
 from uavfleet.world import Scenario
 
 TRAJECTORY_HEADER = ("t_s", "uav", "x_m", "y_m", "heading_deg", "speed_mps")
@@ -93,26 +93,6 @@ class Trace:
 # -- run directories ------------------------------------------------------------------------
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename (never half-written);
-    the file gets the ordinary permissions (0666 less the umask)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def trajectory_rows(trace: Trace) -> Iterator[tuple[str, ...]]:
     for k, t in enumerate(trace.times):
         for j, uid in enumerate(trace.uav_ids):
@@ -134,10 +114,10 @@ def write_run(trace: Trace, out_dir: str | os.PathLike[str]) -> Path:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(TRAJECTORY_HEADER)
     w.writerows(trajectory_rows(trace))
-    _atomic_write(out / "trajectory.csv", buf.getvalue())
+    atomic_write_text(out / "trajectory.csv", buf.getvalue())
     lines = [json.dumps(e.to_json(), sort_keys=False, default=_json_default) for e in trace.events]
-    _atomic_write(out / "events.jsonl", "\n".join(lines) + ("\n" if lines else ""))
-    _atomic_write(
+    atomic_write_text(out / "events.jsonl", "\n".join(lines) + ("\n" if lines else ""))
+    atomic_write_text(
         out / "summary.json", json.dumps(trace.summary, indent=2, default=_json_default) + "\n"
     )
     if trace.scenario is not None:
@@ -145,7 +125,7 @@ def write_run(trace: Trace, out_dir: str | os.PathLike[str]) -> Path:
 
         from uavfleet.scenario import scenario_to_dict
 
-        _atomic_write(
+        atomic_write_text(
             out / "scenario.yaml", yaml.safe_dump(scenario_to_dict(trace.scenario), sort_keys=False)
         )
     return out

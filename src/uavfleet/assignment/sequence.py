@@ -17,9 +17,7 @@ Algorithm, per event:
    on small instances (``n * m <= _SMALL``) a local search follows: 2-opt inside each
    route and relocate / swap / tail exchange (2-opt*) between the critical (longest)
    route and every other, best improvement;
-2. ``DEFAULT_ITERATIONS`` steps (half as many at a cold start, where more than half the
-   tasks had to be inserted: the construction takes the other half of the time) of ruin
-   and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
+2. ``DEFAULT_ITERATIONS`` steps of ruin and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
    2020): remove strings of consecutive tasks from the routes around a seed task (half the
    time a task of the critical route; the routes are the seed's nearest neighbours'), and
    reinsert the removed tasks one by one at their cheapest position over the whole plan
@@ -77,7 +75,7 @@ _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical rout
 _T0 = 0.002  # simulated annealing temperature, start and end, relative to the objective
 _TF = 0.0001
 DEFAULT_ITERATIONS = 100
-_SMALL = 200  # n x m up to this: the critical-route local search before and after
+_SMALL = 500  # n x m up to this: the critical-route local search before and after
 _SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
 _REGRET_MAX = 300  # more pending tasks than this: greedy insertion instead of regret-2
 
@@ -188,7 +186,12 @@ class _Solver:
         for k in range(n):
             rows(k)
         dropped: list[int] = []
-        for _ in range(nj):
+        for _ in range(len(J)):
+            if 2 * int(alive.sum()) < nj and nj > 16:  # drop the placed columns
+                keep = np.flatnonzero(alive)
+                J, DJ, SJ, blocked = J[keep], DJ[:, keep], SJ[:, keep], blocked[:, keep]
+                delta, pos, alive = delta[:, keep], pos[:, keep], alive[keep]
+                nj = len(J)
             mk = float((st.length * inv).max()) if n else 0.0
             scaled = delta * inv[:, None]
             cost = np.maximum(st.length[:, None] * inv[:, None] + scaled, mk)
@@ -627,9 +630,7 @@ class SequenceAssigner:
         small = solver.n * solver.m <= _SMALL
         if small:
             solver.local_search(st, deadline)
-        iterations = self.iterations
-        if iterations is None:  # a cold start spends half the default on its construction
-            iterations = DEFAULT_ITERATIONS // (2 if 2 * len(pending) > len(tasks) else 1)
+        iterations = self.iterations if self.iterations is not None else DEFAULT_ITERATIONS
         st, capped = self._anneal(solver, lns, st, iterations, deadline)
         for k in range(solver.n):
             solver.two_opt(st, k)

@@ -136,8 +136,15 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
         th.start()
         try:
             # kill a vehicle early, while it holds a task
-            _wait(lambda: gs.mission_time() > 5.0 and gs._sim is not None, gs, 30, "t=5 s")
-            victim = next(u for u in ("uav3", "uav2", "uav1") if gs._sim.uavs[u].task)
+            def holder() -> str | None:
+                sim = gs._sim
+                if sim is None or gs.mission_time() <= 5.0:
+                    return None
+                return next((u for u in ("uav3", "uav2", "uav1") if sim.uavs[u].task), None)
+
+            _wait(lambda: holder() is not None, gs, 30, "t=5 s with a task held")
+            victim = holder()
+            assert victim is not None
             fleet.kill(victim)
             _wait(lambda: events(ev.UAV_LOST), gs, 20, "UAVLost")
             held = events(ev.UAV_LOST)[0].data["task"]

@@ -25,9 +25,14 @@ commanded as it is (the autopilot keeps aiming at it, whatever turn it starts wi
 the vehicle is within ``lead_m``, it is commanded once more, to the vertex pushed
 ``lead_m`` beyond it along the line from the vehicle: it flies straight through the vertex
 (where a task counts as visited) and gets the next one before it reaches the pushed
-point. So a vertex costs at most two commands. The avoidance layer's turn-rate
-commands are computed (and logged in the trace's states) but not sent: the autopilot
-steers itself between vertices.
+point. So a vertex costs at most two commands.
+
+Avoidance: an autopilot takes positions, not turn rates. While the avoidance layer's
+command departs from plain guidance toward the vertex (another UAV or a pop-up in range),
+the vehicle is sent to the end of the avoider's chosen candidate path, pushed ``lead_m``
+further along its last heading (:func:`avoidance_target`), re-sent when that point moves
+by more than a quarter of ``lead_m``; once the avoider agrees with plain guidance again,
+the path vertex is commanded anew.
 """
 
 from __future__ import annotations
@@ -45,6 +50,30 @@ from uavfleet.link.vehicle_link import LinkError, VehicleLink
 from uavfleet.sim.clock import WallClock
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+
+
+def avoidance_target(
+    spec: UAVSpec, state: UAVState, command: Command, target: Point, lead_m: float
+) -> Point | None:
+    """Where to send an autopilot while the avoider steers away from plain guidance: the
+    end of its chosen candidate path (``command.preview``, m) pushed ``lead_m`` further
+    along the path's last direction; None while ``command`` equals the plain heading
+    command toward ``target`` (nothing to avoid) or has no preview."""
+    from uavfleet.vehicles.guidance import heading_command
+
+    if len(command.preview) < 2:
+        return None
+    plain = heading_command(spec, state, target)
+    if (
+        abs(command.turn_rate_rad_s - plain.turn_rate_rad_s) < 1e-6
+        and abs(command.speed_mps - plain.speed_mps) < 1e-6
+    ):
+        return None
+    (x0, y0), (x1, y1) = command.preview[-2], command.preview[-1]
+    d = math.hypot(x1 - x0, y1 - y0)
+    if d < 1e-9:
+        return (x1, y1)
+    return (x1 + lead_m * (x1 - x0) / d, y1 + lead_m * (y1 - y0) / d)
 
 
 class ScaledClock:
@@ -112,7 +141,19 @@ class MavlinkVehicle:
 
     def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
         self.link.poll()
-        if target is not None:
+        detour = (
+            avoidance_target(self.spec, self._state, command, target, self.lead_m)
+            if target is not None and self.assigned()
+            else None
+        )
+        if detour is not None:
+            last = self._order
+            if last is None or last[0] != "avoid" or math.dist(last[1], detour) > self.lead_m / 4:
+                if self.link.target_system is not None:
+                    self.link.goto(detour, alt_m=self.alt_m)
+                    self.commands_sent += 1
+                self._order = ("avoid", detour, False)
+        elif target is not None:
             kind = "goto" if self.assigned() else "loiter"
             near = kind == "goto" and self._near(target)
             order = (kind, target, near)

@@ -54,9 +54,13 @@ re-tested against the new polygon only, and cached candidate lists are extended 
 vertices. After ``remove_obstacle`` cached *blocked* segments that crossed the removed
 component are forgotten (they may be free now). Nothing else is recomputed.
 
-Many queries: ``lengths`` shares each origin's visible set and candidate tests across its
-destinations and everything above across origins; each pair still runs its own lazy A*,
-which tests only the candidates inside its ellipse ``f <= L*``.
+Many queries: ``lengths`` answers large matrices on maps up to ``GRAPH_MAX_VERTICES``
+live vertices from per-destination Dijkstra trees over the completed visibility graph
+(every bitangent pair tested once, then repaired on map changes as above: dead pairs
+dropped, free pairs crossing an added polygon blocked, blocked pairs crossing a removed one
+re-tested, the new vertices' pairs added on the next call); the trees are cached per
+destination until the map changes. Larger maps (or few pairs) keep one lazy A* per pair,
+sharing each origin's visible set and the caches above.
 
 Tolerance: the tangency and turn tests use an angular slack of 1e-9 (sine), erring towards
 keeping a candidate; validity is decided by the segment test, shared with the oracle.
@@ -72,6 +76,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import shapely
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import Polygon
 
 from uavfleet.errors import InputError
@@ -100,6 +106,16 @@ from uavfleet.world import Point
 _START = -1
 _M = 1 << 31  # pair code: min(u, w) * _M + max(u, w)
 _GOAL, _BATCH = 0, 1
+_PAIR_BLOCK = 2_000_000  # vertex pairs per numpy block when completing the graph
+
+# ``lengths`` switches from one lazy A* per pair to cached per-destination Dijkstra trees
+# over the completed (bitangent) visibility graph when the map has at most this many live
+# vertices (measured: completing the graph costs about 0.25 s at 1 800 vertices, 2.2 s at
+# 4 500 and ~60 s at 22 000, i.e. 1 000 generated obstacles) ...
+GRAPH_MAX_VERTICES = 6_000
+# ... and, the first time (while nothing is completed yet), at least this many pairs need
+# a search (each lazy A* costs ~0.5 ms on an 80-obstacle map).
+GRAPH_MIN_PAIRS = 256
 
 
 class _Timeout(Exception):
@@ -150,10 +166,27 @@ class IntersectionPlanner:
     name = "intersection"
 
     def __init__(
-        self, obstacles: ObstaclesLike = (), margin: float = 2.0, lookahead: int = 8
+        self,
+        obstacles: ObstaclesLike = (),
+        margin: float = 2.0,
+        lookahead: int = 8,
+        *,
+        graph_max_vertices: int = GRAPH_MAX_VERTICES,
+        graph_min_pairs: int = GRAPH_MIN_PAIRS,
     ) -> None:
         self.obstacle_map = as_obstacle_map(obstacles, margin)
         self.lookahead = max(1, int(lookahead))
+        self.graph_max_vertices = int(graph_max_vertices)
+        self.graph_min_pairs = int(graph_min_pairs)
+        # the completed visibility graph (see ``lengths``): bitangent pairs hi > lo among
+        # the vertex ids below ``_g_n``, whether each is free; trees per destination point
+        self._g_active = False
+        self._g_n = 0
+        self._g_hi: IntArray = np.zeros(0, dtype=np.int64)
+        self._g_lo: IntArray = np.zeros(0, dtype=np.int64)
+        self._g_free: BoolArray = np.zeros(0, dtype=bool)
+        self._g_csr: csr_matrix | None = None
+        self._trees: dict[Point, FloatArray] = {}
         self._blocker = Blocker(self.obstacle_map.tol)
         self._xy: FloatArray = np.zeros((0, 2))
         self._up: FloatArray = np.zeros((0, 2))
@@ -201,7 +234,10 @@ class IntersectionPlanner:
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
         if self._version >= 0:
-            self._repair(removed, [self._blocker.shrunk(p) for p in added], first_new)
+            shrunk = [self._blocker.shrunk(p) for p in added]
+            self._repair(removed, shrunk, first_new)
+            if self._g_active:
+                self._repair_graph(removed, shrunk)
         self._version = m.version
 
     def _pair_arrays(self, codes: set[int]) -> tuple[IntArray, IntArray, IntArray]:
@@ -259,6 +295,150 @@ class IntersectionPlanner:
                 extra = new[ok[r]]
                 if len(extra):
                     self._cands[k] = np.concatenate([self._cands[k], extra])
+
+    # -- the completed visibility graph (many-to-many lengths) ----------------------------
+    def _repair_graph(self, removed: list[Polygon], added: list[object]) -> None:
+        """Keep the completed graph exact after a map change: pairs with a dead end go,
+        free pairs crossing an added polygon become blocked, blocked pairs crossing a
+        removed one are tested again. Pairs of the new vertices wait for the next
+        :meth:`_complete_graph`. The trees are dropped (distances changed)."""
+        alive = self._alive
+        live = alive[self._g_hi] & alive[self._g_lo]
+        hi, lo, free = self._g_hi[live], self._g_lo[live], self._g_free[live]
+        fr = np.nonzero(free)[0]
+        free[fr[self._crossing(added, hi[fr], lo[fr])]] = False
+        bl = np.nonzero(~free)[0]
+        k = bl[self._crossing(list(removed), hi[bl], lo[bl])]
+        if len(k):
+            free[k] = self._blocker.segments_free(self._xy[hi[k]], self._xy[lo[k]])
+        self._g_hi, self._g_lo, self._g_free = hi, lo, free
+        self._g_csr = None
+        self._trees.clear()
+
+    def _complete_graph(self) -> None:
+        """Add every bitangent pair of the live vertices not covered yet (ids >= ``_g_n``)
+        with its segment test, vectorised; the graph then holds all visibility edges
+        that can lie on a shortest path (the reduced visibility graph)."""
+        self._g_active = True
+        n_all = len(self._xy)
+        if self._g_n == n_all:
+            return
+        new = np.nonzero(self._alive[self._g_n :])[0].astype(np.int64) + self._g_n
+        live = np.nonzero(self._alive)[0].astype(np.int64)
+        X, Y, upx, upy, unx, uny = self._cols
+        his: list[IntArray] = []
+        los: list[IntArray] = []
+        step = max(1, _PAIR_BLOCK // max(len(live), 1))
+        for a in range(0, len(new), step):
+            rows = new[a : a + step]
+            dx = X[live][None, :] - X[rows][:, None]
+            dy = Y[live][None, :] - Y[rows][:, None]
+            thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+            # each unordered pair once (lo < hi); tangent at the row vertex, then at the
+            # survivors. Coincident vertices (zero length) stay: a free zero-length edge.
+            ok = live[None, :] < rows[:, None]
+            ok &= ~_separates(
+                dx,
+                dy,
+                thr,
+                upx[rows][:, None],
+                upy[rows][:, None],
+                unx[rows][:, None],
+                uny[rows][:, None],
+            )
+            r, c = np.nonzero(ok)
+            w = live[c]
+            keep = ~_separates(dx[r, c], dy[r, c], thr[r, c], upx[w], upy[w], unx[w], uny[w])
+            his.append(rows[r[keep]])
+            los.append(w[keep])
+        hi = np.concatenate([self._g_hi, *his])
+        lo = np.concatenate([self._g_lo, *los])
+        fresh_hi = np.concatenate(his) if his else np.zeros(0, dtype=np.int64)
+        fresh_lo = np.concatenate(los) if los else np.zeros(0, dtype=np.int64)
+        fresh = self._blocker.segments_free(self._xy[fresh_hi], self._xy[fresh_lo])
+        self._g_hi, self._g_lo = hi, lo
+        self._g_free = np.concatenate([self._g_free, fresh])
+        self._g_n = n_all
+        self._g_csr = None
+        self._trees.clear()
+
+    def _graph_edges(self) -> tuple[IntArray, IntArray, FloatArray]:
+        """Free edges of the completed graph, both directions, with lengths (m)."""
+        hi, lo = self._g_hi[self._g_free], self._g_lo[self._g_free]
+        w = np.maximum(np.hypot(*(self._xy[hi] - self._xy[lo]).T), 1e-300)
+        return np.concatenate([hi, lo]), np.concatenate([lo, hi]), np.concatenate([w, w])
+
+    def _visible_vertices(self, p: FloatArray) -> tuple[IntArray, FloatArray]:
+        """Live vertices the free point ``p`` sees along a segment tangent at the vertex,
+        and their distances (m)."""
+        cand = self._seen_from_point(p)
+        free = self._blocker.segments_free(np.broadcast_to(p, (len(cand), 2)), self._xy[cand])
+        ids = cand[free]
+        return ids, np.hypot(*(self._xy[ids] - p).T)
+
+    def _trees_for(self, points: list[Point]) -> FloatArray:
+        """Rows ``[k, v]``: shortest length (m) from vertex ``v`` to ``points[k]`` over the
+        completed graph (inf if unreachable). Computed by one multi-source Dijkstra for
+        the points without a cached tree; cached until the map changes."""
+        n = len(self._xy)
+        missing = [p for p in dict.fromkeys(points) if p not in self._trees]
+        if missing:
+            r0, c0, w0 = self._graph_edges()
+            rows, cols, ws = [r0], [c0], [w0]
+            for k, p in enumerate(missing):
+                ids, dist = self._visible_vertices(np.asarray(p, dtype=float))
+                rows.append(np.full(len(ids), n + k, dtype=np.int64))
+                cols.append(ids)
+                ws.append(np.maximum(dist, 1e-300))
+            m = n + len(missing)
+            graph = coo_matrix(
+                (np.concatenate(ws), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m)
+            ).tocsr()
+            # directed: edges leave a destination node but never enter one, so no tree
+            # runs through another destination
+            dist = np.atleast_2d(dijkstra(graph, directed=True, indices=np.arange(n, m)))
+            for k, p in enumerate(missing):
+                self._trees[p] = np.ascontiguousarray(dist[k, :n])
+        return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def _via_trees(self, p: FloatArray, trees: FloatArray) -> FloatArray:
+        """``min over the vertices v that the free point p sees of |p - v| + trees[k, v]``
+        for every row k (m). Lazy: each round takes every row's best candidate not known to
+        be blocked and segment-tests the untested ones together; a row is done when its best
+        candidate is visible (every better one was tested blocked), so only a few segments
+        near the optimum are ever tested."""
+        cand = self._seen_from_point(p)
+        out = np.full(len(trees), np.inf)
+        if len(cand) == 0 or len(trees) == 0:
+            return out
+        val = trees[:, cand] + np.hypot(*(self._xy[cand] - p).T)[None, :]
+        state = np.zeros(len(cand), dtype=np.int8)  # 0 untested, 1 free, -1 blocked
+        rows = np.arange(len(trees))
+        while len(rows):
+            sub = val[rows]
+            best = np.argmin(sub, axis=1)
+            bval = sub[np.arange(len(rows)), best]
+            fin = np.isfinite(bval)
+            rows, best, bval = rows[fin], best[fin], bval[fin]
+            st = state[best]
+            done = st == 1
+            out[rows[done]] = bval[done]
+            rows, best = rows[~done], best[~done]
+            if len(rows) == 0:
+                break
+            test = np.unique(best)
+            free = self._blocker.segments_free(
+                np.broadcast_to(p, (len(test), 2)), self._xy[cand[test]]
+            )
+            state[test] = np.where(free, 1, -1)
+            val[:, test[~free]] = np.inf
+        return out
+
+    def _use_graph(self, pairs: int) -> bool:
+        """Trees for ``pairs`` searched pairs instead of one lazy A* each (module doc)."""
+        if int(self._alive.sum()) > self.graph_max_vertices:
+            return False
+        return self._g_active or pairs >= self.graph_min_pairs
 
     # -- geometry helpers -----------------------------------------------------------------
     def _candidates(self, x: int) -> IntArray:
@@ -458,12 +638,21 @@ class IntersectionPlanner:
         """Matrix ``[i, j]`` of shortest lengths (m) origin i → destination j; inf where
         there is no path or an endpoint is not free.
 
-        Work shared between queries: endpoint and region checks once per point, the
-        straight lines of each origin in one vectorised test, what each origin sees
-        computed once for all its destinations, and the cross-query caches (candidate
-        lists, vertex-vertex segment tests). The remaining pairs run the lazy A*, which
-        measured faster than one full Dijkstra tree per origin: A* only tests candidates
-        with f <= L* (an ellipse around the pair), a tree tests the whole map."""
+        Shared work: endpoint and region checks once per point and the straight lines of
+        each origin in one vectorised test. The pairs whose straight line is blocked are
+        then answered in one of two exact ways:
+
+        * *trees* (maps of at most ``graph_max_vertices`` live vertices, once at least
+          ``graph_min_pairs`` pairs need a search or the graph was completed before): the
+          visibility graph is completed (every bitangent vertex pair tested, vectorised;
+          kept and repaired on map changes like the other caches), each destination gets
+          a reverse Dijkstra tree over it (cached per destination point until the map
+          changes, so tasks that persist across events reuse theirs), and each origin
+          costs ``min over the vertices v it sees of |o - v| + tree_j(v)``, one visibility
+          test per origin and a numpy minimum per row;
+        * *per pair* (large maps, where the full graph is too costly, or few pairs): the
+          lazy A* of :meth:`plan`, sharing each origin's visible set and the cross-query
+          caches; it tests only candidates inside the pair's ellipse ``f <= L*``."""
         os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
         ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
         self._sync()
@@ -473,6 +662,7 @@ class IntersectionPlanner:
         d_ok = np.array([self._blocker.point_free(d) for d in ds], dtype=bool)
         d_reg = np.array([self._regions.locate(d) for d in ds])
         dxy = np.asarray(ds, dtype=float)
+        todo: list[tuple[int, IntArray]] = []
         for i, o in enumerate(os_):
             if not self._blocker.point_free(o):
                 continue
@@ -484,9 +674,22 @@ class IntersectionPlanner:
             out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - op).T)
             rest = want[~direct]
             if len(rest):
-                sc = self._start_cache(o)
-                for j in rest.tolist():
-                    out[i, j] = self._search(sc, ds[j], float("inf"))[0]
+                todo.append((i, rest))
+        if not todo:
+            return out
+        if self._use_graph(sum(len(r) for _, r in todo)):
+            self._complete_graph()
+            cols = sorted({int(j) for _, r in todo for j in r.tolist()})
+            trees = self._trees_for([ds[j] for j in cols])
+            row_of = np.full(len(ds), -1, dtype=np.int64)
+            row_of[cols] = np.arange(len(cols))
+            for i, rest in todo:
+                out[i, rest] = self._via_trees(np.asarray(os_[i], dtype=float), trees[row_of[rest]])
+            return out
+        for i, rest in todo:
+            sc = self._start_cache(os_[i])
+            for j in rest.tolist():
+                out[i, j] = self._search(sc, ds[j], float("inf"))[0]
         return out
 
     # -- changing the map -----------------------------------------------------------------

@@ -1,0 +1,169 @@
+"""The intersection planner's many-to-many ``lengths`` in both of its modes (per-destination
+trees over the completed visibility graph, and one lazy A* per pair) against the
+visibility-graph oracle: seeded maps, map changes with warm caches, moved origins,
+unreachable destinations, endpoints inside obstacles, empty inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from uavfleet.planning import IntersectionPlanner, VisibilityGraphPlanner
+from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
+
+MODES = {
+    "trees": {"graph_min_pairs": 1},
+    "per_pair": {"graph_max_vertices": 0},
+}
+
+
+def _same(m_ref: np.ndarray, m: np.ndarray) -> None:
+    assert m.shape == m_ref.shape
+    assert np.array_equal(np.isinf(m_ref), np.isinf(m)), np.argwhere(np.isinf(m_ref) ^ np.isinf(m))
+    fin = np.isfinite(m_ref)
+    np.testing.assert_allclose(m[fin], m_ref[fin], rtol=1e-9, atol=0)
+
+
+def _uses_trees(ip: IntersectionPlanner) -> bool:
+    return ip._g_active
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+@pytest.mark.parametrize("seed", range(4))
+def test_matrix_equals_oracle_on_seeded_maps(mode: str, seed: int) -> None:
+    rng = np.random.default_rng(500 + seed)
+    n = int(rng.integers(10, 30))
+    obs = random_obstacles(n, rng, spacing=45.0)
+    ip = IntersectionPlanner(obs, margin=2.0, **MODES[mode])
+    vg = VisibilityGraphPlanner(obs, margin=2.0)
+    # random points: some fall inside inflated obstacles (rows / columns of inf)
+    pts = random_points(45, rng, map_side(n, 45.0))
+    o, d = pts[:12], pts[12:]
+    m_ref = vg.lengths(o, d)
+    assert np.isinf(m_ref).any() and np.isfinite(m_ref).any()
+    _same(m_ref, ip.lengths(o, d))
+    assert _uses_trees(ip) is (mode == "trees")
+    # next event: origins moved a little, destinations the same (trees reused)
+    o2 = [(x + float(rng.normal()) * 3, y + float(rng.normal()) * 3) for x, y in o]
+    _same(vg.lengths(o2, d), ip.lengths(o2, d))
+    # the matrix agrees with single queries of the same planner
+    m = ip.lengths(o2, d)
+    for i in range(0, len(o2), 3):
+        for j in range(0, len(d), 4):
+            assert m[i, j] == pytest.approx(ip.plan(o2[i], d[j]).length, rel=1e-9)
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+@pytest.mark.parametrize("seed", range(3))
+def test_matrix_after_adds_and_removes_equals_fresh_oracle(mode: str, seed: int) -> None:
+    rng = np.random.default_rng(600 + seed)
+    n = 22
+    side = map_side(n, 45.0)
+    obs = random_obstacles(n, rng, spacing=45.0)
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, **MODES[mode])
+    pts = random_points(40, rng, side)
+    o, d = pts[:10], pts[10:]
+    extra = random_obstacles(5, rng, spacing=45.0 * np.sqrt(n / 5))
+    _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+    removed: set[int] = set()
+    for step in range(6):
+        if step % 2 == 0:
+            ip.add_obstacle(f"pop{step}", extra[step // 2])
+        elif step == 3:
+            ip.remove_obstacle("pop0")
+        else:
+            k = int(rng.choice([k for k in range(n) if k not in removed]))
+            removed.add(k)
+            ip.remove_obstacle(f"o{k}")
+        vg = VisibilityGraphPlanner(ip.obstacle_map)
+        _same(vg.lengths(o, d), ip.lengths(o, d))
+        o = [(x + float(rng.normal()) * 4, y + float(rng.normal()) * 4) for x, y in o]
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_matrix_graph_survives_a_change_between_uses(mode: str) -> None:
+    """A change right after the graph is completed, before any tree exists, and an
+    obstacle that merges with others (vertices die and appear)."""
+    rng = np.random.default_rng(7)
+    obs = random_obstacles(15, rng, spacing=40.0)
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, **MODES[mode])
+    pts = random_points(30, rng, map_side(15, 40.0))
+    o, d = pts[:8], pts[8:]
+    ip.lengths(o, d)
+    big = box(20, 20, 110, 35)
+    ip.add_obstacle("wall", big)
+    _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+    ip.remove_obstacle("wall")
+    ip.remove_obstacle("o3")
+    _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+
+
+def _walls() -> list[object]:
+    # four walls enclosing [0, 30]^2 without a gap, and one building outside
+    return [
+        box(-2, -2, 32, 0),
+        box(-2, 30, 32, 32),
+        box(-2, 0, 0, 30),
+        box(30, 0, 32, 30),
+        box(-40, 5, -30, 25),
+    ]
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_unreachable_destinations_and_blocked_endpoints_are_inf(mode: str) -> None:
+    ip = IntersectionPlanner(_walls(), margin=0.0, **MODES[mode])
+    vg = VisibilityGraphPlanner(_walls(), margin=0.0)
+    origins = [(-50.0, 15.0), (-35.0, 15.0), (15.0, 15.0), (-20.0, 40.0)]  # 2nd: inside
+    dests = [(15.0, 5.0), (-20.0, 15.0), (-60.0, 20.0), (31.0, 15.0), (40.0, 15.0)]  # 4th: inside
+    m = ip.lengths(origins, dests)
+    _same(vg.lengths(origins, dests), m)
+    assert np.isinf(m[1]).all()  # origin inside an obstacle
+    assert np.isinf(m[:, 3]).all()  # destination inside an obstacle
+    assert np.isinf(m[[0, 3], 0]).all()  # pocket destination from outside
+    assert np.isinf(m[2, [1, 2, 4]]).all()  # from inside the pocket to outside
+    assert m[2, 0] == pytest.approx(10.0)
+    assert np.isfinite(m[[0, 3]][:, [1, 2, 4]]).all()
+    assert m[0, 4] == pytest.approx(vg.plan((-50.0, 15.0), (40.0, 15.0)).length, rel=1e-9)
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_empty_inputs(mode: str) -> None:
+    ip = IntersectionPlanner(_walls(), margin=1.0, **MODES[mode])
+    assert ip.lengths([], [(1.0, 2.0)]).shape == (0, 1)
+    assert ip.lengths([(1.0, 2.0), (3.0, 4.0)], []).shape == (2, 0)
+    assert ip.lengths([], []).shape == (0, 0)
+    empty = IntersectionPlanner((), margin=1.0, **MODES[mode])
+    m = empty.lengths([(0.0, 0.0)], [(3.0, 4.0), (0.0, 0.0)])
+    assert m.tolist() == [[5.0, 0.0]]
+
+
+def test_default_switches_to_trees_for_large_matrices_only() -> None:
+    rng = np.random.default_rng(11)
+    obs = random_obstacles(25, rng, spacing=40.0)
+    pts = random_points(400, rng, map_side(25, 40.0))
+    small = IntersectionPlanner(obs, margin=2.0)
+    small.lengths(pts[:2], pts[2:6])
+    assert not _uses_trees(small)
+    big = IntersectionPlanner(obs, margin=2.0)
+    o, d = pts[:40], pts[40:]
+    m = big.lengths(o, d)
+    assert _uses_trees(big)
+    _same(VisibilityGraphPlanner(obs, margin=2.0).lengths(o, d), m)
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_edges_blocked_by_a_removed_obstacle_are_free_again(mode: str) -> None:
+    """The wall blocks the corner-to-corner segments of two buildings it does not touch;
+    once it is removed those segments must be usable again."""
+    obs = {"a": box(0, 0, 10, 10), "b": box(0, 40, 10, 50), "c": box(60, 20, 70, 30)}
+    ip = IntersectionPlanner(obs, margin=0.0, **MODES[mode])
+    o = [(5.0, -5.0), (-3.0, 5.0), (13.0, 2.0)]
+    d = [(5.0, 55.0), (-4.0, 45.0), (12.0, 48.0), (65.0, 35.0)]
+    before = ip.lengths(o, d)
+    ip.add_obstacle("wall", box(-30, 20, 40, 30))
+    walled = ip.lengths(o, d)
+    _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), walled)
+    assert (walled[:, :3] > before[:, :3] + 1.0).all()
+    ip.remove_obstacle("wall")
+    _same(before, ip.lengths(o, d))

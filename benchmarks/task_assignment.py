@@ -9,6 +9,15 @@ distance tightened by bisection (five solves sharing the time limit). Lower boun
 larger of the farthest task's nearest-UAV time and the minimum spanning forest rooted at
 the UAVs divided by the fleet's total speed.
 
+Obstacle instances: 40 random obstacles; the all-pairs path lengths over UAV starts and
+tasks come from one batch ``IntersectionPlanner.lengths`` call per instance
+(``MatrixCosts``), shared by the anchors, the lower bound and every mission; only UAVs
+re-planned in mid-leg need new planner queries (exact, cached, counted in the time of
+the event that asked). The sequence planner runs with its default fixed iteration count
+and a 1 s safety cap (a per-event max below 1000 ms in the table shows it was never
+reached), so its results are deterministic; the times are wall-clock on a shared machine
+and noisy.
+
 Run: ``make bench`` (installs the ``bench`` extra) or ``.venv/bin/python
 benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
 """

@@ -36,8 +36,9 @@ Distances between tasks are assumed symmetric (2-opt reverses route segments).
 Determinism: the result depends only on the input and ``seed``: the iteration count is
 fixed and the random stream of an event is seeded from ``seed``, the number of UAVs and
 tasks and the event time ``t_s`` (ms). The time budget (``budget_s``, else
-``config.budget_s``) is only a safety cap: the search stops when it is spent, and only
-then does the machine's speed change the result (``Assignment.capped`` says so).
+``config.budget_s``) is only a safety cap on the search (the travel-cost queries before
+it do not count): the search stops when it is spent, and only then does the machine's
+speed change the result (``Assignment.capped`` says so).
 ``DEFAULT_ITERATIONS`` is sized to take well under the default 50 ms at 20 UAVs x 200
 tasks (benchmarks/task_assignment.py prints the times).
 
@@ -599,8 +600,6 @@ class SequenceAssigner:
     def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
         t0 = time.perf_counter()
         budget = self.budget_s if self.budget_s is not None else problem.config.budget_s
-        # stop early enough that the last move and the bookkeeping fit in the budget
-        deadline = math.inf if self.iterations is not None else t0 + budget
         agents, tasks = problem.agents, problem.tasks
         empty: dict[str, str | None] = {a.id: None for a in agents}
         if not agents or not tasks:
@@ -611,6 +610,8 @@ class SequenceAssigner:
             costs.costs([a.position for a in agents], [t.position for t in tasks]), dtype=np.float64
         )
         dist = self._memo.get(costs, [t.position for t in tasks])
+        # the cap covers the search, not the travel-cost queries (path planning) before it
+        deadline = math.inf if self.iterations is not None else time.perf_counter() + budget
         if all(t.type is None for t in tasks) and not any(a.excluded_tasks for a in agents):
             cap = np.ones((len(agents), len(tasks)), dtype=bool)
         else:

@@ -174,28 +174,6 @@ def test_upload_to_nobody_fails_per_vehicle_exit_2(
     assert "no plan for uav9" in capsys.readouterr().err
 
 
-@pytest.fixture
-def mavsdk_mission_raw() -> Any:
-    mavsdk = pytest.importorskip("mavsdk")
-    from mavsdk.plugins.mission_raw import MissionRaw
-
-    port = free_udp_port()
-    gcs = mavsdk.Mavsdk(
-        mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
-    )
-    sim = None
-    try:
-        assert int(gcs.add_any_connection(f"udpin://127.0.0.1:{port}")) == 0
-        sim = SimVehicle(SimVehicleConfig(), f"udpout:127.0.0.1:{port}").start()
-        system = gcs.first_autopilot(10.0)
-        assert system is not None, "MAVSDK did not discover the simulated vehicle"
-        yield MissionRaw(system)
-    finally:
-        if sim is not None:
-            sim.close()
-        gcs.destroy()
-
-
 def test_mavsdk_imports_every_exported_plan(
     run_dir: Path, tmp_path: Path, mavsdk_mission_raw: Any
 ) -> None:

@@ -112,6 +112,9 @@ IntArray = npt.NDArray[np.intp]
 
 HARD_PENALTY = 1e3
 RIGHT_OF_WAY_BIAS = 0.05
+# The hard separation test keeps this fraction beyond ``separation_m`` (constant-velocity
+# predictions of turning neighbours are off by up to a few percent over the horizon).
+SEPARATION_BUFFER = 0.1
 PROGRESS_WEIGHT = 0.3
 DECAY_FRACTION = 0.2
 MAX_SAMPLES = 40
@@ -571,8 +574,11 @@ class PotentialFieldAvoider:
             relx = (nbx + t[:, None] * nvx)[None] - xs[:, :, None]  # (C, K, J)
             rely = (nby + t[:, None] * nvy)[None] - ys[:, :, None]
             d2 = relx * relx + rely * rely
-            viol = np.maximum(sit.separation_m - np.sqrt(np.min(d2, axis=2)), 0.0)  # (C, K)
-            hard += _hard(viol, max(sit.separation_m, 1.0))
+            # neighbours are predicted at constant velocity while they may turn: aim a
+            # little beyond the required separation so that prediction error cannot eat it
+            sep = sit.separation_m * (1.0 + SEPARATION_BUFFER)
+            viol = np.maximum(sep - np.sqrt(np.min(d2, axis=2)), 0.0)  # (C, K)
+            hard += _hard(viol, max(sep, 1.0))
             kstar = np.argmin(d2, axis=1)  # (C, J)
             cols = np.arange(len(nbs))[None, :]
             d_at = np.sqrt(d2[rows, kstar, cols])

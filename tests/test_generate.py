@@ -16,8 +16,15 @@ from shapely.geometry import Point
 from uavfleet.cli import run
 from uavfleet.errors import InputError
 from uavfleet.geometry import ObstacleMap
-from uavfleet.scenario import check_scenario, load_scenario, parse_scenario, scenario_to_dict
+from uavfleet.scenario import (
+    check_scenario,
+    load_scenario,
+    parse_scenario,
+    scenario_to_dict,
+    scenario_to_yaml,
+)
 from uavfleet.scenario.generate import generate_scenario
+from uavfleet.sim.fairness import fair_popups
 
 
 @settings(max_examples=60, deadline=None)
@@ -115,7 +122,9 @@ def test_cli_generate_to_stdout_and_file(
     assert run([*args, "--seed", "4", "--out", str(out)]) == 0
     capsys.readouterr()
     assert out.read_text() == text
-    assert load_scenario(out) == generate_scenario(3, 6, 5, 2, seed=4)
+    assert load_scenario(out) == fair_popups(generate_scenario(3, 6, 5, 2, seed=4), seed=4)
+    assert run([*args, "--seed", "4", "--no-fair"]) == 0
+    assert capsys.readouterr().out == scenario_to_yaml(generate_scenario(3, 6, 5, 2, seed=4))
     assert run(["validate", str(out)]) == 0
     assert list(tmp_path.iterdir()) == [out]  # no temporary file left behind
 

@@ -14,13 +14,19 @@ from uavfleet import api
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.scenario.validate import validate_scenario
 from uavfleet.sim import events as ev
+from uavfleet.sim.fairness import fair_popups
 from uavfleet.world import Task, TaskAddedEvent, UAVLostEvent
 
-SEEDS = [11, 12, 13, 14]
+CASES = [(11, "fixed_wing", 3), (12, "fixed_wing", 3), (13, "fixed_wing", 3), (14, "fixed_wing", 3)]
+CASES += [(22, "fixed_wing", 5), (23, "multirotor", 5), (24, "multirotor", 5)]
 
 
-def mission(seed: int):  # type: ignore[no-untyped-def]
-    s = generate_scenario(uavs=3, tasks=6, obstacles=6, popups=3, seed=seed, moving_fraction=0.34)
+def mission(case: tuple[int, str, int]):  # type: ignore[no-untyped-def]
+    seed, kind, n = case
+    s = generate_scenario(
+        uavs=n, tasks=2 * n, obstacles=6, popups=3, seed=seed, moving_fraction=0.34, kind=kind
+    )
+    s = fair_popups(s, seed=seed)
     # a scheduled loss and a new task, placed where a task already is (known free space)
     late = Task("late", s.tasks[0].position)
     s = dataclasses.replace(s, events=(UAVLostEvent(12.0, s.uavs[0].id), TaskAddedEvent(8.0, late)))
@@ -28,7 +34,7 @@ def mission(seed: int):  # type: ignore[no-untyped-def]
     return s
 
 
-@pytest.fixture(scope="module", params=SEEDS)
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: f"{c[1]}-{c[2]}-s{c[0]}")
 def run(request):  # type: ignore[no-untyped-def]
     s = mission(request.param)
     return s, api.simulate(s)

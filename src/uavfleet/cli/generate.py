@@ -55,6 +55,13 @@ from uavfleet.world import VehicleKind
     default=None,
     help="Write the YAML here (atomically) instead of to stdout.",
 )
+@click.option(
+    "--fair/--no-fair",
+    default=True,
+    show_default=True,
+    help="Move pop-up appearance times, checked by simulation, so that none appears "
+    "where a UAV cannot turn or brake away from it.",
+)
 def generate(
     uavs: int,
     tasks: int,
@@ -68,12 +75,15 @@ def generate(
     moving_fraction: float,
     name: str | None,
     out: str | None,
+    fair: bool,
 ) -> None:
     """Generate a random scenario (YAML, schema_version 1) that always validates.
 
     Obstacles look like buildings (rotated rectangles, L-shapes) and no-fly zones;
     UAV starts and tasks lie in free space; pop-up threats keep a few turn radii clear of
-    starts and tasks, and some move. The same arguments give the same file.
+    starts and tasks, and some move. By default each pop-up's appearance time is then
+    checked by simulation (--no-fair to skip): none appears where a UAV is too close to
+    turn or brake away from it. The same arguments give the same file.
     """
     s = generate_scenario(
         uavs,
@@ -88,6 +98,10 @@ def generate(
         speed_mps=speed,
         name=name,
     )
+    if fair and s.popups:
+        from uavfleet.sim.fairness import fair_popups
+
+        s = fair_popups(s, seed=seed)
     text = scenario_to_yaml(s)
     if out is None:
         click.echo(text, nl=False)

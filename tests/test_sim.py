@@ -203,3 +203,18 @@ def test_detections_shared_or_private(share):
     else:  # u2 replans only once its own sensor (20 m) sees it: 36 m flown at 2 m/s
         assert len(u2) == 1 and u2[0] == pytest.approx(18.0, abs=0.3)
         assert detections[1][0] == "u2"
+
+
+def test_popup_learned_while_the_last_vertex_is_already_reached():
+    # turn radius 5.7 m: the follower accepts the final vertex 2.9 m out, the task needs
+    # 1 m; a pop-up sensed in between meets a remaining path of a single point
+    sc = scenario(
+        uavs=(uav("u1", 0, 0, turn_dps=20),),
+        popups=(PopUp("late", ((30, 15), (32, 15), (32, 17), (30, 17)), appears_s=14.0),),
+    )
+    tr = api.simulate(sc)
+    assert tr.summary["tasks_completed"] == 1 and tr.summary["obstacle_intrusions"] == 0
+    (det,) = types(tr, ev.OBSTACLE_DETECTED)
+    assert det.t_s == pytest.approx(14.0, abs=0.11)
+    done = types(tr, ev.TASK_COMPLETED)[0]
+    assert done.t_s > det.t_s  # the pop-up was learned before the task was reached

@@ -394,7 +394,8 @@ class Simulator:
             return
         f = u.follower
         rest = [u.driver.state().position, *f.path[f.index :]]
-        if LineString(rest).intersects(tr.grown):
+        line = LineString(rest) if len(rest) > 1 else Point(rest[0])
+        if line.intersects(tr.grown):
             self._plan(t, u, reason="popup")
 
     # -- assignment -------------------------------------------------------------------------

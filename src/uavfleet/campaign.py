@@ -1,0 +1,483 @@
+"""Batch campaigns (many scenarios x seeds x assigners) on a dask.distributed cluster.
+
+A campaign file (YAML or JSON, validated with pydantic; problems are reported as a
+:class:`~uavfleet.errors.ScenarioError` with field paths such as ``runs[2].seeds``)::
+
+    name: example
+    pictures: false            # write mission.png into each run directory
+    runs:
+      - scenario: paper_simulation.yaml      # relative to the campaign file
+        seeds: [1, 2]
+        algorithms: [negotiation, hungarian]  # assignment.algorithm overrides
+        overrides: {sim.t_max_s: 200}         # dotted scenario keys
+      - generate: {uavs: 3, tasks: 6, obstacles: 4, popups: 1, seed: 7}
+        seeds: [1]
+
+Each entry expands into one run per (seed, algorithm); a run's id is
+``<entry id or scenario name>-s<seed>[-<algorithm>]``. :func:`run_campaign` submits one
+dask task per run; each task builds its scenario, simulates it and writes
+``out_dir/<run id>/`` (see :func:`uavfleet.api.write_outputs`), then returns one row.
+A run that raises is recorded as ``failed`` with its error; the campaign carries on.
+Results are deterministic per run (same spec, same rows) except ``negotiation_ms_max``
+and ``wall_s``.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import io
+import json
+import logging
+import math
+import os
+import statistics
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from uavfleet.errors import InputError, Problem, ScenarioError
+
+__all__ = [
+    "CSV_HEADER",
+    "CampaignResult",
+    "CampaignSpec",
+    "RunSpec",
+    "execute_run",
+    "load_campaign",
+    "parse_campaign",
+    "run_campaign",
+    "summary_table",
+]
+
+CSV_HEADER = (
+    "id",
+    "scenario",
+    "seed",
+    "algorithm",
+    "status",
+    "tasks_completed",
+    "tasks_total",
+    "makespan_s",
+    "min_separation_m",
+    "intrusions",
+    "negotiation_ms_max",
+    "wall_s",
+    "error",
+)
+
+ProgressFn = Callable[[int, int, Mapping[str, Any]], None]
+"""Called as ``progress(done, total, row)`` after each run completes (in any order)."""
+
+
+# -- the file schema (pydantic, at the edge) --------------------------------------------
+
+
+class _GenerateModel(BaseModel):
+    """``generate:`` arguments of :func:`uavfleet.scenario.generate.generate_scenario`."""
+
+    model_config = ConfigDict(extra="forbid")
+    uavs: int = Field(3, ge=1)
+    tasks: int = Field(10, ge=0)
+    obstacles: int = Field(10, ge=0)
+    popups: int = Field(0, ge=0)
+    seed: int = 0
+    area: tuple[float, float, float, float] | None = None
+    margin: float = Field(2.0, gt=0)
+    kind: str = "fixed_wing"
+    speed_mps: float = Field(5.0, gt=0)
+    moving_fraction: float = Field(0.25, ge=0, le=1)
+    fair: bool = True
+    name: str | None = None
+
+
+class _EntryModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    id: str | None = Field(None, min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    scenario: str | None = Field(None, min_length=1)
+    generate: _GenerateModel | None = None
+    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    algorithms: list[str] | None = Field(None, min_length=1)
+    overrides: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _one_source(self) -> _EntryModel:
+        if (self.scenario is None) == (self.generate is None):
+            raise ValueError("give exactly one of 'scenario' (a file) or 'generate'")
+        return self
+
+
+class _CampaignModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = "campaign"
+    pictures: bool = False
+    runs: list[_EntryModel] = Field(min_length=1)
+
+
+# -- validated values -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a scenario source (``scenario`` file path, absolute or relative to the
+    working directory, or ``generate`` arguments), a simulation seed and dotted
+    scenario ``overrides`` (``assignment.algorithm`` among them)."""
+
+    id: str
+    seed: int
+    scenario: str | None = None
+    generate: Mapping[str, Any] | None = None
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    label: str = ""
+
+    @property
+    def algorithm(self) -> str | None:
+        a = self.overrides.get("assignment.algorithm")
+        return None if a is None else str(a)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    name: str
+    runs: tuple[RunSpec, ...]
+    pictures: bool = False
+
+
+def _loc(loc: Sequence[int | str]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _known_assigners() -> list[str]:
+    import uavfleet.assignment  # noqa: F401  (registers the built-in assigners)
+    from uavfleet.assignment.base import ASSIGNERS
+
+    return ASSIGNERS.names()
+
+
+def parse_campaign(
+    data: Any, *, base_dir: str | os.PathLike[str] = ".", source: str | None = None
+) -> CampaignSpec:
+    """Validate a campaign mapping; scenario paths are resolved against ``base_dir``.
+
+    Scenario files are not opened here: a missing one fails its runs only."""
+    if not isinstance(data, Mapping):
+        got = type(data).__name__
+        raise ScenarioError([Problem("", f"expected a mapping of keys, got a {got}")], source)
+    try:
+        model = _CampaignModel.model_validate(dict(data))
+    except ValidationError as exc:
+        bad: list[Problem] = []
+        for err in exc.errors():
+            msg = err["msg"].removeprefix("Value error, ")
+            if err["type"] == "extra_forbidden":
+                msg = "unknown field"
+            bad.append(Problem(_loc(tuple(err["loc"])), msg))
+        raise ScenarioError(bad, source) from None
+    known = _known_assigners()
+    problems: list[Problem] = []
+    runs: list[RunSpec] = []
+    base = Path(base_dir)
+    for i, e in enumerate(model.runs):
+        for j, a in enumerate(e.algorithms or []):
+            if a not in known:
+                problems.append(
+                    Problem(
+                        f"runs[{i}].algorithms[{j}]",
+                        f"unknown assigner {a!r} (known: {', '.join(known)})",
+                    )
+                )
+        if "assignment.algorithm" in e.overrides and e.algorithms:
+            problems.append(
+                Problem(
+                    f"runs[{i}].overrides",
+                    "give assignment.algorithm here or 'algorithms', not both",
+                )
+            )
+        if e.scenario is not None:
+            path = Path(e.scenario)
+            scen: str | None = str(path if path.is_absolute() else base / path)
+            stem = e.id or path.stem
+            gen: dict[str, Any] | None = None
+        else:
+            assert e.generate is not None
+            scen = None
+            gen = e.generate.model_dump()
+            g = e.generate
+            stem = e.id or f"gen-u{g.uavs}-t{g.tasks}-o{g.obstacles}-p{g.popups}-g{g.seed}"
+        for seed in e.seeds:
+            algs: list[str | None] = list(e.algorithms) if e.algorithms else [None]
+            for alg in algs:
+                ov = dict(e.overrides)
+                if alg is not None:
+                    ov["assignment.algorithm"] = alg
+                rid = f"{stem}-s{seed}" + (f"-{alg}" if alg is not None else "")
+                runs.append(RunSpec(rid, seed, scen, gen, ov, label=e.scenario or stem))
+    seen: dict[str, int] = {}
+    for r in runs:
+        seen[r.id] = seen.get(r.id, 0) + 1
+    for rid, n in seen.items():
+        if n > 1:
+            problems.append(Problem("runs", f"run id {rid!r} occurs {n} times (give 'id')"))
+    if problems:
+        raise ScenarioError(problems, source)
+    return CampaignSpec(model.name, tuple(runs), model.pictures)
+
+
+def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
+    """Read and validate a campaign file (YAML or JSON)."""
+    from uavfleet.scenario.load import read_data
+
+    data, _text, _json = read_data(path)
+    return parse_campaign(data, base_dir=Path(path).parent, source=str(path))
+
+
+# -- one run (executed on a worker) -----------------------------------------------------
+
+
+def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = data
+        for p in parts[:-1]:
+            nxt = node.get(p)
+            if not isinstance(nxt, dict):
+                nxt = {}
+                node[p] = nxt
+            node = nxt
+        node[parts[-1]] = value
+    return data
+
+
+def build_scenario(run: RunSpec) -> Any:
+    """The run's :class:`~uavfleet.world.Scenario` (file or generator, then overrides)."""
+    from uavfleet.scenario import parse_scenario, scenario_to_dict
+    from uavfleet.scenario.load import read_data
+
+    if run.scenario is not None:
+        data, _text, _json = read_data(run.scenario)
+        if not isinstance(data, Mapping):
+            return parse_scenario(data, source=run.scenario)
+        if not run.overrides:
+            return parse_scenario(data, source=run.scenario)
+        return parse_scenario(_apply_overrides(dict(data), run.overrides), source=run.scenario)
+    from uavfleet.scenario.generate import generate_scenario
+
+    g = dict(run.generate or {})
+    fair = bool(g.pop("fair", True))
+    s = generate_scenario(
+        g.pop("uavs"), g.pop("tasks"), g.pop("obstacles"), g.pop("popups"), g.pop("seed"), **g
+    )
+    if fair and s.popups:
+        from uavfleet.sim.fairness import fair_popups
+
+        s = fair_popups(s, seed=int((run.generate or {}).get("seed", 0)))
+    if not run.overrides:
+        return s
+    return parse_scenario(_apply_overrides(scenario_to_dict(s), run.overrides), source=run.id)
+
+
+def execute_run(run: RunSpec, out_dir: str, pictures: bool = False) -> dict[str, Any]:
+    """Simulate one run, write ``out_dir/<run id>/`` and return its CSV row (never raises
+    for a failing run: the row then has ``status: failed`` and ``error``)."""
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {
+        "id": run.id,
+        "scenario": run.label,
+        "seed": run.seed,
+        "algorithm": run.algorithm or "",
+    }
+    try:
+        from uavfleet import api
+
+        scenario = build_scenario(run)
+        row["algorithm"] = scenario.assignment.algorithm
+        trace = api.simulate(scenario, seed=run.seed)
+        api.write_outputs(trace, Path(out_dir) / run.id, picture=pictures)
+        s = trace.summary
+        row.update(
+            status="ok",
+            tasks_completed=s.get("tasks_completed"),
+            tasks_total=s.get("tasks_total"),
+            makespan_s=s.get("makespan_s"),
+            min_separation_m=s.get("min_separation_m"),
+            intrusions=s.get("obstacle_intrusions"),
+            negotiation_ms_max=(s.get("negotiation_ms") or {}).get("max"),
+            error="",
+        )
+    except Exception as exc:  # a failing run is a result, not a crash of the campaign
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+    row["wall_s"] = round(time.perf_counter() - t0, 4)
+    return {k: row.get(k) for k in CSV_HEADER}
+
+
+# -- the campaign -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """Rows in spec order, and where they were written."""
+
+    rows: tuple[Mapping[str, Any], ...]
+    csv_path: Path
+    json_path: Path
+
+    @property
+    def failed(self) -> list[Mapping[str, Any]]:
+        return [r for r in self.rows if r["status"] != "ok"]
+
+
+def _client(scheduler: Any, workers: int) -> tuple[Any, Any]:
+    """(client, cluster-or-None). ``scheduler``: None (a new LocalCluster), an address
+    string or an existing ``distributed.Client``."""
+    from uavfleet.errors import require
+
+    dist: Any = require("distributed", "campaign")  # untyped: used through Any
+    Client, LocalCluster = dist.Client, dist.LocalCluster
+
+    if isinstance(scheduler, Client):
+        return scheduler, None
+    if scheduler is None:
+        if workers < 1:
+            raise InputError(f"workers: must be at least 1, got {workers}")
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        return Client(cluster), cluster
+    try:
+        return Client(str(scheduler), timeout=10), None
+    except OSError as exc:
+        raise InputError(f"scheduler: cannot connect to {scheduler!r}: {exc}") from None
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out_dir: str | os.PathLike[str],
+    *,
+    scheduler: Any = None,
+    workers: int = 2,
+    progress: ProgressFn | None = None,
+) -> CampaignResult:
+    """Run every run of ``spec`` as one task on a dask.distributed cluster and write
+    ``out_dir/campaign.csv`` and ``out_dir/campaign.json`` (rows in spec order).
+
+    ``scheduler``: None for a new LocalCluster of ``workers`` processes (one thread each,
+    no dashboard, shut down afterwards), a scheduler address (``tcp://host:port``; the
+    workers must see ``out_dir`` and the scenario files at the same paths) or a
+    ``distributed.Client``."""
+    out = Path(out_dir).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    client, cluster = _client(scheduler, workers)
+    as_completed: Any = importlib.import_module("distributed").as_completed
+
+    rows: dict[str, Mapping[str, Any]] = {}
+    try:
+        futures = {
+            client.submit(execute_run, r, str(out), spec.pictures, key=f"run-{r.id}", pure=False): r
+            for r in spec.runs
+        }
+        total = len(futures)
+        for fut in as_completed(list(futures)):
+            run = futures[fut]
+            if fut.status == "finished":
+                row = fut.result()
+            else:  # the task itself died (a worker lost, a pickling error...)
+                exc = fut.exception()
+                row = {k: "" for k in CSV_HEADER}
+                row.update(
+                    id=run.id,
+                    scenario=run.label,
+                    seed=run.seed,
+                    algorithm=run.algorithm or "",
+                    status="failed",
+                    error=f"{type(exc).__name__}: {exc}",
+                )
+            rows[run.id] = row
+            if progress is not None:
+                progress(len(rows), total, row)
+    finally:
+        if client is not scheduler:  # ours: close it (and the LocalCluster, if any)
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    ordered = tuple(rows[r.id] for r in spec.runs)
+    csv_path, json_path = _write(spec, ordered, out)
+    return CampaignResult(ordered, csv_path, json_path)
+
+
+def _write(spec: CampaignSpec, rows: Sequence[Mapping[str, Any]], out: Path) -> tuple[Path, Path]:
+    from uavfleet.io.files import atomic_write_text
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_HEADER)
+    for r in rows:
+        w.writerow(["" if r.get(k) is None else r.get(k) for k in CSV_HEADER])
+    csv_path, json_path = out / "campaign.csv", out / "campaign.json"
+    atomic_write_text(csv_path, buf.getvalue())
+    doc = {
+        "name": spec.name,
+        "runs": len(rows),
+        "failed": sum(r["status"] != "ok" for r in rows),
+        "by_algorithm": _groups(rows),
+        "rows": list(rows),
+    }
+    atomic_write_text(json_path, json.dumps(doc, indent=2) + "\n")
+    return csv_path, json_path
+
+
+def _groups(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    groups: dict[str, list[Mapping[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(str(r.get("algorithm") or "?"), []).append(r)
+    out: dict[str, dict[str, Any]] = {}
+    for alg in sorted(groups):
+        rs = groups[alg]
+        ok = [r for r in rs if r["status"] == "ok"]
+        mk = [float(r["makespan_s"]) for r in ok if r.get("makespan_s") is not None]
+        sep = [float(r["min_separation_m"]) for r in ok if r.get("min_separation_m") is not None]
+        out[alg] = {
+            "runs": len(rs),
+            "failed": len(rs) - len(ok),
+            "median_makespan_s": statistics.median(mk) if mk else None,
+            "completion": (
+                sum(int(r["tasks_completed"]) for r in ok)
+                / max(1, sum(int(r["tasks_total"]) for r in ok))
+                if ok
+                else None
+            ),
+            "min_separation_m": min(sep) if sep else None,
+            "intrusions": sum(int(r.get("intrusions") or 0) for r in ok),
+            "median_wall_s": statistics.median(float(r["wall_s"]) for r in rs),
+        }
+    return out
+
+
+def summary_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A plain-text table of the rows grouped by algorithm."""
+
+    def f(v: Any, fmt: str) -> str:
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+    head = (
+        f"{'algorithm':<12} {'runs':>5} {'failed':>6} {'median makespan s':>18} "
+        f"{'tasks done':>10} {'min sep m':>10} {'intrusions':>10} {'median wall s':>14}"
+    )
+    lines = [head, "-" * len(head)]
+    for alg, g in _groups(rows).items():
+        lines.append(
+            f"{alg:<12} {g['runs']:>5} {g['failed']:>6} {f(g['median_makespan_s'], '.1f'):>18} "
+            f"{f(g['completion'], '.0%'):>10} {f(g['min_separation_m'], '.2f'):>10} "
+            f"{g['intrusions']:>10} {f(g['median_wall_s'], '.2f'):>14}"
+        )
+    return "\n".join(lines)

@@ -167,3 +167,49 @@ def test_edges_blocked_by_a_removed_obstacle_are_free_again(mode: str) -> None:
     assert (walled[:, :3] > before[:, :3] + 1.0).all()
     ip.remove_obstacle("wall")
     _same(before, ip.lengths(o, d))
+
+
+def _seen_oracle(ip: IntersectionPlanner, p: tuple[float, float]) -> set[tuple[float, float]]:
+    """Vertices ``p`` sees along a tangent segment, recomputed from scratch (one shapely
+    segment test each)."""
+    cand = ip._seen_from_point(np.asarray(p, dtype=float))
+    return {
+        (float(ip._xy[v, 0]), float(ip._xy[v, 1]))
+        for v in cand.tolist()
+        if ip._blocker.segment_free(p, (float(ip._xy[v, 0]), float(ip._xy[v, 1])))
+    }
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_destination_visibility_cache_is_repaired_on_map_changes(seed: int) -> None:
+    """The per-destination visible sets kept across events equal a fresh computation
+    after adds (merging with others), removes and re-adds, and the matrices stay equal
+    to the oracle's."""
+    rng = np.random.default_rng(900 + seed)
+    n = 18
+    obs = random_obstacles(n, rng, spacing=40.0)
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, graph_min_pairs=1)
+    pts = random_points(36, rng, map_side(n, 40.0))
+    o, d = pts[:8], pts[8:]
+    ip.lengths(o, d)
+    assert ip._pvis
+    extra = random_obstacles(3, rng, spacing=40.0 * np.sqrt(n / 3))
+    changes = [
+        ("add", "p0", extra[0]),
+        ("add", "wall", box(10, 10, 120, 25)),
+        ("remove", "o2", None),
+        ("remove", "wall", None),
+        ("add", "p1", extra[1]),
+        ("remove", "p0", None),
+    ]
+    for op, oid, poly in changes:
+        if op == "add":
+            ip.add_obstacle(oid, poly)
+        else:
+            ip.remove_obstacle(oid)
+        for p in list(ip._pvis)[::3]:
+            ids, _ = ip._visible_vertices(np.asarray(p, dtype=float))
+            got = {(float(ip._xy[v, 0]), float(ip._xy[v, 1])) for v in ids.tolist()}
+            assert got == _seen_oracle(ip, p)
+        _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+        o = [(x + float(rng.normal()) * 4, y + float(rng.normal()) * 4) for x, y in o]

@@ -138,6 +138,28 @@ def _separates(
     return np.asarray(((a1 > thr) & (a2 < -thr)) | ((a1 < -thr) & (a2 > thr)))
 
 
+def _crossing_xy(geoms: list[object], a: FloatArray, c: FloatArray) -> BoolArray:
+    """Which segments ``a[k]-c[k]`` (``(n, 2)`` arrays, m) intersect any of ``geoms``."""
+    out = np.zeros(len(a), dtype=bool)
+    if not geoms or len(a) == 0:
+        return out
+    b = np.asarray(shapely.bounds(np.array(geoms, dtype=object)))
+    lo, hi = b[:, :2].min(axis=0), b[:, 2:].max(axis=0)
+    near = (
+        (np.minimum(a[:, 0], c[:, 0]) <= hi[0])
+        & (np.maximum(a[:, 0], c[:, 0]) >= lo[0])
+        & (np.minimum(a[:, 1], c[:, 1]) <= hi[1])
+        & (np.maximum(a[:, 1], c[:, 1]) >= lo[1])
+    )
+    k = np.nonzero(near)[0]
+    if len(k):
+        tree = shapely.STRtree(geoms)
+        lines = shapely.linestrings(np.stack([a[k], c[k]], axis=1))
+        hit = tree.query(lines, predicate="intersects")[0]
+        out[k[hit]] = True
+    return out
+
+
 @dataclass
 class _StartCache:
     xy: FloatArray
@@ -187,6 +209,9 @@ class IntersectionPlanner:
         self._g_free: BoolArray = np.zeros(0, dtype=bool)
         self._g_csr: csr_matrix | None = None
         self._trees: dict[Point, FloatArray] = {}
+        # per destination point: its tangent candidates (vertex ids) and which it sees,
+        # repaired on map changes like the graph (see ``_repair_point_vis``)
+        self._pvis: dict[Point, tuple[IntArray, BoolArray]] = {}
         self._blocker = Blocker(self.obstacle_map.tol)
         self._xy: FloatArray = np.zeros((0, 2))
         self._up: FloatArray = np.zeros((0, 2))
@@ -236,6 +261,7 @@ class IntersectionPlanner:
         if self._version >= 0:
             shrunk = [self._blocker.shrunk(p) for p in added]
             self._repair(removed, shrunk, first_new)
+            self._repair_point_vis(removed, shrunk, first_new)
             if self._g_active:
                 self._repair_graph(removed, shrunk)
         self._version = m.version
@@ -246,25 +272,7 @@ class IntersectionPlanner:
 
     def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
         """Which segments ``xy[u]-xy[w]`` intersect any of ``geoms``."""
-        out = np.zeros(len(u), dtype=bool)
-        if not geoms or len(u) == 0:
-            return out
-        b = np.asarray(shapely.bounds(np.array(geoms, dtype=object)))
-        lo, hi = b[:, :2].min(axis=0), b[:, 2:].max(axis=0)
-        a, c = self._xy[u], self._xy[w]
-        near = (
-            (np.minimum(a[:, 0], c[:, 0]) <= hi[0])
-            & (np.maximum(a[:, 0], c[:, 0]) >= lo[0])
-            & (np.minimum(a[:, 1], c[:, 1]) <= hi[1])
-            & (np.maximum(a[:, 1], c[:, 1]) >= lo[1])
-        )
-        k = np.nonzero(near)[0]
-        if len(k):
-            tree = shapely.STRtree(geoms)
-            lines = shapely.linestrings(np.stack([a[k], c[k]], axis=1))
-            hit = tree.query(lines, predicate="intersects")[0]
-            out[k[hit]] = True
-        return out
+        return _crossing_xy(geoms, self._xy[u], self._xy[w])
 
     def _repair(self, removed: list[Polygon], added: list[object], first_new: int) -> None:
         alive = self._alive
@@ -370,11 +378,78 @@ class IntersectionPlanner:
 
     def _visible_vertices(self, p: FloatArray) -> tuple[IntArray, FloatArray]:
         """Live vertices the free point ``p`` sees along a segment tangent at the vertex,
-        and their distances (m)."""
-        cand = self._seen_from_point(p)
-        free = self._blocker.segments_free(np.broadcast_to(p, (len(cand), 2)), self._xy[cand])
+        and their distances (m). Cached per point (see ``_repair_point_vis``)."""
+        key = (float(p[0]), float(p[1]))
+        hit = self._pvis.get(key)
+        if hit is None:
+            cand = self._seen_from_point(p)
+            free = self._blocker.segments_free(np.broadcast_to(p, (len(cand), 2)), self._xy[cand])
+            hit = (cand, free)
+            self._pvis[key] = hit
+        cand, free = hit
         ids = cand[free]
         return ids, np.hypot(*(self._xy[ids] - p).T)
+
+    def _repair_point_vis(
+        self, removed: list[Polygon], added: list[object], first_new: int
+    ) -> None:
+        """Keep the per-point visible sets exact after a map change, all points together:
+        dead candidates go, free segments crossing an added polygon become blocked, blocked
+        ones crossing a removed polygon are tested again, and the new vertices tangent from
+        the point are tested and appended."""
+        if not self._pvis:
+            return
+        keys = list(self._pvis)
+        alive = self._alive
+        cands, frees, owner = [], [], []
+        for k, key in enumerate(keys):
+            cand, free = self._pvis[key]
+            live = alive[cand]
+            cands.append(cand[live])
+            frees.append(free[live])
+            owner.append(np.full(int(live.sum()), k, dtype=np.int64))
+        cand = np.concatenate(cands)
+        free = np.concatenate(frees)
+        who = np.concatenate(owner)
+        pts = np.asarray(keys, dtype=float)
+        a, c = pts[who], self._xy[cand]
+        fr = np.nonzero(free)[0]
+        free[fr[_crossing_xy(added, a[fr], c[fr])]] = False
+        bl = np.nonzero(~free)[0]
+        k2 = bl[_crossing_xy(list(removed), a[bl], c[bl])]
+        if len(k2):
+            free[k2] = self._blocker.segments_free(a[k2], c[k2])
+        # the new vertices each point sees along a tangent segment
+        new = np.arange(first_new, len(self._xy), dtype=np.int64)
+        new = new[alive[new]]
+        ncand = np.zeros(0, dtype=np.int64)
+        nwho = np.zeros(0, dtype=np.int64)
+        if len(new):
+            X, Y, upx, upy, unx, uny = (col[new] for col in self._cols)
+            dx = X[None, :] - pts[:, 0:1]
+            dy = Y[None, :] - pts[:, 1:2]
+            thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+            ok = ~_separates(dx, dy, thr, upx, upy, unx, uny)
+            r, q = np.nonzero(ok)
+            nwho, ncand = r.astype(np.int64), new[q]
+        nfree = self._blocker.segments_free(pts[nwho], self._xy[ncand])
+        cand = np.concatenate([cand, ncand])
+        free = np.concatenate([free, nfree])
+        who = np.concatenate([who, nwho])
+        order = np.argsort(who, kind="stable")
+        cand, free, who = cand[order], free[order], who[order]
+        cuts = np.searchsorted(who, np.arange(len(keys) + 1))
+        self._pvis = {
+            key: (cand[cuts[k] : cuts[k + 1]], free[cuts[k] : cuts[k + 1]])
+            for k, key in enumerate(keys)
+        }
+
+    def _trim_point_vis(self, keep: list[Point]) -> None:
+        """Bound the per-point cache: once it holds far more points than the last call
+        asked for, forget the points that call did not use."""
+        if len(self._pvis) > 4 * max(len(keep), 256):
+            wanted = set(keep)
+            self._pvis = {k: v for k, v in self._pvis.items() if k in wanted}
 
     def _trees_for(self, points: list[Point]) -> FloatArray:
         """Rows ``[k, v]``: shortest length (m) from vertex ``v`` to ``points[k]`` over the
@@ -681,6 +756,7 @@ class IntersectionPlanner:
             self._complete_graph()
             cols = sorted({int(j) for _, r in todo for j in r.tolist()})
             trees = self._trees_for([ds[j] for j in cols])
+            self._trim_point_vis([ds[j] for j in cols])
             row_of = np.full(len(ds), -1, dtype=np.int64)
             row_of[cols] = np.arange(len(cols))
             for i, rest in todo:

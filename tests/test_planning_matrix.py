@@ -213,3 +213,30 @@ def test_destination_visibility_cache_is_repaired_on_map_changes(seed: int) -> N
             assert got == _seen_oracle(ip, p)
         _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
         o = [(x + float(rng.normal()) * 4, y + float(rng.normal()) * 4) for x, y in o]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_vectorised_segment_test_equals_shapely_per_segment(seed: int) -> None:
+    """The disk shortcuts of ``Blocker.segments_free`` (segments through an inscribed disk
+    blocked, segments missing the enclosing disk free) agree with shapely's predicate on
+    every segment, including ones between corners (touching) and tiny obstacles that
+    erode to nothing."""
+    from uavfleet.planning._common import Blocker
+
+    rng = np.random.default_rng(950 + seed)
+    obs = random_obstacles(20, rng, spacing=35.0)
+    ip = IntersectionPlanner(obs, margin=2.0)
+    polys = [*ip.obstacle_map.polygons, box(-50, -50, -50 + 1e-9, -49)]
+    blk = Blocker(ip.obstacle_map.tol)
+    blk.rebuild(polys)
+    side = map_side(20, 35.0)
+    pts = np.asarray(random_points(600, rng, side) + [(-51.0, -49.5)] * 10, dtype=float)
+    corners = ip._xy[rng.integers(0, len(ip._xy), 600)]
+    a = np.concatenate([pts[:300], corners[:300], pts[300:]])
+    b = np.concatenate([pts[300:600], corners[300:], corners[:310] + 1e-7])
+    fast = blk.segments_free(a, b)
+    slow = [
+        blk.segment_free(tuple(p), tuple(q)) for p, q in zip(a.tolist(), b.tolist(), strict=True)
+    ]
+    assert fast.tolist() == slow
+    assert 0 < int(fast.sum()) < len(fast)

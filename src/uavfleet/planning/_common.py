@@ -224,32 +224,77 @@ def unit(d: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     return d[..., 0] / safe, d[..., 1] / safe, length
 
 
+# Slack (m) of the disk tests in :meth:`Blocker.segments_free`: only a segment clearly
+# inside an eroded polygon's inscribed disk or clearly outside its enclosing disk is
+# decided without the exact shapely predicate.
+DISK_SLACK_M = 1e-6
+
+
+def _disks(g: object) -> tuple[float, float, float, float]:
+    """``(cx, cy, r, R)`` (m) of a geometry: a disk of radius ``r`` around ``c`` inside it
+    (``r = -1`` if none is known) and one of radius ``R`` containing it (``R = -1`` if it
+    is empty)."""
+    geom = g
+    if shapely.is_empty(geom):
+        return 0.0, 0.0, -1.0, -1.0
+    coords = np.asarray(shapely.get_coordinates(geom))
+    parts = list(getattr(geom, "geoms", [geom]))
+    big = max(parts, key=lambda q: float(q.area))
+    r = -1.0
+    try:
+        circle = shapely.maximum_inscribed_circle(big)
+        cc = np.asarray(shapely.get_coordinates(circle))
+        c = cc[0]
+        if shapely.contains_xy(geom, float(c[0]), float(c[1])):
+            r = float(shapely.distance(ShPoint(c), shapely.boundary(geom)))
+    except shapely.errors.GEOSException:  # pragma: no cover - degenerate geometry
+        c = coords.mean(axis=0)
+    big_r = float(np.max(np.hypot(coords[:, 0] - c[0], coords[:, 1] - c[1])))
+    return float(c[0]), float(c[1]), r, big_r
+
+
+def _segment_point_distance(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """Distances (m) from points ``c`` to segments ``a-b`` (``(n, 2)`` arrays)."""
+    d = b - a
+    dd = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    t = ((c[:, 0] - a[:, 0]) * d[:, 0] + (c[:, 1] - a[:, 1]) * d[:, 1]) / np.where(dd > 0, dd, 1.0)
+    t = np.clip(t, 0.0, 1.0)
+    return np.asarray(np.hypot(a[:, 0] + t * d[:, 0] - c[:, 0], a[:, 1] + t * d[:, 1] - c[:, 1]))
+
+
 class Blocker:
     """Segment and point checks against eroded polygons (see the module doc), with the
     eroded copies cached per polygon object so a map change erodes only what changed."""
 
     def __init__(self, tol: float) -> None:
         self.tol = tol
-        self._shrunk: dict[int, tuple[Polygon, object]] = {}
+        self._shrunk: dict[int, tuple[Polygon, object, tuple[float, float, float, float]]] = {}
         self._tree: shapely.STRtree | None = None
         self._geoms: list[object] = []
         self._garr: npt.NDArray[np.object_] = np.zeros(0, dtype=object)
+        self._disk: FloatArray = np.zeros((0, 4))
 
-    def shrunk(self, poly: Polygon) -> object:
+    def _entry(self, poly: Polygon) -> tuple[Polygon, object, tuple[float, float, float, float]]:
         hit = self._shrunk.get(id(poly))
         if hit is None or hit[0] is not poly:
             g = shapely.buffer(poly, -self.tol, join_style="mitre")
+            disk = _disks(g)
             shapely.prepare(g)
-            hit = (poly, g)
+            hit = (poly, g, disk)
             self._shrunk[id(poly)] = hit
-        return hit[1]
+        return hit
+
+    def shrunk(self, poly: Polygon) -> object:
+        return self._entry(poly)[1]
 
     def rebuild(self, polygons: Sequence[Polygon]) -> None:
         live = {id(p) for p in polygons}
-        geoms = [self.shrunk(p) for p in polygons]
+        entries = [self._entry(p) for p in polygons]
+        geoms = [e[1] for e in entries]
         self._shrunk = {k: v for k, v in self._shrunk.items() if k in live}
         self._geoms = geoms
         self._garr = np.array(geoms, dtype=object)
+        self._disk = np.array([e[2] for e in entries], dtype=float).reshape(-1, 4)
         self._tree = shapely.STRtree(geoms) if geoms else None
 
     def point_free(self, p: Point) -> bool:
@@ -279,11 +324,21 @@ class Blocker:
                 idx = self._tree.query(lines, predicate="intersects")
                 free[lo + idx[0]] = False
                 continue
-            # many lines: bounding boxes from the tree, then the predicate with the
-            # (prepared) polygon first, which is faster than preparing every line
+            # many lines: bounding boxes from the tree; pairs decided by the polygon's
+            # disks (a segment through the inscribed disk is blocked, one missing the
+            # enclosing disk is not); the rest with the predicate, the (prepared) polygon
+            # first, which is faster than preparing every line
             li, gi = self._tree.query(lines)
+            disk = self._disk[gi]
+            dist = _segment_point_distance(pa[li], pb[li], disk[:, :2])
+            inside = dist < disk[:, 2] - DISK_SLACK_M
+            sure = np.zeros(len(lines), dtype=bool)
+            sure[li[inside]] = True
+            amb = ~inside & (dist <= disk[:, 3] + DISK_SLACK_M) & ~sure[li]
+            li, gi = li[amb], gi[amb]
             hit = shapely.intersects(self._garr[gi], lines[li])
             free[lo + li[hit]] = False
+            free[lo + np.nonzero(sure)[0]] = False
         return free
 
 

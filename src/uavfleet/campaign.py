@@ -33,6 +33,7 @@ import math
 import os
 import statistics
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -235,7 +236,7 @@ def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
     from uavfleet.scenario.load import read_data
 
     data, _text, _json = read_data(path)
-    return parse_campaign(data, base_dir=Path(path).parent, source=str(path))
+    return parse_campaign(data, base_dir=Path(path).resolve().parent, source=str(path))
 
 
 # -- one run (executed on a worker) -----------------------------------------------------
@@ -346,13 +347,17 @@ def _client(scheduler: Any, workers: int) -> tuple[Any, Any]:
     if scheduler is None:
         if workers < 1:
             raise InputError(f"workers: must be at least 1, got {workers}")
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+        with warnings.catch_warnings():
+            # the scheduler's small HTTP server (health checks; no dashboard) moves to a free
+            # port when another cluster holds the default one: not worth a warning
+            warnings.filterwarnings("ignore", message="Port .* is already in use")
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
         return Client(cluster), cluster
     try:
         return Client(str(scheduler), timeout=10), None

@@ -1,0 +1,201 @@
+"""The paper's negotiation across processes: real zenoh peers in real subprocesses (loopback).
+
+Each UAV runs ``python -m uavfleet.distributed.negotiation_node`` with only its own cost
+row; the results must equal the in-process driver's (assignment, rounds, messages, log).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from collections.abc import Iterator, Mapping
+from importlib.util import find_spec
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uavfleet.assignment import negotiate_detailed
+from uavfleet.cli import run
+from uavfleet.distributed.bus import Bus, free_port, tcp_endpoint
+from uavfleet.distributed.negotiation_node import NodeConfig, load_costs, parse_peers
+from uavfleet.errors import InputError, MissingExtraError
+
+needs_zenoh = pytest.mark.skipif(
+    find_spec("zenoh") is None,
+    reason="eclipse-zenoh is not installed (pip install 'uavfleet[bus]')",
+)
+
+FIG1 = {
+    "UAV1": {"A": 40.68, "B": 47.10, "C": 44.00},
+    "UAV2": {"A": 40.96, "B": 46.30, "C": 41.60},
+    "UAV3": {"A": 48.20, "B": 45.76, "C": 42.09},
+}
+
+
+class Fleet:
+    """Starts one node process per UAV; every process is killed and reaped in teardown."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.procs: list[subprocess.Popen[str]] = []
+
+    def start(
+        self,
+        rows: Mapping[str, Mapping[str, float]],
+        kill: tuple[str, ...] = (),
+        startup_timeout: float = 20.0,
+        round_timeout: float = 5.0,
+    ) -> dict[str, dict[str, Any]]:
+        ends = {u: tcp_endpoint(free_port()) for u in rows}
+        procs: dict[str, subprocess.Popen[str]] = {}
+        for u, row in rows.items():
+            path = self.tmp / f"{u}.json"
+            path.write_text(json.dumps(row))
+            peers = ",".join(f"{p}={e}" for p, e in ends.items() if p != u)
+            cmd = [sys.executable, "-m", "uavfleet.distributed.negotiation_node"]
+            cmd += ["--id", u, "--costs", str(path), "--listen", ends[u], "--peers", peers]
+            cmd += ["--startup-timeout", str(startup_timeout)]
+            cmd += ["--round-timeout", str(round_timeout), "--session", self.tmp.name]
+            p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            self.procs.append(p)
+            procs[u] = p
+            if u in kill:  # before it could even import zenoh, let alone say hello
+                p.kill()
+        out = {}
+        for u, p in procs.items():
+            stdout, stderr = p.communicate(timeout=120)
+            if u in kill:
+                continue
+            assert p.returncode == 0, stderr
+            out[u] = json.loads(stdout)
+        return out
+
+    def close(self) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+            p.communicate()
+
+
+@pytest.fixture
+def fleet(tmp_path: Path) -> Iterator[Fleet]:
+    f = Fleet(tmp_path)
+    try:
+        yield f
+    finally:
+        f.close()
+
+
+def log_as_json(res: Any) -> list[dict[str, Any]]:
+    return [
+        {
+            "index": e.index,
+            "bids": [list(b) for b in e.bids],
+            "conflicts": {t: list(us) for t, us in e.conflicts.items()},
+            "winners": dict(e.winners),
+            "displaced": list(e.displaced),
+        }
+        for e in res.log
+    ]
+
+
+def assert_same_as_in_process(
+    results: Mapping[str, Mapping[str, Any]], rows: Mapping[str, Mapping[str, float]]
+) -> None:
+    ref = negotiate_detailed(rows)
+    assert {u: r["task"] for u, r in results.items()} == dict(ref.assignment)
+    for u, r in results.items():
+        assert r["cost"] == ref.costs.get(u)
+        assert (r["rounds"], r["exchanges"]) == (ref.rounds, ref.exchanges)
+        assert (r["messages"], r["deliveries"]) == (ref.messages, ref.deliveries)
+        assert r["log"] == log_as_json(ref)
+        assert not r["excluded"]
+
+
+@needs_zenoh
+def test_fig1_across_three_processes(fleet: Fleet) -> None:
+    res = fleet.start(FIG1)
+    assert {u: r["task"] for u, r in res.items()} == {"UAV1": "A", "UAV2": "C", "UAV3": "B"}
+    assert all(r["rounds"] == 2 and r["messages"] == 5 for r in res.values())
+    assert all(r["lost"] == [] for r in res.values())
+    assert_same_as_in_process(res, FIG1)
+
+
+@needs_zenoh
+def test_seeded_random_5x8_equals_in_process(fleet: Fleet) -> None:
+    rng = np.random.default_rng(20261213)
+    mat = rng.uniform(10.0, 100.0, size=(5, 8))
+    mat[rng.random((5, 8)) < 0.15] = math.inf  # some infeasible pairs travel as null
+    rows = {f"u{i}": {f"t{j}": float(mat[i, j]) for j in range(8)} for i in range(5)}
+    res = fleet.start(rows)
+    assert_same_as_in_process(res, rows)
+    tasks = [r["task"] for r in res.values() if r["task"] is not None]
+    assert len(tasks) == len(set(tasks)) == 5
+
+
+@needs_zenoh
+def test_a_peer_killed_before_the_first_round_is_dropped(fleet: Fleet) -> None:
+    # UAV1 would win A; killed, it never says hello, so the others drop it after the
+    # start-up timeout and negotiate A between themselves.
+    res = fleet.start(FIG1, kill=("UAV1",), startup_timeout=6.0)
+    assert set(res) == {"UAV2", "UAV3"}
+    assert all(r["lost"] == ["UAV1"] for r in res.values())
+    tasks = [r["task"] for r in res.values()]
+    assert None not in tasks and len(set(tasks)) == 2
+    survivors = {u: FIG1[u] for u in ("UAV2", "UAV3")}
+    assert_same_as_in_process(res, survivors)
+    assert res["UAV2"]["task"] == "A"
+
+
+@needs_zenoh
+def test_bus_round_trip_between_two_sessions() -> None:
+    a_end, b_end = tcp_endpoint(free_port()), tcp_endpoint(free_port())
+    with Bus([a_end], [b_end], "t/rt/*") as a, Bus([b_end], [a_end], "t/rt/*") as b:
+        got = None
+        for _ in range(100):  # the subscription may still be propagating: publish again
+            a.publish("t/rt/a", {"x": 1.5, "y": [1, "s"]})
+            got = b.receive(0.1)
+            if got is not None:
+                break
+        assert got is not None and got.key == "t/rt/a"
+        assert got.body == {"x": 1.5, "y": [1, "s"]}
+        with pytest.raises(InputError, match="JSON"):
+            a.publish("t/rt/a", {"bid": ["A", math.inf]})
+
+
+def test_missing_zenoh_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "zenoh", None)  # import zenoh now raises ImportError
+    with pytest.raises(MissingExtraError, match=r"uavfleet\[bus\]"):
+        Bus([tcp_endpoint(free_port())])
+
+
+def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"peers: 'uav2' must be ID=tcp/HOST:PORT"):
+        parse_peers(["uav2"])
+    with pytest.raises(InputError, match=r"peers\[uav2\]"):
+        parse_peers(["uav2=udp/127.0.0.1:1"])
+    with pytest.raises(InputError, match="given twice"):
+        parse_peers(["a=tcp/127.0.0.1:1", "a=tcp/127.0.0.1:2"])
+    assert parse_peers(["a=tcp/127.0.0.1:1,b=tcp/127.0.0.1:2"]) == {
+        "a": "tcp/127.0.0.1:1",
+        "b": "tcp/127.0.0.1:2",
+    }
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"A": "cheap"}')
+    with pytest.raises(InputError, match=r"costs\[A\]"):
+        load_costs(bad)
+    ok = tmp_path / "ok.json"
+    ok.write_text('{"A": 1, "B": null, "C": "inf"}')
+    assert load_costs(ok) == {"A": 1.0, "B": math.inf, "C": math.inf}
+    with pytest.raises(InputError, match="listen"):
+        NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="127.0.0.1:7447")
+    with pytest.raises(InputError, match="round_timeout_s"):
+        NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="tcp/h:1", round_timeout_s=0)
+    with pytest.raises(InputError, match="own id"):
+        NodeConfig(uav="u", costs={"A": 1.0}, peers={"u": "tcp/h:2"}, listen="tcp/h:1")
+    status = run(["negotiate-node", "--id", "u", "--costs", str(bad), "--listen", "tcp/h:1"])
+    assert status == 2

@@ -253,15 +253,6 @@ def _disks(g: object) -> tuple[float, float, float, float]:
     return float(c[0]), float(c[1]), r, big_r
 
 
-def _segment_point_distance(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
-    """Distances (m) from points ``c`` to segments ``a-b`` (``(n, 2)`` arrays)."""
-    d = b - a
-    dd = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
-    t = ((c[:, 0] - a[:, 0]) * d[:, 0] + (c[:, 1] - a[:, 1]) * d[:, 1]) / np.where(dd > 0, dd, 1.0)
-    t = np.clip(t, 0.0, 1.0)
-    return np.asarray(np.hypot(a[:, 0] + t * d[:, 0] - c[:, 0], a[:, 1] + t * d[:, 1] - c[:, 1]))
-
-
 class Blocker:
     """Segment and point checks against eroded polygons (see the module doc), with the
     eroded copies cached per polygon object so a map change erodes only what changed."""
@@ -272,7 +263,10 @@ class Blocker:
         self._tree: shapely.STRtree | None = None
         self._geoms: list[object] = []
         self._garr: npt.NDArray[np.object_] = np.zeros(0, dtype=object)
-        self._disk: FloatArray = np.zeros((0, 4))
+        self._cx: FloatArray = np.zeros(0)
+        self._cy: FloatArray = np.zeros(0)
+        self._r2: FloatArray = np.zeros(0)
+        self._big2: FloatArray = np.zeros(0)
 
     def _entry(self, poly: Polygon) -> tuple[Polygon, object, tuple[float, float, float, float]]:
         hit = self._shrunk.get(id(poly))
@@ -294,7 +288,12 @@ class Blocker:
         self._shrunk = {k: v for k, v in self._shrunk.items() if k in live}
         self._geoms = geoms
         self._garr = np.array(geoms, dtype=object)
-        self._disk = np.array([e[2] for e in entries], dtype=float).reshape(-1, 4)
+        disk = np.array([e[2] for e in entries], dtype=float).reshape(-1, 4)
+        self._cx, self._cy = disk[:, 0].copy(), disk[:, 1].copy()
+        # squared radii with the slack: decided inside below r2, outside above big2
+        r = disk[:, 2] - DISK_SLACK_M
+        self._r2 = np.where(r > 0, r * r, -1.0)
+        self._big2 = np.where(disk[:, 3] >= 0, (disk[:, 3] + DISK_SLACK_M) ** 2, -1.0)
         self._tree = shapely.STRtree(geoms) if geoms else None
 
     def point_free(self, p: Point) -> bool:
@@ -329,12 +328,19 @@ class Blocker:
             # enclosing disk is not); the rest with the predicate, the (prepared) polygon
             # first, which is faster than preparing every line
             li, gi = self._tree.query(lines)
-            disk = self._disk[gi]
-            dist = _segment_point_distance(pa[li], pb[li], disk[:, :2])
-            inside = dist < disk[:, 2] - DISK_SLACK_M
+            ax, ay = pa[:, 0][li], pa[:, 1][li]
+            d = pb - pa
+            dd = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+            dx, dy, ddl = d[:, 0][li], d[:, 1][li], np.where(dd > 0, dd, 1.0)[li]
+            ex, ey = self._cx[gi] - ax, self._cy[gi] - ay
+            t = np.clip((ex * dx + ey * dy) / ddl, 0.0, 1.0)
+            ex -= t * dx
+            ey -= t * dy
+            dist2 = ex * ex + ey * ey
+            inside = dist2 < self._r2[gi]
             sure = np.zeros(len(lines), dtype=bool)
             sure[li[inside]] = True
-            amb = ~inside & (dist <= disk[:, 3] + DISK_SLACK_M) & ~sure[li]
+            amb = ~inside & (dist2 <= self._big2[gi]) & ~sure[li]
             li, gi = li[amb], gi[amb]
             hit = shapely.intersects(self._garr[gi], lines[li])
             free[lo + li[hit]] = False

@@ -339,12 +339,14 @@ class IntersectionPlanner:
         step = max(1, _PAIR_BLOCK // max(len(live), 1))
         for a in range(0, len(new), step):
             rows = new[a : a + step]
-            dx = X[live][None, :] - X[rows][:, None]
-            dy = Y[live][None, :] - Y[rows][:, None]
+            # each unordered pair once (lo < hi): only columns below the block's last row
+            cols = live[: int(np.searchsorted(live, rows[-1]))]
+            dx = X[cols][None, :] - X[rows][:, None]
+            dy = Y[cols][None, :] - Y[rows][:, None]
             thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
-            # each unordered pair once (lo < hi); tangent at the row vertex, then at the
-            # survivors. Coincident vertices (zero length) stay: a free zero-length edge.
-            ok = live[None, :] < rows[:, None]
+            # tangent at the row vertex, then at the survivors. Coincident vertices (zero
+            # length) stay: a free zero-length edge.
+            ok = cols[None, :] < rows[:, None]
             ok &= ~_separates(
                 dx,
                 dy,
@@ -355,7 +357,7 @@ class IntersectionPlanner:
                 uny[rows][:, None],
             )
             r, c = np.nonzero(ok)
-            w = live[c]
+            w = cols[c]
             keep = ~_separates(dx[r, c], dy[r, c], thr[r, c], upx[w], upy[w], unx[w], uny[w])
             his.append(rows[r[keep]])
             los.append(w[keep])

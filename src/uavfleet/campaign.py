@@ -361,7 +361,7 @@ def _client(scheduler: Any, workers: int) -> tuple[Any, Any]:
         return Client(cluster), cluster
     try:
         return Client(str(scheduler), timeout=10), None
-    except OSError as exc:
+    except (OSError, ValueError, TypeError) as exc:
         raise InputError(f"scheduler: cannot connect to {scheduler!r}: {exc}") from None
 
 
@@ -381,12 +381,15 @@ def run_campaign(
     workers must see ``out_dir`` and the scenario files at the same paths) or a
     ``distributed.Client``."""
     out = Path(out_dir).resolve()
-    out.mkdir(parents=True, exist_ok=True)
     client, cluster = _client(scheduler, workers)
     as_completed: Any = importlib.import_module("distributed").as_completed
 
     rows: dict[str, Mapping[str, Any]] = {}
     try:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"out: cannot create {out_dir}: {exc.strerror}") from None
         futures = {
             client.submit(execute_run, r, str(out), spec.pictures, key=f"run-{r.id}", pure=False): r
             for r in spec.runs
@@ -397,7 +400,7 @@ def run_campaign(
             if fut.status == "finished":
                 row = fut.result()
             else:  # the task itself died (a worker lost, a pickling error...)
-                exc = fut.exception()
+                died = fut.exception()
                 row = {k: "" for k in CSV_HEADER}
                 row.update(
                     id=run.id,
@@ -405,7 +408,7 @@ def run_campaign(
                     seed=run.seed,
                     algorithm=run.algorithm or "",
                     status="failed",
-                    error=f"{type(exc).__name__}: {exc}",
+                    error=f"{type(died).__name__}: {died}",
                 )
             rows[run.id] = row
             if progress is not None:

@@ -257,6 +257,8 @@ class Blocker:
     """Segment and point checks against eroded polygons (see the module doc), with the
     eroded copies cached per polygon object so a map change erodes only what changed."""
 
+    chunk = 4_000  # lines per vectorised block (keeps the per-pair arrays in cache)
+
     def __init__(self, tol: float) -> None:
         self.tol = tol
         self._shrunk: dict[int, tuple[Polygon, object, tuple[float, float, float, float]]] = {}
@@ -315,7 +317,7 @@ class Blocker:
         free = np.ones(n, dtype=bool)
         if n == 0 or self._tree is None:
             return free
-        chunk = 200_000
+        chunk = self.chunk
         for lo in range(0, n, chunk):
             pa, pb = a[lo : lo + chunk], b[lo : lo + chunk]
             lines = shapely.linestrings(np.stack([pa, pb], axis=1))

@@ -186,7 +186,7 @@ def test_spec_expansion_ids_overrides_and_paths(tmp_path: Path) -> None:
 
 
 def test_example_campaign_is_valid() -> None:
-    spec = load_campaign(ROOT / "scenarios" / "campaign_example.yaml")
+    spec = load_campaign(ROOT / "scenarios" / "campaigns" / "example.yaml")
     assert len(spec.runs) >= 18
     assert {r.algorithm for r in spec.runs} == {"negotiation", "hungarian", "sequence"}
     for r in spec.runs:

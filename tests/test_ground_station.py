@@ -187,20 +187,40 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
     assert neg.data["trigger"] == "uav_lost" and victim not in neg.data["assignment"]
     (back,) = tr.events_of(ev.UAV_REJOINED)
     assert back.data == {"uav": victim} and back.t_s > lost.t_s
-    rejoin_neg = next(e for e in tr.events_of(ev.NEGOTIATION_HELD) if e.t_s >= back.t_s)
     # events at the same tick share one negotiation: the rejoin is one of its triggers
-    assert "uav_rejoined" in rejoin_neg.data["triggers"] and victim in rejoin_neg.data["assignment"]
+    rejoin_neg = next(
+        e for e in tr.events_of(ev.NEGOTIATION_HELD) if "uav_rejoined" in e.data["triggers"]
+    )
+    assert rejoin_neg.t_s == back.t_s and victim in rejoin_neg.data["assignment"]
     taken = [
         e
         for e in tr.events_of(ev.TASK_ASSIGNED)
-        if e.data["task"] == held and lost.t_s <= e.t_s < back.t_s and e.data["uav"] != victim
+        # the take-over is what the test waits for before restarting the vehicle, so it
+        # comes no later than the rejoin (the same tick when the restart is quick)
+        if e.data["task"] == held and lost.t_s <= e.t_s <= back.t_s and e.data["uav"] != victim
     ]
-    assert taken, f"{held} was not given to another UAV after {victim} was lost"
+    assert taken, (
+        f"{held} was not given to another UAV after {victim} was lost",
+        lost.t_s,
+        back.t_s,
+        [
+            (e.t_s, e.type, e.data.get("uav"), e.data.get("task"))
+            for e in tr.events
+            if e.type in (ev.TASK_ASSIGNED, ev.UAV_LOST, ev.UAV_REJOINED, ev.TASK_COMPLETED)
+        ],
+    )
     done = {e.data["task"]: e.data["uav"] for e in tr.events_of(ev.TASK_COMPLETED)}
     assert held in done
     assert tr.summary["mission_completed"] is True and tr.summary["obstacle_intrusions"] == 0
     j = tr.uav_ids.index(victim)
-    assert not tr.alive[tr.at(lost.t_s) + 1, j] and tr.alive[-1, j]
+    k = tr.at(lost.t_s)
+    assert not tr.alive[k + 1, j] and tr.alive[-1, j], (
+        k,
+        tr.times[k - 2 : k + 3].tolist(),
+        tr.alive[k - 2 : k + 3, j].tolist(),
+        lost.t_s,
+        back.t_s,
+    )
 
 
 # -- signing -------------------------------------------------------------------------------

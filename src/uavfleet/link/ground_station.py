@@ -11,7 +11,8 @@ with one :class:`MavlinkVehicle` driver per vehicle instead of the kinematic mod
   sent only when that vertex changes, and a new command replaces the old one (the
   autopilot forgets the previous go-to). When unassigned it is told to loiter;
 * a vehicle silent for longer than ``lost_after_s`` is lost (``UAVLost``, its task
-  renegotiated); heard again, it rejoins (``UAVRejoined``, renegotiated);
+  renegotiated); heard again for ``REJOIN_AFTER_S`` (1 s: packets still in flight from
+  a dead vehicle do not count), it rejoins (``UAVRejoined``, renegotiated);
 * with a signing key every link is signed: unsigned or wrongly signed messages are
   counted per link and never acted on.
 
@@ -50,6 +51,9 @@ from uavfleet.link.vehicle_link import LinkError, VehicleLink
 from uavfleet.sim.clock import WallClock
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+
+REJOIN_AFTER_S = 1.0
+"""Mission seconds of fresh telemetry a lost vehicle must send before it rejoins."""
 
 
 def avoidance_target(
@@ -267,6 +271,9 @@ class GroundStation:
         self.links: dict[str, VehicleLink] = {}
         self.drivers: dict[str, MavlinkVehicle] = {}
         self._lost: dict[str, float] = {}  # uav -> mission time it was declared lost
+        # uav -> when telemetry started again after a loss: a rejoin needs REJOIN_AFTER_S
+        # of fresh telemetry, so packets still in flight from a dead vehicle don't count
+        self._back_since: dict[str, float] = {}
         self._stop: str | None = None
         self._sim: Any = None
         self._next_hb_wall = 0.0
@@ -416,9 +423,14 @@ class GroundStation:
                     and tel.t_s > self._lost[uid]
                     and not lk.is_lost(self.lost_after_s)
                 ):
-                    del self._lost[uid]
-                    self.drivers[uid].sync(t_s)
-                    news.append(("rejoined", uid))
+                    since = self._back_since.setdefault(uid, tel.t_s)
+                    if tel.t_s - since >= REJOIN_AFTER_S:
+                        del self._lost[uid]
+                        del self._back_since[uid]
+                        self.drivers[uid].sync(t_s)
+                        news.append(("rejoined", uid))
+                else:
+                    self._back_since.pop(uid, None)
             elif lk.is_lost(self.lost_after_s):
                 self._lost[uid] = self.clock()
                 news.append(("lost", uid))

@@ -194,6 +194,42 @@ def _normalise(
     return mat, [u_labels[i] for i in ur], [t_labels[j] for j in tr]
 
 
+def exchange_log(
+    index: int,
+    bids: Sequence[Bid],
+    monitor: dict[int, tuple[float, int]],
+    u_labels: Sequence[Label],
+    t_labels: Sequence[Label],
+) -> ExchangeLog:
+    """The log entry of one exchange, as any observer of the broadcast bids writes it: who
+    contested what (with the standing claim from ``monitor``, best first), the winner of
+    every task bid on, and who was displaced. ``monitor`` (task -> best (cost, uav) so far)
+    is updated in place. Used by the in-process driver and by each distributed node."""
+    parties: dict[int, list[tuple[float, int]]] = {}
+    for b in bids:
+        parties.setdefault(b.task, []).append((b.cost, b.uav))
+    conflicts: dict[Label, tuple[Label, ...]] = {}
+    winners: dict[Label, Label] = {}
+    displaced: list[int] = []
+    for task in sorted(parties):
+        ps = list(parties[task])
+        if task in monitor:
+            ps.append(monitor[task])
+        ps.sort()
+        monitor[task] = ps[0]
+        winners[t_labels[task]] = u_labels[ps[0][1]]
+        if len(ps) > 1:
+            conflicts[t_labels[task]] = tuple(u_labels[u] for _, u in ps)
+            displaced += [u for _, u in ps[1:]]
+    return ExchangeLog(
+        index=index,
+        bids=tuple((u_labels[b.uav], t_labels[b.task], b.cost) for b in bids),
+        conflicts=conflicts,
+        winners=winners,
+        displaced=tuple(u_labels[u] for u in sorted(displaced)),
+    )
+
+
 def negotiate_detailed(
     costs: CostsInput,
     uavs: Sequence[Label] | None = None,
@@ -208,7 +244,6 @@ def negotiate_detailed(
     n = len(u_labels)
     agents = [NegotiationAgent(i, mat[i].tolist()) for i in range(n)]
     monitor: dict[int, tuple[float, int]] = {}  # the bus' view, for the log only
-    holder: dict[int, int] = {}
     log: list[ExchangeLog] = []
     messages = deliveries = rounds = 0
     while True:
@@ -219,36 +254,9 @@ def negotiate_detailed(
         deliveries += len(bids) * (n - 1)
         for a in agents:
             a.observe(bids)
-        # the log: who contested what, from the monitor's view before this exchange
-        parties: dict[int, list[tuple[float, int]]] = {}
-        for b in bids:
-            parties.setdefault(b.task, []).append((b.cost, b.uav))
-        conflicts: dict[Label, tuple[Label, ...]] = {}
-        winners: dict[Label, Label] = {}
-        displaced: list[int] = []
-        for task in sorted(parties):
-            ps = list(parties[task])
-            if task in monitor:
-                ps.append(monitor[task])
-            ps.sort()
-            win = ps[0]
-            monitor[task] = win
-            holder[task] = win[1]
-            winners[t_labels[task]] = u_labels[win[1]]
-            if len(ps) > 1:
-                conflicts[t_labels[task]] = tuple(u_labels[u] for _, u in ps)
-                displaced += [u for _, u in ps[1:]]
-        if conflicts:
-            rounds += 1
-        log.append(
-            ExchangeLog(
-                index=len(log) + 1,
-                bids=tuple((u_labels[b.uav], t_labels[b.task], b.cost) for b in bids),
-                conflicts=conflicts,
-                winners=winners,
-                displaced=tuple(u_labels[u] for u in sorted(displaced)),
-            )
-        )
+        entry = exchange_log(len(log) + 1, bids, monitor, u_labels, t_labels)
+        rounds += bool(entry.conflicts)
+        log.append(entry)
     assignment: dict[Label, Label | None] = {}
     won: dict[Label, float] = {}
     for a in agents:

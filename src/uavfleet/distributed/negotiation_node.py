@@ -44,7 +44,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavfleet.assignment.negotiation import Bid, ExchangeLog, Label, NegotiationAgent, label_key
+from uavfleet.assignment.negotiation import (
+    Bid,
+    ExchangeLog,
+    NegotiationAgent,
+    exchange_log,
+    label_key,
+)
 from uavfleet.distributed.bus import Bus, Message, check_endpoint
 from uavfleet.errors import InputError, UAVFleetError
 
@@ -263,7 +269,7 @@ class _Node:
                 messages += len(bids)
                 deliveries += len(bids) * (len(self.alive) - 1)
                 agent.observe(bids)
-                entry = self._log_entry(len(log) + 1, bids, monitor)
+                entry = exchange_log(len(log) + 1, bids, monitor, self.fleet, self.tasks)
                 rounds += bool(entry.conflicts)
                 log.append(entry)
             self._linger()
@@ -283,34 +289,6 @@ class _Node:
             broadcasts=self.broadcasts,
             resends=self.resends,
             log=tuple(log),
-        )
-
-    def _log_entry(
-        self, index: int, bids: Sequence[Bid], monitor: dict[int, tuple[float, int]]
-    ) -> ExchangeLog:
-        """The same log entry the in-process driver writes, from the bids every node saw."""
-        parties: dict[int, list[tuple[float, int]]] = {}
-        for b in bids:
-            parties.setdefault(b.task, []).append((b.cost, b.uav))
-        conflicts: dict[Label, tuple[Label, ...]] = {}
-        winners: dict[Label, Label] = {}
-        displaced: list[int] = []
-        for task in sorted(parties):
-            ps = list(parties[task])
-            if task in monitor:
-                ps.append(monitor[task])
-            ps.sort()
-            monitor[task] = ps[0]
-            winners[self.tasks[task]] = self.fleet[ps[0][1]]
-            if len(ps) > 1:
-                conflicts[self.tasks[task]] = tuple(self.fleet[u] for _, u in ps)
-                displaced += [u for _, u in ps[1:]]
-        return ExchangeLog(
-            index=index,
-            bids=tuple((self.fleet[b.uav], self.tasks[b.task], b.cost) for b in bids),
-            conflicts=conflicts,
-            winners=winners,
-            displaced=tuple(self.fleet[u] for u in sorted(displaced)),
         )
 
 

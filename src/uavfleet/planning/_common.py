@@ -130,6 +130,29 @@ def _ring_vertices(coords: FloatArray) -> tuple[FloatArray, FloatArray, FloatArr
     return x, np.roll(x, 1, axis=0), np.roll(x, -1, axis=0)
 
 
+class EditableMap:
+    """``add_obstacle``/``remove_obstacle`` for a planner over :attr:`obstacle_map`: the map
+    changes, then the planner's ``_sync`` brings its own caches up to the map's version
+    (a local repair or a rebuild, the planner's choice)."""
+
+    obstacle_map: ObstacleMap
+
+    def _sync(self) -> None:
+        raise NotImplementedError
+
+    def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
+        """Add (or replace) a raw obstacle, inflated by the map's margin."""
+        self.obstacle_map.add(oid, checked_polygon(polygon, f"obstacle {oid!r}"))
+        self._sync()
+
+    def remove_obstacle(self, oid: str) -> None:
+        """Remove obstacle ``oid``."""
+        if oid not in self.obstacle_map:
+            raise InputError(f"obstacle {oid!r}: not on the map")
+        self.obstacle_map.remove(oid)
+        self._sync()
+
+
 @dataclass
 class VertexSet:
     """Convex vertices of oriented rings: positions ``xy``, unit vectors towards the

@@ -81,18 +81,17 @@ from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import Polygon
 
 from uavfleet.errors import InputError
-from uavfleet.geometry.obstacle_map import PolygonLike
 from uavfleet.planning._common import (
     ANGLE_EPS,
     Blocker,
     BoolArray,
+    EditableMap,
     FloatArray,
     IntArray,
     ObstaclesLike,
     Regions,
     as_obstacle_map,
     as_point,
-    checked_polygon,
     convex_vertices,
     dedup_path,
     material_side,
@@ -176,7 +175,7 @@ class _Batch:
         self.u, self.ids, self.f, self.k, self.kind = u, ids, f, 0, kind
 
 
-class IntersectionPlanner:
+class IntersectionPlanner(EditableMap):
     """Exact, lazy, intersection-driven shortest paths (m) among ``obstacles`` inflated by
     ``margin`` (m), with cheap map changes (see the module doc).
 
@@ -769,20 +768,6 @@ class IntersectionPlanner:
             for j in rest.tolist():
                 out[i, j] = self._search(sc, ds[j], float("inf"))[0]
         return out
-
-    # -- changing the map -----------------------------------------------------------------
-    def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
-        """Add (or replace) a raw obstacle, inflated by the map's margin; caches are
-        repaired locally (see the module doc)."""
-        self.obstacle_map.add(oid, checked_polygon(polygon, f"obstacle {oid!r}"))
-        self._sync()
-
-    def remove_obstacle(self, oid: str) -> None:
-        """Remove obstacle ``oid``; caches are repaired locally."""
-        if oid not in self.obstacle_map:
-            raise InputError(f"obstacle {oid!r}: not on the map")
-        self.obstacle_map.remove(oid)
-        self._sync()
 
 
 PLANNERS.register("intersection")(IntersectionPlanner)

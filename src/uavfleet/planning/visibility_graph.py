@@ -21,12 +21,11 @@ import numpy.typing as npt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from uavfleet.errors import InputError
-from uavfleet.geometry.obstacle_map import PolygonLike
 from uavfleet.planning._common import (
     ANGLE_EPS,
     Blocker,
     BoolArray,
+    EditableMap,
     FloatArray,
     IntArray,
     ObstaclesLike,
@@ -34,7 +33,6 @@ from uavfleet.planning._common import (
     VertexSet,
     as_obstacle_map,
     as_point,
-    checked_polygon,
     concat,
     convex_vertices,
     dedup_path,
@@ -83,7 +81,7 @@ def bitangent_pairs(vs: VertexSet) -> tuple[IntArray, IntArray]:
     return np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
 
 
-class VisibilityGraphPlanner:
+class VisibilityGraphPlanner(EditableMap):
     """Exact shortest paths (m) among ``obstacles`` inflated by ``margin`` (m).
 
     ``obstacles``: polygons as ``[(x, y), ...]`` or shapely Polygons, a mapping id → polygon,
@@ -241,19 +239,6 @@ class VisibilityGraphPlanner:
                 elif not ok[len(os_) + j]:
                     out[k, j] = np.inf
         return out
-
-    # -- changing the map -----------------------------------------------------------------
-    def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
-        """Add a raw obstacle (inflated by the map's margin); rebuilds the graph."""
-        self.obstacle_map.add(oid, checked_polygon(polygon, f"obstacle {oid!r}"))
-        self._build()
-
-    def remove_obstacle(self, oid: str) -> None:
-        """Remove obstacle ``oid``; rebuilds the graph."""
-        if oid not in self.obstacle_map:
-            raise InputError(f"obstacle {oid!r}: not on the map")
-        self.obstacle_map.remove(oid)
-        self._build()
 
 
 PLANNERS.register("visibility_graph")(VisibilityGraphPlanner)

@@ -13,8 +13,6 @@ from __future__ import annotations
 import dataclasses
 import time
 
-import numpy as np
-
 from uavfleet import api
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.sim.engine import Simulator
@@ -70,7 +68,6 @@ def main() -> None:
             f"{100 * plan.total / wall:>7.1f} {100 * assign.total / wall:>9.1f} "
             f"{summ['tasks_completed']:>3}/{summ['tasks_total']:<3}"
         )
-    _ = np
 
 
 if __name__ == "__main__":

@@ -42,7 +42,6 @@ from uavfleet.assignment import (
     run_mission,
 )
 from uavfleet.assignment.base import Assigner, CostOracle
-from uavfleet.assignment.sequence import DEFAULT_ITERATIONS
 from uavfleet.world import Task
 
 SPEED = 15.0
@@ -235,7 +234,7 @@ def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budge
     makers: dict[str, Callable[[], Assigner]] = {
         "negotiation (paper)": NegotiationAssigner,
         "hungarian": HungarianAssigner,
-        f"sequence ({DEFAULT_ITERATIONS} it)": lambda: SequenceAssigner(budget_s=budget_s),
+        "sequence": lambda: SequenceAssigner(budget_s=budget_s),
     }
     for name, make in makers.items():
         t0 = time.perf_counter()

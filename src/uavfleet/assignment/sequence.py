@@ -17,30 +17,31 @@ Algorithm, per event:
    on small instances (``n * m <= _SMALL``) a local search follows: 2-opt inside each
    route and relocate / swap / tail exchange (2-opt*) between the critical (longest)
    route and every other, best improvement;
-2. ``DEFAULT_ITERATIONS`` steps of ruin and recreate under simulated annealing (after SISR, Christiaens & Vanden Berghe,
-   2020): remove strings of consecutive tasks from the routes around a seed task (half the
-   time a task of the critical route; the routes are the seed's nearest neighbours'), and
-   reinsert the removed tasks one by one at their cheapest position over the whole plan
-   (random, farthest- or closest-first order; 1 % of positions skipped at random). Every
-   position is an edge of one flat edge array, so one insertion is a single vectorised
-   O(1)-per-position delta over precomputed distance matrices. A plan is accepted when
-   its objective is below the current one plus ``-T ln U``; ``T`` falls geometrically from
-   0.2 % to 0.01 % of the starting objective over the event's iterations (low: an event
-   has only ~100 iterations, and the next event goes on from its result). The best plan
-   seen (the warm start included) is kept, so an event never returns a worse plan than
-   the one it started from;
+2. ``default_iterations(n, m)`` steps of ruin and recreate under simulated annealing
+   (after SISR, Christiaens & Vanden Berghe, 2020): remove strings of consecutive tasks
+   from the routes around a seed task (half the time a task of the critical route; the
+   routes are the seed's nearest neighbours'), reinsert the removed tasks one by one at
+   their cheapest position over the whole plan (random, farthest- or closest-first order;
+   1 % of positions skipped at random), then 2-opt every route that changed. A plan is
+   accepted when its objective is below the current one plus ``-T ln U``; ``T`` falls
+   geometrically from 0.2 % to 0.01 % of the starting objective over the event's
+   iterations (low: the next event goes on from this one's result). The best plan seen
+   (the warm start included) is kept, so an event never returns a worse plan than the
+   one it started from. This loop is compiled (numba, :mod:`uavfleet.assignment._kernel`):
+   a step costs about 10 microseconds at 20 UAVs x 200 tasks, so an event affords some
+   2000 of them where the same loop in numpy afforded about 100;
 3. 2-opt on every route of the best plan (and the local search again on small instances).
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
 
 Determinism: the result depends only on the input and ``seed``: the iteration count is
-fixed and the random stream of an event is seeded from ``seed``, the number of UAVs and
-tasks and the event time ``t_s`` (ms). The time budget (``budget_s``, else
-``config.budget_s``) is only a safety cap on the search (the travel-cost queries before
-it do not count): the search stops when it is spent, and only then does the machine's
-speed change the result (``Assignment.capped`` says so).
-``DEFAULT_ITERATIONS`` is sized to take well under the default 50 ms at 20 UAVs x 200
-tasks (benchmarks/task_assignment.py prints the times).
+a function of the instance's size, and the random streams of an event are seeded from
+``seed``, the number of UAVs and tasks and the event time ``t_s`` (ms). The time budget
+(``budget_s``, else ``config.budget_s``) is only a safety cap on the search (the
+travel-cost queries before it do not count): the search stops when it is spent, and only
+then does the machine's speed change the result (``Assignment.capped`` says so).
+``default_iterations`` is sized to take about 20 ms per event, well under the default
+50 ms at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the times).
 
 Decentralising it: every step only needs the shared state (UAV positions and speeds, open
 tasks, the previous plan), which each UAV already broadcasts once per event. As the
@@ -60,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from uavfleet.assignment import _kernel
 from uavfleet.assignment.base import ASSIGNERS, Assignment, AssignmentProblem, CostOracle
 from uavfleet.assignment.costs import capable
 from uavfleet.errors import InputError
@@ -75,9 +77,14 @@ _BLINK = 0.01  # probability of skipping an insertion position (SISR's blinks)
 _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical route
 _T0 = 0.002  # simulated annealing temperature, start and end, relative to the objective
 _TF = 0.0001
-DEFAULT_ITERATIONS = 100
+_EVALS = 600_000  # position evaluations per event (default_iterations)
+_MIN_ITERATIONS = 200
+_PER_TASK = 100
+_NW = 2
+_MAX_ITERATIONS = 10_000
 _SMALL = 500  # n x m up to this: the critical-route local search before and after
 _SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
+_CHUNK = 256  # iterations between two looks at the clock
 _REGRET_MAX = 300  # more pending tasks than this: greedy insertion instead of regret-2
 
 
@@ -153,71 +160,6 @@ class _Solver:
             out = np.vstack(rows)
         out[:, ~self.cap[k, J]] = math.inf
         return np.asarray(out, dtype=np.float64)
-
-    def insert_all(self, st: _State, pending: list[int]) -> list[int]:
-        """Regret-2 insertion of ``pending``; returns the tasks no UAV can take."""
-        if not pending:
-            return []
-        J = np.asarray(pending, dtype=np.intp)
-        DJ = self.D[:, J]  # task -> pending task (m), gathered once
-        SJ = self.S[:, J]
-        blocked = ~self.cap[:, J]
-        n, nj = self.n, len(J)
-        inv = 1.0 / self.v
-        alive = np.ones(nj, dtype=bool)
-        delta = np.empty((n, nj))
-        pos = np.empty((n, nj), dtype=np.intp)
-
-        def rows(k: int) -> None:
-            seq = st.routes[k]
-            if not seq:
-                delta[k] = SJ[k]
-                pos[k] = 0
-            else:
-                a = np.asarray(seq, dtype=np.intp)
-                out = np.empty((len(a) + 1, nj))
-                out[0] = SJ[k] + DJ[a[0]] - self.S[k, a[0]]
-                if len(a) > 1:
-                    out[1:-1] = DJ[a[:-1]] + DJ[a[1:]] - self.D[a[:-1], a[1:]][:, None]
-                out[-1] = DJ[a[-1]]
-                delta[k] = out.min(0)
-                pos[k] = out.argmin(0)
-            delta[k, blocked[k]] = math.inf
-
-        for k in range(n):
-            rows(k)
-        dropped: list[int] = []
-        for _ in range(len(J)):
-            if 2 * int(alive.sum()) < nj and nj > 16:  # drop the placed columns
-                keep = np.flatnonzero(alive)
-                J, DJ, SJ, blocked = J[keep], DJ[:, keep], SJ[:, keep], blocked[:, keep]
-                delta, pos, alive = delta[:, keep], pos[:, keep], alive[keep]
-                nj = len(J)
-            mk = float((st.length * inv).max()) if n else 0.0
-            scaled = delta * inv[:, None]
-            cost = np.maximum(st.length[:, None] * inv[:, None] + scaled, mk)
-            cost += self.w * scaled
-            cost[:, ~alive] = math.inf
-            if n > 1:
-                two = np.partition(cost, 1, axis=0)[:2]
-                best, second = two[0], two[1]
-            else:
-                best = cost[0]
-                second = np.full_like(best, math.inf)
-            with np.errstate(invalid="ignore"):
-                regret = np.where(np.isfinite(second), second - best, 1e18)
-            regret = np.where(np.isfinite(best), regret, -math.inf)
-            regret[~alive] = -math.inf
-            c = int(np.argmax(regret))
-            if not math.isfinite(regret[c]):
-                dropped += [int(J[i]) for i in np.flatnonzero(alive)]
-                break
-            k = int(np.argmin(cost[:, c]))
-            st.routes[k].insert(int(pos[k, c]), int(J[c]))
-            st.length[k] += delta[k, c]
-            alive[c] = False
-            rows(k)
-        return dropped
 
     # -- intra-route -----------------------------------------------------------------
     def _node_matrix(self, k: int, seq: Sequence[int]) -> F64:
@@ -409,175 +351,59 @@ class _Solver:
             self.two_opt(st, b)
 
 
-class _Lns:
-    """Ruin (string removal around a seed) and recreate (greedy insertion with blinks).
+def _neighbours(dist: F64) -> npt.NDArray[np.int64]:
+    """Each task's ``_NEIGHBOURS`` nearest other tasks, nearest first (ties by index)."""
+    m = dist.shape[0]
+    k = min(m - 1, _NEIGHBOURS)
+    if k < 1:
+        return np.zeros((m, 0), dtype=np.int64)
+    part = np.argpartition(dist + np.diag(np.full(m, math.inf)), k - 1, axis=1)[:, :k]
+    rows = np.take_along_axis(dist, part, axis=1)
+    near = np.take_along_axis(part, np.argsort(rows, axis=1, kind="stable"), axis=1)
+    return np.ascontiguousarray(near, dtype=np.int64)
 
-    After Christiaens & Vanden Berghe's SISR, on the min-max objective: every insertion
-    position of the whole plan is one edge ``(prev, next)`` of a flat edge list, so the cost
-    of inserting a task everywhere is one vectorised expression. Node ids: tasks ``0..m-1``,
-    UAV ``k``'s start ``m + k``, the open route end ``m + n`` (0 m from everything), and
-    ``m + n + 1`` for retired edges (infinitely far from every task).
-    """
 
-    def __init__(self, solver: _Solver, rng: np.random.Generator) -> None:
-        self.s = solver
-        self.rng = rng
-        n, m = solver.n, solver.m
-        self.end = m + n
-        self.dead = m + n + 1
-        X = np.full((m + n + 2, m + n + 2), math.inf)
-        X[:m, :m] = solver.D
-        X[m : m + n, :m] = solver.S
-        X[:, self.end] = 0.0
-        self.X = X
-        self.XT = np.ascontiguousarray(X.T)
-        self.pen: F64 | None = (
-            None if solver.cap.all() else np.where(solver.cap.T, 0.0, math.inf)
-        )  # task x agent: inf where the agent cannot take the task
-        k = min(m - 1, _NEIGHBOURS)
-        if k >= 1:
-            part = np.argpartition(solver.D + np.diag(np.full(m, math.inf)), k - 1, axis=1)[:, :k]
-            rows = np.take_along_axis(solver.D, part, axis=1)
-            self.near = np.take_along_axis(part, np.argsort(rows, axis=1, kind="stable"), axis=1)
-        else:
-            self.near = np.zeros((m, 0), dtype=np.intp)
-        self.near_l = self.near.tolist()
+_Arrays = tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64, npt.NDArray[np.int64]]
 
-    # -- flat edges ------------------------------------------------------------------
-    def recreate(self, st: _State, pending: list[int], blink: bool = True) -> set[int] | None:
-        """Insert ``pending`` one by one at the cheapest position (min-max cost, some
-        positions skipped at random); the routes changed, or None if a task fits nowhere.
 
-        Edges live in preallocated arrays: an insertion appends its two new edges and
-        retires the old one to the ``dead`` node (infinitely far from every task)."""
-        s = self.s
-        m, dead, end = s.m, self.dead, self.end
-        cap = sum(len(r) for r in st.routes) + s.n + 2 * len(pending)
-        Pl: list[int] = []
-        Nl: list[int] = []
-        Rl: list[int] = []
-        for k, r in enumerate(st.routes):
-            Pl.append(m + k)
-            Pl += r
-            Nl += r
-            Nl.append(end)
-            Rl += [k] * (len(r) + 1)
-        E = len(Pl)
-        P = np.empty(cap, dtype=np.intp)
-        N = np.empty(cap, dtype=np.intp)
-        R = np.empty(cap, dtype=np.intp)
-        P[:E], N[:E], R[:E] = Pl, Nl, Rl
-        X, XT = self.X, self.XT
-        PN = np.empty(cap)
-        PN[:E] = X[P[:E], N[:E]]
-        inv = 1.0 / s.v
-        IV = np.empty(cap)
-        IV[:E] = inv.take(R[:E])
-        w = s.w
-        length = st.length
-        t = length * inv
-        mk = float(t.max())
-        touched: set[int] = set()
-        pen = self.pen
-        # blinks for every insertion drawn at once: +inf at the skipped positions
-        if blink:
-            blinks = np.where(self.rng.random((len(pending), cap)) < _BLINK, math.inf, 0.0)
-        else:
-            blinks = np.zeros((1, cap))
-        buf = np.empty(cap)
-        for i, j in enumerate(pending):
-            Re = R[:E]
-            delta = XT[j].take(P[:E])
-            delta += X[j].take(N[:E])
-            delta -= PN[:E]
-            nd = delta * IV[:E]
-            cost = t.take(Re)
-            cost += nd
-            np.maximum(cost, mk, out=cost)
-            nd *= w
-            cost += nd
-            if pen is not None:
-                cost += pen[j].take(Re)
-            tried = np.add(cost, blinks[i if blink else 0, :E], out=buf[:E])
-            e = int(np.argmin(tried))
-            if not tried[e] < math.inf:
-                e = int(np.argmin(cost))
-                if not cost[e] < math.inf:
-                    return None
-            k = int(Re[e])
-            a, b = int(P[e]), int(N[e])
-            route = st.routes[k]
-            route.insert(0 if a >= m else route.index(a) + 1, j)
-            length[k] += float(delta[e])
-            t[k] = length[k] * inv[k]
-            mk = max(mk, float(t[k]))
-            touched.add(k)
-            P[E], N[E], PN[E], R[E], IV[E] = a, j, X[a, j], k, inv[k]
-            P[E + 1], N[E + 1], PN[E + 1], R[E + 1], IV[E + 1] = j, b, X[j, b], k, inv[k]
-            P[e], N[e], PN[e] = dead, end, 0.0
-            E += 2
-        return touched
+def _to_arrays(solver: _Solver, st: _State) -> _Arrays:
+    """The plan as the kernel's arrays: routes ``R[k, :cnt[k]]``, lengths, owners."""
+    n, m = solver.n, solver.m
+    R = np.zeros((n, max(1, m)), dtype=np.int64)
+    cnt = np.zeros(n, dtype=np.int64)
+    owner = np.full(m, -1, dtype=np.int64)
+    for k, r in enumerate(st.routes):
+        R[k, : len(r)] = r
+        cnt[k] = len(r)
+        owner[r] = k
+    length = np.array(
+        [_kernel.route_length(solver.S, solver.D, R, cnt, k) for k in range(n)], dtype=np.float64
+    )
+    return R, cnt, length, owner
 
-    def ruin(self, st: _State) -> tuple[_State, list[int]]:
-        """Remove strings of consecutive tasks from the routes near a seed task."""
-        s, rng = self.s, self.rng
-        routes = st.routes
-        card = [len(r) for r in routes if r]
-        routed = sum(card)
-        if routed == 0:
-            return _State([list(r) for r in routes], st.length.copy()), []
-        where: dict[int, int] = {}
-        for k, r in enumerate(routes):
-            for j in r:
-                where[j] = k
-        t = st.length / s.v
-        c = int(np.argmax(t))
-        if routes[c] and rng.random() < _CRITICAL_SEED:
-            seed = routes[c][int(rng.integers(len(routes[c])))]
-        else:
-            seed = list(where)[int(rng.integers(routed))]
-        ls_max = min(float(_MAX_STRING), routed / max(1, len(card)))
-        ks_max = 4.0 * _AVG_REMOVED / (1.0 + ls_max) - 1.0
-        ks = int(rng.uniform(1.0, ks_max + 1.0))
-        new_routes = [list(r) for r in routes]
-        removed: list[int] = []
-        ruined: set[int] = set()
-        for j in [seed, *self.near_l[seed]]:
-            if len(ruined) >= ks:
-                break
-            owner = where.get(j)
-            if owner is None or owner in ruined:
-                continue
-            r = new_routes[owner]
-            if j not in r:
-                continue
-            ell = int(rng.uniform(1.0, min(float(len(r)), ls_max) + 1.0))
-            i = r.index(j)
-            lo = int(rng.integers(max(0, i - ell + 1), min(i, len(r) - ell) + 1))
-            removed.extend(r[lo : lo + ell])
-            del r[lo : lo + ell]
-            ruined.add(owner)
-        length = st.length.copy()
-        for k in ruined:
-            length[k] = s.route_length(k, new_routes[k])
-        return _State(new_routes, length), removed
 
-    def order(self, removed: list[int], st: _State) -> list[int]:
-        """SISR's insertion orders: random, far from / close to the nearest start."""
-        u = self.rng.random()
-        if u < 0.5:
-            return [removed[i] for i in self.rng.permutation(len(removed))]
-        m = self.s.m
-        home = self.X[m : m + self.s.n, removed].min(axis=0)
-        idx = np.argsort(-home if u < 0.85 else home, kind="stable")
-        return [removed[i] for i in idx]
+def _from_arrays(R: npt.NDArray[np.int64], cnt: npt.NDArray[np.int64], length: F64) -> _State:
+    routes = [[int(j) for j in R[k, : cnt[k]]] for k in range(len(cnt))]
+    return _State(routes, np.array(length, dtype=np.float64))
+
+
+def default_iterations(n: int, m: int) -> int:
+    """Ruin-and-recreate steps per event for ``n`` UAVs and ``m`` tasks, sized to a
+    near-constant time per event: a step costs a fixed part (the ruin, the 2-opt, the
+    bookkeeping) plus insertions over the ``m + n`` positions of the plan, about
+    ``(40 + n + m)`` position evaluations' worth, so the count is
+    ``_EVALS / (40 + n + m)``, clipped to [``_MIN_ITERATIONS``, ``_MAX_ITERATIONS``]
+    (about 1920 at 20 x 200, 460 at 50 x 1000)."""
+    return int(
+        min(_MAX_ITERATIONS, _PER_TASK * m, max(_MIN_ITERATIONS, _EVALS // (40 + _NW * n + m)))
+    )
 
 
 @ASSIGNERS.register("sequence")
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
 
-    ``iterations``: ruin-and-recreate steps per event (default ``DEFAULT_ITERATIONS``,
+    ``iterations``: ruin-and-recreate steps per event (default ``default_iterations``,
     with the time cap); given explicitly, exactly that many and no time cap. ``budget_s``
     overrides ``config.budget_s`` (s of wall time per event), the safety cap of the
     default. ``seed`` (>= 0) seeds the perturbations.
@@ -626,15 +452,17 @@ class SequenceAssigner:
         rng = np.random.default_rng(
             [self.seed, len(agents), len(tasks), round(problem.t_s * 1000.0) % 2**32]
         )
-        lns = _Lns(solver, rng)
-        st = self._construct(solver, lns, st, pending)
+        _kernel.seed_stream(int(rng.integers(2**31)))
+        st = self._construct(solver, st, pending)
         small = solver.n * solver.m <= _SMALL
         if small:
             solver.local_search(st, deadline)
-        iterations = self.iterations if self.iterations is not None else DEFAULT_ITERATIONS
-        st, capped = self._anneal(solver, lns, st, iterations, deadline)
-        for k in range(solver.n):
-            solver.two_opt(st, k)
+        iterations = (
+            self.iterations
+            if self.iterations is not None
+            else default_iterations(solver.n, solver.m)
+        )
+        st, capped = self._anneal(solver, st, iterations, deadline)
         if small:
             solver.local_search(st, deadline)
         routes = {a.id: tuple(tasks[j].id for j in st.routes[k]) for k, a in enumerate(agents)}
@@ -650,59 +478,73 @@ class SequenceAssigner:
         )
 
     @staticmethod
-    def _construct(solver: _Solver, lns: _Lns, st: _State, pending: list[int]) -> _State:
-        """Insert the tasks missing from the warm start: regret-2 insertion for a few, the
-        cheap greedy insertion (farthest from the fleet first) for many."""
-        if len(pending) <= _REGRET_MAX:
-            solver.insert_all(st, pending)
+    def _construct(solver: _Solver, st: _State, pending: list[int]) -> _State:
+        """Insert the tasks missing from the warm start: regret-2 insertion for up to
+        ``_REGRET_MAX`` of them, else cheapest insertion, farthest from the fleet first
+        (the regret insertion takes over if that gets stuck on an unreachable pair)."""
+        if not pending:
             return st
-        feasible = [j for j in pending if solver.cap[:, j].any()]
-        home = solver.S[:, feasible].min(axis=0)
-        order = [feasible[i] for i in np.argsort(-home, kind="stable")]
-        trial = _State([list(r) for r in st.routes], st.length.copy())
-        touched = lns.recreate(trial, order, blink=False)
-        if touched is None:  # some pair unreachable on the way: the careful insertion
-            solver.insert_all(st, pending)
-            return st
-        for k in touched:
-            trial.length[k] = solver.route_length(k, trial.routes[k])
-        return trial
+        R, cnt, length, owner = _to_arrays(solver, st)
+        inv = 1.0 / solver.v
+        if len(pending) > _REGRET_MAX:
+            feasible = [j for j in pending if solver.cap[:, j].any()]
+            home = solver.S[:, feasible].min(axis=0)
+            order = np.array(
+                [feasible[i] for i in np.argsort(-home, kind="stable")], dtype=np.int64
+            )
+            trial = (R.copy(), cnt.copy(), length.copy(), owner.copy())
+            touched = np.zeros(solver.n, dtype=np.bool_)
+            tR, tcnt, tlength, towner = trial
+            if _kernel.recreate(
+                solver.S, solver.D, tR, tcnt, tlength, towner, inv, solver.w,
+                order, len(order), 0.0, touched,
+            ):  # fmt: skip
+                for k in np.flatnonzero(touched):
+                    tlength[k] = _kernel.route_length(solver.S, solver.D, tR, tcnt, k)
+                return _from_arrays(tR, tcnt, tlength)
+        _kernel.regret_insert(
+            solver.S, solver.D, R, cnt, length, owner, inv, solver.w,
+            np.asarray(pending, dtype=np.int64),
+        )  # fmt: skip
+        for r in range(solver.n):
+            length[r] = _kernel.route_length(solver.S, solver.D, R, cnt, r)
+        return _from_arrays(R, cnt, length)
 
     @staticmethod
     def _anneal(
-        solver: _Solver, lns: _Lns, st: _State, iterations: int, deadline: float
+        solver: _Solver, st: _State, iterations: int, deadline: float
     ) -> tuple[_State, bool]:
-        """Ruin and recreate under simulated annealing on the objective: the best plan, and
-        whether the deadline cut the iterations short."""
-        if iterations <= 0 or sum(len(r) for r in st.routes) < 2:
-            return st, time.perf_counter() >= deadline
-        rng = lns.rng
-        sa_w = _SA_TIE / max(1, solver.n)
-
-        def accept_value(length: F64) -> float:
-            t = length / solver.v
-            return float(t.max() + sa_w * t.sum())
-
-        cur, f_cur = st, accept_value(st.length)
-        best, f_best = cur, solver.objective(st.length)
-        t0, tf = _T0 * f_cur, _TF * f_cur
-        for it in range(iterations):
-            if time.perf_counter() >= deadline:
-                return best, True
-            temp = t0 * (tf / t0) ** (it / iterations)
-            trial, removed = lns.ruin(cur)
-            touched = lns.recreate(trial, lns.order(removed, trial)) if removed else None
-            if touched is None:
-                continue
-            for k in touched:  # exact lengths (no drift from summed deltas)
-                trial.length[k] = solver.route_length(k, trial.routes[k])
-            f = accept_value(trial.length)
-            if f < f_cur - temp * math.log(1.0 - rng.random()):
-                cur, f_cur = trial, f
-                fb = solver.objective(trial.length)
-                if fb < f_best - _IMPROVE:
-                    best, f_best = trial, fb
-        return best, False
+        """Ruin and recreate under simulated annealing on the objective (compiled, in
+        :mod:`uavfleet.assignment._kernel`), then 2-opt on every route of the best plan:
+        that plan, and whether the deadline cut the iterations short (the clock is read
+        every ``_CHUNK`` iterations)."""
+        R, cnt, length, owner = _to_arrays(solver, st)
+        inv = np.ascontiguousarray(1.0 / solver.v, dtype=np.float64)
+        w = solver.w
+        capped = False
+        best = (R, cnt, length, owner)
+        if iterations > 0 and int(cnt.sum()) >= 2:
+            sa_w = _SA_TIE / max(1, solver.n)
+            home = np.ascontiguousarray(solver.S.min(axis=0), dtype=np.float64)
+            near = _neighbours(solver.D)
+            params = np.array([_AVG_REMOVED, _MAX_STRING, _BLINK, _CRITICAL_SEED, _T0, _TF, 1.0])
+            f_cur = float(_kernel.objective(length, inv, sa_w))
+            state = np.array([f_cur, float(_kernel.objective(length, inv, w)), f_cur])
+            scratch = (R.copy(), cnt.copy(), length.copy(), owner.copy())
+            best = (R.copy(), cnt.copy(), length.copy(), owner.copy())
+            for it0 in range(0, iterations, _CHUNK):
+                if time.perf_counter() >= deadline:
+                    capped = True
+                    break
+                _kernel.anneal(
+                    solver.S, solver.D, inv, w, sa_w, near, home, params,
+                    R, cnt, length, owner, *scratch, *best,
+                    state, it0, min(it0 + _CHUNK, iterations), iterations,
+                )  # fmt: skip
+        BR, bcnt, blength, _ = best
+        for k in range(solver.n):
+            _kernel.two_opt(solver.S, solver.D, BR, bcnt, blength, k)
+        return _from_arrays(BR, bcnt, blength), capped
 
     @staticmethod
     def _warm_start(solver: _Solver, problem: AssignmentProblem) -> _State:

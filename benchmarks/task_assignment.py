@@ -273,69 +273,113 @@ def bench(
     anchors: Sequence[float],
     skip_long_at: int,
     budget_s: float,
+    seeds: int = 1,
 ) -> None:
     rows: list[tuple] = []
     for n, m in sizes:
-        seed = 1000 * n + m
-        build, free, side = make_oracle(n, m, seed)
-        agents, tasks = instance(seed, n, m, side, free)
-        t_prep = time.perf_counter()
-        factory = build(agents, tasks)
-        t_prep = time.perf_counter() - t_prep
-        mat = full_matrix(factory(), agents, tasks)
-        lb = lower_bound(mat, n)
-        anchor_res: dict[str, tuple[float, float] | None] = {}
-        for secs in anchors:
-            if secs > 1 and m >= skip_long_at:
-                anchor_res[f"OR-Tools {secs:.0f} s"] = None
-                anchor_res[f"PyVRP {secs:.0f} s"] = None
-                continue
-            anchor_res[f"OR-Tools {secs:.0f} s"] = ortools_solve(mat, n, secs)
-            anchor_res[f"PyVRP {secs:.0f} s"] = pyvrp_solve(mat, n, secs, lb)
-        found = [v[0] for v in anchor_res.values() if v is not None]
-        best = min(found) if found else math.nan
-        ours = run_assigners(agents, tasks, factory, budget_s)
-        size = f"{n}×{m}"
-        for name, r in ours.items():
-            rows.append(
-                (
-                    size,
-                    name,
-                    f"{r['makespan']:.1f}",
-                    f"{(r['makespan'] / best - 1) * 100:+.1f} %",
-                    f"{(r['makespan'] / lb - 1) * 100:+.1f} %",
-                    f"{r['distance']:.0f}",
-                    f"{r['median_ms']:.2f}",
-                    f"{r['max_ms']:.1f}",
-                    str(r["rounds"]),
-                    str(r["messages"]),
-                )
-            )
-        for name, v in anchor_res.items():
-            if v is None:
-                rows.append(
-                    (size, name, "skipped" if m >= skip_long_at else "no solution", *["—"] * 7)
-                )
-                continue
-            rows.append(
-                (
-                    size,
-                    name,
-                    f"{v[0]:.1f}",
-                    f"{(v[0] / best - 1) * 100:+.1f} %",
-                    f"{(v[0] / lb - 1) * 100:+.1f} %",
-                    f"{v[1]:.0f}",
-                    *["(static plan)", "", "", ""],
-                )
-            )
-        rows.append((size, "lower bound", f"{lb:.1f}", "", "", "", "", "", "", ""))
-        print(f"[{label}] {size} done (cost matrix {t_prep:.1f} s)", flush=True)
+        for seed in [1000 * n + m, *range(1, seeds)]:
+            rows += bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s)
     table(label, rows)
+    if seeds > 1:
+        summary(label, rows)
+
+
+def bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s) -> list[tuple]:
+    rows: list[tuple] = []
+    build, free, side = make_oracle(n, m, seed)
+    agents, tasks = instance(seed, n, m, side, free)
+    t_prep = time.perf_counter()
+    factory = build(agents, tasks)
+    t_prep = time.perf_counter() - t_prep
+    mat = full_matrix(factory(), agents, tasks)
+    lb = lower_bound(mat, n)
+    anchor_res: dict[str, tuple[float, float] | None] = {}
+    for secs in anchors:
+        if secs > 1 and m >= skip_long_at:
+            anchor_res[f"OR-Tools {secs:.0f} s"] = None
+            anchor_res[f"PyVRP {secs:.0f} s"] = None
+            continue
+        anchor_res[f"OR-Tools {secs:.0f} s"] = ortools_solve(mat, n, secs)
+        anchor_res[f"PyVRP {secs:.0f} s"] = pyvrp_solve(mat, n, secs, lb)
+    found = [v[0] for v in anchor_res.values() if v is not None]
+    best = min(found) if found else math.nan
+    ours = run_assigners(agents, tasks, factory, budget_s)
+    size = f"{n}×{m}"
+    for name, r in ours.items():
+        rows.append(
+            (
+                size,
+                name,
+                f"{r['makespan']:.1f}",
+                f"{(r['makespan'] / best - 1) * 100:+.1f} %",
+                f"{(r['makespan'] / lb - 1) * 100:+.1f} %",
+                f"{r['distance']:.0f}",
+                f"{r['median_ms']:.2f}",
+                f"{r['max_ms']:.1f}",
+                str(r["rounds"]),
+                str(r["messages"]),
+            )
+        )
+    for name, v in anchor_res.items():
+        if v is None:
+            rows.append((size, name, "skipped" if m >= skip_long_at else "no solution", *["—"] * 7))
+            continue
+        rows.append(
+            (
+                size,
+                name,
+                f"{v[0]:.1f}",
+                f"{(v[0] / best - 1) * 100:+.1f} %",
+                f"{(v[0] / lb - 1) * 100:+.1f} %",
+                f"{v[1]:.0f}",
+                *["(static plan)", "", "", ""],
+            )
+        )
+    rows.append((size, "lower bound", f"{lb:.1f}", "", "", "", "", "", "", ""))
+    print(f"[{label}] {size} seed {seed} done (cost matrix {t_prep:.1f} s)", flush=True)
+    return rows
+
+
+def summary(label: str, rows: list[tuple]) -> None:
+    """Per size and method over the seeds: mean gap to the best anchor, worst gap, and the
+    largest per-event time."""
+    print(f"\n### {label}: over the seeds\n")
+    print("| size | method | mean gap | worst gap | runs | max ms/event |")
+    print("|---|---|---|---|---|---|")
+    groups: dict[tuple[str, str], list[tuple]] = {}
+    for r in rows:
+        if r[3].endswith("%"):
+            groups.setdefault((r[0], r[1]), []).append(r)
+    for (size, method), rs in groups.items():
+        gaps = [float(r[3].rstrip(" %")) for r in rs]
+        worst_ms = [float(r[7]) for r in rs if r[7] not in ("", "—")]
+        ms = f"{max(worst_ms):.1f}" if worst_ms else ""
+        print(
+            f"| {size} | {method} | {statistics.mean(gaps):+.1f} % | {max(gaps):+.1f} % "
+            f"| {len(rs)} | {ms} |"
+        )
+
+
+def warm_up() -> None:
+    """One small mission per assigner first: the sequence planner's compiled kernels load
+    (or compile, on a fresh checkout) on their first call in a process, about 0.15 s
+    (a few seconds) that belong to no event."""
+    agents, tasks = instance(0, 3, 10, 1000.0)
+    for make in (NegotiationAssigner, HungarianAssigner, SequenceAssigner):
+        run_mission(agents, tasks, make(), EuclideanCosts())
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 s anchors only")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=1,
+        help="instances per size: the benchmark's own plus seeds 1..N-1, with a summary",
+    )
+    ap.add_argument("--sizes", help="UAVs x tasks to run, e.g. 20x200,10x50 (default: all)")
+    ap.add_argument("--no-obstacles", action="store_true", help="skip the planner-cost table")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", module="pyvrp")  # penalty warnings while bisecting
     sizes = [(3, 10), (10, 50), (20, 200), (50, 1000)]
@@ -343,6 +387,13 @@ def main() -> None:
     obstacle_sizes = [(3, 10), (10, 50), (20, 200)]
     if args.quick:
         sizes, anchors, obstacle_sizes = sizes[:2], [1.0], obstacle_sizes[:1]
+    if args.sizes:
+        wanted = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+        sizes = [s for s in sizes if s in wanted] or [(n, m) for n, m in wanted]
+        obstacle_sizes = [s for s in obstacle_sizes if s in wanted]
+    if args.no_obstacles:
+        obstacle_sizes = []
+    warm_up()
 
     def free_space(n: int, m: int, seed: int):
         return (lambda agents, tasks: EuclideanCosts), None, 1000.0
@@ -350,7 +401,9 @@ def main() -> None:
     # the time cap only guards against a stuck event: the fixed iteration count decides
     # (deterministic), and the table shows the time actually taken
     cap = 1.0
-    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, cap)
+    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, cap, args.seeds)
+    if not obstacle_sizes:
+        return
 
     from uavfleet.planning import IntersectionPlanner
     from uavfleet.planning.random_maps import map_side, random_obstacles
@@ -368,7 +421,15 @@ def main() -> None:
 
         return build, idx.is_free, map_side(count, 150.0)
 
-    bench("40 obstacles (planner costs)", obstacle_sizes, with_obstacles, anchors, 1000, cap)
+    bench(
+        "40 obstacles (planner costs)",
+        obstacle_sizes,
+        with_obstacles,
+        anchors,
+        1000,
+        cap,
+        args.seeds,
+    )
 
 
 if __name__ == "__main__":

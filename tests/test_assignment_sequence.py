@@ -50,6 +50,19 @@ def makespan(agents, tasks, routes) -> float:
     return worst
 
 
+def objective(agents, tasks, routes) -> float:
+    """The planner's documented objective: makespan + 0.01 * mean route time."""
+    pos = {t.id: t.position for t in tasks}
+    times = []
+    for a in agents:
+        p, d = a.position, 0.0
+        for tid in routes.get(a.id, ()):
+            d += math.dist(p, pos[tid])
+            p = pos[tid]
+        times.append(d / a.speed_mps)
+    return max(times) + 0.01 * sum(times) / len(times)
+
+
 def brute_force_makespan(agents, tasks) -> float:
     """Every ordered split of the tasks into one ordered list per UAV."""
     n, m = len(agents), len(tasks)
@@ -149,14 +162,15 @@ def test_seed_changes_the_search_but_not_validity():
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 4), st.integers(1, 25))
 def test_warm_start_never_worse_than_the_plan_it_starts_from(seed, n, m):
-    """The annealing returns its best plan, the warm start included."""
+    """The annealing returns its best plan on its objective, the warm start included (the
+    makespan alone may rise a little where the tie-break term falls more)."""
     agents, tasks = random_instance(seed, n, m)
     rng = np.random.default_rng(seed)
     order = [tasks[int(i)].id for i in rng.permutation(m)]
     prev = {a.id: tuple(order[k::n]) for k, a in enumerate(agents)}  # a poor plan
     problem = AssignmentProblem(agents, tasks, previous_routes=prev)
     got = SequenceAssigner(iterations=10).assign(problem, EuclideanCosts())
-    assert makespan(agents, tasks, got.routes) <= makespan(agents, tasks, prev) + 1e-9
+    assert objective(agents, tasks, got.routes) <= objective(agents, tasks, prev) + 1e-9
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -185,8 +185,9 @@ class MatrixCosts:
     """Planner path lengths with the all-pairs matrix over the instance's points (UAV
     starts and tasks) computed once, by one batch ``planner.lengths`` call, and shared by
     the anchors, the lower bound and every mission. Only origins off those points (UAVs
-    re-planned in mid-leg) still go to the planner: one batch query per new origin, to the
-    destinations asked for, cached (``planner_calls`` counts them).
+    re-planned in mid-leg) still go to the planner: one batch query per ``costs`` call for
+    all the new origins, to the destinations they lack, cached (``planner_calls`` counts
+    the queries).
     """
 
     def __init__(self, planner, points: Sequence[Pt], matrix: np.ndarray | None = None) -> None:
@@ -203,25 +204,35 @@ class MatrixCosts:
         """The same matrix, an empty cache: one per mission."""
         return MatrixCosts(self.planner, self.points, self.matrix)
 
-    def _row(self, p: Pt, cols: list[int]) -> np.ndarray:
-        i = self.index.get(p)
-        if i is not None:
-            return self.matrix[i, cols]
-        row = self.extra.get(p)
-        if row is None:
-            row = self.extra[p] = np.full(len(self.points), np.nan)
-        need = [c for c in cols if np.isnan(row[c])]
-        if need:
-            self.planner_calls += 1
-            got = self.planner.lengths([p], [self.points[c] for c in need])
-            row[need] = np.asarray(got, dtype=float)[0]
-        return row[cols]
-
     def costs(self, origins, destinations) -> np.ndarray:
         cols = [self.index[(float(x), float(y))] for x, y in destinations]
-        return np.array([self._row((float(x), float(y)), cols) for x, y in origins]).reshape(
-            len(origins), len(cols)
-        )
+        ops = [(float(x), float(y)) for x, y in origins]
+        # origins off the points: one batch planner query for all of them, to the union
+        # of the destinations they still lack
+        missing: dict[Pt, None] = {}
+        need: set[int] = set()
+        for p in ops:
+            if p in self.index:
+                continue
+            row = self.extra.get(p)
+            if row is None:
+                row = self.extra[p] = np.full(len(self.points), np.nan)
+            lack = [c for c in cols if np.isnan(row[c])]
+            if lack:
+                missing[p] = None
+                need.update(lack)
+        if missing:
+            self.planner_calls += 1
+            want = sorted(need)
+            got = np.asarray(
+                self.planner.lengths(list(missing), [self.points[c] for c in want]), dtype=float
+            )
+            for p, r in zip(missing, got, strict=True):
+                self.extra[p][want] = r
+        rows = [
+            self.matrix[i] if (i := self.index.get(p)) is not None else self.extra[p] for p in ops
+        ]
+        return np.array([r[cols] for r in rows]).reshape(len(ops), len(cols))
 
     def path(self, a, b) -> tuple[Pt, ...]:
         res = self.planner.plan(a, b)

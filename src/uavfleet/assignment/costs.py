@@ -11,6 +11,7 @@ All distances are metres in the local east-north frame; costs are metre-equivale
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -68,50 +69,73 @@ class PlannerCosts:
     missing pairs are sent to the planner, as one batch over the origins and destinations
     that have any missing pair. ``inf`` where the planner finds no path.
 
+    The cache holds one row per origin (a numpy array over every destination seen, NaN
+    where unknown), so a lookup is one gather per origin rather than one per pair. UAVs
+    are somewhere new at every event, so origins are kept least-recently-used first and at
+    most ``max_origins`` of them (task positions, asked again and again, stay).
+
     ``path(a, b)`` uses ``planner.plan`` when the planner has it (the mission evaluator
     interpolates positions along it), else the straight segment.
     """
 
-    def __init__(self, planner: BatchPlanner) -> None:
+    def __init__(self, planner: BatchPlanner, max_origins: int = 4096) -> None:
         self.planner = planner
+        self.max_origins = max(1, int(max_origins))
         self._version: int | None = None
-        self._cache: dict[tuple[Point, Point], float] = {}
+        self._cols: dict[Point, int] = {}
+        self._rows: OrderedDict[Point, FloatMatrix] = OrderedDict()
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
 
     def _check_version(self) -> None:
         v = self.planner.obstacle_map.version
         if v != self._version:
-            self._cache.clear()
+            self._cols.clear()
+            self._rows.clear()
             self._version = v
+
+    def _col(self, d: Point) -> int:
+        c = self._cols.get(d)
+        if c is None:
+            c = self._cols[d] = len(self._cols)
+        return c
+
+    def _row(self, o: Point) -> FloatMatrix:
+        """Origin ``o``'s row, as wide as the destinations seen (NaN: not asked yet)."""
+        width = len(self._cols)
+        row = self._rows.get(o)
+        if row is None:
+            row = np.full(max(16, width), math.nan)
+            self._rows[o] = row
+        else:
+            self._rows.move_to_end(o)
+            if len(row) < width:
+                row = np.concatenate([row, np.full(max(width, 2 * len(row)) - len(row), math.nan)])
+                self._rows[o] = row
+        return row
 
     def costs(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix:
         self._check_version()
         orig = [(float(x), float(y)) for x, y in origins]
         dest = [(float(x), float(y)) for x, y in destinations]
+        cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
         out = np.empty((len(orig), len(dest)), dtype=np.float64)
-        missing_o: dict[Point, None] = {}
-        missing_d: dict[Point, None] = {}
         for i, o in enumerate(orig):
-            for j, d in enumerate(dest):
-                v = self._cache.get((o, d))
-                if v is None:
-                    missing_o[o] = None
-                    missing_d[d] = None
-                    out[i, j] = math.nan
-                else:
-                    out[i, j] = v
-        if missing_o:
-            mo, md = list(missing_o), list(missing_d)
+            out[i] = self._row(o)[cols]
+        unknown = np.isnan(out)
+        if unknown.any():
+            mo = list(dict.fromkeys(orig[i] for i in np.flatnonzero(unknown.any(axis=1))))
+            md_idx = list(dict.fromkeys(int(j) for j in np.flatnonzero(unknown.any(axis=0))))
+            md = [dest[j] for j in md_idx]
             self.queries += 1
             got = np.asarray(self.planner.lengths(mo, md), dtype=np.float64)
+            md_cols = cols[md_idx]
             for a, o in enumerate(mo):
-                for b, d in enumerate(md):
-                    self._cache[(o, d)] = float(got[a, b])
-            for i, o in enumerate(orig):
-                for j, d in enumerate(dest):
-                    if math.isnan(out[i, j]):
-                        out[i, j] = self._cache[(o, d)]
+                self._row(o)[md_cols] = got[a]
+            for r in np.flatnonzero(unknown.any(axis=1)):
+                out[r] = self._rows[orig[r]][cols]
+        while len(self._rows) > self.max_origins:
+            self._rows.popitem(last=False)
         return out
 
     def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:

@@ -160,6 +160,18 @@ def _crossing_xy(geoms: list[object], a: FloatArray, c: FloatArray) -> BoolArray
 
 
 @dataclass
+class _TreeJob:
+    """One point's lazy minimum over its visible vertices (``_via_trees_many``)."""
+
+    p: FloatArray
+    cand: IntArray  # the vertices p sees (tangent test passed)
+    val: FloatArray  # rows x candidates: |p - v| + tree[row, v]; inf once v is blocked
+    state: npt.NDArray[np.int8]  # per candidate: 0 untested, 1 free, -1 blocked
+    rows: IntArray  # rows still open
+    out: FloatArray  # the answer per row
+
+
+@dataclass
 class _StartCache:
     xy: FloatArray
     cand: IntArray
@@ -477,38 +489,52 @@ class IntersectionPlanner(EditableMap):
                 self._trees[p] = np.ascontiguousarray(dist[k, :n])
         return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
 
-    def _via_trees(self, p: FloatArray, trees: FloatArray) -> FloatArray:
-        """``min over the vertices v that the free point p sees of |p - v| + trees[k, v]``
-        for every row k (m). Lazy: each round takes every row's best candidate not known to
-        be blocked and segment-tests the untested ones together; a row is done when its best
-        candidate is visible (every better one was tested blocked), so only a few segments
-        near the optimum are ever tested."""
-        cand = self._seen_from_point(p)
-        out = np.full(len(trees), np.inf)
-        if len(cand) == 0 or len(trees) == 0:
-            return out
-        val = trees[:, cand] + np.hypot(*(self._xy[cand] - p).T)[None, :]
-        state = np.zeros(len(cand), dtype=np.int8)  # 0 untested, 1 free, -1 blocked
-        rows = np.arange(len(trees))
-        while len(rows):
-            sub = val[rows]
-            best = np.argmin(sub, axis=1)
-            bval = sub[np.arange(len(rows)), best]
-            fin = np.isfinite(bval)
-            rows, best, bval = rows[fin], best[fin], bval[fin]
-            st = state[best]
-            done = st == 1
-            out[rows[done]] = bval[done]
-            rows, best = rows[~done], best[~done]
-            if len(rows) == 0:
+    def _via_trees_many(
+        self, points: Sequence[FloatArray], trees: FloatArray, rows: Sequence[IntArray]
+    ) -> list[FloatArray]:
+        """For each free point ``p`` and its rows ``r`` of ``trees``: ``min over the
+        vertices v that p sees of |p - v| + trees[r[k], v]`` for every k (m), gathering
+        only the columns of the vertices p sees. Lazy: each round takes every
+        row's best candidate not known to be blocked and segment-tests the untested ones,
+        those of all the points together in one call; a row is done when its best candidate
+        is visible (every better one was tested blocked), so only a few segments near the
+        optimum are ever tested."""
+        outs = [np.full(len(r), np.inf) for r in rows]
+        jobs: list[_TreeJob] = []
+        for p, r, out in zip(points, rows, outs, strict=True):
+            cand = self._seen_from_point(p)
+            if len(cand) == 0 or len(r) == 0:
+                continue
+            val = trees[np.ix_(r, cand)] + np.hypot(*(self._xy[cand] - p).T)[None, :]
+            state = np.zeros(len(cand), dtype=np.int8)
+            jobs.append(_TreeJob(p, cand, val, state, np.arange(len(r)), out))
+        while jobs:
+            batch: list[tuple[_TreeJob, IntArray]] = []
+            for job in jobs:
+                sub = job.val[job.rows]
+                best = np.argmin(sub, axis=1)
+                bval = sub[np.arange(len(job.rows)), best]
+                fin = np.isfinite(bval)
+                rows, best, bval = job.rows[fin], best[fin], bval[fin]
+                done = job.state[best] == 1
+                job.out[rows[done]] = bval[done]
+                job.rows, best = rows[~done], best[~done]
+                if len(job.rows):
+                    batch.append((job, np.unique(best)))
+            if not batch:
                 break
-            test = np.unique(best)
             free = self._blocker.segments_free(
-                np.broadcast_to(p, (len(test), 2)), self._xy[cand[test]]
+                np.concatenate([np.broadcast_to(job.p, (len(test), 2)) for job, test in batch]),
+                np.concatenate([self._xy[job.cand[test]] for job, test in batch]),
             )
-            state[test] = np.where(free, 1, -1)
-            val[:, test[~free]] = np.inf
-        return out
+            at = 0
+            for job, test in batch:
+                f = free[at : at + len(test)]
+                at += len(test)
+                job.state[test] = np.where(f, 1, -1)
+                job.val[:, test[~f]] = np.inf
+            jobs = [job for job, _ in batch]
+        return outs
 
     def _use_graph(self, pairs: int) -> bool:
         """Trees for ``pairs`` searched pairs instead of one lazy A* each (module doc)."""
@@ -738,16 +764,26 @@ class IntersectionPlanner(EditableMap):
         d_ok = np.array([self._blocker.point_free(d) for d in ds], dtype=bool)
         d_reg = np.array([self._regions.locate(d) for d in ds])
         dxy = np.asarray(ds, dtype=float)
-        todo: list[tuple[int, IntArray]] = []
+        # the straight lines of every origin, in one segment test
+        wants: list[tuple[int, IntArray]] = []
         for i, o in enumerate(os_):
             if not self._blocker.point_free(o):
                 continue
             want = np.nonzero(d_ok & (d_reg == self._regions.locate(o)))[0]
-            if len(want) == 0:
-                continue
-            op = np.asarray(o, dtype=float)
-            direct = self._blocker.segments_free(np.broadcast_to(op, dxy[want].shape), dxy[want])
-            out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - op).T)
+            if len(want):
+                wants.append((i, want))
+        if not wants:
+            return out
+        oxy = np.asarray(os_, dtype=float)
+        starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
+        ends = np.concatenate([dxy[w] for _, w in wants])
+        free_all = self._blocker.segments_free(starts, ends)
+        todo: list[tuple[int, IntArray]] = []
+        at = 0
+        for i, want in wants:
+            direct = free_all[at : at + len(want)]
+            at += len(want)
+            out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - oxy[i]).T)
             rest = want[~direct]
             if len(rest):
                 todo.append((i, rest))
@@ -760,8 +796,11 @@ class IntersectionPlanner(EditableMap):
             self._trim_point_vis([ds[j] for j in cols])
             row_of = np.full(len(ds), -1, dtype=np.int64)
             row_of[cols] = np.arange(len(cols))
-            for i, rest in todo:
-                out[i, rest] = self._via_trees(np.asarray(os_[i], dtype=float), trees[row_of[rest]])
+            got = self._via_trees_many(
+                [oxy[i] for i, _ in todo], trees, [row_of[rest] for _, rest in todo]
+            )
+            for (i, rest), row in zip(todo, got, strict=True):
+                out[i, rest] = row
             return out
         for i, rest in todo:
             sc = self._start_cache(os_[i])

@@ -584,21 +584,22 @@ class Simulator:
         self._sense(t, alive, states)
         views = self._obstacle_views(t)
         new_states: dict[str, UAVState] = {}
-        for u in alive:
+        # every UAV as the others see it, built once per tick
+        seen = [
+            Neighbour(
+                id=o.id,
+                position=(st := states[o.id]).position,
+                velocity=(
+                    st.speed_mps * math.cos(st.heading_rad),
+                    st.speed_mps * math.sin(st.heading_rad),
+                ),
+            )
+            for o in alive
+        ]
+        for i, u in enumerate(alive):
             s = states[u.id]
             target = self._target(u, s)
-            neighbours = tuple(
-                Neighbour(
-                    id=o.id,
-                    position=states[o.id].position,
-                    velocity=(
-                        states[o.id].speed_mps * math.cos(states[o.id].heading_rad),
-                        states[o.id].speed_mps * math.sin(states[o.id].heading_rad),
-                    ),
-                )
-                for o in alive
-                if o.id != u.id
-            )
+            neighbours = (*seen[:i], *seen[i + 1 :])
             near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
             if u.task is None and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)

@@ -159,6 +159,9 @@ def _crossing_xy(geoms: list[object], a: FloatArray, c: FloatArray) -> BoolArray
     return out
 
 
+_TOPK = 8  # candidates segment-tested per open row and round in _via_trees_many
+
+
 @dataclass
 class _TreeJob:
     """One point's lazy minimum over its visible vertices (``_via_trees_many``)."""
@@ -511,16 +514,25 @@ class IntersectionPlanner(EditableMap):
         while jobs:
             batch: list[tuple[_TreeJob, IntArray]] = []
             for job in jobs:
-                sub = job.val[job.rows]
+                sub = job.val if len(job.rows) == len(job.val) else job.val[job.rows]
                 best = np.argmin(sub, axis=1)
                 bval = sub[np.arange(len(job.rows)), best]
                 fin = np.isfinite(bval)
                 rows, best, bval = job.rows[fin], best[fin], bval[fin]
                 done = job.state[best] == 1
                 job.out[rows[done]] = bval[done]
-                job.rows, best = rows[~done], best[~done]
-                if len(job.rows):
-                    batch.append((job, np.unique(best)))
+                job.rows = rows[~done]
+                if not len(job.rows):
+                    continue
+                # each open row's TOPK best candidates (its best among them, untested)
+                rem = sub[fin][~done]
+                if rem.shape[1] > _TOPK:
+                    top = np.argpartition(rem, _TOPK - 1, axis=1)[:, :_TOPK]
+                    picks = top[np.isfinite(np.take_along_axis(rem, top, axis=1))]
+                else:
+                    picks = np.nonzero(np.isfinite(rem).any(axis=0))[0]
+                test = np.unique(picks)
+                batch.append((job, test[job.state[test] == 0]))
             if not batch:
                 break
             free = self._blocker.segments_free(

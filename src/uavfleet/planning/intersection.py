@@ -217,6 +217,7 @@ class IntersectionPlanner(EditableMap):
         # the completed visibility graph (see ``lengths``): bitangent pairs hi > lo among
         # the vertex ids below ``_g_n``, whether each is free; trees per destination point
         self._g_active = False
+        self._lazy_pairs = 0  # pairs answered by per-pair A* in lengths(), over all calls
         self._g_n = 0
         self._g_hi: IntArray = np.zeros(0, dtype=np.int64)
         self._g_lo: IntArray = np.zeros(0, dtype=np.int64)
@@ -549,10 +550,13 @@ class IntersectionPlanner(EditableMap):
         return outs
 
     def _use_graph(self, pairs: int) -> bool:
-        """Trees for ``pairs`` searched pairs instead of one lazy A* each (module doc)."""
+        """Trees for ``pairs`` searched pairs instead of one lazy A* each (module doc):
+        once the pairs searched so far, these included, reach ``graph_min_pairs`` (a
+        mission asks for a few dozen at every event, and the graph, once completed, is
+        kept across them)."""
         if int(self._alive.sum()) > self.graph_max_vertices:
             return False
-        return self._g_active or pairs >= self.graph_min_pairs
+        return self._g_active or self._lazy_pairs + pairs >= self.graph_min_pairs
 
     # -- geometry helpers -----------------------------------------------------------------
     def _candidates(self, x: int) -> IntArray:
@@ -757,7 +761,7 @@ class IntersectionPlanner(EditableMap):
         then answered in one of two exact ways:
 
         * *trees* (maps of at most ``graph_max_vertices`` live vertices, once at least
-          ``graph_min_pairs`` pairs need a search or the graph was completed before): the
+          ``graph_min_pairs`` pairs needed a search, over all calls so far): the
           visibility graph is completed (every bitangent vertex pair tested, vectorised;
           kept and repaired on map changes like the other caches), each destination gets
           a reverse Dijkstra tree over it (cached per destination point until the map
@@ -814,6 +818,7 @@ class IntersectionPlanner(EditableMap):
             for (i, rest), row in zip(todo, got, strict=True):
                 out[i, rest] = row
             return out
+        self._lazy_pairs += sum(len(r) for _, r in todo)
         for i, rest in todo:
             sc = self._start_cache(os_[i])
             for j in rest.tolist():

@@ -6,6 +6,7 @@ import itertools
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -104,6 +105,40 @@ def test_best_insertion_without_blinks_is_the_brute_force_optimum(seed, n, m, bl
     )
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 10**6),
+    n=st.integers(1, 5),
+    m=st.integers(2, 16),
+    blocked=st.sampled_from([0.0, 0.3]),
+)
+def test_granular_insertion_with_every_neighbour_is_the_full_search(seed, n, m, blocked):
+    """With all other tasks as neighbours the granular positions cover every position."""
+    S, D, inv, rng = make(seed, n, m, blocked)
+    R, cnt, _, owner = random_plan(rng, S, n, m, m - 1)
+    length = lengths(S, D, R, cnt)
+    pos = np.zeros(m, dtype=np.int64)
+    for k in range(n):
+        _kernel.reindex(R, cnt, pos, k)
+    j = int(np.flatnonzero(owner < 0)[0])
+    near = np.argsort(D[j] + np.where(np.arange(m) == j, INF, 0.0), kind="stable")[: m - 1]
+    near_all = np.zeros((m, m - 1), dtype=np.int64)
+    near_all[j] = near
+    w = 0.01 / n
+    full = _kernel.best_insertion(S, D, R, cnt, length, inv, w, j, 0.0)
+    gran = _kernel.best_insertion_near(
+        S, D, R, cnt, owner, pos, length, inv, w, j, 0.0, near_all, m - 1
+    )
+    assert (full[0] < 0) == (gran[0] < 0)
+    if full[0] >= 0:
+        mk = max(length * inv)
+
+        def cost(k, d):
+            return max(length[k] * inv[k] + d * inv[k], mk) + w * d * inv[k]
+
+        assert math.isclose(cost(full[0], full[2]), cost(gran[0], gran[2]), abs_tol=1e-9)
+
+
 def py_regret(S, D, routes, inv, w, pending):
     """Regret-2 insertion written the slow way (same rule, same tie-breaks)."""
     n = len(routes)
@@ -190,8 +225,9 @@ def test_two_opt_leaves_no_improving_reversal(seed, m):
     n=st.integers(1, 5),
     m=st.integers(2, 30),
     blocked=st.sampled_from([0.0, 0.3]),
+    granular=st.sampled_from([0.0, 3.0]),
 )
-def test_anneal_keeps_a_valid_plan_and_never_worsens_the_best(seed, n, m, blocked):
+def test_anneal_keeps_a_valid_plan_and_never_worsens_the_best(seed, n, m, blocked, granular):
     S, D, inv, rng = make(seed, n, m, blocked)
     R, cnt, _, owner = random_plan(rng, S, n, m, m)
     length = lengths(S, D, R, cnt)
@@ -201,7 +237,7 @@ def test_anneal_keeps_a_valid_plan_and_never_worsens_the_best(seed, n, m, blocke
     mk = min(m - 1, 40)
     near = np.argsort(D + np.diag(np.full(m, INF)), axis=1, kind="stable")[:, :mk].astype(np.int64)
     home = S.min(axis=0)
-    params = np.array([10.0, 10.0, 0.01, 0.5, 0.002, 0.0001, 1.0])
+    params = np.array([10.0, 10.0, 0.01, 0.5, 0.002, 0.0001, 1.0, granular])
     state = np.array([f0, f0, f0])
     cur = (R, cnt, length, owner)
     scratch = tuple(a.copy() for a in cur)
@@ -225,7 +261,8 @@ def test_anneal_keeps_a_valid_plan_and_never_worsens_the_best(seed, n, m, blocke
     assert fb <= float(_kernel.objective(cur[2], inv, w)) + 1e-9
 
 
-def test_anneal_is_deterministic_for_a_seed():
+@pytest.mark.parametrize("granular", [0.0, 5.0])
+def test_anneal_is_deterministic_for_a_seed(granular):
     S, D, inv, _ = make(7, 4, 40)
     out = []
     for _ in range(2):
@@ -239,7 +276,7 @@ def test_anneal_is_deterministic_for_a_seed():
         best = tuple(a.copy() for a in cur)
         _kernel.seed_stream(123)
         state = np.array([f0, f0, f0])
-        params = np.array([10.0, 10.0, 0.01, 0.5, 0.002, 0.0001, 1.0])
+        params = np.array([10.0, 10.0, 0.01, 0.5, 0.002, 0.0001, 1.0, granular])
         _kernel.anneal(
             S, D, inv, w, w, near, S.min(axis=0), params, *cur, *scratch, *best, state, 0, 500, 500
         )

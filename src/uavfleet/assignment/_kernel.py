@@ -122,6 +122,79 @@ def recreate(S, D, R, cnt, length, owner, inv, w, pending, npend, blink, touched
 
 
 @njit(cache=True)
+def reindex(R, cnt, pos, k):
+    """``pos[j]``: the position of each task of route ``k`` in it."""
+    for i in range(cnt[k]):
+        pos[R[k, i]] = i
+
+
+@njit(cache=True)
+def best_insertion_near(S, D, R, cnt, owner, pos, length, inv, w, j, blink, near, G):
+    """:func:`best_insertion` over the positions worth looking at (granular): every
+    route's first and last position, and the positions just before and after each of
+    ``j``'s ``G`` nearest tasks (``pos``: each routed task's position in its route)."""
+    n = cnt.shape[0]
+    mk = 0.0
+    for k in range(n):
+        tk = length[k] * inv[k]
+        if tk > mk:
+            mk = tk
+    best, bk, bp, bd = INF, -1, -1, 0.0
+    any_c, ak, ap, ad = INF, -1, -1, 0.0
+    gap = np.random.geometric(blink) if blink > 0.0 else -1
+    for q in range(-n, min(G, near.shape[1])):
+        if q < 0:  # route -q - 1: its first and last positions
+            k = -q - 1
+            if not S[k, j] < INF:
+                continue
+            p0, p1 = 0, cnt[k]
+        else:
+            t = near[j, q]
+            k = owner[t]
+            if k < 0 or not S[k, j] < INF:
+                continue
+            p0, p1 = pos[t], pos[t] + 1  # before and after t
+            if p0 == 0:
+                p0 = p1  # the first position is a route end, done above
+            if p1 == cnt[k]:
+                p1 = p0
+        tk = length[k] * inv[k]
+        ik = inv[k]
+        for p in (p0, p1):
+            d = insertion_delta(S, D, R, cnt, k, p, j)
+            nd = d * ik
+            cost = max(tk + nd, mk) + w * nd
+            gap -= 1
+            if gap == 0:
+                gap = np.random.geometric(blink)
+                if cost < any_c:
+                    any_c, ak, ap, ad = cost, k, p, d
+                continue
+            if cost < best:
+                best, bk, bp, bd = cost, k, p, d
+    if bk < 0 or (not best < INF):
+        return ak, ap, ad
+    return bk, bp, bd
+
+
+@njit(cache=True)
+def recreate_near(
+    S, D, R, cnt, length, owner, pos, inv, w, pending, npend, blink, touched, near, G
+):
+    """:func:`recreate` with the granular :func:`best_insertion_near` (``pos`` kept)."""
+    for i in range(npend):
+        j = pending[i]
+        k, p, d = best_insertion_near(S, D, R, cnt, owner, pos, length, inv, w, j, blink, near, G)
+        if k < 0:
+            return False
+        insert_at(R, cnt, owner, k, p, j)
+        reindex(R, cnt, pos, k)
+        length[k] += d
+        touched[k] = True
+    return True
+
+
+@njit(cache=True)
 def two_opt(S, D, R, cnt, length, k):
     """Best-improvement 2-opt on open route ``k`` (its start fixed, its end free)."""
     c = cnt[k]
@@ -292,14 +365,19 @@ def anneal(
     """Iterations ``it0..it1`` of ``total`` of ruin and recreate under annealing.
 
     ``params``: avg removed, max string, blink, critical seed, T0, Tf (relative to the
-    starting objective), two-opt flag. ``state``: [f_cur (acceptance value), f_best,
+    starting objective), two-opt flag, granularity ``G`` (0: every position; else
+    :func:`best_insertion_near` with ``G`` neighbours). ``state``: [f_cur (acceptance value), f_best,
     reference objective] carried across chunks."""
     n, m = cnt.shape[0], owner.shape[0]
     avg_removed, max_string, blink, critical_seed = params[0], params[1], params[2], params[3]
     t0, tf, use_two_opt = params[4] * state[2], params[5] * state[2], params[6] > 0.0
+    G = int(params[7])
     removed = np.empty(m, dtype=np.int64)
     touched = np.zeros(n, dtype=np.bool_)
     allr = np.ones(n, dtype=np.bool_)
+    tpos = np.zeros(m, dtype=np.int64)
+    for k in range(n):
+        reindex(TR, tcnt, tpos, k)
     for it in range(it0, it1):
         temp = t0 * (tf / t0) ** (it / total) if t0 > 0.0 else 0.0
         touched[:] = False
@@ -321,7 +399,16 @@ def anneal(
         if nrem == 0:
             continue
         order(removed, nrem, home)
-        ok = recreate(S, D, TR, tcnt, tlength, towner, inv, w, removed, nrem, blink, touched)
+        if G > 0:
+            for k in range(n):
+                if touched[k]:
+                    reindex(TR, tcnt, tpos, k)
+            ok = recreate_near(
+                S, D, TR, tcnt, tlength, towner, tpos, inv, w, removed, nrem, blink, touched,
+                near, G,
+            )  # fmt: skip
+        else:
+            ok = recreate(S, D, TR, tcnt, tlength, towner, inv, w, removed, nrem, blink, touched)
         if ok:
             for k in range(n):
                 if touched[k]:
@@ -341,6 +428,10 @@ def anneal(
                 _copy_routes(R, cnt, length, owner, BR, bcnt, blength, bowner, allr)
         else:
             _copy_routes(R, cnt, length, owner, TR, tcnt, tlength, towner, touched)
+        if G > 0:
+            for k in range(n):
+                if touched[k]:
+                    reindex(TR, tcnt, tpos, k)
     return state
 
 

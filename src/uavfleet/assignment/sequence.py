@@ -21,15 +21,18 @@ Algorithm, per event:
    (after SISR, Christiaens & Vanden Berghe, 2020): remove strings of consecutive tasks
    from the routes around a seed task (half the time a task of the critical route; the
    routes are the seed's nearest neighbours'), reinsert the removed tasks one by one at
-   their cheapest position over the whole plan (random, farthest- or closest-first order;
-   1 % of positions skipped at random), then 2-opt every route that changed. A plan is
+   their cheapest position (random, farthest- or closest-first order; 1 % of positions
+   skipped at random), then 2-opt every route that changed. The positions tried are all
+   of the plan's on small plans, and on large ones (``granularity``) every route's first
+   and last and those next to the task's 20 nearest tasks, where nearly every best
+   insertion lies: at 20 x 200 that is 80 positions instead of 220. A plan is
    accepted when its objective is below the current one plus ``-T ln U``; ``T`` falls
    geometrically from 0.2 % to 0.01 % of the starting objective over the event's
    iterations (low: the next event goes on from this one's result). The best plan seen
    (the warm start included) is kept, so an event never returns a worse plan than the
    one it started from. This loop is compiled (numba, :mod:`uavfleet.assignment._kernel`):
-   a step costs about 10 microseconds at 20 UAVs x 200 tasks, so an event affords some
-   2000 of them where the same loop in numpy afforded about 100;
+   a step costs about 6 microseconds at 20 UAVs x 200 tasks, so an event affords some
+   3400 of them where the same loop in numpy afforded about 100;
 3. 2-opt on every route of the best plan (and the local search again on small instances).
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
@@ -77,12 +80,12 @@ _BLINK = 0.01  # probability of skipping an insertion position (SISR's blinks)
 _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical route
 _T0 = 0.002  # simulated annealing temperature, start and end, relative to the objective
 _TF = 0.0001
-_EVALS = 600_000  # position evaluations per event (default_iterations)
+_EVALS = 700_000  # step-cost units per event (default_iterations)
 _MIN_ITERATIONS = 200
 _PER_TASK = 100
-_NW = 2
 _MAX_ITERATIONS = 10_000
 _SMALL = 500  # n x m up to this: the critical-route local search before and after
+_GRANULAR = 20  # granular insertions: around each task's G nearest (granularity)
 _SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
 _CHUNK = 256  # iterations between two looks at the clock
 _REGRET_MAX = 300  # more pending tasks than this: greedy insertion instead of regret-2
@@ -387,16 +390,25 @@ def _from_arrays(R: npt.NDArray[np.int64], cnt: npt.NDArray[np.int64], length: F
     return _State(routes, np.array(length, dtype=np.float64))
 
 
+def granularity(n: int, m: int) -> int:
+    """Neighbours per task that the insertions look around (0: every position): granular
+    once the plan has many more positions than that (``m >= 2 n + 100``)."""
+    return _GRANULAR if m >= 2 * n + 100 else 0
+
+
 def default_iterations(n: int, m: int) -> int:
     """Ruin-and-recreate steps per event for ``n`` UAVs and ``m`` tasks, sized to a
-    near-constant time per event: a step costs a fixed part (the ruin, the 2-opt, the
-    bookkeeping) plus insertions over the ``m + n`` positions of the plan, about
-    ``(40 + n + m)`` position evaluations' worth, so the count is
-    ``_EVALS / (40 + n + m)``, clipped to [``_MIN_ITERATIONS``, ``_MAX_ITERATIONS``]
-    (about 1920 at 20 x 200, 460 at 50 x 1000)."""
-    return int(
-        min(_MAX_ITERATIONS, _PER_TASK * m, max(_MIN_ITERATIONS, _EVALS // (40 + _NW * n + m)))
-    )
+    near-constant time per event (about 20 ms on the benchmark machine). A step's cost was
+    measured as about ``33 + u`` units with ``u = 2 n + P + (m / n)^2 / 2``: ``P`` the
+    positions an insertion evaluates (``m``, or ``2 n + 2 G`` when granular), the last
+    term the 2-opt of the changed routes. The count is ``_EVALS / (33 + u)``, clipped to
+    [``_MIN_ITERATIONS``, ``min(_MAX_ITERATIONS, _PER_TASK * m)``] (about 3400 at 20 x
+    200, 1500 at 50 x 1000)."""
+    g = granularity(n, m)
+    positions = 2 * n + 2 * g if g else m
+    u = 2 * n + positions + (m / max(1, n)) ** 2 / 2
+    its = int(_EVALS // (33 + u))
+    return int(min(_MAX_ITERATIONS, _PER_TASK * m, max(_MIN_ITERATIONS, its)))
 
 
 @ASSIGNERS.register("sequence")
@@ -527,7 +539,8 @@ class SequenceAssigner:
             sa_w = _SA_TIE / max(1, solver.n)
             home = np.ascontiguousarray(solver.S.min(axis=0), dtype=np.float64)
             near = _neighbours(solver.D)
-            params = np.array([_AVG_REMOVED, _MAX_STRING, _BLINK, _CRITICAL_SEED, _T0, _TF, 1.0])
+            g = float(granularity(solver.n, solver.m))
+            params = np.array([_AVG_REMOVED, _MAX_STRING, _BLINK, _CRITICAL_SEED, _T0, _TF, 1.0, g])
             f_cur = float(_kernel.objective(length, inv, sa_w))
             state = np.array([f_cur, float(_kernel.objective(length, inv, w)), f_cur])
             scratch = (R.copy(), cnt.copy(), length.copy(), owner.copy())

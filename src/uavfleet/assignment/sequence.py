@@ -32,7 +32,7 @@ Algorithm, per event:
    (the warm start included) is kept, so an event never returns a worse plan than the
    one it started from. This loop is compiled (numba, :mod:`uavfleet.assignment._kernel`):
    a step costs about 6 microseconds at 20 UAVs x 200 tasks, so an event affords some
-   3400 of them where the same loop in numpy afforded about 100;
+   2500 of them where the same loop in numpy afforded about 100;
 3. 2-opt on every route of the best plan (and the local search again on small instances).
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
@@ -43,7 +43,7 @@ a function of the instance's size, and the random streams of an event are seeded
 (``budget_s``, else ``config.budget_s``) is only a safety cap on the search (the
 travel-cost queries before it do not count): the search stops when it is spent, and only
 then does the machine's speed change the result (``Assignment.capped`` says so).
-``default_iterations`` is sized to take about 20 ms per event, well under the default
+``default_iterations`` is sized to take about 15 ms per event, well under the default
 50 ms at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the times).
 
 Decentralising it: every step only needs the shared state (UAV positions and speeds, open
@@ -80,7 +80,7 @@ _BLINK = 0.01  # probability of skipping an insertion position (SISR's blinks)
 _CRITICAL_SEED = 0.5  # probability that the ruin seed lies on the critical route
 _T0 = 0.002  # simulated annealing temperature, start and end, relative to the objective
 _TF = 0.0001
-_EVALS = 700_000  # step-cost units per event (default_iterations)
+_EVALS = 500_000  # step-cost units per event (default_iterations)
 _MIN_ITERATIONS = 200
 _PER_TASK = 100
 _MAX_ITERATIONS = 10_000
@@ -398,12 +398,12 @@ def granularity(n: int, m: int) -> int:
 
 def default_iterations(n: int, m: int) -> int:
     """Ruin-and-recreate steps per event for ``n`` UAVs and ``m`` tasks, sized to a
-    near-constant time per event (about 20 ms on the benchmark machine). A step's cost was
+    near-constant time per event (about 15 ms on the benchmark machine). A step's cost was
     measured as about ``33 + u`` units with ``u = 2 n + P + (m / n)^2 / 2``: ``P`` the
     positions an insertion evaluates (``m``, or ``2 n + 2 G`` when granular), the last
     term the 2-opt of the changed routes. The count is ``_EVALS / (33 + u)``, clipped to
-    [``_MIN_ITERATIONS``, ``min(_MAX_ITERATIONS, _PER_TASK * m)``] (about 3400 at 20 x
-    200, 1500 at 50 x 1000)."""
+    [``_MIN_ITERATIONS``, ``min(_MAX_ITERATIONS, _PER_TASK * m)``] (about 2500 at 20 x
+    200, 1050 at 50 x 1000)."""
     g = granularity(n, m)
     positions = 2 * n + 2 * g if g else m
     u = 2 * n + positions + (m / max(1, n)) ** 2 / 2

@@ -65,10 +65,16 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.assignment import _kernel
-from uavfleet.assignment.base import ASSIGNERS, Assignment, AssignmentProblem, CostOracle
-from uavfleet.assignment.costs import capable
+from uavfleet.assignment.base import (
+    ASSIGNERS,
+    Agent,
+    Assignment,
+    AssignmentProblem,
+    CostOracle,
+)
+from uavfleet.assignment.costs import EuclideanCosts, capable
 from uavfleet.errors import InputError
-from uavfleet.world import Point
+from uavfleet.world import Point, Task
 
 F64 = npt.NDArray[np.float64]
 TIE_WEIGHT = 0.01
@@ -411,6 +417,30 @@ def default_iterations(n: int, m: int) -> int:
     return int(min(_MAX_ITERATIONS, _PER_TASK * m, max(_MIN_ITERATIONS, its)))
 
 
+_warm = False
+
+
+def warm_up() -> None:
+    """Load the compiled kernels now rather than in the first event: about 0.2-0.3 s once
+    per process (a few seconds the very first time, compiling them). Every
+    :class:`SequenceAssigner` calls it when it is made, so the first event's time is the
+    planner's own."""
+    global _warm
+    if _warm:
+        return
+    _warm = True  # before the assigner below, whose constructor calls this again
+    agents = (Agent("a", (0.0, 0.0), speed_mps=1.0), Agent("b", (3.0, 0.0), speed_mps=1.0))
+    tasks = tuple(Task(f"t{i}", (float(i), 1.0 + i % 2)) for i in range(4))
+    SequenceAssigner(iterations=20).assign(AssignmentProblem(agents, tasks), EuclideanCosts())
+    # the greedy construction (many tasks at once) is the one kernel that did not run
+    solver = _Solver(np.ones((1, 2)), np.zeros((2, 2)), np.ones(1), np.ones((1, 2), dtype=bool))
+    R, cnt, length, owner = _to_arrays(solver, _State([[]], np.zeros(1)))
+    _kernel.recreate(
+        solver.S, solver.D, R, cnt, length, owner, np.ones(1), 0.0, np.arange(2), 2, 0.0,
+        np.zeros(1, dtype=np.bool_),
+    )  # fmt: skip
+
+
 @ASSIGNERS.register("sequence")
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
@@ -434,6 +464,7 @@ class SequenceAssigner:
         self.iterations = iterations
         self.seed = seed
         self._memo = _DistanceMemo()
+        warm_up()
 
     def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
         t0 = time.perf_counter()

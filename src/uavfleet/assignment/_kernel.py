@@ -319,7 +319,7 @@ def order(removed, nrem, home):
 
 
 @njit(cache=True)
-def _copy_routes(Ra, ca, la, oa, Rb, cb, lb, ob, which):
+def _copy_routes(Ra, ca, la, Rb, cb, lb, ob, which):
     """Routes flagged in ``which`` from plan a to plan b (owners follow)."""
     for k in range(ca.shape[0]):
         if not which[k]:
@@ -420,14 +420,14 @@ def anneal(
         else:
             accept = False
         if accept:
-            _copy_routes(TR, tcnt, tlength, towner, R, cnt, length, owner, touched)
+            _copy_routes(TR, tcnt, tlength, R, cnt, length, owner, touched)
             state[0] = f
             fb = objective(length, inv, w)
             if fb < state[1] - 1e-9:
                 state[1] = fb
-                _copy_routes(R, cnt, length, owner, BR, bcnt, blength, bowner, allr)
+                _copy_routes(R, cnt, length, BR, bcnt, blength, bowner, allr)
         else:
-            _copy_routes(R, cnt, length, owner, TR, tcnt, tlength, towner, touched)
+            _copy_routes(R, cnt, length, TR, tcnt, tlength, towner, touched)
         if G > 0:
             for k in range(n):
                 if touched[k]:

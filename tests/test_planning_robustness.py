@@ -62,10 +62,12 @@ def test_touching_polygons_merge_and_block(name: str) -> None:
     )
 
 
-def test_corner_touching_polygons_allow_passing_the_touch_point(name: str) -> None:
+def test_corner_touching_polygons_block_passing_the_touch_point(name: str) -> None:
+    # a point contact blocks passage (the safe convention): the diagonal through the
+    # shared corner and a query off that diagonal both go around
     p = make_planner(name, [SQ, box(10, 10, 20, 20)], margin=0.0)
-    # the diagonal through the shared corner stays on boundaries: free
-    assert check(p, (20.0, 0.0), (0.0, 20.0)) == pytest.approx(math.hypot(20, 20))
+    assert check(p, (20.0, 0.0), (0.0, 20.0)) == pytest.approx(40.0)
+    assert check(p, (20.0, 1.0), (1.0, 20.0)) == pytest.approx(38.0)
 
 
 def test_overlapping_polygons(name: str) -> None:

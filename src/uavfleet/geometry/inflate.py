@@ -1,37 +1,59 @@
 """Inflating obstacles by the safety margin and merging what overlaps.
 
-Join style: **round**, with the buffer radius scaled by ``1 / cos(pi / (4 * quad_segs))``.
-GEOS approximates each round join by chords whose vertices lie on the circle of the
-buffer radius, so the chords cut inside the true margin disc by up to
-``r * (1 - cos(pi / (4 * quad_segs)))``. Scaling the radius makes the polygon
-*circumscribe* the exact Minkowski sum (obstacle ⊕ disc of radius ``margin``): every
-point on or outside the inflated boundary keeps at least ``margin`` from the original
-obstacle, and the excess is small (1.9 % of the margin at the default ``quad_segs=4``).
-Mitre joins would be exact on straight edges but turn acute corners into long spikes
-(or, with a mitre limit, into bevels that cut the margin); square joins overshoot by 41 %.
+The inflated polygon is built here, not by GEOS ``buffer``: GEOS rounds the number of
+chords per round join, so one chord can span up to 1.5 x (90° / ``quad_segs``) and cut
+inside the margin disc by more than any fixed radius correction allows (2.4 % of the
+margin at some corner angles with ``1 / cos(pi / 16)``). Here every edge is offset by
+exactly ``margin`` (a half-strip on the free side) and every convex corner gets a fan
+whose chords are all **tangent to the margin circle** (none spans more than
+``90° / quad_segs``, so its vertices lie at most ``margin / cos(pi / (4 * quad_segs))``
+out, 1.9 % at the default ``quad_segs=4``). The union of the obstacle, the half-strips
+and the fans contains the exact Minkowski sum (obstacle ⊕ disc of radius ``margin``):
+every point on or outside the inflated boundary keeps at least ``margin`` from the
+obstacle, for every corner angle, and straight edges keep exactly ``margin``. A convex
+obstacle (the common case) needs no union: its inflated ring is the fans' outer
+vertices in order. Mitre joins would turn acute corners into long spikes; square joins
+overshoot by 41 %.
 
 Overlapping inflated polygons are merged with ``unary_union`` so no dead-end slivers
 remain where margins overlap. A merged polygon may enclose pockets of free space: they
 are kept as holes (interior rings), so what lies inside a pocket stays reachable from
 inside it only.
+
+Point contacts. Where two parts touch in a single point (two obstacles meeting at a
+corner, a self-touching obstacle repaired into two parts, a hole touching its shell),
+free space is pinched to zero width. The convention is that **a point contact blocks
+passage**: :func:`close_pinches` adds a small bridge (the convex hull of the boundary
+points at ``PINCH_BRIDGE_M`` around the contact, so no new convex corner appears) that
+fuses the parts, whatever the alignment of a query.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 
+import numpy as np
 import shapely
-from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.base import BaseGeometry
+from shapely.geometry.polygon import orient
 
 from uavfleet.errors import InputError
 
 DEFAULT_QUAD_SEGS = 4
+# Half-size (m) of the bridge closing a point contact (see the module doc); enlarged up
+# to ``PINCH_BRIDGE_MAX_M`` where the parts meet at such sharp angles that the bridge's
+# neck would be thinner than ``PINCH_NECK_TOLS`` x the index tolerance.
+PINCH_BRIDGE_M = 1e-4
+PINCH_BRIDGE_MAX_M = 1e-2
+PINCH_NECK_TOLS = 20.0
 
 
 def inflation_radius(margin: float, quad_segs: int = DEFAULT_QUAD_SEGS) -> float:
-    """Buffer radius (m) whose chord approximation still keeps ``margin`` everywhere."""
+    """Largest distance (m) of an inflated corner vertex from its obstacle: the margin
+    over ``cos`` of half the widest chord angle (straight edges keep exactly ``margin``)."""
     if margin <= 0.0:
         return 0.0
     return margin / math.cos(math.pi / (4 * quad_segs))
@@ -42,7 +64,7 @@ def polygons_of(geom: BaseGeometry) -> list[Polygon]:
     if geom.is_empty:
         return []
     if isinstance(geom, Polygon):
-        return [geom]
+        return [_without_slivers(geom)] if geom.area > 0.0 else []
     if isinstance(geom, MultiPolygon):
         parts = list(geom.geoms)
     else:
@@ -51,36 +73,226 @@ def polygons_of(geom: BaseGeometry) -> list[Polygon]:
         for g in parts:
             flat.extend(polygons_of(g))
         parts = flat
-    polys = [p for p in parts if isinstance(p, Polygon) and not p.is_empty and p.area > 0.0]
+    polys = [
+        _without_slivers(p)
+        for p in parts
+        if isinstance(p, Polygon) and not p.is_empty and p.area > 0.0
+    ]
     return sorted(polys, key=lambda p: (p.bounds[0], p.bounds[1], p.bounds[2], p.bounds[3]))
 
 
-def inflate_one(polygon: Polygon, margin: float, quad_segs: int = DEFAULT_QUAD_SEGS) -> Polygon:
-    """One obstacle inflated by ``margin`` (m), round joins (see the module doc)."""
+# A hole whose area is below this share of its squared perimeter is a rounding sliver
+# of a union (about 1e-16), not a pocket: a real pocket 1 µm wide and 10 m long is 2.5e-8.
+SLIVER_RATIO = 1e-10
+
+
+def _without_slivers(p: Polygon) -> Polygon:
+    """``p`` without the zero-width holes a union can leave where pieces share an edge
+    (filling one only ever blocks more, never less)."""
+    if not p.interiors:
+        return p
+    keep = [r for r in p.interiors if Polygon(r).area > SLIVER_RATIO * r.length**2]
+    return p if len(keep) == len(p.interiors) else Polygon(p.exterior, keep)
+
+
+def _ring_points(ring: BaseGeometry) -> list[tuple[float, float]]:
+    """A ring's vertices without the closing duplicate and without repeated points."""
+    out: list[tuple[float, float]] = []
+    for x, y in ring.coords[:-1]:
+        if not out or (x, y) != out[-1]:
+            out.append((x, y))
+    while len(out) > 1 and out[0] == out[-1]:
+        out.pop()
+    return out
+
+
+def _offset_pieces(
+    polygon: Polygon, d: float, quad_segs: int
+) -> tuple[Polygon | None, list[BaseGeometry]]:
+    """The pieces whose union is ``polygon`` inflated by ``d`` (m) (module doc): either
+    the finished polygon (convex obstacles) or the half-strips and corner fans.
+
+    Plain Python over the vertices: obstacles have a handful of them, where numpy's
+    per-call overhead would dominate."""
+    poly = orient(polygon, sign=1.0)  # material on the left of every ring
+    step = math.pi / (2 * quad_segs)
+    cos, sin, atan2 = math.cos, math.sin, math.atan2
+    rings: list[list[tuple[float, float]]] = []  # the pieces' rings
+    outline: list[tuple[float, float]] = []  # the corner vertices, convex obstacles
+    all_convex = not poly.interiors
+    for ring in [poly.exterior, *poly.interiors]:
+        x = _ring_points(ring)
+        n = len(x)
+        if n < 3:
+            continue
+        # edge i: x[i] -> x[i + 1]; unit direction, free-side normal, offset end points
+        us, a_off, b_off = [], [], []
+        for i in range(n):
+            (x0, y0), (x1, y1) = x[i], x[(i + 1) % n]
+            length = math.hypot(x1 - x0, y1 - y0)
+            ux, uy = (x1 - x0) / length, (y1 - y0) / length
+            us.append((ux, uy))
+            a_off.append((x0 + d * uy, y0 - d * ux))  # right of the edge: the free side
+            b_off.append((x1 + d * uy, y1 - d * ux))
+        for i in range(n):
+            rings.append([x[i], x[(i + 1) % n], b_off[i], a_off[i]])
+            (px, py), (ux, uy) = us[i - 1], us[i]
+            th = atan2(px * uy - py * ux, px * ux + py * uy)  # turn at x[i], left > 0
+            if th < -1e-12:
+                all_convex = False
+            if th <= 1e-12:
+                continue  # straight or reflex: the half-strips cover it
+            k = max(1, math.ceil(th / step - 1e-9))
+            phi = th / k
+            r = d / cos(phi / 2)
+            ang0 = atan2(-px, py)  # the previous edge's free-side normal (py, -px)
+            cx, cy = x[i]
+            mids = [
+                (cx + r * cos(ang0 + (j + 0.5) * phi), cy + r * sin(ang0 + (j + 0.5) * phi))
+                for j in range(k)
+            ]
+            outline.extend(mids)
+            rings.append([x[i], b_off[i - 1], *mids, a_off[i]])
+    if all_convex and len(outline) >= 3:
+        whole = Polygon(outline)
+        if whole.is_valid and whole.covers(poly):
+            return whole, []
+    if not rings:
+        return None, [poly]
+    sizes = [len(q) + 1 for q in rings]
+    coords = np.array([p for q in rings for p in (*q, q[0])], dtype=float)
+    lr = shapely.linearrings(coords, indices=np.repeat(np.arange(len(rings)), sizes))
+    return None, [poly, *shapely.polygons(lr).tolist()]
+
+
+def offset_polygon(polygon: Polygon, d: float, quad_segs: int = DEFAULT_QUAD_SEGS) -> BaseGeometry:
+    """``polygon`` (valid) inflated by ``d`` > 0 (m): contains every point within ``d``
+    of it, corner vertices at most ``inflation_radius(d, quad_segs)`` out (module doc)."""
+    whole, pieces = _offset_pieces(polygon, d, quad_segs)
+    if whole is not None:
+        return whole
+    return shapely.unary_union(pieces)
+
+
+def _linework(geom: BaseGeometry) -> list[list[tuple[float, float]]]:
+    """The vertex chains of the zero-area parts (spikes, points) of a repaired obstacle."""
+    if geom.is_empty or isinstance(geom, Polygon | MultiPolygon):
+        return []
+    if hasattr(geom, "geoms"):
+        return [c for g in geom.geoms for c in _linework(g)]
+    return [[(float(x), float(y)) for x, y in geom.coords]]
+
+
+def offset_linework(chain: Sequence[tuple[float, float]], d: float, quad_segs: int) -> BaseGeometry:
+    """A point or polyline inflated by ``d`` > 0 (m): a strip of half-width ``d`` along
+    every segment and, at every vertex, a regular polygon circumscribing the disc."""
+    nside = 4 * quad_segs
+    r = d / math.cos(math.pi / nside)
+    ring = [
+        (
+            r * math.cos((j + 0.5) * 2 * math.pi / nside),
+            r * math.sin((j + 0.5) * 2 * math.pi / nside),
+        )
+        for j in range(nside)
+    ]
+    pieces: list[BaseGeometry] = [Polygon([(x + dx, y + dy) for dx, dy in ring]) for x, y in chain]
+    for (x0, y0), (x1, y1) in itertools.pairwise(chain):
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length > 0:
+            nx, ny = d * (y1 - y0) / length, -d * (x1 - x0) / length
+            pieces.append(
+                Polygon(
+                    [(x0 + nx, y0 + ny), (x1 + nx, y1 + ny), (x1 - nx, y1 - ny), (x0 - nx, y0 - ny)]
+                )
+            )
+    return shapely.unary_union(pieces)
+
+
+def _pinch_points(polys: Sequence[Polygon]) -> list[tuple[float, float]]:
+    """Points where two of the (interior-disjoint) ``polys`` touch, or two rings of one
+    polygon touch (a hole meeting its shell or another hole)."""
+    found: list[tuple[float, float]] = []
+
+    def take(g: BaseGeometry) -> None:
+        for part in getattr(g, "geoms", [g]):
+            if isinstance(part, Point) and not part.is_empty:
+                found.append((float(part.x), float(part.y)))
+
+    if len(polys) > 1:
+        tree = shapely.STRtree(list(polys))
+        left, right = tree.query(list(polys), predicate="intersects")
+        for i, j in zip(left.tolist(), right.tolist(), strict=True):
+            if i < j:
+                take(shapely.intersection(polys[i], polys[j]))
+    for p in polys:
+        if not p.interiors:
+            continue
+        rings = [p.exterior, *p.interiors]
+        rtree = shapely.STRtree(rings)
+        left, right = rtree.query(rings, predicate="intersects")
+        for i, j in zip(left.tolist(), right.tolist(), strict=True):
+            if i < j:
+                take(shapely.intersection(rings[i], rings[j]))
+    return sorted(set(found))
+
+
+def _bridge(c: tuple[float, float], lines: BaseGeometry, tol: float) -> Polygon:
+    """The small convex patch that closes the point contact at ``c`` (module doc)."""
+    delta = PINCH_BRIDGE_M
+    centre = Point(c)
+    while True:
+        circle = centre.buffer(delta, quad_segs=16).exterior
+        cut = np.asarray(shapely.get_coordinates(shapely.intersection(lines, circle)))
+        hull = shapely.convex_hull(shapely.multipoints(np.vstack([cut, [c]])))
+        ok = isinstance(hull, Polygon) and hull.area > 0.0
+        if ok and centre.distance(hull.exterior) >= PINCH_NECK_TOLS * tol:
+            return hull
+        if delta >= PINCH_BRIDGE_MAX_M:
+            return hull if ok else centre.buffer(delta, quad_segs=4)
+        delta *= 10.0
+
+
+def close_pinches(polys: Sequence[Polygon], tol: float = 1e-7) -> list[Polygon]:
+    """``polys`` (interior-disjoint) with every point contact fused by a bridge, so a
+    point contact blocks passage (module doc); unchanged when there is none."""
+    points = _pinch_points(polys)
+    if not points:
+        return list(polys)
+    lines = shapely.union_all([p.boundary for p in polys])
+    bridges = [_bridge(c, lines, tol) for c in points]
+    return polygons_of(shapely.unary_union([*polys, *bridges]))
+
+
+def inflate_one(
+    polygon: Polygon, margin: float, quad_segs: int = DEFAULT_QUAD_SEGS, tol: float = 1e-7
+) -> Polygon | MultiPolygon:
+    """One obstacle inflated by ``margin`` (m) (see the module doc). An invalid polygon
+    is repaired first and **every** part is kept: parts that touch in a point are fused
+    (a point contact blocks passage); parts apart come back as a MultiPolygon."""
     poly = shapely.make_valid(polygon) if not polygon.is_valid else polygon
-    r = inflation_radius(margin, quad_segs)
-    grown = poly.buffer(r, quad_segs=quad_segs, join_style="round") if r > 0 else poly.buffer(0)
-    if r > 0 and grown.area < poly.area:
-        # GEOS returns an empty buffer for distances that are tiny relative to the
-        # coordinates (1e-12 m at 2e4 m): never let an obstacle shrink or vanish.
-        grown = shapely.union(grown, poly.buffer(0))
-    parts = polygons_of(grown)
-    if len(parts) == 1:
-        return parts[0]
-    merged = shapely.unary_union(parts)
-    out = polygons_of(merged)
-    if not out:
+    parts = polygons_of(poly)
+    if margin > 0.0:
+        # spikes and points a repair splits off are part of the obstacle: inflated too
+        grown = [offset_polygon(p, margin, quad_segs) for p in parts]
+        grown += [offset_linework(c, margin, quad_segs) for c in _linework(poly)]
+        parts = polygons_of(shapely.unary_union(grown)) if len(grown) > 1 else grown
+        parts = [q for g in parts for q in polygons_of(g)]
+    elif len(parts) > 1:
+        parts = polygons_of(shapely.unary_union(parts))
+    if not parts:
         raise InputError("an obstacle polygon with zero area cannot be inflated by a zero margin")
-    return out[0] if len(out) == 1 else max(out, key=lambda p: p.area)
+    parts = close_pinches(parts, tol)
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
-def merge(polygons: Iterable[Polygon]) -> list[Polygon]:
-    """Union of already-inflated polygons, split into disjoint polygons (holes kept)."""
+def merge(polygons: Iterable[BaseGeometry], tol: float = 1e-7) -> list[Polygon]:
+    """Union of already-inflated polygons, split into disjoint polygons (holes kept),
+    point contacts fused (a point contact blocks passage, see the module doc)."""
     polys = [p for p in polygons if not p.is_empty]
     if not polys:
         return []
-    merged = shapely.unary_union(polys)
-    return [shapely.remove_repeated_points(p) for p in polygons_of(merged)]
+    merged = polygons_of(shapely.unary_union(polys))
+    return [shapely.remove_repeated_points(p) for p in close_pinches(merged, tol)]
 
 
 def inflate(

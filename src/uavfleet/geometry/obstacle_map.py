@@ -15,10 +15,11 @@ from typing import TypeAlias
 
 import shapely
 from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
 
 from uavfleet.errors import InputError
 from uavfleet.geometry.index import DEFAULT_TOL, ObstacleIndex
-from uavfleet.geometry.inflate import DEFAULT_QUAD_SEGS, inflate_one, merge
+from uavfleet.geometry.inflate import DEFAULT_QUAD_SEGS, inflate_one, merge, polygons_of
 from uavfleet.world import Point
 
 PolygonLike: TypeAlias = Polygon | Iterable[Point]
@@ -59,28 +60,35 @@ class ObstacleMap:
             if isinstance(obstacles, Mapping)
             else [(f"obstacle{i}", p) for i, p in enumerate(obstacles)]
         )
-        self._inflated: dict[str, Polygon] = {}
+        self._inflated: dict[str, BaseGeometry] = {}
         self._raw: dict[str, Polygon] = {}
         for oid, poly in items:
             raw = as_polygon(poly)
             self._raw[oid] = raw
-            self._inflated[oid] = inflate_one(raw, self.margin, quad_segs)
+            self._inflated[oid] = self._grow(raw)
         self._components: list[Component] = self._merge(self._inflated)
         self._index: ObstacleIndex | None = None
         self.version = 0
 
-    def _merge(self, inflated: Mapping[str, Polygon]) -> list[Component]:
-        polys = merge(inflated.values())
+    def _grow(self, raw: Polygon) -> BaseGeometry:
+        """``raw`` inflated by the margin plus ``tol`` (so that what the index, which
+        allows ``tol`` of depth, calls free keeps the full margin); 0 stays 0."""
+        grow = self.margin + self.tol if self.margin > 0 else 0.0
+        return inflate_one(raw, grow, self.quad_segs, self.tol)
+
+    def _merge(self, inflated: Mapping[str, BaseGeometry]) -> list[Component]:
+        polys = merge(inflated.values(), self.tol)
         if not polys:
             return []
         tree = shapely.STRtree(polys)
         members: list[set[str]] = [set() for _ in polys]
         for oid in sorted(inflated):
-            g = inflated[oid]
-            hits = tree.query(g.representative_point(), predicate="intersects")
-            if len(hits) == 0:
-                hits = tree.query(g, predicate="intersects")
-            members[int(hits[0])].add(oid)
+            for part in polygons_of(inflated[oid]):  # every part, each in its component
+                hits = tree.query(part.representative_point(), predicate="intersects")
+                if len(hits) == 0:
+                    hits = tree.query(part, predicate="intersects")
+                if len(hits):
+                    members[int(hits[0])].add(oid)
         return [Component(p, frozenset(m)) for p, m in zip(polys, members, strict=True)]
 
     # -- reading --------------------------------------------------------------------------
@@ -119,7 +127,7 @@ class ObstacleMap:
         if oid in self._raw:
             self.remove(oid)
         raw = as_polygon(polygon)
-        grown = inflate_one(raw, self.margin, self.quad_segs)
+        grown = self._grow(raw)
         self._raw[oid] = raw
         self._inflated[oid] = grown
         touching = [c for c in self._components if c.polygon.intersects(grown)]

@@ -83,6 +83,7 @@ def polygons_of(geom: BaseGeometry) -> list[Polygon]:
 
 # A hole whose area is below this share of its squared perimeter is a rounding sliver
 # of a union (about 1e-16), not a pocket: a real pocket 1 µm wide and 10 m long is 2.5e-8.
+# So is a hole whose perimeter is below 1e-9 of the polygon's.
 SLIVER_RATIO = 1e-10
 
 
@@ -91,7 +92,10 @@ def _without_slivers(p: Polygon) -> Polygon:
     (filling one only ever blocks more, never less)."""
     if not p.interiors:
         return p
-    keep = [r for r in p.interiors if Polygon(r).area > SLIVER_RATIO * r.length**2]
+    tiny = 1e-9 * p.exterior.length  # or a speck of rounding, whatever its shape
+    keep = [
+        r for r in p.interiors if r.length > tiny and Polygon(r).area > SLIVER_RATIO * r.length**2
+    ]
     return p if len(keep) == len(p.interiors) else Polygon(p.exterior, keep)
 
 
@@ -134,12 +138,24 @@ def _offset_pieces(
             us.append((ux, uy))
             a_off.append((x0 + d * uy, y0 - d * ux))  # right of the edge: the free side
             b_off.append((x1 + d * uy, y1 - d * ux))
+        turns = []
+        for i in range(n):
+            (px, py), (ux, uy) = us[i - 1], us[i]
+            turns.append(atan2(px * uy - py * ux, px * ux + py * uy))  # at x[i], left > 0
+            if abs(turns[i]) <= 1e-12:
+                # straight on: both strips share one offset point, or the union leaves
+                # a zero-width crack between them
+                a_off[i] = b_off[i - 1] if i > 0 else a_off[i]
+        if abs(turns[0]) <= 1e-12:
+            a_off[0] = b_off[n - 1]
         for i in range(n):
             rings.append([x[i], x[(i + 1) % n], b_off[i], a_off[i]])
             (px, py), (ux, uy) = us[i - 1], us[i]
-            th = atan2(px * uy - py * ux, px * ux + py * uy)  # turn at x[i], left > 0
+            th = turns[i]
             if th < -1e-12:
                 all_convex = False
+            if abs(th) > math.pi - 1e-9:  # the ring doubles back: a spike's tip, round it
+                th, all_convex = math.pi, False
             if th <= 1e-12:
                 continue  # straight or reflex: the half-strips cover it
             k = max(1, math.ceil(th / step - 1e-9))
@@ -171,7 +187,28 @@ def offset_polygon(polygon: Polygon, d: float, quad_segs: int = DEFAULT_QUAD_SEG
     whole, pieces = _offset_pieces(polygon, d, quad_segs)
     if whole is not None:
         return whole
-    return shapely.unary_union(pieces)
+    out = shapely.unary_union(pieces)
+    if _keeps(out, polygon, d):
+        return out
+    # GEOS's one-shot union can lose a piece on near-degenerate input (spikes turning
+    # by almost 180°); one piece at a time is slower and has not failed
+    out = pieces[0]
+    for q in pieces[1:]:
+        out = shapely.union(out, q)
+    if _keeps(out, polygon, d):
+        return out
+    # last resort: a GEOS buffer whose radius covers its widest chord (1.5 x 90° / q)
+    out = polygon.buffer(d / math.cos(0.75 * math.pi / (2 * quad_segs)) * 1.01, quad_segs=quad_segs)
+    if _keeps(out, polygon, d):
+        return out
+    raise InputError("an obstacle polygon is too degenerate to be inflated by the margin")
+
+
+def _keeps(grown: BaseGeometry, polygon: Polygon, d: float) -> bool:
+    """Whether ``grown`` holds ``polygon`` with every boundary point ``d`` (m) away."""
+    if grown.is_empty or not grown.contains(polygon.representative_point()):
+        return False
+    return bool(float(polygon.distance(grown.boundary)) >= d * (1.0 - 1e-12))
 
 
 def _linework(geom: BaseGeometry) -> list[list[tuple[float, float]]]:

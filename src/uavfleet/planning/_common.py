@@ -1,7 +1,11 @@
 """Shared machinery of the planners: input conversion, the candidate vertices of the
 inflated map with their tangent geometry, the segment checker and the free-space regions.
 
-Frame and units: the local east-north frame of :mod:`uavfleet.world`, metres.
+Frame and units: the local east-north frame of :mod:`uavfleet.world`, metres. The
+planners work in the obstacle map's local frame (:attr:`ObstacleMap.origin`, so maps far
+from (0, 0) keep their tolerances): points are translated on the way in
+(:meth:`ObstacleMap.to_local`, an :class:`InputError` for a point too far from the map)
+and paths on the way out (:func:`world_path`).
 
 Semantics (the same as :class:`uavfleet.geometry.ObstacleIndex`): a point or segment is
 free when it does not reach deeper than ``tol`` into the interior of any inflated
@@ -96,6 +100,16 @@ def as_obstacle_map(obstacles: ObstaclesLike, margin: float) -> ObstacleMap:
         return ObstacleMap(items, margin=float(margin))
     polys = [checked_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles)]
     return ObstacleMap(polys, margin=float(margin))
+
+
+def world_path(m: ObstacleMap, path: Sequence[Point], s: Point, g: Point) -> tuple[Point, ...]:
+    """A path found in the map's local frame back in world coordinates, with the exact
+    world start ``s`` and goal ``g`` at its ends (empty stays empty)."""
+    if not path:
+        return ()
+    if m.origin == (0.0, 0.0):
+        return dedup_path((s, *path[1:-1], g))
+    return dedup_path((s, *(m.to_world(q) for q in path[1:-1]), g))
 
 
 def dedup_path(path: Sequence[Point]) -> tuple[Point, ...]:

@@ -98,6 +98,7 @@ from uavfleet.planning._common import (
     polyline_length,
     tangent_at,
     unit,
+    world_path,
 )
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
 from uavfleet.world import Point
@@ -246,7 +247,7 @@ class IntersectionPlanner(EditableMap):
         m = self.obstacle_map
         if m.version == self._version:
             return
-        polys = list(m.polygons)
+        polys = list(m.local_polygons)
         current = {id(p): p for p in polys}
         removed: list[Polygon] = []
         for key in list(self._comps):
@@ -721,16 +722,19 @@ class IntersectionPlanner(EditableMap):
         """Shortest free path from ``start`` to ``goal`` (m); TIMEOUT once ``budget_s``
         (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`."""
         t0 = time.perf_counter()
-        s = as_point(start, "start")
-        g = as_point(goal, "goal")
+        m = self.obstacle_map
+        s_w = as_point(start, "start")
+        g_w = as_point(goal, "goal")
         if budget_s is not None and not budget_s == budget_s:  # NaN
             raise InputError("budget_s: must be a number of seconds, got NaN")
+        s, g = m.to_local(s_w, "start"), m.to_local(g_w, "goal")
         self._sync()
         deadline = t0 + budget_s if budget_s is not None else float("inf")
 
         def done(status: PlanStatus, path: tuple[Point, ...] = (), n: int = 0) -> PlanResult:
-            length = polyline_length(path) if path else float("inf")
-            return PlanResult(status, path, length, n, time.perf_counter() - t0)
+            length = polyline_length(path) if path else float("inf")  # local: precise
+            out = world_path(m, path, s_w, g_w)
+            return PlanResult(status, out, length, n, time.perf_counter() - t0)
 
         if not self._blocker.point_free(s):
             return done(PlanStatus.INVALID_START)
@@ -771,8 +775,14 @@ class IntersectionPlanner(EditableMap):
         * *per pair* (large maps, where the full graph is too costly, or few pairs): the
           lazy A* of :meth:`plan`, sharing each origin's visible set and the cross-query
           caches; it tests only candidates inside the pair's ellipse ``f <= L*``."""
-        os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
-        ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
+        m = self.obstacle_map
+        os_ = [
+            m.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]") for k, p in enumerate(origins)
+        ]
+        ds = [
+            m.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+            for k, p in enumerate(destinations)
+        ]
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:

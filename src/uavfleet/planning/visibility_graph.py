@@ -39,6 +39,7 @@ from uavfleet.planning._common import (
     polyline_length,
     tangent_at,
     unit,
+    world_path,
 )
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
 from uavfleet.world import Point
@@ -98,7 +99,7 @@ class VisibilityGraphPlanner(EditableMap):
     # -- building -------------------------------------------------------------------------
     def _build(self) -> None:
         m = self.obstacle_map
-        polys = list(m.polygons)
+        polys = list(m.local_polygons)
         self._blocker = Blocker(m.tol)
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
@@ -143,14 +144,17 @@ class VisibilityGraphPlanner(EditableMap):
     def plan(self, start: Point, goal: Point, budget_s: float | None = None) -> PlanResult:
         """Shortest free path from ``start`` to ``goal`` (m); see :class:`PlanResult`."""
         t0 = time.perf_counter()
-        s = as_point(start, "start")
-        g = as_point(goal, "goal")
+        m = self.obstacle_map
+        s_w = as_point(start, "start")
+        g_w = as_point(goal, "goal")
+        s, g = m.to_local(s_w, "start"), m.to_local(g_w, "goal")
         self._sync()
         deadline = t0 + budget_s if budget_s is not None else float("inf")
 
         def done(status: PlanStatus, path: tuple[Point, ...] = ()) -> PlanResult:
-            length = polyline_length(path) if path else float("inf")
-            return PlanResult(status, path, length, 0, time.perf_counter() - t0)
+            length = polyline_length(path) if path else float("inf")  # local: precise
+            out = world_path(m, path, s_w, g_w)
+            return PlanResult(status, out, length, 0, time.perf_counter() - t0)
 
         bad = self._validate(s, g)
         if bad is not None:
@@ -191,8 +195,15 @@ class VisibilityGraphPlanner(EditableMap):
     ) -> npt.NDArray[np.float64]:
         """Matrix ``[i, j]`` of shortest lengths (m); inf where no path or an endpoint is
         not free. One graph holding every endpoint, one multi-source Dijkstra."""
-        os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
-        ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
+        om = self.obstacle_map
+        os_ = [
+            om.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]")
+            for k, p in enumerate(origins)
+        ]
+        ds = [
+            om.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+            for k, p in enumerate(destinations)
+        ]
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:

@@ -114,7 +114,8 @@ def _offset_pieces(
     polygon: Polygon, d: float, quad_segs: int
 ) -> tuple[Polygon | None, list[BaseGeometry]]:
     """The pieces whose union is ``polygon`` inflated by ``d`` (m) (module doc): either
-    the finished polygon (convex obstacles) or the half-strips and corner fans.
+    the finished polygon (convex obstacles) or the half-strips and corner fans, one
+    piece per edge.
 
     Plain Python over the vertices: obstacles have a handful of them, where numpy's
     per-call overhead would dominate."""
@@ -148,9 +149,9 @@ def _offset_pieces(
                 a_off[i] = b_off[i - 1] if i > 0 else a_off[i]
         if abs(turns[0]) <= 1e-12:
             a_off[0] = b_off[n - 1]
+        fans: dict[int, list[tuple[float, float]]] = {}
         for i in range(n):
-            rings.append([x[i], x[(i + 1) % n], b_off[i], a_off[i]])
-            (px, py), (ux, uy) = us[i - 1], us[i]
+            (px, py) = us[i - 1]
             th = turns[i]
             if th < -1e-12:
                 all_convex = False
@@ -168,7 +169,15 @@ def _offset_pieces(
                 for j in range(k)
             ]
             outline.extend(mids)
-            rings.append([x[i], b_off[i - 1], *mids, a_off[i]])
+            fans[i] = mids
+        # one piece per edge: its half-strip and the fan at its end (a simple polygon,
+        # the fan turning by at most 180°), so the union has half as many pieces
+        for i in range(n):
+            j = (i + 1) % n
+            if j in fans:
+                rings.append([x[i], x[j], a_off[j], *reversed(fans[j]), a_off[i]])
+            else:
+                rings.append([x[i], x[j], b_off[i], a_off[i]])
     if all_convex and len(outline) >= 3:
         whole = Polygon(outline)
         if whole.is_valid and whole.covers(poly):

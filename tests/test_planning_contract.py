@@ -66,9 +66,16 @@ def test_paths_start_end_free_and_measured(planner: Planner, world: tuple[list, 
 
 
 def test_reversal_gives_the_same_length(planner: Planner, world: tuple[list, list]) -> None:
+    # a planner that is not shortest (``shortest = False``) may differ by direction, but
+    # neither direction beats the exact planner
+    exact = make_planner("visibility_graph", world[0], margin=2.0)
     for a, b in _queries(planner, world[1])[:12]:
         f, r = planner.plan(a, b), planner.plan(b, a)
-        assert f.length == pytest.approx(r.length, rel=1e-9)
+        if getattr(type(planner), "shortest", True):
+            assert f.length == pytest.approx(r.length, rel=1e-9)
+        else:
+            best = exact.plan(a, b).length
+            assert min(f.length, r.length) >= best * (1 - 1e-9)
 
 
 def test_lengths_matrix_matches_plans(planner: Planner, world: tuple[list, list]) -> None:

@@ -71,8 +71,12 @@ def test_corner_touching_polygons_allow_passing_the_touch_point(name: str) -> No
 def test_overlapping_polygons(name: str) -> None:
     p = make_planner(name, [SQ, box(5, 5, 15, 15)], margin=0.0)
     a, b = (-1.0, 12.0), (12.0, -1.0)
-    # the union's corner (0, 0) is the only bend
-    assert check(p, a, b) == pytest.approx(math.dist(a, (0, 0)) + math.dist((0, 0), b))
+    # the union's corner (0, 0) is the only bend (a non-shortest planner: no shorter)
+    best = math.dist(a, (0, 0)) + math.dist((0, 0), b)
+    if getattr(type(p), "shortest", True):
+        assert check(p, a, b) == pytest.approx(best)
+    else:
+        assert check(p, a, b) >= best - 1e-9
 
 
 @pytest.mark.parametrize(

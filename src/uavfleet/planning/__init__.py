@@ -10,6 +10,7 @@
 from uavfleet.planning._common import ObstaclesLike
 from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
 from uavfleet.planning.intersection import IntersectionPlanner
+from uavfleet.planning.paper import PaperPlanner
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
 DEFAULT_PLANNER = "intersection"
@@ -25,6 +26,7 @@ __all__ = [
     "DEFAULT_PLANNER",
     "PLANNERS",
     "IntersectionPlanner",
+    "PaperPlanner",
     "PlanResult",
     "PlanStatus",
     "Planner",

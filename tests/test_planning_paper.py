@@ -207,3 +207,24 @@ def test_scenario_algorithm_paper_flies() -> None:
     r = api.plan_path(sc, (5.0, 5.0), (110.0, 110.0), algorithm="paper")
     e = api.plan_path(sc, (5.0, 5.0), (110.0, 110.0))
     assert r.ok and r.length >= e.length - 1e-9
+
+
+def test_fig3_drawing_writes_a_png_with_both_paths(tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    from uavfleet.viz.candidates import PATH_COLOUR, TREE_COLOUR, save_candidates_png
+    from uavfleet.viz.pixels import hex_rgb
+
+    sc = api.load_scenario("scenarios/paper_simulation.yaml")
+    out, found = save_candidates_png(sc, tmp_path / "fig3.png", (5.0, 5.0), (110.0, 110.0))
+    assert out.is_file() and out.stat().st_size > 10_000
+    assert found.paper.result.ok and found.exact.result.ok
+    assert found.paper.result.length >= found.exact.result.length - 1e-9
+    with Image.open(out) as im:
+        assert im.size == (1400, 720)
+        a = np.asarray(im.convert("RGB"), dtype=np.int64)
+    half = a.shape[1] // 2
+    for colour in (PATH_COLOUR, TREE_COLOUR):
+        near = (np.abs(a - hex_rgb(colour)).max(axis=-1) <= 30).sum(axis=0)
+        assert near[:half].sum() > 200 and near[half:].sum() > 200, colour  # both panels

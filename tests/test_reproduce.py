@@ -122,6 +122,9 @@ def test_every_file_exists_and_is_not_trivial(repro):
         assert page.count("data:image/png;base64,") >= 3  # map, snapshots, timing
     assert result.paper_md == result.out / "paper.md"
     assert result.paper_md.stat().st_size > 3000
+    fig3 = result.out / "planning" / "candidates.png"
+    assert result.planning is not None and result.planning.figure == fig3
+    assert fig3.is_file() and not _is_blank(fig3)
 
 
 def test_pictures_have_their_size_and_are_not_blank(repro):
@@ -161,8 +164,11 @@ def test_paper_md_links_only_relative_files_that_exist(repro, paper_md):
         "timing.png",
         "mission.png",
         "detours.png",
+        "candidates.png",
     }
     assert str(result.out) not in paper_md
+    # nothing said about code the project has no source for
+    assert "authors' code" not in paper_md
 
 
 # -- the simulation: negotiations, compute time, tasks per UAV ---------------------------
@@ -214,6 +220,85 @@ def test_simulation_numbers_are_the_runs(repro, paper_md):
     assert tpu[3][1] == "task 1, task 2, task 3, task 10"
     split = "/".join(str(len(summary["tasks_per_uav"][u])) for u in sorted(ours))
     assert f"Tasks per UAV: paper 3/3/4, uavfleet {split}" in sec
+
+
+def test_event_compute_table_is_the_trace_against_the_tick(repro, paper_md):
+    result, _ = repro
+    d = result.out / rp.SIMULATION
+    events = _events(d)
+    tick_ms = 1000.0 * read_run(d).scenario.sim.dt_s
+    # plain sums per mission time, from events.jsonl
+    neg: dict[float, dict] = {e["t_s"]: e for e in events if e["type"] == "NegotiationHeld"}
+    plans: dict[float, list[float]] = {}
+    for e in events:
+        if e["type"] == "PathPlanned":
+            plans.setdefault(e["t_s"], []).append(float(e["compute_ms"]))
+    times = sorted({*neg, *plans})
+    sec = _section(paper_md, "Simulation")
+    table = _table_with(sec, "event", "negotiation incl. cost queries (ms)", "share of tick")
+    body = table[1:]
+    assert len(body) == len(times)
+    totals = {}
+    for row, t in zip(body, times, strict=True):
+        r = dict(zip(table[0], row, strict=True))
+        assert r["t (s)"] == f"{t:g}"
+        n = neg.get(t)
+        total = sum(plans.get(t, []))
+        if n is not None:
+            assert r["event"] == f"negotiation {n['k']}"
+            assert r["negotiation incl. cost queries (ms)"] == f"{n['compute_ms']:.2f}"
+            total += float(n["compute_ms"])
+        assert r["paths planned"] == str(len(plans.get(t, [])))
+        assert r["planning (ms)"] == f"{sum(plans.get(t, [])):.2f}"
+        assert r["total (ms)"] == f"{total:.2f}"
+        assert r["tick (ms)"] == f"{tick_ms:g}"
+        if n is None or n["k"] != 1:
+            totals[t] = total
+    rows = _kv(_table_with(sec, "quantity", "paper", "uavfleet"))
+    key = next(k for k in rows if k.startswith("maximum compute of a mission event"))
+    worst = max(totals.values())
+    below = "yes" if worst < tick_ms else "no"
+    assert rows[key]["uavfleet"] == f"{worst:.2f} ms (tick {tick_ms:g} ms: below = {below})"
+    assert rows[key]["comparison"] == ("same" if below == "yes" else "differs")
+
+
+def test_paper_md_has_the_planner_gap_table(repro, paper_md):
+    from uavfleet import api
+    from uavfleet.planning import IntersectionPlanner, PaperPlanner
+    from uavfleet.reproduce import planners
+
+    result, _ = repro
+    sec = _section(paper_md, "Path planning")
+    table = _table_with(sec, "map", "length ratio, median", "time ratio paper/exact")
+    rows = [dict(zip(table[0], r, strict=True)) for r in table[1:]]
+    assert len(rows) == 1 + len(planners.RANDOM_MAPS)
+    cmp = result.planning
+    assert cmp is not None
+    for r, g in zip(rows, cmp.rows, strict=True):
+        assert r["map"] == g.map and r["detours"] == str(g.detours)
+        assert float(r["length ratio, median"]) >= 1.0 - 1e-9
+        assert float(r["length ratio, max"]) >= float(r["length ratio, median"])
+        assert float(r["time ratio paper/exact"]) > 0
+        assert int(r["paper longer"]) <= g.detours
+    # the paper map's row recomputed by a plain loop over fresh planners
+    sc = api.load_scenario(result.runs[0].scenario_file)
+    obs = {o.id: o.shape() for o in sc.obstacles}
+    paper = PaperPlanner(obs, margin=sc.margin_m)
+    exact = IntersectionPlanner(obs, margin=sc.margin_m)
+    x0, y0, x1, y1 = sc.area_m
+    qs = planners.free_queries(paper, (x0, y0), (x1, y1), planners.QUERIES, planners.QUERY_SEED)
+    ratios = []
+    for a, b in qs:
+        q = exact.plan(a, b)
+        if len(q.path) > 2:
+            ratios.append(paper.plan(a, b).length / q.length)
+    first = rows[0]
+    assert first["pairs"] == str(len(qs)) and first["detours"] == str(len(ratios))
+    assert first["length ratio, median"] == f"{np.median(ratios):.4f}"
+    assert first["length ratio, max"] == f"{max(ratios):.4f}"
+    assert first["paper longer"] == str(sum(x > 1 + 1e-9 for x in ratios))
+    assert first["dead ends (exact fallback)"] == "0"
+    assert "Fig. 3 redrawn on the paper simulation's map" in sec
 
 
 def test_simulation_snapshot_times_follow_the_paper(repro, paper_md):

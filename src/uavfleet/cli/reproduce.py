@@ -1,8 +1,9 @@
 """``uavfleet reproduce --out DIR``: the paper's three experiments rerun and compared.
 
 Runs the shipped paper scenarios one after the other (a progress bar each), writes a run
-directory per scenario under DIR with its figures and HTML report, then ``DIR/paper.md``,
-which sets uavfleet's numbers beside the paper's. Bad input (DIR is a file, the scenarios
+directory per scenario under DIR with its figures and HTML report, compares the paper's
+path planner (Algorithm 1) with the exact one (``DIR/planning/``, Fig. 3), then
+``DIR/paper.md``, which sets uavfleet's numbers beside the paper's. Bad input (DIR is a file, the scenarios
 are missing) exits 2 with a one-line message.
 """
 
@@ -53,7 +54,8 @@ def _bar_progress(bar: Any) -> Progress:
 def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...]) -> None:
     """Rerun the paper's simulation and flight experiments and write OUT/paper.md, which
     compares uavfleet's numbers with the paper's (negotiations, tasks per UAV, compute
-    time, Table 2, pop-up detours), with the figures of each run."""
+    time per event against the tick, Table 2, pop-up detours, the paper's path planner
+    against the exact one), with the figures of each run and Fig. 3."""
     from uavfleet import reproduce as rp
 
     keys = scenarios or SCENARIO_KEYS
@@ -68,12 +70,22 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
             runs.append(
                 rp.run_paper_scenario(key, root, animate=animate, progress=_bar_progress(bar))
             )
-    md = rp.write_paper_md(root, runs)
+    with click.progressbar(
+        length=1, label=f"{'path planners':<20}", file=sys.stderr, hidden=quiet, show_eta=False
+    ) as bar:
+        cmp = rp.run_planner_comparison(root)
+        bar.update(1)
+    md = rp.write_paper_md(root, runs, cmp)
     for r in runs:
         s = r.trace.summary
         click.echo(
             f"{r.spec.key}: {s.get('tasks_completed')}/{s.get('tasks_total')} tasks, "
             f"{s.get('negotiations')} negotiations, makespan {s.get('makespan_s')} s -> "
             f"{r.run_dir}/"
+        )
+    for g in cmp.rows:
+        click.echo(
+            f"paper planner on {g.map}: length ratio median {g.median_ratio:.4f}, max "
+            f"{g.max_ratio:.4f} over {g.detours} detours, {g.time_ratio:.1f}x the exact time"
         )
     click.echo(f"wrote {md}")

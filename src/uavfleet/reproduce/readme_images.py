@@ -1,0 +1,61 @@
+"""The README's pictures of the paper simulation (``make images``,
+``python -m uavfleet.reproduce docs/images``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from uavfleet.reproduce.constants import SIMULATION
+from uavfleet.reproduce.facts import snapshot_plan
+from uavfleet.reproduce.figures import _caption_snapshots
+from uavfleet.reproduce.runs import _spec, find_scenario_dir, prepare_out
+
+README_IMAGE_SIZE = (900, 700)
+
+
+def write_readme_images(
+    out: str | os.PathLike[str] = "docs/images",
+    *,
+    scenario_dir: str | os.PathLike[str] | None = None,
+) -> list[Path]:
+    """Regenerate the README's pictures of the paper simulation in ``out``:
+    ``paper_simulation.png`` (the map at the end), ``paper_simulation_frame.png`` (one
+    animation frame half-way through) and ``paper_simulation_snapshots.png`` (Fig. 5)."""
+    from uavfleet import api
+    from uavfleet.viz.animate import save_frame_png
+    from uavfleet.viz.mission_map import save_mission_png, snapshots_figure
+
+    root = prepare_out(out)
+    src = Path(scenario_dir) if scenario_dir is not None else find_scenario_dir()
+    trace = api.simulate(api.load_scenario(src / _spec(SIMULATION).file))
+    paths = [
+        save_mission_png(trace, root / "paper_simulation.png", size_px=README_IMAGE_SIZE),
+        save_frame_png(
+            trace,
+            root / "paper_simulation_frame.png",
+            float(trace.times[0] + 0.5 * (trace.times[-1] - trace.times[0])),
+            size_px=README_IMAGE_SIZE,
+        ),
+    ]
+    times, paper_times = snapshot_plan(trace)
+    fig = snapshots_figure(trace, times)
+    _caption_snapshots(fig, times, paper_times, trace, 11)
+    snap = root / "paper_simulation_snapshots.png"
+    fig.savefig(snap, dpi=100, format="png")
+    paths.append(snap)
+    for p in paths:
+        _shrink_png(p)
+    return paths
+
+
+def _shrink_png(path: Path, colours: int = 256) -> None:
+    """Re-save a PNG with an adaptive palette of ``colours`` (flat plots lose nothing
+    visible; the file shrinks to about a half). Deterministic."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        pal = im.convert("RGB").quantize(
+            colors=colours, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+        )
+    pal.save(path, format="PNG", optimize=True)

@@ -1,4 +1,5 @@
-"""Path planning among polygons: uavfleet's planners against extremitypathfinder and
+"""Path planning among polygons: uavfleet's planners (the exact intersection planner, the
+visibility graph and the paper's Algorithm 1 as printed) against extremitypathfinder and
 pyvisgraph, in the same run, on seeded maps of 10, 50, 200 and 1000 obstacles (buildings
 and no-fly zones, 2 m margin, overlapping margins merged), 100 start/goal pairs each.
 
@@ -9,6 +10,9 @@ queries), first plan after adding one pop-up obstacle (ms: change + query; the p
 the visibility graph rebuild), optimality gap against the best valid length found by any
 planner (0 when below a relative 1e-9), and invalid paths (a segment entering an inflated obstacle by more than 1 µm, or
 no path where one exists). Each planner runs in its own process with a time limit.
+Below each table: the paper's Algorithm 1 against the exact planner on the same pairs
+(length ratio over the pairs that need a detour, median and max, and the median time
+ratio).
 
     python benchmarks/path_planning.py [--sizes 10,50,200,1000] [--pairs 100]
         [--prep-limit 120] [--oracle-limit 600]
@@ -33,9 +37,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _maps import BenchMap, bench_map
 from uavfleet.geometry import ObstacleIndex
-from uavfleet.planning import IntersectionPlanner, VisibilityGraphPlanner
+from uavfleet.planning import IntersectionPlanner, PaperPlanner, VisibilityGraphPlanner
 
-KINDS = ["intersection", "visibility_graph", "extremitypathfinder", "pyvisgraph"]
+OURS = {
+    "intersection": IntersectionPlanner,
+    "visibility_graph": VisibilityGraphPlanner,
+    "paper": PaperPlanner,
+}
+KINDS = ["intersection", "visibility_graph", "paper", "extremitypathfinder", "pyvisgraph"]
 Path_ = list[tuple[float, float]]
 Solve = Callable[[tuple[float, float], tuple[float, float]], tuple[Path_, float | None]]
 
@@ -45,8 +54,7 @@ def _plen(path: Path_) -> float:
 
 
 def _ours(kind: str, bm: BenchMap) -> tuple[Solve, Callable[[], Solve]]:
-    cls = IntersectionPlanner if kind == "intersection" else VisibilityGraphPlanner
-    p = cls(bm.obstacles, margin=bm.margin)
+    p = OURS[kind](bm.obstacles, margin=bm.margin)
 
     def solve(a: tuple[float, float], b: tuple[float, float]) -> tuple[Path_, float | None]:
         r = p.plan(a, b)
@@ -105,7 +113,7 @@ def _child(kind: str, bm: BenchMap, out: Any) -> None:
     warnings.simplefilter("ignore")
     try:
         t0 = time.perf_counter()
-        if kind in ("intersection", "visibility_graph"):
+        if kind in OURS:
             solve, change = _ours(kind, bm)
         else:
             make = _epf if kind == "extremitypathfinder" else _pvg
@@ -220,6 +228,7 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
             f"| {r.get('note', '')} |"
         )
     by = {r["kind"]: r for r in results}
+    _paper_vs_exact(bm, by.get("paper", {}), by.get("intersection", {}))
     ours = by.get("intersection", {})
     if "after" in ours:
         for peer in ("extremitypathfinder", "pyvisgraph", "visibility_graph"):
@@ -242,6 +251,52 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
         print()
 
 
+def _paper_vs_exact(bm: BenchMap, paper: dict[str, Any], exact: dict[str, Any]) -> None:
+    """The paper's Algorithm 1 against the exact planner on the pairs that need a detour
+    (the exact path has a bend): length ratio median/max and the median time ratio."""
+    if "lengths" not in paper or "lengths" not in exact:
+        return
+    ratios, times = [], []
+    for k in range(len(bm.pairs)):
+        lp, le = paper["lengths"][k], exact["lengths"][k]
+        if lp is None or le is None or len(exact["paths"][k]) <= 2 or le <= 0:
+            continue
+        ratios.append(lp / le)
+        times.append(paper["times"][k] / max(exact["times"][k], 1e-9))
+    if not ratios:
+        return
+    print(
+        f"\npaper's Algorithm 1 vs exact on {len(ratios)} detours: length ratio median "
+        f"{np.median(ratios):.4f}, max {max(ratios):.4f}; time ratio median "
+        f"{np.median(times):.2f}",
+        end="",
+    )
+
+
+def paper_map_table(n_pairs: int, seed: int) -> None:
+    """The paper's Algorithm 1 against the exact planner on the paper simulation's map
+    (scenarios/paper_simulation.yaml: ten obstacles, 2 m margin), in this process."""
+    from uavfleet import api
+    from uavfleet.reproduce.planners import free_queries, gap_row
+
+    sc = api.load_scenario(Path(__file__).resolve().parents[1] / "scenarios/paper_simulation.yaml")
+    obs = {o.id: o.shape() for o in sc.obstacles}
+    x0, y0, x1, y1 = sc.area_m or (0.0, 0.0, 120.0, 120.0)
+    qs = free_queries(PaperPlanner(obs, margin=sc.margin_m), (x0, y0), (x1, y1), n_pairs, seed)
+    g = gap_row(sc.name, obs, sc.margin_m, qs)
+    print(
+        f"\n### The paper's map: {g.obstacles} obstacles, {g.queries} pairs, margin {g.margin_m} m\n"
+    )
+    print("| planner pair | detours | paper longer | length ratio median | max | ", end="")
+    print("paper median ms | exact median ms | time ratio | dead ends |")
+    print("|" + "---|" * 9)
+    print(
+        f"| paper / intersection | {g.detours} | {g.longer} | {g.median_ratio:.4f} | "
+        f"{g.max_ratio:.4f} | {g.paper_ms:.2f} | {g.exact_ms:.2f} | {g.time_ratio:.2f} | "
+        f"{g.fallbacks} |"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="10,50,200,1000")
@@ -255,6 +310,8 @@ def main() -> None:
     kinds = args.planners.split(",")
     print("## Path planning: uavfleet vs extremitypathfinder and pyvisgraph")
     print(f"seed {args.seed}; times are wall-clock on a shared machine (trust 2x ratios)")
+    if "paper" in kinds:
+        paper_map_table(args.pairs, args.seed)
     for n in (int(s) for s in args.sizes.split(",")):
         bm = bench_map(n, seed=args.seed, n_pairs=args.pairs)
         results = []

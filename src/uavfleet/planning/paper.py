@@ -133,6 +133,7 @@ class PaperPlanner(EditableMap):
 
     def __init__(self, obstacles: ObstaclesLike = (), margin: float = 2.0) -> None:
         self.obstacle_map = as_obstacle_map(obstacles, margin)
+        self._blocker = Blocker(self.obstacle_map.tol)  # keeps eroded polygons across changes
         self.fallbacks = 0
         self._exact: IntersectionPlanner | None = None
         self._version = -1
@@ -144,7 +145,6 @@ class PaperPlanner(EditableMap):
         if m.version == self._version:
             return
         polys = list(m.polygons)
-        self._blocker = Blocker(m.tol)
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
         self._shrunk = [self._blocker.shrunk(p) for p in polys]

@@ -202,11 +202,34 @@ def test_a_dead_end_is_answered_by_the_exact_planner(monkeypatch: pytest.MonkeyP
     assert p.plan((-5.0, 5.0), (15.0, 5.0), budget_s=0.0).status is PlanStatus.TIMEOUT
 
 
+def test_lengths_are_the_plans() -> None:
+    rng = np.random.default_rng(4)
+    obs = random_obstacles(12, rng)
+    pts = random_points(14, rng, map_side(12))
+    p = PaperPlanner(obs, margin=2.0)
+    inside = p.obstacle_map.polygons[0].representative_point()
+    origins = [*pts[:6], (inside.x, inside.y)]
+    m = p.lengths(origins, pts[6:])
+    assert m.shape == (7, 8) and np.isinf(m[-1]).all()
+    for i, o in enumerate(origins):
+        for j, d in enumerate(pts[6:]):
+            assert m[i, j] == p.plan(o, d).length
+    assert p.lengths([], pts).shape == (0, len(pts))
+
+
 def test_scenario_algorithm_paper_flies() -> None:
+    import dataclasses
+
     sc = api.load_scenario("scenarios/paper_simulation.yaml")
     r = api.plan_path(sc, (5.0, 5.0), (110.0, 110.0), algorithm="paper")
     e = api.plan_path(sc, (5.0, 5.0), (110.0, 110.0))
     assert r.ok and r.length >= e.length - 1e-9
+    # a whole mission planned with it: every task done, no intrusion, margin kept
+    paper = dataclasses.replace(sc, planning=dataclasses.replace(sc.planning, algorithm="paper"))
+    s = api.simulate(paper).summary
+    assert s["tasks_completed"] == s["tasks_total"] == 10
+    assert s["obstacle_intrusions"] == 0
+    assert s["min_obstacle_clearance_m"] >= sc.margin_m * (1 - CHORD_SAG)
 
 
 def test_fig3_drawing_writes_a_png_with_both_paths(tmp_path) -> None:

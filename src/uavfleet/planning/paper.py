@@ -361,13 +361,22 @@ class PaperPlanner(EditableMap):
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> npt.NDArray[np.float64]:
         """Matrix ``[i, j]`` of the lengths (m) :meth:`plan` gives origin i → destination j;
-        inf where there is no path or an endpoint is not free."""
+        inf where there is no path or an endpoint is not free. The straight lines of all
+        pairs are tested in one vectorised call; the rest is one search per pair."""
         os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
         ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
+        self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
-        for i, o in enumerate(os_):
-            for j, d in enumerate(ds):
-                out[i, j] = self.plan(o, d).length
+        if not os_ or not ds:
+            return out
+        o_ok = [self._blocker.point_free(p) for p in os_]
+        d_ok = [self._blocker.point_free(p) for p in ds]
+        ii, jj = np.nonzero(np.outer(o_ok, d_ok))
+        oxy, dxy = np.asarray(os_, dtype=float), np.asarray(ds, dtype=float)
+        free = self._blocker.segments_free(oxy[ii], dxy[jj])
+        out[ii[free], jj[free]] = np.hypot(*(dxy[jj[free]] - oxy[ii[free]]).T)
+        for i, j in zip(ii[~free].tolist(), jj[~free].tolist(), strict=True):
+            out[i, j] = self.plan(os_[i], ds[j]).length
         return out
 
 

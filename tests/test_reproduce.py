@@ -538,6 +538,7 @@ def test_readme_images_are_small(tmp_path):
         "paper_simulation.png",
         "paper_simulation_frame.png",
         "paper_simulation_snapshots.png",
+        "paper_planning_candidates.png",
     ]
     for p in paths:
         assert p.stat().st_size <= 200_000, p

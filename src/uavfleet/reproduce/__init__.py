@@ -9,8 +9,10 @@ sets uavfleet's numbers beside the paper's.
 
 Every uavfleet number in ``paper.md`` is computed here from the traces (the functions
 :func:`negotiation_facts`, :func:`tasks_completed_by`, :func:`table2`,
-:func:`~uavfleet.viz.detours.popup_detours`); only the paper's own figures are constants
-(:data:`PAPER`). Same scenarios and seeds give the same files, except the measured
+:func:`~uavfleet.viz.detours.popup_detours`, :func:`event_computes`) and, for path
+planning, by running the paper's planner and the exact one on the same queries
+(:func:`compare_planners`, ``out/planning/candidates.png``); only the paper's own figures
+are constants (:data:`PAPER`). Same scenarios and seeds give the same files, except the measured
 compute times (``*_ms``) and what is drawn from them (``timing.png``, the reports).
 
 Units: metres in each scenario's local east-north frame, mission seconds, wall-clock
@@ -23,7 +25,8 @@ The package's pieces, each importing only those above it:
 - :mod:`~uavfleet.reproduce.figures`: captions of the Fig. 5 snapshots
 - :mod:`~uavfleet.reproduce.planners`: the paper's path planner against the exact one
 - :mod:`~uavfleet.reproduce.runs`: running one scenario (:func:`run_paper_scenario`)
-- :mod:`~uavfleet.reproduce.text`, :mod:`~uavfleet.reproduce.sections`,
+- :mod:`~uavfleet.reproduce.text`, :mod:`~uavfleet.reproduce.section_simulation`,
+  :mod:`~uavfleet.reproduce.section_flights`, :mod:`~uavfleet.reproduce.section_planning`,
   :mod:`~uavfleet.reproduce.markdown`: ``paper.md``
 - :mod:`~uavfleet.reproduce.experiments`: all of it (:func:`reproduce`)
 - :mod:`~uavfleet.reproduce.readme_images`: the README's pictures

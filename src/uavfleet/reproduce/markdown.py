@@ -10,7 +10,9 @@ from uavfleet import __version__
 from uavfleet.reproduce.constants import FLIGHT_NOFLY, SIMULATION
 from uavfleet.reproduce.planners import PlannerComparison
 from uavfleet.reproduce.runs import ScenarioRun, prepare_out
-from uavfleet.reproduce.sections import _nofly_md, _planning_md, _popups_md, _simulation_md
+from uavfleet.reproduce.section_flights import _nofly_md, _popups_md
+from uavfleet.reproduce.section_planning import _planning_md
+from uavfleet.reproduce.section_simulation import _simulation_md
 from uavfleet.reproduce.text import _rel
 
 

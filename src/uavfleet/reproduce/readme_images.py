@@ -9,9 +9,11 @@ from pathlib import Path
 from uavfleet.reproduce.constants import SIMULATION
 from uavfleet.reproduce.facts import snapshot_plan
 from uavfleet.reproduce.figures import _caption_snapshots
+from uavfleet.reproduce.planners import FIG3_GOAL, FIG3_START
 from uavfleet.reproduce.runs import _spec, find_scenario_dir, prepare_out
 
 README_IMAGE_SIZE = (900, 700)
+README_FIG3_SIZE = (1200, 640)
 
 
 def write_readme_images(
@@ -21,14 +23,18 @@ def write_readme_images(
 ) -> list[Path]:
     """Regenerate the README's pictures of the paper simulation in ``out``:
     ``paper_simulation.png`` (the map at the end), ``paper_simulation_frame.png`` (one
-    animation frame half-way through) and ``paper_simulation_snapshots.png`` (Fig. 5)."""
+    animation frame half-way through), ``paper_simulation_snapshots.png`` (Fig. 5) and
+    ``paper_planning_candidates.png`` (Fig. 3: the paper's path planner beside the exact
+    one, :data:`~uavfleet.reproduce.planners.FIG3_START` to ``FIG3_GOAL``)."""
     from uavfleet import api
     from uavfleet.viz.animate import save_frame_png
+    from uavfleet.viz.candidates import save_candidates_png
     from uavfleet.viz.mission_map import save_mission_png, snapshots_figure
 
     root = prepare_out(out)
     src = Path(scenario_dir) if scenario_dir is not None else find_scenario_dir()
-    trace = api.simulate(api.load_scenario(src / _spec(SIMULATION).file))
+    scenario = api.load_scenario(src / _spec(SIMULATION).file)
+    trace = api.simulate(scenario)
     paths = [
         save_mission_png(trace, root / "paper_simulation.png", size_px=README_IMAGE_SIZE),
         save_frame_png(
@@ -44,6 +50,14 @@ def write_readme_images(
     snap = root / "paper_simulation_snapshots.png"
     fig.savefig(snap, dpi=100, format="png")
     paths.append(snap)
+    fig3, _ = save_candidates_png(
+        scenario,
+        root / "paper_planning_candidates.png",
+        FIG3_START,
+        FIG3_GOAL,
+        size_px=README_FIG3_SIZE,
+    )
+    paths.append(fig3)
     for p in paths:
         _shrink_png(p)
     return paths

@@ -189,7 +189,9 @@ class PaperPlanner(EditableMap):
     # -- geometry -------------------------------------------------------------------------
     def _first_hit(self, p: FloatArray, q: FloatArray) -> tuple[Point, int] | None:
         """DrawLine: where the segment ``p → q`` first enters an inflated obstacle, and the
-        detected edge there (the id of its first vertex); None if the segment is free."""
+        detected edge there (the id of its first vertex); None if the segment is free (by
+        the same predicate as the segment test of every planner, so only free segments
+        ever enter the search)."""
         if self._tree is None:
             return None
         line = shapely.linestrings([p, q])
@@ -207,8 +209,8 @@ class PaperPlanner(EditableMap):
             t = float(np.min((c - p) @ d)) / dd if dd > 0 else 0.0
             if t < best_t:
                 best_t, best_k = t, k
-        if best_k < 0:
-            return None
+        if best_k < 0:  # pragma: no cover - the tree said it intersects: never free here
+            best_t, best_k = 0.0, int(hits[0])
         xm = p + max(0.0, best_t) * d
         edges = self._edges_of[best_k]
         a = self._vxy[edges]

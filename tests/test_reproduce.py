@@ -501,6 +501,38 @@ def test_negotiation_facts_counts_swaps_of_held_unfinished_tasks():
     assert f.max_ms == 4.0 and f.max_k == 4 and f.in_flight_max_ms == 4.0
 
 
+def test_event_computes_sum_what_each_mission_time_computed():
+    def plan(t: float, ms: float) -> TraceEvent:
+        return TraceEvent(t, "PathPlanned", {"uav": "a", "compute_ms": ms})
+
+    events = (
+        TraceEvent(0.0, "NegotiationHeld", {"k": 1, "trigger": "mission_start", "compute_ms": 9.0}),
+        plan(0.0, 1.0),
+        plan(0.0, 2.0),
+        TraceEvent(
+            3.0, "NegotiationHeld", {"k": 2, "trigger": "task_completed", "compute_ms": 4.0}
+        ),
+        plan(5.0, 0.5),  # a replan without a negotiation (a pop-up)
+    )
+    trace = Trace(
+        scenario=None,
+        seed=0,
+        times=np.array([0.0, 5.0]),
+        uav_ids=("a",),
+        states=np.zeros((2, 1, 4)),
+        alive=np.ones((2, 1), dtype=bool),
+        events=events,
+    )
+    got = rp.event_computes(trace)
+    assert [(e.t_s, e.negotiation, e.plans) for e in got] == [
+        (0.0, 1, 2),
+        (3.0, 2, 0),
+        (5.0, None, 1),
+    ]
+    assert [e.total_ms for e in got] == [12.0, 4.0, 0.5]
+    assert got[0].trigger == "mission_start" and got[2].negotiation_ms is None
+
+
 def test_remaining_path_length():
     from uavfleet.viz.detours import _remaining
 

@@ -27,6 +27,9 @@ Readings where the printed algorithm is ambiguous or can fail
   often enters ``v``'s own polygon at ``v``; the detected edge then has ``v`` as an end,
   and the pair is ``v``'s two ring neighbours (the boundary points on either side), so
   the search walks the boundary corner by corner until the goal line comes free.
+* *An edge is a straight piece of boundary.* A ring vertex where the boundary runs straight
+  on (collinear neighbours) ends no edge and is never a waypoint, so redundant vertices in
+  the input change nothing.
 * *A candidate hidden behind another obstacle.* The segment ``x_i → x_Oi`` may itself be
   blocked (by another polygon, or by a concave part of the same one); the paper never
   says. It is then replaced by the pair of the first edge that segment crosses (the same

@@ -117,7 +117,7 @@ def test_origin_from_option_or_exit_2(tmp_path: Path, capsys: pytest.CaptureFixt
 @pytest.fixture
 def vehicle() -> Iterator[tuple[SimVehicle, int]]:
     port = free_udp_port()
-    v = SimVehicle(SimVehicleConfig(id="uav1"), f"udpout:127.0.0.1:{port}").start()
+    v = SimVehicle(SimVehicleConfig(id="uav2"), f"udpout:127.0.0.1:{port}").start()
     try:
         yield v, port
     finally:

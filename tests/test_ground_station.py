@@ -284,7 +284,6 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
             cfg = SimVehicleConfig(
                 id=u.id, lat_deg=lat, lon_deg=lon, heading_deg=compass_deg(u.heading_rad),
                 speed_mps=u.speed_mps, turn_rate_dps=math.degrees(u.max_turn_rate_rad_s),
-                system_id=1,
             )  # fmt: skip
             url = f"udpout:127.0.0.1:{ports[u.id]}"
             vehicles.append(SimVehicle(cfg, url, key=key, clock=ScaledClock(RATE)).start())

@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("pymavlink")
 
 from uavfleet.io.geo import GeoOrigin
-from uavfleet.link._mav import connect, free_udp_port
+from uavfleet.link._mav import connect, free_udp_port, lock_peer
 from uavfleet.link.mission_protocol import (
     FENCE,
     MISSION,
@@ -112,6 +112,7 @@ class BareServer:
 def _ground(port: int) -> Any:
     gcs = connect(f"udpin:127.0.0.1:{port}", 255, 190)
     assert gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None
+    lock_peer(gcs, gcs.last_src)  # a udpin socket answers the peer it is locked to
     return gcs
 
 
@@ -121,6 +122,7 @@ def test_legacy_mission_request_gets_float_items() -> None:
     srv = BareServer(port, legacy_requests=True)
     try:
         assert gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None
+        lock_peer(gcs, gcs.last_src)  # a udpin socket answers the peer it is locked to
         items = fifty_items()
         upload_mission(gcs, items, 3, 1, timeout_s=0.3)
         got = srv.server.missions[MISSION]

@@ -34,18 +34,119 @@ def mavlink() -> Any:
     return mavutil().mavlink
 
 
-def connect(url: str, source_system: int, source_component: int) -> Any:
-    """A pymavlink connection (``udpin:HOST:PORT`` / ``udpout:HOST:PORT`` / ...), MAVLink 2."""
+_udpin_class: Any = None
+
+
+def _locked_udpin() -> Any:
+    """pymavlink's ``udpin`` socket, made to talk to one peer only (built on first use).
+
+    pymavlink 2.4.50's ``udpin`` sends everything it writes to every address that ever sent
+    it a datagram, so one datagram from anywhere makes it copy its (signed) command stream
+    there. This one sends nothing until :meth:`lock_peer` names the peer (the owner calls it
+    once the vehicle has authenticated), then only to that peer; afterwards datagrams from
+    other addresses are dropped unread and counted in ``foreign_datagrams``. ``last_src`` is
+    the address of the datagram the last returned message came from.
+    """
+    global _udpin_class
+    if _udpin_class is not None:
+        return _udpin_class
     mu = mavutil()
-    conn = mu.mavlink_connection(
-        url,
-        source_system=source_system,
-        source_component=source_component,
-        dialect=DIALECT,
-        autoreconnect=False,
-    )
+
+    class LockedUDPIn(mu.mavudp):  # type: ignore[misc, name-defined]
+        def __init__(self, device: str, **kw: Any) -> None:
+            super().__init__(device, input=True, **kw)
+            self.peer: tuple[str, int] | None = None
+            self.last_src: tuple[str, int] | None = None
+            self._datagram_src: tuple[str, int] | None = None
+            self.foreign_datagrams = 0
+
+        def lock_peer(self, addr: tuple[str, int]) -> None:
+            self.peer = addr
+
+        def recv(self, n: int | None = None) -> Any:
+            while True:
+                try:
+                    data, addr = self.port.recvfrom(mu.UDP_MAX_PACKET_LEN)
+                except OSError:
+                    return b""
+                if self.peer is not None and addr != self.peer:
+                    self.foreign_datagrams += 1
+                    continue
+                self._datagram_src = addr
+                return data
+
+        def write(self, buf: Any) -> None:
+            if self.peer is None:
+                return
+            try:
+                self.port.sendto(buf, self.peer)
+            except OSError:
+                pass
+
+        def recv_msg(self) -> Any:
+            # Messages still buffered from the previous datagram first, so that last_src
+            # always names the datagram a message came from.
+            self.pre_message()
+            src = self._datagram_src
+            m = self.mav.parse_char(b"")
+            if m is None:
+                s = self.recv()
+                src = self._datagram_src
+                if len(s) > 0:
+                    m = self.mav.parse_char(s)
+            if m is not None:
+                self.last_src = src
+                self.post_message(m)
+            return m
+
+    _udpin_class = LockedUDPIn
+    return LockedUDPIn
+
+
+def connect(url: str, source_system: int, source_component: int) -> Any:
+    """A pymavlink connection (``udpin:HOST:PORT`` / ``udpout:HOST:PORT`` / ...), MAVLink 2.
+
+    ``udpin`` gives a socket that answers one peer only, once it is locked (see
+    :func:`_locked_udpin`); the owner of the connection decides when to lock it.
+    """
+    mu = mavutil()
+    if url.startswith("udpin:"):
+        conn = _locked_udpin()(
+            url[len("udpin:") :], source_system=source_system, source_component=source_component
+        )
+    else:
+        conn = mu.mavlink_connection(
+            url,
+            source_system=source_system,
+            source_component=source_component,
+            dialect=DIALECT,
+            autoreconnect=False,
+        )
     conn.WIRE_PROTOCOL_VERSION = "2.0"
     return conn
+
+
+def lock_peer(conn: Any, addr: Any) -> bool:
+    """Lock a ``udpin`` connection to ``addr`` (no-op for other kinds); True if it locked
+    now."""
+    if getattr(conn, "peer", "n/a") is None and addr is not None:
+        conn.lock_peer(addr)
+        return True
+    return False
+
+
+def system_id_for(uav_id: str, fallback: int = 1) -> int:
+    """The MAVLink system id of vehicle ``uav_id``: its trailing number when that is in
+    1..250 (``uav3`` -> 3), else ``fallback``. 255 and the 251..254 range are left to
+    ground stations and companions."""
+    digits = ""
+    for ch in reversed(uav_id):
+        if not ch.isdigit():
+            break
+        digits = ch + digits
+    if digits and 1 <= int(digits) <= 250:
+        return int(digits)
+    return fallback
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:

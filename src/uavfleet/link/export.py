@@ -223,9 +223,13 @@ def upload_plans(
     retries: int = 5,
     connect_timeout_s: float = 10.0,
     report: Callable[[UploadResult], None] | None = None,
+    system_ids: Mapping[str, int] | None = None,
 ) -> list[UploadResult]:
     """Upload each UAV's plan (mission, then fence, then rally) to the vehicle at
-    ``urls[uav]``; one result per vehicle, in id order (a failure does not stop the rest)."""
+    ``urls[uav]``; one result per vehicle, in id order (a failure does not stop the rest).
+    Each link talks to the UAV's MAVLink system only: ``system_ids[uav]``, else the id's
+    trailing number (``uav3`` -> 3)."""
+    from uavfleet.link._mav import system_id_for
     from uavfleet.link.vehicle_link import VehicleLink
 
     unknown = sorted(set(urls) - set(plans))
@@ -236,7 +240,10 @@ def upload_plans(
     results = []
     for k, uid in enumerate(sorted(urls)):
         try:
-            with VehicleLink(uid, urls[uid], origin, key=key, link_id=k) as link:
+            sid = (system_ids or {}).get(uid, system_id_for(uid, k + 1))
+            with VehicleLink(
+                uid, urls[uid], origin, key=key, link_id=k, system_id=sid
+            ) as link:
                 deadline = time.monotonic() + connect_timeout_s
                 while link.heartbeat is None:
                     if time.monotonic() > deadline:

@@ -2,7 +2,7 @@
 
 The paper's flight tests (§8) ran the framework on a ground station that received every
 UAV's position and heading and sent task commands back. Here the same
-:class:`~uavfleet.sim.engine.Simulator` runs against a :class:`~uavfleet.sim.clock.WallClock`
+:class:`~uavfleet.sim.engine.Simulator` runs against a :class:`GroundClock`
 with one :class:`MavlinkVehicle` driver per vehicle instead of the kinematic model:
 
 * negotiation and planning run exactly as in simulation, on the positions the vehicles
@@ -40,15 +40,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any
 
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
+from uavfleet.link._mav import system_id_for
 from uavfleet.link.vehicle_link import LinkError, VehicleLink
-from uavfleet.sim.clock import WallClock
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
@@ -93,12 +95,110 @@ class ScaledClock:
         return (time.monotonic() - self._t0) * self.rate
 
 
+class GroundClock:
+    """The mission loop's clock at a ground station: mission time is the links' time.
+
+    It implements the simulator's clock (``start`` / ``wait_until``) on a
+    :class:`ScaledClock`, and knows when it is late: at each tick it measures the lag
+    (mission seconds the loop is behind the vehicles' time), keeps the worst one and calls
+    ``warn`` once when the lag first exceeds a tick. :meth:`behind` tells the ground
+    station's loop to skip the work of a tick that is already more than a tick late, so
+    mission time never stretches: the next tick's step covers the skipped ones.
+    ``slow_hook`` (tests) is called at every tick with its mission time, before the lag is
+    measured.
+    """
+
+    def __init__(
+        self,
+        scaled: ScaledClock,
+        dt_s: float,
+        warn: Callable[[str], None] | None = None,
+        slow_hook: Callable[[float], None] | None = None,
+    ) -> None:
+        self.scaled = scaled
+        self.dt_s = dt_s
+        self.warn = warn
+        self.slow_hook = slow_hook
+        self._t0 = 0.0
+        self.lag_s = 0.0
+        self.worst_lag_s = 0.0
+        self.worst_lag_at_s = 0.0
+        self.late_ticks = 0
+        self.skipped_ticks = 0
+        self.warned = False
+
+    def start(self) -> None:
+        self._t0 = self.scaled()
+
+    def now(self) -> float:
+        """Mission seconds since :meth:`start`."""
+        return self.scaled() - self._t0
+
+    def wait_until(self, t_s: float) -> None:
+        if self.slow_hook is not None:
+            self.slow_hook(t_s)
+        lag = self.now() - t_s
+        if lag <= 0:
+            time.sleep(-lag / self.scaled.rate)
+            self.lag_s = 0.0
+            return
+        self.lag_s = lag
+        if lag > self.worst_lag_s:
+            self.worst_lag_s, self.worst_lag_at_s = lag, t_s
+        if lag > self.dt_s:
+            self.late_ticks += 1
+            if not self.warned:
+                self.warned = True
+                if self.warn is not None:
+                    self.warn(
+                        f"ground station: the mission loop is {lag:.2f} s behind the vehicles "
+                        f"at t={t_s:.1f} s (a tick is {self.dt_s:g} s); skipping ticks to keep "
+                        "up (is the machine loaded, or --rate too high?)"
+                    )
+
+    def behind(self) -> bool:
+        """True when the current tick is more than a tick late (its work is skipped)."""
+        return self.lag_s > self.dt_s
+
+    def report(self) -> dict[str, float | int]:
+        return {
+            "worst_lag_s": round(self.worst_lag_s, 4),
+            "worst_lag_at_s": round(self.worst_lag_at_s, 4),
+            "late_ticks": self.late_ticks,
+            "skipped_ticks": self.skipped_ticks,
+        }
+
+
 def parse_link(text: str) -> tuple[str, str]:
     """``uav1=udpin:127.0.0.1:14551`` → (``uav1``, ``udpin:127.0.0.1:14551``)."""
     uid, sep, url = text.partition("=")
     if not sep or not uid.strip() or not url.strip():
         raise InputError(f"--link: expected UAV=ADDRESS (uav1=udpin:127.0.0.1:14551), got {text!r}")
     return uid.strip(), url.strip()
+
+
+def resolve_system_ids(uav_ids: Sequence[str], given: Mapping[str, int]) -> dict[str, int]:
+    """Each UAV's MAVLink system id: ``given`` first, else the id's trailing number
+    (``uav3`` -> 3), else its 1-based place in ``uav_ids``. Two UAVs with one id, or an id
+    outside 1..254, is an :class:`~uavfleet.errors.InputError`."""
+    unknown = sorted(set(given) - set(uav_ids))
+    if unknown:
+        raise InputError(f"--system-id: no such UAV in the scenario: {', '.join(unknown)}")
+    out: dict[str, int] = {}
+    for k, uid in enumerate(uav_ids):
+        sid = int(given[uid]) if uid in given else system_id_for(uid, k + 1)
+        if not 1 <= sid <= 254:
+            raise InputError(f"--system-id: {uid}: must be 1..254, got {sid}")
+        out[uid] = sid
+    seen: dict[int, str] = {}
+    for uid, sid in out.items():
+        if sid in seen:
+            raise InputError(
+                f"--system-id: {seen[sid]} and {uid} would both be MAVLink system {sid}; "
+                f"give one --system-id {uid}=N"
+            )
+        seen[sid] = uid
+    return out
 
 
 class MavlinkVehicle:
@@ -197,15 +297,22 @@ class MavlinkVehicle:
 
 @dataclass
 class LinkStatus:
-    """What one link saw: messages rejected by signing, corrupt ones, commands sent."""
+    """What one link saw: messages rejected by signing (by type and reason), corrupt
+    ones, well-formed ones from other systems or addresses, telemetry values dropped as
+    out of range (by type), commands sent."""
 
     uav: str
     url: str
+    system_id: int
     heard: bool
     silent_s: float
     rejected: int
     rejected_by_type: dict[str, int] = field(default_factory=dict)
+    rejected_by_reason: dict[str, int] = field(default_factory=dict)
     bad_messages: int = 0
+    foreign_messages: int = 0
+    foreign_datagrams: int = 0
+    bad_telemetry: dict[str, int] = field(default_factory=dict)
     commands_sent: int = 0
 
 
@@ -217,6 +324,12 @@ class GroundStation:
     ``t_max_s``: stop then (default: the scenario's ``sim.t_max_s``); ``status``: gets a
     one-line status about once a wall second (None: quiet); ``connect_timeout_s``: wall
     seconds to wait for every vehicle's first heartbeat and position.
+
+    ``system_ids``: each vehicle's MAVLink system id (default: the id's trailing number,
+    ``uav3`` -> 3, else its 1-based place in the scenario); a link listens to that system
+    only. ``signing_state``: a directory for each link's signing timestamps
+    (``<uav>.signing.json``), kept across restarts. ``warn``: gets warnings (the loop
+    running late); ``slow_hook``: called at every tick (tests make ticks slow with it).
     """
 
     def __init__(
@@ -232,6 +345,10 @@ class GroundStation:
         lead_m: float = 100.0,
         connect_timeout_s: float = 15.0,
         status: Callable[[str], None] | None = None,
+        system_ids: Mapping[str, int] | None = None,
+        signing_state: str | os.PathLike[str] | None = None,
+        warn: Callable[[str], None] | None = None,
+        slow_hook: Callable[[float], None] | None = None,
     ) -> None:
         if scenario.origin is None:
             raise InputError(
@@ -256,7 +373,11 @@ class GroundStation:
             )
         if t_max_s is not None and not (math.isfinite(t_max_s) and t_max_s > 0):
             raise InputError(f"--t-max: must be a positive number of seconds, got {t_max_s}")
+        self.system_ids = resolve_system_ids([u.id for u in scenario.uavs], system_ids or {})
         self.scenario = scenario
+        self.warn = warn
+        self.slow_hook = slow_hook
+        self.ground_clock: GroundClock | None = None
         self.origin = GeoOrigin(
             scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
         )
@@ -279,10 +400,17 @@ class GroundStation:
         self._next_hb_wall = 0.0
         self._next_status_wall = 0.0
         try:
+            state_dir = Path(signing_state) if signing_state is not None else None
+            if state_dir is not None and key is not None:
+                state_dir.mkdir(parents=True, exist_ok=True)
             for k, uid in enumerate(sorted(links)):
                 self.links[uid] = VehicleLink(
-                    uid, links[uid], self.origin, key=key, link_id=k, clock=self.clock
-                )
+                    uid, links[uid], self.origin, key=key, link_id=k + 1, clock=self.clock,
+                    system_id=self.system_ids[uid],
+                    signing_state=(
+                        state_dir / f"{uid}.signing.json" if state_dir is not None else None
+                    ),
+                )  # fmt: skip
         except BaseException:
             self.close()
             raise
@@ -351,9 +479,22 @@ class GroundStation:
             self.drivers[spec.id] = MavlinkVehicle(
                 spec, self.links[spec.id], alt_m=self.alt_m, lead_m=self.lead_m
             )
-        sim = Simulator(
+        gclock = GroundClock(self.clock, sim_cfg.dt_s, warn=self.warn, slow_hook=self.slow_hook)
+        self.ground_clock = gclock
+
+        class _RealTime(Simulator):  # type: ignore[misc, valid-type]
+            """The mission loop, skipping the work of ticks that are already late (the
+            next tick's step then covers them), so mission time never stretches."""
+
+            def _tick(self, t: float, dt: float) -> None:
+                if gclock.behind():
+                    gclock.skipped_ticks += 1
+                    return
+                super()._tick(t, dt)
+
+        sim = _RealTime(
             scenario,
-            clock=WallClock(self.rate),
+            clock=gclock,
             drivers=self.drivers,
             monitor=self._monitor,
         )
@@ -370,6 +511,8 @@ class GroundStation:
             "rate": self.rate,
             "lost_after_s": self.lost_after_s,
             "signed": any(lk.signing is not None for lk in self.links.values()),
+            "clock": gclock.report(),
+            "bad_telemetry": sum(sum(lk.bad_telemetry.values()) for lk in self.links.values()),
             "links": {s.uav: dataclasses.asdict(s) for s in self.link_status()},
         }
         return dataclasses.replace(trace, summary=summary)
@@ -395,9 +538,14 @@ class GroundStation:
                     url=lk.url,
                     heard=lk.last_heard_s is not None,
                     silent_s=round(silent, 3) if math.isfinite(silent) else -1.0,
+                    system_id=lk.system_id or 0,
                     rejected=sig.rejected if sig else 0,
                     rejected_by_type=dict(sig.rejected_by_type) if sig else {},
+                    rejected_by_reason=dict(sig.rejected_by_reason) if sig else {},
                     bad_messages=lk.bad_messages,
+                    foreign_messages=lk.foreign_messages,
+                    foreign_datagrams=int(getattr(lk.conn, "foreign_datagrams", 0)),
+                    bad_telemetry=dict(lk.bad_telemetry),
                     commands_sent=drv.commands_sent if drv else 0,
                 )
             )

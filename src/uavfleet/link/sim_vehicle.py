@@ -15,6 +15,7 @@ as ArduPlane does in GUIDED mode. It starts loitering about its start point.
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -22,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from uavfleet.io.geo import GeoOrigin
-from uavfleet.link._mav import connect, mavlink
+from uavfleet.link._mav import connect, lock_peer, mavlink, system_id_for
 from uavfleet.link.mission_protocol import MissionServer
 from uavfleet.link.signing import SigningStats, enable_signing
 from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
@@ -79,7 +80,8 @@ def enu_heading_rad(compass: float) -> float:
 @dataclass(frozen=True)
 class SimVehicleConfig:
     """A simulated aircraft: start point (deg), altitude above home (m), heading (compass
-    deg), airspeed (m/s), turn-rate limit (deg/s), telemetry rate (Hz) and the MAVLink ids."""
+    deg: this interface speaks MAVLink, whose headings are clockwise from north), airspeed
+    (m/s), turn-rate limit (deg/s), telemetry rate (Hz) and the MAVLink ids."""
 
     id: str = "uav1"
     lat_deg: float = 47.3968
@@ -91,10 +93,15 @@ class SimVehicleConfig:
     turn_rate_dps: float = 30.0
     telemetry_hz: float = 4.0
     physics_hz: float = 20.0
-    system_id: int = 1
+    system_id: int | None = None  # None: from the id (uav3 -> 3, see system_id_for)
     component_id: int = 1
     loiter_radius_m: float | None = None
     mission_drop_once: tuple[int, ...] = ()
+
+    @property
+    def mav_system_id(self) -> int:
+        """The MAVLink system id: ``system_id``, else the id's trailing number (uav3 -> 3)."""
+        return self.system_id if self.system_id is not None else system_id_for(self.id)
 
     def spec(self) -> UAVSpec:
         return UAVSpec(
@@ -126,8 +133,11 @@ class SimVehicle:
         url: str,
         key: bytes | None = None,
         clock: Callable[[], float] = time.monotonic,
+        *,
+        signing_state: str | os.PathLike[str] | None = None,
     ) -> None:
         self.config = config
+        self.system_id = config.mav_system_id
         self.url = url
         self.home = GeoOrigin(config.lat_deg, config.lon_deg, config.home_amsl_m)
         self.spec = config.spec()
@@ -140,8 +150,10 @@ class SimVehicle:
         self.alt_m = config.alt_m
         self.loiter_radius_m = config.loiter_radius_m or 1.5 * self.spec.min_turn_radius_m
         self.stats = SimVehicleStats()
-        self.conn = connect(url, config.system_id, config.component_id)
-        self.signing: SigningStats | None = enable_signing(self.conn, key) if key else None
+        self.conn = connect(url, self.system_id, config.component_id)
+        self.signing: SigningStats | None = (
+            enable_signing(self.conn, key, 0, state_path=signing_state) if key else None
+        )
         self.missions = MissionServer(self.conn, drop_once=config.mission_drop_once, clock=clock)
         self._next_hb = self._t0
         self._next_tel = self._t0
@@ -189,6 +201,9 @@ class SimVehicle:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
+        signer = getattr(self.conn, "uavfleet_signer", None)
+        if signer is not None:
+            signer.save()
         self.conn.close()
 
     def __enter__(self) -> SimVehicle:
@@ -234,7 +249,14 @@ class SimVehicle:
     # -- receiving --------------------------------------------------------------------
 
     def _for_me(self, msg: Any) -> bool:
-        return int(getattr(msg, "target_system", 0)) in (0, self.config.system_id)
+        """A command or mission message names this vehicle: its target_system is this
+        system id (broadcast 0 is refused: a command recorded for another vehicle, or for
+        all, must not move this one) and its target_component is 0 or ours."""
+        if not hasattr(msg, "target_system"):
+            return False
+        return int(msg.target_system) == self.system_id and int(
+            getattr(msg, "target_component", 0)
+        ) in (0, self.config.component_id)
 
     def _ack(self, msg: Any, command: int, result: int) -> None:
         self.conn.mav.command_ack_send(
@@ -298,6 +320,9 @@ class SimVehicle:
         kind = msg.get_type()
         if kind == "BAD_DATA":  # includes everything the signing layer rejected
             return
+        if self.signing is not None and not msg.get_signed():
+            return
+        lock_peer(self.conn, getattr(self.conn, "last_src", None))
         if kind == "HEARTBEAT":
             self.stats.gcs_heartbeats += 1
             return

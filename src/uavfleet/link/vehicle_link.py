@@ -11,6 +11,7 @@ east. :attr:`VehicleLink.last_heard_s` (the injected clock) tells a silent link.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ from typing import Any
 
 from uavfleet.errors import UAVFleetError
 from uavfleet.io.geo import GeoOrigin
-from uavfleet.link._mav import connect, mavlink
+from uavfleet.link._mav import connect, lock_peer, mavlink
 from uavfleet.link.mission_protocol import (
     MISSION,
     MissionItem,
@@ -58,6 +59,22 @@ class Telemetry:
     source: str
 
 
+MAX_SPEED_MPS = 1000.0
+"""Ground speeds at or above this (m/s) are taken for corrupt telemetry."""
+MAX_LOCAL_M = 1.0e6
+"""Local positions (m) and velocities farther from the EKF origin than this are corrupt."""
+ALT_RANGE_M = (-1000.0, 50_000.0)
+"""Heights (m) outside this range are corrupt."""
+
+
+def _lat_lon_ok(lat: float, lon: float) -> bool:
+    return -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0
+
+
+def _alt_ok(alt: float) -> bool:
+    return math.isfinite(alt) and ALT_RANGE_M[0] <= alt <= ALT_RANGE_M[1]
+
+
 def _enu_heading(compass_deg: float) -> float:
     return (math.radians(90.0 - compass_deg) + math.pi) % (2 * math.pi) - math.pi
 
@@ -78,6 +95,9 @@ class VehicleLink:
         source_component: int = GCS_COMPONENT_ID,
         link_id: int = 0,
         clock: Callable[[], float] = time.monotonic,
+        *,
+        system_id: int | None = None,
+        signing_state: str | os.PathLike[str] | None = None,
     ) -> None:
         self.uav_id = uav_id
         self.url = url
@@ -88,8 +108,11 @@ class VehicleLink:
         except OSError as exc:
             raise LinkError(f"link {uav_id}: cannot open {url}: {exc.strerror or exc}") from None
         self.signing: SigningStats | None = (
-            enable_signing(self.conn, key, link_id) if key is not None else None
+            enable_signing(self.conn, key, link_id, state_path=signing_state)
+            if key is not None
+            else None
         )
+        self.system_id = system_id
         self.target_system: int | None = None
         self.target_component: int = 1
         self.last_heard_s: float | None = None
@@ -97,6 +120,8 @@ class VehicleLink:
         self.telemetry: Telemetry | None = None
         self.acks: dict[int, int] = {}
         self.bad_messages = 0
+        self.foreign_messages = 0  # well-formed, from another system id: not ours
+        self.bad_telemetry: dict[str, int] = {}  # dropped values (out of range, NaN) by type
         self._vehicle_origin: GeoOrigin | None = None
         self._hud: tuple[float, float] | None = None  # (groundspeed m/s, heading compass deg)
         self._closed = False
@@ -116,23 +141,43 @@ class VehicleLink:
         return n
 
     def handle(self, msg: Any) -> None:
-        """Update the link state from one received message."""
+        """Update the link state from one received message.
+
+        Only the expected vehicle counts: with ``system_id`` given, messages from any other
+        system are ignored (counted in :attr:`foreign_messages`); without it, the first
+        vehicle heartbeat names the system. The first such message (signed, when the link
+        signs) locks a ``udpin`` link to the address it came from. Values outside their
+        range (latitude beyond ±90°, NaN, ...) are dropped and counted in
+        :attr:`bad_telemetry`, never acted on.
+        """
         kind = msg.get_type()
         if kind == "BAD_DATA":  # corrupt, or rejected by signing (counted there)
             self.bad_messages += 1
             return
         src = msg.get_srcSystem()
-        if kind == "HEARTBEAT":
-            if int(msg.type) == _MAV_TYPE_GCS:
-                return
-            if self.target_system is None:
-                self.target_system = src
-                self.target_component = msg.get_srcComponent()
-            if src == self.target_system:
-                self.heartbeat = msg
-                self.last_heard_s = self._clock()
+        if kind == "HEARTBEAT" and int(msg.type) == _MAV_TYPE_GCS:
             return
-        if self.target_system is None or src != self.target_system:
+        if self.target_system is None:
+            if self.system_id is not None:
+                if src != self.system_id:
+                    self.foreign_messages += 1
+                    return
+                self.target_system = src
+            elif kind == "HEARTBEAT":
+                self.target_system = src
+            else:
+                return  # nothing is known about who to listen to before a heartbeat
+        if kind == "HEARTBEAT" and src == self.target_system and self.heartbeat is None:
+            self.target_component = msg.get_srcComponent()
+        if src != self.target_system:
+            self.foreign_messages += 1
+            return
+        if self.signing is not None and not msg.get_signed():
+            return  # cannot happen (the parser refuses unsigned input), but never trust it
+        lock_peer(self.conn, getattr(self.conn, "last_src", None))
+        if kind == "HEARTBEAT":
+            self.heartbeat = msg
+            self.last_heard_s = self._clock()
             return
         self.last_heard_s = self._clock()
         if kind == "GLOBAL_POSITION_INT":
@@ -140,13 +185,28 @@ class VehicleLink:
         elif kind == "LOCAL_POSITION_NED":
             self._on_local(msg)
         elif kind == "VFR_HUD":
-            self._hud = (float(msg.groundspeed), float(msg.heading))
+            gs, hdg = float(msg.groundspeed), float(msg.heading)
+            if not (math.isfinite(gs) and 0 <= gs < MAX_SPEED_MPS and 0 <= hdg <= 360):
+                self._bad(kind)
+                return
+            self._hud = (gs, hdg)
         elif kind == "GPS_GLOBAL_ORIGIN":
-            self._vehicle_origin = GeoOrigin(
-                msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0
-            )
+            lat, lon, alt = msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0
+            if not (_lat_lon_ok(lat, lon) and _alt_ok(alt)):
+                self._bad(kind)
+                return
+            self._vehicle_origin = GeoOrigin(lat, lon, alt)
         elif kind == "COMMAND_ACK":
+            if int(getattr(msg, "target_system", 0)) not in (0, self._own_system()):
+                self.foreign_messages += 1
+                return
             self.acks[int(msg.command)] = int(msg.result)
+
+    def _own_system(self) -> int:
+        return int(self.conn.mav.srcSystem)
+
+    def _bad(self, kind: str) -> None:
+        self.bad_telemetry[kind] = self.bad_telemetry.get(kind, 0) + 1
 
     def _speed_heading(self, vn: float, ve: float, hdg_deg: float | None) -> tuple[float, float]:
         speed = math.hypot(vn, ve)
@@ -160,6 +220,9 @@ class VehicleLink:
 
     def _on_global(self, msg: Any) -> None:
         lat, lon = msg.lat / 1e7, msg.lon / 1e7
+        if not (_lat_lon_ok(lat, lon) and _alt_ok(msg.relative_alt / 1000.0)):
+            self._bad("GLOBAL_POSITION_INT")
+            return
         east, north = self.origin.point_to_local(lat, lon)
         hdg = None if int(msg.hdg) == 65535 else msg.hdg / 100.0
         speed, heading = self._speed_heading(msg.vx / 100.0, msg.vy / 100.0, hdg)
@@ -172,6 +235,10 @@ class VehicleLink:
         # LOCAL_POSITION_NED is about the vehicle's own EKF origin: only usable once the
         # vehicle told us where that is, and only when no global position is coming in.
         if self._vehicle_origin is None:
+            return
+        values = (msg.x, msg.y, msg.z, msg.vx, msg.vy)
+        if not all(math.isfinite(v) and abs(v) < MAX_LOCAL_M for v in values):
+            self._bad("LOCAL_POSITION_NED")
             return
         tel = self.telemetry
         if tel is not None and tel.source == "GLOBAL_POSITION_INT" and self._clock() - tel.t_s < 2:
@@ -310,6 +377,9 @@ class VehicleLink:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            signer = getattr(self.conn, "uavfleet_signer", None)
+            if signer is not None:
+                signer.save()
             self.conn.close()
 
     def __enter__(self) -> VehicleLink:

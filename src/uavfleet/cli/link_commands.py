@@ -88,7 +88,12 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
     help="Simulated time runs RATE times wall time (tests, demos); the ground station's "
     "--rate must match.",
 )
-@click.option("--system-id", type=click.IntRange(1, 254), default=1, show_default=True)
+@click.option(
+    "--system-id",
+    type=click.IntRange(1, 254),
+    help="MAVLink system id.  [default: the --id's trailing number (uav3 -> 3), else its "
+    "place in --scenario, else 1]",
+)
 @click.option(
     "--key",
     "key_file",
@@ -111,7 +116,7 @@ def sim_vehicle(
     speed_mps: float | None,
     turn_rate_dps: float | None,
     rate: float,
-    system_id: int,
+    system_id: int | None,
     key_file: Path | None,
     duration: float | None,
 ) -> None:
@@ -150,12 +155,20 @@ def sim_vehicle(
             speed_mps = spec.speed_mps
         if turn_rate_dps is None:
             turn_rate_dps = math.degrees(spec.max_turn_rate_rad_s)
+        if system_id is None:
+            from uavfleet.link.ground_station import resolve_system_ids
+
+            system_id = resolve_system_ids([u.id for u in sc.uavs], {})[uav_id]
     if lat is None or lon is None:
         raise InputError("--lat and --lon (or --scenario with --id) are required")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise InputError(f"--lat/--lon: ({lat}, {lon}) is not a point on Earth")
     key = load_key(key_file) if key_file is not None else None
     address = url or f"udpout:{host}:{port}"
+    if system_id is None:
+        from uavfleet.link._mav import system_id_for
+
+        system_id = system_id_for(uav_id)
     config = SimVehicleConfig(
         id=uav_id,
         lat_deg=lat,

@@ -7,6 +7,7 @@ variable is set before the first import.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 from typing import Any
@@ -78,10 +79,8 @@ def _locked_udpin() -> Any:
         def write(self, buf: Any) -> None:
             if self.peer is None:
                 return
-            try:
+            with contextlib.suppress(OSError):  # as pymavlink: a send error is a lost packet
                 self.port.sendto(buf, self.peer)
-            except OSError:
-                pass
 
         def recv_msg(self) -> Any:
             # Messages still buffered from the previous datagram first, so that last_src

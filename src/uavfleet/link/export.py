@@ -241,9 +241,7 @@ def upload_plans(
     for k, uid in enumerate(sorted(urls)):
         try:
             sid = (system_ids or {}).get(uid, system_id_for(uid, k + 1))
-            with VehicleLink(
-                uid, urls[uid], origin, key=key, link_id=k, system_id=sid
-            ) as link:
+            with VehicleLink(uid, urls[uid], origin, key=key, link_id=k, system_id=sid) as link:
                 deadline = time.monotonic() + connect_timeout_s
                 while link.heartbeat is None:
                     if time.monotonic() > deadline:

@@ -43,8 +43,8 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from uavfleet.errors import InputError
@@ -482,7 +482,7 @@ class GroundStation:
         gclock = GroundClock(self.clock, sim_cfg.dt_s, warn=self.warn, slow_hook=self.slow_hook)
         self.ground_clock = gclock
 
-        class _RealTime(Simulator):  # type: ignore[misc, valid-type]
+        class _RealTime(Simulator):
             """The mission loop, skipping the work of ticks that are already late (the
             next tick's step then covers them), so mission time never stretches."""
 
@@ -581,6 +581,7 @@ class GroundStation:
                     self._back_since.pop(uid, None)
             elif lk.is_lost(self.lost_after_s):
                 self._lost[uid] = self.clock()
+                lk.release_peer()  # a restarted vehicle sends from a new address
                 news.append(("lost", uid))
         if self._stop is not None:
             news.append(("stop", self._stop))

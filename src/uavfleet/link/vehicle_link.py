@@ -259,6 +259,13 @@ class VehicleLink:
             return math.inf
         return self._clock() - self.last_heard_s
 
+    def release_peer(self) -> None:
+        """Forget the address a ``udpin`` link is locked to (the vehicle was lost: a
+        restarted one sends from a new address); the next valid message from the
+        vehicle's system locks it again."""
+        if getattr(self.conn, "peer", None) is not None:
+            self.conn.peer = None
+
     def is_lost(self, timeout_s: float) -> bool:
         """True when the vehicle has been silent for longer than ``timeout_s`` (s)."""
         return self.silent_for_s() > timeout_s

@@ -8,6 +8,9 @@ description: >-
   the planned paths but at least several turn radii away from starts and check points,
   so a UAV that senses it (150 m range) has room to turn away; threat4 moves at 2.1 m/s.
   Same aircraft as the first experiment: 15 m/s, turn radius about 30 m.
+# Where the local frame's (0, 0) is on the earth, so the ground station can fly it with
+# MAVLink (the same open field as the first experiment); x east, y north.
+origin: {lat_deg: 47.397742, lon_deg: 8.545594, alt_m: 488.0}
 area_m: [0, 0, 800, 800]
 margin_m: 10.0
 obstacles:

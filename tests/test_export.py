@@ -181,7 +181,8 @@ def test_mavsdk_imports_every_exported_plan(
     for path in sorted(tmp_path.glob("*.plan")):
         plan = parse_plan(path.read_text())
         data = mavsdk_mission_raw.import_qgroundcontrol_mission_from_string(path.read_text())
-        _home, *wps = data.mission_items  # ArduPilot numbering: home first
+        _home, takeoff, *wps, end = data.mission_items  # ArduPilot numbering: home first
+        assert takeoff.command == 22 and end.command == 20  # takeoff ... return to launch
         assert len(wps) == len(plan.waypoints)
         for it, wp in zip(wps, plan.waypoints, strict=True):
             assert abs(it.x - wp.lat_deg * 1e7) <= 1 and abs(it.y - wp.lon_deg * 1e7) <= 1

@@ -35,6 +35,9 @@ ROOT = Path(__file__).parent.parent
 SCENARIO = ROOT / "scenarios" / "paper_flight_nofly.yaml"
 RATE = 10.0
 IDS = ("uav1", "uav2", "uav3")
+GUARD_S = 300.0
+"""Wall seconds a test waits for something to be ready: only a guard against a hang (a
+loaded machine takes over 10 s to start a vehicle process)."""
 
 
 class Fleet:
@@ -91,7 +94,7 @@ def _links(f: Fleet) -> list[str]:
 def test_three_vehicles_fly_the_nofly_mission_end_to_end(fleet: Fleet, tmp_path: Path) -> None:
     out = tmp_path / "flight"
     argv = ["ground-station", str(SCENARIO), *_links(fleet), "--rate", str(RATE)]
-    argv += ["--out", str(out), "--quiet", "--t-max", "400"]
+    argv += ["--out", str(out), "--quiet", "--t-max", "400", "--connect-timeout", str(GUARD_S)]
     assert cli(argv) == 0
     tr = read_run(out)
     s = tr.summary
@@ -131,7 +134,9 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
     def events(kind: str) -> list[Any]:
         return [e for e in gs.events if e.type == kind]
 
-    with GroundStation(sc, urls, rate=RATE, lost_after_s=5.0, t_max_s=400) as gs:
+    with GroundStation(
+        sc, urls, rate=RATE, lost_after_s=5.0, t_max_s=400, connect_timeout_s=GUARD_S
+    ) as gs:
         th = threading.Thread(target=lambda: result.setdefault("trace", gs.run()), daemon=True)
         th.start()
         try:
@@ -142,11 +147,11 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
                     return None
                 return next((u for u in ("uav3", "uav2", "uav1") if sim.uavs[u].task), None)
 
-            _wait(lambda: holder() is not None, gs, 30, "t=5 s with a task held")
+            _wait(lambda: holder() is not None, gs, GUARD_S, "t=5 s with a task held")
             victim = holder()
             assert victim is not None
             fleet.kill(victim)
-            _wait(lambda: events(ev.UAV_LOST), gs, 20, "UAVLost")
+            _wait(lambda: events(ev.UAV_LOST), gs, GUARD_S, "UAVLost")
             held = events(ev.UAV_LOST)[0].data["task"]
             # bring it back (a fresh aircraft on the same link) once its task went to another
             _wait(
@@ -156,7 +161,7 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
                     if e.t_s >= events(ev.UAV_LOST)[0].t_s
                 ),
                 gs,
-                60,
+                GUARD_S,
                 f"{held} taken over",
             )
             assert th.is_alive(), "the mission ended before the vehicle could come back"
@@ -171,8 +176,8 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
             comeback = SimVehicle(
                 cfg, f"udpout:127.0.0.1:{fleet.ports[victim]}", clock=ScaledClock(RATE)
             ).start()
-            _wait(lambda: events(ev.UAV_REJOINED), gs, 20, "UAVRejoined")
-            th.join(timeout=60)
+            _wait(lambda: events(ev.UAV_REJOINED), gs, GUARD_S, "UAVRejoined")
+            th.join(timeout=GUARD_S)
         finally:
             gs.stop("test over")
             th.join(timeout=10)
@@ -288,7 +293,9 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
             url = f"udpout:127.0.0.1:{ports[u.id]}"
             vehicles.append(SimVehicle(cfg, url, key=key, clock=ScaledClock(RATE)).start())
         urls = {u: f"udpin:127.0.0.1:{p}" for u, p in ports.items()}
-        with GroundStation(sc, urls, key=key, rate=RATE, t_max_s=400) as gs:
+        with GroundStation(
+            sc, urls, key=key, rate=RATE, t_max_s=400, connect_timeout_s=GUARD_S
+        ) as gs:
             # a udpout socket is bound at its first send: wait for it, or the rogue would
             # aim at port 0 and the test would prove nothing
             deadline = time.monotonic() + 10.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from typing import Any
@@ -32,10 +33,13 @@ def test_plan_structure() -> None:
     doc = json.loads(make_plan().to_json())
     assert doc["fileType"] == "Plan" and doc["version"] == 1 and doc["groundStation"] == "uavfleet"
     items = doc["mission"]["items"]
-    assert len(items) == len(PATH)
+    # a takeoff to the first waypoint's height, the waypoints, then return to launch
+    assert len(items) == len(PATH) + 2
     assert {it["type"] for it in items} == {"SimpleItem"}
-    assert {it["command"] for it in items} == {16} and {it["frame"] for it in items} == {3}
-    assert [it["doJumpId"] for it in items] == [1, 2, 3, 4, 5]
+    assert items[0]["command"] == 22 and items[0]["params"][6] == 120.0
+    assert {it["command"] for it in items[1:-1]} == {16} and {it["frame"] for it in items} == {3}
+    assert items[-1]["command"] == 20
+    assert [it["doJumpId"] for it in items] == list(range(1, len(PATH) + 3))
     assert doc["mission"]["plannedHomePosition"] == [47.3968, 8.543, 400.0]
     polys = doc["geoFence"]["polygons"]
     assert [p["inclusion"] for p in polys] == [False, False]
@@ -57,19 +61,40 @@ def test_waypoints_land_where_the_local_path_is() -> None:
 def test_write_read_round_trip() -> None:
     plan = make_plan()
     assert parse_plan(plan.to_json()) == plan
+    for takeoff in (True, False):
+        for end in ("rtl", "loiter", "none"):
+            p = dataclasses.replace(plan, takeoff=takeoff, end=end)
+            assert parse_plan(p.to_json()) == p
+
+
+def test_loiter_end_circles_the_last_waypoint() -> None:
+    plan = dataclasses.replace(make_plan(), end="loiter")
+    last = plan.to_dict()["mission"]["items"][-1]
+    assert last["command"] == 17
+    assert last["params"][4:] == [plan.waypoints[-1].lat_deg, plan.waypoints[-1].lon_deg, 120.0]
+    with pytest.raises(ValueError, match="end"):
+        dataclasses.replace(plan, end="land").to_dict()
+
+
+def test_takeoff_and_rtl_are_only_accepted_at_the_ends() -> None:
+    doc = make_plan().to_dict()
+    items = doc["mission"]["items"]
+    items[0], items[2] = items[2], items[0]  # a takeoff in the middle
+    with pytest.raises(ScenarioError, match=r"mission.items\[2\].command"):
+        parse_plan(json.dumps(doc))
 
 
 def test_bad_plans_name_the_field() -> None:
     doc = make_plan().to_dict()
     del doc["geoFence"]
-    doc["mission"]["items"][2]["params"][4] = 123.0
-    doc["mission"]["items"][3]["command"] = 178
+    doc["mission"]["items"][3]["params"][4] = 123.0
+    doc["mission"]["items"][4]["command"] = 178
     with pytest.raises(ScenarioError) as info:
         parse_plan(json.dumps(doc), "x.plan")
     text = str(info.value)
     assert "geoFence: missing" in text
-    assert "mission.items[2].params[4]: latitude 123.0" in text
-    assert "mission.items[3].command" in text
+    assert "mission.items[3].params[4]: latitude 123.0" in text
+    assert "mission.items[4].command" in text
     with pytest.raises(ScenarioError, match="fileType"):
         parse_plan('{"fileType": "Mission"}')
 
@@ -79,8 +104,9 @@ def test_mavsdk_imports_our_plan(mavsdk_mission_raw: Any) -> None:
     data = mavsdk_mission_raw.import_qgroundcontrol_mission_from_string(plan.to_json())
     items = data.mission_items
     # firmwareType ArduPilot: MAVSDK puts the planned home first, as ArduPilot numbers it 0
-    home, *wps = items
+    home, takeoff, *wps, rtl = items
     assert abs(home.x - plan.home[0] * 1e7) <= 1 and abs(home.y - plan.home[1] * 1e7) <= 1
+    assert takeoff.command == 22 and rtl.command == 20
     assert len(wps) == len(PATH) and {it.command for it in wps} == {16}
     for it, wp in zip(wps, plan.waypoints, strict=True):
         # MAVSDK converts degrees to 1e-7 deg integers itself: equal within one unit (~1 cm)

@@ -22,13 +22,29 @@ from uavfleet.cli.app import app
     multiple=True,
     required=True,
     metavar="UAV=ADDRESS",
-    help="A vehicle and its pymavlink address, e.g. uav1=udpin:127.0.0.1:14551 (repeat).",
+    help="A vehicle and its pymavlink address, e.g. uav1=udpin:127.0.0.1:14551 (repeat). "
+    "A udpin link answers only the vehicle, from the first valid (signed) message of its "
+    "system id on.",
+)
+@click.option(
+    "--system-id",
+    "system_ids",
+    multiple=True,
+    metavar="UAV=N",
+    help="UAV's MAVLink system id (repeat).  [default: the id's trailing number, uav3 -> 3, "
+    "else its place in the scenario]",
 )
 @click.option(
     "--key",
     "key_file",
     type=click.Path(dir_okay=False, path_type=Path),
     help="MAVLink 2 signing key file (mode 0600): every link signed, unsigned input refused.",
+)
+@click.option(
+    "--signing-state",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Directory for the links' signing timestamps, kept across restarts so old packets "
+    "cannot be replayed.  [default: KEY.state next to the key file]",
 )
 @click.option(
     "--out",
@@ -75,7 +91,9 @@ from uavfleet.cli.app import app
 def ground_station(
     scenario: Path,
     links: tuple[str, ...],
+    system_ids: tuple[str, ...],
     key_file: Path | None,
+    signing_state: Path | None,
     out: Path,
     rate: float,
     lost_after_s: float,
@@ -88,6 +106,13 @@ def ground_station(
 ) -> None:
     """Fly SCENARIO with MAVLink 2 vehicles: negotiation, planning and guided go-to
     commands as in the simulator, against wall time.
+
+    Headings: the scenario's are degrees counter-clockwise from east (as everywhere in
+    uavfleet); what the vehicles send and get over MAVLink is compass (clockwise from
+    north), converted at the link. Telemetry out of range (latitude beyond 90 deg, NaN) is
+    dropped and counted in the summary. When the loop runs late (a loaded machine) it
+    warns once, skips the late ticks' work so mission time stays the vehicles' time, and
+    puts the worst lag in the summary.
 
     Ends when every task is done, at --t-max, or on Ctrl-C; then writes the run directory
     (trajectory.csv, events.jsonl, summary.json, scenario.yaml, mission.png), which
@@ -107,6 +132,14 @@ def ground_station(
             raise InputError(f"--link: {uid} given twice")
         urls[uid] = url
     key = load_key(key_file) if key_file is not None else None
+    if key_file is not None and signing_state is None:
+        signing_state = key_file.with_name(key_file.name + ".state")
+    sids: dict[str, int] = {}
+    for text in system_ids:
+        uid, sep, num = text.partition("=")
+        if not sep or not num.strip().isdigit():
+            raise InputError(f"--system-id: expected UAV=N (uav1=1), got {text!r}")
+        sids[uid.strip()] = int(num)
 
     def status(line: str) -> None:
         click.echo(line, err=True)
@@ -121,6 +154,9 @@ def ground_station(
         alt_m=alt_m,
         connect_timeout_s=connect_timeout_s,
         status=None if quiet else status,
+        system_ids=sids,
+        signing_state=signing_state if key is not None else None,
+        warn=status,
     )
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -146,10 +182,19 @@ def ground_station(
         return
     click.echo(f"wrote {out}/")
     click.echo(format_summary(summary))
-    for uid, st in summary["ground_station"]["links"].items():
+    gs_sum = summary["ground_station"]
+    clock = gs_sum["clock"]
+    click.echo(
+        f"  mission loop: worst lag {clock['worst_lag_s']:.2f} s, "
+        f"{clock['skipped_ticks']} late ticks skipped"
+    )
+    for uid, st in gs_sum["links"].items():
+        bad = sum(st["bad_telemetry"].values())
         click.echo(
-            f"  link {uid:<8} {st['url']}: {st['commands_sent']} commands sent, "
+            f"  link {uid:<8} {st['url']} (system {st['system_id']}): "
+            f"{st['commands_sent']} commands sent, "
             f"{st['rejected']} messages rejected by signing"
+            + (f", {bad} bad telemetry values dropped" if bad else "")
         )
 
 
@@ -170,11 +215,19 @@ def ground_station(
     "--alt", "alt_m", type=float, default=100.0, show_default=True, help="Waypoint height (m)."
 )
 @click.option(
+    "--end",
+    type=click.Choice(["rtl", "loiter"]),
+    default="rtl",
+    show_default=True,
+    help="How each mission ends after its last waypoint: return to launch, or circle it.",
+)
+@click.option(
     "--upload",
     "uploads",
     multiple=True,
     metavar="UAV=ADDRESS",
-    help="Send UAV's mission, fence and rally point to the vehicle at ADDRESS (repeat).",
+    help="Send UAV's mission, fence and rally point to the vehicle at ADDRESS (repeat): "
+    "uav1=udpin:127.0.0.1:14551 for a `uavfleet sim-vehicle --id uav1` as started by default.",
 )
 @click.option(
     "--key",
@@ -199,14 +252,20 @@ def export(
     origin: str | None,
     out: Path | None,
     alt_m: float,
+    end: str,
     uploads: tuple[str, ...],
     key_file: Path | None,
     timeout_s: float,
     retries: int,
 ) -> None:
     """Export the missions flown or simulated in run directory DIR: QGroundControl .plan
-    files (--plan: waypoints, geoFence with the no-fly zones, rally point) and/or MAVLink
-    uploads (--upload uav1=udpout:127.0.0.1:14551)."""
+    files (--plan: a takeoff, the waypoints, then return to launch; geoFence with the
+    no-fly zones; rally point) and/or MAVLink uploads.
+
+    A `uavfleet sim-vehicle --id uav1` sends to port 14551 by default, so listen there:
+    --upload uav1=udpin:127.0.0.1:14551 (a vehicle started with --url udpin:HOST:PORT
+    listens instead: --upload uav1=udpout:HOST:PORT).
+    """
     from uavfleet.errors import InputError
     from uavfleet.io.files import atomic_write_text
     from uavfleet.io.geo import GeoOrigin
@@ -220,7 +279,7 @@ def export(
         raise InputError("export: nothing to do; give --plan and/or --upload UAV=ADDRESS")
     trace = read_run(run_dir)
     geo = origin_for(trace, GeoOrigin.parse(origin) if origin else None)
-    plans = plans_from_trace(trace, geo, alt_m=alt_m)
+    plans = plans_from_trace(trace, geo, alt_m=alt_m, end=end)
     if write_plan:
         dest = out or run_dir
         dest.mkdir(parents=True, exist_ok=True)

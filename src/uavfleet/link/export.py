@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
@@ -26,7 +26,14 @@ from uavfleet.link.mission_protocol import (
     MissionItem,
     waypoint_items,
 )
-from uavfleet.link.qgc_plan import QGCPlan, plan_from_local
+from uavfleet.link.qgc_plan import (
+    MAV_CMD_NAV_LOITER_UNLIM,
+    MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    MAV_CMD_NAV_TAKEOFF,
+    TAKEOFF_PITCH_DEG,
+    QGCPlan,
+    plan_from_local,
+)
 from uavfleet.sim import events as ev
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Obstacle, Point
@@ -131,8 +138,11 @@ def origin_for(trace: Trace, override: GeoOrigin | None) -> GeoOrigin:
     )
 
 
-def plans_from_trace(trace: Trace, origin: GeoOrigin, alt_m: float = 100.0) -> dict[str, QGCPlan]:
-    """One :class:`QGCPlan` per UAV: its waypoints at ``alt_m`` above home (m), the
+def plans_from_trace(
+    trace: Trace, origin: GeoOrigin, alt_m: float = 100.0, end: str = "rtl"
+) -> dict[str, QGCPlan]:
+    """One :class:`QGCPlan` per UAV: a takeoff, its waypoints at ``alt_m`` above home (m),
+    then ``end`` (``rtl``: return to launch, ``loiter``: circle the last waypoint); the
     no-fly fence, its start as home and rally point."""
     acc = trace.scenario.sim.task_radius_m if trace.scenario is not None else 0.0
     speeds = {u.id: u.speed_mps for u in trace.scenario.uavs} if trace.scenario else {}
@@ -149,7 +159,7 @@ def plans_from_trace(trace: Trace, origin: GeoOrigin, alt_m: float = 100.0) -> d
             cruise_speed_mps=speeds.get(uid, 15.0),
         )
         rally = ((p.home[0], p.home[1], alt_m),)
-        plans[uid] = QGCPlan(p.waypoints, p.home, p.no_fly, rally, p.cruise_speed_mps)
+        plans[uid] = QGCPlan(p.waypoints, p.home, p.no_fly, rally, p.cruise_speed_mps, True, end)
     return plans
 
 
@@ -180,11 +190,35 @@ class UploadResult:
 def plan_items(
     plan: QGCPlan,
 ) -> tuple[list[MissionItem], list[MissionItem], list[MissionItem]]:
-    """The plan as mission, fence and rally ``MissionItem`` lists (MAVLink mission protocol)."""
-    mission = waypoint_items(
+    """The plan as mission, fence and rally ``MissionItem`` lists (MAVLink mission protocol).
+
+    The mission is as in the ``.plan``: a takeoff (when ``plan.takeoff``), the waypoints,
+    and its end (return to launch, or loiter at the last waypoint)."""
+    wps = waypoint_items(
         [(w.lat_deg, w.lon_deg, w.alt_m) for w in plan.waypoints],
         acceptance_radius_m=plan.waypoints[0].acceptance_m if plan.waypoints else 0.0,
     )
+    mission: list[MissionItem] = []
+    if plan.takeoff and wps:
+        mission.append(
+            MissionItem(
+                seq=0, command=MAV_CMD_NAV_TAKEOFF, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                param1=TAKEOFF_PITCH_DEG, z=wps[0].z,
+            )
+        )  # fmt: skip
+    mission += [replace(it, current=0) for it in wps]
+    if wps and plan.end == "rtl":
+        mission.append(
+            MissionItem(seq=0, command=MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                        frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+        )  # fmt: skip
+    elif wps and plan.end == "loiter":
+        last = wps[-1]
+        mission.append(
+            MissionItem(seq=0, command=MAV_CMD_NAV_LOITER_UNLIM,
+                        frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, x=last.x, y=last.y, z=last.z)
+        )  # fmt: skip
+    mission = [replace(it, seq=i, current=1 if i == 0 else 0) for i, it in enumerate(mission)]
     fence: list[MissionItem] = []
     for ring in plan.no_fly:
         for lat, lon in ring:

@@ -125,6 +125,7 @@ class GroundClock:
         self.worst_lag_at_s = 0.0
         self.late_ticks = 0
         self.skipped_ticks = 0
+        self.final_lag_s = 0.0
         self.warned = False
 
     def start(self) -> None:
@@ -166,6 +167,7 @@ class GroundClock:
             "worst_lag_at_s": round(self.worst_lag_at_s, 4),
             "late_ticks": self.late_ticks,
             "skipped_ticks": self.skipped_ticks,
+            "final_lag_s": round(self.final_lag_s, 4),
         }
 
 
@@ -226,6 +228,7 @@ class MavlinkVehicle:
         self.lead_m = lead_m
         self.assigned: Callable[[], bool] = assigned or (lambda: True)
         self.commands_sent = 0
+        self.detours_sent = 0  # go-tos to the avoider's detour point (part of commands_sent)
         self._order: tuple[str, Point, bool] | None = None
         self._state = link.state() or UAVState(
             spec.id, 0.0, spec.position, spec.heading_rad, spec.speed_mps
@@ -256,6 +259,7 @@ class MavlinkVehicle:
                 if self.link.target_system is not None:
                     self.link.goto(detour, alt_m=self.alt_m)
                     self.commands_sent += 1
+                    self.detours_sent += 1
                 self._order = ("avoid", detour, False)
         elif target is not None:
             kind = "goto" if self.assigned() else "loiter"
@@ -314,6 +318,7 @@ class LinkStatus:
     foreign_datagrams: int = 0
     bad_telemetry: dict[str, int] = field(default_factory=dict)
     commands_sent: int = 0
+    detours_sent: int = 0
 
 
 class GroundStation:
@@ -502,6 +507,7 @@ class GroundStation:
         for uid, drv in self.drivers.items():
             drv.assigned = _assigned_query(sim, uid)
         trace = sim.run()
+        gclock.final_lag_s = max(0.0, gclock.now() - float(trace.times[-1]))
         # Stop the vehicles wandering off toward their last go-to: loiter where they are.
         for uid, link in self.links.items():
             if uid not in self._lost and link.target_system is not None:
@@ -547,6 +553,7 @@ class GroundStation:
                     foreign_datagrams=int(getattr(lk.conn, "foreign_datagrams", 0)),
                     bad_telemetry=dict(lk.bad_telemetry),
                     commands_sent=drv.commands_sent if drv else 0,
+                    detours_sent=drv.detours_sent if drv else 0,
                 )
             )
         return out

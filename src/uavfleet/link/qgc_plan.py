@@ -1,9 +1,13 @@
 """QGroundControl ``.plan`` files: write a mission with its no-fly zones, and read one back.
 
 The format (``fileType: "Plan"``, ``version: 1``) holds a ``mission`` of ``SimpleItem``
-waypoints (``MAV_CMD_NAV_WAYPOINT``, params ``[hold_s, acceptance_m, pass_m, yaw_deg,
-lat_deg, lon_deg, alt_m]``, frame ``MAV_FRAME_GLOBAL_RELATIVE_ALT``: altitude above
-home), its ``plannedHomePosition`` ``[lat_deg, lon_deg, alt_m AMSL]``, a ``geoFence`` whose
+items: a ``MAV_CMD_NAV_TAKEOFF`` (fixed-wing: climb at 15 deg pitch to the first
+waypoint's altitude), the waypoints (``MAV_CMD_NAV_WAYPOINT``, params ``[hold_s,
+acceptance_m, pass_m, yaw_deg, lat_deg, lon_deg, alt_m]``, frame
+``MAV_FRAME_GLOBAL_RELATIVE_ALT``: altitude above home), then the end: return to launch
+(``MAV_CMD_NAV_RETURN_TO_LAUNCH``) or circling the last waypoint
+(``MAV_CMD_NAV_LOITER_UNLIM``), so that an autopilot never flies off past the last
+waypoint; its ``plannedHomePosition`` ``[lat_deg, lon_deg, alt_m AMSL]``, a ``geoFence`` whose
 polygons are ``[lat_deg, lon_deg]`` vertex lists (``inclusion: false`` for a no-fly zone)
 and ``rallyPoints``. QGroundControl and MAVSDK's importer expect all three blocks.
 """
@@ -21,6 +25,12 @@ from uavfleet.io.geo import GeoOrigin
 from uavfleet.world import Obstacle, Point
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_UNLIM = 17
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_TAKEOFF = 22
+ENDS = {"rtl": MAV_CMD_NAV_RETURN_TO_LAUNCH, "loiter": MAV_CMD_NAV_LOITER_UNLIM}
+"""How a mission ends: return to launch, or circle the last waypoint."""
+TAKEOFF_PITCH_DEG = 15.0
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_TYPE_FIXED_WING = 1
@@ -51,22 +61,52 @@ class QGCPlan:
     no_fly: tuple[tuple[LatLon, ...], ...] = ()
     rally: tuple[tuple[float, float, float], ...] = ()
     cruise_speed_mps: float = 15.0
+    takeoff: bool = True
+    end: str = "rtl"  # "rtl", "loiter" or "none"
 
     def to_dict(self) -> dict[str, Any]:
-        items = [
-            {
+        if self.end not in (*ENDS, "none"):
+            raise ValueError(f"end: expected 'rtl', 'loiter' or 'none', got {self.end!r}")
+
+        def item(command: int, params: list[Any], alt: float) -> dict[str, Any]:
+            return {
                 "type": "SimpleItem",
                 "autoContinue": True,
-                "command": MAV_CMD_NAV_WAYPOINT,
-                "doJumpId": i + 1,
+                "command": command,
+                "doJumpId": 0,
                 "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                "params": [w.hold_s, w.acceptance_m, 0, None, w.lat_deg, w.lon_deg, w.alt_m],
-                "Altitude": w.alt_m,
+                "params": params,
+                "Altitude": alt,
                 "AltitudeMode": 1,
                 "AMSLAltAboveTerrain": None,
             }
-            for i, w in enumerate(self.waypoints)
-        ]
+
+        items = []
+        wps = self.waypoints
+        if self.takeoff and wps:
+            alt = wps[0].alt_m
+            items.append(item(MAV_CMD_NAV_TAKEOFF, [TAKEOFF_PITCH_DEG, 0, 0, None, 0, 0, alt], alt))
+        for w in wps:
+            items.append(
+                item(
+                    MAV_CMD_NAV_WAYPOINT,
+                    [w.hold_s, w.acceptance_m, 0, None, w.lat_deg, w.lon_deg, w.alt_m],
+                    w.alt_m,
+                )
+            )
+        if self.end == "rtl" and wps:
+            items.append(item(MAV_CMD_NAV_RETURN_TO_LAUNCH, [0, 0, 0, 0, 0, 0, 0], 0))
+        elif self.end == "loiter" and wps:
+            last = wps[-1]
+            items.append(
+                item(
+                    MAV_CMD_NAV_LOITER_UNLIM,
+                    [0, 0, 0, None, last.lat_deg, last.lon_deg, last.alt_m],
+                    last.alt_m,
+                )
+            )
+        for i, it in enumerate(items):
+            it["doJumpId"] = i + 1
         return {
             "fileType": "Plan",
             "version": 1,
@@ -138,8 +178,10 @@ def _num(v: Any, path: str, problems: list[Problem]) -> float:
 def parse_plan(text: str, source: str | None = None) -> QGCPlan:
     """Read a ``.plan`` (every problem reported at once with its field path).
 
-    Only ``SimpleItem`` ``NAV_WAYPOINT`` items are kept as waypoints; other items (complex
-    survey items, camera commands) are reported, since uavfleet cannot represent them."""
+    ``NAV_WAYPOINT`` items are the waypoints, after an optional leading ``NAV_TAKEOFF`` and
+    before an optional final ``NAV_RETURN_TO_LAUNCH`` or ``NAV_LOITER_UNLIM``; other items
+    (complex survey items, camera commands) are reported, since uavfleet cannot represent
+    them."""
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -159,16 +201,28 @@ def parse_plan(text: str, source: str | None = None) -> QGCPlan:
     if not isinstance(mission, dict):
         raise ScenarioError([*problems, Problem("mission", "missing")], source)
     wps: list[PlanWaypoint] = []
-    for i, it in enumerate(mission.get("items") or []):
+    raw_items = list(mission.get("items") or [])
+    takeoff = False
+    end = "none"
+    for i, it in enumerate(raw_items):
         path = f"mission.items[{i}]"
         if not isinstance(it, dict) or it.get("type") != "SimpleItem":
             problems.append(Problem(path, "only SimpleItem items are supported"))
             continue
-        if it.get("command") != MAV_CMD_NAV_WAYPOINT:
+        cmd = it.get("command")
+        if cmd == MAV_CMD_NAV_TAKEOFF and i == 0:
+            takeoff = True
+            continue
+        ends = {v: k for k, v in ENDS.items()}
+        if cmd in ends and i == len(raw_items) - 1:
+            end = ends[cmd]
+            continue
+        if cmd != MAV_CMD_NAV_WAYPOINT:
             problems.append(
                 Problem(
                     f"{path}.command",
-                    f"only NAV_WAYPOINT (16) is supported, got {it.get('command')!r}",
+                    "only NAV_WAYPOINT (16) is supported here (NAV_TAKEOFF first, "
+                    f"NAV_RETURN_TO_LAUNCH or NAV_LOITER_UNLIM last), got {cmd!r}",
                 )
             )
             continue
@@ -230,4 +284,4 @@ def parse_plan(text: str, source: str | None = None) -> QGCPlan:
     if problems:
         raise ScenarioError(problems, source)
     speed = mission.get("cruiseSpeed", 15.0)
-    return QGCPlan(tuple(wps), home, tuple(zones), tuple(rally), float(speed))
+    return QGCPlan(tuple(wps), home, tuple(zones), tuple(rally), float(speed), takeoff, end)

@@ -95,6 +95,8 @@ def test_three_vehicles_fly_the_nofly_mission_end_to_end(fleet: Fleet, tmp_path:
     out = tmp_path / "flight"
     argv = ["ground-station", str(SCENARIO), *_links(fleet), "--rate", str(RATE)]
     argv += ["--out", str(out), "--quiet", "--t-max", "400", "--connect-timeout", str(GUARD_S)]
+    # not about losses: 3 wall seconds of silence (a loaded machine stalls processes)
+    argv += ["--lost-after", "30"]
     assert cli(argv) == 0
     tr = read_run(out)
     s = tr.summary

@@ -77,7 +77,14 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
 @click.option(
     "--alt", "alt_m", type=float, default=100.0, show_default=True, help="Height above home (m)."
 )
-@click.option("--heading", "heading_deg", type=float, help="Compass deg.  [default: 0]")
+@click.option(
+    "--heading",
+    "heading_deg",
+    type=float,
+    help="Start heading, compass degrees: clockwise from north, as MAVLink sends it (a "
+    "scenario's heading_deg is counter-clockwise from east; --scenario converts it).  "
+    "[default: 0, north]",
+)
 @click.option("--speed", "speed_mps", type=click.FloatRange(min=0.1), help="m/s.  [default: 15]")
 @click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), help="[default: 30]")
 @click.option(
@@ -101,6 +108,11 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
     help="MAVLink 2 signing key file (32 bytes raw or 64 hex digits, mode 0600).",
 )
 @click.option(
+    "--signing-state",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="File for the signing timestamps (kept across restarts).  [default: KEY.ID.state.json]",
+)
+@click.option(
     "--duration", type=float, help="Stop after this many seconds (default: run until killed)."
 )
 def sim_vehicle(
@@ -118,12 +130,16 @@ def sim_vehicle(
     rate: float,
     system_id: int | None,
     key_file: Path | None,
+    signing_state: Path | None,
     duration: float | None,
 ) -> None:
     """Run a simulated fixed-wing aircraft that speaks MAVLink 2 over UDP.
 
     It loiters at its start point until commanded; a ground station listening on
     udpin:HOST:PORT can read its position and send guided go-to, loiter and missions.
+    It obeys only commands addressed to its system id (--system-id) and, with --key,
+    signed ones: signing timestamps are kept in KEY.ID.state.json next to the key file
+    (or --signing-state), so packets it accepted before a restart are refused after.
     """
     import math
     import signal
@@ -185,7 +201,15 @@ def sim_vehicle(
         stop.set()
 
     old = signal.signal(signal.SIGTERM, _stop)
-    vehicle = SimVehicle(config, address, key=key, clock=ScaledClock(rate))
+    if key_file is not None and signing_state is None:
+        signing_state = key_file.with_name(f"{key_file.name}.{uav_id}.state.json")
+    vehicle = SimVehicle(
+        config,
+        address,
+        key=key,
+        clock=ScaledClock(rate),
+        signing_state=signing_state if key is not None else None,
+    )
     click.echo(
         f"{uav_id}: simulated fixed-wing at {lat:.7f}, {lon:.7f}, MAVLink 2 system {system_id} "
         f"on {address}{' (signed)' if key else ''}{f', {rate:g}x time' if rate != 1 else ''}; "

@@ -104,8 +104,6 @@ class GroundClock:
     ``warn`` once when the lag first exceeds a tick. :meth:`behind` tells the ground
     station's loop to skip the work of a tick that is already more than a tick late, so
     mission time never stretches: the next tick's step covers the skipped ones.
-    ``slow_hook`` (tests) is called at every tick with its mission time, before the lag is
-    measured.
     """
 
     def __init__(
@@ -113,12 +111,10 @@ class GroundClock:
         scaled: ScaledClock,
         dt_s: float,
         warn: Callable[[str], None] | None = None,
-        slow_hook: Callable[[float], None] | None = None,
     ) -> None:
         self.scaled = scaled
         self.dt_s = dt_s
         self.warn = warn
-        self.slow_hook = slow_hook
         self._t0 = 0.0
         self.lag_s = 0.0
         self.worst_lag_s = 0.0
@@ -136,8 +132,6 @@ class GroundClock:
         return self.scaled() - self._t0
 
     def wait_until(self, t_s: float) -> None:
-        if self.slow_hook is not None:
-            self.slow_hook(t_s)
         lag = self.now() - t_s
         if lag <= 0:
             time.sleep(-lag / self.scaled.rate)
@@ -334,7 +328,8 @@ class GroundStation:
     ``uav3`` -> 3, else its 1-based place in the scenario); a link listens to that system
     only. ``signing_state``: a directory for each link's signing timestamps
     (``<uav>.signing.json``), kept across restarts. ``warn``: gets warnings (the loop
-    running late); ``slow_hook``: called at every tick (tests make ticks slow with it).
+    running late); ``slow_hook``: called with the mission time in the work of every tick
+    that is not skipped (tests make ticks slow with it).
     """
 
     def __init__(
@@ -484,8 +479,9 @@ class GroundStation:
             self.drivers[spec.id] = MavlinkVehicle(
                 spec, self.links[spec.id], alt_m=self.alt_m, lead_m=self.lead_m
             )
-        gclock = GroundClock(self.clock, sim_cfg.dt_s, warn=self.warn, slow_hook=self.slow_hook)
+        gclock = GroundClock(self.clock, sim_cfg.dt_s, warn=self.warn)
         self.ground_clock = gclock
+        slow_hook = self.slow_hook
 
         class _RealTime(Simulator):
             """The mission loop, skipping the work of ticks that are already late (the
@@ -495,6 +491,8 @@ class GroundStation:
                 if gclock.behind():
                     gclock.skipped_ticks += 1
                     return
+                if slow_hook is not None:
+                    slow_hook(t)
                 super()._tick(t, dt)
 
         sim = _RealTime(

@@ -1,0 +1,199 @@
+"""The ground station against simulated vehicles (threads, real MAVLink on loopback UDP):
+its mission clock when ticks are slow, the pop-up flight, and bad telemetry mid-flight.
+
+Waits are on readiness (the vehicles' first positions, the mission's end); the guards
+are generous and only catch a hang.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip("pymavlink")
+pytest.importorskip("pymap3d")
+
+from uavfleet.cli.app import run as cli
+from uavfleet.io.geo import GeoOrigin
+from uavfleet.link._mav import free_udp_port
+from uavfleet.link.ground_station import GroundStation, ScaledClock
+from uavfleet.link.sim_vehicle import SimVehicle, SimVehicleConfig, compass_deg
+from uavfleet.scenario import load_scenario
+from uavfleet.sim import events as ev
+from uavfleet.sim.trace import read_run
+
+ROOT = Path(__file__).parent.parent
+NOFLY = ROOT / "scenarios" / "paper_flight_nofly.yaml"
+POPUPS = ROOT / "scenarios" / "paper_flight_popups.yaml"
+RATE = 10.0
+GUARD_S = 300.0
+
+
+class Vehicles:
+    """One simulated aircraft per scenario UAV, each sending to its own port."""
+
+    def __init__(self, scenario_path: Path) -> None:
+        self.scenario = load_scenario(scenario_path)
+        o = self.scenario.origin
+        assert o is not None
+        origin = GeoOrigin(o.lat_deg, o.lon_deg, o.alt_m)
+        self.ports = {u.id: free_udp_port() for u in self.scenario.uavs}
+        self.sims: dict[str, SimVehicle] = {}
+        for u in self.scenario.uavs:
+            lat, lon = origin.point_to_geodetic(*u.position)
+            cfg = SimVehicleConfig(
+                id=u.id, lat_deg=lat, lon_deg=lon, heading_deg=compass_deg(u.heading_rad),
+                speed_mps=u.speed_mps, turn_rate_dps=math.degrees(u.max_turn_rate_rad_s),
+            )  # fmt: skip
+            url = f"udpout:127.0.0.1:{self.ports[u.id]}"
+            self.sims[u.id] = SimVehicle(cfg, url, clock=ScaledClock(RATE)).start()
+
+    def urls(self) -> dict[str, str]:
+        return {u: f"udpin:127.0.0.1:{p}" for u, p in self.ports.items()}
+
+    def close(self) -> None:
+        for v in self.sims.values():
+            v.close()
+
+
+@pytest.fixture
+def nofly() -> Iterator[Vehicles]:
+    v = Vehicles(NOFLY)
+    try:
+        yield v
+    finally:
+        v.close()
+
+
+# -- the mission clock ---------------------------------------------------------------------
+
+
+def test_slow_ticks_are_skipped_not_stretched(nofly: Vehicles) -> None:
+    """Every tick's work made to take 4 ticks' worth of time: the loop warns once, skips
+    the late ticks' work, and its mission time stays the vehicles' time (lagging by about
+    one slow tick), where a stretched clock would end 30 s of mission about 90 s behind."""
+    sc = nofly.scenario
+    dt = sc.sim.dt_s
+    warnings: list[str] = []
+    slow_ticks = [0]
+
+    def slow(_t: float) -> None:
+        slow_ticks[0] += 1
+        threading.Event().wait(4 * dt / RATE)  # 4 ticks of wall time per tick
+
+    with GroundStation(
+        sc, nofly.urls(), rate=RATE, t_max_s=30.0, connect_timeout_s=GUARD_S,
+        warn=warnings.append, slow_hook=slow, lost_after_s=60.0,
+    ) as gs:  # fmt: skip
+        tr = gs.run()
+    clock = tr.summary["ground_station"]["clock"]
+    assert len(warnings) == 1 and "behind the vehicles" in warnings[0]
+    assert clock["worst_lag_s"] > dt and clock["late_ticks"] >= 1
+    # most ticks' work was skipped: only those not yet a tick late ran
+    assert clock["skipped_ticks"] > 0.5 * len(tr.times)
+    assert slow_ticks[0] + clock["skipped_ticks"] >= len(tr.times) - 2
+    # mission time = the vehicles' time: the end is where the clock says, within a few
+    # slow ticks (each 0.4 mission s), not stretched by a factor of 4
+    assert clock["final_lag_s"] < 10 * 4 * dt
+    assert tr.times[-1] == pytest.approx(30.0, abs=dt)
+    # the trace is still a track: positions keep moving at the vehicles' speed
+    xy = tr.states[:, 0, :2]
+    assert math.hypot(*(xy[-1] - xy[0])) > 100.0
+
+
+def test_the_clock_does_not_warn_when_on_time(nofly: Vehicles) -> None:
+    warnings: list[str] = []
+    with GroundStation(
+        nofly.scenario, nofly.urls(), rate=1.0, t_max_s=1.0, connect_timeout_s=GUARD_S,
+        warn=warnings.append, lost_after_s=60.0,
+    ) as gs:  # fmt: skip
+        # at --rate 1 a tick has 100 ms of wall time: only a very loaded machine is late
+        tr = gs.run()
+    clock = tr.summary["ground_station"]["clock"]
+    assert clock["skipped_ticks"] == clock["late_ticks"]
+    assert (len(warnings) == 1) == (clock["late_ticks"] > 0)
+
+
+# -- the pop-up flight ---------------------------------------------------------------------
+
+
+def test_popup_flight_over_mavlink_end_to_end(tmp_path: Path) -> None:
+    """scenarios/paper_flight_popups.yaml flown with sim-vehicles: the pop-ups are sensed
+    (they reach the avoider), the avoider's detours are sent to the autopilots as go-to
+    commands and acknowledged, and the mission ends with every check point visited."""
+    v = Vehicles(POPUPS)
+    out = tmp_path / "popups"
+    try:
+        argv = ["ground-station", str(POPUPS), "--rate", str(RATE), "--out", str(out)]
+        argv += ["--quiet", "--no-picture", "--connect-timeout", str(GUARD_S)]
+        for uid, url in v.urls().items():
+            argv += ["--link", f"{uid}={url}"]
+        assert cli(argv) == 0
+        accepted = {u: list(s.stats.commands_accepted) for u, s in v.sims.items()}
+    finally:
+        v.close()
+    tr = read_run(out)
+    s = tr.summary
+    assert s["mission_completed"] is True and s["tasks_open"] == []
+    detected = {e.data.get("obstacle") for e in tr.events_of(ev.OBSTACLE_DETECTED)}
+    assert detected & {"threat1", "threat2", "threat3", "threat4"}, detected
+    links = s["ground_station"]["links"]
+    assert sum(lk["detours_sent"] for lk in links.values()) >= 1, links
+    for uid, lk in links.items():
+        # every go-to and loiter the ground station sent was obeyed by the vehicle
+        assert len(accepted[uid]) >= lk["commands_sent"] - 1, (uid, lk, accepted[uid])
+        assert lk["system_id"] == int(uid[-1])
+
+
+def test_sim_vehicle_and_ground_station_accept_the_popup_scenario() -> None:
+    """It has an origin now: the CLI reads it (the ground station fails on the silent
+    links, not on the scenario)."""
+    argv = ["ground-station", str(POPUPS), "--quiet", "--connect-timeout", "0.2"]
+    argv += ["--link", "uav1=udpin:127.0.0.1:" + str(free_udp_port())]
+    argv += ["--link", "uav2=udpin:127.0.0.1:" + str(free_udp_port())]
+    assert cli(argv) == 2  # no vehicles there
+    assert load_scenario(POPUPS).origin is not None
+
+
+# -- bad telemetry mid-flight --------------------------------------------------------------
+
+
+def test_bad_origin_from_a_vehicle_is_dropped_and_counted(nofly: Vehicles, tmp_path: Path) -> None:
+    """An unsigned ground station, and a vehicle that sends one CRC-valid GPS_GLOBAL_ORIGIN
+    with latitude 2^31-1 (and a NaN local position): the flight goes on, the values are
+    counted in the summary, the run directory is written."""
+    sent = threading.Event()
+    result: dict[str, Any] = {}
+    v = nofly.sims["uav2"]
+
+    def inject(t: float) -> None:
+        if t >= 2.0 and not sent.is_set():
+            with v._lock:  # the vehicle's own socket, address and system id
+                v.conn.mav.gps_global_origin_send(2**31 - 1, 85430000, 400000, 0)
+                v.conn.mav.local_position_ned_send(0, math.nan, 0.0, -100.0, 0.0, 0.0, 0.0)
+            sent.set()
+
+    with GroundStation(
+        nofly.scenario, nofly.urls(), rate=RATE, t_max_s=20.0, connect_timeout_s=GUARD_S,
+        slow_hook=inject, lost_after_s=60.0,
+    ) as gs:  # fmt: skip
+        result["trace"] = gs.run()
+    tr = result["trace"]
+    assert sent.is_set()
+    gsum = tr.summary["ground_station"]
+    # polled at every tick after the injection (18 mission s of ticks)
+    assert gsum["links"]["uav2"]["bad_telemetry"] == {
+        "GPS_GLOBAL_ORIGIN": 1,
+        "LOCAL_POSITION_NED": 1,
+    }
+    assert gsum["bad_telemetry"] == 2
+    assert tr.summary["uavs_lost"] == []
+    from uavfleet import api
+
+    api.write_outputs(tr, tmp_path / "run", picture=False)
+    assert (tmp_path / "run" / "summary.json").exists()

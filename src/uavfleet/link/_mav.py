@@ -39,14 +39,17 @@ _udpin_class: Any = None
 
 
 def _locked_udpin() -> Any:
-    """pymavlink's ``udpin`` socket, made to talk to one peer only (built on first use).
+    """pymavlink's ``udpin`` socket, made to talk only to the peers it is locked to (the
+    class is built on first use).
 
     pymavlink 2.4.50's ``udpin`` sends everything it writes to every address that ever sent
     it a datagram, so one datagram from anywhere makes it copy its (signed) command stream
-    there. This one sends nothing until :meth:`lock_peer` names the peer (the owner calls it
-    once the vehicle has authenticated), then only to that peer; afterwards datagrams from
-    other addresses are dropped unread and counted in ``foreign_datagrams``. ``last_src`` is
-    the address of the datagram the last returned message came from.
+    there. This one sends nothing until :meth:`lock_peer` names a peer (the owner calls it
+    once a vehicle has authenticated), then only to the locked peers. With ``exclusive``
+    (one vehicle on the socket), datagrams from other addresses are then dropped unread and
+    counted in ``foreign_datagrams``; several vehicles on one socket (``exclusive`` False)
+    are told apart by system id by the owner. ``last_src`` is the address of the datagram
+    the last returned message came from.
     """
     global _udpin_class
     if _udpin_class is not None:
@@ -54,15 +57,28 @@ def _locked_udpin() -> Any:
     mu = mavutil()
 
     class LockedUDPIn(mu.mavudp):  # type: ignore[misc, name-defined]
-        def __init__(self, device: str, **kw: Any) -> None:
+        def __init__(self, device: str, exclusive: bool = True, **kw: Any) -> None:
             super().__init__(device, input=True, **kw)
-            self.peer: tuple[str, int] | None = None
+            self.peers: list[tuple[str, int]] = []
+            self.exclusive = exclusive
             self.last_src: tuple[str, int] | None = None
             self._datagram_src: tuple[str, int] | None = None
             self.foreign_datagrams = 0
 
+        @property
+        def peer(self) -> tuple[str, int] | None:
+            return self.peers[0] if self.peers else None
+
         def lock_peer(self, addr: tuple[str, int]) -> None:
-            self.peer = addr
+            if addr not in self.peers:
+                self.peers.append(addr)
+
+        def release_peer(self, addr: tuple[str, int] | None = None) -> None:
+            """Forget ``addr`` (None: every peer)."""
+            if addr is None:
+                self.peers.clear()
+            elif addr in self.peers:
+                self.peers.remove(addr)
 
         def recv(self, n: int | None = None) -> Any:
             while True:
@@ -70,17 +86,16 @@ def _locked_udpin() -> Any:
                     data, addr = self.port.recvfrom(mu.UDP_MAX_PACKET_LEN)
                 except OSError:
                     return b""
-                if self.peer is not None and addr != self.peer:
+                if self.exclusive and self.peers and addr not in self.peers:
                     self.foreign_datagrams += 1
                     continue
                 self._datagram_src = addr
                 return data
 
         def write(self, buf: Any) -> None:
-            if self.peer is None:
-                return
-            with contextlib.suppress(OSError):  # as pymavlink: a send error is a lost packet
-                self.port.sendto(buf, self.peer)
+            for addr in self.peers:
+                with contextlib.suppress(OSError):  # as pymavlink: an error is a lost packet
+                    self.port.sendto(buf, addr)
 
         def recv_msg(self) -> Any:
             # Messages still buffered from the previous datagram first, so that last_src
@@ -102,16 +117,20 @@ def _locked_udpin() -> Any:
     return LockedUDPIn
 
 
-def connect(url: str, source_system: int, source_component: int) -> Any:
+def connect(url: str, source_system: int, source_component: int, exclusive: bool = True) -> Any:
     """A pymavlink connection (``udpin:HOST:PORT`` / ``udpout:HOST:PORT`` / ...), MAVLink 2.
 
-    ``udpin`` gives a socket that answers one peer only, once it is locked (see
-    :func:`_locked_udpin`); the owner of the connection decides when to lock it.
+    ``udpin`` gives a socket that answers only the peers it is locked to (see
+    :func:`_locked_udpin`; ``exclusive``: one vehicle on it); the owner of the connection
+    decides when to lock it.
     """
     mu = mavutil()
     if url.startswith("udpin:"):
         conn = _locked_udpin()(
-            url[len("udpin:") :], source_system=source_system, source_component=source_component
+            url[len("udpin:") :],
+            exclusive=exclusive,
+            source_system=source_system,
+            source_component=source_component,
         )
     else:
         conn = mu.mavlink_connection(
@@ -126,8 +145,8 @@ def connect(url: str, source_system: int, source_component: int) -> Any:
 
 
 def lock_peer(conn: Any, addr: Any) -> bool:
-    """Lock a ``udpin`` connection to ``addr`` (no-op for other kinds); True if it locked
-    now."""
+    """Lock a ``udpin`` connection to ``addr`` when it has no peer yet (no-op for other
+    kinds); True if it locked now."""
     if getattr(conn, "peer", "n/a") is None and addr is not None:
         conn.lock_peer(addr)
         return True

@@ -50,7 +50,7 @@ from typing import Any
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.link._mav import system_id_for
-from uavfleet.link.vehicle_link import LinkError, VehicleLink
+from uavfleet.link.vehicle_link import LinkError, SharedEndpoint, VehicleLink
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
@@ -95,6 +95,12 @@ class ScaledClock:
         return (time.monotonic() - self._t0) * self.rate
 
 
+MAX_SKIPPED_TICKS = 100
+"""At most this many ticks in a row are skipped when the mission loop is late: a safety
+net (a skipped tick costs microseconds, so the loop catches up long before), so that the
+vehicles are still commanded if it ever could not."""
+
+
 class GroundClock:
     """The mission loop's clock at a ground station: mission time is the links' time.
 
@@ -123,6 +129,8 @@ class GroundClock:
         self.skipped_ticks = 0
         self.final_lag_s = 0.0
         self.warned = False
+        self._run_of_skips = 0
+        self._skip = False
 
     def start(self) -> None:
         self._t0 = self.scaled()
@@ -136,8 +144,12 @@ class GroundClock:
         if lag <= 0:
             time.sleep(-lag / self.scaled.rate)
             self.lag_s = 0.0
+            self._skip = False
+            self._run_of_skips = 0
             return
         self.lag_s = lag
+        self._skip = lag > self.dt_s and self._run_of_skips < MAX_SKIPPED_TICKS
+        self._run_of_skips = self._run_of_skips + 1 if self._skip else 0
         if lag > self.worst_lag_s:
             self.worst_lag_s, self.worst_lag_at_s = lag, t_s
         if lag > self.dt_s:
@@ -152,8 +164,10 @@ class GroundClock:
                     )
 
     def behind(self) -> bool:
-        """True when the current tick is more than a tick late (its work is skipped)."""
-        return self.lag_s > self.dt_s
+        """True when the current tick is more than a tick late, so its work is skipped;
+        never more than :data:`MAX_SKIPPED_TICKS` in a row (the vehicles must still be
+        commanded when even skipped ticks cannot keep up)."""
+        return self._skip
 
     def report(self) -> dict[str, float | int]:
         return {
@@ -324,6 +338,10 @@ class GroundStation:
     one-line status about once a wall second (None: quiet); ``connect_timeout_s``: wall
     seconds to wait for every vehicle's first heartbeat and position.
 
+    Several vehicles may share one address (``uav1`` and ``uav2`` both at
+    ``udpin:0.0.0.0:14550``, as behind mavlink-router or MAVProxy): they share one socket
+    (:class:`~uavfleet.link.vehicle_link.SharedEndpoint`) and are told apart by system id.
+
     ``system_ids``: each vehicle's MAVLink system id (default: the id's trailing number,
     ``uav3`` -> 3, else its 1-based place in the scenario); a link listens to that system
     only. ``signing_state``: a directory for each link's signing timestamps
@@ -390,6 +408,7 @@ class GroundStation:
         self.connect_timeout_s = connect_timeout_s
         self.status = status
         self.links: dict[str, VehicleLink] = {}
+        self.endpoints: dict[str, SharedEndpoint] = {}
         self.drivers: dict[str, MavlinkVehicle] = {}
         self._lost: dict[str, float] = {}  # uav -> mission time it was declared lost
         # uav -> when telemetry started again after a loss: a rejoin needs REJOIN_AFTER_S
@@ -403,13 +422,30 @@ class GroundStation:
             state_dir = Path(signing_state) if signing_state is not None else None
             if state_dir is not None and key is not None:
                 state_dir.mkdir(parents=True, exist_ok=True)
+            # several vehicles on one address (behind a router) share one socket
+            by_url: dict[str, list[str]] = {}
+            for uid in sorted(links):
+                by_url.setdefault(links[uid], []).append(uid)
             for k, uid in enumerate(sorted(links)):
+                url = links[uid]
+                group = by_url[url]
+                endpoint = self.endpoints.get(url)
+                if len(group) > 1 and endpoint is None:
+                    endpoint = SharedEndpoint(
+                        url, key=key, link_id=k + 1,
+                        signing_state=(
+                            state_dir / f"{'+'.join(group)}.signing.json"
+                            if state_dir is not None else None
+                        ),
+                    )  # fmt: skip
+                    self.endpoints[url] = endpoint
                 self.links[uid] = VehicleLink(
-                    uid, links[uid], self.origin, key=key, link_id=k + 1, clock=self.clock,
+                    uid, url, self.origin, key=key, link_id=k + 1, clock=self.clock,
                     system_id=self.system_ids[uid],
                     signing_state=(
                         state_dir / f"{uid}.signing.json" if state_dir is not None else None
                     ),
+                    endpoint=endpoint,
                 )  # fmt: skip
         except BaseException:
             self.close()
@@ -423,7 +459,7 @@ class GroundStation:
 
     def close(self) -> None:
         for link in self.links.values():
-            link.close()
+            link.close()  # a shared endpoint closes with its last link
 
     def __enter__(self) -> GroundStation:
         return self
@@ -518,6 +554,14 @@ class GroundStation:
             "clock": gclock.report(),
             "bad_telemetry": sum(sum(lk.bad_telemetry.values()) for lk in self.links.values()),
             "links": {s.uav: dataclasses.asdict(s) for s in self.link_status()},
+            "shared_endpoints": {
+                url: {
+                    "vehicles": sorted(lk.uav_id for lk in ep.links.values()),
+                    "unrouted": ep.unrouted,
+                    "bad_messages": ep.bad_messages,
+                }
+                for url, ep in sorted(self.endpoints.items())
+            },
         }
         return dataclasses.replace(trace, summary=summary)
 
@@ -564,7 +608,11 @@ class GroundStation:
                 lk.send_heartbeat()
 
     def _monitor(self, t_s: float) -> list[tuple[str, str]]:
-        """The simulator's monitor: poll every link, report losses and rejoins."""
+        """The simulator's monitor: poll every link, report losses and rejoins. A tick that
+        is skipped (the loop is late) skips this too: the next tick that runs polls."""
+        gclock = self.ground_clock
+        if gclock is not None and gclock.behind() and self._stop is None:
+            return []
         self._heartbeats()
         news: list[tuple[str, str]] = []
         for uid, lk in sorted(self.links.items()):

@@ -19,7 +19,7 @@ from typing import Any
 
 from uavfleet.errors import UAVFleetError
 from uavfleet.io.geo import GeoOrigin
-from uavfleet.link._mav import connect, lock_peer, mavlink
+from uavfleet.link._mav import connect, mavlink
 from uavfleet.link.mission_protocol import (
     MISSION,
     MissionItem,
@@ -98,21 +98,31 @@ class VehicleLink:
         *,
         system_id: int | None = None,
         signing_state: str | os.PathLike[str] | None = None,
+        endpoint: SharedEndpoint | None = None,
     ) -> None:
         self.uav_id = uav_id
         self.url = url
         self.origin = origin
         self._clock = clock
-        try:
-            self.conn = connect(url, source_system, source_component)
-        except OSError as exc:
-            raise LinkError(f"link {uav_id}: cannot open {url}: {exc.strerror or exc}") from None
-        self.signing: SigningStats | None = (
-            enable_signing(self.conn, key, link_id, state_path=signing_state)
-            if key is not None
-            else None
-        )
+        self.endpoint = endpoint
+        self.signing: SigningStats | None
+        if endpoint is not None:
+            self.conn = endpoint.conn
+            self.signing = endpoint.signing
+        else:
+            try:
+                self.conn = connect(url, source_system, source_component)
+            except OSError as exc:
+                raise LinkError(
+                    f"link {uav_id}: cannot open {url}: {exc.strerror or exc}"
+                ) from None
+            self.signing = (
+                enable_signing(self.conn, key, link_id, state_path=signing_state)
+                if key is not None
+                else None
+            )
         self.system_id = system_id
+        self.peer_addr: tuple[str, int] | None = None
         self.target_system: int | None = None
         self.target_component: int = 1
         self.last_heard_s: float | None = None
@@ -125,12 +135,16 @@ class VehicleLink:
         self._vehicle_origin: GeoOrigin | None = None
         self._hud: tuple[float, float] | None = None  # (groundspeed m/s, heading compass deg)
         self._closed = False
+        if endpoint is not None:
+            endpoint.add(self)
 
     # -- receiving --------------------------------------------------------------------
 
     def poll(self, max_messages: int = 1000) -> int:
         """Handle every message that has arrived (at most ``max_messages``); never blocks.
         Returns how many were handled."""
+        if self.endpoint is not None:
+            return self.endpoint.pump(max_messages)
         n = 0
         while n < max_messages:
             msg = self.conn.recv_msg()
@@ -174,7 +188,14 @@ class VehicleLink:
             return
         if self.signing is not None and not msg.get_signed():
             return  # cannot happen (the parser refuses unsigned input), but never trust it
-        lock_peer(self.conn, getattr(self.conn, "last_src", None))
+        addr = getattr(self.conn, "last_src", None)
+        if addr is not None and hasattr(self.conn, "lock_peer"):
+            if self.peer_addr is None:
+                self.peer_addr = addr  # the vehicle authenticated from there: talk to it only
+                self.conn.lock_peer(addr)
+            elif addr != self.peer_addr:
+                self.foreign_messages += 1
+                return
         if kind == "HEARTBEAT":
             self.heartbeat = msg
             self.last_heard_s = self._clock()
@@ -263,8 +284,11 @@ class VehicleLink:
         """Forget the address a ``udpin`` link is locked to (the vehicle was lost: a
         restarted one sends from a new address); the next valid message from the
         vehicle's system locks it again."""
-        if getattr(self.conn, "peer", None) is not None:
-            self.conn.peer = None
+        addr, self.peer_addr = self.peer_addr, None
+        if addr is None or not hasattr(self.conn, "release_peer"):
+            return
+        if self.endpoint is None or not self.endpoint.uses(addr):
+            self.conn.release_peer(addr)
 
     def is_lost(self, timeout_s: float) -> bool:
         """True when the vehicle has been silent for longer than ``timeout_s`` (s)."""
@@ -375,15 +399,26 @@ class VehicleLink:
     ) -> TransferReport:
         """Upload with the mission protocol; telemetry keeps flowing into this link meanwhile."""
         ts, tc = self._target()
-        return upload_mission(self.conn, items, ts, tc, mission_type, on_other=self.handle, **kw)
+        return upload_mission(self.conn, items, ts, tc, mission_type, on_other=self._other, **kw)
 
     def download_mission(self, mission_type: int = MISSION, **kw: Any) -> list[MissionItem]:
         ts, tc = self._target()
-        return download_mission(self.conn, ts, tc, mission_type, on_other=self.handle, **kw)
+        return download_mission(self.conn, ts, tc, mission_type, on_other=self._other, **kw)
+
+    def _other(self, msg: Any) -> None:
+        """A message read during a transfer that is not part of it (another vehicle's, on a
+        shared endpoint, goes to that vehicle's link)."""
+        if self.endpoint is not None:
+            self.endpoint.dispatch(msg)
+        else:
+            self.handle(msg)
 
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            if self.endpoint is not None:
+                self.endpoint.remove(self)
+                return
             signer = getattr(self.conn, "uavfleet_signer", None)
             if signer is not None:
                 signer.save()
@@ -394,3 +429,83 @@ class VehicleLink:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class SharedEndpoint:
+    """One MAVLink address serving several vehicles, as behind mavlink-router or MAVProxy:
+    one socket (and one signing state), messages handed to the :class:`VehicleLink` of
+    their source system id. Each link still locks to the address its vehicle
+    authenticated from (behind a router, all of them the router's); commands go to every
+    locked address and each vehicle obeys only those addressed to its system id.
+    Messages from a system id no link expects are counted in :attr:`unrouted`.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        key: bytes | None = None,
+        link_id: int = 0,
+        source_system: int = GCS_SYSTEM_ID,
+        source_component: int = GCS_COMPONENT_ID,
+        signing_state: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self.url = url
+        try:
+            self.conn = connect(url, source_system, source_component, exclusive=False)
+        except OSError as exc:
+            raise LinkError(f"{url}: cannot open it: {exc.strerror or exc}") from None
+        self.signing: SigningStats | None = (
+            enable_signing(self.conn, key, link_id, state_path=signing_state)
+            if key is not None
+            else None
+        )
+        self.links: dict[int, VehicleLink] = {}
+        self.unrouted = 0
+        self.bad_messages = 0
+
+    def add(self, link: VehicleLink) -> None:
+        if link.system_id is None:
+            raise LinkError(f"link {link.uav_id}: a shared endpoint needs the vehicle's system id")
+        other = self.links.get(link.system_id)
+        if other is not None:
+            raise LinkError(
+                f"links {other.uav_id} and {link.uav_id} on {self.url} are both system "
+                f"{link.system_id}: a shared endpoint tells vehicles apart by system id"
+            )
+        self.links[link.system_id] = link
+
+    def remove(self, link: VehicleLink) -> None:
+        if self.links.get(link.system_id or -1) is link:
+            del self.links[link.system_id or -1]
+        if not self.links:
+            signer = getattr(self.conn, "uavfleet_signer", None)
+            if signer is not None:
+                signer.save()
+            self.conn.close()
+
+    def uses(self, addr: tuple[str, int]) -> bool:
+        """True when some link on this endpoint is locked to ``addr``."""
+        return any(lk.peer_addr == addr for lk in self.links.values())
+
+    def dispatch(self, msg: Any) -> None:
+        """Hand one message to the link of its source system."""
+        if msg.get_type() == "BAD_DATA":
+            self.bad_messages += 1
+            return
+        link = self.links.get(msg.get_srcSystem())
+        if link is None:
+            if not (msg.get_type() == "HEARTBEAT" and int(msg.type) == _MAV_TYPE_GCS):
+                self.unrouted += 1
+            return
+        link.handle(msg)
+
+    def pump(self, max_messages: int = 1000) -> int:
+        """Read and dispatch whatever has arrived (at most ``max_messages``); never blocks."""
+        n = 0
+        while n < max_messages:
+            msg = self.conn.recv_msg()
+            if msg is None:
+                break
+            self.dispatch(msg)
+            n += 1
+        return n

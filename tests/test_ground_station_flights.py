@@ -197,3 +197,45 @@ def test_bad_origin_from_a_vehicle_is_dropped_and_counted(nofly: Vehicles, tmp_p
 
     api.write_outputs(tr, tmp_path / "run", picture=False)
     assert (tmp_path / "run" / "summary.json").exists()
+
+
+# -- several vehicles on one endpoint ------------------------------------------------------
+
+
+def test_one_endpoint_for_the_whole_fleet_behind_a_router() -> None:
+    """Every --link at one address (as behind mavlink-router): the ground station tells
+    the three vehicles apart by system id and flies the mission."""
+    from test_link_security import Router
+
+    gs_port = free_udp_port()
+    router = Router(gs_port)
+    sc = load_scenario(NOFLY)
+    o = sc.origin
+    assert o is not None
+    origin = GeoOrigin(o.lat_deg, o.lon_deg, o.alt_m)
+    sims = []
+    try:
+        for u in sc.uavs:
+            lat, lon = origin.point_to_geodetic(*u.position)
+            cfg = SimVehicleConfig(
+                id=u.id, lat_deg=lat, lon_deg=lon, heading_deg=compass_deg(u.heading_rad),
+                speed_mps=u.speed_mps, turn_rate_dps=math.degrees(u.max_turn_rate_rad_s),
+            )  # fmt: skip
+            url = f"udpout:127.0.0.1:{router.port}"
+            sims.append(SimVehicle(cfg, url, clock=ScaledClock(RATE)).start())
+        urls = {u.id: f"udpin:127.0.0.1:{gs_port}" for u in sc.uavs}
+        with GroundStation(
+            sc, urls, rate=RATE, t_max_s=400, connect_timeout_s=GUARD_S, lost_after_s=30.0
+        ) as gs:
+            tr = gs.run()
+    finally:
+        for v in sims:
+            v.close()
+        router.close()
+    s = tr.summary
+    assert s["mission_completed"] is True and s["tasks_completed"] == 6
+    assert s["obstacle_intrusions"] == 0
+    shared = s["ground_station"]["shared_endpoints"]
+    assert list(shared.values())[0]["vehicles"] == ["uav1", "uav2", "uav3"]
+    for v in sims:
+        assert v.stats.commands_accepted, v.config.id  # each obeyed its own commands

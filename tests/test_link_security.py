@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import select
 import socket
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -466,3 +467,113 @@ def test_lock_peer_only_locks_once() -> None:
         assert lock_peer(out, ("127.0.0.1", 1)) is False
     finally:
         out.close()
+
+
+# -- several vehicles on one endpoint (behind a router) -------------------------------------
+
+
+class Router:
+    """A minimal mavlink-router stand-in: vehicles send to its port; it forwards every
+    datagram to the ground station from one socket, and the ground station's datagrams
+    to every vehicle it has heard. So all vehicles reach the ground station from one
+    address, told apart only by system id."""
+
+    def __init__(self, gs_port: int) -> None:
+        self.gs = ("127.0.0.1", gs_port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port: int = self.sock.getsockname()[1]
+        self.vehicles: set[tuple[str, int]] = set()
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self._stop:
+            if not select.select([self.sock], [], [], 0.05)[0]:
+                continue
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except OSError:
+                return
+            if addr == self.gs:
+                for v in self.vehicles:
+                    self.sock.sendto(data, v)
+            else:
+                self.vehicles.add(addr)
+                self.sock.sendto(data, self.gs)
+
+    def close(self) -> None:
+        self._stop = True
+        self.thread.join(timeout=5)
+        self.sock.close()
+
+
+@pytest.mark.parametrize("key", [KEY, None], ids=["signed", "unsigned"])
+def test_three_vehicles_behind_one_router_are_told_apart(key: bytes | None) -> None:
+    from uavfleet.link.vehicle_link import SharedEndpoint
+
+    port = free_udp_port()
+    url = f"udpin:127.0.0.1:{port}"
+    ep = SharedEndpoint(url, key=key, link_id=1)
+    links = {
+        u: VehicleLink(u, url, ORIGIN, system_id=system_id_for(u), endpoint=ep)
+        for u in ("uav1", "uav2", "uav3")
+    }
+    router = Router(port)
+    starts = {"uav1": (47.3975, 8.5445), "uav2": (47.3990, 8.5400), "uav3": (47.3950, 8.5480)}
+    vehicles = {
+        u: SimVehicle(
+            SimVehicleConfig(id=u, lat_deg=la, lon_deg=lo), f"udpout:127.0.0.1:{router.port}",
+            key=key,
+        ).start()
+        for u, (la, lo) in starts.items()
+    }  # fmt: skip
+    try:
+        for u, lk in links.items():
+            tel = lk.wait_telemetry(GUARD_S)
+            # each link sees its own vehicle (they are hundreds of metres apart)
+            assert (tel.lat_deg, tel.lon_deg) == pytest.approx(starts[u], abs=5e-4), u
+            assert lk.target_system == system_id_for(u)
+        assert {lk.peer_addr for lk in links.values()} == {("127.0.0.1", router.port)}
+        links["uav2"].goto((-200.0, 100.0))
+        assert links["uav2"].wait_ack(mavlink().MAV_CMD_DO_REPOSITION, GUARD_S) == 0
+        # only uav2 moved: the others heard the command (the router copies it) and ignored it
+        links["uav3"].goto((300.0, -100.0))
+        assert links["uav3"].wait_ack(mavlink().MAV_CMD_DO_REPOSITION, GUARD_S) == 0
+        assert vehicles["uav1"].stats.commands_accepted == []
+        assert vehicles["uav2"].stats.commands_accepted == ["MAV_CMD_DO_REPOSITION"]
+        assert vehicles["uav3"].stats.commands_accepted == ["MAV_CMD_DO_REPOSITION"]
+        lat, lon = vehicles["uav2"].home.point_to_geodetic(*vehicles["uav2"].snapshot()[2])
+        assert math.dist(ORIGIN.point_to_local(lat, lon), (-200.0, 100.0)) < 0.05
+        # a mission upload to one of them while the others keep talking
+        from uavfleet.link.mission_protocol import waypoint_items
+
+        items = waypoint_items([(47.40, 8.55, 100.0), (47.401, 8.551, 100.0)])
+        links["uav1"].upload_mission(items, timeout_s=0.5)
+        assert vehicles["uav1"].missions.missions[0] == items
+        assert 0 not in vehicles["uav2"].missions.missions or not vehicles[
+            "uav2"
+        ].missions.missions[0]
+    finally:
+        for v in vehicles.values():
+            v.close()
+        router.close()
+        for lk in links.values():
+            lk.close()
+    assert ep.conn.port.fileno() == -1  # closed with the last link
+
+
+def test_shared_endpoint_needs_distinct_system_ids() -> None:
+    from uavfleet.link.vehicle_link import LinkError, SharedEndpoint
+
+    url = f"udpin:127.0.0.1:{free_udp_port()}"
+    ep = SharedEndpoint(url)
+    a = VehicleLink("a", url, ORIGIN, system_id=4, endpoint=ep)
+    try:
+        with pytest.raises(LinkError, match="both system 4"):
+            VehicleLink("b", url, ORIGIN, system_id=4, endpoint=ep)
+        with pytest.raises(LinkError, match="needs the vehicle's system id"):
+            VehicleLink("c", url, ORIGIN, endpoint=ep)
+    finally:
+        a.close()

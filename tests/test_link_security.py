@@ -552,9 +552,9 @@ def test_three_vehicles_behind_one_router_are_told_apart(key: bytes | None) -> N
         items = waypoint_items([(47.40, 8.55, 100.0), (47.401, 8.551, 100.0)])
         links["uav1"].upload_mission(items, timeout_s=0.5)
         assert vehicles["uav1"].missions.missions[0] == items
-        assert 0 not in vehicles["uav2"].missions.missions or not vehicles[
-            "uav2"
-        ].missions.missions[0]
+        assert (
+            0 not in vehicles["uav2"].missions.missions or not vehicles["uav2"].missions.missions[0]
+        )
     finally:
         for v in vehicles.values():
             v.close()
@@ -577,3 +577,35 @@ def test_shared_endpoint_needs_distinct_system_ids() -> None:
             VehicleLink("c", url, ORIGIN, endpoint=ep)
     finally:
         a.close()
+
+
+def test_listening_vehicle_answers_one_ground_station_then_the_next() -> None:
+    """A vehicle on udpin locks to the ground station that talked first; a second one is
+    not answered while the first is active, and is once the first has been silent for
+    PEER_TIMEOUT_S (a restarted ground station comes from a new port)."""
+    port = free_udp_port()
+    v = SimVehicle(SimVehicleConfig(id="uav1"), f"udpin:127.0.0.1:{port}").start()
+    first = VehicleLink("uav1", f"udpout:127.0.0.1:{port}", ORIGIN, system_id=1)
+    second = None
+    try:
+        _wait(
+            lambda: first.heartbeat is not None,
+            "the vehicle to answer",
+            poll=lambda: (first.send_heartbeat(), first.poll()),
+        )
+        first.poll()
+        second = VehicleLink("uav1", f"udpout:127.0.0.1:{port}", ORIGIN, system_id=1)
+        second.send_heartbeat()
+        first.goto((10.0, 10.0))  # readiness: the vehicle has read what came before
+        assert first.wait_ack(mavlink().MAV_CMD_DO_REPOSITION, GUARD_S) is not None
+        second.poll()
+        assert second.heartbeat is None and v.conn.foreign_datagrams >= 1
+        first.close()
+        _wait(lambda: v.conn.peer is None, "the vehicle to forget the first", timeout_s=60.0)
+        _wait(lambda: second.heartbeat is not None, "the vehicle to answer the second",
+              poll=lambda: (second.send_heartbeat(), second.poll()))  # fmt: skip
+    finally:
+        first.close()
+        if second is not None:
+            second.close()
+        v.close()

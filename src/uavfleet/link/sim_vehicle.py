@@ -28,6 +28,10 @@ from uavfleet.link.mission_protocol import MissionServer
 from uavfleet.link.signing import SigningStats, enable_signing
 from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
+PEER_TIMEOUT_S = 5.0
+"""A vehicle listening on ``udpin`` forgets its ground station's address after this many
+wall seconds without a valid message from it (a restarted one has a new address)."""
+
 PLANE_MODE_AUTO = 10
 PLANE_MODE_LOITER = 12
 PLANE_MODE_GUIDED = 15
@@ -155,6 +159,7 @@ class SimVehicle:
             enable_signing(self.conn, key, 0, state_path=signing_state) if key else None
         )
         self.missions = MissionServer(self.conn, drop_once=config.mission_drop_once, clock=clock)
+        self._peer_heard = time.monotonic()
         self._next_hb = self._t0
         self._next_tel = self._t0
         self._lock = threading.Lock()
@@ -168,6 +173,11 @@ class SimVehicle:
         with self._lock:
             while (msg := self.conn.recv_msg()) is not None:
                 self._handle(msg)
+            if (
+                getattr(self.conn, "peer", None) is not None
+                and time.monotonic() - self._peer_heard > PEER_TIMEOUT_S
+            ):
+                self.conn.release_peer()  # a ground station that restarted has a new address
             now = self._clock()
             dt = 1.0 / self.config.physics_hz
             while now - self._t_phys >= dt:
@@ -322,7 +332,10 @@ class SimVehicle:
             return
         if self.signing is not None and not msg.get_signed():
             return
-        lock_peer(self.conn, getattr(self.conn, "last_src", None))
+        src = getattr(self.conn, "last_src", None)
+        lock_peer(self.conn, src)
+        if src is not None and src == getattr(self.conn, "peer", None):
+            self._peer_heard = time.monotonic()
         if kind == "HEARTBEAT":
             self.stats.gcs_heartbeats += 1
             return

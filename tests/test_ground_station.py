@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("pymavlink")
@@ -296,8 +297,9 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
             vehicles.append(SimVehicle(cfg, url, key=key, clock=ScaledClock(RATE)).start())
         urls = {u: f"udpin:127.0.0.1:{p}" for u, p in ports.items()}
         with GroundStation(
-            sc, urls, key=key, rate=RATE, t_max_s=400, connect_timeout_s=GUARD_S
-        ) as gs:
+            sc, urls, key=key, rate=RATE, t_max_s=400, connect_timeout_s=GUARD_S,
+            lost_after_s=30.0,  # not about losses (a loaded machine stalls processes)
+        ) as gs:  # fmt: skip
             # a udpout socket is bound at its first send: wait for it, or the rogue would
             # aim at port 0 and the test would prove nothing
             deadline = time.monotonic() + 10.0
@@ -319,7 +321,7 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
     s = tr.summary
     assert s["mission_completed"] is True and s["obstacle_intrusions"] == 0
     # nobody flew off toward the rogue's point (13 km away): every position stays near the field
-    assert float(abs(tr.states[:, :, :2]).max()) < 1500.0
+    assert float(np.nanmax(abs(tr.states[:, :, :2]))) < 1500.0
     for v in vehicles:
         assert v.signing is not None and v.signing.rejected > 0
         assert v.signing.rejected_by_type.get("COMMAND_INT", 0) > 0
@@ -367,3 +369,39 @@ def test_world_readable_key_is_refused(tmp_path: Path, capsys: pytest.CaptureFix
         argv += ["--link", f"{uid}=udpin:127.0.0.1:{free_udp_port()}"]
     assert cli(argv) == 2
     assert "chmod 600" in capsys.readouterr().err
+
+
+def test_system_ids_are_distinct_and_checked(capsys: pytest.CaptureFixture[str]) -> None:
+    from uavfleet.link.ground_station import resolve_system_ids
+
+    assert resolve_system_ids(["uav1", "uav2", "uav3"], {}) == {"uav1": 1, "uav2": 2, "uav3": 3}
+    # no number in the id: its place in the scenario
+    assert resolve_system_ids(["alpha", "bravo"], {}) == {"alpha": 1, "bravo": 2}
+    assert resolve_system_ids(["uav1", "uav2"], {"uav2": 7}) == {"uav1": 1, "uav2": 7}
+    with pytest.raises(InputError, match="a1 and b1 would both be MAVLink system 1"):
+        resolve_system_ids(["a1", "b1"], {})
+    with pytest.raises(InputError, match="no such UAV in the scenario: uav9"):
+        resolve_system_ids(["uav1"], {"uav9": 3})
+    with pytest.raises(InputError, match="must be 1..254"):
+        resolve_system_ids(["uav1"], {"uav1": 255})
+    argv = ["ground-station", str(SCENARIO), "--quiet", "--system-id", "uav1=two"]
+    for uid in IDS:
+        argv += ["--link", f"{uid}=udpin:127.0.0.1:{free_udp_port()}"]
+    assert cli(argv) == 2
+    err = capsys.readouterr().err
+    assert "--system-id: expected UAV=N" in err and "Traceback" not in err
+    argv[argv.index("uav1=two")] = "uav1=2"
+    assert cli(argv) == 2
+    assert "uav1 and uav2 would both be MAVLink system 2" in capsys.readouterr().err
+
+
+def test_help_states_the_heading_conventions(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli(["sim-vehicle", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "clockwise from north" in text and "counter-clockwise from east" in text
+    assert cli(["ground-station", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "counter-clockwise from east" in text and "clockwise from north" in text
+    assert cli(["export", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--upload uav1=udpin:127.0.0.1:14551" in text

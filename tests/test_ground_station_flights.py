@@ -115,7 +115,8 @@ def test_the_clock_does_not_warn_when_on_time(nofly: Vehicles) -> None:
         # at --rate 1 a tick has 100 ms of wall time: only a very loaded machine is late
         tr = gs.run()
     clock = tr.summary["ground_station"]["clock"]
-    assert clock["skipped_ticks"] == clock["late_ticks"]
+    # the last tick has no work to skip
+    assert clock["late_ticks"] - 1 <= clock["skipped_ticks"] <= clock["late_ticks"]
     assert (len(warnings) == 1) == (clock["late_ticks"] > 0)
 
 
@@ -236,6 +237,6 @@ def test_one_endpoint_for_the_whole_fleet_behind_a_router() -> None:
     assert s["mission_completed"] is True and s["tasks_completed"] == 6
     assert s["obstacle_intrusions"] == 0
     shared = s["ground_station"]["shared_endpoints"]
-    assert list(shared.values())[0]["vehicles"] == ["uav1", "uav2", "uav3"]
+    assert next(iter(shared.values()))["vehicles"] == ["uav1", "uav2", "uav3"]
     for v in sims:
         assert v.stats.commands_accepted, v.config.id  # each obeyed its own commands

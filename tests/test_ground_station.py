@@ -382,7 +382,7 @@ def test_system_ids_are_distinct_and_checked(capsys: pytest.CaptureFixture[str])
         resolve_system_ids(["a1", "b1"], {})
     with pytest.raises(InputError, match="no such UAV in the scenario: uav9"):
         resolve_system_ids(["uav1"], {"uav9": 3})
-    with pytest.raises(InputError, match="must be 1..254"):
+    with pytest.raises(InputError, match=r"must be 1\.\.254"):
         resolve_system_ids(["uav1"], {"uav1": 255})
     argv = ["ground-station", str(SCENARIO), "--quiet", "--system-id", "uav1=two"]
     for uid in IDS:

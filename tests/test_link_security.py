@@ -511,7 +511,7 @@ class Router:
 
 @pytest.mark.parametrize("key", [KEY, None], ids=["signed", "unsigned"])
 def test_three_vehicles_behind_one_router_are_told_apart(key: bytes | None) -> None:
-    from uavfleet.link.vehicle_link import SharedEndpoint
+    from uavfleet.link.endpoint import SharedEndpoint
 
     port = free_udp_port()
     url = f"udpin:127.0.0.1:{port}"
@@ -565,7 +565,8 @@ def test_three_vehicles_behind_one_router_are_told_apart(key: bytes | None) -> N
 
 
 def test_shared_endpoint_needs_distinct_system_ids() -> None:
-    from uavfleet.link.vehicle_link import LinkError, SharedEndpoint
+    from uavfleet.link.endpoint import SharedEndpoint
+    from uavfleet.link.vehicle_link import LinkError
 
     url = f"udpin:127.0.0.1:{free_udp_port()}"
     ep = SharedEndpoint(url)

@@ -50,133 +50,28 @@ from typing import Any
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.link._mav import system_id_for
-from uavfleet.link.vehicle_link import LinkError, SharedEndpoint, VehicleLink
+from uavfleet.link.clock import MAX_SKIPPED_TICKS, GroundClock, ScaledClock
+from uavfleet.link.driver import MavlinkVehicle, avoidance_target
+from uavfleet.link.endpoint import SharedEndpoint
+from uavfleet.link.vehicle_link import LinkError, VehicleLink
 from uavfleet.sim.trace import Trace
-from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Scenario, UAVState
+
+__all__ = (
+    "MAX_SKIPPED_TICKS",
+    "REJOIN_AFTER_S",
+    "GroundClock",
+    "GroundStation",
+    "LinkStatus",
+    "MavlinkVehicle",
+    "ScaledClock",
+    "avoidance_target",
+    "parse_link",
+    "resolve_system_ids",
+)
 
 REJOIN_AFTER_S = 1.0
 """Mission seconds of fresh telemetry a lost vehicle must send before it rejoins."""
-
-
-def avoidance_target(
-    spec: UAVSpec, state: UAVState, command: Command, target: Point, lead_m: float
-) -> Point | None:
-    """Where to send an autopilot while the avoider steers away from plain guidance: the
-    end of its chosen candidate path (``command.preview``, m) pushed ``lead_m`` further
-    along the path's last direction; None while ``command`` equals the plain heading
-    command toward ``target`` (nothing to avoid) or has no preview."""
-    from uavfleet.vehicles.guidance import heading_command
-
-    if len(command.preview) < 2:
-        return None
-    plain = heading_command(spec, state, target)
-    if (
-        abs(command.turn_rate_rad_s - plain.turn_rate_rad_s) < 1e-6
-        and abs(command.speed_mps - plain.speed_mps) < 1e-6
-    ):
-        return None
-    (x0, y0), (x1, y1) = command.preview[-2], command.preview[-1]
-    d = math.hypot(x1 - x0, y1 - y0)
-    if d < 1e-9:
-        return (x1, y1)
-    return (x1 + lead_m * (x1 - x0) / d, y1 + lead_m * (y1 - y0) / d)
-
-
-class ScaledClock:
-    """Mission seconds since construction: wall seconds × ``rate`` (monotonic)."""
-
-    def __init__(self, rate: float = 1.0) -> None:
-        if not (math.isfinite(rate) and rate > 0):
-            raise InputError(f"--rate: must be a positive number, got {rate!r}")
-        self.rate = rate
-        self._t0 = time.monotonic()
-
-    def __call__(self) -> float:
-        return (time.monotonic() - self._t0) * self.rate
-
-
-MAX_SKIPPED_TICKS = 100
-"""At most this many ticks in a row are skipped when the mission loop is late: a safety
-net (a skipped tick costs microseconds, so the loop catches up long before), so that the
-vehicles are still commanded if it ever could not."""
-
-
-class GroundClock:
-    """The mission loop's clock at a ground station: mission time is the links' time.
-
-    It implements the simulator's clock (``start`` / ``wait_until``) on a
-    :class:`ScaledClock`, and knows when it is late: at each tick it measures the lag
-    (mission seconds the loop is behind the vehicles' time), keeps the worst one and calls
-    ``warn`` once when the lag first exceeds a tick. :meth:`behind` tells the ground
-    station's loop to skip the work of a tick that is already more than a tick late, so
-    mission time never stretches: the next tick's step covers the skipped ones.
-    """
-
-    def __init__(
-        self,
-        scaled: ScaledClock,
-        dt_s: float,
-        warn: Callable[[str], None] | None = None,
-    ) -> None:
-        self.scaled = scaled
-        self.dt_s = dt_s
-        self.warn = warn
-        self._t0 = 0.0
-        self.lag_s = 0.0
-        self.worst_lag_s = 0.0
-        self.worst_lag_at_s = 0.0
-        self.late_ticks = 0
-        self.skipped_ticks = 0
-        self.final_lag_s = 0.0
-        self.warned = False
-        self._run_of_skips = 0
-        self._skip = False
-
-    def start(self) -> None:
-        self._t0 = self.scaled()
-
-    def now(self) -> float:
-        """Mission seconds since :meth:`start`."""
-        return self.scaled() - self._t0
-
-    def wait_until(self, t_s: float) -> None:
-        lag = self.now() - t_s
-        if lag <= 0:
-            time.sleep(-lag / self.scaled.rate)
-            self.lag_s = 0.0
-            self._skip = False
-            self._run_of_skips = 0
-            return
-        self.lag_s = lag
-        self._skip = lag > self.dt_s and self._run_of_skips < MAX_SKIPPED_TICKS
-        self._run_of_skips = self._run_of_skips + 1 if self._skip else 0
-        if lag > self.worst_lag_s:
-            self.worst_lag_s, self.worst_lag_at_s = lag, t_s
-        if lag > self.dt_s:
-            self.late_ticks += 1
-            if not self.warned:
-                self.warned = True
-                if self.warn is not None:
-                    self.warn(
-                        f"ground station: the mission loop is {lag:.2f} s behind the vehicles "
-                        f"at t={t_s:.1f} s (a tick is {self.dt_s:g} s); skipping ticks to keep "
-                        "up (is the machine loaded, or --rate too high?)"
-                    )
-
-    def behind(self) -> bool:
-        """True when the current tick is more than a tick late, so its work is skipped;
-        never more than :data:`MAX_SKIPPED_TICKS` in a row (the vehicles must still be
-        commanded when even skipped ticks cannot keep up)."""
-        return self._skip
-
-    def report(self) -> dict[str, float | int]:
-        return {
-            "worst_lag_s": round(self.worst_lag_s, 4),
-            "worst_lag_at_s": round(self.worst_lag_at_s, 4),
-            "late_ticks": self.late_ticks,
-            "skipped_ticks": self.skipped_ticks,
-            "final_lag_s": round(self.final_lag_s, 4),
-        }
 
 
 def parse_link(text: str) -> tuple[str, str]:
@@ -209,102 +104,6 @@ def resolve_system_ids(uav_ids: Sequence[str], given: Mapping[str, int]) -> dict
             )
         seen[sid] = uid
     return out
-
-
-class MavlinkVehicle:
-    """A :class:`~uavfleet.sim.vehicles.VehicleDriver` over a :class:`VehicleLink`.
-
-    :meth:`state` is the telemetry as of the last :meth:`apply` (so consecutive ticks
-    see contiguous segments of the flown track); :meth:`apply` polls the link, sends a
-    go-to or loiter only when the order changed, and returns the newest telemetry.
-    ``assigned`` tells whether the mission loop's target is a path vertex (True) or a
-    loiter centre (False); ``alt_m``: commanded height above home (m).
-    """
-
-    def __init__(
-        self,
-        spec: UAVSpec,
-        link: VehicleLink,
-        *,
-        alt_m: float = 100.0,
-        lead_m: float = 100.0,
-        assigned: Callable[[], bool] | None = None,
-    ) -> None:
-        self.spec = spec
-        self.link = link
-        self.alt_m = alt_m
-        self.lead_m = lead_m
-        self.assigned: Callable[[], bool] = assigned or (lambda: True)
-        self.commands_sent = 0
-        self.detours_sent = 0  # go-tos to the avoider's detour point (part of commands_sent)
-        self._order: tuple[str, Point, bool] | None = None
-        self._state = link.state() or UAVState(
-            spec.id, 0.0, spec.position, spec.heading_rad, spec.speed_mps
-        )
-
-    def state(self) -> UAVState:
-        return self._state
-
-    def sync(self, t_s: float) -> UAVState:
-        """Take the newest telemetry as the current state (after a gap in :meth:`apply`)."""
-        self.link.poll()
-        s = self.link.state(t_s)
-        if s is not None:
-            self._state = s
-        self._order = None  # whatever was commanded before may be gone (a restart)
-        return self._state
-
-    def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
-        self.link.poll()
-        detour = (
-            avoidance_target(self.spec, self._state, command, target, self.lead_m)
-            if target is not None and self.assigned()
-            else None
-        )
-        if detour is not None:
-            last = self._order
-            if last is None or last[0] != "avoid" or math.dist(last[1], detour) > self.lead_m / 4:
-                if self.link.target_system is not None:
-                    self.link.goto(detour, alt_m=self.alt_m)
-                    self.commands_sent += 1
-                    self.detours_sent += 1
-                self._order = ("avoid", detour, False)
-        elif target is not None:
-            kind = "goto" if self.assigned() else "loiter"
-            near = kind == "goto" and self._near(target)
-            order = (kind, target, near)
-            # once the pushed point is commanded, stay with it until the vertex changes
-            if self._order != order and self._order != (kind, target, True):
-                self._send(kind, target, near)
-                self._order = order
-        s = self.link.state(t_s + dt_s)
-        if s is not None:
-            self._state = s
-        return self._state
-
-    def _near(self, target: Point) -> bool:
-        x, y = self._state.position
-        return math.hypot(target[0] - x, target[1] - y) <= self.lead_m
-
-    def _send(self, kind: str, target: Point, near: bool) -> None:
-        if self.link.target_system is None:
-            return
-        if kind == "loiter":
-            from uavfleet.vehicles.kinematics import loiter_radius
-
-            radius = loiter_radius(self.spec) if self.spec.kind is VehicleKind.FIXED_WING else 0.0
-            self.link.loiter(target, radius_m=radius)
-        else:
-            self.link.goto(self._lead_point(target) if near else target, alt_m=self.alt_m)
-        self.commands_sent += 1
-
-    def _lead_point(self, target: Point) -> Point:
-        x, y = self._state.position
-        dx, dy = target[0] - x, target[1] - y
-        d = math.hypot(dx, dy)
-        if d < 1e-6 or self.lead_m <= 0:
-            return target
-        return (target[0] + self.lead_m * dx / d, target[1] + self.lead_m * dy / d)
 
 
 @dataclass

@@ -331,7 +331,10 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
         assert math.hypot(*target) < 2000.0
     gs_links = s["ground_station"]["links"]
     assert s["ground_station"]["signed"] is True
-    assert gs_links["uav1"]["rejected_by_type"].get("GLOBAL_POSITION_INT", 0) > 0
+    # the spoofed positions for uav1: refused by signing, or (once the link is locked to
+    # the vehicle's address) dropped unread as a stranger's datagrams
+    uav1 = gs_links["uav1"]
+    assert uav1["rejected_by_type"].get("GLOBAL_POSITION_INT", 0) + uav1["foreign_datagrams"] > 0
 
 
 # -- bad input ----------------------------------------------------------------------------

@@ -610,3 +610,24 @@ def test_listening_vehicle_answers_one_ground_station_then_the_next() -> None:
         if second is not None:
             second.close()
         v.close()
+
+
+def test_outgoing_timestamps_follow_the_wall_clock() -> None:
+    """A sender that hears nothing still stamps its packets with the wall clock (10 µs
+    units since 2015-01-01 UTC), so a peer that restarts later takes it for a new stream
+    inside the 60 s window."""
+    wall = [1_800_000_000.0]
+    c = connect("udpout:127.0.0.1:9", 1, 1)
+    try:
+        signer = Signer(c, KEY, 0, wall=lambda: wall[0])
+        hb = mavlink().MAVLink_heartbeat_message(1, 3, 0, 0, 4, 3)
+        first = bytes(hb.pack(c.mav))
+        wall[0] += 3600.0  # an hour of sending, nothing received
+        signer.now()
+        later = bytes(hb.pack(c.mav))
+        stamp = [int.from_bytes(b[-12:-6], "little") for b in (first, later)]
+        assert stamp[0] == wall_timestamp(1_800_000_000.0)
+        assert stamp[1] == wall_timestamp(1_800_003_600.0)
+        assert wall_timestamp(EPOCH_2015_UNIX_S + 1.5) == 150_000
+    finally:
+        c.close()

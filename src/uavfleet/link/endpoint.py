@@ -86,6 +86,9 @@ class SharedEndpoint:
 
     def pump(self, max_messages: int = 1000) -> int:
         """Read and dispatch whatever has arrived (at most ``max_messages``); never blocks."""
+        signer = getattr(self.conn, "uavfleet_signer", None)
+        if signer is not None:
+            signer.now()  # outgoing timestamps follow the wall clock
         n = 0
         while n < max_messages:
             msg = self.conn.recv_msg()

@@ -171,6 +171,9 @@ class SimVehicle:
     def run_once(self) -> None:
         """Handle what arrived, advance the flight to now, send what is due. Non-blocking."""
         with self._lock:
+            signer = getattr(self.conn, "uavfleet_signer", None)
+            if signer is not None:
+                signer.now()  # outgoing timestamps follow the wall clock
             while (msg := self.conn.recv_msg()) is not None:
                 self._handle(msg)
             if (

@@ -148,6 +148,9 @@ class VehicleLink:
         Returns how many were handled."""
         if self.endpoint is not None:
             return self.endpoint.pump(max_messages)
+        signer = getattr(self.conn, "uavfleet_signer", None)
+        if signer is not None:
+            signer.now()  # outgoing timestamps follow the wall clock
         n = 0
         while n < max_messages:
             msg = self.conn.recv_msg()

@@ -14,11 +14,17 @@ with one :class:`MavlinkVehicle` driver per vehicle instead of the kinematic mod
   renegotiated); heard again for ``REJOIN_AFTER_S`` (1 s: packets still in flight from
   a dead vehicle do not count), it rejoins (``UAVRejoined``, renegotiated);
 * with a signing key every link is signed: unsigned or wrongly signed messages are
-  counted per link and never acted on.
+  counted per link and never acted on;
+* each link listens to its vehicle's MAVLink system id only and, on ``udpin``, answers
+  only the address the vehicle authenticated from (released when the vehicle is lost,
+  since a restarted one sends from a new address); telemetry values out of range are
+  dropped and counted.
 
 Time: mission seconds run ``rate`` times faster than wall seconds (``rate`` must match
 the simulated vehicles' ``--rate``; 1 for real aircraft). Link silence is measured in
-mission seconds too.
+mission seconds too. When the loop falls behind (a loaded machine), mission time does
+not stretch: the late ticks' work is skipped (:class:`~uavfleet.link.clock.GroundClock`),
+the first lag over a tick is warned about and the worst one is in the summary.
 
 Guidance: an ArduPilot-like autopilot in GUIDED mode flies to the point and then circles
 it (at its loiter radius), never passing over it. So a vertex farther than ``lead_m`` is

@@ -324,6 +324,9 @@ class GroundStation:
         self.ground_clock = gclock
         slow_hook = self.slow_hook
 
+        if not callable(getattr(Simulator, "_tick", None)) and self.warn is not None:
+            self.warn("ground station: this simulator has no _tick; late ticks are not skipped")
+
         class _RealTime(Simulator):
             """The mission loop, skipping the work of ticks that are already late (the
             next tick's step then covers them), so mission time never stretches."""

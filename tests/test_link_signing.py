@@ -160,3 +160,37 @@ def test_unsigned_vehicle_telemetry_is_ignored_by_a_signed_link() -> None:
         assert link.heartbeat is None and link.telemetry is None
         assert link.signing is not None and link.signing.rejected_by_type.get("HEARTBEAT", 0) >= 1
         assert link.signing.rejected_by_type.get("GLOBAL_POSITION_INT", 0) >= 3
+
+
+def test_corrupt_signing_state_is_an_input_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    key_file = tmp_path / "fleet.key"
+    write_key(key_file, KEY)
+    state = tmp_path / "uav1.state.json"
+    state.write_text("{not json")
+    argv = ["sim-vehicle", "--lat", "47", "--lon", "8", "--key", str(key_file)]
+    argv += ["--signing-state", str(state), "--duration", "1"]
+    assert run(argv) == 2
+    err = capsys.readouterr().err
+    assert "signing state uav1.state.json: unreadable" in err and "Traceback" not in err
+
+
+def test_signing_state_of_another_key_is_ignored(tmp_path: Path) -> None:
+    from uavfleet.link.signing import Signer
+
+    state = tmp_path / "s.json"
+    a = connect("udpout:127.0.0.1:9", 1, 1)
+    try:
+        s1 = Signer(a, KEY, 0, state_path=state)
+        s1.streams[(1, 255, 190)] = 123
+        s1._dirty = True
+        s1.save()
+    finally:
+        a.close()
+    b = connect("udpout:127.0.0.1:9", 1, 1)
+    try:
+        assert Signer(b, KEY, 0, state_path=state).streams == {(1, 255, 190): 123}
+        assert Signer(b, OTHER_KEY, 0, state_path=state).streams == {}
+    finally:
+        b.close()

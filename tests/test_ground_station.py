@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("pymavlink")
@@ -35,6 +36,9 @@ ROOT = Path(__file__).parent.parent
 SCENARIO = ROOT / "scenarios" / "paper_flight_nofly.yaml"
 RATE = 10.0
 IDS = ("uav1", "uav2", "uav3")
+GUARD_S = 300.0
+"""Wall seconds a test waits for something to be ready: only a guard against a hang (a
+loaded machine takes over 10 s to start a vehicle process)."""
 
 
 class Fleet:
@@ -91,7 +95,9 @@ def _links(f: Fleet) -> list[str]:
 def test_three_vehicles_fly_the_nofly_mission_end_to_end(fleet: Fleet, tmp_path: Path) -> None:
     out = tmp_path / "flight"
     argv = ["ground-station", str(SCENARIO), *_links(fleet), "--rate", str(RATE)]
-    argv += ["--out", str(out), "--quiet", "--t-max", "400"]
+    argv += ["--out", str(out), "--quiet", "--t-max", "400", "--connect-timeout", str(GUARD_S)]
+    # not about losses: 3 wall seconds of silence (a loaded machine stalls processes)
+    argv += ["--lost-after", "30"]
     assert cli(argv) == 0
     tr = read_run(out)
     s = tr.summary
@@ -131,7 +137,9 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
     def events(kind: str) -> list[Any]:
         return [e for e in gs.events if e.type == kind]
 
-    with GroundStation(sc, urls, rate=RATE, lost_after_s=5.0, t_max_s=400) as gs:
+    with GroundStation(
+        sc, urls, rate=RATE, lost_after_s=5.0, t_max_s=400, connect_timeout_s=GUARD_S
+    ) as gs:
         th = threading.Thread(target=lambda: result.setdefault("trace", gs.run()), daemon=True)
         th.start()
         try:
@@ -142,11 +150,11 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
                     return None
                 return next((u for u in ("uav3", "uav2", "uav1") if sim.uavs[u].task), None)
 
-            _wait(lambda: holder() is not None, gs, 30, "t=5 s with a task held")
+            _wait(lambda: holder() is not None, gs, GUARD_S, "t=5 s with a task held")
             victim = holder()
             assert victim is not None
             fleet.kill(victim)
-            _wait(lambda: events(ev.UAV_LOST), gs, 20, "UAVLost")
+            _wait(lambda: events(ev.UAV_LOST), gs, GUARD_S, "UAVLost")
             held = events(ev.UAV_LOST)[0].data["task"]
             # bring it back (a fresh aircraft on the same link) once its task went to another
             _wait(
@@ -156,7 +164,7 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
                     if e.t_s >= events(ev.UAV_LOST)[0].t_s
                 ),
                 gs,
-                60,
+                GUARD_S,
                 f"{held} taken over",
             )
             assert th.is_alive(), "the mission ended before the vehicle could come back"
@@ -171,8 +179,8 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
             comeback = SimVehicle(
                 cfg, f"udpout:127.0.0.1:{fleet.ports[victim]}", clock=ScaledClock(RATE)
             ).start()
-            _wait(lambda: events(ev.UAV_REJOINED), gs, 20, "UAVRejoined")
-            th.join(timeout=60)
+            _wait(lambda: events(ev.UAV_REJOINED), gs, GUARD_S, "UAVRejoined")
+            th.join(timeout=GUARD_S)
         finally:
             gs.stop("test over")
             th.join(timeout=10)
@@ -284,12 +292,14 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
             cfg = SimVehicleConfig(
                 id=u.id, lat_deg=lat, lon_deg=lon, heading_deg=compass_deg(u.heading_rad),
                 speed_mps=u.speed_mps, turn_rate_dps=math.degrees(u.max_turn_rate_rad_s),
-                system_id=1,
             )  # fmt: skip
             url = f"udpout:127.0.0.1:{ports[u.id]}"
             vehicles.append(SimVehicle(cfg, url, key=key, clock=ScaledClock(RATE)).start())
         urls = {u: f"udpin:127.0.0.1:{p}" for u, p in ports.items()}
-        with GroundStation(sc, urls, key=key, rate=RATE, t_max_s=400) as gs:
+        with GroundStation(
+            sc, urls, key=key, rate=RATE, t_max_s=400, connect_timeout_s=GUARD_S,
+            lost_after_s=30.0,  # not about losses (a loaded machine stalls processes)
+        ) as gs:  # fmt: skip
             # a udpout socket is bound at its first send: wait for it, or the rogue would
             # aim at port 0 and the test would prove nothing
             deadline = time.monotonic() + 10.0
@@ -311,7 +321,7 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
     s = tr.summary
     assert s["mission_completed"] is True and s["obstacle_intrusions"] == 0
     # nobody flew off toward the rogue's point (13 km away): every position stays near the field
-    assert float(abs(tr.states[:, :, :2]).max()) < 1500.0
+    assert float(np.nanmax(abs(tr.states[:, :, :2]))) < 1500.0
     for v in vehicles:
         assert v.signing is not None and v.signing.rejected > 0
         assert v.signing.rejected_by_type.get("COMMAND_INT", 0) > 0
@@ -321,7 +331,10 @@ def test_rogue_without_the_key_cannot_move_a_vehicle(tmp_path: Path) -> None:
         assert math.hypot(*target) < 2000.0
     gs_links = s["ground_station"]["links"]
     assert s["ground_station"]["signed"] is True
-    assert gs_links["uav1"]["rejected_by_type"].get("GLOBAL_POSITION_INT", 0) > 0
+    # the spoofed positions for uav1: refused by signing, or (once the link is locked to
+    # the vehicle's address) dropped unread as a stranger's datagrams
+    uav1 = gs_links["uav1"]
+    assert uav1["rejected_by_type"].get("GLOBAL_POSITION_INT", 0) + uav1["foreign_datagrams"] > 0
 
 
 # -- bad input ----------------------------------------------------------------------------
@@ -359,3 +372,39 @@ def test_world_readable_key_is_refused(tmp_path: Path, capsys: pytest.CaptureFix
         argv += ["--link", f"{uid}=udpin:127.0.0.1:{free_udp_port()}"]
     assert cli(argv) == 2
     assert "chmod 600" in capsys.readouterr().err
+
+
+def test_system_ids_are_distinct_and_checked(capsys: pytest.CaptureFixture[str]) -> None:
+    from uavfleet.link.ground_station import resolve_system_ids
+
+    assert resolve_system_ids(["uav1", "uav2", "uav3"], {}) == {"uav1": 1, "uav2": 2, "uav3": 3}
+    # no number in the id: its place in the scenario
+    assert resolve_system_ids(["alpha", "bravo"], {}) == {"alpha": 1, "bravo": 2}
+    assert resolve_system_ids(["uav1", "uav2"], {"uav2": 7}) == {"uav1": 1, "uav2": 7}
+    with pytest.raises(InputError, match="a1 and b1 would both be MAVLink system 1"):
+        resolve_system_ids(["a1", "b1"], {})
+    with pytest.raises(InputError, match="no such UAV in the scenario: uav9"):
+        resolve_system_ids(["uav1"], {"uav9": 3})
+    with pytest.raises(InputError, match=r"must be 1\.\.254"):
+        resolve_system_ids(["uav1"], {"uav1": 255})
+    argv = ["ground-station", str(SCENARIO), "--quiet", "--system-id", "uav1=two"]
+    for uid in IDS:
+        argv += ["--link", f"{uid}=udpin:127.0.0.1:{free_udp_port()}"]
+    assert cli(argv) == 2
+    err = capsys.readouterr().err
+    assert "--system-id: expected UAV=N" in err and "Traceback" not in err
+    argv[argv.index("uav1=two")] = "uav1=2"
+    assert cli(argv) == 2
+    assert "uav1 and uav2 would both be MAVLink system 2" in capsys.readouterr().err
+
+
+def test_help_states_the_heading_conventions(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli(["sim-vehicle", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "clockwise from north" in text and "counter-clockwise from east" in text
+    assert cli(["ground-station", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "counter-clockwise from east" in text and "clockwise from north" in text
+    assert cli(["export", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--upload uav1=udpin:127.0.0.1:14551" in text

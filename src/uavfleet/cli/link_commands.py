@@ -77,7 +77,14 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
 @click.option(
     "--alt", "alt_m", type=float, default=100.0, show_default=True, help="Height above home (m)."
 )
-@click.option("--heading", "heading_deg", type=float, help="Compass deg.  [default: 0]")
+@click.option(
+    "--heading",
+    "heading_deg",
+    type=float,
+    help="Start heading, compass degrees: clockwise from north, as MAVLink sends it (a "
+    "scenario's heading_deg is counter-clockwise from east; --scenario converts it).  "
+    "[default: 0, north]",
+)
 @click.option("--speed", "speed_mps", type=click.FloatRange(min=0.1), help="m/s.  [default: 15]")
 @click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), help="[default: 30]")
 @click.option(
@@ -88,12 +95,22 @@ def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
     help="Simulated time runs RATE times wall time (tests, demos); the ground station's "
     "--rate must match.",
 )
-@click.option("--system-id", type=click.IntRange(1, 254), default=1, show_default=True)
+@click.option(
+    "--system-id",
+    type=click.IntRange(1, 254),
+    help="MAVLink system id.  [default: the --id's trailing number (uav3 -> 3), else its "
+    "place in --scenario, else 1]",
+)
 @click.option(
     "--key",
     "key_file",
     type=click.Path(dir_okay=False, path_type=Path),
     help="MAVLink 2 signing key file (32 bytes raw or 64 hex digits, mode 0600).",
+)
+@click.option(
+    "--signing-state",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="File for the signing timestamps (kept across restarts).  [default: KEY.ID.state.json]",
 )
 @click.option(
     "--duration", type=float, help="Stop after this many seconds (default: run until killed)."
@@ -111,14 +128,18 @@ def sim_vehicle(
     speed_mps: float | None,
     turn_rate_dps: float | None,
     rate: float,
-    system_id: int,
+    system_id: int | None,
     key_file: Path | None,
+    signing_state: Path | None,
     duration: float | None,
 ) -> None:
     """Run a simulated fixed-wing aircraft that speaks MAVLink 2 over UDP.
 
     It loiters at its start point until commanded; a ground station listening on
     udpin:HOST:PORT can read its position and send guided go-to, loiter and missions.
+    It obeys only commands addressed to its system id (--system-id) and, with --key,
+    signed ones: signing timestamps are kept in KEY.ID.state.json next to the key file
+    (or --signing-state), so packets it accepted before a restart are refused after.
     """
     import math
     import signal
@@ -150,12 +171,20 @@ def sim_vehicle(
             speed_mps = spec.speed_mps
         if turn_rate_dps is None:
             turn_rate_dps = math.degrees(spec.max_turn_rate_rad_s)
+        if system_id is None:
+            from uavfleet.link.ground_station import resolve_system_ids
+
+            system_id = resolve_system_ids([u.id for u in sc.uavs], {})[uav_id]
     if lat is None or lon is None:
         raise InputError("--lat and --lon (or --scenario with --id) are required")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise InputError(f"--lat/--lon: ({lat}, {lon}) is not a point on Earth")
     key = load_key(key_file) if key_file is not None else None
     address = url or f"udpout:{host}:{port}"
+    if system_id is None:
+        from uavfleet.link._mav import system_id_for
+
+        system_id = system_id_for(uav_id)
     config = SimVehicleConfig(
         id=uav_id,
         lat_deg=lat,
@@ -172,7 +201,15 @@ def sim_vehicle(
         stop.set()
 
     old = signal.signal(signal.SIGTERM, _stop)
-    vehicle = SimVehicle(config, address, key=key, clock=ScaledClock(rate))
+    if key_file is not None and signing_state is None:
+        signing_state = key_file.with_name(f"{key_file.name}.{uav_id}.state.json")
+    vehicle = SimVehicle(
+        config,
+        address,
+        key=key,
+        clock=ScaledClock(rate),
+        signing_state=signing_state if key is not None else None,
+    )
     click.echo(
         f"{uav_id}: simulated fixed-wing at {lat:.7f}, {lon:.7f}, MAVLink 2 system {system_id} "
         f"on {address}{' (signed)' if key else ''}{f', {rate:g}x time' if rate != 1 else ''}; "

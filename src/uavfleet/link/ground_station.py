@@ -2,7 +2,7 @@
 
 The paper's flight tests (§8) ran the framework on a ground station that received every
 UAV's position and heading and sent task commands back. Here the same
-:class:`~uavfleet.sim.engine.Simulator` runs against a :class:`~uavfleet.sim.clock.WallClock`
+:class:`~uavfleet.sim.engine.Simulator` runs against a :class:`GroundClock`
 with one :class:`MavlinkVehicle` driver per vehicle instead of the kinematic model:
 
 * negotiation and planning run exactly as in simulation, on the positions the vehicles
@@ -14,11 +14,17 @@ with one :class:`MavlinkVehicle` driver per vehicle instead of the kinematic mod
   renegotiated); heard again for ``REJOIN_AFTER_S`` (1 s: packets still in flight from
   a dead vehicle do not count), it rejoins (``UAVRejoined``, renegotiated);
 * with a signing key every link is signed: unsigned or wrongly signed messages are
-  counted per link and never acted on.
+  counted per link and never acted on;
+* each link listens to its vehicle's MAVLink system id only and, on ``udpin``, answers
+  only the address the vehicle authenticated from (released when the vehicle is lost,
+  since a restarted one sends from a new address); telemetry values out of range are
+  dropped and counted.
 
 Time: mission seconds run ``rate`` times faster than wall seconds (``rate`` must match
 the simulated vehicles' ``--rate``; 1 for real aircraft). Link silence is measured in
-mission seconds too.
+mission seconds too. When the loop falls behind (a loaded machine), mission time does
+not stretch: the late ticks' work is skipped (:class:`~uavfleet.link.clock.GroundClock`),
+the first lag over a tick is warned about and the worst one is in the summary.
 
 Guidance: an ArduPilot-like autopilot in GUIDED mode flies to the point and then circles
 it (at its loiter radius), never passing over it. So a vertex farther than ``lead_m`` is
@@ -40,57 +46,38 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from uavfleet.errors import InputError
 from uavfleet.io.geo import GeoOrigin
+from uavfleet.link._mav import system_id_for
+from uavfleet.link.clock import MAX_SKIPPED_TICKS, GroundClock, ScaledClock
+from uavfleet.link.driver import MavlinkVehicle, avoidance_target
+from uavfleet.link.endpoint import SharedEndpoint
 from uavfleet.link.vehicle_link import LinkError, VehicleLink
-from uavfleet.sim.clock import WallClock
 from uavfleet.sim.trace import Trace
-from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Scenario, UAVState
+
+__all__ = (
+    "MAX_SKIPPED_TICKS",
+    "REJOIN_AFTER_S",
+    "GroundClock",
+    "GroundStation",
+    "LinkStatus",
+    "MavlinkVehicle",
+    "ScaledClock",
+    "avoidance_target",
+    "parse_link",
+    "resolve_system_ids",
+)
 
 REJOIN_AFTER_S = 1.0
 """Mission seconds of fresh telemetry a lost vehicle must send before it rejoins."""
-
-
-def avoidance_target(
-    spec: UAVSpec, state: UAVState, command: Command, target: Point, lead_m: float
-) -> Point | None:
-    """Where to send an autopilot while the avoider steers away from plain guidance: the
-    end of its chosen candidate path (``command.preview``, m) pushed ``lead_m`` further
-    along the path's last direction; None while ``command`` equals the plain heading
-    command toward ``target`` (nothing to avoid) or has no preview."""
-    from uavfleet.vehicles.guidance import heading_command
-
-    if len(command.preview) < 2:
-        return None
-    plain = heading_command(spec, state, target)
-    if (
-        abs(command.turn_rate_rad_s - plain.turn_rate_rad_s) < 1e-6
-        and abs(command.speed_mps - plain.speed_mps) < 1e-6
-    ):
-        return None
-    (x0, y0), (x1, y1) = command.preview[-2], command.preview[-1]
-    d = math.hypot(x1 - x0, y1 - y0)
-    if d < 1e-9:
-        return (x1, y1)
-    return (x1 + lead_m * (x1 - x0) / d, y1 + lead_m * (y1 - y0) / d)
-
-
-class ScaledClock:
-    """Mission seconds since construction: wall seconds × ``rate`` (monotonic)."""
-
-    def __init__(self, rate: float = 1.0) -> None:
-        if not (math.isfinite(rate) and rate > 0):
-            raise InputError(f"--rate: must be a positive number, got {rate!r}")
-        self.rate = rate
-        self._t0 = time.monotonic()
-
-    def __call__(self) -> float:
-        return (time.monotonic() - self._t0) * self.rate
 
 
 def parse_link(text: str) -> tuple[str, str]:
@@ -101,112 +88,50 @@ def parse_link(text: str) -> tuple[str, str]:
     return uid.strip(), url.strip()
 
 
-class MavlinkVehicle:
-    """A :class:`~uavfleet.sim.vehicles.VehicleDriver` over a :class:`VehicleLink`.
-
-    :meth:`state` is the telemetry as of the last :meth:`apply` (so consecutive ticks
-    see contiguous segments of the flown track); :meth:`apply` polls the link, sends a
-    go-to or loiter only when the order changed, and returns the newest telemetry.
-    ``assigned`` tells whether the mission loop's target is a path vertex (True) or a
-    loiter centre (False); ``alt_m``: commanded height above home (m).
-    """
-
-    def __init__(
-        self,
-        spec: UAVSpec,
-        link: VehicleLink,
-        *,
-        alt_m: float = 100.0,
-        lead_m: float = 100.0,
-        assigned: Callable[[], bool] | None = None,
-    ) -> None:
-        self.spec = spec
-        self.link = link
-        self.alt_m = alt_m
-        self.lead_m = lead_m
-        self.assigned: Callable[[], bool] = assigned or (lambda: True)
-        self.commands_sent = 0
-        self._order: tuple[str, Point, bool] | None = None
-        self._state = link.state() or UAVState(
-            spec.id, 0.0, spec.position, spec.heading_rad, spec.speed_mps
-        )
-
-    def state(self) -> UAVState:
-        return self._state
-
-    def sync(self, t_s: float) -> UAVState:
-        """Take the newest telemetry as the current state (after a gap in :meth:`apply`)."""
-        self.link.poll()
-        s = self.link.state(t_s)
-        if s is not None:
-            self._state = s
-        self._order = None  # whatever was commanded before may be gone (a restart)
-        return self._state
-
-    def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
-        self.link.poll()
-        detour = (
-            avoidance_target(self.spec, self._state, command, target, self.lead_m)
-            if target is not None and self.assigned()
-            else None
-        )
-        if detour is not None:
-            last = self._order
-            if last is None or last[0] != "avoid" or math.dist(last[1], detour) > self.lead_m / 4:
-                if self.link.target_system is not None:
-                    self.link.goto(detour, alt_m=self.alt_m)
-                    self.commands_sent += 1
-                self._order = ("avoid", detour, False)
-        elif target is not None:
-            kind = "goto" if self.assigned() else "loiter"
-            near = kind == "goto" and self._near(target)
-            order = (kind, target, near)
-            # once the pushed point is commanded, stay with it until the vertex changes
-            if self._order != order and self._order != (kind, target, True):
-                self._send(kind, target, near)
-                self._order = order
-        s = self.link.state(t_s + dt_s)
-        if s is not None:
-            self._state = s
-        return self._state
-
-    def _near(self, target: Point) -> bool:
-        x, y = self._state.position
-        return math.hypot(target[0] - x, target[1] - y) <= self.lead_m
-
-    def _send(self, kind: str, target: Point, near: bool) -> None:
-        if self.link.target_system is None:
-            return
-        if kind == "loiter":
-            from uavfleet.vehicles.kinematics import loiter_radius
-
-            radius = loiter_radius(self.spec) if self.spec.kind is VehicleKind.FIXED_WING else 0.0
-            self.link.loiter(target, radius_m=radius)
-        else:
-            self.link.goto(self._lead_point(target) if near else target, alt_m=self.alt_m)
-        self.commands_sent += 1
-
-    def _lead_point(self, target: Point) -> Point:
-        x, y = self._state.position
-        dx, dy = target[0] - x, target[1] - y
-        d = math.hypot(dx, dy)
-        if d < 1e-6 or self.lead_m <= 0:
-            return target
-        return (target[0] + self.lead_m * dx / d, target[1] + self.lead_m * dy / d)
+def resolve_system_ids(uav_ids: Sequence[str], given: Mapping[str, int]) -> dict[str, int]:
+    """Each UAV's MAVLink system id: ``given`` first, else the id's trailing number
+    (``uav3`` -> 3), else its 1-based place in ``uav_ids``. Two UAVs with one id, or an id
+    outside 1..254, is an :class:`~uavfleet.errors.InputError`."""
+    unknown = sorted(set(given) - set(uav_ids))
+    if unknown:
+        raise InputError(f"--system-id: no such UAV in the scenario: {', '.join(unknown)}")
+    out: dict[str, int] = {}
+    for k, uid in enumerate(uav_ids):
+        sid = int(given[uid]) if uid in given else system_id_for(uid, k + 1)
+        if not 1 <= sid <= 254:
+            raise InputError(f"--system-id: {uid}: must be 1..254, got {sid}")
+        out[uid] = sid
+    seen: dict[int, str] = {}
+    for uid, sid in out.items():
+        if sid in seen:
+            raise InputError(
+                f"--system-id: {seen[sid]} and {uid} would both be MAVLink system {sid}; "
+                f"give one --system-id {uid}=N"
+            )
+        seen[sid] = uid
+    return out
 
 
 @dataclass
 class LinkStatus:
-    """What one link saw: messages rejected by signing, corrupt ones, commands sent."""
+    """What one link saw: messages rejected by signing (by type and reason), corrupt
+    ones, well-formed ones from other systems or addresses, telemetry values dropped as
+    out of range (by type), commands sent."""
 
     uav: str
     url: str
+    system_id: int
     heard: bool
     silent_s: float
     rejected: int
     rejected_by_type: dict[str, int] = field(default_factory=dict)
+    rejected_by_reason: dict[str, int] = field(default_factory=dict)
     bad_messages: int = 0
+    foreign_messages: int = 0
+    foreign_datagrams: int = 0
+    bad_telemetry: dict[str, int] = field(default_factory=dict)
     commands_sent: int = 0
+    detours_sent: int = 0
 
 
 class GroundStation:
@@ -217,6 +142,17 @@ class GroundStation:
     ``t_max_s``: stop then (default: the scenario's ``sim.t_max_s``); ``status``: gets a
     one-line status about once a wall second (None: quiet); ``connect_timeout_s``: wall
     seconds to wait for every vehicle's first heartbeat and position.
+
+    Several vehicles may share one address (``uav1`` and ``uav2`` both at
+    ``udpin:0.0.0.0:14550``, as behind mavlink-router or MAVProxy): they share one socket
+    (:class:`~uavfleet.link.vehicle_link.SharedEndpoint`) and are told apart by system id.
+
+    ``system_ids``: each vehicle's MAVLink system id (default: the id's trailing number,
+    ``uav3`` -> 3, else its 1-based place in the scenario); a link listens to that system
+    only. ``signing_state``: a directory for each link's signing timestamps
+    (``<uav>.signing.json``), kept across restarts. ``warn``: gets warnings (the loop
+    running late); ``slow_hook``: called with the mission time in the work of every tick
+    that is not skipped (tests make ticks slow with it).
     """
 
     def __init__(
@@ -232,6 +168,10 @@ class GroundStation:
         lead_m: float = 100.0,
         connect_timeout_s: float = 15.0,
         status: Callable[[str], None] | None = None,
+        system_ids: Mapping[str, int] | None = None,
+        signing_state: str | os.PathLike[str] | None = None,
+        warn: Callable[[str], None] | None = None,
+        slow_hook: Callable[[float], None] | None = None,
     ) -> None:
         if scenario.origin is None:
             raise InputError(
@@ -256,7 +196,11 @@ class GroundStation:
             )
         if t_max_s is not None and not (math.isfinite(t_max_s) and t_max_s > 0):
             raise InputError(f"--t-max: must be a positive number of seconds, got {t_max_s}")
+        self.system_ids = resolve_system_ids([u.id for u in scenario.uavs], system_ids or {})
         self.scenario = scenario
+        self.warn = warn
+        self.slow_hook = slow_hook
+        self.ground_clock: GroundClock | None = None
         self.origin = GeoOrigin(
             scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
         )
@@ -269,6 +213,7 @@ class GroundStation:
         self.connect_timeout_s = connect_timeout_s
         self.status = status
         self.links: dict[str, VehicleLink] = {}
+        self.endpoints: dict[str, SharedEndpoint] = {}
         self.drivers: dict[str, MavlinkVehicle] = {}
         self._lost: dict[str, float] = {}  # uav -> mission time it was declared lost
         # uav -> when telemetry started again after a loss: a rejoin needs REJOIN_AFTER_S
@@ -279,10 +224,34 @@ class GroundStation:
         self._next_hb_wall = 0.0
         self._next_status_wall = 0.0
         try:
+            state_dir = Path(signing_state) if signing_state is not None else None
+            if state_dir is not None and key is not None:
+                state_dir.mkdir(parents=True, exist_ok=True)
+            # several vehicles on one address (behind a router) share one socket
+            by_url: dict[str, list[str]] = {}
+            for uid in sorted(links):
+                by_url.setdefault(links[uid], []).append(uid)
             for k, uid in enumerate(sorted(links)):
+                url = links[uid]
+                group = by_url[url]
+                endpoint = self.endpoints.get(url)
+                if len(group) > 1 and endpoint is None:
+                    endpoint = SharedEndpoint(
+                        url, key=key, link_id=k + 1,
+                        signing_state=(
+                            state_dir / f"{'+'.join(group)}.signing.json"
+                            if state_dir is not None else None
+                        ),
+                    )  # fmt: skip
+                    self.endpoints[url] = endpoint
                 self.links[uid] = VehicleLink(
-                    uid, links[uid], self.origin, key=key, link_id=k, clock=self.clock
-                )
+                    uid, url, self.origin, key=key, link_id=k + 1, clock=self.clock,
+                    system_id=self.system_ids[uid],
+                    signing_state=(
+                        state_dir / f"{uid}.signing.json" if state_dir is not None else None
+                    ),
+                    endpoint=endpoint,
+                )  # fmt: skip
         except BaseException:
             self.close()
             raise
@@ -295,7 +264,7 @@ class GroundStation:
 
     def close(self) -> None:
         for link in self.links.values():
-            link.close()
+            link.close()  # a shared endpoint closes with its last link
 
     def __enter__(self) -> GroundStation:
         return self
@@ -351,9 +320,28 @@ class GroundStation:
             self.drivers[spec.id] = MavlinkVehicle(
                 spec, self.links[spec.id], alt_m=self.alt_m, lead_m=self.lead_m
             )
-        sim = Simulator(
+        gclock = GroundClock(self.clock, sim_cfg.dt_s, warn=self.warn)
+        self.ground_clock = gclock
+        slow_hook = self.slow_hook
+
+        if not callable(getattr(Simulator, "_tick", None)) and self.warn is not None:
+            self.warn("ground station: this simulator has no _tick; late ticks are not skipped")
+
+        class _RealTime(Simulator):
+            """The mission loop, skipping the work of ticks that are already late (the
+            next tick's step then covers them), so mission time never stretches."""
+
+            def _tick(self, t: float, dt: float) -> None:
+                if gclock.behind():
+                    gclock.skipped_ticks += 1
+                    return
+                if slow_hook is not None:
+                    slow_hook(t)
+                super()._tick(t, dt)
+
+        sim = _RealTime(
             scenario,
-            clock=WallClock(self.rate),
+            clock=gclock,
             drivers=self.drivers,
             monitor=self._monitor,
         )
@@ -361,6 +349,7 @@ class GroundStation:
         for uid, drv in self.drivers.items():
             drv.assigned = _assigned_query(sim, uid)
         trace = sim.run()
+        gclock.final_lag_s = max(0.0, gclock.now() - float(trace.times[-1]))
         # Stop the vehicles wandering off toward their last go-to: loiter where they are.
         for uid, link in self.links.items():
             if uid not in self._lost and link.target_system is not None:
@@ -370,7 +359,17 @@ class GroundStation:
             "rate": self.rate,
             "lost_after_s": self.lost_after_s,
             "signed": any(lk.signing is not None for lk in self.links.values()),
+            "clock": gclock.report(),
+            "bad_telemetry": sum(sum(lk.bad_telemetry.values()) for lk in self.links.values()),
             "links": {s.uav: dataclasses.asdict(s) for s in self.link_status()},
+            "shared_endpoints": {
+                url: {
+                    "vehicles": sorted(lk.uav_id for lk in ep.links.values()),
+                    "unrouted": ep.unrouted,
+                    "bad_messages": ep.bad_messages,
+                }
+                for url, ep in sorted(self.endpoints.items())
+            },
         }
         return dataclasses.replace(trace, summary=summary)
 
@@ -395,10 +394,16 @@ class GroundStation:
                     url=lk.url,
                     heard=lk.last_heard_s is not None,
                     silent_s=round(silent, 3) if math.isfinite(silent) else -1.0,
+                    system_id=lk.system_id or 0,
                     rejected=sig.rejected if sig else 0,
                     rejected_by_type=dict(sig.rejected_by_type) if sig else {},
+                    rejected_by_reason=dict(sig.rejected_by_reason) if sig else {},
                     bad_messages=lk.bad_messages,
+                    foreign_messages=lk.foreign_messages,
+                    foreign_datagrams=int(getattr(lk.conn, "foreign_datagrams", 0)),
+                    bad_telemetry=dict(lk.bad_telemetry),
                     commands_sent=drv.commands_sent if drv else 0,
+                    detours_sent=drv.detours_sent if drv else 0,
                 )
             )
         return out
@@ -411,7 +416,11 @@ class GroundStation:
                 lk.send_heartbeat()
 
     def _monitor(self, t_s: float) -> list[tuple[str, str]]:
-        """The simulator's monitor: poll every link, report losses and rejoins."""
+        """The simulator's monitor: poll every link, report losses and rejoins. A tick that
+        is skipped (the loop is late) skips this too: the next tick that runs polls."""
+        gclock = self.ground_clock
+        if gclock is not None and gclock.behind() and self._stop is None:
+            return []
         self._heartbeats()
         news: list[tuple[str, str]] = []
         for uid, lk in sorted(self.links.items()):
@@ -433,6 +442,7 @@ class GroundStation:
                     self._back_since.pop(uid, None)
             elif lk.is_lost(self.lost_after_s):
                 self._lost[uid] = self.clock()
+                lk.release_peer()  # a restarted vehicle sends from a new address
                 news.append(("lost", uid))
         if self._stop is not None:
             news.append(("stop", self._stop))

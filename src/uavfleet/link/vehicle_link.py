@@ -11,10 +11,11 @@ east. :attr:`VehicleLink.last_heard_s` (the injected clock) tells a silent link.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavfleet.errors import UAVFleetError
 from uavfleet.io.geo import GeoOrigin
@@ -28,6 +29,9 @@ from uavfleet.link.mission_protocol import (
 )
 from uavfleet.link.signing import SigningStats, enable_signing
 from uavfleet.world import Point, UAVState
+
+if TYPE_CHECKING:
+    from uavfleet.link.endpoint import SharedEndpoint
 
 GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = 190  # MAV_COMP_ID_MISSIONPLANNER
@@ -58,6 +62,22 @@ class Telemetry:
     source: str
 
 
+MAX_SPEED_MPS = 1000.0
+"""Ground speeds at or above this (m/s) are taken for corrupt telemetry."""
+MAX_LOCAL_M = 1.0e6
+"""Local positions (m) and velocities farther from the EKF origin than this are corrupt."""
+ALT_RANGE_M = (-1000.0, 50_000.0)
+"""Heights (m) outside this range are corrupt."""
+
+
+def _lat_lon_ok(lat: float, lon: float) -> bool:
+    return -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0
+
+
+def _alt_ok(alt: float) -> bool:
+    return math.isfinite(alt) and ALT_RANGE_M[0] <= alt <= ALT_RANGE_M[1]
+
+
 def _enu_heading(compass_deg: float) -> float:
     return (math.radians(90.0 - compass_deg) + math.pi) % (2 * math.pi) - math.pi
 
@@ -78,18 +98,34 @@ class VehicleLink:
         source_component: int = GCS_COMPONENT_ID,
         link_id: int = 0,
         clock: Callable[[], float] = time.monotonic,
+        *,
+        system_id: int | None = None,
+        signing_state: str | os.PathLike[str] | None = None,
+        endpoint: SharedEndpoint | None = None,
     ) -> None:
         self.uav_id = uav_id
         self.url = url
         self.origin = origin
         self._clock = clock
-        try:
-            self.conn = connect(url, source_system, source_component)
-        except OSError as exc:
-            raise LinkError(f"link {uav_id}: cannot open {url}: {exc.strerror or exc}") from None
-        self.signing: SigningStats | None = (
-            enable_signing(self.conn, key, link_id) if key is not None else None
-        )
+        self.endpoint = endpoint
+        self.signing: SigningStats | None
+        if endpoint is not None:
+            self.conn = endpoint.conn
+            self.signing = endpoint.signing
+        else:
+            try:
+                self.conn = connect(url, source_system, source_component)
+            except OSError as exc:
+                raise LinkError(
+                    f"link {uav_id}: cannot open {url}: {exc.strerror or exc}"
+                ) from None
+            self.signing = (
+                enable_signing(self.conn, key, link_id, state_path=signing_state)
+                if key is not None
+                else None
+            )
+        self.system_id = system_id
+        self.peer_addr: tuple[str, int] | None = None
         self.target_system: int | None = None
         self.target_component: int = 1
         self.last_heard_s: float | None = None
@@ -97,15 +133,24 @@ class VehicleLink:
         self.telemetry: Telemetry | None = None
         self.acks: dict[int, int] = {}
         self.bad_messages = 0
+        self.foreign_messages = 0  # well-formed, from another system id: not ours
+        self.bad_telemetry: dict[str, int] = {}  # dropped values (out of range, NaN) by type
         self._vehicle_origin: GeoOrigin | None = None
         self._hud: tuple[float, float] | None = None  # (groundspeed m/s, heading compass deg)
         self._closed = False
+        if endpoint is not None:
+            endpoint.add(self)
 
     # -- receiving --------------------------------------------------------------------
 
     def poll(self, max_messages: int = 1000) -> int:
         """Handle every message that has arrived (at most ``max_messages``); never blocks.
         Returns how many were handled."""
+        if self.endpoint is not None:
+            return self.endpoint.pump(max_messages)
+        signer = getattr(self.conn, "uavfleet_signer", None)
+        if signer is not None:
+            signer.now()  # outgoing timestamps follow the wall clock
         n = 0
         while n < max_messages:
             msg = self.conn.recv_msg()
@@ -116,23 +161,50 @@ class VehicleLink:
         return n
 
     def handle(self, msg: Any) -> None:
-        """Update the link state from one received message."""
+        """Update the link state from one received message.
+
+        Only the expected vehicle counts: with ``system_id`` given, messages from any other
+        system are ignored (counted in :attr:`foreign_messages`); without it, the first
+        vehicle heartbeat names the system. The first such message (signed, when the link
+        signs) locks a ``udpin`` link to the address it came from. Values outside their
+        range (latitude beyond ±90°, NaN, ...) are dropped and counted in
+        :attr:`bad_telemetry`, never acted on.
+        """
         kind = msg.get_type()
         if kind == "BAD_DATA":  # corrupt, or rejected by signing (counted there)
             self.bad_messages += 1
             return
         src = msg.get_srcSystem()
-        if kind == "HEARTBEAT":
-            if int(msg.type) == _MAV_TYPE_GCS:
-                return
-            if self.target_system is None:
-                self.target_system = src
-                self.target_component = msg.get_srcComponent()
-            if src == self.target_system:
-                self.heartbeat = msg
-                self.last_heard_s = self._clock()
+        if kind == "HEARTBEAT" and int(msg.type) == _MAV_TYPE_GCS:
             return
-        if self.target_system is None or src != self.target_system:
+        if self.target_system is None:
+            if self.system_id is not None:
+                if src != self.system_id:
+                    self.foreign_messages += 1
+                    return
+                self.target_system = src
+            elif kind == "HEARTBEAT":
+                self.target_system = src
+            else:
+                return  # nothing is known about who to listen to before a heartbeat
+        if kind == "HEARTBEAT" and src == self.target_system and self.heartbeat is None:
+            self.target_component = msg.get_srcComponent()
+        if src != self.target_system:
+            self.foreign_messages += 1
+            return
+        if self.signing is not None and not msg.get_signed():
+            return  # cannot happen (the parser refuses unsigned input), but never trust it
+        addr = getattr(self.conn, "last_src", None)
+        if addr is not None and hasattr(self.conn, "lock_peer"):
+            if self.peer_addr is None:
+                self.peer_addr = addr  # the vehicle authenticated from there: talk to it only
+                self.conn.lock_peer(addr)
+            elif addr != self.peer_addr:
+                self.foreign_messages += 1
+                return
+        if kind == "HEARTBEAT":
+            self.heartbeat = msg
+            self.last_heard_s = self._clock()
             return
         self.last_heard_s = self._clock()
         if kind == "GLOBAL_POSITION_INT":
@@ -140,13 +212,28 @@ class VehicleLink:
         elif kind == "LOCAL_POSITION_NED":
             self._on_local(msg)
         elif kind == "VFR_HUD":
-            self._hud = (float(msg.groundspeed), float(msg.heading))
+            gs, hdg = float(msg.groundspeed), float(msg.heading)
+            if not (math.isfinite(gs) and 0 <= gs < MAX_SPEED_MPS and 0 <= hdg <= 360):
+                self._bad(kind)
+                return
+            self._hud = (gs, hdg)
         elif kind == "GPS_GLOBAL_ORIGIN":
-            self._vehicle_origin = GeoOrigin(
-                msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0
-            )
+            lat, lon, alt = msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0
+            if not (_lat_lon_ok(lat, lon) and _alt_ok(alt)):
+                self._bad(kind)
+                return
+            self._vehicle_origin = GeoOrigin(lat, lon, alt)
         elif kind == "COMMAND_ACK":
+            if int(getattr(msg, "target_system", 0)) not in (0, self._own_system()):
+                self.foreign_messages += 1
+                return
             self.acks[int(msg.command)] = int(msg.result)
+
+    def _own_system(self) -> int:
+        return int(self.conn.mav.srcSystem)
+
+    def _bad(self, kind: str) -> None:
+        self.bad_telemetry[kind] = self.bad_telemetry.get(kind, 0) + 1
 
     def _speed_heading(self, vn: float, ve: float, hdg_deg: float | None) -> tuple[float, float]:
         speed = math.hypot(vn, ve)
@@ -160,6 +247,9 @@ class VehicleLink:
 
     def _on_global(self, msg: Any) -> None:
         lat, lon = msg.lat / 1e7, msg.lon / 1e7
+        if not (_lat_lon_ok(lat, lon) and _alt_ok(msg.relative_alt / 1000.0)):
+            self._bad("GLOBAL_POSITION_INT")
+            return
         east, north = self.origin.point_to_local(lat, lon)
         hdg = None if int(msg.hdg) == 65535 else msg.hdg / 100.0
         speed, heading = self._speed_heading(msg.vx / 100.0, msg.vy / 100.0, hdg)
@@ -172,6 +262,10 @@ class VehicleLink:
         # LOCAL_POSITION_NED is about the vehicle's own EKF origin: only usable once the
         # vehicle told us where that is, and only when no global position is coming in.
         if self._vehicle_origin is None:
+            return
+        values = (msg.x, msg.y, msg.z, msg.vx, msg.vy)
+        if not all(math.isfinite(v) and abs(v) < MAX_LOCAL_M for v in values):
+            self._bad("LOCAL_POSITION_NED")
             return
         tel = self.telemetry
         if tel is not None and tel.source == "GLOBAL_POSITION_INT" and self._clock() - tel.t_s < 2:
@@ -191,6 +285,16 @@ class VehicleLink:
         if self.last_heard_s is None:
             return math.inf
         return self._clock() - self.last_heard_s
+
+    def release_peer(self) -> None:
+        """Forget the address a ``udpin`` link is locked to (the vehicle was lost: a
+        restarted one sends from a new address); the next valid message from the
+        vehicle's system locks it again."""
+        addr, self.peer_addr = self.peer_addr, None
+        if addr is None or not hasattr(self.conn, "release_peer"):
+            return
+        if self.endpoint is None or not self.endpoint.uses(addr):
+            self.conn.release_peer(addr)
 
     def is_lost(self, timeout_s: float) -> bool:
         """True when the vehicle has been silent for longer than ``timeout_s`` (s)."""
@@ -301,15 +405,29 @@ class VehicleLink:
     ) -> TransferReport:
         """Upload with the mission protocol; telemetry keeps flowing into this link meanwhile."""
         ts, tc = self._target()
-        return upload_mission(self.conn, items, ts, tc, mission_type, on_other=self.handle, **kw)
+        return upload_mission(self.conn, items, ts, tc, mission_type, on_other=self._other, **kw)
 
     def download_mission(self, mission_type: int = MISSION, **kw: Any) -> list[MissionItem]:
         ts, tc = self._target()
-        return download_mission(self.conn, ts, tc, mission_type, on_other=self.handle, **kw)
+        return download_mission(self.conn, ts, tc, mission_type, on_other=self._other, **kw)
+
+    def _other(self, msg: Any) -> None:
+        """A message read during a transfer that is not part of it (another vehicle's, on a
+        shared endpoint, goes to that vehicle's link)."""
+        if self.endpoint is not None:
+            self.endpoint.dispatch(msg)
+        else:
+            self.handle(msg)
 
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            if self.endpoint is not None:
+                self.endpoint.remove(self)
+                return
+            signer = getattr(self.conn, "uavfleet_signer", None)
+            if signer is not None:
+                signer.save()
             self.conn.close()
 
     def __enter__(self) -> VehicleLink:

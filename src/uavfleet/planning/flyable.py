@@ -1,0 +1,501 @@
+"""Flyable paths for fixed-wing UAVs: lines and arcs of radius >= R that keep the margin.
+
+Frame and units: local east-north plane, metres, radians (headings counter-clockwise from
+east). ``R`` is the minimum turn radius (``speed / max_turn_rate``, or given explicitly).
+
+The procedure
+-------------
+1. *Route.* The exact polyline planner (:class:`~uavfleet.planning.IntersectionPlanner`)
+   finds the shortest polyline among the obstacles inflated by ``margin + e``, for a few
+   extra widths ``e`` (by default ``1.1 R, 0.5 R, 0, 1.5 R, 2.5 R``). Its corners are convex
+   vertices of that inflated map. ``e ≈ R`` leaves room to round the corners (the round
+   joins of the inflation turn by at most about 34° per vertex, so consecutive corners of
+   radius ``R`` fit on chords of a join of radius ``> 1.05 R``); smaller ``e`` keeps narrow
+   passages open, larger ones route wider around.
+2. *Start.* From the aircraft's pose (position, heading) a turn of radius ``R`` to the left
+   or to the right onto the tangent line through the polyline's first waypoint (the
+   shortest "CS" Dubins path to that point, :func:`~uavfleet.planning.dubins.start_turn`).
+3. *Corners.* Each corner is replaced by the arc of radius ``R`` tangent to both legs
+   (tangent length ``R tan(θ/2)`` for a turn ``θ``). When two consecutive corners' tangent
+   lengths do not fit on the leg between them and both turn the same way (total < 180°),
+   the two are merged into one corner where the outer legs meet (a wider turn); when the
+   first or last corner does not fit, it is dropped (the line aims past it). The result is
+   position- and heading-continuous (every line is tangent to the arcs it meets) and its
+   curvature is at most ``1/R`` everywhere. The goal is reached by a straight line (free end
+   heading).
+4. *Verification.* Every segment is checked against the **raw** obstacles with shapely:
+   a line must stay ``margin`` away (``dwithin``); an arc is checked as a thin polygon that
+   contains it (between its inscribed chords and the circumscribed polyline, chords within
+   ``check_error_m`` of the arc), so the check is conservative. A candidate that fails is
+   discarded, never repaired by hand.
+5. *Fallbacks.* All widths ``e`` and both start turns are tried and the shortest verified
+   path is returned. When none verifies, the start is extended by a straight run-out
+   (``R, 2 R, 4 R`` ahead, if that line is clear) and everything is tried again: this gets
+   an aircraft out from a pose pointed at a nearby wall or with the first waypoint inside
+   both turning circles. Otherwise the status says why: ``no_path`` (not even a polyline
+   exists at the margin), ``cannot_round`` (polylines exist, none can be flown with radius
+   ``R`` inside the margin; ``reason`` names the failure), ``invalid_start`` /
+   ``invalid_goal`` (closer than the margin to an obstacle).
+
+Optimality
+----------
+Exact shortest curvature-bounded paths among polygons are hard (no polynomial algorithm is
+known); this planner does not claim them. What it gives:
+
+* *Lower bound.* ``lower_bound`` is the shortest polyline among the margin-inflated
+  obstacles (``e = 0``, exact): no admissible path, curvature-bounded or not, is shorter
+  (up to the polygonal approximation of the margin's round joins, under 2.5 % of the
+  margin in width). The benchmark (``benchmarks/flyable.py``) reports the overhead
+  ``length / lower_bound - 1``.
+* *Upper bound.* Rounding a corner shortens the route by ``R (2 tan(θ/2) - θ) >= 0``, so
+  for the candidate of width ``e``: ``length <= L_poly(margin + e) + L_start``, where
+  ``L_start`` is the difference between the start turn plus its tangent line and the
+  straight first leg (at most about ``(2π + 2) R``).
+* Within the route of each candidate, the start turn is the shortest "CS" path to the first
+  waypoint, and each corner's arc is the shortest radius-``R`` curve tangent to both legs.
+
+Replanning in mid-flight is a new query from the aircraft's current position and heading.
+
+Why one module: the candidate generation, the rounding and the verification share one
+notion of the map (the raw polygons, the per-width polyline planners) and fail together.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+import shapely
+from shapely import STRtree
+from shapely.geometry import LineString, Polygon
+from shapely.geometry import Point as ShPoint
+
+from uavfleet.errors import InputError
+from uavfleet.geometry import ObstacleMap
+from uavfleet.geometry.obstacle_map import PolygonLike
+from uavfleet.planning._common import ObstaclesLike, as_obstacle_map, as_point, checked_polygon
+from uavfleet.planning.base import PlanStatus
+from uavfleet.planning.dubins import (
+    TINY,
+    Arc,
+    FlyablePath,
+    Line,
+    Segment,
+    corner_arc,
+    line_intersection,
+    path_from,
+    start_turn,
+    turn_angle,
+)
+from uavfleet.planning.intersection import IntersectionPlanner
+from uavfleet.world import Point, UAVSpec
+
+DEFAULT_EXTRAS = (1.1, 0.5, 0.0, 1.5, 2.5)  # extra inflation widths, in turn radii
+RUN_OUTS = (1.0, 2.0, 4.0)  # straight run-outs tried last, in turn radii
+_MAX_ROUNDING_STEPS = 200
+_TOL = 1e-7  # m: what a check may graze (as the polyline planners' tolerance)
+
+
+class FlyableStatus(StrEnum):
+    """Outcome of a flyable query; only FOUND carries a path."""
+
+    FOUND = "found"
+    NO_PATH = "no_path"
+    CANNOT_ROUND = "cannot_round"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+
+
+@dataclass(frozen=True)
+class FlyableResult:
+    """``path``: lines and arcs from the start pose to the goal (None unless FOUND);
+    ``length`` (m, inf without a path); ``lower_bound``: the shortest polyline at the margin
+    (m, inf if none); ``clearance_m``: the least distance from the path to a raw obstacle
+    (m, from chords within 1 cm of the arcs); ``variant``: which candidate won (extra width
+    in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
+    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time."""
+
+    status: FlyableStatus
+    path: FlyablePath | None = None
+    length: float = math.inf
+    lower_bound: float = math.inf
+    clearance_m: float = math.inf
+    variant: str = ""
+    reason: str = ""
+    candidates: int = 0
+    elapsed_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status is FlyableStatus.FOUND
+
+
+def turn_radius_of(spec: UAVSpec, min_turn_radius_m: float | None = None) -> float:
+    """The turn radius (m) to plan with: ``min_turn_radius_m`` when given, else the spec's
+    ``speed / max_turn_rate``."""
+    r = spec.min_turn_radius_m if min_turn_radius_m is None else float(min_turn_radius_m)
+    if not (math.isfinite(r) and r > 0.0):
+        raise InputError(f"uavs[{spec.id!r}].min_turn_radius_m: must be positive, got {r}")
+    return r
+
+
+@dataclass
+class _Candidate:
+    path: FlyablePath
+    variant: str
+
+
+@dataclass
+class _Failures:
+    reasons: dict[str, int] = field(default_factory=dict)
+
+    def add(self, why: str) -> None:
+        self.reasons[why] = self.reasons.get(why, 0) + 1
+
+    def summary(self) -> str:
+        items = sorted(self.reasons.items(), key=lambda kv: (-kv[1], kv[0]))
+        return "; ".join(f"{k} ({v}x)" for k, v in items)
+
+
+class Verifier:
+    """Checks lines and arcs against raw obstacle polygons: a geometry is clear when it
+    stays at least ``margin`` (m, less ``tol``) from every polygon. Arcs are checked as a
+    polygon containing them (chords within ``chord_error_m`` of the arc)."""
+
+    def __init__(self, polygons: Sequence[Polygon], margin: float, chord_error_m: float) -> None:
+        self.polygons = tuple(polygons)
+        self.margin = float(margin)
+        self.chord_error_m = float(chord_error_m)
+        self._d = self.margin - _TOL
+        if self._d > 0.0:
+            self._geoms: tuple[object, ...] = self.polygons
+        else:  # no margin: only the interiors are forbidden (touching is allowed)
+            self._geoms = tuple(shapely.buffer(np.array(self.polygons, dtype=object), -_TOL))
+        self._tree = STRtree(list(self._geoms))
+
+    def clear(self, g: object) -> bool:
+        """Whether the shapely geometry ``g`` keeps the margin (m)."""
+        if not self._geoms:
+            return True
+        if self._d > 0.0:
+            hits = self._tree.query(g, predicate="dwithin", distance=self._d)
+        else:
+            hits = self._tree.query(g, predicate="intersects")
+        return len(hits) == 0
+
+    def arc_region(self, arc: Arc) -> list[Polygon]:
+        """Polygons (pieces of at most 90°) that contain ``arc``: between its inscribed
+        chords (radius ``r``) and the circumscribed polyline (radius ``r / cos(δ/2)``)."""
+        step = arc.chord_angle(self.chord_error_m)
+        pieces = max(1, math.ceil(abs(arc.sweep) / (0.5 * math.pi)))
+        out: list[Polygon] = []
+        cx, cy = arc.center
+        for k in range(pieces):
+            a0 = arc.start_angle + arc.sweep * k / pieces
+            sw = arc.sweep / pieces
+            n = max(1, math.ceil(abs(sw) / step))
+            ang = a0 + sw * np.linspace(0.0, 1.0, n + 1)
+            r_out = arc.radius / math.cos(0.5 * abs(sw) / n)
+            outer = np.stack([cx + r_out * np.cos(ang), cy + r_out * np.sin(ang)], axis=1)
+            inner = np.stack(
+                [cx + arc.radius * np.cos(ang[::-1]), cy + arc.radius * np.sin(ang[::-1])], axis=1
+            )
+            out.append(Polygon(np.concatenate([outer, inner])))
+        return out
+
+    def segment_clear(self, seg: Segment) -> bool:
+        if isinstance(seg, Line):
+            if seg.length <= TINY:
+                return self.clear(ShPoint(seg.a))
+            return self.clear(LineString([seg.a, seg.b]))
+        return all(self.clear(p) for p in self.arc_region(seg))
+
+    def first_blocked(self, path: FlyablePath) -> int | None:
+        """Index of the first segment that comes closer than the margin, or None."""
+        for i, seg in enumerate(path.segments):
+            if not self.segment_clear(seg):
+                return i
+        return None
+
+    def clearance(self, path: FlyablePath, chord_m: float = 0.01) -> float:
+        """Least distance (m) from ``path`` (arcs as chords within ``chord_m``) to a polygon."""
+        if not self.polygons:
+            return math.inf
+        pts = path.polyline(chord_m)
+        g: object = LineString(pts) if len(pts) > 1 and path.length > TINY else ShPoint(pts[0])
+        near = self._tree.query_nearest(g, all_matches=False)
+        return float(shapely.distance(g, self.polygons[int(near[0])]))
+
+    def point_clearance(self, p: Point) -> float:
+        if not self.polygons:
+            return math.inf
+        g = ShPoint(p)
+        near = self._tree.query_nearest(g, all_matches=False)
+        return float(shapely.distance(g, self.polygons[int(near[0])]))
+
+
+def round_polyline(
+    start: Point,
+    heading: float,
+    polyline: Sequence[Point],
+    radius: float,
+    direction: float,
+) -> tuple[FlyablePath | None, str]:
+    """Lines and arcs of ``radius`` (m) from the pose (``start``, ``heading`` rad) along
+    ``polyline`` (m, its first vertex is ``start``): a start turn to the ``direction`` side
+    (+1 left, -1 right), then every corner rounded by a tangent arc (see the module doc,
+    step 3). Returns the path, or None and why not. No obstacle check here."""
+    pts = [(float(x), float(y)) for x, y in polyline]
+    if len(pts) < 2 or math.hypot(pts[-1][0] - start[0], pts[-1][1] - start[1]) <= TINY:
+        return path_from([Line(start, start)]), ""
+    pts = pts[1:]  # the waypoints after the start
+    for _ in range(_MAX_ROUNDING_STEPS):
+        st = start_turn(start, heading, radius, direction, pts[0])
+        if st is None:
+            if len(pts) > 1:
+                pts = pts[1:]  # aim past a waypoint inside the turning circle
+                continue
+            return None, "goal inside the turning circle"
+        arc0, exit_p = st
+        verts = [exit_p, *pts]
+        n = len(verts)
+        theta = [0.0] + [turn_angle(verts[i - 1], verts[i], verts[i + 1]) for i in range(1, n - 1)]
+        theta.append(0.0)
+        if any(abs(t) > math.pi - 1e-6 for t in theta):
+            return None, "a corner reverses the direction"
+        tl = [radius * math.tan(0.5 * abs(t)) for t in theta]
+        bad = next(
+            (
+                j
+                for j in range(n - 1)
+                if tl[j] + tl[j + 1]
+                > math.hypot(verts[j + 1][0] - verts[j][0], verts[j + 1][1] - verts[j][1])
+                * (1.0 + 1e-12)
+                + 1e-9
+            ),
+            None,
+        )
+        if bad is None:
+            return _assemble(start, arc0, verts, radius), ""
+        if bad == 0:  # the first corner does not fit after the start turn: aim past it
+            pts = pts[1:]
+            continue
+        if bad == n - 2:  # the last corner does not fit before the goal: aim past it
+            pts = pts[: n - 3] + pts[n - 2 :]
+            continue
+        t1, t2 = theta[bad], theta[bad + 1]
+        if t1 * t2 <= 0.0 or abs(t1 + t2) >= math.pi - 1e-3:
+            return None, "corners too close for the turn radius"
+        a, b = verts[bad - 1], verts[bad]
+        c, d = verts[bad + 2], verts[bad + 1]
+        try:
+            w, s, t = line_intersection(
+                b, (b[0] - a[0], b[1] - a[1]), d, (d[0] - c[0], d[1] - c[1])
+            )
+        except ZeroDivisionError:
+            return None, "corners too close for the turn radius"
+        if s < 0.0 or t < 0.0:
+            return None, "corners too close for the turn radius"
+        # verts[bad] is pts[bad - 1] (verts[0] is the exit point)
+        pts = [*pts[: bad - 1], w, *pts[bad + 1 :]]
+    return None, "rounding did not settle"
+
+
+def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:
+    segs: list[Segment] = [arc0]
+    cur = verts[0]
+    for i in range(1, len(verts) - 1):
+        ca = corner_arc(verts[i - 1], verts[i], verts[i + 1], radius)
+        if ca is None:
+            continue
+        arc, _ = ca
+        segs.append(Line(cur, arc.start))
+        segs.append(arc)
+        cur = arc.end
+    segs.append(Line(cur, verts[-1]))
+    return path_from(segs)
+
+
+class FlyablePlanner:
+    """Flyable paths (lines and arcs of radius >= ``turn_radius_m``) among ``obstacles``
+    keeping ``margin`` (m) from every raw obstacle (see the module doc).
+
+    ``obstacles``: as for :class:`~uavfleet.planning.IntersectionPlanner` (polygons, a
+    mapping id → polygon, or an :class:`~uavfleet.geometry.ObstacleMap`, whose raw polygons
+    and margin are used). ``extras``: the extra inflation widths tried, in turn radii.
+    ``check_error_m``: how far (m) the chords of the arc check may stray from the arcs
+    (default ``0.002 R``, between 1 mm and 10 cm).
+    """
+
+    def __init__(
+        self,
+        obstacles: ObstaclesLike = (),
+        margin: float = 2.0,
+        turn_radius_m: float = 20.0,
+        *,
+        extras: Sequence[float] = DEFAULT_EXTRAS,
+        check_error_m: float | None = None,
+    ) -> None:
+        if not (isinstance(turn_radius_m, int | float) and math.isfinite(turn_radius_m)):
+            raise InputError(f"turn_radius_m: must be a finite number (m), got {turn_radius_m!r}")
+        if turn_radius_m <= 0.0:
+            raise InputError(f"turn_radius_m: must be positive (m), got {turn_radius_m}")
+        base = as_obstacle_map(obstacles, margin)
+        self.margin = base.margin
+        self.radius = float(turn_radius_m)
+        if not extras or any(not (math.isfinite(e) and e >= 0.0) for e in extras):
+            raise InputError(f"extras: must be finite numbers >= 0 (turn radii), got {extras!r}")
+        self.extras = tuple(dict.fromkeys(float(e) for e in extras))
+        self.check_error_m = (
+            min(0.1, max(1e-3, 0.002 * self.radius)) if check_error_m is None else check_error_m
+        )
+        self._raw: dict[str, Polygon] = {oid: base.raw(oid) for oid in base.ids}
+        self._planners: dict[float, IntersectionPlanner] = {}
+        self._base = IntersectionPlanner(base)
+        self._planners[0.0] = self._base
+        self._verifier = self._make_verifier()
+
+    @property
+    def obstacle_map(self) -> ObstacleMap:
+        """The map at the margin (the lower bound's)."""
+        return self._base.obstacle_map
+
+    def _make_verifier(self) -> Verifier:
+        return Verifier([self._raw[k] for k in sorted(self._raw)], self.margin, self.check_error_m)
+
+    def _planner(self, extra: float) -> IntersectionPlanner:
+        p = self._planners.get(extra)
+        if p is None:
+            p = IntersectionPlanner(dict(self._raw), margin=self.margin + extra * self.radius)
+            self._planners[extra] = p
+        return p
+
+    @property
+    def verifier(self) -> Verifier:
+        return self._verifier
+
+    def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
+        """Add (or replace) a raw obstacle; the next plan sees it."""
+        poly = checked_polygon(polygon, f"obstacle {oid!r}")
+        self._raw[oid] = poly
+        for p in self._planners.values():
+            p.add_obstacle(oid, poly)
+        self._verifier = self._make_verifier()
+
+    def remove_obstacle(self, oid: str) -> None:
+        """Remove obstacle ``oid``."""
+        if oid not in self._raw:
+            raise InputError(f"obstacle {oid!r}: not on the map")
+        del self._raw[oid]
+        for p in self._planners.values():
+            p.remove_obstacle(oid)
+        self._verifier = self._make_verifier()
+
+    def plan(self, start: Point, heading_rad: float, goal: Point) -> FlyableResult:
+        """A flyable path from the pose (``start`` m, ``heading_rad`` rad CCW from east) to
+        ``goal`` (m, any arrival heading): the shortest verified candidate."""
+        t0 = time.perf_counter()
+        s = as_point(start, "start")
+        g = as_point(goal, "goal")
+        if not (isinstance(heading_rad, int | float) and math.isfinite(heading_rad)):
+            raise InputError(f"heading_rad: must be a finite number (rad), got {heading_rad!r}")
+        h = float(heading_rad)
+        v = self._verifier
+
+        def done(status: FlyableStatus, **kw: object) -> FlyableResult:
+            return FlyableResult(status, elapsed_s=time.perf_counter() - t0, **kw)  # type: ignore[arg-type]
+
+        if v.point_clearance(s) < self.margin - _TOL:
+            return done(FlyableStatus.INVALID_START, reason="start closer than the margin")
+        if v.point_clearance(g) < self.margin - _TOL:
+            return done(FlyableStatus.INVALID_GOAL, reason="goal closer than the margin")
+        lb_res = self._base.plan(s, g)
+        lower = lb_res.length if lb_res.ok else math.inf
+        if lb_res.status is PlanStatus.NO_PATH:
+            return done(
+                FlyableStatus.NO_PATH,
+                lower_bound=lower,
+                reason="no polyline path keeps the margin (the goal is in another free region)",
+            )
+        failures = _Failures()
+        count = 0
+        best: _Candidate | None = None
+        for run_out in (0.0, *RUN_OUTS):
+            prefix: list[Segment] = []
+            s1 = s
+            if run_out > 0.0:
+                s1 = (
+                    s[0] + run_out * self.radius * math.cos(h),
+                    s[1] + run_out * self.radius * math.sin(h),
+                )
+                pre = Line(s, s1)
+                if not v.segment_clear(pre):
+                    failures.add(f"run-out {run_out:g}R blocked")
+                    continue
+                prefix = [pre]
+            for extra in self.extras:
+                poly = self._polyline(extra, s1, g, failures)
+                if poly is None:
+                    continue
+                for direction in (1.0, -1.0):
+                    cand, why = round_polyline(s1, h, poly, self.radius, direction)
+                    if cand is None:
+                        failures.add(why)
+                        continue
+                    path = path_from([*prefix, *cand.segments])
+                    count += 1
+                    if best is not None and path.length >= best.path.length:
+                        continue
+                    blocked = v.first_blocked(path)
+                    if blocked is not None:
+                        kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
+                        failures.add(f"an {kind} cuts the margin")
+                        continue
+                    side = "left" if direction > 0 else "right"
+                    name = f"extra {extra:g}R, start turn {side}"
+                    if run_out > 0.0:
+                        name += f", run-out {run_out:g}R"
+                    best = _Candidate(path, name)
+            if best is not None:
+                break
+        if best is None:
+            return done(
+                FlyableStatus.CANNOT_ROUND,
+                lower_bound=lower,
+                reason=failures.summary() or "no candidate",
+                candidates=count,
+            )
+        return done(
+            FlyableStatus.FOUND,
+            path=best.path,
+            length=best.path.length,
+            lower_bound=lower,
+            clearance_m=v.clearance(best.path),
+            variant=best.variant,
+            candidates=count,
+        )
+
+    def _polyline(
+        self, extra: float, s: Point, g: Point, failures: _Failures
+    ) -> tuple[Point, ...] | None:
+        r = self._planner(extra).plan(s, g)
+        if r.ok:
+            return r.path
+        failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
+        return None
+
+    def plan_for(
+        self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point
+    ) -> FlyableResult:
+        """:meth:`plan` for a vehicle (the same query; ``spec`` only checks the radius:
+        a vehicle whose minimum turn radius exceeds this planner's is refused)."""
+        if spec.min_turn_radius_m > self.radius * (1.0 + 1e-9):
+            raise InputError(
+                f"uavs[{spec.id!r}]: minimum turn radius {spec.min_turn_radius_m:.3g} m exceeds "
+                f"the planner's {self.radius:.3g} m"
+            )
+        return self.plan(position, heading_rad, goal)

@@ -105,8 +105,9 @@ class Arc:
 
     @property
     def direction(self) -> float:
-        """+1 for a left (counter-clockwise) turn, -1 for a right turn."""
-        return 1.0 if self.sweep >= 0.0 else -1.0
+        """+1 for a left (counter-clockwise) turn, -1 for a right turn (the sign of
+        ``sweep``, so a zero sweep ``-0.0`` is a right turn)."""
+        return math.copysign(1.0, self.sweep)
 
     def _at(self, angle: float) -> Point:
         return (

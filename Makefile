@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.stamp-$(shell cksum pyproject.toml | cut -d' ' -f1)
-EXTRAS ?= dev,viz,mavlink,geo,campaign,bus
+EXTRAS ?= dev,viz,mavlink,geo,campaign,bus,jsbsim
 
 .PHONY: demo test lint typecheck pytest bench install clean images sysdeps
 

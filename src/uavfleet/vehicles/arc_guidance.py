@@ -10,7 +10,8 @@ is not short-cut), then commands the turn rate
 
 * the feed-forward ``Δψ_path / dt``: the path's heading change over the arc length the
   vehicle flies in the coming tick (``v dt``), i.e. ``v / R`` on an arc of radius ``R`` and
-  the exact share when a line meets an arc mid-tick;
+  the exact share when a line meets an arc mid-tick (optionally read ``lead_s`` seconds
+  ahead, so an aircraft that must roll into a bank starts rolling before the arc);
 * the feedback: heading error toward a desired heading that closes the signed cross-track
   error ``e`` (m, > 0 left of the path) over the distance ``L`` (``lookahead_m``).
 
@@ -21,6 +22,7 @@ Clipped to the vehicle's turn-rate limit by the kinematics. A tracker is a froze
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,15 +108,27 @@ class ArcTracker:
     heading_gain_per_s: float = 1.5
     back_m: float = 1.0
     window_m: float = 50.0
+    lead_s: float = 0.0
 
     @classmethod
-    def start(cls, path: FlyablePath, spec: UAVSpec, turn_radius_m: float) -> ArcTracker:
+    def start(
+        cls,
+        path: FlyablePath,
+        spec: UAVSpec,
+        turn_radius_m: float,
+        *,
+        lookahead_radii: float = 1.0,
+        lead_s: float = 0.0,
+    ) -> ArcTracker:
         """A tracker at the beginning of ``path`` with gains scaled to the vehicle:
-        ``L = turn_radius_m`` and ``k_h = 2 v / L``, a projection window of ``4 R + 4 v``
-        (m) ahead."""
+        ``L = lookahead_radii * turn_radius_m`` and ``k_h = 2 v / L``, a projection window
+        of ``4 R + 4 v`` (m) ahead; ``lead_s`` (s): how early the feed-forward anticipates a
+        change of curvature (0 for the kinematic model, whose turn rate changes at once;
+        a fraction of the roll-in time for an aircraft that must bank first)."""
         v = spec.speed_mps
         r = max(turn_radius_m, 1e-6)
-        return cls(path, 0.0, r, 2.0 * v / r, 0.05 * r, 4.0 * r + 4.0 * v)
+        look = max(lookahead_radii * r, 1e-6)
+        return cls(path, 0.0, look, 2.0 * v / look, 0.05 * r, 4.0 * r + 4.0 * v, lead_s)
 
     @property
     def done(self) -> bool:
@@ -130,7 +144,8 @@ class ArcTracker:
         tick of ``dt_s`` (s)."""
         pr = self.locate(state.position)
         v = state.speed_mps if state.speed_mps > 0.0 else spec.speed_mps
-        ff = heading_change(self.path, pr.s, pr.s + v * dt_s) / dt_s
+        s_ff = pr.s + v * self.lead_s
+        ff = heading_change(self.path, s_ff, s_ff + v * dt_s) / dt_s
         desired = pr.heading - math.atan(pr.cross_track_m / self.lookahead_m)
         w = ff + self.heading_gain_per_s * wrap_angle(desired - state.heading_rad)
         lim = spec.max_turn_rate_rad_s
@@ -142,5 +157,36 @@ class ArcTracker:
             self.heading_gain_per_s,
             self.back_m,
             self.window_m,
+            self.lead_s,
         )
         return nxt, Command(w, spec.speed_mps)
+
+
+VehicleStep = Callable[[UAVState, Command, float], UAVState]
+
+
+def fly_path(
+    tracker: ArcTracker,
+    spec: UAVSpec,
+    state: UAVState,
+    step: VehicleStep,
+    dt_s: float,
+    max_steps: int | None = None,
+) -> tuple[list[UAVState], ArcTracker]:
+    """Fly the tracker's path from ``state`` with a vehicle ``step(state, command, dt_s)``
+    (the kinematic fixed-wing's or a JSBSim aircraft's), one tick of ``dt_s`` (s) at a time,
+    until the end of the path (or ``max_steps`` ticks; default: the path's flight time
+    plus 50 %, plus 100 ticks). Returns the states (the first is ``state``) and the
+    final tracker."""
+    if dt_s <= 0.0:
+        raise ValueError(f"dt_s: must be positive, got {dt_s}")
+    if max_steps is None:
+        max_steps = int(1.5 * tracker.path.length / (spec.speed_mps * dt_s)) + 100
+    states = [state]
+    for _ in range(max_steps):
+        tracker, cmd = tracker.command(spec, state, dt_s)
+        if tracker.done:
+            break
+        state = step(state, cmd, dt_s)
+        states.append(state)
+    return states, tracker

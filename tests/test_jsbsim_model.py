@@ -1,0 +1,123 @@
+"""The JSBSim fixed-wing: trimmed level flight, our autopilot loops, the kinematic step
+interface, a turn radius from the aircraft, a kilometre-scale flyable path flown within a
+stated cross-track bound, and determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("jsbsim")
+
+from shapely.geometry import LineString, Polygon
+
+from uavfleet.errors import InputError
+from uavfleet.planning.flyable import FlyablePlanner
+from uavfleet.vehicles.arc_guidance import ArcTracker, fly_path, project
+from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+from uavfleet.world import Command
+
+SPEED = 50.0
+RESERVE = 1.2  # the planner's radius: 20 % above the aircraft's level-turn radius at 30° bank
+# two blocks of a few hundred metres, margin 100 m (the scale a light aircraft needs)
+BLOCKS = [
+    [(1500.0, -900.0), (2300.0, -900.0), (2300.0, 500.0), (1500.0, 500.0)],
+    [(3300.0, -200.0), (4000.0, -200.0), (4000.0, 1600.0), (3300.0, 1600.0)],
+]
+
+
+def _fly(heading: float, guidance_dt: float = 0.1) -> tuple[list, float, JSBSimAircraft, object]:
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), heading, SPEED, 1000.0)
+    radius = RESERVE * ac.turn_radius_m
+    planner = FlyablePlanner(BLOCKS, margin=100.0, turn_radius_m=radius)
+    st = ac.state
+    res = planner.plan(st.position, st.heading_rad, (5500.0, 300.0))
+    assert res.ok, res.reason
+    spec = ac.spec
+    tracker = ArcTracker.start(res.path, spec, radius, lookahead_radii=0.5, lead_s=0.5)
+    states, tracker = fly_path(tracker, spec, st, lambda s, c, dt: ac.step(c, dt), guidance_dt)
+    assert tracker.done
+    return states, radius, ac, res
+
+
+def test_trimmed_level_flight_holds_altitude_speed_and_heading() -> None:
+    ac = JSBSimAircraft("a", "c172x", (100.0, -50.0), math.radians(30.0), SPEED, 1000.0)
+    s0 = ac.state
+    assert s0.position == pytest.approx((100.0, -50.0), abs=0.5)
+    assert s0.heading_rad == pytest.approx(math.radians(30.0), abs=0.01)
+    for _ in range(30):
+        s = ac.step(Command(0.0, SPEED), 1.0)
+    assert abs(ac.altitude_m - 1000.0) < 10.0
+    assert abs(ac.airspeed_mps - SPEED) < 1.5
+    assert s.heading_rad == pytest.approx(math.radians(30.0), abs=0.03)
+    assert s.t_s == pytest.approx(30.0)
+    # straight along the heading: 30 s at ~50 m/s
+    d = math.hypot(s.position[0] - 100.0, s.position[1] + 50.0)
+    assert d == pytest.approx(30 * SPEED, rel=0.03)
+
+
+def test_turn_radius_comes_from_speed_and_bank_limit() -> None:
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    r = ac.turn_radius_m
+    assert r == pytest.approx(SPEED**2 / (9.80665 * math.tan(math.radians(30.0))))
+    spec = ac.spec
+    assert spec.min_turn_radius_m == pytest.approx(r)
+    # commanding more than the limit: the bank is clipped at 30° and the flown circle is
+    # close to the level-turn radius (within 10 %: roll-in, speed and altitude wander)
+    pts = []
+    for i in range(90):
+        s = ac.step(Command(1.0, SPEED), 1.0)  # 1 rad/s left: far beyond the limit
+        if i >= 15:
+            pts.append(s.position)
+            assert abs(math.degrees(ac.bank_rad)) <= 31.0
+    xs, ys = zip(*pts, strict=True)
+    # fit a circle through the samples (algebraic least squares)
+    a = np.column_stack([xs, ys, np.ones(len(xs))])
+    b = -(np.array(xs) ** 2 + np.array(ys) ** 2)
+    cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
+    radius = math.sqrt(cx * cx / 4 + cy * cy / 4 - c)
+    assert radius == pytest.approx(r, rel=0.1)
+    assert ac.bank_rad < 0.0  # a left turn banks left (JSBSim: right wing up)
+
+
+def test_flies_a_kilometre_flyable_path_within_the_cross_track_bound() -> None:
+    states, radius, _, res = _fly(0.6)
+    path = res.path
+    # the cross-track error along the whole flight: within 5 % of the turn radius
+    s = 0.0
+    worst = 0.0
+    for st in states:
+        pr = project(path, st.position, s - 50.0, s + 4 * radius + 400.0)
+        s = max(s, pr.s)
+        worst = max(worst, abs(pr.cross_track_m))
+    print(f"cross-track max {worst:.1f} m, radius {radius:.0f} m")
+    assert worst <= 0.05 * radius, worst
+    # and so the flown track keeps most of the 100 m margin (here: at least 100 - 5 % R)
+    track = LineString([st.position for st in states])
+    clearance = min(track.distance(Polygon(b)) for b in BLOCKS)
+    assert clearance >= 100.0 - 0.05 * radius
+    end = states[-1].position
+    assert math.hypot(end[0] - 5500.0, end[1] - 300.0) < 0.05 * radius + SPEED * 0.1
+
+
+def test_same_inputs_same_track() -> None:
+    def run() -> list[tuple[float, float, float]]:
+        ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.2, SPEED, 800.0)
+        out = []
+        for i in range(40):
+            s = ac.step(Command(0.08 if i < 20 else -0.05, SPEED), 0.5)
+            out.append((s.position[0], s.position[1], s.heading_rad))
+        return out
+
+    assert run() == run()
+
+
+def test_bad_arguments_are_input_errors() -> None:
+    with pytest.raises(InputError, match="max_bank_deg"):
+        JSBSimAircraft(max_bank_deg=80.0)
+    with pytest.raises(InputError, match="aircraft"):
+        JSBSimAircraft(aircraft="no_such_aircraft")
+    with pytest.raises(InputError, match="autopilot_hz"):
+        JSBSimAircraft(fdm_hz=120.0, autopilot_hz=50.0)

@@ -1,0 +1,289 @@
+"""Flyable fixed-wing paths: uavfleet's FlyablePlanner against OMPL's DubinsStateSpace
+(RRT*, a fixed wall-clock budget) in the same run, and a JSBSim aircraft flying a plan.
+
+Maps: the seeded benchmark maps (buildings and no-fly zones, 2 m margin), query pairs
+outside pockets, a random start heading per pair (seeded). Columns:
+
+* found: queries with a verified path / queries;
+* overhead vs the polyline optimum (``length / lower_bound - 1``, the exact shortest
+  polyline at the margin: a lower bound for any admissible path), median / p95 / max;
+* planning time (ms), median / p95;
+* min clearance (m) over all found paths (the margin is 2 m: at least 2.000 means it holds);
+* OMPL: RRT* over DubinsStateSpace(R), validity = outside the margin-inflated obstacles
+  (states checked at 0.2 % of the space's extent), the goal pose with our path's arrival
+  heading (so its optimum is no longer than ours), ``--ompl-budget`` seconds per query, on
+  the first ``--ompl-queries`` pairs; its clearance is measured on the interpolated path.
+
+JSBSim: a c172x at 50 m/s (turn radius 441 m at 30° bank, planned with 530 m) flies a
+kilometre-scale plan with the arc tracker at 10 Hz; real-time factor alone (autopilot only)
+and with the guidance, cross-track error.
+
+    python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
+        [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from shapely.geometry import LineString, MultiPolygon
+from shapely.geometry import Point as ShPoint
+from shapely.prepared import prep
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _maps import BenchMap, bench_map
+from uavfleet.planning.flyable import FlyablePlanner, FlyableStatus
+
+
+def _q(xs: list[float], p: float) -> float:
+    return float(np.percentile(xs, p)) if xs else math.nan
+
+
+def _ompl_solver(bm: BenchMap, radius: float, budget_s: float) -> Any:
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError:
+        return None
+    ou.setLogLevel(ou.LOG_ERROR)
+    inflated = prep(MultiPolygon(list(bm.polygons)).buffer(0))
+    xy = np.concatenate([np.asarray(p.exterior.coords) for p in bm.polygons])
+    lo, hi = float(xy.min()) - 50.0, float(xy.max()) + 50.0
+
+    def solve(
+        start: tuple[float, float], heading: float, goal: tuple[float, float], goal_heading: float
+    ) -> tuple[float, list[tuple[float, float]]] | None:
+        sp = ob.DubinsStateSpace(radius)
+        b = ob.RealVectorBounds(2)
+        b.setLow(lo)
+        b.setHigh(hi)
+        sp.setBounds(b)
+        si = ob.SpaceInformation(sp)
+        si.setStateValidityChecker(lambda s: not inflated.contains(ShPoint(s.getX(), s.getY())))
+        si.setStateValidityCheckingResolution(0.002)
+        si.setup()
+        s0 = sp.allocState()
+        s0.setX(start[0])
+        s0.setY(start[1])
+        s0.setYaw(heading)
+        g0 = sp.allocState()
+        g0.setX(goal[0])
+        g0.setY(goal[1])
+        g0.setYaw(goal_heading)
+        pdef = ob.ProblemDefinition(si)
+        pdef.setStartAndGoalStates(s0, g0, 1e-3)
+        pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+        planner = og.RRTstar(si)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+        planner.solve(budget_s)
+        if not pdef.hasExactSolution():
+            return None
+        path = pdef.getSolutionPath()
+        length = float(path.length())
+        path.interpolate(2000)
+        pts = [
+            (path.getState(i).getX(), path.getState(i).getY()) for i in range(path.getStateCount())
+        ]
+        return length, pts
+
+    return solve
+
+
+def bench_planner(
+    n: int, radius: float, queries: int, ompl_queries: int, ompl_budget: float, use_ompl: bool
+) -> dict[str, Any]:
+    bm = bench_map(n, n_pairs=queries)
+    rng = np.random.default_rng(7 + n)
+    heads = rng.uniform(-math.pi, math.pi, size=queries)
+    t0 = time.perf_counter()
+    planner = FlyablePlanner(bm.obstacles, margin=bm.margin, turn_radius_m=radius)
+    build = time.perf_counter() - t0
+    raw = [planner.verifier.polygons[i] for i in range(len(planner.verifier.polygons))]
+    # warm-up: the per-width polyline planners are built on first use
+    planner.plan(bm.pairs[0][0], float(heads[0]), bm.pairs[0][1])
+    found, over, times, clear = 0, [], [], []
+    status: dict[str, int] = {}
+    ours: list[tuple[float, float] | None] = []
+    for (a, b), h in zip(bm.pairs, heads, strict=True):
+        r = planner.plan(a, float(h), b)
+        status[r.status.value] = status.get(r.status.value, 0) + 1
+        times.append(1e3 * r.elapsed_s)
+        if r.status is FlyableStatus.FOUND and r.path is not None:
+            found += 1
+            over.append(r.length / r.lower_bound - 1.0)
+            clear.append(r.clearance_m)
+            ours.append((r.length, r.path.end_heading))
+        else:
+            ours.append(None)
+    row: dict[str, Any] = {
+        "n": n,
+        "R": radius,
+        "build_s": build,
+        "found": f"{found}/{queries}",
+        "status": status,
+        "over": over,
+        "times": times,
+        "clear": min(clear) if clear else math.nan,
+    }
+    solve = _ompl_solver(bm, radius, ompl_budget) if use_ompl else None
+    if solve is not None:
+        o_found, o_over, o_ratio, o_clear, o_times = 0, [], [], [], []
+        for k in range(min(ompl_queries, queries)):
+            mine = ours[k]
+            if mine is None:
+                continue
+            (a, b), h = bm.pairs[k], float(heads[k])
+            lb = planner.plan(a, h, b).lower_bound
+            t = time.perf_counter()
+            res = solve(a, h, b, mine[1])
+            o_times.append(1e3 * (time.perf_counter() - t))
+            if res is None:
+                continue
+            o_found += 1
+            o_over.append(res[0] / lb - 1.0)
+            o_ratio.append(mine[0] / res[0] - 1.0)
+            line = LineString(res[1])
+            o_clear.append(min(line.distance(p) for p in raw))
+        row["ompl"] = {
+            "found": f"{o_found}/{min(ompl_queries, found)}",
+            "over": o_over,
+            "ours_vs": o_ratio,
+            "clear": min(o_clear) if o_clear else math.nan,
+            "times": o_times,
+        }
+    return row
+
+
+def bench_jsbsim() -> dict[str, float] | None:
+    try:
+        import jsbsim  # noqa: F401
+
+        from uavfleet.vehicles.arc_guidance import ArcTracker, fly_path, project
+        from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+        from uavfleet.world import Command
+    except ImportError:
+        return None
+    blocks = [
+        [(1500.0, -900.0), (2300.0, -900.0), (2300.0, 500.0), (1500.0, 500.0)],
+        [(3300.0, -200.0), (4000.0, -200.0), (4000.0, 1600.0), (3300.0, 1600.0)],
+    ]
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.6, 50.0, 1000.0)
+    t = time.perf_counter()
+    for _ in range(60):
+        ac.step(Command(0.0, 50.0), 1.0)
+    rtf_alone = 60.0 / (time.perf_counter() - t)
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.6, 50.0, 1000.0)
+    radius = 1.2 * ac.turn_radius_m
+    res = FlyablePlanner(blocks, margin=100.0, turn_radius_m=radius).plan(
+        ac.state.position, ac.state.heading_rad, (5500.0, 300.0)
+    )
+    assert res.path is not None
+    spec = ac.spec
+    tracker = ArcTracker.start(res.path, spec, radius, lookahead_radii=0.5, lead_s=0.5)
+    t = time.perf_counter()
+    states, _ = fly_path(tracker, spec, ac.state, lambda s, c, dt: ac.step(c, dt), 0.1)
+    wall = time.perf_counter() - t
+    s, worst = 0.0, 0.0
+    for st in states:
+        pr = project(res.path, st.position, s - 50.0, s + 4 * radius + 400.0)
+        s = max(s, pr.s)
+        worst = max(worst, abs(pr.cross_track_m))
+    return {
+        "R_aircraft": ac.turn_radius_m,
+        "R_plan": radius,
+        "path_km": res.length / 1e3,
+        "flight_s": states[-1].t_s,
+        "rtf_alone": rtf_alone,
+        "rtf_guided": states[-1].t_s / wall,
+        "xtrack": worst,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", default="10,50")
+    ap.add_argument("--radii", default="5,15")
+    ap.add_argument("--queries", type=int, default=30)
+    ap.add_argument("--ompl-queries", type=int, default=10)
+    ap.add_argument("--ompl-budget", type=float, default=1.0)
+    ap.add_argument("--no-ompl", action="store_true")
+    ap.add_argument("--no-jsbsim", action="store_true")
+    args = ap.parse_args()
+    rows = [
+        bench_planner(
+            int(n), float(r), args.queries, args.ompl_queries, args.ompl_budget, not args.no_ompl
+        )
+        for n in args.sizes.split(",")
+        for r in args.radii.split(",")
+    ]
+    print("\nFlyable planner (margin 2 m): overhead vs the polyline optimum (a lower bound)")
+    print(
+        "| obstacles | R (m) | found | overhead median / p95 / max | plan ms median / p95 "
+        "| min clearance (m) | statuses |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        o = r["over"]
+        st = ", ".join(f"{k} {v}" for k, v in sorted(r["status"].items()))
+        print(
+            f"| {r['n']} | {r['R']:g} | {r['found']} | {100 * _q(o, 50):.1f} % / "
+            f"{100 * _q(o, 95):.1f} % / {100 * max(o, default=math.nan):.1f} % | "
+            f"{_q(r['times'], 50):.1f} / {_q(r['times'], 95):.1f} | {r['clear']:.3f} | {st} |"
+        )
+    if any("ompl" in r for r in rows):
+        print(
+            f"\nOMPL 2.0.1 RRT* on DubinsStateSpace, {args.ompl_budget:g} s a query, the same "
+            "start pose and our arrival heading"
+        )
+        print(
+            "| obstacles | R (m) | found | overhead vs polyline median / max "
+            "| ours vs OMPL median / max | min clearance (m) | ms median |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for r in rows:
+            if "ompl" not in r:
+                continue
+            o = r["ompl"]
+            print(
+                f"| {r['n']} | {r['R']:g} | {o['found']} | {100 * _q(o['over'], 50):.1f} % / "
+                f"{100 * max(o['over'], default=math.nan):.1f} % | "
+                f"{100 * _q(o['ours_vs'], 50):+.1f} % / {100 * max(o['ours_vs'], default=math.nan):+.1f} % "
+                f"| {o['clear']:.3f} | {_q(o['times'], 50):.0f} |"
+            )
+    elif not args.no_ompl:
+        print("\n(OMPL not installed: pip install ompl==2.0.1 for the peer)")
+    if not args.no_jsbsim:
+        j = bench_jsbsim()
+        if j is None:
+            print("\n(jsbsim not installed: pip install -e '.[jsbsim]')")
+        else:
+            print("\nJSBSim c172x at 50 m/s, arc tracker at 10 Hz, autopilot 30 Hz, FDM 120 Hz")
+            print(
+                "| R aircraft / plan (m) | path (km) | flight (s) | real-time factor alone / "
+                "guided | max cross-track (m) |"
+            )
+            print("|---|---|---|---|---|")
+            print(
+                f"| {j['R_aircraft']:.0f} / {j['R_plan']:.0f} | {j['path_km']:.2f} | "
+                f"{j['flight_s']:.0f} | {j['rtf_alone']:.0f}x / {j['rtf_guided']:.0f}x | "
+                f"{j['xtrack']:.1f} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
+    if "ompl" in sys.modules:
+        # OMPL 2.0.1's nanobind module reports reference leaks at interpreter teardown
+        # (dozens of lines on stderr); the tables are printed, leave without the teardown
+        sys.stdout.flush()
+        os._exit(0)

@@ -238,6 +238,21 @@ class Verifier:
         return float(shapely.distance(g, self.polygons[int(near[0])]))
 
 
+def _densify(path: Sequence[Point], step: float) -> tuple[np.ndarray, list[int]]:
+    """Points along the polyline ``path`` (m) at most ``step`` (m) apart, vertices
+    included, and for each point the index of the polyline segment it lies on."""
+    pts: list[Point] = [path[0]]
+    seg: list[int] = [0]
+    for k in range(len(path) - 1):
+        a, b = path[k], path[k + 1]
+        n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step))
+        for m in range(1, n + 1):
+            f = m / n
+            pts.append((a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])))
+            seg.append(k if m < n else k + 1)
+    return np.asarray(pts, dtype=np.float64), seg
+
+
 def round_polyline(
     start: Point,
     heading: float,
@@ -437,8 +452,12 @@ class FlyablePlanner:
                     failures.add(f"run-out {run_out:g}R blocked")
                     continue
                 prefix = [pre]
+            base = lb_res.path if run_out == 0.0 else self._base.plan(s1, g).path
+            if not base:
+                failures.add(f"no polyline after run-out {run_out:g}R")
+                continue
             for extra in self.extras:
-                poly = self._polyline(extra, s1, g, failures)
+                poly = self._polyline(extra, s1, g, base, failures)
                 if poly is None:
                     continue
                 for direction in (1.0, -1.0):
@@ -480,13 +499,43 @@ class FlyablePlanner:
         )
 
     def _polyline(
-        self, extra: float, s: Point, g: Point, failures: _Failures
+        self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures
     ) -> tuple[Point, ...] | None:
-        r = self._planner(extra).plan(s, g)
-        if r.ok:
-            return r.path
-        failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
-        return None
+        """The route at width ``extra`` (turn radii): the shortest polyline among the
+        obstacles inflated by ``margin + extra R``; where the start or the goal lies inside
+        that inflation (closer than ``margin + extra R`` to an obstacle), the route follows
+        the exact polyline at the margin (``base``) from the start until it first leaves
+        the wider inflation, and likewise into the goal."""
+        if extra == 0.0:
+            return base
+        planner = self._planner(extra)
+        index = planner.obstacle_map.index
+        if index.is_free(s) and index.is_free(g):
+            r = planner.plan(s, g)
+            if r.ok:
+                return r.path
+            failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
+            return None
+        pts, seg = _densify(base, 0.25 * self.radius)
+        free = index.are_free(pts)
+        if free.all() or not free.any():
+            return None  # the same route as at the margin (or none): nothing new
+        i = int(np.argmax(free))  # first free sample from the start
+        j = len(free) - 1 - int(np.argmax(free[::-1]))  # first free sample from the goal
+        if i >= j:
+            return None
+        a, b = (float(pts[i, 0]), float(pts[i, 1])), (float(pts[j, 0]), float(pts[j, 1]))
+        r = planner.plan(a, b)
+        if not r.ok:
+            failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
+            return None
+        head = [*base[: seg[i] + 1], a]
+        tail = [b, *base[seg[j] + 1 :]]
+        out: list[Point] = []
+        for q in [*head, *r.path[1:-1], *tail]:
+            if not out or math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) > TINY:
+                out.append(q)
+        return tuple(out)
 
     def plan_for(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point

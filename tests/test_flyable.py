@@ -336,3 +336,44 @@ def test_tracker_recovers_from_an_offset_start() -> None:
         errs.append(abs(tr.locate(state.position).cross_track_m))
     assert tr.done
     assert errs[0] > 5.0 and max(errs[-100:]) < 0.05
+
+
+def test_unroundable_gap_falls_back_to_a_wider_route() -> None:
+    """The polyline optimum threads a 2 m corridor (a 6 m gap less the margins) on a
+    diagonal that a 10 m turn cannot fly; the planner must not return it, and finds the
+    route around the wall's end instead (its variant says a width above 0 won)."""
+    walls = [[(-200, -1), (-3, -1), (-3, 1), (-200, 1)], [(3, -1), (60, -1), (60, 1), (3, 1)]]
+    raw = [Polygon(w) for w in walls]
+    p = FlyablePlanner(walls, margin=MARGIN, turn_radius_m=10.0)
+    r = p.plan((-30.0, -30.0), 0.0, (30.0, 30.0))
+    assert r.ok, r.reason
+    _check_path(r.path, (-30.0, -30.0), 0.0, (30.0, 30.0), 10.0, raw, MARGIN)
+    assert r.lower_bound < 90.0  # through the gap
+    assert max(x for x, _ in r.path.polyline()) > 60.0  # around the end
+    assert "extra 0R" not in r.variant
+
+
+def test_turn_radius_of_a_vehicle() -> None:
+    from uavfleet.planning.flyable import turn_radius_of
+
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 20.0, max_turn_rate_rad_s=0.5)
+    assert turn_radius_of(spec) == pytest.approx(40.0)
+    assert turn_radius_of(spec, 55.0) == pytest.approx(55.0)
+    with pytest.raises(InputError, match=r"uavs\['u'\].min_turn_radius_m"):
+        turn_radius_of(spec, -1.0)
+    planner = FlyablePlanner([], turn_radius_m=30.0)
+    with pytest.raises(InputError, match="exceeds"):
+        planner.plan_for(spec, (0.0, 0.0), 0.0, (100.0, 0.0))
+    ok = FlyablePlanner([], turn_radius_m=40.0).plan_for(spec, (0.0, 0.0), 0.0, (100.0, 0.0))
+    assert ok.ok
+
+
+def test_missing_jsbsim_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from uavfleet.errors import MissingExtraError
+    from uavfleet.vehicles import jsbsim_model
+
+    monkeypatch.setitem(sys.modules, "jsbsim", None)  # import fails as if not installed
+    with pytest.raises(MissingExtraError, match=r"uavfleet\[jsbsim\]"):
+        jsbsim_model.JSBSimAircraft()

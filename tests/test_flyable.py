@@ -377,3 +377,26 @@ def test_missing_jsbsim_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None
     monkeypatch.setitem(sys.modules, "jsbsim", None)  # import fails as if not installed
     with pytest.raises(MissingExtraError, match=r"uavfleet\[jsbsim\]"):
         jsbsim_model.JSBSimAircraft()
+
+
+def test_fly_path_drives_a_vehicle_step_to_the_end() -> None:
+    from uavfleet.vehicles.arc_guidance import fly_path
+
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 15.0, max_turn_rate_rad_s=0.5)
+    sq = [(40.0, -10.0), (60.0, -10.0), (60.0, 10.0), (40.0, 10.0)]
+    r = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=30.0).plan((0.0, 0.0), 0.0, (120.0, 0.0))
+    assert r.ok and r.path is not None
+    tracker = ArcTracker.start(r.path, spec, 30.0)
+    state = UAVState("u", 0.0, (0.0, 0.0), 0.0, 15.0)
+    states, end = fly_path(
+        tracker, spec, state, lambda s, c, dt: kinematics.step(spec, s, c, dt), 0.1
+    )
+    assert end.done
+    assert states[0] == state
+    # flown at 15 m/s: the flight takes the path's length (within a tick)
+    assert states[-1].t_s == pytest.approx(r.length / 15.0, abs=0.15)
+    assert (
+        min(Polygon(sq).distance(LineString([s.position for s in states])), 99.0) >= MARGIN - 0.05
+    )
+    with pytest.raises(ValueError, match="dt_s"):
+        fly_path(tracker, spec, state, lambda s, c, dt: s, 0.0)

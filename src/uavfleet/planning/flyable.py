@@ -11,7 +11,9 @@ The procedure
    vertices of that inflated map. ``e ≈ R`` leaves room to round the corners (the round
    joins of the inflation turn by at most about 34° per vertex, so consecutive corners of
    radius ``R`` fit on chords of a join of radius ``> 1.05 R``); smaller ``e`` keeps narrow
-   passages open, larger ones route wider around.
+   passages open, larger ones route wider around. Where the start or the goal is closer
+   than ``margin + e`` to an obstacle, the route follows the exact polyline at the margin
+   until it first leaves the wider inflation (and likewise into the goal).
 2. *Start.* From the aircraft's pose (position, heading) a turn of radius ``R`` to the left
    or to the right onto the tangent line through the polyline's first waypoint (the
    shortest "CS" Dubins path to that point, :func:`~uavfleet.planning.dubins.start_turn`).
@@ -48,9 +50,15 @@ known); this planner does not claim them. What it gives:
   margin in width). The benchmark (``benchmarks/flyable.py``) reports the overhead
   ``length / lower_bound - 1``.
 * *Upper bound.* Rounding a corner shortens the route by ``R (2 tan(θ/2) - θ) >= 0``, so
-  for the candidate of width ``e``: ``length <= L_poly(margin + e) + L_start``, where
-  ``L_start`` is the difference between the start turn plus its tangent line and the
-  straight first leg (at most about ``(2π + 2) R``).
+  a candidate is no longer than the polyline it rounds (the route at width ``e``, after
+  any merged or dropped corners) plus ``L_start``, the excess of the start turn and its
+  tangent line over the straight first leg (at most about ``(2π + 2) R``). Without merges
+  or dropped corners that polyline is the shortest at ``margin + e`` (with the margin
+  polyline near an endpoint that is closer than ``margin + e`` to an obstacle).
+* *Not found.* Routes that need a turn to line up before a narrow gap (a corridor
+  narrower than ``2 (margin + e)`` entered on a diagonal) are not generated: the
+  planner then goes around (``tests/test_flyable.py`` has such a case: 150 m around a
+  wall against an 85 m lower bound through its gap) or reports ``cannot_round``.
 * Within the route of each candidate, the start turn is the shortest "CS" path to the first
   waypoint, and each corner's arc is the shortest radius-``R`` curve tangent to both legs.
 

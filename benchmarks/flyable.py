@@ -11,8 +11,10 @@ outside pockets, a random start heading per pair (seeded). Columns:
 * min clearance (m) over all found paths (the margin is 2 m: at least 2.000 means it holds);
 * OMPL: RRT* over DubinsStateSpace(R), validity = outside the margin-inflated obstacles
   (states checked at 0.2 % of the space's extent), the goal pose with our path's arrival
-  heading (so its optimum is no longer than ours), ``--ompl-budget`` seconds per query, on
-  the first ``--ompl-queries`` pairs; its clearance is measured on the interpolated path.
+  heading (so its optimum is no longer than ours; where ours failed, the heading of the
+  polyline optimum's last leg), ``--ompl-budget`` seconds per query, on the first
+  ``--ompl-queries`` pairs; its clearance is measured on the interpolated path (OMPL checks
+  states at a resolution, so its paths may graze the margin between checks).
 
 JSBSim: a c172x at 50 m/s (turn radius 441 m at 30° bank, planned with 530 m) flies a
 kilometre-scale plan with the arc tracker at 10 Hz; real-time factor alone (autopilot only)
@@ -40,6 +42,7 @@ from shapely.prepared import prep
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _maps import BenchMap, bench_map
+from uavfleet.planning import IntersectionPlanner
 from uavfleet.planning.flyable import FlyablePlanner, FlyableStatus
 
 
@@ -105,57 +108,73 @@ def bench_planner(
     bm = bench_map(n, n_pairs=queries)
     rng = np.random.default_rng(7 + n)
     heads = rng.uniform(-math.pi, math.pi, size=queries)
-    t0 = time.perf_counter()
-    planner = FlyablePlanner(bm.obstacles, margin=bm.margin, turn_radius_m=radius)
-    build = time.perf_counter() - t0
-    raw = [planner.verifier.polygons[i] for i in range(len(planner.verifier.polygons))]
-    # warm-up: the per-width polyline planners are built on first use
-    planner.plan(bm.pairs[0][0], float(heads[0]), bm.pairs[0][1])
-    found, over, times, clear = 0, [], [], []
-    status: dict[str, int] = {}
-    ours: list[tuple[float, float] | None] = []
-    for (a, b), h in zip(bm.pairs, heads, strict=True):
-        r = planner.plan(a, float(h), b)
-        status[r.status.value] = status.get(r.status.value, 0) + 1
-        times.append(1e3 * r.elapsed_s)
-        if r.status is FlyableStatus.FOUND and r.path is not None:
-            found += 1
-            over.append(r.length / r.lower_bound - 1.0)
-            clear.append(r.clearance_m)
-            ours.append((r.length, r.path.end_heading))
-        else:
-            ours.append(None)
-    row: dict[str, Any] = {
-        "n": n,
-        "R": radius,
-        "build_s": build,
-        "found": f"{found}/{queries}",
-        "status": status,
-        "over": over,
-        "times": times,
-        "clear": min(clear) if clear else math.nan,
-    }
+    row: dict[str, Any] = {"n": n, "R": radius, "modes": {}}
+    for mode, exhaustive in (("shortest", True), ("first width", False)):
+        t0 = time.perf_counter()
+        planner = FlyablePlanner(
+            bm.obstacles, margin=bm.margin, turn_radius_m=radius, exhaustive=exhaustive
+        )
+        build = time.perf_counter() - t0
+        # warm-up: the per-width polyline planners are built on first use
+        planner.plan(bm.pairs[0][0], float(heads[0]), bm.pairs[0][1])
+        found, over, times, clear = 0, [], [], []
+        status: dict[str, int] = {}
+        found_paths: list[tuple[float, float] | None] = []
+        for (a, b), h in zip(bm.pairs, heads, strict=True):
+            r = planner.plan(a, float(h), b)
+            status[r.status.value] = status.get(r.status.value, 0) + 1
+            times.append(1e3 * r.elapsed_s)
+            if r.status is FlyableStatus.FOUND and r.path is not None:
+                found += 1
+                over.append(r.length / r.lower_bound - 1.0)
+                clear.append(r.clearance_m)
+                found_paths.append((r.length, r.path.end_heading))
+            else:
+                found_paths.append(None)
+        row["modes"][mode] = {
+            "build_s": build,
+            "found": f"{found}/{queries}",
+            "status": status,
+            "over": over,
+            "times": times,
+            "clear": min(clear) if clear else math.nan,
+        }
+        if exhaustive:
+            ours = found_paths
+            shortest = planner
+    planner = shortest
+    raw = list(planner.verifier.polygons)
     solve = _ompl_solver(bm, radius, ompl_budget) if use_ompl else None
     if solve is not None:
-        o_found, o_over, o_ratio, o_clear, o_times = 0, [], [], [], []
+        o_found, o_over, o_ratio, o_clear, o_times, o_only, tried = 0, [], [], [], [], 0, 0
         for k in range(min(ompl_queries, queries)):
             mine = ours[k]
-            if mine is None:
-                continue
             (a, b), h = bm.pairs[k], float(heads[k])
             lb = planner.plan(a, h, b).lower_bound
+            if not math.isfinite(lb):
+                continue
+            if mine is None:  # ours failed: arrive along the last leg of the polyline optimum
+                poly = IntersectionPlanner(bm.obstacles, margin=bm.margin).plan(a, b).path
+                end_h = math.atan2(poly[-1][1] - poly[-2][1], poly[-1][0] - poly[-2][0])
+            else:
+                end_h = mine[1]
+            tried += 1
             t = time.perf_counter()
-            res = solve(a, h, b, mine[1])
+            res = solve(a, h, b, end_h)
             o_times.append(1e3 * (time.perf_counter() - t))
             if res is None:
                 continue
             o_found += 1
             o_over.append(res[0] / lb - 1.0)
-            o_ratio.append(mine[0] / res[0] - 1.0)
+            if mine is None:
+                o_only += 1
+            else:
+                o_ratio.append(mine[0] / res[0] - 1.0)
             line = LineString(res[1])
             o_clear.append(min(line.distance(p) for p in raw))
         row["ompl"] = {
-            "found": f"{o_found}/{min(ompl_queries, found)}",
+            "found": f"{o_found}/{tried}",
+            "only": o_only,
             "over": o_over,
             "ours_vs": o_ratio,
             "clear": min(o_clear) if o_clear else math.nan,
@@ -228,34 +247,37 @@ def main() -> None:
     ]
     print("\nFlyable planner (margin 2 m): overhead vs the polyline optimum (a lower bound)")
     print(
-        "| obstacles | R (m) | found | overhead median / p95 / max | plan ms median / p95 "
-        "| min clearance (m) | statuses |"
+        "| obstacles | R (m) | mode | found | overhead median / p95 / max "
+        "| plan ms median / p95 | min clearance (m) | statuses |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        o = r["over"]
-        st = ", ".join(f"{k} {v}" for k, v in sorted(r["status"].items()))
-        print(
-            f"| {r['n']} | {r['R']:g} | {r['found']} | {100 * _q(o, 50):.1f} % / "
-            f"{100 * _q(o, 95):.1f} % / {100 * max(o, default=math.nan):.1f} % | "
-            f"{_q(r['times'], 50):.1f} / {_q(r['times'], 95):.1f} | {r['clear']:.3f} | {st} |"
-        )
+        for mode, m in r["modes"].items():
+            o = m["over"]
+            st = ", ".join(f"{k} {v}" for k, v in sorted(m["status"].items()))
+            print(
+                f"| {r['n']} | {r['R']:g} | {mode} | {m['found']} | {100 * _q(o, 50):.1f} % / "
+                f"{100 * _q(o, 95):.1f} % / {100 * max(o, default=math.nan):.1f} % | "
+                f"{_q(m['times'], 50):.1f} / {_q(m['times'], 95):.1f} | {m['clear']:.3f} | {st} |"
+            )
     if any("ompl" in r for r in rows):
         print(
             f"\nOMPL 2.0.1 RRT* on DubinsStateSpace, {args.ompl_budget:g} s a query, the same "
             "start pose and our arrival heading"
         )
         print(
-            "| obstacles | R (m) | found | overhead vs polyline median / max "
+            "| obstacles | R (m) | found | found where ours did not "
+            "| overhead vs polyline median / max "
             "| ours vs OMPL median / max | min clearance (m) | ms median |"
         )
-        print("|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|")
         for r in rows:
             if "ompl" not in r:
                 continue
             o = r["ompl"]
             print(
-                f"| {r['n']} | {r['R']:g} | {o['found']} | {100 * _q(o['over'], 50):.1f} % / "
+                f"| {r['n']} | {r['R']:g} | {o['found']} | {o['only']} "
+                f"| {100 * _q(o['over'], 50):.1f} % / "
                 f"{100 * max(o['over'], default=math.nan):.1f} % | "
                 f"{100 * _q(o['ours_vs'], 50):+.1f} % / {100 * max(o['ours_vs'], default=math.nan):+.1f} % "
                 f"| {o['clear']:.3f} | {_q(o['times'], 50):.0f} |"

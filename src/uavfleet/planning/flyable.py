@@ -31,13 +31,14 @@ The procedure
    ``check_error_m`` of the arc), so the check is conservative. A candidate that fails is
    discarded, never repaired by hand.
 5. *Fallbacks.* All widths ``e`` and both start turns are tried and the shortest verified
-   path is returned. When none verifies, the start is extended by a straight run-out
-   (``R, 2 R, 4 R`` ahead, if that line is clear) and everything is tried again: this gets
-   an aircraft out from a pose pointed at a nearby wall or with the first waypoint inside
-   both turning circles. Otherwise the status says why: ``no_path`` (not even a polyline
-   exists at the margin), ``cannot_round`` (polylines exist, none can be flown with radius
-   ``R`` inside the margin; ``reason`` names the failure), ``invalid_start`` /
-   ``invalid_goal`` (closer than the margin to an obstacle).
+   path is returned (or, with ``exhaustive=False``, the first width that gives one). When
+   none verifies and some candidate failed at its start, the start is extended by a
+   straight run-out (``R, 2 R, 4 R`` ahead, if that line is clear) and everything is tried
+   again: this gets an aircraft out from a pose pointed at a nearby wall or with the first
+   waypoint inside both turning circles. Otherwise the status says why: ``no_path`` (not
+   even a polyline exists at the margin), ``cannot_round`` (polylines exist, none can be
+   flown with radius ``R`` inside the margin; ``reason`` names the failures),
+   ``invalid_start`` / ``invalid_goal`` (closer than the margin to an obstacle).
 
 Optimality
 ----------
@@ -351,7 +352,9 @@ class FlyablePlanner:
     mapping id → polygon, or an :class:`~uavfleet.geometry.ObstacleMap`, whose raw polygons
     and margin are used). ``extras``: the extra inflation widths tried, in turn radii.
     ``check_error_m``: how far (m) the chords of the arc check may stray from the arcs
-    (default ``0.002 R``, between 1 mm and 10 cm).
+    (default ``0.002 R``, between 1 mm and 10 cm). ``exhaustive``: try every width and keep
+    the shortest verified path (default); ``False`` stops at the first width, in the order
+    of ``extras``, that gives one (faster, longer paths: see the benchmark).
     """
 
     def __init__(
@@ -362,6 +365,7 @@ class FlyablePlanner:
         *,
         extras: Sequence[float] = DEFAULT_EXTRAS,
         check_error_m: float | None = None,
+        exhaustive: bool = True,
     ) -> None:
         if not (isinstance(turn_radius_m, int | float) and math.isfinite(turn_radius_m)):
             raise InputError(f"turn_radius_m: must be a finite number (m), got {turn_radius_m!r}")
@@ -373,6 +377,7 @@ class FlyablePlanner:
         if not extras or any(not (math.isfinite(e) and e >= 0.0) for e in extras):
             raise InputError(f"extras: must be finite numbers >= 0 (turn radii), got {extras!r}")
         self.extras = tuple(dict.fromkeys(float(e) for e in extras))
+        self.exhaustive = bool(exhaustive)
         self.check_error_m = (
             min(0.1, max(1e-3, 0.002 * self.radius)) if check_error_m is None else check_error_m
         )
@@ -447,7 +452,10 @@ class FlyablePlanner:
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
+        start_blocked = False  # did a candidate fail at its start (turn or first line)?
         for run_out in (0.0, *RUN_OUTS):
+            if run_out > 0.0 and not start_blocked:
+                break  # the run-outs only help a start that cannot turn away
             prefix: list[Segment] = []
             s1 = s
             if run_out > 0.0:
@@ -472,6 +480,7 @@ class FlyablePlanner:
                     cand, why = round_polyline(s1, h, poly, self.radius, direction)
                     if cand is None:
                         failures.add(why)
+                        start_blocked |= "turning circle" in why
                         continue
                     path = path_from([*prefix, *cand.segments])
                     count += 1
@@ -481,12 +490,15 @@ class FlyablePlanner:
                     if blocked is not None:
                         kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
                         failures.add(f"an {kind} cuts the margin")
+                        start_blocked |= blocked <= len(prefix) + 1
                         continue
                     side = "left" if direction > 0 else "right"
                     name = f"extra {extra:g}R, start turn {side}"
                     if run_out > 0.0:
                         name += f", run-out {run_out:g}R"
                     best = _Candidate(path, name)
+                if best is not None and not self.exhaustive:
+                    break
             if best is not None:
                 break
         if best is None:

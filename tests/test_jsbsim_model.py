@@ -121,3 +121,22 @@ def test_bad_arguments_are_input_errors() -> None:
         JSBSimAircraft(aircraft="no_such_aircraft")
     with pytest.raises(InputError, match="autopilot_hz"):
         JSBSimAircraft(fdm_hz=120.0, autopilot_hz=50.0)
+
+
+@pytest.mark.parametrize(("aircraft", "speed"), [("J3Cub", 30.0), ("c172p", 50.0)])
+def test_other_light_aircraft_hold_a_turn_and_level_off(aircraft: str, speed: float) -> None:
+    ac = JSBSimAircraft("a", aircraft, (0.0, 0.0), 0.0, speed, 600.0)
+    w = ac.spec.max_turn_rate_rad_s
+    h = ac.state.heading_rad
+    turned = 0.0
+    for _ in range(20):
+        s = ac.step(Command(w, speed), 1.0)
+        turned += (s.heading_rad - h + math.pi) % (2 * math.pi) - math.pi
+        h = s.heading_rad
+    # 20 s at the limit: most of w * 20 s (less the roll-in), to the left, and not more
+    assert 0.85 * w * 20.0 < turned < 1.02 * w * 20.0
+    for _ in range(20):
+        ac.step(Command(0.0, speed), 1.0)
+    assert abs(math.degrees(ac.bank_rad)) < 2.0
+    assert abs(ac.altitude_m - 600.0) < 15.0
+    assert abs(ac.airspeed_mps - speed) < 1.5

@@ -4,6 +4,7 @@ stated cross-track bound, and determinism."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -112,6 +113,18 @@ def test_same_inputs_same_track() -> None:
         return out
 
     assert run() == run()
+
+
+def test_last_sweep_holds_every_fdm_step_of_the_tick() -> None:
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    before = ac.state.position
+    after = ac.step(Command(0.05, SPEED), 0.5)
+    sw = ac.last_sweep
+    assert len(sw) == 61  # 0.5 s at 120 Hz, and the start
+    assert sw[0] == pytest.approx(before)
+    assert sw[-1] == pytest.approx(after.position)
+    steps = [math.dist(a, b) for a, b in itertools.pairwise(sw)]
+    assert all(abs(d - SPEED / 120.0) < 0.05 for d in steps)
 
 
 def test_bad_arguments_are_input_errors() -> None:

@@ -158,6 +158,9 @@ class JSBSimAircraft:
         self._speed_int = 0.0
         self._steps = 0
         self.t_s = 0.0
+        # positions (m) at every JSBSim step of the last tick, its start included: what
+        # kinematics.sweep gives the kinematic model, for checks between ticks
+        self.last_sweep: tuple[Point, ...] = ()
 
     # -- the equivalent kinematic vehicle ------------------------------------------------
     @property
@@ -254,10 +257,15 @@ class JSBSimAircraft:
         if dt_s <= 0.0:
             raise ValueError(f"dt_s: must be positive, got {dt_s}")
         n = max(1, round(dt_s / self.fdm_dt))
+        x, y, _ = self._local()
+        swept = [(x, y)]
         for _ in range(n):
             if self._steps % self.ap_every == 0:
                 self._autopilot(command.turn_rate_rad_s)
             self._fdm.run()
             self._steps += 1
+            x, y, _ = self._local()
+            swept.append((x, y))
         self.t_s = self._steps * self.fdm_dt
+        self.last_sweep = tuple(swept)
         return self.state

@@ -400,3 +400,17 @@ def test_fly_path_drives_a_vehicle_step_to_the_end() -> None:
     )
     with pytest.raises(ValueError, match="dt_s"):
         fly_path(tracker, spec, state, lambda s, c, dt: s, 0.0)
+
+
+def test_endpoint_just_outside_the_exact_margin_gets_a_clear_status() -> None:
+    """Between the exact margin and its polygonal approximation (the round joins are drawn
+    slightly wide): the polyline planner refuses the point, and so does this one, saying why."""
+    sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
+    p = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=5.0)
+    d = MARGIN * 1.005 / math.sqrt(2.0)  # 1.005 margins from the corner, diagonally
+    corner_pt = (10.0 + d, 10.0 + d)
+    assert not p.obstacle_map.index.is_free(corner_pt)  # inside the approximation
+    r = p.plan(corner_pt, 0.0, (40.0, 40.0))
+    assert r.status is FlyableStatus.INVALID_START and "approximation" in r.reason
+    r = p.plan((40.0, 40.0), 0.0, corner_pt)
+    assert r.status is FlyableStatus.INVALID_GOAL and "approximation" in r.reason

@@ -449,6 +449,14 @@ class FlyablePlanner:
                 lower_bound=lower,
                 reason="no polyline path keeps the margin (the goal is in another free region)",
             )
+        if lb_res.status in (PlanStatus.INVALID_START, PlanStatus.INVALID_GOAL):
+            # outside the exact margin but inside its polygonal approximation (round joins
+            # drawn a little wide, under 2.5 % of the margin)
+            which = "start" if lb_res.status is PlanStatus.INVALID_START else "goal"
+            return done(
+                FlyableStatus(lb_res.status.value),
+                reason=f"{which} inside the polygonal approximation of the margin",
+            )
         failures = _Failures()
         count = 0
         best: _Candidate | None = None

@@ -197,6 +197,12 @@ def bench_jsbsim() -> dict[str, float] | None:
         [(3300.0, -200.0), (4000.0, -200.0), (4000.0, 1600.0), (3300.0, 1600.0)],
     ]
     ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.6, 50.0, 1000.0)
+    fdm = ac._fdm  # the bare flight model, no autopilot: the floor of what any loop costs
+    t = time.perf_counter()
+    for _ in range(60 * 120):
+        fdm.run()
+    rtf_fdm = 60.0 / (time.perf_counter() - t)
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.6, 50.0, 1000.0)
     t = time.perf_counter()
     for _ in range(60):
         ac.step(Command(0.0, 50.0), 1.0)
@@ -222,6 +228,7 @@ def bench_jsbsim() -> dict[str, float] | None:
         "R_plan": radius,
         "path_km": res.length / 1e3,
         "flight_s": states[-1].t_s,
+        "rtf_fdm": rtf_fdm,
         "rtf_alone": rtf_alone,
         "rtf_guided": states[-1].t_s / wall,
         "xtrack": worst,
@@ -291,13 +298,14 @@ def main() -> None:
         else:
             print("\nJSBSim c172x at 50 m/s, arc tracker at 10 Hz, autopilot 30 Hz, FDM 120 Hz")
             print(
-                "| R aircraft / plan (m) | path (km) | flight (s) | real-time factor alone / "
-                "guided | max cross-track (m) |"
+                "| R aircraft / plan (m) | path (km) | flight (s) | real-time factor: bare FDM / "
+                "with autopilot / with autopilot and tracker | max cross-track (m) |"
             )
             print("|---|---|---|---|---|")
             print(
                 f"| {j['R_aircraft']:.0f} / {j['R_plan']:.0f} | {j['path_km']:.2f} | "
-                f"{j['flight_s']:.0f} | {j['rtf_alone']:.0f}x / {j['rtf_guided']:.0f}x | "
+                f"{j['flight_s']:.0f} | {j['rtf_fdm']:.0f}x / {j['rtf_alone']:.0f}x / "
+                f"{j['rtf_guided']:.0f}x | "
                 f"{j['xtrack']:.1f} |"
             )
 

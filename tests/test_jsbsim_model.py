@@ -127,6 +127,16 @@ def test_last_sweep_holds_every_fdm_step_of_the_tick() -> None:
     assert all(abs(d - SPEED / 120.0) < 0.05 for d in steps)
 
 
+def test_writes_no_files(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The c172x definition asks JSBSim for a CSV log in the working directory: disabled."""
+    monkeypatch.chdir(tmp_path)
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    for _ in range(5):
+        ac.step(Command(0.0, SPEED), 1.0)
+    del ac
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_bad_arguments_are_input_errors() -> None:
     with pytest.raises(InputError, match="max_bank_deg"):
         JSBSimAircraft(max_bank_deg=80.0)

@@ -34,6 +34,7 @@ The step interface is the kinematic fixed-wing's: :meth:`JSBSimAircraft.step` ta
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -120,6 +121,12 @@ class JSBSimAircraft:
         fdm.set_debug_level(0)
         if not fdm.load_model(aircraft):
             raise InputError(f"aircraft: JSBSim cannot load {aircraft!r}")
+        # some shipped aircraft (c172x) declare a CSV log in their definition, opened in the
+        # working directory at run_ic: nothing may be written behind the caller's back
+        for k in range(16):
+            if not fdm.set_output_filename(k, os.devnull):
+                break
+        fdm.disable_output()
         fdm.set_dt(self.fdm_dt)
         self._fdm = fdm
         # place the start point: origin + position (small offsets, exact enough: the

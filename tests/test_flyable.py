@@ -414,3 +414,19 @@ def test_endpoint_just_outside_the_exact_margin_gets_a_clear_status() -> None:
     assert r.status is FlyableStatus.INVALID_START and "approximation" in r.reason
     r = p.plan((40.0, 40.0), 0.0, corner_pt)
     assert r.status is FlyableStatus.INVALID_GOAL and "approximation" in r.reason
+
+
+@pytest.mark.parametrize("seed", [0, 7, 13])  # seeds whose three queries are all found
+def test_same_query_same_path_whatever_was_asked_before(seed: int) -> None:
+    """Determinism across cache histories: a fresh planner and one that answered other
+    queries first return the same path."""
+    obs, radius, queries = _random_case(seed)
+    warm = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius)
+    for s, h, g in queries[:-1]:
+        warm.plan(s, h, g)
+    s, h, g = queries[-1]
+    a = warm.plan(s, h, g)
+    b = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius).plan(s, h, g)
+    assert a.ok and a.status is b.status
+    assert a.path == b.path
+    assert a.variant == b.variant

@@ -17,7 +17,7 @@ from shapely.geometry import LineString, Polygon
 from uavfleet.errors import InputError
 from uavfleet.planning.flyable import FlyablePlanner
 from uavfleet.vehicles.arc_guidance import ArcTracker, fly_path, project
-from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+from uavfleet.vehicles.jsbsim_model import JSBSimAircraft, JSBSimDriver
 from uavfleet.world import Command
 
 SPEED = 50.0
@@ -163,3 +163,21 @@ def test_other_light_aircraft_hold_a_turn_and_level_off(aircraft: str, speed: fl
     assert abs(math.degrees(ac.bank_rad)) < 2.0
     assert abs(ac.altitude_m - 600.0) < 15.0
     assert abs(ac.airspeed_mps - speed) < 1.5
+
+
+def test_driver_looks_like_the_simulated_vehicle() -> None:
+    from uavfleet.sim.vehicles import SimulatedVehicle
+
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    drv = JSBSimDriver(ac)
+    kin = SimulatedVehicle(drv.spec)
+    for name in ("state", "apply"):
+        assert callable(getattr(drv, name)) and callable(getattr(kin, name))
+    s0 = drv.state()
+    s1 = drv.apply(Command(0.0, SPEED), None, 10.0, 1.0)
+    k1 = kin.apply(Command(0.0, SPEED), None, 10.0, 1.0)
+    assert s1.t_s == pytest.approx(11.0)
+    # straight and level for a second: both vehicles cover about the same ground
+    assert math.dist(s0.position, s1.position) == pytest.approx(
+        math.dist(s0.position, k1.position), rel=0.02
+    )

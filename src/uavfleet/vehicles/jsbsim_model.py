@@ -276,3 +276,23 @@ class JSBSimAircraft:
         self.t_s = self._steps * self.fdm_dt
         self.last_sweep = tuple(swept)
         return self.state
+
+
+class JSBSimDriver:
+    """A :class:`JSBSimAircraft` behind the mission loop's vehicle-driver interface
+    (``spec``, ``state()``, ``apply(command, target, t_s, dt_s)``, as
+    :class:`uavfleet.sim.vehicles.SimulatedVehicle`): the command's turn rate is flown, the
+    target waypoint is not needed (the guidance already turned it into the command)."""
+
+    def __init__(self, aircraft: JSBSimAircraft) -> None:
+        self.aircraft = aircraft
+        self.spec = aircraft.spec
+
+    def state(self) -> UAVState:
+        return self.aircraft.state
+
+    def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
+        """Fly the tick that starts at ``t_s`` (s) for ``dt_s`` (s); the state's time is
+        the loop's ``t_s + dt_s``."""
+        s = self.aircraft.step(command, dt_s)
+        return UAVState(s.id, t_s + dt_s, s.position, s.heading_rad, s.speed_mps, s.alive)

@@ -430,3 +430,31 @@ def test_same_query_same_path_whatever_was_asked_before(seed: int) -> None:
     assert a.ok and a.status is b.status
     assert a.path == b.path
     assert a.variant == b.variant
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    pts=st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=1, max_size=7),
+    h=st.floats(-math.pi, math.pi),
+    r=st.floats(1.0, 40.0),
+    side=st.sampled_from([1.0, -1.0]),
+)
+def test_rounding_any_polyline_is_tangent_continuous_with_radius_r(pts, h, r, side) -> None:
+    """Whatever the polyline, a rounded path (when one is returned) starts at the pose,
+    ends at the last vertex, is position- and heading-continuous, and its arcs have
+    radius ``r`` and sweep less than a full turn."""
+    poly = [(0.0, 0.0), *pts]
+    path, why = round_polyline(poly[0], h, poly, r, side)
+    if path is None:
+        assert why
+        return
+    end = poly[-1]
+    assert math.dist(path.end, end) < 1e-6
+    assert math.dist(path.start, (0.0, 0.0)) < 1e-9
+    if path.length > 1e-9:
+        assert abs(wrap(path.start_heading - h)) < 1e-7
+    for gap, jump in path.joints():
+        assert gap < 1e-6 and jump < 1e-6
+    for a in path.arcs:
+        assert a.radius == pytest.approx(r)
+        assert abs(a.sweep) < 2 * math.pi

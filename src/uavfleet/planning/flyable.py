@@ -285,8 +285,10 @@ def round_polyline(
                 continue
             return None, "goal inside the turning circle"
         arc0, exit_p = st
-        verts = [exit_p, *pts]
+        verts = _distinct([exit_p, *pts])
         n = len(verts)
+        if n < 2:
+            return path_from([arc0]), ""
         theta = [0.0] + [turn_angle(verts[i - 1], verts[i], verts[i + 1]) for i in range(1, n - 1)]
         theta.append(0.0)
         if any(abs(t) > math.pi - 1e-6 for t in theta):
@@ -327,6 +329,19 @@ def round_polyline(
         # verts[bad] is pts[bad - 1] (verts[0] is the exit point)
         pts = [*pts[: bad - 1], w, *pts[bad + 1 :]]
     return None, "rounding did not settle"
+
+
+def _distinct(verts: list[Point]) -> list[Point]:
+    """``verts`` without points within 1e-9 m of the one before (the last one is kept, its
+    too-close predecessor dropped), so every corner has two legs of positive length."""
+    out: list[Point] = []
+    for q in verts:
+        if out and math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) <= TINY:
+            if len(out) > 1:
+                out[-1] = q
+            continue
+        out.append(q)
+    return out
 
 
 def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:

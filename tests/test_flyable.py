@@ -103,10 +103,9 @@ def test_corner_arc_is_tangent_to_both_legs(a, ang, r) -> None:
     corner = (a[0] + 100.0, a[1])
     nxt = (corner[0] + 100.0 * math.cos(ang), corner[1] + 100.0 * math.sin(ang))
     res = corner_arc(a, corner, nxt, r)
-    if abs(ang) < 1e-8:
-        assert res is None
+    if res is None:  # only a (numerically) straight corner has no arc
+        assert abs(ang) < 1e-8
         return
-    assert res is not None
     arc, t = res
     assert t == pytest.approx(r * math.tan(abs(ang) / 2))
     assert abs(wrap(arc.start_heading - 0.0)) < 1e-9

@@ -20,8 +20,10 @@ The procedure
 3. *Corners.* Each corner is replaced by the arc of radius ``R`` tangent to both legs
    (tangent length ``R tan(θ/2)`` for a turn ``θ``). When two consecutive corners' tangent
    lengths do not fit on the leg between them and both turn the same way (total < 180°),
-   the two are merged into one corner where the outer legs meet (a wider turn); when the
-   first or last corner does not fit, it is dropped (the line aims past it). The result is
+   the two are merged into one corner where the outer legs meet (a wider turn); when they
+   turn opposite ways (an S-bend too short for both), the smaller turn is dropped; when the
+   first or last corner does not fit, it is dropped (the line aims past it). A dropped
+   corner lets a line cut it: the verification then decides. The result is
    position- and heading-continuous (every line is tangent to the arcs it meets) and its
    curvature is at most ``1/R`` everywhere. The goal is reached by a straight line (free end
    heading).
@@ -32,10 +34,10 @@ The procedure
    discarded, never repaired by hand.
 5. *Fallbacks.* All widths ``e`` and both start turns are tried and the shortest verified
    path is returned (or, with ``exhaustive=False``, the first width that gives one). When
-   none verifies and some candidate failed at its start, the start is extended by a
-   straight run-out (``R, 2 R, 4 R`` ahead, if that line is clear) and everything is tried
-   again: this gets an aircraft out from a pose pointed at a nearby wall or with the first
-   waypoint inside both turning circles. Otherwise the status says why: ``no_path`` (not
+   none verifies, the start is extended by a straight run-out (``R, 2 R, 4 R`` ahead, if
+   that line is clear) and everything is tried again: this gets an aircraft out from a pose
+   pointed at a nearby wall or with the first waypoint inside both turning circles, and
+   sometimes lines a route up with a corner it could not turn onto at once. Otherwise the status says why: ``no_path`` (not
    even a polyline exists at the margin), ``cannot_round`` (polylines exist, none can be
    flown with radius ``R`` inside the margin; ``reason`` names the failures),
    ``invalid_start`` / ``invalid_goal`` (closer than the margin to an obstacle).
@@ -314,7 +316,15 @@ def round_polyline(
             pts = pts[: n - 3] + pts[n - 2 :]
             continue
         t1, t2 = theta[bad], theta[bad + 1]
-        if t1 * t2 <= 0.0 or abs(t1 + t2) >= math.pi - 1e-3:
+        if t1 * t2 <= 0.0:
+            # an S-bend too short for two turns: drop the smaller turn (the line then cuts
+            # that corner; the verification decides whether it keeps the margin)
+            if len(pts) <= 2:
+                return None, "corners too close for the turn radius"
+            drop = bad if abs(t1) <= abs(t2) else bad + 1  # index in verts
+            pts = [*pts[: drop - 1], *pts[drop:]]
+            continue
+        if abs(t1 + t2) >= math.pi - 1e-3:
             return None, "corners too close for the turn radius"
         a, b = verts[bad - 1], verts[bad]
         c, d = verts[bad + 2], verts[bad + 1]
@@ -475,10 +485,7 @@ class FlyablePlanner:
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
-        start_blocked = False  # did a candidate fail at its start (turn or first line)?
         for run_out in (0.0, *RUN_OUTS):
-            if run_out > 0.0 and not start_blocked:
-                break  # the run-outs only help a start that cannot turn away
             prefix: list[Segment] = []
             s1 = s
             if run_out > 0.0:
@@ -503,7 +510,6 @@ class FlyablePlanner:
                     cand, why = round_polyline(s1, h, poly, self.radius, direction)
                     if cand is None:
                         failures.add(why)
-                        start_blocked |= "turning circle" in why
                         continue
                     path = path_from([*prefix, *cand.segments])
                     count += 1
@@ -513,7 +519,6 @@ class FlyablePlanner:
                     if blocked is not None:
                         kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
                         failures.add(f"an {kind} cuts the margin")
-                        start_blocked |= blocked <= len(prefix) + 1
                         continue
                     side = "left" if direction > 0 else "right"
                     name = f"extra {extra:g}R, start turn {side}"

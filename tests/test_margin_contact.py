@@ -95,7 +95,11 @@ def test_every_alignment_goes_around_a_point_contact(name: str) -> None:
         r = p.plan(a, b)
         assert r.status is PlanStatus.EXACT
         assert LineString(r.path).distance(Point(c)) > 1e-5, (a, b, r.path)
-        assert r.length == pytest.approx(vg.plan(a, b).length, rel=1e-9)
+        best = vg.plan(a, b).length
+        if getattr(p, "shortest", True):
+            assert r.length == pytest.approx(best, rel=1e-9)
+        else:  # the paper's Algorithm 1 may be longer, never shorter
+            assert r.length >= best * (1 - 1e-9)
         assert p.lengths([a], [b])[0, 0] == pytest.approx(r.length, rel=1e-9)
         n += 1
     assert n == 60

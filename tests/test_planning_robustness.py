@@ -66,8 +66,12 @@ def test_corner_touching_polygons_block_passing_the_touch_point(name: str) -> No
     # a point contact blocks passage (the safe convention): the diagonal through the
     # shared corner and a query off that diagonal both go around
     p = make_planner(name, [SQ, box(10, 10, 20, 20)], margin=0.0)
-    assert check(p, (20.0, 0.0), (0.0, 20.0)) == pytest.approx(40.0)
-    assert check(p, (20.0, 1.0), (1.0, 20.0)) == pytest.approx(38.0)
+    for (a, b), want in ((((20.0, 0.0), (0.0, 20.0)), 40.0), (((20.0, 1.0), (1.0, 20.0)), 38.0)):
+        got = check(p, a, b)
+        if getattr(type(p), "shortest", True):
+            assert got == pytest.approx(want)
+        else:  # the paper's Algorithm 1: around as well, maybe the longer way
+            assert got >= want * (1 - 1e-9)
 
 
 def test_overlapping_polygons(name: str) -> None:

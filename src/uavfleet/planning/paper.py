@@ -85,6 +85,7 @@ from uavfleet.planning._common import (
     as_point,
     dedup_path,
     polyline_length,
+    world_path,
 )
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
 from uavfleet.planning.intersection import _START as _EXACT_START
@@ -147,7 +148,7 @@ class PaperPlanner(EditableMap):
         m = self.obstacle_map
         if m.version == self._version:
             return
-        polys = list(m.polygons)
+        polys = list(m.local_polygons)  # the map's local frame (far maps stay exact)
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
         self._shrunk = [self._blocker.shrunk(p) for p in polys]
@@ -312,17 +313,26 @@ class PaperPlanner(EditableMap):
         self, start: Point, goal: Point, budget_s: float | None, rec: Search | None
     ) -> PlanResult:
         t0 = time.perf_counter()
-        s = as_point(start, "start")
-        g = as_point(goal, "goal")
+        m = self.obstacle_map
+        s_w = as_point(start, "start")
+        g_w = as_point(goal, "goal")
         if budget_s is not None and not budget_s == budget_s:  # NaN
             raise InputError("budget_s: must be a number of seconds, got NaN")
+        s, g = m.to_local(s_w, "start"), m.to_local(g_w, "goal")
         self._sync()
         deadline = t0 + budget_s if budget_s is not None else math.inf
 
         def done(status: PlanStatus, path: Sequence[Point] = (), n: int = 0) -> PlanResult:
             p = dedup_path(path) if path else ()
-            length = polyline_length(p) if p else math.inf
-            return PlanResult(status, p, length, n, time.perf_counter() - t0)
+            length = polyline_length(p) if p else math.inf  # local: precise
+            if rec is not None and m.origin != (0.0, 0.0):  # what was explored, in world
+                w = m.to_world
+                rec.candidates = [(w(a), w(b)) for a, b in rec.candidates]
+                rec.tree = [(w(a), w(b)) for a, b in rec.tree]
+                rec.hits = [w(h) for h in rec.hits]
+            return PlanResult(
+                status, world_path(m, p, s_w, g_w), length, n, time.perf_counter() - t0
+            )
 
         if not self._blocker.point_free(s):
             return done(PlanStatus.INVALID_START)
@@ -347,8 +357,8 @@ class PaperPlanner(EditableMap):
         if self._exact is None:
             self._exact = IntersectionPlanner(self.obstacle_map)
         left = None if budget_s is None else max(0.0, deadline - time.perf_counter())
-        r = self._exact.plan(s, g, budget_s=left)
-        return done(r.status, r.path, n + r.expanded)
+        r = self._exact.plan(s_w, g_w, budget_s=left)  # world in, world out
+        return PlanResult(r.status, r.path, r.length, n + r.expanded, time.perf_counter() - t0)
 
     # -- public queries -------------------------------------------------------------------
     def plan(self, start: Point, goal: Point, budget_s: float | None = None) -> PlanResult:
@@ -368,16 +378,19 @@ class PaperPlanner(EditableMap):
         """Matrix ``[i, j]`` of the lengths (m) :meth:`plan` gives origin i → destination j;
         inf where there is no path or an endpoint is not free. The straight lines of all
         pairs are tested in one vectorised call; the rest is one search per pair."""
+        m = self.obstacle_map
         os_ = [as_point(p, f"origins[{k}]") for k, p in enumerate(origins)]
         ds = [as_point(p, f"destinations[{k}]") for k, p in enumerate(destinations)]
+        ol = [m.to_local(p, f"origins[{k}]") for k, p in enumerate(os_)]
+        dl = [m.to_local(p, f"destinations[{k}]") for k, p in enumerate(ds)]
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:
             return out
-        o_ok = [self._blocker.point_free(p) for p in os_]
-        d_ok = [self._blocker.point_free(p) for p in ds]
+        o_ok = [self._blocker.point_free(p) for p in ol]
+        d_ok = [self._blocker.point_free(p) for p in dl]
         ii, jj = np.nonzero(np.outer(o_ok, d_ok))
-        oxy, dxy = np.asarray(os_, dtype=float), np.asarray(ds, dtype=float)
+        oxy, dxy = np.asarray(ol, dtype=float), np.asarray(dl, dtype=float)
         free = self._blocker.segments_free(oxy[ii], dxy[jj])
         out[ii[free], jj[free]] = np.hypot(*(dxy[jj[free]] - oxy[ii[free]]).T)
         for i, j in zip(ii[~free].tolist(), jj[~free].tolist(), strict=True):
@@ -395,8 +408,10 @@ def exact_search(planner: IntersectionPlanner, start: Point, goal: Point) -> Sea
     xy = planner._xy
     s = as_point(start, "start")
 
+    m = planner.obstacle_map
+
     def at(k: int) -> Point:
-        return s if k == _EXACT_START else _xy(xy[k])
+        return s if k == _EXACT_START else m.to_world(_xy(xy[k]))
 
     tree = [(at(p), at(k)) for k, p in planner._last_parent.items() if k != _EXACT_START]
     return Search(r, candidates=list(tree), tree=tree)

@@ -141,7 +141,12 @@ def test_enclosed_task_is_reported_unreachable_and_mission_ends():
     tr = api.simulate(sc)
     s = tr.summary
     assert s["tasks_unreachable"] == ["inside"]
-    assert s["tasks_completed"] == 1 and s["mission_completed"]
+    # the mission ends (nothing left to try) but is not completed: one task was not done
+    assert s["tasks_completed"] == 1 and not s["mission_completed"]
+    (fin,) = types(tr, ev.MISSION_FINISHED)
+    assert fin.data["outcome"] == "incomplete" and fin.data["tasks_unreachable"] == ["inside"]
+    assert not types(tr, ev.MISSION_COMPLETED)
+    assert s["t_end_s"] < sc.sim.t_max_s
 
 
 def test_popup_ahead_is_detected_and_avoided():

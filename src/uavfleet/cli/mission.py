@@ -40,9 +40,11 @@ def format_summary(summary: dict[str, Any]) -> str:
         "min_separation_m",
         "min_obstacle_clearance_m",
         "obstacle_intrusions",
+        "margin_breaches",
         "negotiations",
         "negotiation_ms",
         "planning_ms",
+        "planning_timeouts",
         "wall_s",
     ):
         if key not in summary:

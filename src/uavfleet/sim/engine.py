@@ -37,7 +37,7 @@ from shapely.ops import nearest_points
 from uavfleet.assignment.base import ASSIGNERS, Agent, Assigner, AssignmentProblem, CostOracle
 from uavfleet.avoidance.base import AVOIDERS, Avoider, Neighbour, ObstacleView, Situation
 from uavfleet.geometry import ObstacleIndex, inflate_one
-from uavfleet.planning.base import PLANNERS, Planner
+from uavfleet.planning.base import PLANNERS, Planner, PlanStatus
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.trace import Trace, TraceEvent
@@ -57,7 +57,14 @@ from uavfleet.world import (
 
 # Priorities at equal time: losses first (a lost UAV must not win a negotiation), then
 # new knowledge, then derived work, the tick last.
-_P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_TICK = 0, 1, 2, 5, 9
+_P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_REPLAN, _P_TICK = 0, 1, 2, 5, 6, 9
+
+PLAN_RETRY_S = 1.0
+"""A plan that ran out of its budget is retried this much mission time later (s): a
+timeout says nothing about whether a path exists, so the task stays the UAV's."""
+
+BREACH_TOL_M = 1e-6
+"""Flown clearance below ``margin_m - BREACH_TOL_M`` (m) counts as a margin breach."""
 
 ProgressFn = Callable[[float, float], None]
 MonitorFn = Callable[[float], Sequence[tuple[str, str]]]
@@ -185,6 +192,9 @@ class Simulator:
         self.min_clear = math.inf
         self.intrusions = 0
         self._intruding: set[tuple[str, str]] = set()
+        self.breaches = 0
+        self._breaching: set[tuple[str, str]] = set()
+        self.plan_timeouts = 0
         self._sep_lost: set[tuple[str, str]] = set()
         self._pending_task_events = sum(1 for e in scenario.events if isinstance(e, TaskAddedEvent))
         self.t_end = 0.0
@@ -220,6 +230,7 @@ class Simulator:
         states = np.full((n_ticks + 1, len(ids), 4), np.nan)
         alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
         self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
+        self._check_start(0.0)
         self._request_negotiation(0.0, "mission_start")
         self._push(0.0, _P_TICK, "tick", 0)
         self.clock.start()
@@ -254,6 +265,8 @@ class Simulator:
                 self._on_task_added(t, entry.payload)
             elif entry.kind == "popup":
                 self._on_popup(t, str(entry.payload))
+            elif entry.kind == "replan":
+                self._on_replan(t, *entry.payload)
         if not self.finished and self._stopped is not None:
             self.t_end = last_k * dt
             self._emit(self.t_end, ev.MISSION_STOPPED, reason=self._stopped)
@@ -284,9 +297,31 @@ class Simulator:
         return not self.open and self._pending_task_events == 0
 
     def _finish(self, t: float) -> None:
+        """The mission is over (paper §3, event iii): nothing is left open. The assignment
+        layer hears it as its last event, every UAV still flying is sent to loiter (a
+        multirotor hovers) where it is, and the trace says whether every task was done."""
         self.finished = True
         self.t_end = t
-        self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+        orders: dict[str, str] = {}
+        for u in self._alive():
+            u.task, u.route, u.follower = None, (), None
+            self._start_loiter(u)
+            orders[u.id] = "hover" if u.spec.kind is VehicleKind.MULTIROTOR else "loiter"
+        done = self._all_done()
+        self._emit(
+            t,
+            ev.MISSION_FINISHED,
+            outcome="completed" if done else "incomplete",
+            tasks_completed=len(self.completed),
+            tasks_unreachable=sorted(self.unreachable),
+            orders=orders,
+        )
+        if done:
+            self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+
+    def _all_done(self) -> bool:
+        """Every task of the mission (added ones too) was completed."""
+        return self.finished and len(self.completed) == len(self.tasks)
 
     def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
         for j, u in enumerate(self.uavs.values()):
@@ -560,11 +595,25 @@ class Simulator:
             compute_ms=round(ms, 4),
             reason=reason,
         )
+        if res.status is PlanStatus.TIMEOUT:
+            # Out of budget is not proof that no path exists: keep the task, loiter, retry.
+            self.plan_timeouts += 1
+            u.follower = None
+            self._start_loiter(u)
+            self._push(t + PLAN_RETRY_S, _P_REPLAN, "replan", (u.id, u.task))
+            return
         if not res.ok:
             self._unreachable_for(t, u, u.task, f"planner: {res.status}")
             return
         accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
         u.follower = PathFollower.start(path, acceptance_m=accept)
+
+    def _on_replan(self, t: float, uid: str, tid: str) -> None:
+        """Retry a plan that timed out, if the UAV still holds that task without a path."""
+        u = self.uavs[uid]
+        if u.alive and u.task == tid and u.follower is None and tid in self.open:
+            u.loiter_center = None
+            self._plan(t, u, reason="retry")
 
     def _unreachable_for(self, t: float, u: _UAV, tid: str, reason: str) -> None:
         """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
@@ -601,7 +650,7 @@ class Simulator:
             target = self._target(u, s)
             neighbours = (*seen[:i], *seen[i + 1 :])
             near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
-            if u.task is None and u.loiter_center is not None:
+            if (u.task is None or u.follower is None) and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
             else:
                 situation = Situation(
@@ -721,6 +770,16 @@ class Simulator:
         return views
 
     # -- measurements -----------------------------------------------------------------------
+    def _check_start(self, t: float) -> None:
+        """The measurements of a tick, on the states at mission start (a UAV starting too
+        close to another or to an obstacle counts like one flying there)."""
+        alive = self._alive()
+        states = {u.id: u.driver.state() for u in alive}
+        for u in alive:
+            p = states[u.id].position
+            self._check_safety(t, u, p, p)
+        self._check_separation(t, alive, states)
+
     def _check_safety(
         self, t: float, u: _UAV, a: tuple[float, float], b: tuple[float, float]
     ) -> None:
@@ -741,6 +800,42 @@ class Simulator:
                     continue
             self._intruding.discard((u.id, tr.popup.id))
         self.min_clear = min(self.min_clear, clear)
+        self._check_margin(t, u, b)
+
+    def _check_margin(self, t: float, u: _UAV, p: tuple[float, float]) -> None:
+        """A margin breach: flown clearance to a (raw) obstacle below ``margin_m``. Counted
+        once per UAV and obstacle until the UAV is back outside the margin."""
+        margin = self.scenario.margin_m
+        if margin <= 0:
+            return
+        limit = margin - BREACH_TOL_M
+        pt = Point(p)
+        close: dict[str, float] = {}
+        if self._static_views:
+            for i in sorted(self._static_tree.query(pt, predicate="dwithin", distance=limit)):
+                v = self._static_views[int(i)]
+                close[v.id] = float(v.polygon.distance(pt))
+        for tr in self.popups.values():
+            if tr.appeared:
+                close[tr.popup.id] = float(tr.popup.shape_at(t).distance(pt))
+        for oid, d in close.items():
+            key = (u.id, oid)
+            if d >= limit:
+                self._breaching.discard(key)
+            elif key not in self._breaching:
+                self._breaching.add(key)
+                self.breaches += 1
+                self._emit(
+                    t,
+                    ev.MARGIN_BREACHED,
+                    uav=u.id,
+                    obstacle=oid,
+                    clearance_m=round(d, 6),
+                    margin_m=margin,
+                    position=list(p),
+                )
+        for key in [k for k in self._breaching if k[0] == u.id and k[1] not in close]:
+            self._breaching.discard(key)
 
     def _intrusion(self, t: float, u: _UAV, oid: str, p: tuple[float, float]) -> None:
         key = (u.id, oid)
@@ -826,7 +921,7 @@ class Simulator:
             "tasks_completed": len(self.completed),
             "tasks_unreachable": sorted(self.unreachable),
             "tasks_open": sorted(self.open),
-            "mission_completed": self.finished,
+            "mission_completed": self._all_done(),
             "makespan_s": round(self.makespan, 6),
             "t_end_s": round(self.t_end, 6),
             "distance_m": {u.id: round(u.distance_m, 3) for u in self.uavs.values()},
@@ -838,9 +933,12 @@ class Simulator:
             if math.isinf(self.min_clear)
             else round(self.min_clear, 6),
             "obstacle_intrusions": self.intrusions,
+            "margin_m": self.scenario.margin_m,
+            "margin_breaches": self.breaches,
             "negotiations": self.negotiations,
             "negotiation_ms": stats(self.neg_ms),
             "planning_ms": stats(self.plan_ms),
+            "planning_timeouts": self.plan_timeouts,
             "wall_s": round(wall_s, 4),
         }
 

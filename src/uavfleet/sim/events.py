@@ -18,7 +18,11 @@ OBSTACLE_DETECTED = "ObstacleDetected"  # obstacle, uav, polygon (at detection),
 UAV_LOST = "UAVLost"  # uav, task (the task it held, or null)
 OBSTACLE_INTRUSION = "ObstacleIntrusion"  # uav, obstacle, position
 SEPARATION_LOST = "SeparationLost"  # uavs [a, b], distance_m
-MISSION_COMPLETED = "MissionCompleted"  # makespan_s
+MISSION_FINISHED = "MissionFinished"  # outcome (completed | incomplete), tasks_completed, tasks_unreachable [id], orders {uav: loiter | hover}
+MISSION_COMPLETED = (
+    "MissionCompleted"  # makespan_s (after MissionFinished, when every task was done)
+)
+MARGIN_BREACHED = "MarginBreached"  # uav, obstacle, clearance_m, margin_m, position (flown closer than the margin)
 MISSION_TIMED_OUT = "MissionTimedOut"  # t_max_s, tasks_open [id]
 UAV_REJOINED = "UAVRejoined"  # uav (a lost UAV heard again; it is renegotiated)
 MISSION_STOPPED = "MissionStopped"  # reason (ended from outside, e.g. Ctrl-C)
@@ -35,7 +39,9 @@ ALL = (
     OBSTACLE_DETECTED,
     UAV_LOST,
     OBSTACLE_INTRUSION,
+    MARGIN_BREACHED,
     SEPARATION_LOST,
+    MISSION_FINISHED,
     MISSION_COMPLETED,
     MISSION_TIMED_OUT,
     UAV_REJOINED,

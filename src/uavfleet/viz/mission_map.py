@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uavfleet.errors import InputError
+from uavfleet.sim import events as ev
 from uavfleet.sim.trace import Trace
 from uavfleet.viz._common import (
     LABEL_MAX_TASKS,
@@ -48,6 +49,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 PAPER_SNAPSHOT_TIMES = (10.0, 60.0, 120.0, 185.0)
+BREACH_COLOUR = "#ff8c00"  # margin breaches: orange triangles
 
 
 def _sizes(n_uavs: int, n_tasks: int) -> dict[str, float]:
@@ -181,6 +183,21 @@ class MissionArtist:
                 ms=sz["lost_ms"],
                 zorder=7,
             )
+        # where a UAV flew closer to an obstacle than the margin (MarginBreached events)
+        self._breach_events = [
+            e for e in view.trace.events if e.type == ev.MARGIN_BREACHED and "position" in e.data
+        ]
+        (self.breaches,) = ax.plot(
+            [],
+            [],
+            ls="none",
+            marker="^",
+            mfc=BREACH_COLOUR,
+            mec="black",
+            mew=0.4,
+            ms=sz["task_ms"],
+            zorder=6.5,
+        )
         if legend:
             self._legend(Line2D)
         self.title_text = ax.set_title("") if title else None
@@ -225,6 +242,18 @@ class MissionArtist:
                     [], [], ls="none", marker="o", mfc=TASK_DONE, mec=TASK_DONE, label="task done"
                 )
             )
+        if self._breach_events:
+            handles.append(
+                line2d(
+                    [],
+                    [],
+                    ls="none",
+                    marker="^",
+                    mfc=BREACH_COLOUR,
+                    mec="black",
+                    label=f"margin breach ({len(self._breach_events)})",
+                )
+            )
         if view.lost:
             handles.append(
                 line2d(
@@ -265,6 +294,9 @@ class MissionArtist:
                 trail.set_path(polygon_path(swept_polygon(pu, t_s)))
             else:
                 trail.set_visible(False)
+
+        hits = [e.data["position"] for e in self._breach_events if e.t_s <= t_s]
+        self.breaches.set_data([p[0] for p in hits], [p[1] for p in hits])
 
         tasks = view.tasks_at(t_s)
         done = [t.position for _, t, d in tasks if d]

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from uavfleet import __version__
 from uavfleet.errors import InputError
+from uavfleet.sim import events as ev
 from uavfleet.sim.trace import Trace, TraceEvent, read_run
 from uavfleet.viz._common import require_matplotlib
 from uavfleet.viz.assignment_table import assignment_table
@@ -33,7 +34,16 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 Progress = Callable[[str, int, int], None]
-SECTIONS = ("scenario", "summary", "mission-map", "snapshots", "timing", "assignments", "events")
+SECTIONS = (
+    "scenario",
+    "summary",
+    "safety",
+    "mission-map",
+    "snapshots",
+    "timing",
+    "assignments",
+    "events",
+)
 COLLAPSE_EVENTS_OVER = 100
 MAX_EMBED_GIF_BYTES = 20_000_000
 
@@ -158,6 +168,36 @@ def _events_section(trace: Trace) -> str:
     return "".join(out)
 
 
+def _safety_section(trace: Trace) -> str:
+    """Intrusions into obstacles and margin breaches (flown closer than ``margin_m``), one
+    row each, in mission order."""
+    evs = list(trace.events_of(ev.OBSTACLE_INTRUSION, ev.MARGIN_BREACHED))
+    s = trace.summary or {}
+    margin = s.get("margin_m", trace.scenario.margin_m if trace.scenario is not None else None)
+    head = (
+        f"<p>{s.get('obstacle_intrusions', 0)} intrusions into obstacles, "
+        f"{s.get('margin_breaches', 0)} margin breaches (flown clearance below the "
+        f"{'' if margin is None else f'{margin:g} m '}margin); minimum clearance "
+        f"{s.get('min_obstacle_clearance_m')} m.</p>"
+    )
+    if not evs:
+        return head
+    rows = [
+        '<table id="safety-log"><thead><tr><th>t (s)</th><th>event</th><th>UAV</th>'
+        "<th>obstacle</th><th>clearance (m)</th></tr></thead><tbody>"
+    ]
+    for e in evs:
+        clear = e.data.get("clearance_m", 0.0 if e.type == ev.OBSTACLE_INTRUSION else None)
+        rows.append(
+            f'<tr><td class="num">{e.t_s:.2f}</td><td>{html.escape(e.type)}</td>'
+            f"<td>{html.escape(str(e.data.get('uav')))}</td>"
+            f"<td>{html.escape(str(e.data.get('obstacle')))}</td>"
+            f'<td class="num">{"" if clear is None else f"{clear:.3f}"}</td></tr>'
+        )
+    rows.append("</tbody></table>")
+    return head + '<div class="scroll">' + "".join(rows) + "</div>"
+
+
 def _scenario_rows(trace: Trace) -> list[tuple[str, Any]]:
     sc = trace.scenario
     rows: list[tuple[str, Any]] = [("seed", trace.seed)]
@@ -214,6 +254,7 @@ def render_report(
         else "<p>No summary.json in this run.</p>"
     )
     sections.append(("summary", "Summary", summary_body))
+    sections.append(("safety", "Safety (intrusions and margin breaches)", _safety_section(trace)))
     tick("summary")
 
     t_end = float(trace.times[-1]) if len(trace.times) else 0.0

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,9 +17,11 @@ from uavfleet.planning import PLANNERS, Planner, PlanResult
 from uavfleet.scenario import load_scenario, parse_scenario
 from uavfleet.sim import Trace, read_run, write_run
 from uavfleet.sim.engine import ProgressFn, Simulator
+from uavfleet.sim.rundir import check_out_dir, staged_run_dir
 from uavfleet.world import Point, Scenario
 
 __all__ = [
+    "check_out_dir",
     "load_scenario",
     "make_planner",
     "parse_scenario",
@@ -65,14 +68,30 @@ def simulate(
     return Simulator(scenario, seed=seed, progress=progress, **components).run()
 
 
-def write_outputs(trace: Trace, out_dir: str | os.PathLike[str], *, picture: bool = True) -> Path:
-    """Write the run directory (trajectory.csv, events.jsonl, summary.json, scenario.yaml)
-    and, when matplotlib is installed and ``picture`` is set, mission.png."""
-    out = write_run(trace, out_dir)
-    if picture:
-        try:
-            from uavfleet.viz.mission_map import save_mission_png
-        except ImportError:
-            return out
-        save_mission_png(trace, out / "mission.png")
+def write_outputs(
+    trace: Trace,
+    out_dir: str | os.PathLike[str],
+    *,
+    picture: bool = True,
+    animation: bool = False,
+    animation_progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Write the run directory (trajectory.csv, events.jsonl, summary.json, scenario.yaml),
+    mission.png when matplotlib is installed and ``picture`` is set, and animation.gif with
+    ``animation``. The directory is replaced whole (:mod:`uavfleet.sim.rundir`): readers see
+    the previous run or this one, never a mix, and no file of the previous run stays."""
+    out = Path(out_dir)
+    with staged_run_dir(out) as stage:
+        write_run(trace, stage)
+        if picture:
+            try:
+                from uavfleet.viz.mission_map import save_mission_png
+            except ImportError:
+                pass
+            else:
+                save_mission_png(trace, stage / "mission.png")
+        if animation:
+            from uavfleet.viz import animate_mission
+
+            animate_mission(trace, stage / "animation.gif", progress=animation_progress)
     return out

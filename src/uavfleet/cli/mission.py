@@ -79,6 +79,7 @@ def run_mission(
     from uavfleet import api
 
     scenario = api.load_scenario(scenario_path)
+    api.check_out_dir(out)  # an unusable --out is found before the simulation, not after
     bar: Any
     with click.progressbar(
         length=1000,
@@ -97,22 +98,20 @@ def run_mission(
 
         trace = api.simulate(scenario, seed=seed, progress=progress)
         bar.update(1000 - done[0])
-    api.write_outputs(trace, out, picture=picture)
-    if animate:
-        from uavfleet.viz import animate_mission
+    with click.progressbar(
+        length=1000, label="writing", file=sys.stderr, hidden=quiet or not animate
+    ) as abar:
+        seen = [0]
 
-        with click.progressbar(
-            length=1000, label="animating", file=sys.stderr, hidden=quiet
-        ) as abar:
-            seen = [0]
+        def aprogress(done: int, total: int) -> None:
+            k = int(1000 * done / max(total, 1))
+            if k > seen[0]:
+                abar.update(k - seen[0])
+                seen[0] = k
 
-            def aprogress(done: int, total: int) -> None:
-                k = int(1000 * done / max(total, 1))
-                if k > seen[0]:
-                    abar.update(k - seen[0])
-                    seen[0] = k
-
-            animate_mission(trace, out / "animation.gif", progress=aprogress)
+        api.write_outputs(
+            trace, out, picture=picture, animation=animate, animation_progress=aprogress
+        )
     return dict(trace.summary)
 
 

@@ -15,7 +15,7 @@ import time
 
 from uavfleet import api
 from uavfleet.scenario.generate import generate_scenario
-from uavfleet.sim.engine import Simulator
+from uavfleet.sim import components
 
 CASES = [(3, 10, 10, 2), (10, 40, 30, 5), (50, 200, 80, 10)]
 T_MAX = 120.0
@@ -43,7 +43,6 @@ class Timed:
 
 
 def main() -> None:
-    api._register_defaults()
     print(
         f"{'UAVs':>5} {'tasks':>5} {'obst':>5} {'sim s':>7} {'wall s':>7} {'sim/wall':>9} "
         f"{'tick ms':>8} {'avoid %':>8} {'plan %':>7} {'assign %':>9} {'done':>6}"
@@ -51,11 +50,15 @@ def main() -> None:
     for n_uav, n_task, n_obs, n_pop in CASES:
         s = generate_scenario(n_uav, n_task, n_obs, n_pop, seed=1)
         s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=T_MAX))
-        sim = Simulator(s)
-        avoid = Timed(sim.avoider, "command")
-        plan = Timed(sim.planner, "plan")
-        assign = Timed(sim.assigner, "assign")
-        sim.avoider, sim.planner, sim.assigner = avoid, plan, assign  # type: ignore[assignment]
+        parts = components.build(s, seed=1)
+        avoid = Timed(parts.avoider, "command")
+        plan = Timed(parts.planner, "plan")
+        assign = Timed(parts.assigner, "assign")
+        sim = api.simulator(
+            s,
+            seed=1,
+            components=parts.replace(planner=plan, assigner=assign, avoider=avoid),  # type: ignore[arg-type]
+        )
         t0 = time.perf_counter()
         tr = sim.run()
         wall = time.perf_counter() - t0

@@ -33,16 +33,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from uavfleet.assignment import (
-    Agent,
-    EuclideanCosts,
-    HungarianAssigner,
-    NegotiationAssigner,
-    SequenceAssigner,
-    run_mission,
-)
-from uavfleet.assignment.base import Assigner, CostOracle
-from uavfleet.world import Task
+from uavfleet.assignment import ASSIGNERS, Agent, EuclideanCosts, run_mission
+from uavfleet.assignment.base import CostOracle
+from uavfleet.sim import components
+from uavfleet.world import AssignmentConfig, Task
 
 SPEED = 15.0
 SCALE = 100  # integer distances for the solvers: centimetres
@@ -242,14 +236,13 @@ class MatrixCosts:
 
 def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float):
     out = {}
-    makers: dict[str, Callable[[], Assigner]] = {
-        "negotiation (paper)": NegotiationAssigner,
-        "hungarian": HungarianAssigner,
-        "sequence": lambda: SequenceAssigner(budget_s=budget_s),
-    }
-    for name, make in makers.items():
+    components.register_defaults()
+    cfg = AssignmentConfig(budget_s=budget_s)
+    names = {"negotiation (paper)": "negotiation", "hungarian": "hungarian", "sequence": "sequence"}
+    for name, algorithm in names.items():
         t0 = time.perf_counter()
-        res = run_mission(agents, tasks, make(), oracle_factory())
+        assigner = ASSIGNERS.make(algorithm, cfg, 0)  # as a simulated run builds it (seed 0)
+        res = run_mission(agents, tasks, assigner, oracle_factory(), config=cfg)
         ms = [c * 1000 for c in res.compute_s]
         out[name] = {
             "makespan": res.makespan_s,
@@ -376,8 +369,9 @@ def warm_up() -> None:
     (or compile, on a fresh checkout) on their first call in a process, about 0.15 s
     (a few seconds) that belong to no event."""
     agents, tasks = instance(0, 3, 10, 1000.0)
-    for make in (NegotiationAssigner, HungarianAssigner, SequenceAssigner):
-        run_mission(agents, tasks, make(), EuclideanCosts())
+    components.register_defaults()
+    for name in ("negotiation", "hungarian", "sequence"):
+        run_mission(agents, tasks, ASSIGNERS.make(name, AssignmentConfig(), 0), EuclideanCosts())
 
 
 def main() -> None:

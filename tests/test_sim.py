@@ -11,6 +11,7 @@ from shapely.geometry import Point, Polygon
 from uavfleet import api
 from uavfleet.sim import events as ev
 from uavfleet.world import (
+    AssignmentConfig,
     Obstacle,
     PopUp,
     Scenario,
@@ -74,9 +75,13 @@ def test_same_seed_same_trace_and_files(tmp_path):
         uavs=(uav("u1", 0, 0), uav("u2", 0, 20, heading_deg=-90)),
         tasks=(Task("a", (40, 5)), Task("b", (40, 25)), Task("c", (20, 40))),
         obstacles=(box("o", 15, 5, 25, 15),),
+        # the sequence planner draws random perturbations from the run's seed: not inert
+        assignment=AssignmentConfig(algorithm="sequence"),
     )
+    assert api.simulator(sc, seed=3).assigner.seed == 3  # type: ignore[attr-defined]
     a, b = api.simulate(sc, seed=3), api.simulate(sc, seed=3)
     assert a.fingerprint() == b.fingerprint()
+    assert a.seed == 3 and a.summary["seed"] == 3
     api.write_outputs(a, tmp_path / "a", picture=False)
     api.write_outputs(b, tmp_path / "b", picture=False)
     assert (tmp_path / "a/trajectory.csv").read_bytes() == (

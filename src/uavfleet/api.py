@@ -9,13 +9,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from uavfleet.planning import PLANNERS, Planner, PlanResult
-from uavfleet.scenario import load_scenario, parse_scenario
-from uavfleet.sim import Trace, read_run, write_run
+from uavfleet.planning import Planner, PlanResult
+from uavfleet.scenario import load_scenario as _load_scenario
+from uavfleet.scenario import parse_scenario as _parse_scenario
+from uavfleet.sim import Trace, components, read_run, write_run
 from uavfleet.sim.engine import ProgressFn, Simulator
 from uavfleet.sim.rundir import check_out_dir, staged_run_dir
 from uavfleet.world import Point, Scenario
@@ -28,25 +29,29 @@ __all__ = [
     "plan_path",
     "read_run",
     "simulate",
+    "simulator",
     "write_outputs",
 ]
 
 
-def _register_defaults() -> None:
-    """Import the modules that register the default implementations."""
-    import uavfleet.assignment.negotiation
-    import uavfleet.avoidance.potential_field
-    import uavfleet.planning.intersection  # noqa: F401
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and validate a scenario file, its algorithm names included (an unknown
+    ``planning.algorithm`` is a :class:`~uavfleet.errors.ScenarioError` naming the field)."""
+    scenario = _load_scenario(path)
+    components.ensure_valid(scenario, source=str(path))
+    return scenario
+
+
+def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
+    """:func:`load_scenario` for an already-loaded mapping."""
+    scenario = _parse_scenario(data, source=source)
+    components.ensure_valid(scenario, source=source)
+    return scenario
 
 
 def make_planner(scenario: Scenario, algorithm: str | None = None) -> Planner:
     """A planner over the scenario's known obstacles, inflated by its margin."""
-    _register_defaults()
-    factory = PLANNERS.get(algorithm or scenario.planning.algorithm)
-    planner: Planner = factory(
-        {o.id: o.shape() for o in scenario.obstacles}, margin=scenario.margin_m
-    )
-    return planner
+    return components.make_planner(scenario, scenario.sim.seed, algorithm)
 
 
 def plan_path(
@@ -56,16 +61,23 @@ def plan_path(
     return make_planner(scenario, algorithm).plan(start, goal, budget_s=scenario.planning.budget_s)
 
 
+def simulator(scenario: Scenario, *, seed: int | None = None, **options: Any) -> Simulator:
+    """A :class:`~uavfleet.sim.engine.Simulator` for one run, its algorithms built by
+    :func:`uavfleet.sim.components.build` from the scenario and ``seed``; ``options`` are
+    the simulator's (``clock``, ``drivers``, ``monitor``, ``progress``, or a ready
+    ``planner``, ``assigner``, ``avoider``, ``costs`` or ``components``)."""
+    return Simulator(scenario, seed=seed, **options)
+
+
 def simulate(
     scenario: Scenario,
     *,
     seed: int | None = None,
     progress: ProgressFn | None = None,
-    **components: Any,
+    **options: Any,
 ) -> Trace:
     """Run the whole mission; ``seed`` defaults to the scenario's ``sim.seed``."""
-    _register_defaults()
-    return Simulator(scenario, seed=seed, progress=progress, **components).run()
+    return simulator(scenario, seed=seed, progress=progress, **options).run()
 
 
 def write_outputs(

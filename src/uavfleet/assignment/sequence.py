@@ -441,7 +441,7 @@ def warm_up() -> None:
     )  # fmt: skip
 
 
-@ASSIGNERS.register("sequence")
+@ASSIGNERS.register("sequence", make=lambda config, seed: SequenceAssigner(seed=seed % 2**31))
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import click
 
+from uavfleet.api import load_scenario
 from uavfleet.cli.app import app
 from uavfleet.errors import ScenarioError
-from uavfleet.scenario import load_scenario
 from uavfleet.scenario.validate import fmt
 from uavfleet.world import Scenario
 

@@ -332,9 +332,7 @@ class GroundStation:
     def run(self) -> Trace:
         """Connect, fly the mission to completion, ``t_max_s`` or :meth:`stop`; the trace."""
         from uavfleet import api
-        from uavfleet.sim.engine import Simulator
 
-        api._register_defaults()
         start = self.connect()
         # The mission starts where the vehicles really are.
         specs = tuple(
@@ -351,7 +349,7 @@ class GroundStation:
             self.drivers[spec.id] = MavlinkVehicle(
                 spec, self.links[spec.id], alt_m=self.alt_m, lead_m=self.lead_m
             )
-        sim = Simulator(
+        sim = api.simulator(
             scenario,
             clock=WallClock(self.rate),
             drivers=self.drivers,

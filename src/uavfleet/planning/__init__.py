@@ -12,8 +12,6 @@ from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
 from uavfleet.planning.intersection import IntersectionPlanner
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
-DEFAULT_PLANNER = "intersection"
-
 
 def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) -> Planner:
     """The registered planner ``name`` over ``obstacles`` inflated by ``margin`` (m);
@@ -22,7 +20,6 @@ def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) 
 
 
 __all__ = [
-    "DEFAULT_PLANNER",
     "PLANNERS",
     "IntersectionPlanner",
     "PlanResult",

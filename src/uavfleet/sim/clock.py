@@ -38,9 +38,6 @@ class WallClock:
     def start(self) -> None:
         self._t0 = time.monotonic()
 
-    def now(self) -> float:
-        return (time.monotonic() - self._t0) * self.rate
-
     def wait_until(self, t_s: float) -> None:
         delay = t_s / self.rate - (time.monotonic() - self._t0)
         if delay > 0:

@@ -34,12 +34,14 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
 
-from uavfleet.assignment.base import ASSIGNERS, Agent, Assigner, AssignmentProblem, CostOracle
-from uavfleet.avoidance.base import AVOIDERS, Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
+from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
 from uavfleet.geometry import ObstacleIndex, inflate_one
-from uavfleet.planning.base import PLANNERS, Planner, PlanStatus
+from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
+from uavfleet.sim.components import Components
+from uavfleet.sim.components import build as build_components
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
@@ -135,6 +137,7 @@ class Simulator:
         assigner: Assigner | None = None,
         avoider: Avoider | None = None,
         costs: CostOracle | None = None,
+        components: Components | None = None,
         clock: Clock | None = None,
         drivers: Mapping[str, VehicleDriver] | None = None,
         progress: ProgressFn | None = None,
@@ -145,25 +148,25 @@ class Simulator:
         self._stopped: str | None = None
         self.cfg = scenario.sim
         self.seed = scenario.sim.seed if seed is None else int(seed)
-        self.rng = np.random.default_rng(self.seed)
         self.clock = clock or SimClock()
         self.progress = progress
-        margin = scenario.margin_m
-        known = {o.id: o.shape() for o in scenario.obstacles}
-        self.planner: Planner = planner or PLANNERS.get(scenario.planning.algorithm)(
-            known, margin=margin
-        )
-        self.assigner: Assigner = assigner or ASSIGNERS.get(scenario.assignment.algorithm)()
-        self.avoider: Avoider = avoider or AVOIDERS.get(scenario.avoidance.algorithm)()
-        if costs is None:
-            from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
-
-            costs = (
-                PlannerCosts(self.planner)
-                if scenario.assignment.cost == "planner"
-                else EuclideanCosts()
+        if components is None:
+            components = build_components(
+                scenario,
+                self.seed,
+                planner=planner,
+                assigner=assigner,
+                avoider=avoider,
+                costs=costs,
             )
-        self.costs: CostOracle = costs
+        else:
+            components = components.replace(
+                planner=planner, assigner=assigner, avoider=avoider, costs=costs
+            )
+        self.planner: Planner = components.planner
+        self.assigner: Assigner = components.assigner
+        self.avoider: Avoider = components.avoider
+        self.costs: CostOracle = components.costs
         # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
         self._raw_static = ObstacleIndex([o.shape() for o in scenario.obstacles], tol=1e-9)
         self._raw_ids = [o.id for o in scenario.obstacles]

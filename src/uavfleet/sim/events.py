@@ -26,24 +26,3 @@ MARGIN_BREACHED = "MarginBreached"  # uav, obstacle, clearance_m, margin_m, posi
 MISSION_TIMED_OUT = "MissionTimedOut"  # t_max_s, tasks_open [id]
 UAV_REJOINED = "UAVRejoined"  # uav (a lost UAV heard again; it is renegotiated)
 MISSION_STOPPED = "MissionStopped"  # reason (ended from outside, e.g. Ctrl-C)
-
-ALL = (
-    MISSION_STARTED,
-    NEGOTIATION_HELD,
-    TASK_ASSIGNED,
-    PATH_PLANNED,
-    TASK_COMPLETED,
-    TASK_ADDED,
-    TASK_UNREACHABLE,
-    OBSTACLE_APPEARED,
-    OBSTACLE_DETECTED,
-    UAV_LOST,
-    OBSTACLE_INTRUSION,
-    MARGIN_BREACHED,
-    SEPARATION_LOST,
-    MISSION_FINISHED,
-    MISSION_COMPLETED,
-    MISSION_TIMED_OUT,
-    UAV_REJOINED,
-    MISSION_STOPPED,
-)

@@ -17,6 +17,15 @@ visited in sorted id order. The clock is injected: a :class:`~uavfleet.sim.clock
 runs as fast as possible, a wall clock paces the same loop for a ground station.
 
 Outputs: an immutable :class:`~uavfleet.sim.trace.Trace` and nothing else.
+
+Pieces it delegates to, each given values and returning what it decided:
+:mod:`~uavfleet.sim.components` (the algorithms, built from the scenario and seed),
+:mod:`~uavfleet.sim.knowledge` (pop-ups and who has sensed them),
+:mod:`~uavfleet.sim.safety` (intrusions, margin breaches, clearance, separation) and
+:mod:`~uavfleet.sim.summary` (the typed summary). Why the rest is one module (about 800
+lines): the heap, the loop, the tick and the tasking (assignment events, task state,
+planning and the stall watch) all read and change the same per-UAV records within one
+event; split further, they would pass those records back and forth on every call.
 """
 
 from __future__ import annotations
@@ -31,23 +40,25 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LineString, Point
 from shapely.ops import nearest_points
 
 from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
 from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
-from uavfleet.geometry import ObstacleIndex, inflate_one
+from uavfleet.geometry import inflate_one
 from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
+from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
+from uavfleet.sim.safety import SafetyMonitor
+from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import (
     Command,
-    PopUp,
     Scenario,
     Task,
     TaskAddedEvent,
@@ -65,8 +76,7 @@ PLAN_RETRY_S = 1.0
 """A plan that ran out of its budget is retried this much mission time later (s): a
 timeout says nothing about whether a path exists, so the task stays the UAV's."""
 
-BREACH_TOL_M = 1e-6
-"""Flown clearance below ``margin_m - BREACH_TOL_M`` (m) counts as a margin breach."""
+XY = tuple[float, float]
 
 ProgressFn = Callable[[float, float], None]
 MonitorFn = Callable[[float], Sequence[tuple[str, str]]]
@@ -105,16 +115,6 @@ class _UAV:
     @property
     def id(self) -> str:
         return self.spec.id
-
-
-@dataclass
-class _PopUpTrack:
-    popup: PopUp
-    appeared: bool = False
-    known: bool = False
-    in_planner: bool = False
-    seen_by: set[str] = field(default_factory=set)
-    grown: Polygon | None = None  # inflated footprint, once in the planner's map
 
 
 def _dist(a: Sequence[float], b: Sequence[float]) -> float:
@@ -168,8 +168,9 @@ class Simulator:
         self.avoider: Avoider = components.avoider
         self.costs: CostOracle = components.costs
         # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
-        self._raw_static = ObstacleIndex([o.shape() for o in scenario.obstacles], tol=1e-9)
-        self._raw_ids = [o.id for o in scenario.obstacles]
+        self.safety = SafetyMonitor(
+            scenario.obstacles, scenario.margin_m, scenario.sim.separation_m
+        )
         self._static_views = [
             ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
         ]
@@ -182,7 +183,7 @@ class Simulator:
         self.open: set[str] = set(self.tasks)
         self.completed: dict[str, str] = {}  # task -> uav
         self.unreachable: set[str] = set()
-        self.popups = {p.id: _PopUpTrack(p) for p in sorted(scenario.popups, key=lambda p: p.id)}
+        self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
         self._heap: list[_Entry] = []
         self._seq = itertools.count()
@@ -191,14 +192,7 @@ class Simulator:
         self.negotiations = 0
         self.neg_ms: list[float] = []
         self.plan_ms: list[float] = []
-        self.min_sep = math.inf
-        self.min_clear = math.inf
-        self.intrusions = 0
-        self._intruding: set[tuple[str, str]] = set()
-        self.breaches = 0
-        self._breaching: set[tuple[str, str]] = set()
         self.plan_timeouts = 0
-        self._sep_lost: set[tuple[str, str]] = set()
         self._pending_task_events = sum(1 for e in scenario.events if isinstance(e, TaskAddedEvent))
         self.t_end = 0.0
         self.makespan = 0.0
@@ -227,7 +221,7 @@ class Simulator:
                 self._push(e.at_s, _P_LOST, "uav_lost", e.uav)
             elif isinstance(e, TaskAddedEvent):
                 self._push(e.at_s, _P_TASK_ADDED, "task_added", e.task)
-        for tr in self.popups.values():
+        for tr in self.knowledge.tracks.values():
             self._push(tr.popup.appears_s, _P_POPUP, "popup", tr.popup.id)
         ids = tuple(self.uavs)
         states = np.full((n_ticks + 1, len(ids), 4), np.nan)
@@ -236,6 +230,14 @@ class Simulator:
         self._check_start(0.0)
         self._request_negotiation(0.0, "mission_start")
         self._push(0.0, _P_TICK, "tick", 0)
+        # every heap entry but the tick: kind -> handler(t, payload)
+        handlers: dict[str, Callable[[float, Any], None]] = {
+            "negotiate": lambda t, _: self._negotiate(t),
+            "uav_lost": lambda t, uid: self._on_uav_lost(t, str(uid)),
+            "task_added": self._on_task_added,
+            "popup": lambda t, pid: self._on_popup(t, str(pid)),
+            "replan": lambda t, job: self._on_replan(t, *job),
+        }
         self.clock.start()
         wall0 = time.perf_counter()
         last_k = 0
@@ -260,16 +262,8 @@ class Simulator:
                 self._push((k + 1) * dt, _P_TICK, "tick", k + 1)
                 if self.progress is not None and k % 50 == 0:
                     self.progress(t, cfg.t_max_s)
-            elif entry.kind == "negotiate":
-                self._negotiate(t)
-            elif entry.kind == "uav_lost":
-                self._on_uav_lost(t, str(entry.payload))
-            elif entry.kind == "task_added":
-                self._on_task_added(t, entry.payload)
-            elif entry.kind == "popup":
-                self._on_popup(t, str(entry.payload))
-            elif entry.kind == "replan":
-                self._on_replan(t, *entry.payload)
+            else:
+                handlers[entry.kind](t, entry.payload)
         if not self.finished and self._stopped is not None:
             self.t_end = last_k * dt
             self._emit(self.t_end, ev.MISSION_STOPPED, reason=self._stopped)
@@ -284,7 +278,7 @@ class Simulator:
         times = np.arange(last_k + 1, dtype=np.float64) * dt
         states = states[: last_k + 1]
         alive = alive[: last_k + 1]
-        summary = self._summary(wall)
+        summary = self._summary(wall).to_dict()
         return Trace(
             scenario=self.scenario,
             seed=self.seed,
@@ -380,33 +374,23 @@ class Simulator:
         self._request_negotiation(t, "task_added")
 
     def _on_popup(self, t: float, pid: str) -> None:
-        tr = self.popups[pid]
-        tr.appeared = True
-        p = tr.popup
-        self._emit(
-            t,
-            ev.OBSTACLE_APPEARED,
-            obstacle=pid,
-            polygon=[list(v) for v in p.polygon_at(t)],
-            velocity_mps=list(p.velocity_mps),
-        )
-        if not self.cfg.sensing:
-            self._learn_popup(t, tr, None)
+        appeared, detection = self.knowledge.appear(t, pid)
+        self.events.append(appeared)
+        if detection is not None:
+            self._on_detection(detection)
 
-    def _learn_popup(self, t: float, tr: _PopUpTrack, uid: str | None) -> None:
-        """A pop-up becomes known: static ones join the planner's map (then replan)."""
-        tr.known = True
-        if uid is not None:
-            tr.seen_by.add(uid)
+    def _on_detection(self, d: Detection) -> None:
+        """A UAV (or, with sensing off, everybody) learnt of a pop-up. News for the fleet:
+        a static one joins the planner's map, blocked paths are replanned and tasks it
+        swallowed are unreachable. A second UAV sensing a known one (detections not
+        shared): that UAV replans if blocked."""
+        t, tr = d.t_s, d.track
+        self.events.append(d.event())
+        if not d.first:
+            if d.uav is not None:
+                self._replan_if_blocked(t, self.uavs[d.uav], tr)
+            return
         p = tr.popup
-        self._emit(
-            t,
-            ev.OBSTACLE_DETECTED,
-            obstacle=p.id,
-            uav=uid,
-            polygon=[list(v) for v in p.polygon_at(t)],
-            moving=p.moving,
-        )
         if p.moving:
             return  # moving threats are the avoidance layer's (paper §6)
         self.planner.add_obstacle(p.id, p.shape_at(t))
@@ -420,14 +404,10 @@ class Simulator:
             if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
                 self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
 
-    def _knows(self, u: _UAV, tr: _PopUpTrack) -> bool:
-        """Whether ``u`` knows pop-up ``tr``: everybody once it is known and detections are
-        shared (or sensing is off), else only the UAVs that sensed it themselves."""
-        return tr.known and (
-            self.cfg.share_detections or not self.cfg.sensing or u.id in tr.seen_by
-        )
+    def _knows(self, u: _UAV, tr: PopUpTrack) -> bool:
+        return self.knowledge.knows(u.id, tr)
 
-    def _replan_if_blocked(self, t: float, u: _UAV, tr: _PopUpTrack) -> None:
+    def _replan_if_blocked(self, t: float, u: _UAV, tr: PopUpTrack) -> None:
         if u.task is None or u.follower is None or tr.grown is None:
             return
         f = u.follower
@@ -628,13 +608,12 @@ class Simulator:
 
     # -- the tick ---------------------------------------------------------------------------
     def _tick(self, t: float, dt: float) -> None:
-        cfg = self.cfg
         alive = self._alive()
         if not alive:
             return
         states = {u.id: u.driver.state() for u in alive}
         self._sense(t, alive, states)
-        views = self._obstacle_views(t)
+        views = self.knowledge.views(t)
         new_states: dict[str, UAVState] = {}
         # every UAV as the others see it, built once per tick
         seen = [
@@ -656,18 +635,7 @@ class Simulator:
             if (u.task is None or u.follower is None) and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
             else:
-                situation = Situation(
-                    state=s,
-                    spec=u.spec,
-                    waypoint=target,
-                    obstacles=near,
-                    neighbours=neighbours,
-                    dt_s=dt,
-                    margin_m=self.scenario.margin_m,
-                    separation_m=cfg.separation_m,
-                    config=self.scenario.avoidance,
-                )
-                cmd = self.avoider.command(situation)
+                cmd = self.avoider.command(self._situation(u, s, target, near, neighbours, dt))
             new_states[u.id] = u.driver.apply(cmd, target, t, dt)
         t1 = t + dt
         for u in alive:
@@ -696,10 +664,22 @@ class Simulator:
         ]
         if not near and not close:
             return loiter_command(u.spec, s, u.loiter_center)
-        situation = Situation(
+        return self.avoider.command(self._situation(u, s, u.loiter_center, near, neighbours, dt))
+
+    def _situation(
+        self,
+        u: _UAV,
+        s: UAVState,
+        waypoint: XY | None,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> Situation:
+        """What the avoider sees this tick: the one place a :class:`Situation` is built."""
+        return Situation(
             state=s,
             spec=u.spec,
-            waypoint=u.loiter_center,
+            waypoint=waypoint,
             obstacles=near,
             neighbours=neighbours,
             dt_s=dt,
@@ -707,7 +687,6 @@ class Simulator:
             separation_m=self.cfg.separation_m,
             config=self.scenario.avoidance,
         )
-        return self.avoider.command(situation)
 
     def _target(self, u: _UAV, s: UAVState) -> tuple[float, float] | None:
         """The path vertex to steer for (the follower skips vertices reached or passed)."""
@@ -717,30 +696,8 @@ class Simulator:
         return u.follower.target
 
     def _sense(self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]) -> None:
-        if not self.cfg.sensing:
-            return
-        rng = self.cfg.sensor_range_m
-        for tr in self.popups.values():
-            if not tr.appeared:
-                continue
-            shape = tr.popup.shape_at(t)
-            for u in alive:
-                if tr.known and (self.cfg.share_detections or u.id in tr.seen_by):
-                    continue
-                if shape.distance(Point(states[u.id].position)) <= rng:
-                    if not tr.known:
-                        self._learn_popup(t, tr, u.id)
-                    else:  # a second UAV senses it itself (detections not shared)
-                        tr.seen_by.add(u.id)
-                        self._emit(
-                            t,
-                            ev.OBSTACLE_DETECTED,
-                            obstacle=tr.popup.id,
-                            uav=u.id,
-                            polygon=[list(v) for v in tr.popup.polygon_at(t)],
-                            moving=tr.popup.moving,
-                        )
-                        self._replan_if_blocked(t, u, tr)
+        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
+            self._on_detection(d)
 
     def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
         """Obstacles the avoider should see: within what the vehicle can cover over the
@@ -754,24 +711,6 @@ class Simulator:
             static = [self._static_views[int(i)] for i in sorted(idx)]
         return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
 
-    def _obstacle_views(self, t: float) -> list[tuple[_PopUpTrack, ObstacleView]]:
-        """Pop-ups known so far, at their position at ``t`` (static obstacles are cached)."""
-        views: list[tuple[_PopUpTrack, ObstacleView]] = []
-        for tr in self.popups.values():
-            if tr.appeared and tr.known:
-                views.append(
-                    (
-                        tr,
-                        ObstacleView(
-                            id=tr.popup.id,
-                            polygon=tr.popup.shape_at(t),
-                            velocity=tr.popup.velocity_mps,
-                            known=tr.in_planner,
-                        ),
-                    )
-                )
-        return views
-
     # -- measurements -----------------------------------------------------------------------
     def _check_start(self, t: float) -> None:
         """The measurements of a tick, on the states at mission start (a UAV starting too
@@ -783,85 +722,13 @@ class Simulator:
             self._check_safety(t, u, p, p)
         self._check_separation(t, alive, states)
 
-    def _check_safety(
-        self, t: float, u: _UAV, a: tuple[float, float], b: tuple[float, float]
-    ) -> None:
-        seg = LineString([a, b]) if a != b else Point(b)
-        # Static obstacles: the swept segment must not enter a raw obstacle.
-        clear = self._raw_static.clearance(b)
-        for i in self._raw_static.blocking(a, b):
-            self._intrusion(t, u, self._raw_ids[i], b)
-        for tr in self.popups.values():
-            if not tr.appeared:
-                continue
-            shape: Polygon = tr.popup.shape_at(t)
-            clear = min(clear, shape.distance(Point(b)))
-            if shape.intersects(seg) and not shape.exterior.contains(seg):
-                depth = shape.intersection(seg)
-                if not depth.is_empty and (depth.length > 1e-9 or shape.contains(Point(b))):
-                    self._intrusion(t, u, tr.popup.id, b)
-                    continue
-            self._intruding.discard((u.id, tr.popup.id))
-        self.min_clear = min(self.min_clear, clear)
-        self._check_margin(t, u, b)
-
-    def _check_margin(self, t: float, u: _UAV, p: tuple[float, float]) -> None:
-        """A margin breach: flown clearance to a (raw) obstacle below ``margin_m``. Counted
-        once per UAV and obstacle until the UAV is back outside the margin."""
-        margin = self.scenario.margin_m
-        if margin <= 0:
-            return
-        limit = margin - BREACH_TOL_M
-        pt = Point(p)
-        close: dict[str, float] = {}
-        if self._static_views:
-            for i in sorted(self._static_tree.query(pt, predicate="dwithin", distance=limit)):
-                v = self._static_views[int(i)]
-                close[v.id] = float(v.polygon.distance(pt))
-        for tr in self.popups.values():
-            if tr.appeared:
-                close[tr.popup.id] = float(tr.popup.shape_at(t).distance(pt))
-        for oid, d in close.items():
-            key = (u.id, oid)
-            if d >= limit:
-                self._breaching.discard(key)
-            elif key not in self._breaching:
-                self._breaching.add(key)
-                self.breaches += 1
-                self._emit(
-                    t,
-                    ev.MARGIN_BREACHED,
-                    uav=u.id,
-                    obstacle=oid,
-                    clearance_m=round(d, 6),
-                    margin_m=margin,
-                    position=list(p),
-                )
-        for key in [k for k in self._breaching if k[0] == u.id and k[1] not in close]:
-            self._breaching.discard(key)
-
-    def _intrusion(self, t: float, u: _UAV, oid: str, p: tuple[float, float]) -> None:
-        key = (u.id, oid)
-        if key in self._intruding:
-            return
-        self._intruding.add(key)
-        self.intrusions += 1
-        self._emit(t, ev.OBSTACLE_INTRUSION, uav=u.id, obstacle=oid, position=list(p))
+    def _check_safety(self, t: float, u: _UAV, a: XY, b: XY) -> None:
+        self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
 
     def _check_separation(
         self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
     ) -> None:
-        for i, a in enumerate(alive):
-            for b in alive[i + 1 :]:
-                d = _dist(states[a.id].position, states[b.id].position)
-                self.min_sep = min(self.min_sep, d)
-                key = (a.id, b.id)
-                if d < self.cfg.separation_m:
-                    if key not in self._sep_lost:
-                        self._sep_lost.add(key)
-                        self._emit(t, ev.SEPARATION_LOST, uavs=[a.id, b.id], distance_m=round(d, 6))
-                else:
-                    self._sep_lost.discard(key)
+        self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
 
     def _check_tasks(
         self,
@@ -911,39 +778,32 @@ class Simulator:
                 self._unreachable_for(t, u, u.task, "no progress")
 
     # -- summary ----------------------------------------------------------------------------
-    def _summary(self, wall_s: float) -> dict[str, Any]:
-        def stats(xs: list[float]) -> dict[str, float]:
-            if not xs:
-                return {"mean": 0.0, "max": 0.0, "count": 0}
-            return {"mean": float(np.mean(xs)), "max": float(np.max(xs)), "count": len(xs)}
-
-        return {
-            "scenario": self.scenario.name,
-            "seed": self.seed,
-            "tasks_total": len(self.tasks),
-            "tasks_completed": len(self.completed),
-            "tasks_unreachable": sorted(self.unreachable),
-            "tasks_open": sorted(self.open),
-            "mission_completed": self._all_done(),
-            "makespan_s": round(self.makespan, 6),
-            "t_end_s": round(self.t_end, 6),
-            "distance_m": {u.id: round(u.distance_m, 3) for u in self.uavs.values()},
-            "tasks_per_uav": {u.id: list(u.completed) for u in self.uavs.values()},
-            "uavs_lost": sorted(u.id for u in self.uavs.values() if not u.alive),
-            "min_separation_m": None if math.isinf(self.min_sep) else round(self.min_sep, 6),
-            "separation_m": self.cfg.separation_m,
-            "min_obstacle_clearance_m": None
-            if math.isinf(self.min_clear)
-            else round(self.min_clear, 6),
-            "obstacle_intrusions": self.intrusions,
-            "margin_m": self.scenario.margin_m,
-            "margin_breaches": self.breaches,
-            "negotiations": self.negotiations,
-            "negotiation_ms": stats(self.neg_ms),
-            "planning_ms": stats(self.plan_ms),
-            "planning_timeouts": self.plan_timeouts,
-            "wall_s": round(wall_s, 4),
-        }
+    def _summary(self, wall_s: float) -> MissionSummary:
+        return MissionSummary.rounded(
+            scenario=self.scenario.name,
+            seed=self.seed,
+            tasks_total=len(self.tasks),
+            tasks_completed=len(self.completed),
+            tasks_unreachable=tuple(sorted(self.unreachable)),
+            tasks_open=tuple(sorted(self.open)),
+            mission_completed=self._all_done(),
+            makespan_s=self.makespan,
+            t_end_s=self.t_end,
+            distance_m={u.id: u.distance_m for u in self.uavs.values()},
+            tasks_per_uav={u.id: tuple(u.completed) for u in self.uavs.values()},
+            uavs_lost=tuple(sorted(u.id for u in self.uavs.values() if not u.alive)),
+            min_separation_m=self.safety.min_separation_m,
+            separation_m=self.cfg.separation_m,
+            min_obstacle_clearance_m=self.safety.min_clearance_m,
+            obstacle_intrusions=self.safety.intrusions,
+            margin_m=self.scenario.margin_m,
+            margin_breaches=self.safety.breaches,
+            negotiations=self.negotiations,
+            negotiation_ms=TimingStats.of(self.neg_ms),
+            planning_ms=TimingStats.of(self.plan_ms),
+            planning_timeouts=self.plan_timeouts,
+            wall_s=wall_s,
+        )
 
 
 def simulate(

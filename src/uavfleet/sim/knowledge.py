@@ -1,0 +1,126 @@
+"""What the fleet knows of the pop-up obstacles, and when it learns it (sensing).
+
+A pop-up *appears* at its scheduled time; it becomes *known* when a UAV senses it (within
+``sensor_range_m``), or at once when sensing is off. With ``share_detections`` a
+detection is everybody's; without, each UAV knows only what it sensed itself. This piece
+owns the per-pop-up records and returns what happened as :class:`Detection` values; the
+simulator decides what follows (a static pop-up joins the planner's map, paths it blocks
+are replanned), so nothing here calls back into the loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from shapely.geometry import Point, Polygon
+
+from uavfleet.avoidance.base import ObstacleView
+from uavfleet.sim import events as ev
+from uavfleet.sim.trace import TraceEvent
+from uavfleet.world import PopUp, SimConfig
+
+XY = tuple[float, float]
+
+
+@dataclass
+class PopUpTrack:
+    """One pop-up through the run (mutable, owned by :class:`Knowledge`; ``grown`` and
+    ``in_planner`` are set by the simulator when it adds the pop-up to the planner)."""
+
+    popup: PopUp
+    appeared: bool = False
+    known: bool = False
+    in_planner: bool = False
+    seen_by: set[str] = field(default_factory=set)
+    grown: Polygon | None = None  # inflated footprint, once in the planner's map
+
+
+@dataclass(frozen=True)
+class Detection:
+    """``uav`` (None: sensing is off, known on appearing) learnt of ``track`` at ``t_s``;
+    ``first``: nobody knew it before (it is news for the planner)."""
+
+    t_s: float
+    track: PopUpTrack
+    uav: str | None
+    first: bool
+
+    def event(self) -> TraceEvent:
+        p = self.track.popup
+        data = {
+            "obstacle": p.id,
+            "uav": self.uav,
+            "polygon": [list(v) for v in p.polygon_at(self.t_s)],
+            "moving": p.moving,
+        }
+        return TraceEvent(self.t_s, ev.OBSTACLE_DETECTED, data)
+
+
+class Knowledge:
+    """The pop-ups of a run and who knows which (see the module doc)."""
+
+    def __init__(self, popups: Sequence[PopUp], cfg: SimConfig) -> None:
+        self.cfg = cfg
+        self.tracks = {p.id: PopUpTrack(p) for p in sorted(popups, key=lambda p: p.id)}
+
+    def appear(self, t: float, pid: str) -> tuple[TraceEvent, Detection | None]:
+        """Pop-up ``pid`` appears at ``t``: its event, and a detection when sensing is off."""
+        tr = self.tracks[pid]
+        tr.appeared = True
+        p = tr.popup
+        data = {
+            "obstacle": pid,
+            "polygon": [list(v) for v in p.polygon_at(t)],
+            "velocity_mps": list(p.velocity_mps),
+        }
+        appeared = TraceEvent(t, ev.OBSTACLE_APPEARED, data)
+        return appeared, (None if self.cfg.sensing else self._learn(t, tr, None))
+
+    def _learn(self, t: float, tr: PopUpTrack, uid: str | None) -> Detection:
+        first = not tr.known
+        tr.known = True
+        if uid is not None:
+            tr.seen_by.add(uid)
+        return Detection(t, tr, uid, first)
+
+    def sense(self, t: float, positions: Mapping[str, XY]) -> Iterator[Detection]:
+        """The detections at ``t`` of the UAVs at ``positions`` (id -> m, visiting order),
+        one at a time: the caller acts on each before the next is looked for."""
+        if not self.cfg.sensing:
+            return
+        rng = self.cfg.sensor_range_m
+        for tr in self.tracks.values():
+            if not tr.appeared:
+                continue
+            shape = tr.popup.shape_at(t)
+            for uid, pos in positions.items():
+                if tr.known and (self.cfg.share_detections or uid in tr.seen_by):
+                    continue
+                if shape.distance(Point(pos)) <= rng:
+                    yield self._learn(t, tr, uid)
+
+    def knows(self, uid: str, tr: PopUpTrack) -> bool:
+        """Whether ``uid`` knows ``tr``: everybody once it is known and detections are
+        shared (or sensing is off), else only the UAVs that sensed it themselves."""
+        return tr.known and (self.cfg.share_detections or not self.cfg.sensing or uid in tr.seen_by)
+
+    def views(self, t: float) -> list[tuple[PopUpTrack, ObstacleView]]:
+        """Pop-ups known so far, at their position at ``t``, as the avoider sees them."""
+        return [
+            (
+                tr,
+                ObstacleView(
+                    id=tr.popup.id,
+                    polygon=tr.popup.shape_at(t),
+                    velocity=tr.popup.velocity_mps,
+                    known=tr.in_planner,
+                ),
+            )
+            for tr in self.tracks.values()
+            if tr.appeared and tr.known
+        ]
+
+    def shapes(self, t: float) -> dict[str, Polygon]:
+        """Every pop-up that has appeared, id -> its shape at ``t`` (known or not)."""
+        return {pid: tr.popup.shape_at(t) for pid, tr in self.tracks.items() if tr.appeared}

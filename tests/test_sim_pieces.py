@@ -1,0 +1,99 @@
+"""The simulator's pieces on their own: the safety monitor against a brute-force count,
+the typed summary's JSON form, and who knows which pop-up."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Point
+
+from uavfleet import api
+from uavfleet.sim import events as ev
+from uavfleet.sim.knowledge import Knowledge
+from uavfleet.sim.safety import SafetyMonitor
+from uavfleet.sim.summary import MissionSummary
+from uavfleet.world import Obstacle, PopUp, SimConfig
+
+WALL = Obstacle("wall", ((0.0, 0.0), (10.0, 0.0), (10.0, 2.0), (0.0, 2.0)))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_separation_losses_are_counted_once_per_episode(seed: int):
+    rng = np.random.default_rng(seed)
+    mon = SafetyMonitor([], margin_m=0.0, separation_m=2.0)
+    track = np.cumsum(rng.normal(0, 0.6, size=(200, 2)), axis=0)
+    n_events, inside, want, dmin = 0, False, 0, math.inf
+    for k, (x, y) in enumerate(track):
+        n_events += len(mon.separation(0.1 * k, {"a": (0.0, 0.0), "b": (float(x), float(y))}))
+        d = math.hypot(x, y)
+        dmin = min(dmin, d)
+        now = d < 2.0
+        want += int(now and not inside)
+        inside = now
+    assert n_events == want
+    assert mon.min_separation_m == pytest.approx(dmin)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_margin_breaches_and_intrusions_match_a_brute_force_count(seed: int):
+    rng = np.random.default_rng(seed)
+    mon = SafetyMonitor([WALL], margin_m=1.5, separation_m=2.0)
+    pts = np.column_stack([rng.uniform(-3, 13, 150), rng.uniform(-3, 5, 150)])
+    shape = WALL.shape()
+    breaches = inside = 0
+    was = False
+    for k in range(1, len(pts)):
+        a, b = tuple(map(float, pts[k - 1])), tuple(map(float, pts[k]))
+        out = mon.flown(0.1 * k, "u", a, b, {})
+        breaches += sum(e.type == ev.MARGIN_BREACHED for e in out)
+        now = shape.distance(Point(b)) < 1.5 - 1e-6
+        inside += int(now and not was)
+        was = now
+    assert breaches == inside == mon.breaches
+    want = min(shape.distance(Point(p)) for p in pts[1:])
+    assert mon.min_clearance_m == pytest.approx(want)
+
+
+def test_the_summary_type_writes_the_same_json_as_before():
+    tr = api.simulate(api.load_scenario("scenarios/paper_simulation.yaml"))
+    s = tr.summary
+    typed = MissionSummary(
+        **{
+            k: (v if not isinstance(v, list) else tuple(v))
+            for k, v in s.items()
+            if k not in ("negotiation_ms", "planning_ms", "tasks_per_uav")
+        },
+        negotiation_ms=_stats(s["negotiation_ms"]),
+        planning_ms=_stats(s["planning_ms"]),
+        tasks_per_uav={k: tuple(v) for k, v in s["tasks_per_uav"].items()},
+    )
+    assert json.dumps(typed.to_dict(), indent=2) == json.dumps(s, indent=2)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        typed.seed = 3  # type: ignore[misc]
+
+
+def _stats(d):  # type: ignore[no-untyped-def]
+    from uavfleet.sim.summary import TimingStats
+
+    return TimingStats(d["mean"], d["max"], d["count"])
+
+
+@pytest.mark.parametrize("share", [True, False])
+def test_who_knows_a_popup(share: bool):
+    pop = PopUp("p", ((20.0, -1.0), (22.0, -1.0), (22.0, 1.0), (20.0, 1.0)), appears_s=0.0)
+    k = Knowledge([pop], SimConfig(sensor_range_m=5.0, share_detections=share))
+    appeared, det = k.appear(0.0, "p")
+    assert appeared.type == ev.OBSTACLE_APPEARED and det is None  # sensing on: not known yet
+    assert list(k.sense(0.0, {"a": (0.0, 0.0), "b": (40.0, 0.0)})) == []
+    (d,) = list(k.sense(1.0, {"a": (16.0, 0.0), "b": (40.0, 0.0)}))
+    assert d.uav == "a" and d.first and d.event().type == ev.OBSTACLE_DETECTED
+    tr = k.tracks["p"]
+    assert k.knows("a", tr) and k.knows("b", tr) == share
+    later = list(k.sense(2.0, {"a": (16.0, 0.0), "b": (26.0, 0.0)}))
+    assert [x.uav for x in later] == ([] if share else ["b"])
+    assert all(not x.first for x in later)
+    assert [v.id for _, v in k.views(2.0)] == ["p"]

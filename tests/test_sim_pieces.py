@@ -97,3 +97,36 @@ def test_who_knows_a_popup(share: bool):
     assert [x.uav for x in later] == ([] if share else ["b"])
     assert all(not x.first for x in later)
     assert [v.id for _, v in k.views(2.0)] == ["p"]
+
+
+PIECES = ("components", "knowledge", "safety", "state", "summary", "rundir")
+
+
+@pytest.mark.parametrize("piece", PIECES)
+def test_pieces_never_import_the_engine(piece: str):
+    """The pieces get state as values and return decisions: no import of the loop."""
+    import ast
+    from pathlib import Path
+
+    import uavfleet.sim
+
+    src = Path(uavfleet.sim.__file__).parent / f"{piece}.py"
+    tree = ast.parse(src.read_text(encoding="utf-8"))
+    names = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)] + [
+        a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names
+    ]
+    assert not [m for m in names if m.startswith("uavfleet.sim.engine") or m == "uavfleet.api"]
+
+
+@pytest.mark.parametrize("piece", PIECES)
+def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-c", f"import uavfleet.sim.{piece}"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr

@@ -53,6 +53,7 @@ from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
+from uavfleet.sim.state import UAVRecord, dist, path_length
 from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
@@ -63,7 +64,6 @@ from uavfleet.world import (
     Task,
     TaskAddedEvent,
     UAVLostEvent,
-    UAVSpec,
     UAVState,
     VehicleKind,
 )
@@ -93,36 +93,6 @@ class _Entry:
     seq: int
     kind: str = field(compare=False)
     payload: Any = field(compare=False, default=None)
-
-
-@dataclass
-class _UAV:
-    """Per-run bookkeeping of one vehicle (private, mutable)."""
-
-    spec: UAVSpec
-    driver: VehicleDriver
-    alive: bool = True
-    task: str | None = None
-    route: tuple[str, ...] = ()
-    follower: PathFollower | None = None
-    loiter_center: tuple[float, float] | None = None
-    best_remaining: float = math.inf
-    best_t: float = 0.0
-    excluded: set[str] = field(default_factory=set)
-    distance_m: float = 0.0
-    completed: list[str] = field(default_factory=list)
-
-    @property
-    def id(self) -> str:
-        return self.spec.id
-
-
-def _dist(a: Sequence[float], b: Sequence[float]) -> float:
-    return math.hypot(a[0] - b[0], a[1] - b[1])
-
-
-def _path_length(path: Sequence[Sequence[float]]) -> float:
-    return sum(_dist(path[i], path[i + 1]) for i in range(len(path) - 1))
 
 
 class Simulator:
@@ -175,10 +145,10 @@ class Simulator:
             ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
         ]
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
-        self.uavs: dict[str, _UAV] = {}
+        self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: u.id):
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
-            self.uavs[spec.id] = _UAV(spec=spec, driver=drv)
+            self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
         self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
         self.open: set[str] = set(self.tasks)
         self.completed: dict[str, str] = {}  # task -> uav
@@ -404,10 +374,10 @@ class Simulator:
             if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
                 self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
 
-    def _knows(self, u: _UAV, tr: PopUpTrack) -> bool:
+    def _knows(self, u: UAVRecord, tr: PopUpTrack) -> bool:
         return self.knowledge.knows(u.id, tr)
 
-    def _replan_if_blocked(self, t: float, u: _UAV, tr: PopUpTrack) -> None:
+    def _replan_if_blocked(self, t: float, u: UAVRecord, tr: PopUpTrack) -> None:
         if u.task is None or u.follower is None or tr.grown is None:
             return
         f = u.follower
@@ -417,7 +387,7 @@ class Simulator:
             self._plan(t, u, reason="popup")
 
     # -- assignment -------------------------------------------------------------------------
-    def _alive(self) -> list[_UAV]:
+    def _alive(self) -> list[UAVRecord]:
         return [u for u in self.uavs.values() if u.alive]
 
     def _anchor(self, p: tuple[float, float]) -> tuple[float, float]:
@@ -518,7 +488,7 @@ class Simulator:
                 self._set_task(t, u, None, self.negotiations)
 
     def _set_task(
-        self, t: float, u: _UAV, tid: str | None, k: int, cost: float | None = None
+        self, t: float, u: UAVRecord, tid: str | None, k: int, cost: float | None = None
     ) -> None:
         changed = tid != u.task
         u.task = tid
@@ -542,7 +512,7 @@ class Simulator:
         elif u.follower is None:
             self._plan(t, u, reason="assignment")
 
-    def _start_loiter(self, u: _UAV) -> None:
+    def _start_loiter(self, u: UAVRecord) -> None:
         s = u.driver.state()
         if u.spec.kind is VehicleKind.MULTIROTOR:
             u.loiter_center = s.position
@@ -555,7 +525,7 @@ class Simulator:
         u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
 
     # -- planning ---------------------------------------------------------------------------
-    def _plan(self, t: float, u: _UAV, reason: str) -> None:
+    def _plan(self, t: float, u: UAVRecord, reason: str) -> None:
         assert u.task is not None
         task = self.tasks[u.task]
         pos = u.driver.state().position
@@ -598,7 +568,7 @@ class Simulator:
             u.loiter_center = None
             self._plan(t, u, reason="retry")
 
-    def _unreachable_for(self, t: float, u: _UAV, tid: str, reason: str) -> None:
+    def _unreachable_for(self, t: float, u: UAVRecord, tid: str, reason: str) -> None:
         """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
         u.excluded.add(tid)
         self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
@@ -640,7 +610,7 @@ class Simulator:
         t1 = t + dt
         for u in alive:
             a, b = states[u.id].position, new_states[u.id].position
-            u.distance_m += _dist(a, b)
+            u.distance_m += dist(a, b)
             self._check_safety(t1, u, a, b)
         self._check_separation(t1, alive, new_states)
         self._check_tasks(t1, alive, states, new_states)
@@ -648,7 +618,7 @@ class Simulator:
 
     def _loiter(
         self,
-        u: _UAV,
+        u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
@@ -660,7 +630,7 @@ class Simulator:
         close = [
             n
             for n in neighbours
-            if _dist(n.position, s.position) < self.scenario.avoidance.influence_m
+            if dist(n.position, s.position) < self.scenario.avoidance.influence_m
         ]
         if not near and not close:
             return loiter_command(u.spec, s, u.loiter_center)
@@ -668,7 +638,7 @@ class Simulator:
 
     def _situation(
         self,
-        u: _UAV,
+        u: UAVRecord,
         s: UAVState,
         waypoint: XY | None,
         near: tuple[ObstacleView, ...],
@@ -688,14 +658,14 @@ class Simulator:
             config=self.scenario.avoidance,
         )
 
-    def _target(self, u: _UAV, s: UAVState) -> tuple[float, float] | None:
+    def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
         """The path vertex to steer for (the follower skips vertices reached or passed)."""
         if u.follower is None or u.task is None:
             return u.loiter_center
         u.follower = u.follower.update(s.position)
         return u.follower.target
 
-    def _sense(self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]) -> None:
+    def _sense(self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]) -> None:
         for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
             self._on_detection(d)
 
@@ -722,18 +692,18 @@ class Simulator:
             self._check_safety(t, u, p, p)
         self._check_separation(t, alive, states)
 
-    def _check_safety(self, t: float, u: _UAV, a: XY, b: XY) -> None:
+    def _check_safety(self, t: float, u: UAVRecord, a: XY, b: XY) -> None:
         self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
 
     def _check_separation(
-        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
     ) -> None:
         self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
 
     def _check_tasks(
         self,
         t: float,
-        alive: Sequence[_UAV],
+        alive: Sequence[UAVRecord],
         before: Mapping[str, UAVState],
         after: Mapping[str, UAVState],
     ) -> None:
@@ -763,7 +733,7 @@ class Simulator:
             self._request_negotiation(t, "task_completed")
 
     def _check_progress(
-        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
     ) -> None:
         """No progress toward the task for ``stall_timeout_s``: the UAV reports it unreachable."""
         for u in alive:
@@ -771,7 +741,7 @@ class Simulator:
                 continue
             f = u.follower
             pos = states[u.id].position
-            rest = _dist(pos, f.target) + _path_length(f.path[f.index :])
+            rest = dist(pos, f.target) + path_length(f.path[f.index :])
             if rest < u.best_remaining - 0.5:
                 u.best_remaining, u.best_t = rest, t
             elif t - u.best_t > self.cfg.stall_timeout_s:

@@ -1,0 +1,50 @@
+"""The mutable state of one run that the simulator's pieces share: one record per vehicle.
+
+The records are owned by the simulator; the pieces (:mod:`~uavfleet.sim.knowledge`,
+:mod:`~uavfleet.sim.safety`) get positions and ids from them as values, never the records.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from uavfleet.sim.vehicles import VehicleDriver
+from uavfleet.vehicles.guidance import PathFollower
+from uavfleet.world import UAVSpec
+
+
+@dataclass
+class UAVRecord:
+    """Per-run bookkeeping of one vehicle: whether it flies, the task it holds and the
+    route it intends, its path follower or loiter centre (m), its progress watch
+    (``best_remaining`` m at ``best_t`` s), tasks it reported unreachable, the distance it
+    flew (m) and the tasks it completed, in order."""
+
+    spec: UAVSpec
+    driver: VehicleDriver
+    alive: bool = True
+    task: str | None = None
+    route: tuple[str, ...] = ()
+    follower: PathFollower | None = None
+    loiter_center: tuple[float, float] | None = None
+    best_remaining: float = math.inf
+    best_t: float = 0.0
+    excluded: set[str] = field(default_factory=set)
+    distance_m: float = 0.0
+    completed: list[str] = field(default_factory=list)
+
+    @property
+    def id(self) -> str:
+        return self.spec.id
+
+
+def dist(a: Sequence[float], b: Sequence[float]) -> float:
+    """Distance (m) between two points."""
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def path_length(path: Sequence[Sequence[float]]) -> float:
+    """Length (m) of a polyline."""
+    return sum(dist(path[i], path[i + 1]) for i in range(len(path) - 1))

@@ -60,6 +60,7 @@ from uavfleet.link.clock import MAX_SKIPPED_TICKS, GroundClock, ScaledClock
 from uavfleet.link.driver import MavlinkVehicle, avoidance_target
 from uavfleet.link.endpoint import SharedEndpoint
 from uavfleet.link.vehicle_link import LinkError, VehicleLink
+from uavfleet.sim.engine import ObserverFn
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Scenario, UAVState
 
@@ -172,6 +173,7 @@ class GroundStation:
         signing_state: str | os.PathLike[str] | None = None,
         warn: Callable[[str], None] | None = None,
         slow_hook: Callable[[float], None] | None = None,
+        observer: ObserverFn | None = None,
     ) -> None:
         if scenario.origin is None:
             raise InputError(
@@ -200,6 +202,7 @@ class GroundStation:
         self.scenario = scenario
         self.warn = warn
         self.slow_hook = slow_hook
+        self.observer = observer  # e.g. a live map's feed: (t_s, states, new events) per tick
         self.ground_clock: GroundClock | None = None
         self.origin = GeoOrigin(
             scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
@@ -301,9 +304,7 @@ class GroundStation:
     def run(self) -> Trace:
         """Connect, fly the mission to completion, ``t_max_s`` or :meth:`stop`; the trace."""
         from uavfleet import api
-        from uavfleet.sim.engine import Simulator
 
-        api._register_defaults()
         start = self.connect()
         # The mission starts where the vehicles really are.
         specs = tuple(
@@ -324,26 +325,23 @@ class GroundStation:
         self.ground_clock = gclock
         slow_hook = self.slow_hook
 
-        if not callable(getattr(Simulator, "_tick", None)) and self.warn is not None:
-            self.warn("ground station: this simulator has no _tick; late ticks are not skipped")
+        def tick_gate(t: float) -> bool:
+            """Skip the work of ticks that are already late (the next tick's step then
+            covers them), so mission time never stretches."""
+            if gclock.behind():
+                gclock.skipped_ticks += 1
+                return False
+            if slow_hook is not None:
+                slow_hook(t)
+            return True
 
-        class _RealTime(Simulator):
-            """The mission loop, skipping the work of ticks that are already late (the
-            next tick's step then covers them), so mission time never stretches."""
-
-            def _tick(self, t: float, dt: float) -> None:
-                if gclock.behind():
-                    gclock.skipped_ticks += 1
-                    return
-                if slow_hook is not None:
-                    slow_hook(t)
-                super()._tick(t, dt)
-
-        sim = _RealTime(
+        sim = api.simulator(
             scenario,
             clock=gclock,
             drivers=self.drivers,
             monitor=self._monitor,
+            tick_gate=tick_gate,
+            observer=self.observer,
         )
         self._sim = sim
         for uid, drv in self.drivers.items():

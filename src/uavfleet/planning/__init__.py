@@ -13,8 +13,6 @@ from uavfleet.planning.intersection import IntersectionPlanner
 from uavfleet.planning.paper import PaperPlanner
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
-DEFAULT_PLANNER = "intersection"
-
 
 def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) -> Planner:
     """The registered planner ``name`` over ``obstacles`` inflated by ``margin`` (m);
@@ -23,7 +21,6 @@ def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) 
 
 
 __all__ = [
-    "DEFAULT_PLANNER",
     "PLANNERS",
     "IntersectionPlanner",
     "PaperPlanner",

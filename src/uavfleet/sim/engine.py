@@ -17,6 +17,15 @@ visited in sorted id order. The clock is injected: a :class:`~uavfleet.sim.clock
 runs as fast as possible, a wall clock paces the same loop for a ground station.
 
 Outputs: an immutable :class:`~uavfleet.sim.trace.Trace` and nothing else.
+
+Pieces it delegates to, each given values and returning what it decided:
+:mod:`~uavfleet.sim.components` (the algorithms, built from the scenario and seed),
+:mod:`~uavfleet.sim.knowledge` (pop-ups and who has sensed them),
+:mod:`~uavfleet.sim.safety` (intrusions, margin breaches, clearance, separation) and
+:mod:`~uavfleet.sim.summary` (the typed summary). Why the rest is one module (about 800
+lines): the heap, the loop, the tick and the tasking (assignment events, task state,
+planning and the stall watch) all read and change the same per-UAV records within one
+event; split further, they would pass those records back and forth on every call.
 """
 
 from __future__ import annotations
@@ -31,35 +40,54 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LineString, Point
 from shapely.ops import nearest_points
 
-from uavfleet.assignment.base import ASSIGNERS, Agent, Assigner, AssignmentProblem, CostOracle
-from uavfleet.avoidance.base import AVOIDERS, Avoider, Neighbour, ObstacleView, Situation
-from uavfleet.geometry import ObstacleIndex, inflate_one
-from uavfleet.planning.base import PLANNERS, Planner
+from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
+from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.geometry import inflate_one
+from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
+from uavfleet.sim.components import Components
+from uavfleet.sim.components import build as build_components
+from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
+from uavfleet.sim.safety import SafetyMonitor
+from uavfleet.sim.state import UAVRecord, dist, path_length
+from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import (
     Command,
-    PopUp,
     Scenario,
     Task,
     TaskAddedEvent,
     UAVLostEvent,
-    UAVSpec,
     UAVState,
     VehicleKind,
 )
 
 # Priorities at equal time: losses first (a lost UAV must not win a negotiation), then
 # new knowledge, then derived work, the tick last.
-_P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_TICK = 0, 1, 2, 5, 9
+_P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_REPLAN, _P_TICK = 0, 1, 2, 5, 6, 9
+
+PLAN_RETRY_S = 1.0
+"""A plan that ran out of its budget is retried this much mission time later (s): a
+timeout says nothing about whether a path exists, so the task stays the UAV's."""
+
+XY = tuple[float, float]
 
 ProgressFn = Callable[[float, float], None]
+TickGateFn = Callable[[float], bool]
+"""Asked before each tick's work at its mission time ``t_s``: False skips that work (the
+vehicles' next step covers the time), so a real-time loop that is late catches up instead
+of stretching mission time. The tick is still recorded and watched."""
+ObserverFn = Callable[
+    [float, Mapping[str, tuple[float, float, float, float]], Sequence[TraceEvent]], None
+]
+"""Called after each tick is recorded with its mission time, each live UAV's
+``(x, y, heading_rad, speed)`` and the events since the last call (a live map's feed)."""
 MonitorFn = Callable[[float], Sequence[tuple[str, str]]]
 """Called at each tick's mission time ``t_s`` (after the clock's wait, before the tick) with
 news from outside the simulation, as ``(kind, uav)`` pairs: ``("lost", id)`` (the link
@@ -76,46 +104,6 @@ class _Entry:
     payload: Any = field(compare=False, default=None)
 
 
-@dataclass
-class _UAV:
-    """Per-run bookkeeping of one vehicle (private, mutable)."""
-
-    spec: UAVSpec
-    driver: VehicleDriver
-    alive: bool = True
-    task: str | None = None
-    route: tuple[str, ...] = ()
-    follower: PathFollower | None = None
-    loiter_center: tuple[float, float] | None = None
-    best_remaining: float = math.inf
-    best_t: float = 0.0
-    excluded: set[str] = field(default_factory=set)
-    distance_m: float = 0.0
-    completed: list[str] = field(default_factory=list)
-
-    @property
-    def id(self) -> str:
-        return self.spec.id
-
-
-@dataclass
-class _PopUpTrack:
-    popup: PopUp
-    appeared: bool = False
-    known: bool = False
-    in_planner: bool = False
-    seen_by: set[str] = field(default_factory=set)
-    grown: Polygon | None = None  # inflated footprint, once in the planner's map
-
-
-def _dist(a: Sequence[float], b: Sequence[float]) -> float:
-    return math.hypot(a[0] - b[0], a[1] - b[1])
-
-
-def _path_length(path: Sequence[Sequence[float]]) -> float:
-    return sum(_dist(path[i], path[i + 1]) for i in range(len(path) - 1))
-
-
 class Simulator:
     """One mission run. Build it, call :meth:`run` once, get a :class:`Trace`."""
 
@@ -128,51 +116,58 @@ class Simulator:
         assigner: Assigner | None = None,
         avoider: Avoider | None = None,
         costs: CostOracle | None = None,
+        components: Components | None = None,
         clock: Clock | None = None,
         drivers: Mapping[str, VehicleDriver] | None = None,
         progress: ProgressFn | None = None,
         monitor: MonitorFn | None = None,
+        tick_gate: TickGateFn | None = None,
+        observer: ObserverFn | None = None,
     ) -> None:
         self.scenario = scenario
         self.monitor = monitor
+        self.tick_gate = tick_gate
+        self.observer = observer
+        self._observed = 0  # events already passed to the observer
         self._stopped: str | None = None
         self.cfg = scenario.sim
         self.seed = scenario.sim.seed if seed is None else int(seed)
-        self.rng = np.random.default_rng(self.seed)
         self.clock = clock or SimClock()
         self.progress = progress
-        margin = scenario.margin_m
-        known = {o.id: o.shape() for o in scenario.obstacles}
-        self.planner: Planner = planner or PLANNERS.get(scenario.planning.algorithm)(
-            known, margin=margin
-        )
-        self.assigner: Assigner = assigner or ASSIGNERS.get(scenario.assignment.algorithm)()
-        self.avoider: Avoider = avoider or AVOIDERS.get(scenario.avoidance.algorithm)()
-        if costs is None:
-            from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
-
-            costs = (
-                PlannerCosts(self.planner)
-                if scenario.assignment.cost == "planner"
-                else EuclideanCosts()
+        if components is None:
+            components = build_components(
+                scenario,
+                self.seed,
+                planner=planner,
+                assigner=assigner,
+                avoider=avoider,
+                costs=costs,
             )
-        self.costs: CostOracle = costs
+        else:
+            components = components.replace(
+                planner=planner, assigner=assigner, avoider=avoider, costs=costs
+            )
+        self.planner: Planner = components.planner
+        self.assigner: Assigner = components.assigner
+        self.avoider: Avoider = components.avoider
+        self.costs: CostOracle = components.costs
         # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
-        self._raw_static = ObstacleIndex([o.shape() for o in scenario.obstacles], tol=1e-9)
-        self._raw_ids = [o.id for o in scenario.obstacles]
+        self.safety = SafetyMonitor(
+            scenario.obstacles, scenario.margin_m, scenario.sim.separation_m
+        )
         self._static_views = [
             ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
         ]
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
-        self.uavs: dict[str, _UAV] = {}
+        self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: u.id):
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
-            self.uavs[spec.id] = _UAV(spec=spec, driver=drv)
+            self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
         self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
         self.open: set[str] = set(self.tasks)
         self.completed: dict[str, str] = {}  # task -> uav
         self.unreachable: set[str] = set()
-        self.popups = {p.id: _PopUpTrack(p) for p in sorted(scenario.popups, key=lambda p: p.id)}
+        self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
         self._heap: list[_Entry] = []
         self._seq = itertools.count()
@@ -181,15 +176,23 @@ class Simulator:
         self.negotiations = 0
         self.neg_ms: list[float] = []
         self.plan_ms: list[float] = []
-        self.min_sep = math.inf
-        self.min_clear = math.inf
-        self.intrusions = 0
-        self._intruding: set[tuple[str, str]] = set()
-        self._sep_lost: set[tuple[str, str]] = set()
+        self.plan_timeouts = 0
         self._pending_task_events = sum(1 for e in scenario.events if isinstance(e, TaskAddedEvent))
         self.t_end = 0.0
         self.makespan = 0.0
         self.finished = False
+
+    def _observe(
+        self, observer: ObserverFn, t: float, ids: Sequence[str], row: Any, alive_row: Any
+    ) -> None:
+        states = {
+            uid: (float(row[j, 0]), float(row[j, 1]), float(row[j, 2]), float(row[j, 3]))
+            for j, uid in enumerate(ids)
+            if alive_row[j]
+        }
+        new = self.events[self._observed :]
+        self._observed = len(self.events)
+        observer(t, states, new)
 
     # -- queue ------------------------------------------------------------------------------
     def _push(self, t_s: float, priority: int, kind: str, payload: Any = None) -> None:
@@ -214,14 +217,23 @@ class Simulator:
                 self._push(e.at_s, _P_LOST, "uav_lost", e.uav)
             elif isinstance(e, TaskAddedEvent):
                 self._push(e.at_s, _P_TASK_ADDED, "task_added", e.task)
-        for tr in self.popups.values():
+        for tr in self.knowledge.tracks.values():
             self._push(tr.popup.appears_s, _P_POPUP, "popup", tr.popup.id)
         ids = tuple(self.uavs)
         states = np.full((n_ticks + 1, len(ids), 4), np.nan)
         alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
         self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
+        self._check_start(0.0)
         self._request_negotiation(0.0, "mission_start")
         self._push(0.0, _P_TICK, "tick", 0)
+        # every heap entry but the tick: kind -> handler(t, payload)
+        handlers: dict[str, Callable[[float, Any], None]] = {
+            "negotiate": lambda t, _: self._negotiate(t),
+            "uav_lost": lambda t, uid: self._on_uav_lost(t, str(uid)),
+            "task_added": self._on_task_added,
+            "popup": lambda t, pid: self._on_popup(t, str(pid)),
+            "replan": lambda t, job: self._on_replan(t, *job),
+        }
         self.clock.start()
         wall0 = time.perf_counter()
         last_k = 0
@@ -234,6 +246,8 @@ class Simulator:
                 if self.monitor is not None:
                     self._on_news(t, self.monitor(t))
                 self._record(states, alive, k)
+                if self.observer is not None:
+                    self._observe(self.observer, t, ids, states[k], alive[k])
                 last_k = k
                 if self._stopped is not None:
                     break
@@ -242,18 +256,13 @@ class Simulator:
                     break
                 if k >= n_ticks:
                     break
-                self._tick(t, dt)
+                if self.tick_gate is None or self.tick_gate(t):
+                    self._tick(t, dt)
                 self._push((k + 1) * dt, _P_TICK, "tick", k + 1)
                 if self.progress is not None and k % 50 == 0:
                     self.progress(t, cfg.t_max_s)
-            elif entry.kind == "negotiate":
-                self._negotiate(t)
-            elif entry.kind == "uav_lost":
-                self._on_uav_lost(t, str(entry.payload))
-            elif entry.kind == "task_added":
-                self._on_task_added(t, entry.payload)
-            elif entry.kind == "popup":
-                self._on_popup(t, str(entry.payload))
+            else:
+                handlers[entry.kind](t, entry.payload)
         if not self.finished and self._stopped is not None:
             self.t_end = last_k * dt
             self._emit(self.t_end, ev.MISSION_STOPPED, reason=self._stopped)
@@ -268,7 +277,7 @@ class Simulator:
         times = np.arange(last_k + 1, dtype=np.float64) * dt
         states = states[: last_k + 1]
         alive = alive[: last_k + 1]
-        summary = self._summary(wall)
+        summary = self._summary(wall).to_dict()
         return Trace(
             scenario=self.scenario,
             seed=self.seed,
@@ -284,9 +293,31 @@ class Simulator:
         return not self.open and self._pending_task_events == 0
 
     def _finish(self, t: float) -> None:
+        """The mission is over (paper §3, event iii): nothing is left open. The assignment
+        layer hears it as its last event, every UAV still flying is sent to loiter (a
+        multirotor hovers) where it is, and the trace says whether every task was done."""
         self.finished = True
         self.t_end = t
-        self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+        orders: dict[str, str] = {}
+        for u in self._alive():
+            u.task, u.route, u.follower = None, (), None
+            self._start_loiter(u)
+            orders[u.id] = "hover" if u.spec.kind is VehicleKind.MULTIROTOR else "loiter"
+        done = self._all_done()
+        self._emit(
+            t,
+            ev.MISSION_FINISHED,
+            outcome="completed" if done else "incomplete",
+            tasks_completed=len(self.completed),
+            tasks_unreachable=sorted(self.unreachable),
+            orders=orders,
+        )
+        if done:
+            self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+
+    def _all_done(self) -> bool:
+        """Every task of the mission (added ones too) was completed."""
+        return self.finished and len(self.completed) == len(self.tasks)
 
     def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
         for j, u in enumerate(self.uavs.values()):
@@ -342,33 +373,23 @@ class Simulator:
         self._request_negotiation(t, "task_added")
 
     def _on_popup(self, t: float, pid: str) -> None:
-        tr = self.popups[pid]
-        tr.appeared = True
-        p = tr.popup
-        self._emit(
-            t,
-            ev.OBSTACLE_APPEARED,
-            obstacle=pid,
-            polygon=[list(v) for v in p.polygon_at(t)],
-            velocity_mps=list(p.velocity_mps),
-        )
-        if not self.cfg.sensing:
-            self._learn_popup(t, tr, None)
+        appeared, detection = self.knowledge.appear(t, pid)
+        self.events.append(appeared)
+        if detection is not None:
+            self._on_detection(detection)
 
-    def _learn_popup(self, t: float, tr: _PopUpTrack, uid: str | None) -> None:
-        """A pop-up becomes known: static ones join the planner's map (then replan)."""
-        tr.known = True
-        if uid is not None:
-            tr.seen_by.add(uid)
+    def _on_detection(self, d: Detection) -> None:
+        """A UAV (or, with sensing off, everybody) learnt of a pop-up. News for the fleet:
+        a static one joins the planner's map, blocked paths are replanned and tasks it
+        swallowed are unreachable. A second UAV sensing a known one (detections not
+        shared): that UAV replans if blocked."""
+        t, tr = d.t_s, d.track
+        self.events.append(d.event())
+        if not d.first:
+            if d.uav is not None:
+                self._replan_if_blocked(t, self.uavs[d.uav], tr)
+            return
         p = tr.popup
-        self._emit(
-            t,
-            ev.OBSTACLE_DETECTED,
-            obstacle=p.id,
-            uav=uid,
-            polygon=[list(v) for v in p.polygon_at(t)],
-            moving=p.moving,
-        )
         if p.moving:
             return  # moving threats are the avoidance layer's (paper §6)
         self.planner.add_obstacle(p.id, p.shape_at(t))
@@ -382,14 +403,10 @@ class Simulator:
             if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
                 self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
 
-    def _knows(self, u: _UAV, tr: _PopUpTrack) -> bool:
-        """Whether ``u`` knows pop-up ``tr``: everybody once it is known and detections are
-        shared (or sensing is off), else only the UAVs that sensed it themselves."""
-        return tr.known and (
-            self.cfg.share_detections or not self.cfg.sensing or u.id in tr.seen_by
-        )
+    def _knows(self, u: UAVRecord, tr: PopUpTrack) -> bool:
+        return self.knowledge.knows(u.id, tr)
 
-    def _replan_if_blocked(self, t: float, u: _UAV, tr: _PopUpTrack) -> None:
+    def _replan_if_blocked(self, t: float, u: UAVRecord, tr: PopUpTrack) -> None:
         if u.task is None or u.follower is None or tr.grown is None:
             return
         f = u.follower
@@ -399,7 +416,7 @@ class Simulator:
             self._plan(t, u, reason="popup")
 
     # -- assignment -------------------------------------------------------------------------
-    def _alive(self) -> list[_UAV]:
+    def _alive(self) -> list[UAVRecord]:
         return [u for u in self.uavs.values() if u.alive]
 
     def _anchor(self, p: tuple[float, float]) -> tuple[float, float]:
@@ -500,7 +517,7 @@ class Simulator:
                 self._set_task(t, u, None, self.negotiations)
 
     def _set_task(
-        self, t: float, u: _UAV, tid: str | None, k: int, cost: float | None = None
+        self, t: float, u: UAVRecord, tid: str | None, k: int, cost: float | None = None
     ) -> None:
         changed = tid != u.task
         u.task = tid
@@ -524,7 +541,7 @@ class Simulator:
         elif u.follower is None:
             self._plan(t, u, reason="assignment")
 
-    def _start_loiter(self, u: _UAV) -> None:
+    def _start_loiter(self, u: UAVRecord) -> None:
         s = u.driver.state()
         if u.spec.kind is VehicleKind.MULTIROTOR:
             u.loiter_center = s.position
@@ -537,7 +554,7 @@ class Simulator:
         u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
 
     # -- planning ---------------------------------------------------------------------------
-    def _plan(self, t: float, u: _UAV, reason: str) -> None:
+    def _plan(self, t: float, u: UAVRecord, reason: str) -> None:
         assert u.task is not None
         task = self.tasks[u.task]
         pos = u.driver.state().position
@@ -560,13 +577,27 @@ class Simulator:
             compute_ms=round(ms, 4),
             reason=reason,
         )
+        if res.status is PlanStatus.TIMEOUT:
+            # Out of budget is not proof that no path exists: keep the task, loiter, retry.
+            self.plan_timeouts += 1
+            u.follower = None
+            self._start_loiter(u)
+            self._push(t + PLAN_RETRY_S, _P_REPLAN, "replan", (u.id, u.task))
+            return
         if not res.ok:
             self._unreachable_for(t, u, u.task, f"planner: {res.status}")
             return
         accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
         u.follower = PathFollower.start(path, acceptance_m=accept)
 
-    def _unreachable_for(self, t: float, u: _UAV, tid: str, reason: str) -> None:
+    def _on_replan(self, t: float, uid: str, tid: str) -> None:
+        """Retry a plan that timed out, if the UAV still holds that task without a path."""
+        u = self.uavs[uid]
+        if u.alive and u.task == tid and u.follower is None and tid in self.open:
+            u.loiter_center = None
+            self._plan(t, u, reason="retry")
+
+    def _unreachable_for(self, t: float, u: UAVRecord, tid: str, reason: str) -> None:
         """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
         u.excluded.add(tid)
         self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
@@ -576,13 +607,12 @@ class Simulator:
 
     # -- the tick ---------------------------------------------------------------------------
     def _tick(self, t: float, dt: float) -> None:
-        cfg = self.cfg
         alive = self._alive()
         if not alive:
             return
         states = {u.id: u.driver.state() for u in alive}
         self._sense(t, alive, states)
-        views = self._obstacle_views(t)
+        views = self.knowledge.views(t)
         new_states: dict[str, UAVState] = {}
         # every UAV as the others see it, built once per tick
         seen = [
@@ -601,26 +631,15 @@ class Simulator:
             target = self._target(u, s)
             neighbours = (*seen[:i], *seen[i + 1 :])
             near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
-            if u.task is None and u.loiter_center is not None:
+            if (u.task is None or u.follower is None) and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
             else:
-                situation = Situation(
-                    state=s,
-                    spec=u.spec,
-                    waypoint=target,
-                    obstacles=near,
-                    neighbours=neighbours,
-                    dt_s=dt,
-                    margin_m=self.scenario.margin_m,
-                    separation_m=cfg.separation_m,
-                    config=self.scenario.avoidance,
-                )
-                cmd = self.avoider.command(situation)
+                cmd = self.avoider.command(self._situation(u, s, target, near, neighbours, dt))
             new_states[u.id] = u.driver.apply(cmd, target, t, dt)
         t1 = t + dt
         for u in alive:
             a, b = states[u.id].position, new_states[u.id].position
-            u.distance_m += _dist(a, b)
+            u.distance_m += dist(a, b)
             self._check_safety(t1, u, a, b)
         self._check_separation(t1, alive, new_states)
         self._check_tasks(t1, alive, states, new_states)
@@ -628,7 +647,7 @@ class Simulator:
 
     def _loiter(
         self,
-        u: _UAV,
+        u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
@@ -640,14 +659,26 @@ class Simulator:
         close = [
             n
             for n in neighbours
-            if _dist(n.position, s.position) < self.scenario.avoidance.influence_m
+            if dist(n.position, s.position) < self.scenario.avoidance.influence_m
         ]
         if not near and not close:
             return loiter_command(u.spec, s, u.loiter_center)
-        situation = Situation(
+        return self.avoider.command(self._situation(u, s, u.loiter_center, near, neighbours, dt))
+
+    def _situation(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        waypoint: XY | None,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> Situation:
+        """What the avoider sees this tick: the one place a :class:`Situation` is built."""
+        return Situation(
             state=s,
             spec=u.spec,
-            waypoint=u.loiter_center,
+            waypoint=waypoint,
             obstacles=near,
             neighbours=neighbours,
             dt_s=dt,
@@ -655,40 +686,17 @@ class Simulator:
             separation_m=self.cfg.separation_m,
             config=self.scenario.avoidance,
         )
-        return self.avoider.command(situation)
 
-    def _target(self, u: _UAV, s: UAVState) -> tuple[float, float] | None:
+    def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
         """The path vertex to steer for (the follower skips vertices reached or passed)."""
         if u.follower is None or u.task is None:
             return u.loiter_center
         u.follower = u.follower.update(s.position)
         return u.follower.target
 
-    def _sense(self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]) -> None:
-        if not self.cfg.sensing:
-            return
-        rng = self.cfg.sensor_range_m
-        for tr in self.popups.values():
-            if not tr.appeared:
-                continue
-            shape = tr.popup.shape_at(t)
-            for u in alive:
-                if tr.known and (self.cfg.share_detections or u.id in tr.seen_by):
-                    continue
-                if shape.distance(Point(states[u.id].position)) <= rng:
-                    if not tr.known:
-                        self._learn_popup(t, tr, u.id)
-                    else:  # a second UAV senses it itself (detections not shared)
-                        tr.seen_by.add(u.id)
-                        self._emit(
-                            t,
-                            ev.OBSTACLE_DETECTED,
-                            obstacle=tr.popup.id,
-                            uav=u.id,
-                            polygon=[list(v) for v in tr.popup.polygon_at(t)],
-                            moving=tr.popup.moving,
-                        )
-                        self._replan_if_blocked(t, u, tr)
+    def _sense(self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]) -> None:
+        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
+            self._on_detection(d)
 
     def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
         """Obstacles the avoider should see: within what the vehicle can cover over the
@@ -702,73 +710,29 @@ class Simulator:
             static = [self._static_views[int(i)] for i in sorted(idx)]
         return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
 
-    def _obstacle_views(self, t: float) -> list[tuple[_PopUpTrack, ObstacleView]]:
-        """Pop-ups known so far, at their position at ``t`` (static obstacles are cached)."""
-        views: list[tuple[_PopUpTrack, ObstacleView]] = []
-        for tr in self.popups.values():
-            if tr.appeared and tr.known:
-                views.append(
-                    (
-                        tr,
-                        ObstacleView(
-                            id=tr.popup.id,
-                            polygon=tr.popup.shape_at(t),
-                            velocity=tr.popup.velocity_mps,
-                            known=tr.in_planner,
-                        ),
-                    )
-                )
-        return views
-
     # -- measurements -----------------------------------------------------------------------
-    def _check_safety(
-        self, t: float, u: _UAV, a: tuple[float, float], b: tuple[float, float]
-    ) -> None:
-        seg = LineString([a, b]) if a != b else Point(b)
-        # Static obstacles: the swept segment must not enter a raw obstacle.
-        clear = self._raw_static.clearance(b)
-        for i in self._raw_static.blocking(a, b):
-            self._intrusion(t, u, self._raw_ids[i], b)
-        for tr in self.popups.values():
-            if not tr.appeared:
-                continue
-            shape: Polygon = tr.popup.shape_at(t)
-            clear = min(clear, shape.distance(Point(b)))
-            if shape.intersects(seg) and not shape.exterior.contains(seg):
-                depth = shape.intersection(seg)
-                if not depth.is_empty and (depth.length > 1e-9 or shape.contains(Point(b))):
-                    self._intrusion(t, u, tr.popup.id, b)
-                    continue
-            self._intruding.discard((u.id, tr.popup.id))
-        self.min_clear = min(self.min_clear, clear)
+    def _check_start(self, t: float) -> None:
+        """The measurements of a tick, on the states at mission start (a UAV starting too
+        close to another or to an obstacle counts like one flying there)."""
+        alive = self._alive()
+        states = {u.id: u.driver.state() for u in alive}
+        for u in alive:
+            p = states[u.id].position
+            self._check_safety(t, u, p, p)
+        self._check_separation(t, alive, states)
 
-    def _intrusion(self, t: float, u: _UAV, oid: str, p: tuple[float, float]) -> None:
-        key = (u.id, oid)
-        if key in self._intruding:
-            return
-        self._intruding.add(key)
-        self.intrusions += 1
-        self._emit(t, ev.OBSTACLE_INTRUSION, uav=u.id, obstacle=oid, position=list(p))
+    def _check_safety(self, t: float, u: UAVRecord, a: XY, b: XY) -> None:
+        self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
 
     def _check_separation(
-        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
     ) -> None:
-        for i, a in enumerate(alive):
-            for b in alive[i + 1 :]:
-                d = _dist(states[a.id].position, states[b.id].position)
-                self.min_sep = min(self.min_sep, d)
-                key = (a.id, b.id)
-                if d < self.cfg.separation_m:
-                    if key not in self._sep_lost:
-                        self._sep_lost.add(key)
-                        self._emit(t, ev.SEPARATION_LOST, uavs=[a.id, b.id], distance_m=round(d, 6))
-                else:
-                    self._sep_lost.discard(key)
+        self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
 
     def _check_tasks(
         self,
         t: float,
-        alive: Sequence[_UAV],
+        alive: Sequence[UAVRecord],
         before: Mapping[str, UAVState],
         after: Mapping[str, UAVState],
     ) -> None:
@@ -798,7 +762,7 @@ class Simulator:
             self._request_negotiation(t, "task_completed")
 
     def _check_progress(
-        self, t: float, alive: Sequence[_UAV], states: Mapping[str, UAVState]
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
     ) -> None:
         """No progress toward the task for ``stall_timeout_s``: the UAV reports it unreachable."""
         for u in alive:
@@ -806,43 +770,39 @@ class Simulator:
                 continue
             f = u.follower
             pos = states[u.id].position
-            rest = _dist(pos, f.target) + _path_length(f.path[f.index :])
+            rest = dist(pos, f.target) + path_length(f.path[f.index :])
             if rest < u.best_remaining - 0.5:
                 u.best_remaining, u.best_t = rest, t
             elif t - u.best_t > self.cfg.stall_timeout_s:
                 self._unreachable_for(t, u, u.task, "no progress")
 
     # -- summary ----------------------------------------------------------------------------
-    def _summary(self, wall_s: float) -> dict[str, Any]:
-        def stats(xs: list[float]) -> dict[str, float]:
-            if not xs:
-                return {"mean": 0.0, "max": 0.0, "count": 0}
-            return {"mean": float(np.mean(xs)), "max": float(np.max(xs)), "count": len(xs)}
-
-        return {
-            "scenario": self.scenario.name,
-            "seed": self.seed,
-            "tasks_total": len(self.tasks),
-            "tasks_completed": len(self.completed),
-            "tasks_unreachable": sorted(self.unreachable),
-            "tasks_open": sorted(self.open),
-            "mission_completed": self.finished,
-            "makespan_s": round(self.makespan, 6),
-            "t_end_s": round(self.t_end, 6),
-            "distance_m": {u.id: round(u.distance_m, 3) for u in self.uavs.values()},
-            "tasks_per_uav": {u.id: list(u.completed) for u in self.uavs.values()},
-            "uavs_lost": sorted(u.id for u in self.uavs.values() if not u.alive),
-            "min_separation_m": None if math.isinf(self.min_sep) else round(self.min_sep, 6),
-            "separation_m": self.cfg.separation_m,
-            "min_obstacle_clearance_m": None
-            if math.isinf(self.min_clear)
-            else round(self.min_clear, 6),
-            "obstacle_intrusions": self.intrusions,
-            "negotiations": self.negotiations,
-            "negotiation_ms": stats(self.neg_ms),
-            "planning_ms": stats(self.plan_ms),
-            "wall_s": round(wall_s, 4),
-        }
+    def _summary(self, wall_s: float) -> MissionSummary:
+        return MissionSummary.rounded(
+            scenario=self.scenario.name,
+            seed=self.seed,
+            tasks_total=len(self.tasks),
+            tasks_completed=len(self.completed),
+            tasks_unreachable=tuple(sorted(self.unreachable)),
+            tasks_open=tuple(sorted(self.open)),
+            mission_completed=self._all_done(),
+            makespan_s=self.makespan,
+            t_end_s=self.t_end,
+            distance_m={u.id: u.distance_m for u in self.uavs.values()},
+            tasks_per_uav={u.id: tuple(u.completed) for u in self.uavs.values()},
+            uavs_lost=tuple(sorted(u.id for u in self.uavs.values() if not u.alive)),
+            min_separation_m=self.safety.min_separation_m,
+            separation_m=self.cfg.separation_m,
+            min_obstacle_clearance_m=self.safety.min_clearance_m,
+            obstacle_intrusions=self.safety.intrusions,
+            margin_m=self.scenario.margin_m,
+            margin_breaches=self.safety.breaches,
+            negotiations=self.negotiations,
+            negotiation_ms=TimingStats.of(self.neg_ms),
+            planning_ms=TimingStats.of(self.plan_ms),
+            planning_timeouts=self.plan_timeouts,
+            wall_s=wall_s,
+        )
 
 
 def simulate(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -249,6 +250,35 @@ def test_larger_instance_routes_are_a_permutation_and_deterministic():
             d += math.dist(p, pos[t])
             p = pos[t]
         assert a.costs[ag.id] == pytest.approx(d, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 12), (8, 120), (20, 200)])
+def test_default_plan_is_the_same_under_a_slowed_clock(monkeypatch, n, m):
+    # issue #17: the default settings must not read the clock to decide (a loaded machine
+    # made the 50 ms cap fire and changed the plans); a clock that runs 1 s per reading
+    # stands for any load
+    agents, tasks = random_instance(40 + n, n, m)
+    problem = AssignmentProblem(agents, tasks, t_s=12.5)
+    normal = SequenceAssigner().assign(problem, EuclideanCosts())
+    ticks = iter(range(10**9))
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(ticks)))
+    slowed = SequenceAssigner().assign(problem, EuclideanCosts())
+    assert not normal.capped and not slowed.capped
+    assert slowed.routes == normal.routes
+    assert slowed.costs == normal.costs
+
+
+def test_opt_in_time_cap_reads_the_injected_clock_and_says_when_it_fired():
+    agents, tasks = random_instance(9, 8, 120)
+    problem = AssignmentProblem(agents, tasks)
+    ticks = iter(range(10**9))
+    slow = SequenceAssigner(budget_s=5.0, clock=lambda: float(next(ticks)))
+    cut = slow.assign(problem, EuclideanCosts())
+    assert cut.capped
+    assert sorted(t for r in cut.routes.values() for t in r) == sorted(t.id for t in tasks)
+    roomy = SequenceAssigner(budget_s=1e9, clock=lambda: 0.0).assign(problem, EuclideanCosts())
+    assert not roomy.capped
+    assert roomy.routes == SequenceAssigner().assign(problem, EuclideanCosts()).routes
 
 
 def test_time_cap_still_gives_a_complete_plan_and_says_so():

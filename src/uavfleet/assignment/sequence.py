@@ -37,14 +37,16 @@ Algorithm, per event:
 
 Distances between tasks are assumed symmetric (2-opt reverses route segments).
 
-Determinism: the result depends only on the input and ``seed``: the iteration count is
-a function of the instance's size, and the random streams of an event are seeded from
-``seed``, the number of UAVs and tasks and the event time ``t_s`` (ms). The time budget
-(``budget_s``, else ``config.budget_s``) is only a safety cap on the search (the
-travel-cost queries before it do not count): the search stops when it is spent, and only
-then does the machine's speed change the result (``Assignment.capped`` says so).
-``default_iterations`` is sized to take about 15 ms per event, well under the default
-50 ms at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the times).
+Determinism: the result depends only on the input and ``seed``, never on the machine or
+its load: the work per event is a step budget (``default_iterations``, a function of the
+instance's size), and the random streams of an event are seeded from ``seed``, the number
+of UAVs and tasks and the event time ``t_s`` (ms). There is no wall-clock cap by default
+(``config.budget_s`` is not read). ``budget_s``, given to the constructor, opts in to one
+as a safety net: the search then stops when that much wall time is spent (the
+travel-cost queries before it do not count), and the result, which then depends on the
+machine's speed, says so (``Assignment.capped``). ``default_iterations`` is sized to take
+about 15 ms per event at 20 UAVs x 200 tasks (benchmarks/task_assignment.py prints the
+times).
 
 Decentralising it: every step only needs the shared state (UAV positions and speeds, open
 tasks, the previous plan), which each UAV already broadcasts once per event. As the
@@ -58,7 +60,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -347,14 +349,22 @@ class _Solver:
         return c, k
 
     def local_search(
-        self, st: _State, deadline: float, routes: Sequence[int] | None = None
-    ) -> None:
+        self,
+        st: _State,
+        deadline: float = math.inf,
+        clock: Callable[[], float] = time.perf_counter,
+        routes: Sequence[int] | None = None,
+    ) -> bool:
+        """2-opt, then the best critical-route move until none improves; True when the
+        (opt-in) deadline stopped it first."""
         for k in range(self.n) if routes is None else list(routes):
             self.two_opt(st, k)
-        while time.perf_counter() < deadline:
+        while True:
+            if deadline < math.inf and clock() >= deadline:
+                return True
             mv = self.best_critical_move(st)
             if mv is None:
-                break
+                return False
             a, b = self.apply(st, mv[1])
             self.two_opt(st, a)
             self.two_opt(st, b)
@@ -445,14 +455,19 @@ def warm_up() -> None:
 class SequenceAssigner:
     """Ordered task lists per UAV minimising the makespan (module docstring).
 
-    ``iterations``: ruin-and-recreate steps per event (default ``default_iterations``,
-    with the time cap); given explicitly, exactly that many and no time cap. ``budget_s``
-    overrides ``config.budget_s`` (s of wall time per event), the safety cap of the
-    default. ``seed`` (>= 0) seeds the perturbations.
+    ``iterations``: ruin-and-recreate steps per event (default ``default_iterations``).
+    ``budget_s`` (s of wall time per event; default None: no cap) opts in to a safety cap
+    read from ``clock`` (s, monotonic); when it cuts the search short the result says so
+    (``capped``) and depends on the machine's speed. ``seed`` (>= 0) seeds the
+    perturbations.
     """
 
     def __init__(
-        self, budget_s: float | None = None, iterations: int | None = None, seed: int = 0
+        self,
+        budget_s: float | None = None,
+        iterations: int | None = None,
+        seed: int = 0,
+        clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if budget_s is not None and not budget_s >= 0:
             raise InputError(f"budget_s: must be >= 0, got {budget_s}")
@@ -463,12 +478,12 @@ class SequenceAssigner:
         self.budget_s = budget_s
         self.iterations = iterations
         self.seed = seed
+        self.clock = clock
         self._memo = _DistanceMemo()
         warm_up()
 
     def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
         t0 = time.perf_counter()
-        budget = self.budget_s if self.budget_s is not None else problem.config.budget_s
         agents, tasks = problem.agents, problem.tasks
         empty: dict[str, str | None] = {a.id: None for a in agents}
         if not agents or not tasks:
@@ -480,7 +495,8 @@ class SequenceAssigner:
         )
         dist = self._memo.get(costs, [t.position for t in tasks])
         # the cap covers the search, not the travel-cost queries (path planning) before it
-        deadline = math.inf if self.iterations is not None else time.perf_counter() + budget
+        clock = self.clock
+        deadline = math.inf if self.budget_s is None else clock() + self.budget_s
         if all(t.type is None for t in tasks) and not any(a.excluded_tasks for a in agents):
             cap = np.ones((len(agents), len(tasks)), dtype=bool)
         else:
@@ -498,16 +514,16 @@ class SequenceAssigner:
         _kernel.seed_stream(int(rng.integers(2**31)))
         st = self._construct(solver, st, pending)
         small = solver.n * solver.m <= _SMALL
-        if small:
-            solver.local_search(st, deadline)
+        early = small and solver.local_search(st, deadline, clock)
         iterations = (
             self.iterations
             if self.iterations is not None
             else default_iterations(solver.n, solver.m)
         )
-        st, capped = self._anneal(solver, st, iterations, deadline)
+        st, capped = self._anneal(solver, st, iterations, deadline, clock)
+        capped |= early
         if small:
-            solver.local_search(st, deadline)
+            capped |= solver.local_search(st, deadline, clock)
         routes = {a.id: tuple(tasks[j].id for j in st.routes[k]) for k, a in enumerate(agents)}
         first = {u: (r[0] if r else None) for u, r in routes.items()}
         return Assignment(
@@ -517,7 +533,7 @@ class SequenceAssigner:
             rounds=1,
             messages=len(agents),
             compute_s=time.perf_counter() - t0,
-            capped=capped or time.perf_counter() >= deadline,
+            capped=capped,
         )
 
     @staticmethod
@@ -555,7 +571,11 @@ class SequenceAssigner:
 
     @staticmethod
     def _anneal(
-        solver: _Solver, st: _State, iterations: int, deadline: float
+        solver: _Solver,
+        st: _State,
+        iterations: int,
+        deadline: float,
+        clock: Callable[[], float],
     ) -> tuple[_State, bool]:
         """Ruin and recreate under simulated annealing on the objective (compiled, in
         :mod:`uavfleet.assignment._kernel`), then 2-opt on every route of the best plan:
@@ -577,7 +597,7 @@ class SequenceAssigner:
             scratch = (R.copy(), cnt.copy(), length.copy(), owner.copy())
             best = (R.copy(), cnt.copy(), length.copy(), owner.copy())
             for it0 in range(0, iterations, _CHUNK):
-                if time.perf_counter() >= deadline:
+                if deadline < math.inf and clock() >= deadline:
                     capped = True
                     break
                 _kernel.anneal(

@@ -1,15 +1,21 @@
 """The paper's negotiation across processes: real zenoh peers in real subprocesses (loopback).
 
-Each UAV runs ``python -m uavfleet.distributed.negotiation_node`` with only its own cost
-row; the results must equal the in-process driver's (assignment, rounds, messages, log).
+Each UAV runs ``python -m uavfleet.cli negotiate-node`` with only its own cost row; the
+results must equal the in-process driver's over the agreed view (assignment, rounds,
+messages, log), and every node must end with the same view, a paused one included.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import queue
+import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator, Mapping
 from importlib.util import find_spec
 from pathlib import Path
@@ -37,11 +43,18 @@ FIG1 = {
 
 
 class Fleet:
-    """Starts one node process per UAV; every process is killed and reaped in teardown."""
+    """Starts one node process per UAV; every process is killed and reaped in teardown.
+
+    Each node traces its stages to stderr (``--trace``); ``pause`` stops one node with
+    SIGSTOP when it traces a given stage and continues it (SIGCONT) when the others are
+    ready: all exited (they decided without it), or one of them has timed out on it (it
+    resumes in the middle of the others' view change) or decided.
+    """
 
     def __init__(self, tmp: Path) -> None:
         self.tmp = tmp
         self.procs: list[subprocess.Popen[str]] = []
+        self.stopped: list[int] = []
 
     def start(
         self,
@@ -49,36 +62,90 @@ class Fleet:
         kill: tuple[str, ...] = (),
         startup_timeout: float = 20.0,
         round_timeout: float = 5.0,
+        pause: tuple[str, Mapping[str, Any], str] | None = None,
     ) -> dict[str, dict[str, Any]]:
         ends = {u: tcp_endpoint(free_port()) for u in rows}
         procs: dict[str, subprocess.Popen[str]] = {}
+        events: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
+        errs: dict[str, list[str]] = {u: [] for u in rows}
+        outs: dict[str, Path] = {}
         for u, row in rows.items():
             path = self.tmp / f"{u}.json"
             path.write_text(json.dumps(row))
             peers = ",".join(f"{p}={e}" for p, e in ends.items() if p != u)
-            cmd = [sys.executable, "-m", "uavfleet.distributed.negotiation_node"]
+            cmd = [sys.executable, "-m", "uavfleet.cli", "negotiate-node", "--trace"]
             cmd += ["--id", u, "--costs", str(path), "--listen", ends[u], "--peers", peers]
             cmd += ["--startup-timeout", str(startup_timeout)]
             cmd += ["--round-timeout", str(round_timeout), "--session", self.tmp.name]
-            p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            outs[u] = self.tmp / f"{u}.out"
+            with outs[u].open("w") as stdout:
+                p = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, text=True)
             self.procs.append(p)
             procs[u] = p
             if u in kill:  # before it could even import zenoh, let alone say hello
                 p.kill()
+            threading.Thread(target=_read_trace, args=(u, p, events, errs[u]), daemon=True).start()
+        if pause is not None:
+            self._pause(procs, events, *pause)
         out = {}
         for u, p in procs.items():
-            stdout, stderr = p.communicate(timeout=120)
+            p.wait(timeout=120)
             if u in kill:
                 continue
-            assert p.returncode == 0, stderr
-            out[u] = json.loads(stdout)
+            assert p.returncode == 0, "".join(errs[u])
+            out[u] = json.loads(outs[u].read_text())
         return out
 
+    def _pause(
+        self,
+        procs: Mapping[str, subprocess.Popen[str]],
+        events: queue.Queue[tuple[str, dict[str, Any]]],
+        target: str,
+        when: Mapping[str, Any],
+        resume: str,
+    ) -> None:
+        while True:  # the stage to stop the target at
+            u, ev = events.get(timeout=120)
+            if u == target and all(ev.get(k) == v for k, v in when.items()):
+                break
+            assert not (u == target and ev.get("stage") == "decided"), f"never reached {when}"
+        os.kill(procs[target].pid, signal.SIGSTOP)
+        self.stopped.append(procs[target].pid)
+        others = [p for u, p in procs.items() if u != target]
+        if resume == "others-done":
+            for p in others:
+                p.wait(timeout=120)
+        else:  # "view-change": as soon as another node has timed out on it (or decided)
+            while True:
+                u, ev = events.get(timeout=120)
+                stage = str(ev.get("stage"))
+                if u != target and (stage.endswith("-timeout") or stage == "decided"):
+                    break
+        os.kill(procs[target].pid, signal.SIGCONT)
+        self.stopped.remove(procs[target].pid)
+
     def close(self) -> None:
+        for pid in self.stopped:
+            os.kill(pid, signal.SIGCONT)
         for p in self.procs:
             if p.poll() is None:
                 p.kill()
-            p.communicate()
+            p.wait()
+
+
+def _read_trace(
+    uav: str,
+    p: subprocess.Popen[str],
+    events: queue.Queue[tuple[str, dict[str, Any]]],
+    lines: list[str],
+) -> None:
+    assert p.stderr is not None
+    for line in p.stderr:
+        lines.append(line)
+        with contextlib.suppress(ValueError):
+            ev = json.loads(line)
+            if isinstance(ev, dict):
+                events.put((uav, ev))
 
 
 @pytest.fixture
@@ -143,12 +210,77 @@ def test_a_peer_killed_before_the_first_round_is_dropped(fleet: Fleet) -> None:
     # start-up timeout and negotiate A between themselves.
     res = fleet.start(FIG1, kill=("UAV1",), startup_timeout=6.0)
     assert set(res) == {"UAV2", "UAV3"}
-    assert all(r["lost"] == ["UAV1"] for r in res.values())
+    assert all(r["lost"] == ["UAV1"] and r["view"] == ["UAV2", "UAV3"] for r in res.values())
     tasks = [r["task"] for r in res.values()]
     assert None not in tasks and len(set(tasks)) == 2
     survivors = {u: FIG1[u] for u in ("UAV2", "UAV3")}
     assert_same_as_in_process(res, survivors)
     assert res["UAV2"]["task"] == "A"
+
+
+def assert_agreed(
+    results: Mapping[str, Mapping[str, Any]],
+    rows: Mapping[str, Mapping[str, float]],
+    healthy: tuple[str, ...],
+) -> None:
+    """Every node decided the same view and assignment, which the in-process driver over
+    that view reproduces; no task twice, every task to a member of the view (a majority
+    of the fleet); the ``healthy`` nodes all in it."""
+    views = {tuple(r["view"]) for r in results.values() if r["decided"]}
+    assert all(r["decided"] for r in results.values()), results
+    assert len(views) == 1, views
+    (view,) = views
+    assert len(view) > len(rows) / 2
+    assert set(healthy) <= set(view), (healthy, view)
+    assignment = results[view[0]]["assignment"]
+    assert all(r["assignment"] == assignment for r in results.values())
+    assert {r["epoch"] for r in results.values()} == {results[view[0]]["epoch"]}
+    tasks = [t for t in assignment.values() if t is not None]
+    assert len(tasks) == len(set(tasks))
+    assert set(assignment) == set(view)
+    for u, r in results.items():
+        assert r["task"] == assignment.get(u)
+        assert r["excluded"] == (u not in view)
+        assert r["lost"] == [v for v in sorted(rows) if v not in view]
+    assert_same_as_in_process({u: results[u] for u in view}, {u: rows[u] for u in view})
+
+
+ROWS_4X6 = {
+    f"u{i}": {f"t{j}": float(c) for j, c in enumerate(row)}
+    for i, row in enumerate(np.random.default_rng(11).uniform(5.0, 50.0, size=(4, 6)))
+}
+
+# (rows, node to pause, the stage it is stopped at, when it is continued)
+PAUSES = [
+    (FIG1, "UAV1", {"stage": "vc", "epoch": 0}, "view-change"),
+    (FIG1, "UAV1", {"stage": "round", "round": 1}, "others-done"),
+    (FIG1, "UAV2", {"stage": "round", "round": 2}, "others-done"),
+    (FIG1, "UAV3", {"stage": "round", "round": 3}, "others-done"),
+    (FIG1, "UAV2", {"stage": "commit"}, "others-done"),
+    (FIG1, "UAV1", {"stage": "round", "round": 1}, "view-change"),
+    (FIG1, "UAV3", {"stage": "round", "round": 2}, "view-change"),
+    (FIG1, "UAV2", {"stage": "commit"}, "view-change"),
+    (ROWS_4X6, "u0", {"stage": "round", "round": 2}, "others-done"),
+    (ROWS_4X6, "u3", {"stage": "round", "round": 1}, "view-change"),
+]
+
+
+@needs_zenoh
+@pytest.mark.parametrize(("rows", "target", "when", "resume"), PAUSES)
+def test_a_paused_node_never_splits_the_views(
+    fleet: Fleet,
+    rows: Mapping[str, Mapping[str, float]],
+    target: str,
+    when: Mapping[str, Any],
+    resume: str,
+) -> None:
+    # issue #11: a node stopped past the round timeout made healthy nodes exclude each other
+    res = fleet.start(rows, round_timeout=1.0, pause=(target, when, resume))
+    assert set(res) == set(rows)
+    # stopped until the others are done, the node cannot have held anybody up; continued
+    # mid-way, it may be back in the view while a peer that was waiting on it is out
+    healthy = tuple(u for u in rows if u != target) if resume == "others-done" else ()
+    assert_agreed(res, rows, healthy=healthy)
 
 
 @needs_zenoh

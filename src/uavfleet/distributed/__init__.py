@@ -5,5 +5,6 @@ needs the optional ``bus`` extra (eclipse-zenoh); importing this package does no
 
 - :mod:`uavfleet.distributed.bus`: a tiny JSON transport over zenoh (peer mode, loopback TCP).
 - :mod:`uavfleet.distributed.negotiation_node`: one UAV's negotiation (paper §3) as its own
-  process, synchronised with its peers by round numbers.
+  process, in epochs over a membership view all members agreed on (its command line is
+  ``uavfleet negotiate-node``, :mod:`uavfleet.cli.negotiate_node`).
 """

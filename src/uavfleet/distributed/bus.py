@@ -9,6 +9,7 @@ queued and read with :meth:`Bus.receive` (a timeout in seconds, wall clock).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import queue
 import socket
@@ -18,6 +19,8 @@ from types import TracebackType
 from typing import Any
 
 from uavfleet.errors import InputError, require
+
+LEASE_MS = 60_000
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -82,11 +85,17 @@ class Bus:
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
         conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        # the link lease: a session that heard nothing from a peer for this long closes the
+        # link and drops what is still queued from it, on waking from a stop too (SIGSTOP):
+        # 60 s instead of zenoh's 10 s, so that a node paused for a while still reads what
+        # its peers said meanwhile (liveness is judged by the application's own timeouts)
+        conf.insert_json5("transport/link/tx/lease", str(LEASE_MS))
         conf.insert_json5(
             "connect/retry",
             '{"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}',
         )
         self._queue: queue.Queue[Message] = queue.Queue()
+        self._close_error: type[BaseException] = zenoh.ZError
         self._session: Any = zenoh.open(conf)
         self._subscriber: Any = None
         self._closed = False
@@ -114,13 +123,18 @@ class Bus:
             return None
 
     def close(self) -> None:
-        """Undeclare the subscription and close the session (idempotent)."""
+        """Undeclare the subscription and close the session (idempotent).
+
+        A peer that is stopped (SIGSTOP) cannot acknowledge the close: zenoh then gives up
+        after its own timeout and the session is dropped all the same.
+        """
         if self._closed:
             return
         self._closed = True
         if self._subscriber is not None:
             self._subscriber.undeclare()
-        self._session.close()
+        with contextlib.suppress(self._close_error):
+            self._session.close()
 
     def __enter__(self) -> Bus:
         return self

@@ -1,0 +1,5 @@
+"""``python -m uavfleet.cli ...`` = ``uavfleet ...``."""
+
+from uavfleet.cli import main
+
+main()

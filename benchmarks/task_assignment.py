@@ -13,10 +13,13 @@ Obstacle instances: 40 random obstacles; the all-pairs path lengths over UAV sta
 tasks come from one batch ``IntersectionPlanner.lengths`` call per instance
 (``MatrixCosts``), shared by the anchors, the lower bound and every mission; only UAVs
 re-planned in mid-leg need new planner queries (exact, cached, counted in the time of
-the event that asked). The sequence planner runs with its default fixed iteration count
-and a 1 s safety cap (a per-event max below 1000 ms in the table shows it was never
-reached), so its results are deterministic; the times are wall-clock on a shared machine
-and noisy.
+the event that asked). The sequence planner runs with its defaults: a fixed step budget
+per event and no time cap, so its results are deterministic; the times are wall-clock on
+a shared machine and noisy.
+
+``--dist uniform,clustered,one_base,many_tasks`` runs obstacle-free instances of each task
+distribution instead (20 x 200; many_tasks 10 x 200) and prints the sequence planner's
+gap to PyVRP and OR-Tools per distribution (``--anchor-s``: their time limit).
 
 Run: ``make bench`` (installs the ``bench`` extra) or ``.venv/bin/python
 benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
@@ -48,7 +51,16 @@ SPEED = 15.0
 SCALE = 100  # integer distances for the solvers: centimetres
 
 
-def instance(seed: int, n: int, m: int, side: float, free=None):
+DISTS = ("uniform", "clustered", "one_base", "many_tasks")
+DIST_SIZES = {"uniform": (20, 200), "clustered": (20, 200), "one_base": (20, 200)}
+DIST_SIZES["many_tasks"] = (10, 200)  # 20 tasks per UAV
+CLUSTERS = 8  # clustered: task clusters, each a normal spread of side / 25 around a centre
+
+
+def instance(seed: int, n: int, m: int, side: float, free=None, dist: str = "uniform"):
+    """UAVs and tasks on a ``side`` x ``side`` m square. ``dist``: ``uniform`` (and
+    ``many_tasks``, a size) everything uniform; ``clustered`` tasks in ``CLUSTERS`` normal
+    clusters; ``one_base`` every UAV starting from the centre (tasks uniform)."""
     rng = np.random.default_rng(seed)
 
     def point():
@@ -57,8 +69,24 @@ def instance(seed: int, n: int, m: int, side: float, free=None):
             if free is None or free(p):
                 return p
 
-    agents = [Agent(f"u{i:02d}", point(), speed_mps=SPEED) for i in range(n)]
-    tasks = [Task(f"t{j:04d}", point()) for j in range(m)]
+    centres = [point() for _ in range(CLUSTERS)] if dist == "clustered" else []
+
+    def task_point():
+        if not centres:
+            return point()
+        while True:
+            cx, cy = centres[int(rng.integers(len(centres)))]
+            x, y = rng.normal((cx, cy), side / 25)
+            p = (float(np.clip(x, 0, side)), float(np.clip(y, 0, side)))
+            if free is None or free(p):
+                return p
+
+    base = (side / 2, side / 2)
+    agents = [
+        Agent(f"u{i:02d}", base if dist == "one_base" else point(), speed_mps=SPEED)
+        for i in range(n)
+    ]
+    tasks = [Task(f"t{j:04d}", task_point()) for j in range(m)]
     return agents, tasks
 
 
@@ -240,7 +268,7 @@ class MatrixCosts:
         return path if len(path) >= 2 else (a, b)
 
 
-def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float):
+def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float | None):
     out = {}
     makers: dict[str, Callable[[], Assigner]] = {
         "negotiation (paper)": NegotiationAssigner,
@@ -283,22 +311,26 @@ def bench(
     make_oracle: Callable[[int, int, int], tuple[Callable, Callable | None, float]],
     anchors: Sequence[float],
     skip_long_at: int,
-    budget_s: float,
+    budget_s: float | None,
     seeds: int = 1,
-) -> None:
+    dist: str = "uniform",
+) -> list[tuple]:
     rows: list[tuple] = []
     for n, m in sizes:
         for seed in [1000 * n + m, *range(1, seeds)]:
-            rows += bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s)
+            rows += bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s, dist)
     table(label, rows)
     if seeds > 1:
         summary(label, rows)
+    return rows
 
 
-def bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s) -> list[tuple]:
+def bench_one(
+    label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s, dist="uniform"
+) -> list[tuple]:
     rows: list[tuple] = []
     build, free, side = make_oracle(n, m, seed)
-    agents, tasks = instance(seed, n, m, side, free)
+    agents, tasks = instance(seed, n, m, side, free, dist)
     t_prep = time.perf_counter()
     factory = build(agents, tasks)
     t_prep = time.perf_counter() - t_prep
@@ -371,6 +403,43 @@ def summary(label: str, rows: list[tuple]) -> None:
         )
 
 
+def gap_table(rows_by_dist: dict[str, list[tuple]], anchor_s: float) -> None:
+    """The sequence planner per distribution against each anchor at ``anchor_s`` (mean
+    and worst over the seeds: its mission makespan over the anchor's static plan)."""
+    py, ort = f"PyVRP {anchor_s:.0f} s", f"OR-Tools {anchor_s:.0f} s"
+    print(f"\n### sequence planner vs the anchors at {anchor_s:.0f} s, per distribution\n")
+    print("| distribution | size | runs | vs PyVRP mean | worst | vs OR-Tools mean | worst "
+          "| ms/event median | max |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    for dist, rows in rows_by_dist.items():
+        by_run: dict[tuple[str, int], dict[str, tuple]] = {}
+        run = -1
+        for r in rows:
+            if r[1] == "negotiation (paper)":
+                run += 1
+            by_run.setdefault((r[0], run), {})[r[1]] = r
+        gaps: dict[str, list[float]] = {py: [], ort: []}
+        med, mx, size = [], [], ""
+        for (sz, _), named in by_run.items():
+            size = sz
+            ours = named.get("sequence")
+            if ours is None:
+                continue
+            med.append(float(ours[6]))
+            mx.append(float(ours[7]))
+            for a in (py, ort):
+                if a in named and named[a][2] not in ("skipped", "no solution"):
+                    gaps[a].append((float(ours[2]) / float(named[a][2]) - 1) * 100)
+
+        def cell(v: list[float]) -> str:
+            return f"{statistics.mean(v):+.1f} % | {max(v):+.1f} %" if v else "— | —"
+
+        print(
+            f"| {dist} | {size} | {len(med)} | {cell(gaps[py])} | {cell(gaps[ort])} "
+            f"| {statistics.median(med):.1f} | {max(mx):.1f} |"
+        )
+
+
 def warm_up() -> None:
     """One small mission per assigner first: the sequence planner's compiled kernels load
     (or compile, on a fresh checkout) on their first call in a process, about 0.15 s
@@ -391,6 +460,18 @@ def main() -> None:
     )
     ap.add_argument("--sizes", help="UAVs x tasks to run, e.g. 20x200,10x50 (default: all)")
     ap.add_argument("--no-obstacles", action="store_true", help="skip the planner-cost table")
+    ap.add_argument(
+        "--dist",
+        help=f"task distributions, comma-separated from {','.join(DISTS)}: obstacle-free "
+        "instances of each (sizes: 20x200; many_tasks 10x200) and the sequence planner's "
+        "gap to the anchors per distribution, instead of the size tables",
+    )
+    ap.add_argument(
+        "--anchor-s",
+        type=float,
+        default=10.0,
+        help="with --dist: the anchors' time limit per instance (s) [10; 60 for the record]",
+    )
     args = ap.parse_args()
     warnings.filterwarnings("ignore", module="pyvrp")  # penalty warnings while bisecting
     sizes = [(3, 10), (10, 50), (20, 200), (50, 1000)]
@@ -409,9 +490,29 @@ def main() -> None:
     def free_space(n: int, m: int, seed: int):
         return (lambda agents, tasks: EuclideanCosts), None, 1000.0
 
-    # the time cap only guards against a stuck event: the fixed iteration count decides
-    # (deterministic), and the table shows the time actually taken
-    cap = 1.0
+    # no time cap: the planner's step budget decides (deterministic), and the table shows
+    # the time actually taken
+    cap = None
+    if args.dist:
+        dists = [d.strip() for d in args.dist.split(",") if d.strip()]
+        bad = [d for d in dists if d not in DISTS]
+        if bad:
+            ap.error(f"--dist: unknown {', '.join(bad)} (choose from {', '.join(DISTS)})")
+        by_dist = {
+            d: bench(
+                f"{d} (Euclidean costs)",
+                [DIST_SIZES[d]],
+                free_space,
+                [args.anchor_s],
+                10**9,
+                cap,
+                args.seeds,
+                d,
+            )
+            for d in dists
+        }
+        gap_table(by_dist, args.anchor_s)
+        return
     bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, cap, args.seeds)
     if not obstacle_sizes:
         return

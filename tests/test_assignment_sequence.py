@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from uavfleet.assignment import ASSIGNERS, Agent, AssignmentProblem, EuclideanCosts
 from uavfleet.assignment.mission import run_mission
 from uavfleet.assignment.negotiation import NegotiationAssigner
-from uavfleet.assignment.sequence import SequenceAssigner
+from uavfleet.assignment.sequence import SequenceAssigner, default_iterations
 from uavfleet.errors import InputError
 from uavfleet.world import Task
 
@@ -266,6 +266,17 @@ def test_default_plan_is_the_same_under_a_slowed_clock(monkeypatch, n, m):
     assert not normal.capped and not slowed.capped
     assert slowed.routes == normal.routes
     assert slowed.costs == normal.costs
+
+
+def test_a_cold_start_runs_four_times_the_steps_and_a_warm_one_the_default():
+    agents, tasks = random_instance(12, 6, 60)
+    cold = AssignmentProblem(agents, tasks, t_s=3.0)
+    its = default_iterations(6, 60)
+    got = SequenceAssigner().assign(cold, EuclideanCosts())
+    assert got.routes == SequenceAssigner(iterations=4 * its).assign(cold, EuclideanCosts()).routes
+    warm = AssignmentProblem(agents, tasks, t_s=3.0, previous_routes=dict(got.routes))
+    again = SequenceAssigner().assign(warm, EuclideanCosts())
+    assert again.routes == SequenceAssigner(iterations=its).assign(warm, EuclideanCosts()).routes
 
 
 def test_opt_in_time_cap_reads_the_injected_clock_and_says_when_it_fired():

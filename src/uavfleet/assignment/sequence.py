@@ -28,7 +28,9 @@ Algorithm, per event:
    insertion lies: at 20 x 200 that is 80 positions instead of 220. A plan is
    accepted when its objective is below the current one plus ``-T ln U``; ``T`` falls
    geometrically from 0.2 % to 0.01 % of the starting objective over the event's
-   iterations (low: the next event goes on from this one's result). The best plan seen
+   iterations (low: the next event goes on from this one's result); a cold start (no task
+   of the plan known from the last event: the mission's first plan, made before take-off)
+   runs ``_COLD_FACTOR`` (4) times as many steps. The best plan seen
    (the warm start included) is kept, so an event never returns a worse plan than the
    one it started from. This loop is compiled (numba, :mod:`uavfleet.assignment._kernel`):
    a step costs about 6 microseconds at 20 UAVs x 200 tasks, so an event affords some
@@ -96,6 +98,7 @@ _SMALL = 500  # n x m up to this: the critical-route local search before and aft
 _GRANULAR = 20  # granular insertions: around each task's G nearest (granularity)
 _SA_TIE = 0.01  # weight of the mean route time in the annealing's acceptance
 _CHUNK = 256  # iterations between two looks at the clock
+_COLD_FACTOR = 4  # a cold start's steps, in default_iterations (the mission's first plan)
 _REGRET_MAX = 300  # more pending tasks than this: greedy insertion instead of regret-2
 
 
@@ -512,14 +515,14 @@ class SequenceAssigner:
             [self.seed, len(agents), len(tasks), round(problem.t_s * 1000.0) % 2**32]
         )
         _kernel.seed_stream(int(rng.integers(2**31)))
+        cold = len(pending) == solver.m  # nothing to go on from: the mission's first plan
         st = self._construct(solver, st, pending)
         small = solver.n * solver.m <= _SMALL
         early = small and solver.local_search(st, deadline, clock)
-        iterations = (
-            self.iterations
-            if self.iterations is not None
-            else default_iterations(solver.n, solver.m)
-        )
+        if self.iterations is not None:
+            iterations = self.iterations
+        else:  # the first plan, with nothing to go on from, sets the course: more steps
+            iterations = default_iterations(solver.n, solver.m) * (_COLD_FACTOR if cold else 1)
         st, capped = self._anneal(solver, st, iterations, deadline, clock)
         capped |= early
         if small:

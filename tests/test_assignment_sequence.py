@@ -139,9 +139,9 @@ def test_registered_and_validates_arguments():
 def test_default_is_deterministic_and_within_a_few_percent_of_brute_force(seed):
     agents, tasks = random_instance(50 + seed, 2, 6)
     problem = AssignmentProblem(agents, tasks)
-    # a generous time cap: the fixed iteration count decides, not the machine's speed
-    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
-    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    # the defaults: the fixed iteration count decides, not the machine's speed
+    a = SequenceAssigner().assign(problem, EuclideanCosts())
+    b = SequenceAssigner().assign(problem, EuclideanCosts())
     assert a.routes == b.routes
     got = makespan(agents, tasks, a.routes)
     best = brute_force_makespan(agents, tasks)
@@ -237,8 +237,8 @@ def test_excluded_tasks_and_capabilities_are_kept():
 def test_larger_instance_routes_are_a_permutation_and_deterministic():
     agents, tasks = random_instance(5, 8, 120, typed=True)
     problem = AssignmentProblem(agents, tasks)
-    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
-    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    a = SequenceAssigner().assign(problem, EuclideanCosts())
+    b = SequenceAssigner().assign(problem, EuclideanCosts())
     assert a.routes == b.routes
     flat = [t for r in a.routes.values() for t in r]
     assert sorted(flat) == sorted(t.id for t in tasks)

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Iterator, Mapping
 from importlib.util import find_spec
 from pathlib import Path
@@ -26,8 +27,13 @@ import pytest
 
 from uavfleet.assignment import negotiate_detailed
 from uavfleet.cli import run
-from uavfleet.distributed.bus import Bus, free_port, tcp_endpoint
-from uavfleet.distributed.negotiation_node import NodeConfig, load_costs, parse_peers
+from uavfleet.distributed.bus import Bus, Message, free_port, tcp_endpoint
+from uavfleet.distributed.negotiation_node import (
+    NodeConfig,
+    _Node,
+    load_costs,
+    parse_peers,
+)
 from uavfleet.errors import InputError, MissingExtraError
 
 needs_zenoh = pytest.mark.skipif(
@@ -327,7 +333,94 @@ def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
         NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="127.0.0.1:7447")
     with pytest.raises(InputError, match="round_timeout_s"):
         NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="tcp/h:1", round_timeout_s=0)
+    with pytest.raises(InputError, match="quorum"):
+        NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="tcp/h:1", quorum=2)
     with pytest.raises(InputError, match="own id"):
         NodeConfig(uav="u", costs={"A": 1.0}, peers={"u": "tcp/h:2"}, listen="tcp/h:1")
     status = run(["negotiate-node", "--id", "u", "--costs", str(bad), "--listen", "tcp/h:1"])
     assert status == 2
+
+
+class _Router:
+    """An in-memory bus shared by node threads: every publication is queued for every node
+    (reliable, in order per sender, like zenoh over TCP); a node may be 'stopped' for a
+    while at its n-th publication (its thread sleeps, its queue keeps filling)."""
+
+    def __init__(self) -> None:
+        self.queues: dict[str, queue.Queue[Message]] = {}
+
+    def bus(self, uav: str, stop_at: int | None, stop_s: float) -> _ThreadBus:
+        self.queues[uav] = queue.Queue()
+        return _ThreadBus(self, uav, stop_at, stop_s)
+
+
+class _ThreadBus:
+    def __init__(self, router: _Router, uav: str, stop_at: int | None, stop_s: float) -> None:
+        self.router, self.uav, self.stop_at, self.stop_s = router, uav, stop_at, stop_s
+        self.sent = 0
+
+    def publish(self, key: str, body: Mapping[str, Any]) -> None:
+        data = json.loads(json.dumps(body))
+        for q in self.router.queues.values():
+            q.put(Message(key, data))
+        self.sent += 1
+        if self.sent == self.stop_at:
+            time.sleep(self.stop_s)  # stopped: nothing runs, the queue fills
+
+    def receive(self, timeout: float) -> Message | None:
+        try:
+            return self.router.queues[self.uav].get(timeout=max(0.0, timeout))
+        except queue.Empty:
+            return None
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_views_agree_under_random_stops_in_threads(seed: int) -> None:
+    # safety does not depend on timing: with short timeouts, one or two nodes stopped at a
+    # random publication for a random while, every node that decides decides the same
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 6))
+    mat = rng.uniform(5.0, 50.0, size=(n, n + 1))
+    rows = {f"u{i}": {f"t{j}": float(c) for j, c in enumerate(r)} for i, r in enumerate(mat)}
+    router = _Router()
+    stopped = {str(u) for u in rng.choice(sorted(rows), size=int(rng.integers(1, 3)))}
+    nodes = {}
+    for u in rows:
+        cfg = NodeConfig(
+            uav=u,
+            costs=rows[u],
+            peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
+            listen="tcp/127.0.0.1:1",
+            round_timeout_s=0.3,
+            startup_timeout_s=2.0,
+            resend_s=0.05,
+            linger_s=0.5,
+            decision_timeout_s=3.0,
+        )
+        stop_at = int(rng.integers(1, 12)) if u in stopped else None
+        bus = router.bus(u, stop_at, float(rng.uniform(0.2, 1.5)))
+        nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]
+    results: dict[str, Any] = {}
+    threads = [
+        threading.Thread(target=lambda u=u: results.__setitem__(u, nodes[u].run())) for u in rows
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert set(results) == set(rows)
+    decided = {u: r for u, r in results.items() if r.decided}
+    assert (
+        len({(r.view, r.epoch, tuple(sorted(r.assignment.items()))) for r in decided.values()}) <= 1
+    )
+    for r in results.values():
+        if not r.decided:
+            assert r.task is None  # an undecided node never takes a task
+    if decided:
+        r0 = next(iter(decided.values()))
+        assert r0.view is not None and len(r0.view) > n / 2
+        tasks = [t for t in r0.assignment.values() if t is not None]
+        assert len(tasks) == len(set(tasks))
+        ref = negotiate_detailed({u: rows[u] for u in r0.view})
+        assert dict(r0.assignment) == dict(ref.assignment)
+        assert r0.log == ref.log and r0.messages == ref.messages

@@ -146,7 +146,7 @@ class NodeResult:
 
     ``view`` is the agreed membership the assignment was negotiated over (None: no decision
     reached this node); ``excluded`` is true when the node is not in it; ``epoch`` the epoch
-    of the decision. Counters and log are those of the negotiation over ``view``.
+    whose negotiation was decided (a later epoch may have confirmed it). Counters and log are those of the negotiation over ``view``.
     """
 
     uav: str
@@ -502,6 +502,7 @@ class _Node:
             assignment[u] = t
         return {
             "view": view,
+            "epoch": self.epoch,
             "assignment": assignment,
             "exchanges": len(log),
             "rounds": rounds,
@@ -606,7 +607,8 @@ class _Node:
                 broadcasts=self.broadcasts,
                 resends=self.resends,
             )
-        epoch, value = self.decision
+        _, value = self.decision
+        epoch = int(value["epoch"])  # where it was negotiated (it may be decided later)
         view = tuple(str(u) for u in value["view"])
         assignment = {
             str(u): (None if t is None else str(t)) for u, t in value["assignment"].items()

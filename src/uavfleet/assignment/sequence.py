@@ -1,6 +1,9 @@
 """A sequence planner: whole ordered task lists per UAV that minimise the mission time.
 
-Owns :class:`SequenceAssigner` (registered ``"sequence"``). Where the paper's negotiation
+Owns :class:`SequenceAssigner` (registered ``"sequence"``); one module because the
+construction, the numpy local search and the driver of the compiled annealing share the
+solver state (the compiled kernels themselves are in :mod:`uavfleet.assignment._kernel`).
+Where the paper's negotiation
 gives each UAV one task per event, this plans every UAV's full route (an open route from
 its current position through its tasks; it does not return) and minimises the makespan
 ``max_k L_k / v_k`` (``L_k``: route length in m along the oracle distances, ``v_k``: speed

@@ -50,6 +50,10 @@ Counting matches :func:`~uavfleet.assignment.negotiation.negotiate_detailed` ove
 ``messages`` bids and ``deliveries`` their receptions by the other members. ``broadcasts``
 and ``resends`` count what this node actually put on the bus. Times are wall-clock seconds
 (timeouts are the only use of the clock; the outcome over a given view is deterministic).
+
+One module: the view change, the rounds, the commit and the transport handling share one
+node state (inboxes per epoch and stage, the commit reported to later view changes), and
+the safety argument above spans all of them.
 """
 
 from __future__ import annotations

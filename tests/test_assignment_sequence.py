@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 from uavfleet.assignment import ASSIGNERS, Agent, AssignmentProblem, EuclideanCosts
 from uavfleet.assignment.mission import run_mission
 from uavfleet.assignment.negotiation import NegotiationAssigner
-from uavfleet.assignment.sequence import SequenceAssigner
+from uavfleet.assignment.sequence import SequenceAssigner, default_iterations
 from uavfleet.errors import InputError
 from uavfleet.world import Task
 
@@ -138,9 +139,9 @@ def test_registered_and_validates_arguments():
 def test_default_is_deterministic_and_within_a_few_percent_of_brute_force(seed):
     agents, tasks = random_instance(50 + seed, 2, 6)
     problem = AssignmentProblem(agents, tasks)
-    # a generous time cap: the fixed iteration count decides, not the machine's speed
-    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
-    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    # the defaults: the fixed iteration count decides, not the machine's speed
+    a = SequenceAssigner().assign(problem, EuclideanCosts())
+    b = SequenceAssigner().assign(problem, EuclideanCosts())
     assert a.routes == b.routes
     got = makespan(agents, tasks, a.routes)
     best = brute_force_makespan(agents, tasks)
@@ -236,8 +237,8 @@ def test_excluded_tasks_and_capabilities_are_kept():
 def test_larger_instance_routes_are_a_permutation_and_deterministic():
     agents, tasks = random_instance(5, 8, 120, typed=True)
     problem = AssignmentProblem(agents, tasks)
-    a = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
-    b = SequenceAssigner(budget_s=30.0).assign(problem, EuclideanCosts())
+    a = SequenceAssigner().assign(problem, EuclideanCosts())
+    b = SequenceAssigner().assign(problem, EuclideanCosts())
     assert a.routes == b.routes
     flat = [t for r in a.routes.values() for t in r]
     assert sorted(flat) == sorted(t.id for t in tasks)
@@ -249,6 +250,46 @@ def test_larger_instance_routes_are_a_permutation_and_deterministic():
             d += math.dist(p, pos[t])
             p = pos[t]
         assert a.costs[ag.id] == pytest.approx(d, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 12), (8, 120), (20, 200)])
+def test_default_plan_is_the_same_under_a_slowed_clock(monkeypatch, n, m):
+    # issue #17: the default settings must not read the clock to decide (a loaded machine
+    # made the 50 ms cap fire and changed the plans); a clock that runs 1 s per reading
+    # stands for any load
+    agents, tasks = random_instance(40 + n, n, m)
+    problem = AssignmentProblem(agents, tasks, t_s=12.5)
+    normal = SequenceAssigner().assign(problem, EuclideanCosts())
+    ticks = iter(range(10**9))
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(ticks)))
+    slowed = SequenceAssigner().assign(problem, EuclideanCosts())
+    assert not normal.capped and not slowed.capped
+    assert slowed.routes == normal.routes
+    assert slowed.costs == normal.costs
+
+
+def test_a_cold_start_runs_four_times_the_steps_and_a_warm_one_the_default():
+    agents, tasks = random_instance(12, 6, 60)
+    cold = AssignmentProblem(agents, tasks, t_s=3.0)
+    its = default_iterations(6, 60)
+    got = SequenceAssigner().assign(cold, EuclideanCosts())
+    assert got.routes == SequenceAssigner(iterations=4 * its).assign(cold, EuclideanCosts()).routes
+    warm = AssignmentProblem(agents, tasks, t_s=3.0, previous_routes=dict(got.routes))
+    again = SequenceAssigner().assign(warm, EuclideanCosts())
+    assert again.routes == SequenceAssigner(iterations=its).assign(warm, EuclideanCosts()).routes
+
+
+def test_opt_in_time_cap_reads_the_injected_clock_and_says_when_it_fired():
+    agents, tasks = random_instance(9, 8, 120)
+    problem = AssignmentProblem(agents, tasks)
+    ticks = iter(range(10**9))
+    slow = SequenceAssigner(budget_s=5.0, clock=lambda: float(next(ticks)))
+    cut = slow.assign(problem, EuclideanCosts())
+    assert cut.capped
+    assert sorted(t for r in cut.routes.values() for t in r) == sorted(t.id for t in tasks)
+    roomy = SequenceAssigner(budget_s=1e9, clock=lambda: 0.0).assign(problem, EuclideanCosts())
+    assert not roomy.capped
+    assert roomy.routes == SequenceAssigner().assign(problem, EuclideanCosts()).routes
 
 
 def test_time_cap_still_gives_a_complete_plan_and_says_so():

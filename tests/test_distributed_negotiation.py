@@ -1,15 +1,22 @@
 """The paper's negotiation across processes: real zenoh peers in real subprocesses (loopback).
 
-Each UAV runs ``python -m uavfleet.distributed.negotiation_node`` with only its own cost
-row; the results must equal the in-process driver's (assignment, rounds, messages, log).
+Each UAV runs ``python -m uavfleet.cli negotiate-node`` with only its own cost row; the
+results must equal the in-process driver's over the agreed view (assignment, rounds,
+messages, log), and every node must end with the same view, a paused one included.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import queue
+import signal
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Iterator, Mapping
 from importlib.util import find_spec
 from pathlib import Path
@@ -20,8 +27,13 @@ import pytest
 
 from uavfleet.assignment import negotiate_detailed
 from uavfleet.cli import run
-from uavfleet.distributed.bus import Bus, free_port, tcp_endpoint
-from uavfleet.distributed.negotiation_node import NodeConfig, load_costs, parse_peers
+from uavfleet.distributed.bus import Bus, Message, free_port, tcp_endpoint
+from uavfleet.distributed.negotiation_node import (
+    NodeConfig,
+    _Node,
+    load_costs,
+    parse_peers,
+)
 from uavfleet.errors import InputError, MissingExtraError
 
 needs_zenoh = pytest.mark.skipif(
@@ -37,11 +49,18 @@ FIG1 = {
 
 
 class Fleet:
-    """Starts one node process per UAV; every process is killed and reaped in teardown."""
+    """Starts one node process per UAV; every process is killed and reaped in teardown.
+
+    Each node traces its stages to stderr (``--trace``); ``pause`` stops one node with
+    SIGSTOP when it traces a given stage and continues it (SIGCONT) when the others are
+    ready: all exited (they decided without it), or one of them has timed out on it (it
+    resumes in the middle of the others' view change) or decided.
+    """
 
     def __init__(self, tmp: Path) -> None:
         self.tmp = tmp
         self.procs: list[subprocess.Popen[str]] = []
+        self.stopped: list[int] = []
 
     def start(
         self,
@@ -49,36 +68,90 @@ class Fleet:
         kill: tuple[str, ...] = (),
         startup_timeout: float = 20.0,
         round_timeout: float = 5.0,
+        pause: tuple[str, Mapping[str, Any], str] | None = None,
     ) -> dict[str, dict[str, Any]]:
         ends = {u: tcp_endpoint(free_port()) for u in rows}
         procs: dict[str, subprocess.Popen[str]] = {}
+        events: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
+        errs: dict[str, list[str]] = {u: [] for u in rows}
+        outs: dict[str, Path] = {}
         for u, row in rows.items():
             path = self.tmp / f"{u}.json"
             path.write_text(json.dumps(row))
             peers = ",".join(f"{p}={e}" for p, e in ends.items() if p != u)
-            cmd = [sys.executable, "-m", "uavfleet.distributed.negotiation_node"]
+            cmd = [sys.executable, "-m", "uavfleet.cli", "negotiate-node", "--trace"]
             cmd += ["--id", u, "--costs", str(path), "--listen", ends[u], "--peers", peers]
             cmd += ["--startup-timeout", str(startup_timeout)]
             cmd += ["--round-timeout", str(round_timeout), "--session", self.tmp.name]
-            p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            outs[u] = self.tmp / f"{u}.out"
+            with outs[u].open("w") as stdout:
+                p = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, text=True)
             self.procs.append(p)
             procs[u] = p
             if u in kill:  # before it could even import zenoh, let alone say hello
                 p.kill()
+            threading.Thread(target=_read_trace, args=(u, p, events, errs[u]), daemon=True).start()
+        if pause is not None:
+            self._pause(procs, events, *pause)
         out = {}
         for u, p in procs.items():
-            stdout, stderr = p.communicate(timeout=120)
+            p.wait(timeout=120)
             if u in kill:
                 continue
-            assert p.returncode == 0, stderr
-            out[u] = json.loads(stdout)
+            assert p.returncode == 0, "".join(errs[u])
+            out[u] = json.loads(outs[u].read_text())
         return out
 
+    def _pause(
+        self,
+        procs: Mapping[str, subprocess.Popen[str]],
+        events: queue.Queue[tuple[str, dict[str, Any]]],
+        target: str,
+        when: Mapping[str, Any],
+        resume: str,
+    ) -> None:
+        while True:  # the stage to stop the target at
+            u, ev = events.get(timeout=120)
+            if u == target and all(ev.get(k) == v for k, v in when.items()):
+                break
+            assert not (u == target and ev.get("stage") == "decided"), f"never reached {when}"
+        os.kill(procs[target].pid, signal.SIGSTOP)
+        self.stopped.append(procs[target].pid)
+        others = [p for u, p in procs.items() if u != target]
+        if resume == "others-done":
+            for p in others:
+                p.wait(timeout=120)
+        else:  # "view-change": as soon as another node has timed out on it (or decided)
+            while True:
+                u, ev = events.get(timeout=120)
+                stage = str(ev.get("stage"))
+                if u != target and (stage.endswith("-timeout") or stage == "decided"):
+                    break
+        os.kill(procs[target].pid, signal.SIGCONT)
+        self.stopped.remove(procs[target].pid)
+
     def close(self) -> None:
+        for pid in self.stopped:
+            os.kill(pid, signal.SIGCONT)
         for p in self.procs:
             if p.poll() is None:
                 p.kill()
-            p.communicate()
+            p.wait()
+
+
+def _read_trace(
+    uav: str,
+    p: subprocess.Popen[str],
+    events: queue.Queue[tuple[str, dict[str, Any]]],
+    lines: list[str],
+) -> None:
+    assert p.stderr is not None
+    for line in p.stderr:
+        lines.append(line)
+        with contextlib.suppress(ValueError):
+            ev = json.loads(line)
+            if isinstance(ev, dict):
+                events.put((uav, ev))
 
 
 @pytest.fixture
@@ -143,12 +216,77 @@ def test_a_peer_killed_before_the_first_round_is_dropped(fleet: Fleet) -> None:
     # start-up timeout and negotiate A between themselves.
     res = fleet.start(FIG1, kill=("UAV1",), startup_timeout=6.0)
     assert set(res) == {"UAV2", "UAV3"}
-    assert all(r["lost"] == ["UAV1"] for r in res.values())
+    assert all(r["lost"] == ["UAV1"] and r["view"] == ["UAV2", "UAV3"] for r in res.values())
     tasks = [r["task"] for r in res.values()]
     assert None not in tasks and len(set(tasks)) == 2
     survivors = {u: FIG1[u] for u in ("UAV2", "UAV3")}
     assert_same_as_in_process(res, survivors)
     assert res["UAV2"]["task"] == "A"
+
+
+def assert_agreed(
+    results: Mapping[str, Mapping[str, Any]],
+    rows: Mapping[str, Mapping[str, float]],
+    healthy: tuple[str, ...],
+) -> None:
+    """Every node decided the same view and assignment, which the in-process driver over
+    that view reproduces; no task twice, every task to a member of the view (a majority
+    of the fleet); the ``healthy`` nodes all in it."""
+    views = {tuple(r["view"]) for r in results.values() if r["decided"]}
+    assert all(r["decided"] for r in results.values()), results
+    assert len(views) == 1, views
+    (view,) = views
+    assert len(view) > len(rows) / 2
+    assert set(healthy) <= set(view), (healthy, view)
+    assignment = results[view[0]]["assignment"]
+    assert all(r["assignment"] == assignment for r in results.values())
+    assert {r["epoch"] for r in results.values()} == {results[view[0]]["epoch"]}
+    tasks = [t for t in assignment.values() if t is not None]
+    assert len(tasks) == len(set(tasks))
+    assert set(assignment) == set(view)
+    for u, r in results.items():
+        assert r["task"] == assignment.get(u)
+        assert r["excluded"] == (u not in view)
+        assert r["lost"] == [v for v in sorted(rows) if v not in view]
+    assert_same_as_in_process({u: results[u] for u in view}, {u: rows[u] for u in view})
+
+
+ROWS_4X6 = {
+    f"u{i}": {f"t{j}": float(c) for j, c in enumerate(row)}
+    for i, row in enumerate(np.random.default_rng(11).uniform(5.0, 50.0, size=(4, 6)))
+}
+
+# (rows, node to pause, the stage it is stopped at, when it is continued)
+PAUSES = [
+    (FIG1, "UAV1", {"stage": "vc", "epoch": 0}, "view-change"),
+    (FIG1, "UAV1", {"stage": "round", "round": 1}, "others-done"),
+    (FIG1, "UAV2", {"stage": "round", "round": 2}, "others-done"),
+    (FIG1, "UAV3", {"stage": "round", "round": 3}, "others-done"),
+    (FIG1, "UAV2", {"stage": "commit"}, "others-done"),
+    (FIG1, "UAV1", {"stage": "round", "round": 1}, "view-change"),
+    (FIG1, "UAV3", {"stage": "round", "round": 2}, "view-change"),
+    (FIG1, "UAV2", {"stage": "commit"}, "view-change"),
+    (ROWS_4X6, "u0", {"stage": "round", "round": 2}, "others-done"),
+    (ROWS_4X6, "u3", {"stage": "round", "round": 1}, "view-change"),
+]
+
+
+@needs_zenoh
+@pytest.mark.parametrize(("rows", "target", "when", "resume"), PAUSES)
+def test_a_paused_node_never_splits_the_views(
+    fleet: Fleet,
+    rows: Mapping[str, Mapping[str, float]],
+    target: str,
+    when: Mapping[str, Any],
+    resume: str,
+) -> None:
+    # issue #11: a node stopped past the round timeout made healthy nodes exclude each other
+    res = fleet.start(rows, round_timeout=1.0, pause=(target, when, resume))
+    assert set(res) == set(rows)
+    # stopped until the others are done, the node cannot have held anybody up; continued
+    # mid-way, it may be back in the view while a peer that was waiting on it is out
+    healthy = tuple(u for u in rows if u != target) if resume == "others-done" else ()
+    assert_agreed(res, rows, healthy=healthy)
 
 
 @needs_zenoh
@@ -195,7 +333,94 @@ def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
         NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="127.0.0.1:7447")
     with pytest.raises(InputError, match="round_timeout_s"):
         NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="tcp/h:1", round_timeout_s=0)
+    with pytest.raises(InputError, match="quorum"):
+        NodeConfig(uav="u", costs={"A": 1.0}, peers={}, listen="tcp/h:1", quorum=2)
     with pytest.raises(InputError, match="own id"):
         NodeConfig(uav="u", costs={"A": 1.0}, peers={"u": "tcp/h:2"}, listen="tcp/h:1")
     status = run(["negotiate-node", "--id", "u", "--costs", str(bad), "--listen", "tcp/h:1"])
     assert status == 2
+
+
+class _Router:
+    """An in-memory bus shared by node threads: every publication is queued for every node
+    (reliable, in order per sender, like zenoh over TCP); a node may be 'stopped' for a
+    while at its n-th publication (its thread sleeps, its queue keeps filling)."""
+
+    def __init__(self) -> None:
+        self.queues: dict[str, queue.Queue[Message]] = {}
+
+    def bus(self, uav: str, stop_at: int | None, stop_s: float) -> _ThreadBus:
+        self.queues[uav] = queue.Queue()
+        return _ThreadBus(self, uav, stop_at, stop_s)
+
+
+class _ThreadBus:
+    def __init__(self, router: _Router, uav: str, stop_at: int | None, stop_s: float) -> None:
+        self.router, self.uav, self.stop_at, self.stop_s = router, uav, stop_at, stop_s
+        self.sent = 0
+
+    def publish(self, key: str, body: Mapping[str, Any]) -> None:
+        data = json.loads(json.dumps(body))
+        for q in self.router.queues.values():
+            q.put(Message(key, data))
+        self.sent += 1
+        if self.sent == self.stop_at:
+            time.sleep(self.stop_s)  # stopped: nothing runs, the queue fills
+
+    def receive(self, timeout: float) -> Message | None:
+        try:
+            return self.router.queues[self.uav].get(timeout=max(0.0, timeout))
+        except queue.Empty:
+            return None
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_views_agree_under_random_stops_in_threads(seed: int) -> None:
+    # safety does not depend on timing: with short timeouts, one or two nodes stopped at a
+    # random publication for a random while, every node that decides decides the same
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 6))
+    mat = rng.uniform(5.0, 50.0, size=(n, n + 1))
+    rows = {f"u{i}": {f"t{j}": float(c) for j, c in enumerate(r)} for i, r in enumerate(mat)}
+    router = _Router()
+    stopped = {str(u) for u in rng.choice(sorted(rows), size=int(rng.integers(1, 3)))}
+    nodes = {}
+    for u in rows:
+        cfg = NodeConfig(
+            uav=u,
+            costs=rows[u],
+            peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
+            listen="tcp/127.0.0.1:1",
+            round_timeout_s=0.3,
+            startup_timeout_s=2.0,
+            resend_s=0.05,
+            linger_s=0.5,
+            decision_timeout_s=3.0,
+        )
+        stop_at = int(rng.integers(1, 12)) if u in stopped else None
+        bus = router.bus(u, stop_at, float(rng.uniform(0.2, 1.5)))
+        nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]
+    results: dict[str, Any] = {}
+    threads = [
+        threading.Thread(target=lambda u=u: results.__setitem__(u, nodes[u].run())) for u in rows
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert set(results) == set(rows)
+    decided = {u: r for u, r in results.items() if r.decided}
+    assert (
+        len({(r.view, r.epoch, tuple(sorted(r.assignment.items()))) for r in decided.values()}) <= 1
+    )
+    for r in results.values():
+        if not r.decided:
+            assert r.task is None  # an undecided node never takes a task
+    if decided:
+        r0 = next(iter(decided.values()))
+        assert r0.view is not None and len(r0.view) > n / 2
+        tasks = [t for t in r0.assignment.values() if t is not None]
+        assert len(tasks) == len(set(tasks))
+        ref = negotiate_detailed({u: rows[u] for u in r0.view})
+        assert dict(r0.assignment) == dict(ref.assignment)
+        assert r0.log == ref.log and r0.messages == ref.messages

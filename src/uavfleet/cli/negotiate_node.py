@@ -27,6 +27,19 @@ from uavfleet.cli.app import app
 @click.option("--session", default="default", show_default=True, help="Negotiation name.")
 @click.option("--round-timeout", default=2.0, show_default=True, help="Seconds per round.")
 @click.option("--startup-timeout", default=10.0, show_default=True, help="Seconds for hello.")
+@click.option(
+    "--decision-timeout",
+    default=30.0,
+    show_default=True,
+    help="Seconds a node left without a quorum waits for the group's decision.",
+)
+@click.option(
+    "--quorum",
+    type=int,
+    default=None,
+    help="Smallest view [default: a majority of the fleet].",
+)
+@click.option("--trace", is_flag=True, help="One JSON line per stage on stderr.")
 @click.option("--out", type=click.Path(dir_okay=False), help="Write the JSON result here too.")
 def negotiate_node(
     uav: str,
@@ -36,6 +49,9 @@ def negotiate_node(
     session: str,
     round_timeout: float,
     startup_timeout: float,
+    decision_timeout: float,
+    quorum: int | None,
+    trace: bool,
     out: str | None,
 ) -> None:
     """Negotiate this UAV's task with its peers over the bus (paper §3); prints JSON."""
@@ -54,6 +70,9 @@ def negotiate_node(
         session=session,
         round_timeout_s=round_timeout,
         startup_timeout_s=startup_timeout,
+        decision_timeout_s=decision_timeout,
+        quorum=quorum,
+        trace=trace,
     )
     text = json.dumps(run_node(cfg).to_json(), sort_keys=True)
     if out is not None:

@@ -11,8 +11,9 @@ continuous (every line tangent to the arcs it meets), so the curvature is piecew
 0 on lines, ``±1/radius`` on arcs.
 
 >>> p = FlyablePath((Line((0.0, 0.0), (10.0, 0.0)), Arc((10.0, 5.0), 5.0, -math.pi / 2, math.pi)))
->>> round(p.length, 4), [round(v, 4) for v in p.pose_at(p.length)]
-(25.7080, [10.0, 10.0, 3.1416])
+>>> x, y, heading = p.pose_at(p.length)
+>>> round(p.length, 3), round(x, 3), round(y, 3), round(abs(heading), 4)  # heading ±pi: west
+(25.708, 10.0, 10.0, 3.1416)
 """
 
 from __future__ import annotations

@@ -23,7 +23,8 @@ from uavfleet.avoidance.harness import (
     ring,
     run,
 )
-from uavfleet.avoidance.potential_field import PotentialFieldAvoider, signed_clearance
+from uavfleet.avoidance.potential_field import PotentialFieldAvoider
+from uavfleet.avoidance.potential_field_reference import signed_clearance
 from uavfleet.vehicles.guidance import heading_command
 from uavfleet.vehicles.kinematics import initial_state
 from uavfleet.world import UAVState
@@ -326,7 +327,7 @@ def test_signed_clearance_matches_shapely(pts, q) -> None:
     poly = poly.difference(Point(poly.centroid).buffer(0.2 * math.sqrt(poly.area)))
     if not isinstance(poly, Polygon):
         return
-    from uavfleet.avoidance.potential_field import _edge_table
+    from uavfleet.avoidance.potential_field_reference import _edge_table
 
     a, b = _edge_table([ObstacleView("o", poly)])
     qs = np.array([*q, (0.0, 0.0)], dtype=float)

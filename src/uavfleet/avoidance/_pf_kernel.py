@@ -1,0 +1,604 @@
+# mypy: allow-untyped-defs
+"""Compiled decision of the potential-field avoider: one call per UAV per tick.
+
+Owns the numba kernel :mod:`uavfleet.avoidance.potential_field` calls. The algorithm is the
+one :mod:`uavfleet.avoidance.potential_field_reference` documents (and is tested equal to
+it); here it is written as plain loops over flat arrays, candidates x samples x neighbours
+and x obstacle edges, without temporaries (one decision costs a few microseconds instead of
+a few hundred in numpy). The arithmetic follows the reference expression by expression, so
+the terms agree to rounding; ties are broken as the reference breaks them (first index
+within ``TIE_TOL * max(1, |min|)`` of the minimum).
+
+Array layouts (float64, C order, m, s, rad, m/s):
+
+* ``X`` (per call): ``X_*`` indices below, then 4 values per neighbour ``(x, y, vx, vy)``.
+* ``W`` (per vehicle, horizon and configuration; built once, cached): parameters ``W_*``,
+  then the output area from ``W_OUT``: the preview ``x`` (K+1 values) and ``y`` (K+1), the
+  chosen turn rate and speed, then the six cost terms (attraction, progress, obstacle,
+  uav, hard, bias) x C candidates.
+* ``T`` ``(5, n, max(K+1, 3))``: fixed-wing: body-frame arcs of the spread turn rates (x, y, cos,
+  sin) and in row 4 column 0 the turn rates; multirotor: the heading offset reached at each
+  sample (rad), its cos and sin, in row 3 column 0 the turn-rate command of each offset and
+  in row 4 columns 0-2 the three speed levels.
+* ``E`` ``(edges, 6)``: edge starts ``ax, ay``, directions ``dx, dy``, ``1 / |d|^2``,
+  ``dx / dy`` of all obstacles of the situation, obstacle after obstacle.
+* ``OB`` ``(obstacles, 9)``: first and end edge row, bounding box ``x0, y0, x1, y1``,
+  velocity ``vx, vy``, known (1.0) or not (0.0).
+
+Return value: -1 the quiet short cut (nominal command, no scores), -2 full scoring that
+left the nominal command (nothing active), otherwise the chosen candidate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# X: per call
+X_PX, X_PY, X_H0, X_V0, X_WX, X_WY, X_HAS_WP, X_NOM_TURN, X_NOM_SPEED, X_NB = range(10)
+X_HEAD = 10
+# W: per profile
+(
+    W_KIND,  # 0 fixed-wing, 1 multirotor
+    W_SIT_DT,  # the tick (s)
+    W_DT,  # sample spacing (s)
+    W_K,  # samples
+    W_MARGIN,
+    W_SEP,
+    W_SEP_BUF,  # separation_m * (1 + SEPARATION_BUFFER)
+    W_R_INF,
+    W_LAM,  # decay length
+    W_FLOOR,  # exp(-R / lambda)
+    W_W_WP,
+    W_W_OBS,
+    W_W_UAV,
+    W_C_OBS,
+    W_SPEED,  # top speed (m/s)
+    W_WMAX,
+    W_ACCEL,
+    W_SHORTCUT,
+    W_N,  # spread turn rates (fixed-wing) or heading offsets (multirotor)
+    W_C,  # candidates
+    W_HORIZON,  # dt * k
+    W_REACH,  # speed * horizon
+    W_REACH_SIDE,  # max(speed * dt * k, 1e-9): the multirotor lean's scale
+    W_HARD,
+    W_BIAS,
+    W_PROGRESS,
+    W_TIE,
+    W_DT2,  # dt**2, dt**3, dt**4 (as Python's pow gives them, like the reference's series)
+    W_DT3,
+    W_DT4,
+) = range(30)
+W_OUT = 32
+
+_SMALL_TURN = 1e-3
+
+
+@njit(cache=True)
+def _first_min_row(v, n, tie):
+    """First index of ``v[:n]`` within ``tie * max(1, |min|)`` of the minimum."""
+    m = v[0]
+    for i in range(1, n):
+        if v[i] < m:
+            m = v[i]
+    thr = m + tie * max(1.0, abs(m))
+    for i in range(n):
+        if v[i] <= thr:
+            return i
+    return 0
+
+
+@njit(cache=True)
+def _clearance(E, e0, e1, x, y, ox, oy):
+    """Signed distance (m, negative inside, even-odd) from ``(x, y)`` to the boundary of the
+    obstacle with edge rows ``e0:e1``, its edges shifted by ``(ox, oy)``."""
+    best = math.inf
+    odd = False
+    for e in range(e0, e1):
+        ax = E[e, 0] + ox
+        ay = E[e, 1] + oy
+        dx = E[e, 2]
+        dy = E[e, 3]
+        qax = x - ax
+        qay = y - ay
+        u = (qax * dx + qay * dy) * E[e, 4]
+        if u < 0.0:
+            u = 0.0
+        elif u > 1.0:
+            u = 1.0
+        ex = u * dx - qax
+        ey = u * dy - qay
+        d2 = ex * ex + ey * ey
+        if d2 < best:
+            best = d2
+        if ((qay < 0.0) != (qay < dy)) and (qax < qay * E[e, 5]):
+            odd = not odd
+    sd = math.sqrt(best)
+    return -sd if odd else sd
+
+
+@njit(cache=True)
+def _nearest(E, e0, e1, x, y, tie):
+    """Vector (m) from ``(x, y)`` to the nearest boundary point of edges ``e0:e1`` (ties: the
+    first edge within the tolerance)."""
+    n = e1 - e0
+    d2 = np.empty(n)
+    exs = np.empty(n)
+    eys = np.empty(n)
+    for i in range(n):
+        e = e0 + i
+        dx = E[e, 2]
+        dy = E[e, 3]
+        qax = x - E[e, 0]
+        qay = y - E[e, 1]
+        u = (qax * dx + qay * dy) * E[e, 4]
+        if u < 0.0:
+            u = 0.0
+        elif u > 1.0:
+            u = 1.0
+        ex = u * dx - qax
+        ey = u * dy - qay
+        exs[i] = ex
+        eys[i] = ey
+        d2[i] = ex * ex + ey * ey
+    j = _first_min_row(d2, n, tie)
+    return exs[j], eys[j]
+
+
+@njit(cache=True)
+def _cos(nx, ny, vx, vy):
+    num = nx * vx + ny * vy
+    den = math.sqrt((nx * nx + ny * ny) * (vx * vx + vy * vy))
+    if den > 1e-12:
+        return num / max(den, 1e-12)
+    return 0.0
+
+
+@njit(cache=True)
+def _decay(d, r, lam, floor):
+    if d < r:
+        g = (math.exp(-d / lam) - floor) / (1.0 - floor)
+        return max(g, 0.0)
+    return 0.0
+
+
+@njit(cache=True)
+def _speed_level(target, v0, speed, tk, accel):
+    """Multirotor speed (m/s) at time ``tk`` toward ``target`` (the reference's profile)."""
+    tgt = min(max(target, 0.0), speed)
+    dv = tgt - v0
+    ar = tk * accel
+    v = v0 + min(max(dv, -ar), ar)
+    return max(v, 0.0)
+
+
+@njit(cache=True)
+def _integrate(x, y, ch, sh, h, v, c, W, px, py):
+    """Positions of candidate row ``c`` from its boundary headings ``h`` (with their cos and
+    sin in ``ch``, ``sh``) and speeds ``v`` (the kinematics' closed form per tick)."""
+    k = int(W[W_K])
+    dt = W[W_DT]
+    s = dt
+    s2 = W[W_DT2]
+    s3 = W[W_DT3]
+    s4 = W[W_DT4]
+    accx = 0.0
+    accy = 0.0
+    x[c, 0] = px
+    y[c, 0] = py
+    for j in range(k):
+        c0 = ch[c, j]
+        s0 = sh[c, j]
+        c1 = ch[c, j + 1]
+        s1 = sh[c, j + 1]
+        v0 = v[c, j]
+        v1 = v[c, j + 1]
+        wdt = h[j + 1] - h[j]
+        a = (v1 - v0) / dt
+        w = wdt / dt
+        if abs(wdt) < _SMALL_TURN:
+            re = v0 * s + 0.5 * a * s2 - 0.5 * (w * w) * (v0 * s3 / 3.0 + 0.25 * a * s4)
+            im = w * (0.5 * v0 * s2 + a * s3 / 3.0)
+            dx = c0 * re - s0 * im
+            dy = s0 * re + c0 * im
+        else:
+            iw = 1.0 / w
+            aw2 = a * iw * iw
+            dx = (v1 * s1 - v0 * s0) * iw + aw2 * (c1 - c0)
+            dy = (v0 * c0 - v1 * c1) * iw + aw2 * (s1 - s0)
+        accx += dx
+        accy += dy
+        x[c, j + 1] = accx + px
+        y[c, j + 1] = accy + py
+
+
+@njit(cache=True)
+def _nominal_path(X, W, x, y, ch, sh, spd):
+    """Row 0 of the candidate arrays: the nominal command flown over the horizon."""
+    k = int(W[W_K])
+    dt = W[W_DT]
+    px = X[X_PX]
+    py = X[X_PY]
+    h0 = X[X_H0]
+    wmax = W[W_WMAX]
+    speed = W[W_SPEED]
+    if W[W_KIND] == 0.0:
+        w0 = min(max(X[X_NOM_TURN], -wmax), wmax)
+        c0 = math.cos(h0)
+        s0 = math.sin(h0)
+        small = abs(w0) * (k * dt) < _SMALL_TURN
+        r = speed / w0 if not small else 0.0
+        for i in range(k + 1):
+            tk = i * dt
+            wt = w0 * tk
+            hh = h0 + wt
+            ch[0, i] = math.cos(hh)
+            sh[0, i] = math.sin(hh)
+            spd[0, i] = speed
+            if small:
+                vt = speed * tk
+                x[0, i] = px + vt * (c0 - s0 * 0.5 * wt - c0 * wt * wt / 6.0)
+                y[0, i] = py + vt * (s0 + c0 * 0.5 * wt - s0 * wt * wt / 6.0)
+            else:
+                x[0, i] = px + r * (sh[0, i] - s0)
+                y[0, i] = py + r * (c0 - ch[0, i])
+        return
+    w = min(max(X[X_NOM_TURN], -wmax), wmax)
+    h = np.empty(k + 1)
+    for i in range(k + 1):
+        tk = i * dt
+        h[i] = h0 + w * tk
+        ch[0, i] = math.cos(h[i])
+        sh[0, i] = math.sin(h[i])
+        spd[0, i] = _speed_level(X[X_NOM_SPEED], X[X_V0], speed, tk, W[W_ACCEL])
+    _integrate(x, y, ch, sh, h, spd, 0, W, px, py)
+
+
+@njit(cache=True)
+def _write_preview(W, x, y, c, k):
+    o = W_OUT
+    for i in range(k + 1):
+        W[o + i] = x[c, i]
+        W[o + k + 1 + i] = y[c, i]
+
+
+@njit(cache=True)
+def decide(X, W, T, E, OB):
+    """The avoider's decision for one situation (module doc): writes the preview, command
+    and cost terms into ``W``'s output area and returns the candidate code."""
+    k = int(W[W_K])
+    dt = W[W_DT]
+    n = int(W[W_N])
+    C = int(W[W_C])
+    tie = W[W_TIE]
+    margin = W[W_MARGIN]
+    r_inf = W[W_R_INF]
+    lam = W[W_LAM]
+    floor = W[W_FLOOR]
+    horizon = W[W_HORIZON]
+    reach = W[W_REACH]
+    px = X[X_PX]
+    py = X[X_PY]
+    h0 = X[X_H0]
+    has_wp = X[X_HAS_WP] != 0.0
+    wx = X[X_WX]
+    wy = X[X_WY]
+    fixed = W[W_KIND] == 0.0
+    o_turn = W_OUT + 2 * (k + 1)
+    o_terms = o_turn + 2
+
+    # -- what can matter at all (the reference's exact screening) ---------------------------
+    nobs = OB.shape[0]
+    kind = np.zeros(nobs, np.int64)  # 0 dropped, 1 known, 2 unknown
+    n_unknown = 0
+    n_known = 0
+    for o in range(nobs):
+        slack = reach + math.hypot(OB[o, 6], OB[o, 7]) * horizon + margin
+        ddx = max(OB[o, 2] - px, 0.0, px - OB[o, 4])
+        ddy = max(OB[o, 3] - py, 0.0, py - OB[o, 5])
+        lb = math.hypot(ddx, ddy)
+        if OB[o, 8] == 0.0 and lb <= slack + r_inf:
+            kind[o] = 2
+            n_unknown += 1
+        elif OB[o, 8] != 0.0 and lb <= slack:
+            kind[o] = 1
+            n_known += 1
+    n_all = int(X[X_NB])
+    sep = W[W_SEP]
+    nb_idx = np.empty(n_all, np.int64)
+    J = 0
+    for j in range(n_all):
+        b = X_HEAD + 4 * j
+        d = math.hypot(X[b] - px, X[b + 1] - py)
+        if d <= reach + math.hypot(X[b + 2], X[b + 3]) * horizon + r_inf + sep:
+            nb_idx[J] = j
+            J += 1
+
+    x = np.empty((C, k + 1))
+    y = np.empty((C, k + 1))
+    ch = np.empty((C, k + 1))
+    sh = np.empty((C, k + 1))
+    spd = np.empty((C, k + 1))
+    _nominal_path(X, W, x, y, ch, sh, spd)
+
+    if W[W_SHORTCUT] != 0.0 and J == 0 and n_unknown == 0:
+        free = True
+        if n_known > 0:
+            for o in range(nobs):
+                if kind[o] == 0 or not free:
+                    continue
+                e0 = int(OB[o, 0])
+                e1 = int(OB[o, 1])
+                for i in range(1, k + 1):
+                    tk = i * dt
+                    sd = _clearance(E, e0, e1, x[0, i], y[0, i], tk * OB[o, 6], tk * OB[o, 7])
+                    if sd < margin:
+                        free = False
+                        break
+        if free:
+            _write_preview(W, x, y, 0, k)
+            W[o_turn] = X[X_NOM_TURN]
+            W[o_turn + 1] = X[X_NOM_SPEED]
+            return -1
+
+    # -- candidates ----------------------------------------------------------------------
+    if has_wp:
+        d_wp = math.hypot(wx - px, wy - py)
+        if d_wp > 1e-9:
+            refx = (wx - px) / d_wp
+            refy = (wy - py) / d_wp
+        else:
+            refx = math.cos(h0)
+            refy = math.sin(h0)
+    else:
+        d_wp = 0.0
+        refx = math.cos(h0)
+        refy = math.sin(h0)
+    turn = np.empty(C)
+    cspeed = np.empty(C)
+    lean = np.empty(C)
+    wmax = W[W_WMAX]
+    speed = W[W_SPEED]
+    c0 = math.cos(h0)
+    s0 = math.sin(h0)
+    if fixed:
+        w0 = min(max(X[X_NOM_TURN], -wmax), wmax)
+        turn[0] = w0
+        for i in range(n):
+            c = 1 + i
+            turn[c] = T[4, i, 0]
+            for kk in range(k + 1):
+                bx = T[0, i, kk]
+                by = T[1, i, kk]
+                bc = T[2, i, kk]
+                bs = T[3, i, kk]
+                x[c, kk] = px + c0 * bx - s0 * by
+                y[c, kk] = py + s0 * bx + c0 * by
+                ch[c, kk] = c0 * bc - s0 * bs
+                sh[c, kk] = s0 * bc + c0 * bs
+                spd[c, kk] = speed
+        for c in range(C):
+            cspeed[c] = speed
+            lean[c] = turn[c] / wmax
+    else:
+        turn[0] = X[X_NOM_TURN]
+        cspeed[0] = X[X_NOM_SPEED]
+        v0 = X[X_V0]
+        accel = W[W_ACCEL]
+        h = np.empty(k + 1)
+        for i in range(n):
+            for kk in range(k + 1):
+                h[kk] = h0 + T[0, i, kk]
+            for lv in range(3):
+                c = 1 + 3 * i + lv
+                level = T[4, 0, lv]
+                turn[c] = T[3, i, 0]
+                cspeed[c] = level
+                for kk in range(k + 1):
+                    ca = T[1, i, kk]
+                    sa = T[2, i, kk]
+                    ch[c, kk] = c0 * ca - s0 * sa
+                    sh[c, kk] = s0 * ca + c0 * sa
+                    spd[c, kk] = _speed_level(level, v0, speed, kk * dt, accel)
+                _integrate(x, y, ch, sh, h, spd, c, W, px, py)
+        rs = W[W_REACH_SIDE]
+        for c in range(C):
+            side = refx * (y[c, k] - py) - refy * (x[c, k] - px)
+            lean[c] = min(max(side / rs, -1.0), 1.0)
+
+    attraction = W[o_terms : o_terms + C]
+    progress = W[o_terms + C : o_terms + 2 * C]
+    obstacle = W[o_terms + 2 * C : o_terms + 3 * C]
+    uav = W[o_terms + 3 * C : o_terms + 4 * C]
+    hard = W[o_terms + 4 * C : o_terms + 5 * C]
+    bias = W[o_terms + 5 * C : o_terms + 6 * C]
+
+    # -- Eq. 6 (corrected) and the progress term -----------------------------------------
+    w_wp = W[W_W_WP]
+    if has_wp:
+        d0 = max(d_wp, 1e-6)
+        den = max(min(reach, d0), 1e-6)
+        for c in range(C):
+            m = math.inf
+            for i in range(1, k + 1):
+                ddx = x[c, i] - wx
+                ddy = y[c, i] - wy
+                q = ddx * ddx + ddy * ddy
+                if q < m:
+                    m = q
+            dc = math.sqrt(m)
+            attraction[c] = w_wp * (1.0 - math.exp(-dc / d0))
+            gain = (d0 - dc) / den
+            progress[c] = W[W_PROGRESS] * min(max(1.0 - gain, 0.0), 2.0)
+    else:
+        tx = x[0, k]
+        ty = y[0, k]
+        d0 = max(reach, 1e-6)
+        for c in range(C):
+            dc = math.hypot(x[c, k] - tx, y[c, k] - ty)
+            attraction[c] = w_wp * (1.0 - math.exp(-dc / d0))
+            progress[c] = 0.0
+    for c in range(C):
+        obstacle[c] = 0.0
+        uav[c] = 0.0
+        hard[c] = 0.0
+
+    hp = W[W_HARD]
+    # -- obstacles and threats -----------------------------------------------------------
+    if n_known + n_unknown > 0:
+        scale = max(margin, 1.0)
+        w_obs = W[W_W_OBS]
+        c_obs = W[W_C_OBS]
+        viol = np.empty(k)
+        sdu = np.empty(k)
+        for c in range(C):
+            for i in range(k):
+                viol[i] = 0.0
+            for o in range(nobs):
+                if kind[o] == 0:
+                    continue
+                e0 = int(OB[o, 0])
+                e1 = int(OB[o, 1])
+                ovx = OB[o, 6]
+                ovy = OB[o, 7]
+                for i in range(k):
+                    tk = (i + 1) * dt
+                    sd = _clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
+                    sdu[i] = sd
+                    vi = max(margin - sd, 0.0)
+                    if vi > viol[i]:
+                        viol[i] = vi
+                if kind[o] == 2:
+                    ks = _first_min_row(sdu, k, tie)
+                    d_at = sdu[ks]
+                    tk = (ks + 1) * dt
+                    nx, ny = _nearest(
+                        E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
+                    )
+                    rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
+                    rvy = spd[c, ks + 1] * sh[c, ks + 1] - ovy
+                    cs = _cos(nx, ny, rvx, rvy)
+                    g = _decay(max(d_at - margin, 0.0), r_inf, lam, floor)
+                    obstacle[c] += w_obs * (0.5 * cs + 0.5 + c_obs) * g
+            hard[c] += _hard_row(viol, k, scale, hp)
+
+    # -- other UAVs, predicted at constant velocity ----------------------------------------
+    conflict = False
+    if J > 0:
+        sepb = W[W_SEP_BUF]
+        scale = max(sepb, 1.0)
+        w_uav = W[W_W_UAV]
+        c_obs = W[W_C_OBS]
+        # Exact pruning (the terms are unchanged): a pair whose samples all stay at least
+        # ``far`` apart has g = 0 and no separation violation. A neighbour whose predicted
+        # positions are farther than ``far + max_c |x_c(t_i) - p0|`` from the UAV's position
+        # at every sample is such a pair for every candidate and is skipped altogether.
+        far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
+        far2 = far * far
+        ring2 = np.empty(k)
+        for i in range(k):
+            m = 0.0
+            for c in range(C):
+                ddx = x[c, i + 1] - px
+                ddy = y[c, i + 1] - py
+                q = ddx * ddx + ddy * ddy
+                if q > m:
+                    m = q
+            rr = far + math.sqrt(m) * (1.0 + 1e-9) + 1e-9
+            ring2[i] = rr * rr
+        qx = np.empty((J, k))
+        qy = np.empty((J, k))
+        near = np.empty(J, np.int64)
+        JN = 0
+        for jj in range(J):
+            b = X_HEAD + 4 * nb_idx[jj]
+            close = False
+            for i in range(k):
+                tk = (i + 1) * dt
+                ax = X[b] + tk * X[b + 2]
+                ay = X[b + 1] + tk * X[b + 3]
+                qx[JN, i] = ax
+                qy[JN, i] = ay
+                ddx = ax - px
+                ddy = ay - py
+                if ddx * ddx + ddy * ddy < ring2[i]:
+                    close = True
+            if close:
+                near[JN] = b
+                JN += 1
+        dmin = np.empty(k)
+        d2 = np.empty(k)
+        viol = np.empty(k)
+        for c in range(C):
+            for i in range(k):
+                dmin[i] = math.inf
+            total = 0.0
+            for jj in range(JN):
+                m = math.inf
+                for i in range(k):
+                    rx = qx[jj, i] - x[c, i + 1]
+                    ry = qy[jj, i] - y[c, i + 1]
+                    q = rx * rx + ry * ry
+                    d2[i] = q
+                    m = min(m, q)
+                    dmin[i] = min(dmin[i], q)
+                if m >= far2:
+                    continue
+                ks = _first_min_row(d2, k, tie)
+                d_at = math.sqrt(d2[ks])
+                b = near[jj]
+                rvx = spd[c, ks + 1] * ch[c, ks + 1] - X[b + 2]
+                rvy = spd[c, ks + 1] * sh[c, ks + 1] - X[b + 3]
+                cs = _cos(qx[jj, ks] - x[c, ks + 1], qy[jj, ks] - y[c, ks + 1], rvx, rvy)
+                g = _decay(max(d_at - sep, 0.0), r_inf, lam, floor)
+                if g > 0.0:
+                    conflict = True
+                total += (0.5 * cs + 0.5 + c_obs) * g
+            uav[c] = w_uav * total
+            for i in range(k):
+                vi = max(sepb - math.sqrt(dmin[i]), 0.0)
+                viol[i] = vi
+                if vi > 0.0:
+                    conflict = True
+            hard[c] += _hard_row(viol, k, scale, hp)
+
+    threat = False
+    for c in range(C):
+        if obstacle[c] > 0.0:
+            threat = True
+    active = conflict or threat
+    for c in range(C):
+        if active:
+            bias[c] = W[W_BIAS] * lean[c]
+        else:
+            bias[c] = 0.0
+            progress[c] = 0.0
+    if not active and hard[0] == 0.0:
+        _write_preview(W, x, y, 0, k)
+        W[o_turn] = X[X_NOM_TURN]
+        W[o_turn + 1] = X[X_NOM_SPEED]
+        return -2
+    tot = np.empty(C)
+    for c in range(C):
+        tot[c] = attraction[c] + progress[c] + obstacle[c] + uav[c] + hard[c] + bias[c]
+    best = _first_min_row(tot, C, tie)
+    _write_preview(W, x, y, best, k)
+    W[o_turn] = turn[best]
+    W[o_turn + 1] = cspeed[best]
+    return best
+
+
+@njit(cache=True)
+def _hard_row(v, k, scale, hp):
+    """The reference's hard penalty of one candidate from its violation depths ``v[:k]``."""
+    first = k
+    total = 0.0
+    for i in range(k):
+        if v[i] > 0.0 and first == k:
+            first = i
+        total += v[i]
+    hit = 1.0 if first < k else 0.0
+    return hp * (hit * (1.0 + (k - first) / k) + (total / k) / scale)

@@ -1,19 +1,29 @@
-"""The potential-field avoider against ORCA (pyrvo 0.4.3, RVO2) on the same scenarios.
+"""The potential-field avoider (compiled, and its numpy reference) against ORCA (pyrvo 0.4.3,
+RVO2) on the same scenarios.
 
-Scenarios: two perpendicular streams of three agents crossing, rings of 4, 8 and 16 agents
-swapping through the centre, and a pop-up box appearing on the line ahead of one agent. Metrics, identical for every
-method: minimum UAV-UAV distance over all ticks (required: ``SEP``), time to goal (median,
-max over agents that arrived), deadlocks (agents not at their goal by the time limit, four
-times the straight-line time), obstacle intrusions (agent-ticks whose path entered the
-pop-up as drawn) and compute per agent-step (µs, wall time of the avoidance decision).
+Scenarios: rings of 8, 16 and 24 agents swapping through the centre, random crossings (16
+agents from random points of a circle to random points across it, seeded), two
+perpendicular streams of three agents crossing, and a pop-up box appearing on the line
+ahead of one agent. Metrics, identical for every method: minimum UAV-UAV distance over all
+ticks (required: ``SEP``), time to goal (median, max over agents that arrived), deadlocks
+(agents not at their goal by the time limit, four times the straight-line time), obstacle
+intrusions (agent-ticks whose path entered the pop-up as drawn) and compute per agent-step
+(µs of process CPU time: median, 90th percentile and max over agent-steps; ORCA steps all
+agents at once, each of its steps counts as that many agent-steps of a equal share). CPU
+time rather than wall time because the host is shared: waiting for a core is not compute.
 
-ORCA is holonomic and has no acceleration or turn-rate limits: it is compared with the
-multirotor model (same top speed). The fixed-wing rows (constant airspeed, 40 deg/s) are
-potential field only: ORCA cannot fly a vehicle that never slows down. ORCA runs plain and
-with the usual deterministic symmetry-breaking perturbation of the preferred velocity
-(0.05 m/s in a fixed direction per agent, drawn from a seeded generator), since exactly symmetric rings deadlock it.
+The compiled avoider flies every run; the reference is timed on every ``REF_EVERY``-th of
+the same situations (it is ~50x slower) and its command is compared with the compiled one
+(``mismatch``: decisions that differ; they are tested equal, so its flying outcome is the
+compiled one's). ORCA is holonomic and has no acceleration or turn-rate limits: it is
+compared with the multirotor model (same top speed). The fixed-wing rows (constant
+airspeed, 40 deg/s) are potential field only: ORCA cannot fly a vehicle that never slows
+down. ORCA runs plain and with the usual deterministic symmetry-breaking perturbation of the
+preferred velocity (0.05 m/s in a fixed direction per agent, drawn from a seeded
+generator), since exactly symmetric rings deadlock it.
 
-Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``.
+Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
+(``--quick``: rings of 8 and 16 and the crossings only).
 """
 
 from __future__ import annotations
@@ -28,6 +38,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
+from uavfleet.avoidance.base import Situation
 from uavfleet.avoidance.harness import (
     Agent,
     SpecFactory,
@@ -40,23 +51,46 @@ from uavfleet.avoidance.harness import (
     run,
 )
 from uavfleet.avoidance.potential_field import PotentialFieldAvoider
+from uavfleet.avoidance.potential_field_reference import ReferencePotentialFieldAvoider
+from uavfleet.world import Command
 
 DT = 0.1
 SEP = 2.0
 MARGIN = 1.0
 GOAL_R = 2.0
+REF_EVERY = 25
+CLOCK = time.process_time
 
 
-def scenarios(make: SpecFactory) -> list[tuple[str, list[Agent], list[TimedObstacle]]]:
-    out: list[tuple[str, list[Agent], list[TimedObstacle]]] = [
-        ("crossing-6", crossing(200.0, make), [])
-    ]
-    for n in (4, 8, 16):
+def random_crossings(n: int, radius_m: float, make: SpecFactory, seed: int) -> list[Agent]:
+    """``n`` agents from random points of a circle to random points across it (within 60
+    degrees of the antipode), starts at least 8 m apart."""
+    rng = np.random.default_rng(seed)
+    out: list[Agent] = []
+    starts: list[tuple[float, float]] = []
+    while len(out) < n:
+        a = float(rng.uniform(0.0, 2.0 * math.pi))
+        p = (radius_m * math.cos(a), radius_m * math.sin(a))
+        if any(math.dist(p, q) < 8.0 for q in starts):
+            continue
+        b = a + math.pi + float(rng.uniform(-math.pi / 3.0, math.pi / 3.0))
+        g = (radius_m * math.cos(b), radius_m * math.sin(b))
+        starts.append(p)
+        out.append(Agent(make(f"r{len(out)}", p, math.atan2(g[1] - p[1], g[0] - p[0])), (p, g)))
+    return out
+
+
+def scenarios(make: SpecFactory, quick: bool) -> list[tuple[str, list[Agent], list[TimedObstacle]]]:
+    out: list[tuple[str, list[Agent], list[TimedObstacle]]] = []
+    for n in (8, 16) if quick else (8, 16, 24):
         out.append((f"ring-{n}", ring(n, 100.0 if n < 16 else 150.0, make), []))
-    spec = make("p0", (-100.0, 0.0), 0.0)
-    t_pop = 45.0 / spec.speed_mps
-    pop = [TimedObstacle("pop", box(0.0, 0.0, 20.0, 20.0), appears_s=t_pop)]
-    out.append(("pop-up", [Agent(spec, ((-100.0, 0.0), (100.0, 0.0)))], pop))
+    out.append(("random-16", random_crossings(16, 100.0, make, seed=3), []))
+    out.append(("crossing-6", crossing(200.0, make), []))
+    if not quick:
+        spec = make("p0", (-100.0, 0.0), 0.0)
+        t_pop = 45.0 / spec.speed_mps
+        pop = [TimedObstacle("pop", box(0.0, 0.0, 20.0, 20.0), appears_s=t_pop)]
+        out.append(("pop-up", [Agent(spec, ((-100.0, 0.0), (100.0, 0.0)))], pop))
     return out
 
 
@@ -65,17 +99,79 @@ def t_limit(agents: Sequence[Agent]) -> float:
     return 4.0 * longest
 
 
-def row(method: str, name: str, arrival: Sequence[float], sep: float, intr: int, us: float):
+def timing(samples: Sequence[float]) -> tuple[float, float, float]:
+    """Median, 90th percentile and max (µs) of per-agent-step times (s)."""
+    if not samples:
+        return (math.nan, math.nan, math.nan)
+    us = np.asarray(samples) * 1e6
+    return (float(np.median(us)), float(np.percentile(us, 90)), float(us.max()))
+
+
+def row(
+    method: str,
+    name: str,
+    arrival: Sequence[float],
+    sep: float,
+    intr: int,
+    times: tuple[float, float, float],
+    note: str = "",
+) -> tuple[object, ...]:
     done = [a for a in arrival if math.isfinite(a)]
     med = statistics.median(done) if done else math.nan
     mx = max(done) if done else math.nan
-    return (method, name, sep, med, mx, len(arrival) - len(done), intr, us)
+    return (method, name, sep, med, mx, len(arrival) - len(done), intr, *times, note)
 
 
-def run_pf(name: str, agents: list[Agent], obstacles: list[TimedObstacle], label: str):
+def _same(a: Command, b: Command) -> bool:
+    def close(u: float, v: float) -> bool:
+        return math.isclose(u, v, rel_tol=1e-9, abs_tol=1e-12)
+
+    return (
+        close(a.turn_rate_rad_s, b.turn_rate_rad_s)
+        and close(a.speed_mps, b.speed_mps)
+        and len(a.preview) == len(b.preview)
+        and all(
+            math.isclose(p, q, rel_tol=1e-9, abs_tol=1e-9)
+            for pa, pb in zip(a.preview, b.preview, strict=True)
+            for p, q in zip(pa, pb, strict=True)
+        )
+    )
+
+
+class Paired:
+    """Flies the compiled avoider; times it on every call and the reference on every
+    ``every``-th call (same situation), counting commands that differ."""
+
+    def __init__(self, every: int) -> None:
+        self.fast = PotentialFieldAvoider()
+        self.ref = ReferencePotentialFieldAvoider()
+        self.every = every
+        self.calls = 0
+        self.mismatch = 0
+        self.t_fast: list[float] = []
+        self.t_ref: list[float] = []
+
+    def command(self, situation: Situation) -> Command:
+        t0 = CLOCK()
+        cmd = self.fast.command(situation)
+        t1 = CLOCK()
+        self.t_fast.append(t1 - t0)
+        if self.calls % self.every == 0:
+            t2 = CLOCK()
+            ref = self.ref.command(situation)
+            self.t_ref.append(CLOCK() - t2)
+            self.mismatch += not _same(cmd, ref)
+        self.calls += 1
+        return cmd
+
+
+def run_pf(
+    name: str, agents: list[Agent], obstacles: list[TimedObstacle], kind: str
+) -> list[tuple[object, ...]]:
+    pair = Paired(REF_EVERY)
     r = run(
         agents,
-        PotentialFieldAvoider(),
+        pair,
         obstacles=obstacles,
         dt_s=DT,
         t_max_s=t_limit(agents),
@@ -83,13 +179,22 @@ def run_pf(name: str, agents: list[Agent], obstacles: list[TimedObstacle], label
         margin_m=MARGIN,
         goal_radius_m=GOAL_R,
     )
-    us = 1e6 * float(np.mean(r.step_compute_s)) if r.step_compute_s else math.nan
-    return row(label, name, r.arrival_s, r.min_separation_m, r.intrusions, us)
+    out = (r.arrival_s, r.min_separation_m, r.intrusions)
+    return [
+        row(f"potential field ({kind})", name, *out, timing(pair.t_fast)),
+        row(
+            f"  reference ({kind})",
+            name,
+            *out,
+            timing(pair.t_ref),
+            f"{pair.mismatch}/{len(pair.t_ref)} differ",
+        ),
+    ]
 
 
 def run_orca(
     name: str, agents: list[Agent], obstacles: list[TimedObstacle], perturb: float, label: str
-):
+) -> tuple[object, ...]:
     import pyrvo
 
     sim = pyrvo.RVOSimulator()
@@ -106,8 +211,7 @@ def run_orca(
     arrival = [math.inf] * len(agents)
     min_sep = math.inf
     intr = 0
-    compute = 0.0
-    steps = 0
+    compute: list[float] = []
     ticks = math.ceil(t_limit(agents) / DT)
     for tick in range(ticks):
         t = tick * DT
@@ -131,10 +235,9 @@ def run_orca(
             if perturb > 0.0 and dist > GOAL_R:
                 v = v + perturb * kick[j]
             sim.set_agent_pref_velocity(i, (float(v[0]), float(v[1])))
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         sim.do_step()
-        compute += time.perf_counter() - t0
-        steps += len(ids)
+        compute += [(CLOCK() - t0) / len(ids)] * len(ids)
         new = np.array([sim.get_agent_position(i).to_tuple() for i in ids])
         live = [o.polygon for k, o in enumerate(obstacles) if added[k]]
         for j in range(len(ids)):
@@ -147,10 +250,11 @@ def run_orca(
             min_sep = min(min_sep, float(dd.min()))
         if all(math.isfinite(a) for a in arrival):
             break
-    return row(label, name, arrival, min_sep, intr, 1e6 * compute / max(steps, 1))
+    return row(label, name, arrival, min_sep, intr, timing(compute))
 
 
-def main() -> int:
+def main(argv: Sequence[str] = ()) -> int:
+    quick = "--quick" in argv
     try:
         import pyrvo  # noqa: F401
 
@@ -158,27 +262,33 @@ def main() -> int:
     except ImportError:
         print("pyrvo not installed (make bench installs it): ORCA rows skipped")
         have_orca = False
-    rows = []
-    for name, agents, obs in scenarios(multirotor):
-        rows.append(run_pf(name, agents, obs, "potential field (multirotor)"))
+    PotentialFieldAvoider()  # load the compiled kernel before anything is timed
+    rows: list[tuple[object, ...]] = []
+    for name, agents, obs in scenarios(multirotor, quick):
+        rows += run_pf(name, agents, obs, "multirotor")
         if have_orca:
             rows.append(run_orca(name, agents, obs, 0.0, "ORCA"))
             rows.append(run_orca(name, agents, obs, 0.05, "ORCA + 0.05 m/s perturbation"))
-    for name, agents, obs in scenarios(fixed_wing):
-        rows.append(run_pf(name, agents, obs, "potential field (fixed-wing)"))
+    for name, agents, obs in scenarios(fixed_wing, quick):
+        rows += run_pf(name, agents, obs, "fixed-wing")
     head = (
         f"{'method':<30} {'scenario':<11} {'min sep m':>9} {'t goal med s':>12} "
-        f"{'t goal max s':>12} {'deadlocks':>9} {'intrusions':>10} {'µs/agent-step':>13}"
+        f"{'t goal max s':>12} {'deadlocks':>9} {'intrusions':>10} "
+        f"{'µs med':>8} {'µs p90':>8} {'µs max':>8}  reference vs compiled"
     )
-    print(f"required separation {SEP} m, margin {MARGIN} m, dt {DT} s")
+    print(
+        f"required separation {SEP} m, margin {MARGIN} m, dt {DT} s; "
+        "µs: process CPU time per agent-step"
+    )
     print(head)
     print("-" * len(head))
-    for m, n, sep, med, mx, dl, intr, us in sorted(rows, key=lambda r: (r[1], r[0])):
+    for m, n, sep, med, mx, dl, intr, t50, t90, tmax, note in rows:
         print(
-            f"{m:<30} {n:<11} {sep:>9.2f} {med:>12.1f} {mx:>12.1f} {dl:>9d} {intr:>10d} {us:>13.0f}"
+            f"{m:<30} {n:<11} {sep:>9.2f} {med:>12.1f} {mx:>12.1f} {dl:>9d} {intr:>10d} "
+            f"{t50:>8.1f} {t90:>8.1f} {tmax:>8.0f}  {note}"
         )
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -13,7 +13,7 @@ Array layouts (float64, C order, m, s, rad, m/s):
 
 * ``X`` (per call): ``X_*`` indices below, then 4 values per neighbour ``(x, y, vx, vy)``.
 * ``W`` (per vehicle, horizon and configuration; built once, cached): parameters ``W_*``,
-  then the output area from ``W_OUT``: the preview ``x`` (K+1 values) and ``y`` (K+1), the
+  then the output area from ``W_OUT``: the preview (K+1 points, ``x, y`` interleaved), the
   chosen turn rate and speed, then the six cost terms (attraction, progress, obstacle,
   uav, hard, bias) x C candidates.
 * ``T`` ``(5, n, max(K+1, 3))``: fixed-wing: body-frame arcs of the spread turn rates (x, y, cos,
@@ -85,6 +85,15 @@ def _first_min_row(v, n, tie):
         if v[i] < m:
             m = v[i]
     thr = m + tie * max(1.0, abs(m))
+    for i in range(n):
+        if v[i] <= thr:
+            return i
+    return 0
+
+
+@njit(cache=True)
+def _first_at_most(v, n, thr):
+    """First index of ``v[:n]`` not above ``thr``."""
     for i in range(n):
         if v[i] <= thr:
             return i
@@ -261,8 +270,8 @@ def _nominal_path(X, W, x, y, ch, sh, spd):
 def _write_preview(W, x, y, c, k):
     o = W_OUT
     for i in range(k + 1):
-        W[o + i] = x[c, i]
-        W[o + k + 1 + i] = y[c, i]
+        W[o + 2 * i] = x[c, i]
+        W[o + 2 * i + 1] = y[c, i]
 
 
 @njit(cache=True)
@@ -388,22 +397,72 @@ def decide(X, W, T, E, OB):
         cspeed[0] = X[X_NOM_SPEED]
         v0 = X[X_V0]
         accel = W[W_ACCEL]
-        h = np.empty(k + 1)
+        # the speed profile depends on the level only, the heading profile on the offset
+        # only: each is computed once and the tick's closed form combines them
+        vl = np.empty((3, k + 1))
+        al = np.empty((3, k))
+        for lv in range(3):
+            for kk in range(k + 1):
+                vl[lv, kk] = _speed_level(T[4, 0, lv], v0, speed, kk * dt, accel)
+            for j in range(k):
+                al[lv, j] = (vl[lv, j + 1] - vl[lv, j]) / dt
+        s1 = dt
+        s2 = W[W_DT2]
+        s3 = W[W_DT3]
+        s4 = W[W_DT4]
+        hc = np.empty(k + 1)
+        hs = np.empty(k + 1)
+        ww = np.empty(k)
+        iw = np.empty(k)
+        small = np.empty(k, np.bool_)
         for i in range(n):
             for kk in range(k + 1):
-                h[kk] = h0 + T[0, i, kk]
+                ca = T[1, i, kk]
+                sa = T[2, i, kk]
+                hc[kk] = c0 * ca - s0 * sa
+                hs[kk] = s0 * ca + c0 * sa
+            for j in range(k):
+                wdt = (h0 + T[0, i, j + 1]) - (h0 + T[0, i, j])
+                ww[j] = wdt / dt
+                small[j] = abs(wdt) < _SMALL_TURN
+                iw[j] = 1.0 / ww[j] if not small[j] else 0.0
             for lv in range(3):
                 c = 1 + 3 * i + lv
-                level = T[4, 0, lv]
                 turn[c] = T[3, i, 0]
-                cspeed[c] = level
+                cspeed[c] = T[4, 0, lv]
+                x[c, 0] = px
+                y[c, 0] = py
+                accx = 0.0
+                accy = 0.0
                 for kk in range(k + 1):
-                    ca = T[1, i, kk]
-                    sa = T[2, i, kk]
-                    ch[c, kk] = c0 * ca - s0 * sa
-                    sh[c, kk] = s0 * ca + c0 * sa
-                    spd[c, kk] = _speed_level(level, v0, speed, kk * dt, accel)
-                _integrate(x, y, ch, sh, h, spd, c, W, px, py)
+                    ch[c, kk] = hc[kk]
+                    sh[c, kk] = hs[kk]
+                    spd[c, kk] = vl[lv, kk]
+                for j in range(k):
+                    cc0 = hc[j]
+                    ss0 = hs[j]
+                    cc1 = hc[j + 1]
+                    ss1 = hs[j + 1]
+                    va = vl[lv, j]
+                    vb = vl[lv, j + 1]
+                    a = al[lv, j]
+                    if small[j]:
+                        w = ww[j]
+                        re = (
+                            va * s1 + 0.5 * a * s2 - 0.5 * (w * w) * (va * s3 / 3.0 + 0.25 * a * s4)
+                        )
+                        im = w * (0.5 * va * s2 + a * s3 / 3.0)
+                        dx = cc0 * re - ss0 * im
+                        dy = ss0 * re + cc0 * im
+                    else:
+                        inv = iw[j]
+                        aw2 = a * inv * inv
+                        dx = (vb * ss1 - va * ss0) * inv + aw2 * (cc1 - cc0)
+                        dy = (va * cc0 - vb * cc1) * inv + aw2 * (ss1 - ss0)
+                    accx += dx
+                    accy += dy
+                    x[c, j + 1] = accx + px
+                    y[c, j + 1] = accy + py
         rs = W[W_REACH_SIDE]
         for c in range(C):
             side = refx * (y[c, k] - py) - refy * (x[c, k] - px)
@@ -547,7 +606,7 @@ def decide(X, W, T, E, OB):
                     dmin[i] = min(dmin[i], q)
                 if m >= far2:
                     continue
-                ks = _first_min_row(d2, k, tie)
+                ks = _first_at_most(d2, k, m + tie * max(1.0, m))
                 d_at = math.sqrt(d2[ks])
                 b = near[jj]
                 rvx = spd[c, ks + 1] * ch[c, ks + 1] - X[b + 2]

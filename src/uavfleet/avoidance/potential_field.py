@@ -281,9 +281,8 @@ class PotentialFieldAvoider:
         w = p.W
         code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
         self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
-        k1 = p.k + 1
-        o = kern.W_OUT
-        preview = tuple(zip(w[o : o + k1].tolist(), w[o + k1 : o + 2 * k1].tolist(), strict=True))
+        xy = iter(w[kern.W_OUT : p.o_turn].tolist())
+        preview = tuple(zip(xy, xy, strict=True))
         if code < 0:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
         return Command(float(w[p.o_turn]), float(w[p.o_turn + 1]), preview)

@@ -382,3 +382,28 @@ def test_comparison_detects_a_changed_term() -> None:
             _close(a.turn_rate_rad_s, b.turn_rate_rad_s) and _close(a.speed_mps, b.speed_mps)
         )
     assert differ > 0
+
+
+def test_edge_rows_equal_the_reference_edges() -> None:
+    """The compiled edge extraction gives the reference's edge arrays bit for bit (random
+    polygons at several scales, horizontal edges, holes through the reference's path)."""
+    from uavfleet.avoidance.potential_field_reference import _Edges
+
+    av = PotentialFieldAvoider()
+    rng = np.random.default_rng(5)
+    checked = 0
+    for i in range(300):
+        pts = rng.uniform(-10, 10, (int(rng.integers(3, 9)), 2)) * 10.0 ** rng.integers(-2, 4)
+        if i % 3 == 0:
+            pts[1, 1] = pts[0, 1]
+        poly = Polygon(pts) if i % 2 else Polygon(pts).convex_hull
+        if i % 7 == 0:
+            poly = polygon(rng, *pts[0], 10.0)
+        if not isinstance(poly, Polygon) or not poly.is_valid:
+            continue
+        rows, bounds = av._edges_of(poly)
+        e = _Edges.of(poly)
+        assert np.array_equal(rows, np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope]))
+        assert bounds == e.bounds
+        checked += 1
+    assert checked > 100

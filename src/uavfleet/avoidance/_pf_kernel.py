@@ -661,3 +661,32 @@ def _hard_row(v, k, scale, hp):
         total += v[i]
     hit = 1.0 if first < k else 0.0
     return hp * (hit * (1.0 + (k - first) / k) + (total / k) / scale)
+
+
+@njit(cache=True)
+def edge_rows(r):
+    """Edge rows ``(n, 6)`` (the ``E`` layout) of one closed ring ``r`` ``(n + 1, 2)`` (m) and
+    its bounding box ``x0, y0, x1, y1``: the values the reference's edge arrays hold."""
+    n = r.shape[0] - 1
+    rows = np.empty((n, 6))
+    box = np.empty(4)
+    box[0] = r[0, 0]
+    box[1] = r[0, 1]
+    box[2] = r[0, 0]
+    box[3] = r[0, 1]
+    for i in range(n):
+        ax = r[i, 0]
+        ay = r[i, 1]
+        dx = r[i + 1, 0] - ax
+        dy = r[i + 1, 1] - ay
+        rows[i, 0] = ax
+        rows[i, 1] = ay
+        rows[i, 2] = dx
+        rows[i, 3] = dy
+        rows[i, 4] = 1.0 / max(dx * dx + dy * dy, 1e-300)
+        rows[i, 5] = dx / dy if dy != 0.0 else 0.0
+        box[0] = min(box[0], r[i + 1, 0])
+        box[1] = min(box[1], r[i + 1, 1])
+        box[2] = max(box[2], r[i + 1, 0])
+        box[3] = max(box[3], r[i + 1, 1])
+    return rows, box

@@ -41,6 +41,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -178,7 +179,7 @@ class PotentialFieldAvoider:
         no unknown obstacle is in range). ``False`` scores every candidate every time: same
         decisions, slower."""
         self._profiles: dict[tuple[int, int, float, float, float], _Profile] = {}
-        self._edges: dict[int, tuple[Polygon, _Edges]] = {}
+        self._edges: dict[int, tuple[Polygon, FloatArray, tuple[float, float, float, float]]] = {}
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
@@ -207,39 +208,41 @@ class PotentialFieldAvoider:
         self._profiles[key] = p
         return p
 
-    def _edges_of(self, poly: Polygon) -> _Edges:
+    def _edges_of(self, poly: Polygon) -> tuple[FloatArray, tuple[float, float, float, float]]:
+        """``poly``'s edge rows ``(E, 6)`` for the kernel and its bounding box (cached)."""
         hit = self._edges.get(id(poly))
         if hit is not None and hit[0] is poly:
-            return hit[1]
-        e = _Edges.of(poly)
+            return hit[1], hit[2]
+        if poly.is_empty or shapely.get_num_interior_rings(poly) > 0:
+            e = _Edges.of(poly)
+            rows = np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope])
+            bounds = e.bounds
+        else:  # the reference's _Edges.of (same values), for one ring, compiled
+            rows, box = kern.edge_rows(shapely.get_coordinates(poly))
+            x0, y0, x1, y1 = box.tolist()
+            bounds = (x0, y0, x1, y1)
         if len(self._edges) >= _CACHE_SIZE:
             self._edges.pop(next(iter(self._edges)))
-        self._edges[id(poly)] = (poly, e)
-        return e
+        self._edges[id(poly)] = (poly, rows, bounds)
+        return rows, bounds
 
     def _obstacle_table(self, views: Sequence[ObstacleView]) -> tuple[FloatArray, FloatArray]:
+        """The kernel's edge and obstacle tables of ``views`` (cached by their identity)."""
         if not views:
             return _NO_EDGES, _NO_OBSTACLES
         key = tuple(map(id, views))
         hit = self._tables.get(key)
         if hit is not None and all(a is b for a, b in zip(hit[0], views, strict=True)):
             return hit[1], hit[2]
-        edges = [self._edges_of(v.polygon) for v in views]
-        lens = [len(e.ax) for e in edges]
-        ends = np.cumsum(lens)
-        table = np.empty((int(ends[-1]), 6))
-        for col, name in enumerate(("ax", "ay", "dx", "dy", "inv_ll", "slope")):
-            table[:, col] = np.concatenate([getattr(e, name) for e in edges])
-        ob = np.empty((len(views), 9))
-        for i, (v, e) in enumerate(zip(views, edges, strict=True)):
-            ob[i] = (
-                ends[i] - lens[i],
-                ends[i],
-                *e.bounds,
-                v.velocity[0],
-                v.velocity[1],
-                1.0 if v.known else 0.0,
-            )
+        parts = [self._edges_of(v.polygon) for v in views]
+        table = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])
+        rows = []
+        start = 0
+        for v, (e, bounds) in zip(views, parts, strict=True):
+            end = start + len(e)
+            rows.append((start, end, *bounds, *v.velocity, 1.0 if v.known else 0.0))
+            start = end
+        ob = np.array(rows, dtype=np.float64)
         if len(self._tables) >= _CACHE_SIZE:
             self._tables.pop(next(iter(self._tables)))
         self._tables[key] = (tuple(views), table, ob)

@@ -15,7 +15,8 @@ Array layouts (float64, C order, m, s, rad, m/s):
 * ``W`` (per vehicle, horizon and configuration; built once, cached): parameters ``W_*``,
   then the output area from ``W_OUT``: the preview (K+1 points, ``x, y`` interleaved), the
   chosen turn rate and speed, then the six cost terms (attraction, progress, obstacle,
-  uav, hard, bias) x C candidates.
+  uav, hard, bias) x C candidates, then scratch space for the candidates' samples (x, y,
+  cos, sin, speed: 5 x C x (K+1)).
 * ``T`` ``(5, n, max(K+1, 3))``: fixed-wing: body-frame arcs of the spread turn rates (x, y, cos,
   sin) and in row 4 column 0 the turn rates; multirotor: the heading offset reached at each
   sample (rad), its cos and sin, in row 3 column 0 the turn-rate command of each offset and
@@ -133,28 +134,28 @@ def _clearance(E, e0, e1, x, y, ox, oy):
 def _nearest(E, e0, e1, x, y, tie):
     """Vector (m) from ``(x, y)`` to the nearest boundary point of edges ``e0:e1`` (ties: the
     first edge within the tolerance)."""
-    n = e1 - e0
-    d2 = np.empty(n)
-    exs = np.empty(n)
-    eys = np.empty(n)
-    for i in range(n):
-        e = e0 + i
+    m = math.inf
+    for e in range(e0, e1):
         dx = E[e, 2]
         dy = E[e, 3]
         qax = x - E[e, 0]
         qay = y - E[e, 1]
-        u = (qax * dx + qay * dy) * E[e, 4]
-        if u < 0.0:
-            u = 0.0
-        elif u > 1.0:
-            u = 1.0
+        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
         ex = u * dx - qax
         ey = u * dy - qay
-        exs[i] = ex
-        eys[i] = ey
-        d2[i] = ex * ex + ey * ey
-    j = _first_min_row(d2, n, tie)
-    return exs[j], eys[j]
+        m = min(m, ex * ex + ey * ey)
+    thr = m + tie * max(1.0, m)
+    for e in range(e0, e1):  # the same values again: the first edge within the tolerance
+        dx = E[e, 2]
+        dy = E[e, 3]
+        qax = x - E[e, 0]
+        qay = y - E[e, 1]
+        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
+        ex = u * dx - qax
+        ey = u * dy - qay
+        if ex * ex + ey * ey <= thr:
+            return ex, ey
+    return 0.0, 0.0
 
 
 @njit(cache=True)
@@ -326,11 +327,13 @@ def decide(X, W, T, E, OB):
             nb_idx[J] = j
             J += 1
 
-    x = np.empty((C, k + 1))
-    y = np.empty((C, k + 1))
-    ch = np.empty((C, k + 1))
-    sh = np.empty((C, k + 1))
-    spd = np.empty((C, k + 1))
+    cells = C * (k + 1)
+    o_scr = o_terms + 6 * C
+    x = W[o_scr : o_scr + cells].reshape((C, k + 1))
+    y = W[o_scr + cells : o_scr + 2 * cells].reshape((C, k + 1))
+    ch = W[o_scr + 2 * cells : o_scr + 3 * cells].reshape((C, k + 1))
+    sh = W[o_scr + 3 * cells : o_scr + 4 * cells].reshape((C, k + 1))
+    spd = W[o_scr + 4 * cells : o_scr + 5 * cells].reshape((C, k + 1))
     _nominal_path(X, W, x, y, ch, sh, spd)
 
     if W[W_SHORTCUT] != 0.0 and J == 0 and n_unknown == 0:

@@ -9,15 +9,16 @@ tested on many random situations), in one compiled call
 
 Frame and units: local east-north plane, metres, seconds, m/s, radians (CCW from east).
 
-Where the time went (profiled with cProfile on a ring of 24 multirotors, 40 s, and on a
-50-UAV mission through :func:`uavfleet.api.simulate`): in the reference, about half of a
-decision in a crowd is building the candidate paths (numpy kinematics on ``(34, 21)``
-arrays: a dozen small-array calls, each a few microseconds of call overhead for a few
-hundred values), a third scoring the neighbours ``(C, K, J)`` and the rest is per-call
-numpy overhead (``clip``, ``where``, reductions: about 60 small-array calls per decision).
-The arithmetic itself is a few tens of thousands of flops. Hence one kernel that loops
-over candidates x samples x neighbours x obstacle edges without temporaries, and in
-Python only what must touch Python objects:
+Where the time went (cProfile, ring of 24 multirotors over 40 s, 9600 decisions, and a
+50-UAV mission of :func:`uavfleet.api.simulate` on a generated scenario): in the reference,
+building the candidate paths took about half of a decision in a crowd (``_candidates``:
+7.3 of 15.7 s, numpy kinematics on ``(34, 21)`` arrays, a dozen calls each costing more in
+call overhead than in arithmetic), scoring the neighbours ``(C, K, J)`` and the hard
+penalty most of the rest, and ``np.clip``, ``np.where`` and small reductions alone were
+140 000 calls (60 small-array calls per decision). The arithmetic itself is a few tens of
+thousands of flops. Hence one compiled kernel that loops over candidates x samples x
+neighbours x obstacle edges without temporaries, and in Python only what must touch
+Python objects:
 
 * per vehicle, horizon and configuration (cached by identity): the sample spacing, the
   candidates' tables (a fixed-wing's spread of arcs in the body frame, a multirotor's
@@ -26,9 +27,16 @@ Python only what must touch Python objects:
   buffer;
 * per set of obstacle views (cached by identity): the edges of all polygons as one flat
   table with per-obstacle bounding boxes, velocities and known flags (a polygon's edges
-  are extracted once);
+  are extracted once, by a compiled pass: pop-ups are new polygons every tick);
 * per call: the nominal command (the same guidance call as the reference), one flat
   vector with the pose, waypoint and neighbours, the kernel call, and the preview tuple.
+
+Inside the kernel, neighbours that cannot come within the influence distance of any
+candidate's samples are skipped exactly (their terms are 0), so the cost grows with the
+neighbours that matter, not with the crowd. What remains per decision in a dense ring
+(medians on the shared 2-core host, 24 agents): about 30 µs in the kernel and 30 µs in
+Python (the situation's neighbours to one float vector, the preview back to tuples,
+the :class:`Command`), against 1.3-2.2 ms for the reference.
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.
@@ -123,7 +131,7 @@ class _Profile:
         r = cfg.influence_m
         lam = r * DECAY_FRACTION
         hz = dt * k
-        w = np.zeros(kern.W_OUT + 2 * (k + 1) + 2 + 6 * c)
+        w = np.zeros(kern.W_OUT + 2 * (k + 1) + 2 + 6 * c + 5 * c * (k + 1))
         for i, v in (
             (kern.W_KIND, 0.0 if fixed else 1.0),
             (kern.W_SIT_DT, dt_s),
@@ -284,11 +292,14 @@ class PotentialFieldAvoider:
         w = p.W
         code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
         self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
-        xy = iter(w[kern.W_OUT : p.o_turn].tolist())
+        out = w[kern.W_OUT : p.o_turn + 2].tolist()  # preview (x, y interleaved), turn, speed
+        speed = out.pop()
+        turn = out.pop()
+        xy = iter(out)
         preview = tuple(zip(xy, xy, strict=True))
         if code < 0:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
-        return Command(float(w[p.o_turn]), float(w[p.o_turn + 1]), preview)
+        return Command(turn, speed, preview)
 
 
 def warm_up() -> None:

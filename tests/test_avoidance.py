@@ -72,7 +72,9 @@ def test_ring_swap_no_loss_of_separation_no_deadlock(n, make, radius) -> None:
 
 
 @pytest.mark.parametrize(
-    ("n", "radius"), [(8, 50.0), (16, 60.0)], ids=["multirotor-8", "multirotor-16"]
+    ("n", "radius"),
+    [(8, 50.0), (16, 60.0), (24, 150.0)],
+    ids=["multirotor-8", "multirotor-16", "multirotor-24"],
 )
 def test_multirotor_ring_crowds_never_deadlock(n, radius) -> None:
     """Packed multirotor rings used to end with several UAVs hovering for ever; the

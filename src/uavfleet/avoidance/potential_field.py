@@ -33,10 +33,11 @@ Python objects:
 
 Inside the kernel, neighbours that cannot come within the influence distance of any
 candidate's samples are skipped exactly (their terms are 0), so the cost grows with the
-neighbours that matter, not with the crowd. What remains per decision in a dense ring
-(medians on the shared 2-core host, 24 agents): about 30 µs in the kernel and 30 µs in
-Python (the situation's neighbours to one float vector, the preview back to tuples,
-the :class:`Command`), against 1.3-2.2 ms for the reference.
+neighbours that matter, not with the crowd. What remains per decision (process CPU time,
+medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host): about
+35 µs in the kernel and 40 µs in Python (the situation's neighbours to one float vector:
+about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
+1.3 ms for the reference; ``benchmarks/avoidance.py`` prints both and ORCA's.
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.

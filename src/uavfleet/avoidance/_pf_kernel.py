@@ -1,7 +1,9 @@
 # mypy: allow-untyped-defs
 """Compiled decision of the potential-field avoider: one call per UAV per tick.
 
-Owns the numba kernel :mod:`uavfleet.avoidance.potential_field` calls. The algorithm is the
+Owns the numba kernel :mod:`uavfleet.avoidance.potential_field` calls. One module on
+purpose: it is one decision (screening, candidates, every cost term, the choice) sharing one
+buffer layout, compiled and cached together. The algorithm is the
 one :mod:`uavfleet.avoidance.potential_field_reference` documents (and is tested equal to
 it); here it is written as plain loops over flat arrays, candidates x samples x neighbours
 and x obstacle edges, without temporaries (one decision costs a few microseconds instead of

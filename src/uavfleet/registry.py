@@ -49,6 +49,37 @@ class Registry(Generic[T]):
     def __init__(self, role: str) -> None:
         self.role = role
         self._items: dict[str, Spec[T]] = {}
+        self._plugins_loaded = False
+        self._broken: dict[str, str] = {}  # plugin name -> why it did not load
+
+    @property
+    def group(self) -> str:
+        """The entry-point group third-party packages register in (``uavfleet.assigners``)."""
+        return f"uavfleet.{self.role}s"
+
+    def load_plugins(self) -> None:
+        """Register the implementations other installed packages declare as entry points in
+        :attr:`group` (once per process; a built-in name wins over a plugin's). An entry
+        point names a class; it is built with its ``from_config(config, seed, **context)``
+        when it has one, else as ``cls(**context)``. A plugin that fails to import is kept
+        aside and named in the error when it is asked for."""
+        if self._plugins_loaded:
+            return
+        self._plugins_loaded = True
+        from importlib.metadata import entry_points
+
+        for ep in sorted(entry_points(group=self.group), key=lambda e: e.name):
+            if ep.name in self._items:
+                continue
+            try:
+                obj = ep.load()
+            except Exception as exc:  # a broken third-party package must not break ours
+                self._broken[ep.name] = f"{ep.value}: {type(exc).__name__}: {exc}"
+                continue
+            maker = getattr(obj, "from_config", None)
+            self._items[ep.name] = Spec(
+                ep.name, obj, maker if callable(maker) else _default_maker(obj)
+            )
 
     def register(
         self, name: str, make: Maker[T] | None = None
@@ -66,9 +97,15 @@ class Registry(Generic[T]):
 
     def spec(self, name: str) -> Spec[T]:
         """The spec of ``name``; :class:`InputError` naming the known ones if unknown."""
+        if name not in self._items:
+            self.load_plugins()
         try:
             return self._items[name]
         except KeyError:
+            if name in self._broken:
+                raise InputError(
+                    f"{self.role} plugin {name!r} failed to load ({self._broken[name]})"
+                ) from None
             known = ", ".join(self.names()) or "none"
             raise InputError(f"unknown {self.role} {name!r} (known: {known})") from None
 
@@ -81,7 +118,16 @@ class Registry(Generic[T]):
         return self.spec(name).make(config, seed, **context)
 
     def names(self) -> list[str]:
+        """Every registered name, plugins included."""
+        self.load_plugins()
         return sorted(self._items)
 
     def __contains__(self, name: object) -> bool:
+        if name not in self._items:
+            self.load_plugins()
         return name in self._items
+
+    def broken(self) -> dict[str, str]:
+        """Plugins that failed to load, and why."""
+        self.load_plugins()
+        return dict(self._broken)

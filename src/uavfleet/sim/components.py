@@ -77,8 +77,16 @@ def check(scenario: Scenario) -> list[Problem]:
         ("avoidance.algorithm", scenario.avoidance.algorithm, AVOIDERS),
     ):
         if name not in registry:
+            why = registry.broken().get(name)
             known = ", ".join(registry.names())
-            problems.append(Problem(path, f"unknown {registry.role} {name!r} (known: {known})"))
+            problems.append(
+                Problem(
+                    path,
+                    f"{registry.role} plugin {name!r} failed to load ({why})"
+                    if why
+                    else f"unknown {registry.role} {name!r} (known: {known})",
+                )
+            )
     if scenario.assignment.cost not in COST_ORACLES:
         problems.append(
             Problem(

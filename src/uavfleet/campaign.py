@@ -233,7 +233,7 @@ def parse_campaign(
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
     """Read and validate a campaign file (YAML or JSON)."""
-    from uavfleet.scenario.load import read_data
+    from uavfleet.scenario.read import read_data
 
     data, _text, _json = read_data(path)
     return parse_campaign(data, base_dir=Path(path).resolve().parent, source=str(path))
@@ -259,7 +259,7 @@ def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict
 def build_scenario(run: RunSpec) -> Any:
     """The run's :class:`~uavfleet.world.Scenario` (file or generator, then overrides)."""
     from uavfleet.scenario import parse_scenario, scenario_to_dict
-    from uavfleet.scenario.load import read_data
+    from uavfleet.scenario.read import read_data
 
     if run.scenario is not None:
         data, _text, _json = read_data(run.scenario)

@@ -22,6 +22,12 @@ from uavfleet.errors import InputError, require
 
 FloatArray = NDArray[np.float64]
 
+MAX_RANGE_M = 1_000_000.0
+"""How far (m, straight line) a geodetic point may lie from the origin of a local frame.
+The frame is the tangent plane at the origin: at 1000 km its horizontal distances are
+0.4 % short and a point sits 78 km below the plane; a point on the far side of the earth
+would be projected onto a near one. Callers reject points beyond this range."""
+
 
 def _pymap3d() -> Any:
     return require("pymap3d", "geo")
@@ -91,6 +97,13 @@ class GeoOrigin:
         lat, lon, alt = _pymap3d().enu2geodetic(e, n, u, self.lat_deg, self.lon_deg, self.alt_m)
         lon = (np.asarray(lon, float) + 180.0) % 360.0 - 180.0
         return np.asarray(lat, float), lon, np.asarray(alt, float)
+
+    def range_m(self, lat_deg: ArrayLike, lon_deg: ArrayLike) -> FloatArray:
+        """Straight-line distance (m) from the origin to each geodetic point (deg) at the
+        origin's height: the norm of its (east, north, up) vector, so a point on the far
+        side of the earth is about 12 700 km away even though its east/north are small."""
+        e, n, u = self.to_local(lat_deg, lon_deg)
+        return np.asarray(np.sqrt(e * e + n * n + u * u), float)
 
     def point_to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
         """One geodetic point (deg) → local (east, north) in metres, at the origin's height."""

@@ -1,5 +1,5 @@
-# mistake: broken YAML (unclosed bracket)
-# expect: YAML syntax error at line 30, column 9: expected ',' or ']'
+# expect: YAML syntax error at line 30, column 9:
+# expect: expected ',' or ']'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

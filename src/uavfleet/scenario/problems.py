@@ -81,6 +81,8 @@ def problems_of(exc: ValidationError) -> list[Problem]:
             n = ctx.get("actual_length")
             if shape:
                 msg = f"expected {shape}, got {n} number{'s' if n != 1 else ''}"
+            elif kind == "too_long" and "max_length" in ctx:
+                msg = f"too many items: {n}, at most {ctx['max_length']}"
             else:
                 msg = f"{err['msg'].lower()}"
         elif kind in ("float_type", "float_parsing"):
@@ -94,6 +96,11 @@ def problems_of(exc: ValidationError) -> list[Problem]:
             msg = f"expected a string, got {_short(inp)}{hint}"
         elif kind == "string_too_short":
             msg = "must not be empty"
+        elif kind == "string_too_long":
+            n = len(inp) if isinstance(inp, str) else "?"
+            msg = f"too long: {n} characters, at most {ctx.get('max_length', '?')}"
+        elif kind == "value_error":
+            msg = str(err["msg"]).removeprefix("Value error, ")
         elif kind == "finite_number":
             msg = f"must be a finite number, got {_short(inp)}"
         elif kind in ("list_type", "tuple_type"):

@@ -21,9 +21,10 @@ Defaults of the config sections are read from the core dataclasses
 
 from __future__ import annotations
 
+import unicodedata
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
 from uavfleet.world import (
     AssignmentConfig,
@@ -40,8 +41,25 @@ SCHEMA_VERSION = 1
 Num = Annotated[float, Strict()]
 Int = Annotated[int, Strict()]
 Bool = Annotated[bool, Strict()]
-Str = Annotated[str, Strict()]
-Id = Annotated[str, Strict(), Field(min_length=1)]
+ID_MAX_CHARS = 128
+TEXT_MAX_CHARS = 100_000
+
+
+def _printable(v: str) -> str:
+    """Ids and capabilities end up in one-line messages, CSV cells and file names:
+    no control characters (newlines, tabs, NUL) or line/paragraph separators."""
+    for c in v:
+        if unicodedata.category(c) in ("Cc", "Zl", "Zp"):
+            raise ValueError(f"must not contain control characters, got {c!r}")
+    return v
+
+
+Str = Annotated[str, Strict(), Field(max_length=ID_MAX_CHARS), AfterValidator(_printable)]
+Text = Annotated[str, Strict(), Field(max_length=TEXT_MAX_CHARS)]
+Id = Annotated[
+    str, Strict(), Field(min_length=1, max_length=ID_MAX_CHARS), AfterValidator(_printable)
+]
+Name = Annotated[str, Strict(), Field(min_length=1, max_length=ID_MAX_CHARS)]
 XY = tuple[Num, Num]
 
 
@@ -54,7 +72,7 @@ class OriginModel(_Model):
 
     lat_deg: Num = Field(ge=-90.0, le=90.0)
     lon_deg: Num = Field(ge=-180.0, le=360.0)
-    alt_m: Num = 0.0
+    alt_m: Num = Field(0.0, ge=-11_000.0, le=100_000.0)  # ocean floor to space
 
 
 class ObstacleModel(_Model):
@@ -163,8 +181,8 @@ class ScenarioModel(_Model):
     """A whole scenario file (the top-level mapping)."""
 
     schema_version: Int
-    name: Id
-    description: Str = ""
+    name: Name
+    description: Text = ""
     origin: OriginModel | None = None
     coordinates: Literal["local", "geodetic"] = "local"
     area_m: tuple[Num, Num, Num, Num] | None = None

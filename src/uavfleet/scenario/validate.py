@@ -12,6 +12,16 @@ obstacles (margin ``margin_m``, merged as the planners see them) and inside ``ar
 UAVs and tasks inside an enclosed pocket of merged obstacles unless everything is in
 the same region; task types some UAV can serve; positive speeds, turn rates, time steps
 and budgets; events that name known UAVs.
+
+Bounds: every number must also be physically sane and every run affordable, so that
+what validates can be planned and simulated (and no check here overflows, divides by a
+subnormal or feeds GEOS an infinity). The limits are the constants below; each message
+names its field and the limit: coordinates within ``±COORD_MAX_M`` in the local frame,
+lengths (margin, radii, ranges) up to ``LENGTH_MAX_M``, speeds up to ``SPEED_MAX_MPS``,
+times up to ``TIME_MAX_S``, at most ``MAX_TICKS`` ticks ``sim.t_max_s / sim.dt_s`` and
+``MAX_UAV_TICKS`` UAV-ticks (the simulator keeps ``BYTES_PER_UAV_TICK`` bytes of state
+per UAV per tick), and counts of UAVs, tasks, zones and vertices (``MAX_*``). These
+resource checks come first: a scenario over a count limit gets no geometric checks.
 """
 
 from __future__ import annotations
@@ -26,6 +36,45 @@ from shapely.geometry import Polygon
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.geometry import ObstacleMap, inflation_radius
 from uavfleet.world import Point, Ring, Scenario, Task, TaskAddedEvent, UAVLostEvent
+
+COORD_MAX_M = 1e7
+"""Largest |x| or |y| (m) in the local frame: 10 000 km, beyond any mission; float spacing
+there is still 2 nm, far below the geometric tolerances."""
+LENGTH_MAX_M = 1e5
+"""Largest margin, task radius, separation, sensor range or influence distance (m)."""
+SPEED_MAX_MPS = 1000.0
+"""Largest UAV speed or pop-up speed (m/s, about Mach 3)."""
+ACCEL_MAX_MPS2 = 1000.0
+"""Largest UAV acceleration (m/s^2, about 100 g)."""
+TURN_RATE_MAX_DPS = 3600.0
+"""Largest UAV turn rate (deg/s, ten turns a second)."""
+HEADING_MAX_DEG = 3600.0
+"""Largest |heading_deg| (ten turns; headings wrap, but 1e300 degrees has no precision)."""
+TIME_MAX_S = 1e7
+"""Largest simulated time (s, about 116 days): t_max, event times, appearances, timeouts."""
+BUDGET_MAX_S = 3600.0
+"""Largest planning or assignment budget and avoidance horizon (s)."""
+WEIGHT_MAX = 1e6
+"""Largest cost weight or character cost (dimensionless or m-equivalent)."""
+CANDIDATES_MAX = 1001
+"""Most potential-field candidates per UAV per tick."""
+MAX_TICKS = 10_000_000
+"""Most simulation ticks (``sim.t_max_s / sim.dt_s``)."""
+BYTES_PER_UAV_TICK = 33
+"""Trace memory per UAV per tick (4 float64 state values and an alive flag)."""
+MAX_UAV_TICKS = 20_000_000
+"""Most UAVs x ticks: 20 million UAV-ticks are 0.6 GiB of trace state."""
+SEED_MAX = 2**63 - 1
+"""Largest seed (seeds are non-negative)."""
+MAX_UAVS = 1000
+MAX_TASKS = 10_000
+"""Most tasks, those of ``task_added`` events included."""
+MAX_ZONES = 10_000
+"""Most obstacles and pop-ups together."""
+MAX_EVENTS = 10_000
+MAX_RING_VERTICES = 10_000
+MAX_VERTICES = 1_000_000
+"""Most polygon vertices in the whole scenario."""
 
 
 def fmt(x: float) -> str:
@@ -60,6 +109,9 @@ def check_ring(ring: Ring, path: str) -> list[Problem]:
     for i, p in enumerate(ring):
         if len(p) != 2 or not _finite(*p):
             return [Problem(f"{path}[{i}]", f"coordinates must be finite numbers, got {p!r}")]
+        if not (abs(p[0]) <= COORD_MAX_M and abs(p[1]) <= COORD_MAX_M):
+            msg = f"{_fmt_xy(p)} is outside ±{fmt(COORD_MAX_M)} m (the local frame)"
+            return [Problem(f"{path}[{i}]", msg)]
     pts = _distinct(ring)
     if len(pts) < 3:
         return [Problem(path, f"a polygon needs at least 3 distinct points, got {len(pts)}")]
@@ -79,11 +131,12 @@ def _collinear(pts: Sequence[Point]) -> bool:
     extent = max(max(xs) - min(xs), max(ys) - min(ys))
     if extent == 0.0:
         return True
-    # the vertex farthest from the first fixes the line's direction
-    far = max(pts, key=lambda p: (p[0] - x0) ** 2 + (p[1] - y0) ** 2)
-    dx, dy = far[0] - x0, far[1] - y0
+    # in units of the extent (subnormal coordinates neither underflow nor divide by 0)
+    rel = [((x - x0) / extent, (y - y0) / extent) for x, y in pts]
+    # the vertex farthest from the first fixes the line's direction (at least 1/2 away)
+    dx, dy = max(rel, key=lambda p: p[0] * p[0] + p[1] * p[1])
     norm = math.hypot(dx, dy)
-    return all(abs(dx * (y - y0) - dy * (x - x0)) / norm <= 1e-12 * extent for x, y in pts)
+    return all(abs(dx * y - dy * x) / norm <= 1e-12 for x, y in rel)
 
 
 def _validity_message(poly: Polygon) -> str:
@@ -115,14 +168,68 @@ class _Checker:
             op = ">" if strict else ">="
             self.add(path, f"must be {op} 0{unit}, got {fmt(value)}")
 
+    def at_most(self, path: str, value: float, limit: float, unit: str = "") -> None:
+        """``value`` must be <= ``limit`` (only checked when finite: the caller reports
+        non-finite and negative values)."""
+        if _finite(value) and value > limit:
+            self.add(path, f"must be <= {fmt(limit)}{unit}, got {fmt(value)}")
+
+    def within(self, path: str, value: float, lo: float, hi: float, unit: str = "") -> None:
+        if not _finite(value):
+            self.add(path, f"must be a finite number, got {value!r}")
+        elif not lo <= value <= hi:
+            self.add(path, f"must be in [{fmt(lo)}, {fmt(hi)}]{unit}, got {fmt(value)}")
+
+    def point(self, path: str, p: Sequence[float], what: str = "two finite numbers [x, y]") -> bool:
+        """A local-frame point: two finite numbers within ±COORD_MAX_M. True when fine."""
+        if len(p) != 2 or not _finite(*p):
+            self.add(path, f"must be {what}")
+            return False
+        if not (abs(p[0]) <= COORD_MAX_M and abs(p[1]) <= COORD_MAX_M):
+            self.add(path, f"{_fmt_xy(p)} is outside ±{fmt(COORD_MAX_M)} m (the local frame)")
+            return False
+        return True
+
+    def limits(self) -> bool:
+        """Counts within the MAX_* limits; False (and problems) when one is exceeded."""
+        s = self.s
+        added = sum(isinstance(e, TaskAddedEvent) for e in s.events)
+        rings = [o.polygon for o in s.obstacles] + [h for o in s.obstacles for h in o.holes]
+        rings += [p.polygon for p in s.popups]
+        before = len(self.problems)
+        for path, n, limit, what in (
+            ("uavs", len(s.uavs), MAX_UAVS, "UAVs"),
+            ("tasks", len(s.tasks) + added, MAX_TASKS, "tasks (with those of task_added events)"),
+            ("obstacles", len(s.obstacles) + len(s.popups), MAX_ZONES, "obstacles and pop-ups"),
+            ("events", len(s.events), MAX_EVENTS, "events"),
+            ("obstacles", sum(len(r) for r in rings), MAX_VERTICES, "polygon vertices in all"),
+        ):
+            if n > limit:
+                self.add(path, f"too many: {n} {what}, at most {limit}")
+        for i, o in enumerate(s.obstacles):
+            for j, r in enumerate((o.polygon, *o.holes)):
+                if len(r) > MAX_RING_VERTICES:
+                    where = f"obstacles[{i}]." + ("polygon" if j == 0 else f"holes[{j - 1}]")
+                    self.add(where, f"too many vertices: {len(r)}, at most {MAX_RING_VERTICES}")
+        for i, p in enumerate(s.popups):
+            if len(p.polygon) > MAX_RING_VERTICES:
+                self.add(
+                    f"popups[{i}].polygon",
+                    f"too many vertices: {len(p.polygon)}, at most {MAX_RING_VERTICES}",
+                )
+        return len(self.problems) == before
+
     # -- the checks ---------------------------------------------------------------------
     def run(self) -> list[Problem]:
         s = self.s
+        if not self.limits():
+            return self.problems
         if s.schema_version != 1:
             self.add("schema_version", f"unsupported version {s.schema_version}; expected 1")
         if not s.name:
             self.add("name", "must not be empty")
         self.positive("margin_m", s.margin_m, strict=False, unit=" m")
+        self.at_most("margin_m", s.margin_m, LENGTH_MAX_M, " m")
         self.area()
         self.configs()
         valid_obstacles = self.polygons()
@@ -140,6 +247,9 @@ class _Checker:
         if len(a) != 4 or not _finite(*a):
             self.add("area_m", f"expected 4 finite numbers [xmin, ymin, xmax, ymax], got {a!r}")
             return
+        if not all(abs(v) <= COORD_MAX_M for v in a):
+            self.add("area_m", f"must lie within ±{fmt(COORD_MAX_M)} m (the local frame)")
+            return
         if not a[0] < a[2]:
             self.add("area_m", f"xmin ({fmt(a[0])}) must be < xmax ({fmt(a[2])})")
         if not a[1] < a[3]:
@@ -149,29 +259,68 @@ class _Checker:
         s = self.s
         a, p, v, m = s.assignment, s.planning, s.avoidance, s.sim
         self.positive("assignment.w_d", a.w_d, strict=False)
+        self.at_most("assignment.w_d", a.w_d, WEIGHT_MAX)
         self.positive("assignment.w_c", a.w_c, strict=False)
+        self.at_most("assignment.w_c", a.w_c, WEIGHT_MAX)
         self.positive("assignment.budget_s", a.budget_s, unit=" s")
+        self.at_most("assignment.budget_s", a.budget_s, BUDGET_MAX_S, " s")
         if a.cost not in ("planner", "euclidean"):
             self.add("assignment.cost", f"must be 'planner' or 'euclidean', got {a.cost!r}")
         for k in sorted(a.character_costs):
-            self.positive(f"assignment.character_costs.{k}", a.character_costs[k], strict=False)
+            path = f"assignment.character_costs.{k}"
+            self.positive(path, a.character_costs[k], strict=False)
+            self.at_most(path, a.character_costs[k], WEIGHT_MAX)
         self.positive("planning.budget_s", p.budget_s, unit=" s")
+        self.at_most("planning.budget_s", p.budget_s, BUDGET_MAX_S, " s")
         self.positive("avoidance.horizon_s", v.horizon_s, unit=" s")
-        if v.candidates < 1:
-            self.add("avoidance.candidates", f"must be >= 1, got {v.candidates}")
-        self.positive("avoidance.c_obstacle", v.c_obstacle, strict=False)
-        self.positive("avoidance.w_waypoint", v.w_waypoint, strict=False)
-        self.positive("avoidance.w_obstacle", v.w_obstacle, strict=False)
-        self.positive("avoidance.w_uav", v.w_uav, strict=False)
+        self.at_most("avoidance.horizon_s", v.horizon_s, BUDGET_MAX_S, " s")
+        if not 1 <= v.candidates <= CANDIDATES_MAX:
+            self.add(
+                "avoidance.candidates", f"must be in [1, {CANDIDATES_MAX}], got {v.candidates}"
+            )
+        for key in ("c_obstacle", "w_waypoint", "w_obstacle", "w_uav"):
+            self.positive(f"avoidance.{key}", getattr(v, key), strict=False)
+            self.at_most(f"avoidance.{key}", getattr(v, key), WEIGHT_MAX)
         self.positive("avoidance.influence_m", v.influence_m, unit=" m")
+        self.at_most("avoidance.influence_m", v.influence_m, LENGTH_MAX_M, " m")
         self.positive("sim.dt_s", m.dt_s, unit=" s")
         self.positive("sim.t_max_s", m.t_max_s, unit=" s")
+        self.at_most("sim.t_max_s", m.t_max_s, TIME_MAX_S, " s")
         if _finite(m.dt_s, m.t_max_s) and 0 < m.t_max_s < m.dt_s:
             self.add("sim.t_max_s", f"must be >= sim.dt_s ({fmt(m.dt_s)} s)")
+        elif _finite(m.dt_s, m.t_max_s) and m.dt_s > 0 and 0 < m.t_max_s <= TIME_MAX_S:
+            self.ticks(m.dt_s, m.t_max_s)
         self.positive("sim.task_radius_m", m.task_radius_m, unit=" m")
+        self.at_most("sim.task_radius_m", m.task_radius_m, LENGTH_MAX_M, " m")
         self.positive("sim.separation_m", m.separation_m, strict=False, unit=" m")
+        self.at_most("sim.separation_m", m.separation_m, LENGTH_MAX_M, " m")
         self.positive("sim.sensor_range_m", m.sensor_range_m, unit=" m")
+        self.at_most("sim.sensor_range_m", m.sensor_range_m, LENGTH_MAX_M, " m")
         self.positive("sim.stall_timeout_s", m.stall_timeout_s, unit=" s")
+        self.at_most("sim.stall_timeout_s", m.stall_timeout_s, TIME_MAX_S, " s")
+        if not 0 <= m.seed <= SEED_MAX:
+            self.add("sim.seed", f"must be in [0, 2**63 - 1], got {m.seed}")
+
+    def ticks(self, dt_s: float, t_max_s: float) -> None:
+        """The run must be affordable: ticks and UAV-ticks within their limits."""
+        n = math.floor(t_max_s / dt_s + 1e-9) + 1
+        if n > MAX_TICKS:
+            self.add(
+                "sim.dt_s",
+                f"{fmt(dt_s)} s gives {n} ticks over sim.t_max_s {fmt(t_max_s)} s, "
+                f"at most {MAX_TICKS}",
+            )
+            return
+        cells = n * len(self.s.uavs)
+        if cells > MAX_UAV_TICKS:
+            gib = cells * BYTES_PER_UAV_TICK / 2**30
+            limit = MAX_UAV_TICKS * BYTES_PER_UAV_TICK / 2**30
+            self.add(
+                "sim.dt_s",
+                f"{n} ticks x {len(self.s.uavs)} UAVs = {cells} UAV-ticks "
+                f"({gib:.1f} GiB of trace), at most {MAX_UAV_TICKS} ({limit:.1f} GiB); "
+                "raise sim.dt_s or lower sim.t_max_s",
+            )
 
     def polygons(self) -> list[int]:
         """Check every obstacle and pop-up polygon; return the indices of valid obstacles."""
@@ -191,8 +340,15 @@ class _Checker:
             self.problems += check_ring(pu.polygon, f"{path}.polygon")
             if not _finite(pu.appears_s) or pu.appears_s < 0:
                 self.add(f"{path}.appears_s", f"must be >= 0 s, got {fmt(pu.appears_s)}")
+            self.at_most(f"{path}.appears_s", pu.appears_s, TIME_MAX_S, " s")
             if len(pu.velocity_mps) != 2 or not _finite(*pu.velocity_mps):
                 self.add(f"{path}.velocity_mps", "must be two finite numbers [vx, vy]")
+            elif not math.hypot(*pu.velocity_mps) <= SPEED_MAX_MPS:
+                speed = math.hypot(*pu.velocity_mps)
+                self.add(
+                    f"{path}.velocity_mps",
+                    f"speed {fmt(speed)} m/s, at most {fmt(SPEED_MAX_MPS)} m/s",
+                )
         return valid
 
     def ids(self) -> None:
@@ -216,21 +372,33 @@ class _Checker:
             path = f"uavs[{i}]"
             if not u.id:
                 self.add(f"{path}.id", "must not be empty")
-            if len(u.position) != 2 or not _finite(*u.position):
-                self.add(f"{path}.position", "must be two finite numbers [x, y]")
+            self.point(f"{path}.position", u.position)
             if not _finite(u.heading_rad):
                 self.add(f"{path}.heading_deg", "must be a finite number")
+            elif abs(u.heading_rad) > math.radians(HEADING_MAX_DEG):
+                deg = math.degrees(u.heading_rad)
+                self.add(
+                    f"{path}.heading_deg",
+                    f"must be in [-{fmt(HEADING_MAX_DEG)}, {fmt(HEADING_MAX_DEG)}], got {fmt(deg)}",
+                )
             self.positive(f"{path}.speed_mps", u.speed_mps, unit=" m/s")
+            self.at_most(f"{path}.speed_mps", u.speed_mps, SPEED_MAX_MPS, " m/s")
             if not (_finite(u.max_turn_rate_rad_s) and u.max_turn_rate_rad_s > 0):
                 deg = math.degrees(u.max_turn_rate_rad_s) if _finite(u.max_turn_rate_rad_s) else 0
                 self.add(f"{path}.max_turn_rate_dps", f"must be > 0 deg/s, got {fmt(deg)}")
+            elif u.max_turn_rate_rad_s > math.radians(TURN_RATE_MAX_DPS) * (1 + 1e-12):
+                deg = math.degrees(u.max_turn_rate_rad_s)
+                self.add(
+                    f"{path}.max_turn_rate_dps",
+                    f"must be <= {fmt(TURN_RATE_MAX_DPS)} deg/s, got {fmt(deg)}",
+                )
             self.positive(f"{path}.max_accel_mps2", u.max_accel_mps2, unit=" m/s^2")
+            self.at_most(f"{path}.max_accel_mps2", u.max_accel_mps2, ACCEL_MAX_MPS2, " m/s^2")
 
     def _task(self, t: Task, path: str, capable: set[str]) -> None:
         if not t.id:
             self.add(f"{path}.id", "must not be empty")
-        if len(t.position) != 2 or not _finite(*t.position):
-            self.add(f"{path}.position", "must be two finite numbers [x, y]")
+        self.point(f"{path}.position", t.position)
         if t.type is not None and t.type not in capable:
             have = ", ".join(f"'{c}'" for c in sorted(capable)) or "none"
             self.add(f"{path}.type", f"no UAV has capability '{t.type}' (UAV capabilities: {have})")
@@ -248,6 +416,7 @@ class _Checker:
         for i, e in enumerate(self.s.events):
             if not _finite(e.at_s) or e.at_s < 0:
                 self.add(f"events[{i}].at_s", f"must be >= 0 s, got {fmt(e.at_s)}")
+            self.at_most(f"events[{i}].at_s", e.at_s, TIME_MAX_S, " s")
             if isinstance(e, UAVLostEvent) and e.uav not in known:
                 self.add(
                     f"events[{i}].uav",
@@ -266,14 +435,18 @@ class _Checker:
             for i, e in enumerate(s.events)
             if isinstance(e, TaskAddedEvent)
         ]
-        points = [(p, xy) for p, xy in points if len(xy) == 2 and _finite(*xy)]
+        points = [
+            (p, xy)
+            for p, xy in points
+            if len(xy) == 2 and _finite(*xy) and max(abs(xy[0]), abs(xy[1])) <= COORD_MAX_M
+        ]
         a = s.area_m
         if a is not None and len(a) == 4 and _finite(*a) and a[0] < a[2] and a[1] < a[3]:
             for path, (x, y) in points:
                 if not (a[0] <= x <= a[2] and a[1] <= y <= a[3]):
                     area = "[" + ", ".join(fmt(v) for v in a) + "]"
                     self.add(path, f"{_fmt_xy((x, y))} is outside area_m {area}")
-        if not valid_obstacles or not (_finite(s.margin_m) and s.margin_m >= 0):
+        if not valid_obstacles or not (_finite(s.margin_m) and 0 <= s.margin_m <= LENGTH_MAX_M):
             return
         omap = ObstacleMap(
             {str(i): s.obstacles[i].shape() for i in valid_obstacles}, margin=s.margin_m

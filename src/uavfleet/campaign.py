@@ -37,11 +37,20 @@ import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from uavfleet.errors import InputError, Problem, ScenarioError
+from uavfleet.scenario.schema import Bool, Int, Num
+from uavfleet.scenario.validate import (
+    COORD_MAX_M,
+    LENGTH_MAX_M,
+    MAX_TASKS,
+    MAX_UAVS,
+    MAX_ZONES,
+    SPEED_MAX_MPS,
+)
 
 __all__ = [
     "CSV_HEADER",
@@ -71,6 +80,9 @@ CSV_HEADER = (
     "error",
 )
 
+MAX_RUNS = 100_000
+"""Most runs a campaign expands to (entries x seeds x algorithms)."""
+
 ProgressFn = Callable[[int, int, Mapping[str, Any]], None]
 """Called as ``progress(done, total, row)`` after each run completes (in any order)."""
 
@@ -78,22 +90,39 @@ ProgressFn = Callable[[int, int, Mapping[str, Any]], None]
 # -- the file schema (pydantic, at the edge) --------------------------------------------
 
 
-class _GenerateModel(BaseModel):
-    """``generate:`` arguments of :func:`uavfleet.scenario.generate.generate_scenario`."""
+_Seed = Annotated[int, Strict(), Field(ge=0, le=2**63 - 1)]
+_Kind = Literal["fixed_wing", "multirotor"]  # = VehicleKind's values (tested)
 
-    model_config = ConfigDict(extra="forbid")
-    uavs: int = Field(3, ge=1)
-    tasks: int = Field(10, ge=0)
-    obstacles: int = Field(10, ge=0)
-    popups: int = Field(0, ge=0)
-    seed: int = 0
-    area: tuple[float, float, float, float] | None = None
-    margin: float = Field(2.0, gt=0)
-    kind: str = "fixed_wing"
-    speed_mps: float = Field(5.0, gt=0)
-    moving_fraction: float = Field(0.25, ge=0, le=1)
-    fair: bool = True
+
+class _GenerateModel(BaseModel):
+    """``generate:`` arguments of :func:`uavfleet.scenario.generate.generate_scenario`,
+    with its bounds (so that a bad entry fails the whole spec up front, not its runs)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    uavs: Int = Field(3, ge=1, le=MAX_UAVS)
+    tasks: Int = Field(10, ge=0, le=MAX_TASKS)
+    obstacles: Int = Field(10, ge=0, le=MAX_ZONES)
+    popups: Int = Field(0, ge=0, le=MAX_ZONES)
+    seed: _Seed = 0
+    area: tuple[Num, Num, Num, Num] | None = None
+    margin: Num = Field(2.0, gt=0, le=LENGTH_MAX_M)
+    kind: _Kind = "fixed_wing"
+    speed_mps: Num = Field(5.0, gt=0, le=SPEED_MAX_MPS)
+    moving_fraction: Num = Field(0.25, ge=0, le=1)
+    fair: Bool = True
     name: str | None = None
+
+    @model_validator(mode="after")
+    def _area(self) -> _GenerateModel:
+        a = self.area
+        if a is not None:
+            if not all(abs(v) <= COORD_MAX_M for v in a):
+                raise ValueError(f"area: must lie within ±{COORD_MAX_M:g} m")
+            if not (a[0] < a[2] and a[1] < a[3]):
+                raise ValueError("area: expected [xmin, ymin, xmax, ymax] with min < max")
+        if self.obstacles + self.popups > MAX_ZONES:
+            raise ValueError(f"obstacles + popups: at most {MAX_ZONES}")
+        return self
 
 
 class _EntryModel(BaseModel):
@@ -101,7 +130,7 @@ class _EntryModel(BaseModel):
     id: str | None = Field(None, min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     scenario: str | None = Field(None, min_length=1)
     generate: _GenerateModel | None = None
-    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    seeds: list[_Seed] = Field(default_factory=lambda: [0], min_length=1, max_length=MAX_RUNS)
     algorithms: list[str] | None = Field(None, min_length=1)
     overrides: dict[str, Any] = Field(default_factory=dict)
 
@@ -116,7 +145,7 @@ class _CampaignModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str = "campaign"
     pictures: bool = False
-    runs: list[_EntryModel] = Field(min_length=1)
+    runs: list[_EntryModel] = Field(min_length=1, max_length=MAX_RUNS)
 
 
 # -- validated values -------------------------------------------------------------------
@@ -179,6 +208,9 @@ def parse_campaign(
             msg = err["msg"].removeprefix("Value error, ")
             if err["type"] == "extra_forbidden":
                 msg = "unknown field"
+            elif "input" in err and err["type"] not in ("missing", "value_error"):
+                got = repr(err["input"])
+                msg += f", got {got if len(got) <= 40 else got[:37] + '...'}"
             bad.append(Problem(_loc(tuple(err["loc"])), msg))
         raise ScenarioError(bad, source) from None
     known = _known_assigners()
@@ -220,6 +252,8 @@ def parse_campaign(
                     ov["assignment.algorithm"] = alg
                 rid = f"{stem}-s{seed}" + (f"-{alg}" if alg is not None else "")
                 runs.append(RunSpec(rid, seed, scen, gen, ov, label=e.scenario or stem))
+    if len(runs) > MAX_RUNS:
+        problems.append(Problem("runs", f"too many: {len(runs)} runs, at most {MAX_RUNS}"))
     seen: dict[str, int] = {}
     for r in runs:
         seen[r.id] = seen.get(r.id, 0) + 1

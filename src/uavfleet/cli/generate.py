@@ -7,12 +7,17 @@ import click
 from uavfleet.cli.app import app
 from uavfleet.scenario import scenario_to_yaml, write_atomic
 from uavfleet.scenario.generate import generate_scenario
+from uavfleet.scenario.validate import MAX_TASKS, MAX_UAVS, SEED_MAX
 from uavfleet.world import VehicleKind
 
 
 @app.command()
-@click.option("--uavs", type=click.IntRange(min=1), default=3, show_default=True, help="UAVs.")
-@click.option("--tasks", type=click.IntRange(min=0), default=10, show_default=True, help="Tasks.")
+@click.option(
+    "--uavs", type=click.IntRange(1, MAX_UAVS), default=3, show_default=True, help="UAVs."
+)
+@click.option(
+    "--tasks", type=click.IntRange(0, MAX_TASKS), default=10, show_default=True, help="Tasks."
+)
 @click.option(
     "--obstacles",
     type=click.IntRange(min=0),
@@ -23,7 +28,13 @@ from uavfleet.world import VehicleKind
 @click.option(
     "--popups", type=click.IntRange(min=0), default=0, show_default=True, help="Pop-up threats."
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option(
+    "--seed",
+    type=click.IntRange(0, SEED_MAX),
+    default=0,
+    show_default=True,
+    help="Random seed (0 to 2**63 - 1).",
+)
 @click.option(
     "--area",
     type=(float, float, float, float),

@@ -11,6 +11,7 @@ import click
 
 from uavfleet.cli.app import app
 from uavfleet.errors import InputError
+from uavfleet.scenario.validate import SEED_MAX
 
 
 def find_shipped(name: str) -> Path:
@@ -124,7 +125,10 @@ def run_mission(
     help="Run directory to write.",
 )
 @click.option(
-    "--seed", type=int, default=None, help="Random seed (default: the scenario's sim.seed)."
+    "--seed",
+    type=click.IntRange(0, SEED_MAX),
+    default=None,
+    help="Random seed, 0 to 2**63 - 1 (default: the scenario's sim.seed).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")

@@ -34,7 +34,16 @@ from shapely.geometry import Polygon, box
 
 from uavfleet.errors import InputError
 from uavfleet.geometry import ObstacleIndex, inflate_one
-from uavfleet.scenario.validate import validate_scenario
+from uavfleet.scenario.validate import (
+    COORD_MAX_M,
+    LENGTH_MAX_M,
+    MAX_TASKS,
+    MAX_UAVS,
+    MAX_ZONES,
+    SEED_MAX,
+    SPEED_MAX_MPS,
+    validate_scenario,
+)
 from uavfleet.world import (
     DEFAULT_TURN_RATE_RAD_S,
     Obstacle,
@@ -121,6 +130,7 @@ def generate_scenario(
     when a given ``area`` is too small for the counts.
     """
     _check_args(uavs, tasks, obstacles, popups, margin, speed_mps, moving_fraction)
+    _check_more(seed, kind, area)
     vkind = VehicleKind(kind)
     turn = (
         math.radians(max_turn_rate_dps)
@@ -175,6 +185,31 @@ def generate_scenario(
     raise InputError("could not place everything even after enlarging the area 30 times")
 
 
+def _check_more(seed: int, kind: VehicleKind | str, area: Sequence[float] | None) -> None:
+    problems = []
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        problems.append(f"seed: must be an integer, got {seed!r}")
+    elif not 0 <= seed <= SEED_MAX:
+        problems.append(f"seed: must be in [0, 2**63 - 1], got {seed}")
+    kinds = [k.value for k in VehicleKind]
+    if kind not in kinds:
+        problems.append(f"kind: must be one of {', '.join(kinds)}, got {kind!r}")
+    if area is not None:
+        try:
+            ok = len(area) == 4 and all(
+                math.isfinite(float(v)) and abs(float(v)) <= COORD_MAX_M for v in area
+            )
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            problems.append(
+                f"area: expected 4 finite numbers [xmin, ymin, xmax, ymax] within "
+                f"±{COORD_MAX_M:g} m, got {area!r}"
+            )
+    if problems:
+        raise InputError("; ".join(problems))
+
+
 def _check_args(
     uavs: int,
     tasks: int,
@@ -185,15 +220,19 @@ def _check_args(
     moving_fraction: float,
 ) -> None:
     problems = []
-    if uavs < 1:
-        problems.append(f"uavs: must be >= 1, got {uavs}")
-    for n, v in (("tasks", tasks), ("obstacles", obstacles), ("popups", popups)):
+    if not 1 <= uavs <= MAX_UAVS:
+        problems.append(f"uavs: must be in [1, {MAX_UAVS}], got {uavs}")
+    if not 0 <= tasks <= MAX_TASKS:
+        problems.append(f"tasks: must be in [0, {MAX_TASKS}], got {tasks}")
+    for n, v in (("obstacles", obstacles), ("popups", popups)):
         if v < 0:
             problems.append(f"{n}: must be >= 0, got {v}")
-    if not (math.isfinite(margin) and margin >= 0):
-        problems.append(f"margin: must be >= 0, got {margin}")
-    if not (math.isfinite(speed) and speed > 0):
-        problems.append(f"speed_mps: must be > 0, got {speed}")
+    if obstacles + popups > MAX_ZONES:
+        problems.append(f"obstacles + popups: at most {MAX_ZONES}, got {obstacles + popups}")
+    if not (math.isfinite(margin) and 0 <= margin <= LENGTH_MAX_M):
+        problems.append(f"margin: must be in [0, {LENGTH_MAX_M:g}] m, got {margin}")
+    if not (math.isfinite(speed) and 0 < speed <= SPEED_MAX_MPS):
+        problems.append(f"speed_mps: must be in (0, {SPEED_MAX_MPS:g}] m/s, got {speed}")
     if not 0.0 <= moving_fraction <= 1.0:
         problems.append(f"moving_fraction: must be in [0, 1], got {moving_fraction}")
     if problems:

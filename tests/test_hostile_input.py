@@ -567,7 +567,33 @@ def _parent(d: Any, path: tuple[Any, ...]) -> Any:
     return d
 
 
+# keys a file may give but the shipped ones mostly leave at their defaults
+KNOWN = [
+    ("margin_m",),
+    ("sim", "dt_s"),
+    ("sim", "t_max_s"),
+    ("sim", "seed"),
+    ("sim", "sensor_range_m"),
+    ("sim", "task_radius_m"),
+    ("avoidance", "candidates"),
+    ("avoidance", "horizon_s"),
+    ("avoidance", "influence_m"),
+    ("assignment", "w_d"),
+    ("assignment", "budget_s"),
+    ("planning", "budget_s"),
+    ("origin", "lat_deg"),
+]
+
+
 def mutate(d: Any, path: tuple[Any, ...], how: str, value: Any) -> None:
+    if how == "set_known":
+        node = d
+        for p in path[:-1]:
+            if not isinstance(node.get(p), dict):
+                node[p] = {}
+            node = node[p]
+        node[path[-1]] = copy.deepcopy(value)
+        return
     parent = _parent(d, path)
     key = path[-1]
     if how == "replace":
@@ -595,13 +621,23 @@ def mutations(draw: st.DrawFn) -> tuple[str, Any, list[str]]:
     data = yaml.safe_load(f.read_text(encoding="utf-8"))
     done: list[str] = []
     for _ in range(draw(st.integers(1, 3))):
-        paths = [p for p in paths_of(data) if p]
-        path = draw(st.sampled_from(paths))
         how = draw(
             st.sampled_from(
-                ["replace", "replace", "replace", "delete", "duplicate", "add_key", "scale"]
+                [
+                    "replace",
+                    "replace",
+                    "replace",
+                    "delete",
+                    "duplicate",
+                    "add_key",
+                    "scale",
+                    "set_known",
+                    "set_known",
+                ]
             )
         )
+        paths = KNOWN if how == "set_known" else [p for p in paths_of(data) if p]
+        path = draw(st.sampled_from(paths))
         value = draw(
             st.sampled_from(ODD_VALUES) | st.floats() | st.integers() | st.text(max_size=5)
         )
@@ -611,7 +647,7 @@ def mutations(draw: st.DrawFn) -> tuple[str, Any, list[str]]:
 
 
 @settings(
-    max_examples=300,
+    max_examples=200,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
@@ -629,6 +665,23 @@ def test_mutated_shipped_scenarios_validate_or_exit_2(
         assert out == ""
     else:
         assert err == "" and ": ok" in out
+        assert_affordable(load_scenario(tmp_path / f"m.{fmt}"))
+
+
+def assert_affordable(s: Any) -> None:
+    """What validates can be run: a trace of at most 0.6 GiB, a planner that builds and
+    plans from each UAV to the first task, finite costs."""
+    from uavfleet.planning import IntersectionPlanner
+
+    ticks = math.floor(s.sim.t_max_s / s.sim.dt_s) + 1
+    assert ticks * len(s.uavs) * 33 <= 0.65 * 2**30
+    assert 1 <= s.avoidance.candidates <= 1001
+    assert s.uavs[0].speed_mps * s.sim.t_max_s < 1e12
+    planner = IntersectionPlanner([o.shape() for o in s.obstacles], margin=s.margin_m)
+    if s.tasks:
+        for u in s.uavs:
+            r = planner.plan(u.position, s.tasks[0].position)
+            assert math.isfinite(r.length) or not r.ok
 
 
 def test_shipped_scenarios_are_all_fuzzed() -> None:

@@ -87,7 +87,7 @@ def test_several_files_report_all_and_exit_2(capsys: pytest.CaptureFixture[str])
     good = ROOT / "scenarios" / "paper_simulation.yaml"
     assert run(["validate", str(a), str(good), str(b)]) == 2
     out, err = capsys.readouterr()
-    assert "uavs[1].speed_mps" in err and "margn_m" in err
+    assert "uavs[1] (uav2).speed_mps" in err and "margn_m" in err
     assert f"{good}: ok" in out
 
 

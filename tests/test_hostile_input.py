@@ -218,7 +218,9 @@ def test_a_polygon_with_too_many_vertices_is_refused() -> None:
         [50 + 10 * math.cos(2 * math.pi * k / n), 50 + 10 * math.sin(2 * math.pi * k / n)]
         for k in range(n)
     ]
-    with pytest.raises(ScenarioError, match=r"obstacles\[0\]\.polygon: too many vertices"):
+    with pytest.raises(
+        ScenarioError, match=r"obstacles\[0\] \(hangar\)\.polygon: too many vertices"
+    ):
         parse_scenario(d)
 
 
@@ -269,7 +271,10 @@ def test_every_float_written_as_e_notation_reads_back(x: float) -> None:
     ("edit", "text"),
     [
         (("margin_m: 2.0", "margin_m: yes"), "margin_m: expected a number, got True"),
-        (("speed_mps: 4.0", "speed_mps: on"), "uavs[1].speed_mps: expected a number, got True"),
+        (
+            ("speed_mps: 4.0", "speed_mps: on"),
+            "uavs[1] (uav2).speed_mps: expected a number, got True",
+        ),
         (("speed_mps: 4.0", "speed_mps: 1" + "0" * 5000), "cannot read a value"),
         (("speed_mps: 4.0", "speed_mps: .nan"), "must be a finite number"),
         (("speed_mps: 4.0", "speed_mps: -.inf"), "must be a finite number"),
@@ -300,12 +305,12 @@ def test_huge_ints_in_json(tmp_path: Path) -> None:
 # -- physical and resource bounds -------------------------------------------------------------
 
 EXTREME: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
-    ("coord 1e200", lambda d: d["tasks"][0].update(position=[1e200, 50]), "tasks[0].position"),
-    ("uav coord", lambda d: d["uavs"][0].update(position=[5, -1e10]), "uavs[0].position"),
+    ("coord 1e200", lambda d: d["tasks"][0].update(position=[1e200, 50]), "tasks[0] (t1).position"),
+    ("uav coord", lambda d: d["uavs"][0].update(position=[5, -1e10]), "uavs[0] (uav1).position"),
     (
         "polygon 1e200",
         lambda d: d["obstacles"][0].update(polygon=[[0, 0], [1e200, 0], [0, 1e200]]),
-        "obstacles[0].polygon[1]: (1e+200, 0) is outside ±1e+07 m",
+        "obstacles[0] (hangar).polygon[1]: (1e+200, 0) is outside ±1e+07 m",
     ),
     ("area 1e300", lambda d: d.update(area_m=[0, 0, 1e300, 100]), "area_m: must lie within"),
     ("margin 1e308", lambda d: d.update(margin_m=1e308), "margin_m: must be <= 100000 m"),
@@ -327,17 +332,25 @@ EXTREME: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
     (
         "speed 1e300",
         lambda d: d["uavs"][0].update(speed_mps=1e300),
-        "uavs[0].speed_mps: must be <=",
+        "uavs[0] (uav1).speed_mps: must be <=",
     ),
-    ("heading 1e300", lambda d: d["uavs"][0].update(heading_deg=1e300), "uavs[0].heading_deg"),
+    (
+        "heading 1e300",
+        lambda d: d["uavs"][0].update(heading_deg=1e300),
+        "uavs[0] (uav1).heading_deg",
+    ),
     ("turn 1e300", lambda d: d["uavs"][0].update(max_turn_rate_dps=1e300), "max_turn_rate_dps"),
     ("accel 1e300", lambda d: d["uavs"][0].update(max_accel_mps2=1e300), "max_accel_mps2"),
     (
         "popup speed",
         lambda d: d["popups"][0].update(velocity_mps=[1e300, 1e300]),
-        "popups[0].velocity_mps: speed 1.41421e+300 m/s",
+        "popups[0] (threat1).velocity_mps: speed 1.41421e+300 m/s",
     ),
-    ("appears 1e300", lambda d: d["popups"][0].update(appears_s=1e300), "popups[0].appears_s"),
+    (
+        "appears 1e300",
+        lambda d: d["popups"][0].update(appears_s=1e300),
+        "popups[0] (threat1).appears_s",
+    ),
     ("at_s 1e300", lambda d: d["events"][0].update(at_s=1e300), "events[0].at_s"),
     ("w_d 1e308", lambda d: d.update(assignment={"w_d": 1e308}), "assignment.w_d"),
     ("budget", lambda d: d.update(planning={"budget_s": 1e300}), "planning.budget_s"),
@@ -384,7 +397,7 @@ def test_tiny_polygons_never_crash(tmp_path: Path, margin: float, polygon: list[
     code, _, err = validate_text(tmp_path, json.dumps(d), "s.json")
     assert code in (0, 2), err
     if code == 2:
-        assert_clean_refusal(code, err, "obstacles[0].polygon")
+        assert_clean_refusal(code, err, "obstacles[0] (hangar).polygon")
 
 
 # -- seeds ------------------------------------------------------------------------------------
@@ -686,3 +699,42 @@ def assert_affordable(s: Any) -> None:
 
 def test_shipped_scenarios_are_all_fuzzed() -> None:
     assert len(SHIPPED) >= 4 and all(p.suffix == ".yaml" for p in SHIPPED)
+
+
+# -- messages name list elements by id as well as by index -----------------------------------
+
+
+def test_messages_name_elements_by_id_and_index(tmp_path: Path) -> None:
+    d = base()
+    d["tasks"][0]["position"] = [1e200, 0]
+    d["uavs"][1]["speed_mps"] = -1
+    d["obstacles"][0]["polygon"][1] = [float("nan"), 0]
+    d["events"][1]["task"]["position"] = [1e9, 1e9]
+    with pytest.raises(ScenarioError) as ei:
+        parse_scenario(d)
+    shown = {str(p).split(":")[0] for p in ei.value.problems}
+    assert shown == {"obstacles[0] (hangar).polygon[1][0]"}  # types first
+    d["obstacles"][0]["polygon"][1] = [40, 20]
+    with pytest.raises(ScenarioError) as ei:
+        parse_scenario(d)
+    got = {p.path: str(p).split(":")[0] for p in ei.value.problems}
+    assert got == {
+        "tasks[0].position": "tasks[0] (t1).position",
+        "uavs[1].speed_mps": "uavs[1] (uav2).speed_mps",
+        "events[1].task.position": "events[1].task.position",
+    }
+    code, _, err = validate_text(tmp_path, dump(d))
+    assert_clean_refusal(code, err, "tasks[0] (t1).position: (1e+200, 0) is outside", "(line ")
+
+
+@given(st.text(min_size=1, max_size=60))
+@settings(max_examples=100, deadline=None)
+def test_any_id_is_shown_on_one_line(ident: str) -> None:
+    d = base()
+    d["tasks"][0]["id"] = ident
+    d["tasks"][0]["position"] = [1e200, 0]
+    with pytest.raises(ScenarioError) as ei:
+        parse_scenario(d)
+    for p in ei.value.problems:
+        assert "\n" not in str(p) and "\r" not in str(p)
+        assert str(p).startswith(p.path.split(".")[0].split("[")[0])

@@ -149,7 +149,7 @@ def test_unknown_keys_get_a_hint_at_every_level() -> None:
         )
     )
     assert "margn_m: unknown key; did you mean 'margin_m'?" in got
-    assert "uavs[0].headng_deg: unknown key; did you mean 'heading_deg'?" in got
+    assert "uavs[0] (u1).headng_deg: unknown key; did you mean 'heading_deg'?" in got
     assert "sim.sensor_rang_m: unknown key; did you mean 'sensor_range_m'?" in got
     assert any(p.startswith("zzz: unknown key (known keys: schema_version, name") for p in got)
 
@@ -164,10 +164,10 @@ def test_type_errors_are_all_reported_at_once() -> None:
     )
     paths = {p.split(":")[0] for p in got}
     assert paths == {
-        "uavs[0].position[1]",
-        "uavs[0].speed_mps",
-        "uavs[0].kind",
-        "tasks[0].position",
+        "uavs[0] (u1).position[1]",
+        "uavs[0] (u1).speed_mps",
+        "uavs[0] (u1).kind",
+        "tasks[0] (t1).position",
         "tasks[1].id",
         "area_m",
     }
@@ -183,7 +183,7 @@ def test_booleans_and_strings_are_not_numbers() -> None:
 def test_non_finite_numbers_are_rejected() -> None:
     got = problems(minimal(margin_m=math.inf, tasks=[{"id": "t", "position": [math.nan, 0]}]))
     assert "margin_m: must be a finite number, got inf" in got
-    assert "tasks[0].position[0]: must be a finite number, got nan" in got
+    assert "tasks[0] (t).position[0]: must be a finite number, got nan" in got
 
 
 def test_wrong_schema_version_stops_early() -> None:
@@ -274,8 +274,8 @@ def test_yaml_problems_carry_line_numbers_in_file_order(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError) as ei:
         load_scenario(p)
     assert [str(x) for x in ei.value.problems] == [
-        "uavs[0].speed_mps: must be > 0 m/s, got -2 (line 6)",
-        "tasks[0].type: no UAV has capability 'camera' (UAV capabilities: none) (line 8)",
+        "uavs[0] (u1).speed_mps: must be > 0 m/s, got -2 (line 6)",
+        "tasks[0] (t1).type: no UAV has capability 'camera' (UAV capabilities: none) (line 8)",
         "sim.dt_s: must be > 0 s, got 0 (line 10)",
     ]
 

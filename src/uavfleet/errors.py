@@ -21,9 +21,13 @@ class Problem:
 
     path: str
     message: str
+    where: str = ""
+    """The path as shown, naming list elements by id too (``tasks[0] (t1).position``);
+    empty: ``path``."""
 
     def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
+        at = self.where or self.path
+        return f"{at}: {self.message}" if at else self.message
 
 
 class ScenarioError(UAVFleetError):

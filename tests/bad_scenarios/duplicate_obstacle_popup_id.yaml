@@ -1,5 +1,5 @@
 # mistake: a pop-up with an obstacle's id
-# expect: popups[0].id: duplicate id 'hangar'
+# expect: popups[0] (hangar).id: duplicate id 'hangar'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

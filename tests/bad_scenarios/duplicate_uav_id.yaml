@@ -1,5 +1,5 @@
 # mistake: two UAVs with one id
-# expect: uavs[1].id: duplicate id 'uav1'
+# expect: uavs[1] (uav1).id: duplicate id 'uav1'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

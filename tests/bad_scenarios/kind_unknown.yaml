@@ -1,5 +1,5 @@
 # mistake: unknown vehicle kind
-# expect: uavs[1].kind: must be one of
+# expect: uavs[1] (uav2).kind: must be one of
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

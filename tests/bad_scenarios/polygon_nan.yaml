@@ -1,5 +1,5 @@
 # mistake: a non-finite coordinate
-# expect: obstacles[1].polygon[2][1]: must be a finite number
+# expect: obstacles[1] (tower).polygon[2][1]: must be a finite number
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a bow-tie polygon
-# expect: obstacles[0].polygon: self-intersecting
+# expect: obstacles[0] (hangar).polygon: self-intersecting
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

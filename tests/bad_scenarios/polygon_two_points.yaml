@@ -1,5 +1,5 @@
 # mistake: a polygon of two points
-# expect: obstacles[1].polygon: a polygon needs at least 3 distinct points
+# expect: obstacles[1] (tower).polygon: a polygon needs at least 3 distinct points
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

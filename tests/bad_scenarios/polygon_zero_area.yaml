@@ -1,5 +1,5 @@
 # mistake: all vertices on one line
-# expect: obstacles[1].polygon: zero area
+# expect: obstacles[1] (tower).polygon: zero area
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

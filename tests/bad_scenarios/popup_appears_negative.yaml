@@ -1,5 +1,5 @@
 # mistake: a pop-up appearing before the start
-# expect: popups[0].appears_s: must be >= 0
+# expect: popups[0] (threat1).appears_s: must be >= 0
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a pop-up with two points
-# expect: popups[0].polygon: a polygon needs at least 3
+# expect: popups[0] (threat1).polygon: a polygon needs at least 3
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a 3-D position
-# expect: uavs[0].position: expected [x, y], got 3 numbers
+# expect: uavs[0] (uav1).position: expected [x, y], got 3 numbers
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

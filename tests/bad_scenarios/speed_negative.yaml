@@ -1,5 +1,5 @@
 # mistake: negative speed
-# expect: uavs[1].speed_mps: must be > 0
+# expect: uavs[1] (uav2).speed_mps: must be > 0
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: speed given as text
-# expect: uavs[0].speed_mps: expected a number
+# expect: uavs[0] (uav1).speed_mps: expected a number
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a task in a pocket enclosed by merged walls
-# expect: tasks[1].position: inside an enclosed pocket of obstacle(s)
+# expect: tasks[1] (t2).position: inside an enclosed pocket of obstacle(s)
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a task within the margin of an obstacle
-# expect: tasks[1].position: (41, 30) is inside obstacle 'hangar' (with the 2 m margin)
+# expect: tasks[1] (t2).position: (41, 30) is inside obstacle 'hangar' (with the 2 m margin)
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a task outside area_m
-# expect: tasks[0].position: (150, 50) is outside area_m
+# expect: tasks[0] (t1).position: (150, 50) is outside area_m
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

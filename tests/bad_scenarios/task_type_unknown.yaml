@@ -1,5 +1,5 @@
 # mistake: a task type no UAV can do
-# expect: tasks[0].type: no UAV has capability 'lidar'
+# expect: tasks[0] (t1).type: no UAV has capability 'lidar'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

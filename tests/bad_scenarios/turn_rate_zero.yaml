@@ -1,5 +1,5 @@
 # mistake: zero turn rate
-# expect: uavs[0].max_turn_rate_dps: must be > 0
+# expect: uavs[0] (uav1).max_turn_rate_dps: must be > 0
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: misspelt UAV key
-# expect: uavs[1].speed: unknown key; did you mean 'speed_mps'
+# expect: uavs[1] (uav2).speed: unknown key; did you mean 'speed_mps'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -1,5 +1,5 @@
 # mistake: a UAV start inside an obstacle
-# expect: uavs[0].position: (30, 30) is inside obstacle 'hangar'
+# expect: uavs[0] (uav1).position: (30, 30) is inside obstacle 'hangar'
 schema_version: 1
 name: base
 area_m: [0, 0, 100, 100]

@@ -220,13 +220,15 @@ def _check_args(
     moving_fraction: float,
 ) -> None:
     problems = []
-    if not 1 <= uavs <= MAX_UAVS:
-        problems.append(f"uavs: must be in [1, {MAX_UAVS}], got {uavs}")
-    if not 0 <= tasks <= MAX_TASKS:
-        problems.append(f"tasks: must be in [0, {MAX_TASKS}], got {tasks}")
-    for n, v in (("obstacles", obstacles), ("popups", popups)):
+    if uavs < 1:
+        problems.append(f"uavs: must be >= 1, got {uavs}")
+    elif uavs > MAX_UAVS:
+        problems.append(f"uavs: must be <= {MAX_UAVS}, got {uavs}")
+    for n, v in (("tasks", tasks), ("obstacles", obstacles), ("popups", popups)):
         if v < 0:
             problems.append(f"{n}: must be >= 0, got {v}")
+    if tasks > MAX_TASKS:
+        problems.append(f"tasks: must be <= {MAX_TASKS}, got {tasks}")
     if obstacles + popups > MAX_ZONES:
         problems.append(f"obstacles + popups: at most {MAX_ZONES}, got {obstacles + popups}")
     if not (math.isfinite(margin) and 0 <= margin <= LENGTH_MAX_M):

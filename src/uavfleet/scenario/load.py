@@ -25,7 +25,7 @@ from pydantic import ValidationError
 
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.scenario.geodetic import ToLocal, geodetic_problems, xy
-from uavfleet.scenario.problems import format_loc, problems_of, with_line
+from uavfleet.scenario.problems import format_loc, labelled, problems_of, with_line
 from uavfleet.scenario.read import read_data, yaml_lines
 from uavfleet.scenario.schema import (
     SCHEMA_VERSION,
@@ -67,19 +67,29 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read, parse and validate a scenario file (YAML or JSON, by extension or content)."""
     data, text, as_json = read_data(path)
     try:
-        return parse_scenario(data, source=str(path))
+        return _parse(data, source=str(path))
     except ScenarioError as exc:
         if as_json:
-            raise
+            raise ScenarioError([labelled(p, data) for p in exc.problems], exc.source) from None
         lines = yaml_lines(text)
         located = [with_line(p, lines) for p in exc.problems]
         order = sorted(range(len(located)), key=lambda i: (located[i][1], i))
-        problems = [located[i][0] for i in order]
+        problems = [labelled(located[i][0], data) for i in order]
         raise ScenarioError(problems, exc.source) from None
 
 
 def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
-    """Parse an already-loaded mapping (as from YAML/JSON) into a validated Scenario."""
+    """Parse an already-loaded mapping (as from YAML/JSON) into a validated Scenario.
+
+    Problems name list elements by index and id (``tasks[0] (t1).position``; the
+    :attr:`~uavfleet.errors.Problem.path` itself stays ``tasks[0].position``)."""
+    try:
+        return _parse(data, source)
+    except ScenarioError as exc:
+        raise ScenarioError([labelled(p, data) for p in exc.problems], exc.source) from None
+
+
+def _parse(data: Mapping[str, Any], source: str | None = None) -> Scenario:
     if not isinstance(data, Mapping):
         got = type(data).__name__
         raise ScenarioError([Problem("", f"expected a mapping of keys, got a {got}")], source)

@@ -5,6 +5,7 @@ plain messages), and the line of each problem's field in a YAML file.
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -129,7 +130,41 @@ def with_line(p: Problem, lines: Mapping[str, int]) -> tuple[Problem, int]:
     path = p.path
     while path:
         if path in lines:
-            return Problem(p.path, f"{p.message} (line {lines[path]})"), lines[path]
+            return Problem(p.path, f"{p.message} (line {lines[path]})", p.where), lines[path]
         cut = max(path.rfind("."), path.rfind("["))
         path = path[:cut] if cut > 0 else ""
     return p, 0
+
+
+_TOKEN = re.compile(r"\[(\d+)\]|\.?([^.\[]+)")
+_LABEL_MAX_CHARS = 40
+
+
+def _label(node: Any) -> str:
+    ident = node.get("id") if isinstance(node, Mapping) else None
+    if not isinstance(ident, str) or not ident or len(ident) > _LABEL_MAX_CHARS:
+        return ""
+    if not ident.isprintable():
+        return ""
+    return f" ({ident})"
+
+
+def labelled(p: Problem, data: Any) -> Problem:
+    """``p`` shown with the id of every list element on its path, looked up in the file's
+    data: ``tasks[0].position`` → ``tasks[0] (t1).position`` (elements without a short,
+    printable string id keep their index only)."""
+    out = ""
+    node = data
+    for m in _TOKEN.finditer(p.path):
+        index, key = m.group(1), m.group(2)
+        if index is not None:
+            out += f"[{index}]"
+            i = int(index)
+            node = node[i] if isinstance(node, list) and i < len(node) else None
+            out += _label(node)
+        else:
+            out += f".{key}" if out else key
+            node = node.get(key) if isinstance(node, Mapping) else None
+    if out == p.path:
+        return p
+    return Problem(p.path, p.message, out)

@@ -332,6 +332,8 @@ def yaml_message(exc: yaml.MarkedYAMLError) -> str:
             ctx += f" started at line {cm.line + 1}"
         what = f"{exc.problem} ({ctx})"
     constructing = isinstance(exc, yaml.constructor.ConstructorError | yaml.composer.ComposerError)
+    if "maximum nesting depth" in (exc.problem or ""):  # libyaml's own limit (1000 levels)
+        what, constructing = f"nested deeper than {MAX_DEPTH} levels", True
     kind = "YAML error" if constructing else "YAML syntax error"
     return f"{kind}{where}: {what}"
 

@@ -1,5 +1,8 @@
 """Semantic checks of a scenario: everything a well-typed file can still get wrong.
 
+(One module: every check reads the same scenario and adds to one list of problems, and
+the bounds below sit beside the checks that apply them.)
+
 :func:`check_scenario` returns every problem at once, each located by the field path of
 the scenario file (``uavs[2].position``, ``sim.dt_s``, ``events[0].task.type``), so the
 same messages serve files and scenarios built in code. :func:`validate_scenario` raises

@@ -29,11 +29,19 @@ class VehicleKind(StrEnum):
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A known obstacle or no-fly zone, as drawn (the margin is applied by the geometry core)."""
+    """A known obstacle or no-fly zone, as drawn (the margin is applied by the geometry core).
+
+    ``floor_m`` / ``ceiling_m``: the zone's altitude limits (m above home) where the source
+    gives them (an imported airspace); ``None`` means from the ground / without a top. The
+    planner is 2-D and treats every obstacle as blocking at every altitude (the safe side);
+    the limits are kept so exports and a future 3-D planner do not lose them.
+    """
 
     id: str
     polygon: Ring
     holes: tuple[Ring, ...] = ()
+    floor_m: float | None = None
+    ceiling_m: float | None = None
 
     def shape(self) -> Polygon:
         """The obstacle as a shapely polygon (m)."""

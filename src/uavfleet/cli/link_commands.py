@@ -18,28 +18,66 @@ from uavfleet.cli.app import app
 @click.option(
     "--origin",
     metavar="LAT,LON[,ALT]",
-    help="Origin of the local frame (deg, deg, m). Default: the centroid of the zones.",
+    help="Origin of the local frame (deg, deg, m). Default: the scenario's origin with "
+    "--scenario, else the centroid of the zones.",
+)
+@click.option(
+    "--scenario",
+    "scenario_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Add the zones to this scenario's obstacles and write the complete scenario, in "
+    "its own coordinates (metres, or [lat, lon] for a geodetic file), checked as a whole.",
+)
+@click.option(
+    "--max-km",
+    type=click.FloatRange(0.001, 20000.0),
+    default=500.0,
+    show_default=True,
+    help="Refuse zones farther than this from the origin (swapped coordinates, wrong origin).",
 )
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     help="Write the YAML here (all or nothing) instead of standard output.",
 )
-def import_zones(file: Path, origin: str | None, out: Path | None) -> None:
-    """Turn no-fly zones from FILE (.geojson or .kml) into scenario obstacles.
+def import_zones(
+    file: Path, origin: str | None, scenario_file: Path | None, max_km: float, out: Path | None
+) -> None:
+    """Turn no-fly zones from FILE (.geojson or .kml, positions [lon, lat]) into obstacles.
 
-    Prints a scenario fragment with `origin:` and `obstacles:` in local east-north metres.
+    Without --scenario it prints a fragment (`origin:` and `obstacles:` in local east-north
+    metres) to paste into a scenario; with --scenario it writes that scenario with the zones
+    added, ready to run. Altitude limits (GeoJSON properties floor_m/ceiling_m and the like,
+    KML ExtendedData or altitudes drawn relativeToGround) are kept as each obstacle's
+    floor_m/ceiling_m; the planner is 2-D and avoids a zone at every altitude.
+
+    \b
+    Examples:
+      uavfleet import-zones zones.geojson --origin 47.3977,8.5456 > zones.yaml
+      uavfleet import-zones zones.kml --scenario mission.yaml --out mission_zones.yaml
     """
     from uavfleet.io.geo import GeoOrigin
-    from uavfleet.io.zones import default_origin, obstacles_yaml, read_zones, zones_to_obstacles
+    from uavfleet.io.zones import (
+        check_near_origin,
+        default_origin,
+        merge_into_scenario,
+        obstacles_yaml,
+        read_zones,
+        zones_to_obstacles,
+    )
 
     geo_origin = GeoOrigin.parse(origin) if origin else None
     zones = read_zones(file)
-    how = "given"
-    if geo_origin is None:
-        geo_origin = default_origin(zones)
-        how = "centroid of the zones"
-    text = obstacles_yaml(zones_to_obstacles(zones, geo_origin), geo_origin, file.name)
+    if scenario_file is not None:
+        text, geo_origin = merge_into_scenario(zones, scenario_file, geo_origin, max_km)
+        how = f"from {scenario_file.name}" if origin is None else "given"
+    else:
+        how = "given"
+        if geo_origin is None:
+            geo_origin = default_origin(zones)
+            how = "centroid of the zones"
+        check_near_origin(zones, geo_origin, max_km, file.name)
+        text = obstacles_yaml(zones_to_obstacles(zones, geo_origin), geo_origin, file.name)
     note = (
         f"origin: lat {geo_origin.lat_deg:.7f} deg, lon {geo_origin.lon_deg:.7f} deg, "
         f"alt {geo_origin.alt_m:g} m ({how}); {len(zones)} zone{'s' if len(zones) != 1 else ''}"

@@ -492,6 +492,8 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
                 id=o.id,
                 polygon=conv.ring(o.polygon),
                 holes=tuple(conv.ring(h) for h in o.holes),
+                floor_m=o.floor_m,
+                ceiling_m=o.ceiling_m,
             )
             for o in m.obstacles
         ),
@@ -602,6 +604,9 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
         od: dict[str, Any] = {"id": o.id, "polygon": _ring(o.polygon)}
         if o.holes:
             od["holes"] = [_ring(h) for h in o.holes]
+        for key in ("floor_m", "ceiling_m"):
+            if getattr(o, key) is not None:
+                od[key] = getattr(o, key)
         d["obstacles"].append(od)
     d["popups"] = []
     for q in s.popups:

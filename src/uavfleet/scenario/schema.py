@@ -58,11 +58,15 @@ class OriginModel(_Model):
 
 
 class ObstacleModel(_Model):
-    """``obstacles[i]``: a known obstacle or no-fly zone; vertices in m, any orientation."""
+    """``obstacles[i]``: a known obstacle or no-fly zone; vertices in m, any orientation.
+    ``floor_m`` / ``ceiling_m``: optional altitude limits (m above home), kept but not
+    used by the 2-D planner (the zone blocks at every altitude)."""
 
     id: Id
     polygon: list[XY]
     holes: list[list[XY]] = []
+    floor_m: Num | None = None
+    ceiling_m: Num | None = None
 
 
 class PopUpModel(_Model):

@@ -183,6 +183,17 @@ class _Checker:
                 found += check_ring(h, f"{path}.holes[{j}]")
             if not found and o.holes and not o.shape().is_valid:
                 found.append(Problem(f"{path}.holes", _validity_message(o.shape())))
+            if (
+                o.floor_m is not None
+                and o.ceiling_m is not None
+                and not o.floor_m < o.ceiling_m
+            ):
+                found.append(
+                    Problem(
+                        f"{path}.ceiling_m",
+                        f"must be above floor_m ({fmt(o.floor_m)} m), got {fmt(o.ceiling_m)} m",
+                    )
+                )
             self.problems += found
             if not found:
                 valid.append(i)

@@ -3,6 +3,7 @@
 # One import per command module; keep sorted.
 from uavfleet.cli import campaign as _campaign  # noqa: F401
 from uavfleet.cli import generate as _generate  # noqa: F401
+from uavfleet.cli import gis_commands as _gis_commands  # noqa: F401
 from uavfleet.cli import ground as _ground  # noqa: F401
 from uavfleet.cli import link_commands as _link_commands  # noqa: F401
 from uavfleet.cli import mission as _mission  # noqa: F401

@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.stamp-$(shell cksum pyproject.toml | cut -d' ' -f1)
-EXTRAS ?= dev,viz,mavlink,geo,campaign,bus
+EXTRAS ?= dev,viz,mavlink,geo,campaign,bus,web
 
 .PHONY: demo test lint typecheck pytest bench install clean images sysdeps
 
@@ -36,15 +36,15 @@ typecheck: $(STAMP)
 pytest: $(STAMP)
 	$(BIN)/python -m pytest
 
-# System packages some tests drive for real: a headless browser (the HTML report) and an
-# MP4 encoder (animations). Installed with Debian's apt when missing and we are root;
+# System packages some tests drive for real: a headless browser and its WebDriver (the HTML
+# report, the live map) and an MP4 encoder (animations). Installed with Debian's apt when missing and we are root;
 # otherwise those tests skip and say why.
 sysdeps:
-	@if ! command -v chromium >/dev/null 2>&1 || ! command -v ffmpeg >/dev/null 2>&1; then \
+	@if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1 || ! command -v ffmpeg >/dev/null 2>&1; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "installing chromium and ffmpeg (apt-get)"; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium ffmpeg >/dev/null; \
-	  else echo "note: chromium or ffmpeg missing: the browser and MP4 tests will skip"; fi; \
+	    echo "installing chromium, chromium-driver and ffmpeg (apt-get)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver ffmpeg >/dev/null; \
+	  else echo "note: chromium, chromedriver or ffmpeg missing: the browser and MP4 tests will skip"; fi; \
 	fi
 
 test: sysdeps lint typecheck pytest

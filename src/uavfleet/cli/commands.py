@@ -11,4 +11,5 @@ from uavfleet.cli import plan as _plan  # noqa: F401
 from uavfleet.cli import reproduce as _reproduce  # noqa: F401
 from uavfleet.cli import validate as _validate  # noqa: F401
 from uavfleet.cli import viz_commands as _viz_commands  # noqa: F401
+from uavfleet.cli import web_commands as _web_commands  # noqa: F401
 from uavfleet.distributed import cli as _distributed_cli  # noqa: F401

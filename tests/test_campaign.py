@@ -99,8 +99,9 @@ def test_campaign_on_cluster_matches_in_process_runs_and_records_failures(
     out = tmp_path / "out"
     code = run(["campaign", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address])
     _, err = capsys.readouterr()
-    assert code == 0
+    assert code == 1  # a run failed: the campaign says so in its exit status
     assert "failed: missing-s1" in err and "file not found" in err
+    assert (out / "report.html").is_file()
 
     rows = read_rows(out / "campaign.csv")
     assert list(rows) == [

@@ -19,7 +19,9 @@ dask task per run; each task builds its scenario, simulates it and writes
 ``out_dir/<run id>/`` (see :func:`uavfleet.api.write_outputs`), then returns one row.
 A run that raises is recorded as ``failed`` with its error; the campaign carries on.
 Results are deterministic per run (same spec, same rows) except ``negotiation_ms_max``
-and ``wall_s``.
+and ``wall_s``. ``success``: every task done, no intrusion into a known obstacle, no
+separation breach (``min_separation_m >= separation_m``); ``report.html`` (see
+:mod:`uavfleet.viz.campaign_report`) shows success rates and distributions per group.
 """
 
 from __future__ import annotations
@@ -65,7 +67,11 @@ CSV_HEADER = (
     "tasks_total",
     "makespan_s",
     "min_separation_m",
+    "separation_m",
+    "min_clearance_m",
     "intrusions",
+    "margin_breaches",
+    "success",
     "negotiation_ms_max",
     "wall_s",
     "error",
@@ -308,12 +314,21 @@ def execute_run(run: RunSpec, out_dir: str, pictures: bool = False) -> dict[str,
             tasks_total=s.get("tasks_total"),
             makespan_s=s.get("makespan_s"),
             min_separation_m=s.get("min_separation_m"),
+            separation_m=s.get("separation_m"),
+            min_clearance_m=s.get("min_obstacle_clearance_m"),
             intrusions=s.get("obstacle_intrusions"),
+            margin_breaches=s.get("margin_breaches"),
             negotiation_ms_max=(s.get("negotiation_ms") or {}).get("max"),
             error="",
         )
+        sep, need = row["min_separation_m"], row["separation_m"]
+        row["success"] = bool(
+            row["tasks_completed"] == row["tasks_total"]
+            and not row["intrusions"]
+            and (sep is None or need is None or sep >= need)
+        )
     except Exception as exc:  # a failing run is a result, not a crash of the campaign
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        row.update(status="failed", success=False, error=f"{type(exc).__name__}: {exc}")
     row["wall_s"] = round(time.perf_counter() - t0, 4)
     return {k: row.get(k) for k in CSV_HEADER}
 
@@ -408,6 +423,7 @@ def run_campaign(
                     seed=run.seed,
                     algorithm=run.algorithm or "",
                     status="failed",
+                    success=False,
                     error=f"{type(died).__name__}: {died}",
                 )
             rows[run.id] = row

@@ -34,7 +34,8 @@ def report_error(exc: UAVFleetError) -> None:
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status (never raises for bad input)."""
     try:
-        app.main(args=list(argv) if argv is not None else None, standalone_mode=False)
+        # without standalone mode click returns a command's ``ctx.exit(n)`` status
+        status = app.main(args=list(argv) if argv is not None else None, standalone_mode=False)
     except UAVFleetError as exc:
         report_error(exc)
         return 2
@@ -55,7 +56,7 @@ def run(argv: Sequence[str] | None = None) -> int:
         else:
             click.echo("(set UAVFLEET_DEBUG=1 for the traceback)", err=True)
         return 1
-    return 0
+    return status if isinstance(status, int) else 0
 
 
 def main() -> None:

@@ -30,13 +30,34 @@ from uavfleet.cli.app import app
     help="Use an existing dask.distributed cluster (tcp://host:port) instead of a local one.",
 )
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary table.")
-def campaign(spec: str, out_dir: str, workers: int, scheduler: str | None, quiet: bool) -> None:
+@click.option(
+    "--report/--no-report",
+    default=True,
+    show_default=True,
+    help="Write OUT/report.html (success rates, distributions, worst runs; needs matplotlib).",
+)
+@click.option(
+    "--allow-failures",
+    is_flag=True,
+    help="Exit 0 even when some runs failed (default: exit status 1 if any run failed).",
+)
+def campaign(
+    spec: str,
+    out_dir: str,
+    workers: int,
+    scheduler: str | None,
+    quiet: bool,
+    report: bool,
+    allow_failures: bool,
+) -> None:
     """Run every run of the campaign file SPEC (YAML/JSON) as one dask.distributed task.
 
     Each run writes OUT/<run id>/ (trajectory.csv, events.jsonl, summary.json,
     scenario.yaml); OUT/campaign.csv and OUT/campaign.json hold one row per run. A failing
     run is recorded as failed with its error (status column, and listed on stderr) and the
-    others carry on; the exit status is 0 once the campaign ran, 2 for a bad SPEC. With
+    others carry on; the exit status is 0 when every run ran, 1 when some failed (0 with
+    --allow-failures), 2 for a bad SPEC. OUT/report.html shows, per scenario and assigner,
+    the success rate with a 95 % interval, distributions and the worst runs. With
     --scheduler the workers must see OUT and the scenario files at the same paths.
     """
     from uavfleet.campaign import load_campaign, run_campaign, summary_table
@@ -58,8 +79,27 @@ def campaign(spec: str, out_dir: str, workers: int, scheduler: str | None, quiet
         click.echo(summary_table(result.rows))
     for r in result.failed:
         click.echo(f"failed: {r['id']}: {r['error']}", err=True)
-    click.echo(
-        f"wrote {result.csv_path} and {result.json_path}: {len(result.rows)} runs, "
-        f"{len(result.failed)} failed",
-        err=True,
-    )
+    written = f"{result.csv_path} and {result.json_path}"
+    if report:
+        from uavfleet.errors import MissingExtraError
+
+        try:
+            from uavfleet.viz.campaign_report import write_campaign_report
+
+            written += f" and {write_campaign_report(out_dir, c.name)}"
+        except MissingExtraError as exc:
+            click.echo(f"no report.html: {exc}", err=True)
+    click.echo(f"wrote {written}: {len(result.rows)} runs, {len(result.failed)} failed", err=True)
+    if result.failed and not allow_failures:
+        raise click.exceptions.Exit(1)
+
+
+@app.command("campaign-report")
+@click.argument("out_dir", type=click.Path(file_okay=False))
+def campaign_report(out_dir: str) -> None:
+    """Write OUT_DIR/report.html for a campaign's output directory (from campaign.csv):
+    success rate with a 95 % interval, distributions of makespan, separation and obstacle
+    clearance per scenario and assigner, and the worst runs linked for replay."""
+    from uavfleet.viz.campaign_report import write_campaign_report
+
+    click.echo(f"wrote {write_campaign_report(out_dir)}")

@@ -183,11 +183,7 @@ class _Checker:
                 found += check_ring(h, f"{path}.holes[{j}]")
             if not found and o.holes and not o.shape().is_valid:
                 found.append(Problem(f"{path}.holes", _validity_message(o.shape())))
-            if (
-                o.floor_m is not None
-                and o.ceiling_m is not None
-                and not o.floor_m < o.ceiling_m
-            ):
+            if o.floor_m is not None and o.ceiling_m is not None and not o.floor_m < o.ceiling_m:
                 found.append(
                     Problem(
                         f"{path}.ceiling_m",

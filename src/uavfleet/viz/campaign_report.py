@@ -1,0 +1,268 @@
+"""One self-contained HTML page for a campaign: ``write_campaign_report(out_dir)`` →
+``out_dir/report.html``, read from ``out_dir/campaign.csv``.
+
+Per scenario × assigner (a *group*): runs, failed runs, the success rate with a 95 %
+Wilson score interval, and medians; the distributions of makespan, minimum separation and
+minimum obstacle clearance as empirical CDFs (one curve per group); and each group's worst
+runs (failures first, then the smallest clearance, then the smallest separation) linked to
+their run directories, with the commands that replay them.
+
+A run *succeeds* when it ran, every task was completed, no UAV entered a known obstacle,
+and no two UAVs came closer than the scenario's required separation (``success`` column
+of the CSV; computed here too for files written before it existed). Pictures are base64
+data URIs; nothing is fetched from the network. Element ids are fixed (``groups``,
+``distributions``, ``worst``) for tests and links.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import math
+import os
+import statistics
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from uavfleet import __version__
+from uavfleet.errors import InputError
+from uavfleet.viz._common import new_figure
+
+WORST_PER_GROUP = 5
+METRICS = (
+    ("makespan_s", "makespan (s)"),
+    ("min_separation_m", "minimum separation between UAVs (m)"),
+    ("min_clearance_m", "minimum clearance to known obstacles (m)"),
+)
+
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0;color:#222;
+background:#fafafa}
+header{background:#24323f;color:#fff;padding:14px 24px}
+header h1{margin:0;font-size:22px}header p{margin:4px 0 0;color:#c9d3dc;font-size:13px}
+main{padding:8px 24px 40px;max-width:1400px}
+section{background:#fff;border:1px solid #ddd;border-radius:6px;padding:10px 18px;margin:16px 0}
+h2{font-size:18px;margin:6px 0 10px}h3{font-size:15px;margin:12px 0 4px}
+img{max-width:100%;height:auto;border:1px solid #eee}
+table{border-collapse:collapse;font-size:13px;margin:6px 0}
+th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
+thead th{background:#eef2f5}
+td.num{text-align:right;font-variant-numeric:tabular-nums}
+td.bad{color:#b00;font-weight:600}td.good{color:#2c7a2c}
+code{font-size:12px}
+"""
+
+
+def _float(v: Any) -> float | None:
+    if v in (None, ""):
+        return None
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def run_succeeded(row: Mapping[str, Any]) -> bool:
+    """All tasks done, no intrusion into a known obstacle, no separation breach."""
+    if str(row.get("success", "")).lower() in ("true", "false"):
+        return str(row["success"]).lower() == "true"
+    if row.get("status") != "ok":
+        return False
+    done, total = _float(row.get("tasks_completed")), _float(row.get("tasks_total"))
+    if done is None or total is None or done < total:
+        return False
+    if (_float(row.get("intrusions")) or 0) > 0:
+        return False
+    sep, need = _float(row.get("min_separation_m")), _float(row.get("separation_m"))
+    return not (sep is not None and need is not None and sep < need)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (95 % by default)."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def read_rows(out_dir: str | os.PathLike[str]) -> list[dict[str, str]]:
+    """The rows of ``out_dir/campaign.csv`` (InputError if it is not a campaign output)."""
+    path = Path(out_dir) / "campaign.csv"
+    if not path.is_file():
+        raise InputError(f"{out_dir}: not a campaign output directory (no campaign.csv)")
+    with path.open(encoding="utf-8", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def group_rows(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], list[Mapping[str, Any]]]:
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        key = (str(r.get("scenario") or "?"), str(r.get("algorithm") or "?"))
+        groups.setdefault(key, []).append(r)
+    return dict(sorted(groups.items()))
+
+
+def group_stats(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Success rate, its interval and the medians of one group."""
+    n = len(rows)
+    ok = sum(run_succeeded(r) for r in rows)
+    lo, hi = wilson_interval(ok, n)
+
+    def med(key: str) -> float | None:
+        xs = [x for r in rows if (x := _float(r.get(key))) is not None]
+        return statistics.median(xs) if xs else None
+
+    def low(key: str) -> float | None:
+        xs = [x for r in rows if (x := _float(r.get(key))) is not None]
+        return min(xs) if xs else None
+
+    return {
+        "runs": n,
+        "failed": sum(r.get("status") != "ok" for r in rows),
+        "succeeded": ok,
+        "success_rate": ok / n if n else None,
+        "ci95": (lo, hi),
+        "median_makespan_s": med("makespan_s"),
+        "min_separation_m": low("min_separation_m"),
+        "min_clearance_m": low("min_clearance_m"),
+        "intrusions": sum(int(_float(r.get("intrusions")) or 0) for r in rows),
+    }
+
+
+def _worst_key(r: Mapping[str, Any]) -> tuple[Any, ...]:
+    inf = math.inf
+    return (
+        run_succeeded(r),
+        r.get("status") == "ok",
+        _float(r.get("min_clearance_m")) if _float(r.get("min_clearance_m")) is not None else inf,
+        _float(r.get("min_separation_m")) if _float(r.get("min_separation_m")) is not None else inf,
+        -(_float(r.get("makespan_s")) or 0.0),
+        str(r.get("id")),
+    )
+
+
+def _cdf_png(
+    groups: Mapping[tuple[str, str], Sequence[Mapping[str, Any]]], key: str, label: str
+) -> str | None:
+    series = []
+    for (sc, alg), rows in groups.items():
+        xs = sorted(x for r in rows if (x := _float(r.get(key))) is not None)
+        if xs:
+            series.append((f"{sc} · {alg}", xs))
+    if not series:
+        return None
+    fig = new_figure((720, 380))
+    ax = fig.add_subplot(1, 1, 1)
+    for name, xs in series:
+        ys = [(i + 1) / len(xs) for i in range(len(xs))]
+        ax.step(xs, ys, where="post", label=f"{name} (n={len(xs)})")
+    ax.set_xlabel(label)
+    ax.set_ylabel("fraction of runs ≤ x")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _f(v: Any, fmt: str) -> str:
+    return "–" if v is None else format(v, fmt)
+
+
+def render_campaign_report(
+    rows: Sequence[Mapping[str, Any]], *, name: str = "campaign", out_dir: Path | None = None
+) -> str:
+    """The page as HTML text."""
+    groups = group_rows(rows)
+    esc = html.escape
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{esc(name)}: campaign report</title><style>{_CSS}</style></head><body>",
+        f"<header><h1>{esc(name)}</h1><p>{len(rows)} runs in {len(groups)} groups · "
+        f"uavfleet {esc(__version__)}</p></header><main>",
+        "<section id='groups'><h2>Success rate</h2><p>A run succeeds when every task was "
+        "completed, no UAV entered a known obstacle and no two UAVs came closer than the "
+        "required separation. Interval: 95 % Wilson score.</p>",
+        "<table><thead><tr><th>scenario</th><th>assigner</th><th>runs</th><th>failed</th>"
+        "<th>success</th><th>95 % interval</th><th>median makespan s</th>"
+        "<th>min separation m</th><th>min clearance m</th><th>intrusions</th></tr></thead><tbody>",
+    ]
+    for (sc, alg), rs in groups.items():
+        g = group_stats(rs)
+        lo, hi = g["ci95"]
+        cls = "good" if g["success_rate"] == 1.0 else "bad"
+        parts.append(
+            f"<tr><td>{esc(sc)}</td><td>{esc(alg)}</td><td class='num'>{g['runs']}</td>"
+            f"<td class='num'>{g['failed']}</td>"
+            f"<td class='num {cls}'>{_f(g['success_rate'], '.1%')}</td>"
+            f"<td class='num'>{lo:.1%} – {hi:.1%}</td>"
+            f"<td class='num'>{_f(g['median_makespan_s'], '.1f')}</td>"
+            f"<td class='num'>{_f(g['min_separation_m'], '.2f')}</td>"
+            f"<td class='num'>{_f(g['min_clearance_m'], '.2f')}</td>"
+            f"<td class='num'>{g['intrusions']}</td></tr>"
+        )
+    parts.append("</tbody></table></section><section id='distributions'><h2>Distributions</h2>")
+    for key, label in METRICS:
+        uri = _cdf_png(groups, key, label)
+        if uri is not None:
+            parts.append(
+                f"<h3>{esc(label)}</h3><img id='cdf-{key}' alt='CDF of {esc(label)}' src='{uri}'>"
+            )
+    parts.append("</section><section id='worst'><h2>Worst runs</h2>")
+    for (sc, alg), rs in groups.items():
+        worst = sorted(rs, key=_worst_key)[:WORST_PER_GROUP]
+        parts.append(
+            f"<h3>{esc(sc)} · {esc(alg)}</h3><table><thead><tr><th>run</th><th>result</th>"
+            "<th>tasks</th><th>min clearance m</th><th>min separation m</th><th>makespan s</th>"
+            "<th>replay</th></tr></thead><tbody>"
+        )
+        for r in worst:
+            rid = str(r.get("id"))
+            ok = run_succeeded(r)
+            what = (
+                "ok"
+                if ok
+                else (r.get("error") or "failed")
+                if r.get("status") != "ok"
+                else "not a success"
+            )
+            report = out_dir is not None and (out_dir / rid / "report.html").is_file()
+            link = f"<a href='{esc(rid)}/{'report.html' if report else ''}'>{esc(rid)}</a>"
+            parts.append(
+                f"<tr><td>{link}</td><td class='{'good' if ok else 'bad'}'>{esc(str(what))}</td>"
+                f"<td class='num'>{esc(str(r.get('tasks_completed') or '–'))}/{esc(str(r.get('tasks_total') or '–'))}</td>"
+                f"<td class='num'>{_f(_float(r.get('min_clearance_m')), '.2f')}</td>"
+                f"<td class='num'>{_f(_float(r.get('min_separation_m')), '.2f')}</td>"
+                f"<td class='num'>{_f(_float(r.get('makespan_s')), '.1f')}</td>"
+                f"<td><code>uavfleet report {esc(rid)}</code> · <code>uavfleet watch {esc(rid)}</code></td></tr>"
+            )
+        parts.append("</tbody></table>")
+    parts.append("</section></main></body></html>\n")
+    return "".join(parts)
+
+
+def write_campaign_report(out_dir: str | os.PathLike[str], name: str | None = None) -> Path:
+    """Write ``out_dir/report.html`` from ``out_dir/campaign.csv``; returns its path."""
+    from uavfleet.io.files import atomic_write_text
+
+    out = Path(out_dir)
+    rows = read_rows(out)
+    if name is None:
+        import json
+
+        try:
+            name = str(json.loads((out / "campaign.json").read_text(encoding="utf-8"))["name"])
+        except (OSError, ValueError, KeyError, TypeError):
+            name = out.name
+    path = out / "report.html"
+    atomic_write_text(path, render_campaign_report(rows, name=name, out_dir=out))
+    return path

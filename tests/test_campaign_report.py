@@ -1,0 +1,149 @@
+"""The campaign report: success rates against scipy's Wilson interval, the success rule on
+each of its conditions, worst runs first, and the page in a real headless browser."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavfleet.campaign import CSV_HEADER
+from uavfleet.cli import run
+from uavfleet.viz.campaign_report import (
+    _worst_key,
+    group_stats,
+    read_rows,
+    run_succeeded,
+    wilson_interval,
+    write_campaign_report,
+)
+
+pytest.importorskip("matplotlib")
+
+
+def _row(i: int, **kw: Any) -> dict[str, Any]:
+    r = {k: "" for k in CSV_HEADER}
+    r.update(
+        id=f"run{i}",
+        scenario="paper",
+        seed=i,
+        algorithm="negotiation",
+        status="ok",
+        tasks_completed=3,
+        tasks_total=3,
+        makespan_s=60.0 + i,
+        min_separation_m=5.0,
+        separation_m=2.0,
+        min_clearance_m=2.5,
+        intrusions=0,
+        margin_breaches=0,
+        success="",
+        error="",
+    )
+    r.update(kw)
+    return r
+
+
+@settings(deadline=None)
+@given(st.integers(1, 400).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))))
+def test_wilson_interval_equals_scipy(kn: tuple[int, int]) -> None:
+    from scipy.stats import binomtest
+
+    k, n = kn
+    want = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    lo, hi = wilson_interval(k, n)
+    assert lo == pytest.approx(want.low, abs=1e-9)
+    assert hi == pytest.approx(want.high, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("change", "ok"),
+    [
+        ({}, True),
+        ({"tasks_completed": 2}, False),
+        ({"intrusions": 1}, False),
+        ({"min_separation_m": 1.9}, False),
+        ({"min_separation_m": 2.0}, True),
+        ({"status": "failed", "tasks_completed": ""}, False),
+        ({"margin_breaches": 4}, True),  # reported, but not part of the success rule
+        ({"success": "False"}, False),  # the CSV's own verdict wins
+    ],
+)
+def test_success_rule(change: dict[str, Any], ok: bool) -> None:
+    assert run_succeeded(_row(1, **change)) is ok
+
+
+def test_group_stats_and_worst_runs_first() -> None:
+    rows = [_row(i) for i in range(8)]
+    rows[3] = _row(3, min_clearance_m=0.4)
+    rows[5] = _row(5, status="failed", error="boom", tasks_completed="")
+    rows[6] = _row(6, intrusions=1, min_clearance_m=-0.5)
+    g = group_stats(rows)
+    assert (g["runs"], g["failed"], g["succeeded"]) == (8, 1, 6)
+    assert g["success_rate"] == 6 / 8
+    assert g["min_clearance_m"] == -0.5 and g["intrusions"] == 1
+    order = [r["id"] for r in sorted(rows, key=_worst_key)]
+    assert order[:3] == ["run5", "run6", "run3"]
+
+
+def _write_campaign(out: Path, rows: list[dict[str, Any]]) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "campaign.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_HEADER)
+        for r in rows:
+            w.writerow([r[k] for k in CSV_HEADER])
+
+
+def test_cli_writes_the_report_and_refuses_a_non_campaign_dir(tmp_path: Path) -> None:
+    rows = [_row(i) for i in range(5)] + [_row(9, algorithm="sequence", makespan_s=40.0)]
+    _write_campaign(tmp_path / "c", rows)
+    (tmp_path / "c" / "run9").mkdir()
+    (tmp_path / "c" / "run9" / "report.html").write_text("<html></html>")
+    assert run(["campaign-report", str(tmp_path / "c")]) == 0
+    page = (tmp_path / "c" / "report.html").read_text()
+    for key in ("groups", "distributions", "worst", "cdf-makespan_s", "cdf-min_clearance_m"):
+        assert f"id='{key}'" in page
+    assert "href='run9/report.html'" in page and "href='run0/'" in page
+    assert "http://" not in page and "https://" not in page
+    assert len(read_rows(tmp_path / "c")) == 6
+    assert run(["campaign-report", str(tmp_path / "nothing")]) == 2
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="chromium absent")
+def test_report_renders_in_headless_chromium(tmp_path: Path) -> None:
+    rows = [_row(i, min_clearance_m=2.0 + 0.1 * i) for i in range(30)]
+    rows += [_row(40 + i, algorithm="sequence", makespan_s=45.0 + i) for i in range(30)]
+    _write_campaign(tmp_path / "c", rows)
+    path = write_campaign_report(tmp_path / "c")
+    res = subprocess.run(
+        [
+            "chromium",
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--virtual-time-budget=5000",
+            "--dump-dom",
+            path.resolve().as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    dom = res.stdout
+    assert dom.count("<img") == 3
+    assert "100.0%" in dom  # both groups succeeded every run
+    assert "paper" in dom and "sequence" in dom

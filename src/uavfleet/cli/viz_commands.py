@@ -147,18 +147,18 @@ def animate(
 )
 @click.option(
     "--animation/--no-animation",
-    default=False,
-    show_default=True,
-    help="Also make DIR/animation.gif (when missing) and embed it.",
+    default=None,
+    help="--animation: also make DIR/animation.gif (when missing) and embed it; "
+    "--no-animation: leave any animation out.  [default: embed DIR/animation.gif if present]",
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def report(run_dir: Path, out: Path | None, animation: bool, quiet: bool) -> None:
+def report(run_dir: Path, out: Path | None, animation: bool | None, quiet: bool) -> None:
     """Write DIR/report.html: one self-contained page with the scenario, the summary, the
     mission map, snapshots, compute times, the assignment table and the event log."""
     from uavfleet.viz.report import write_report
 
     trace = load_run(run_dir)
-    if animation and not (run_dir / "animation.gif").is_file():
+    if animation is True and not (run_dir / "animation.gif").is_file():
         make_animation(
             trace,
             run_dir / "animation.gif",
@@ -175,5 +175,7 @@ def report(run_dir: Path, out: Path | None, animation: bool, quiet: bool) -> Non
         def progress(label: str, i: int, n: int) -> None:
             bar.update(1)
 
-        path = write_report(run_dir, trace=trace, out=out, progress=progress)
+        path = write_report(
+            run_dir, trace=trace, out=out, progress=progress, embed_animation=animation is not False
+        )
     click.echo(f"wrote {path}")

@@ -51,10 +51,11 @@ h2{font-size:18px;margin:6px 0 10px}
 img{max-width:100%;height:auto;border:1px solid #eee}
 table{border-collapse:collapse;font-size:13px;margin:6px 0}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
-thead th{background:#eef2f5;position:sticky;top:34px}
+thead th{background:#eef2f5;position:sticky;top:0;z-index:1}
+section{scroll-margin-top:44px}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
 td.finish{color:#2c7a2c}td.unassigned{color:#999}td.lost{color:#b00;font-weight:bold}
-.scroll{overflow-x:auto}
+.scroll{overflow:auto;max-height:75vh}
 code{font-size:12px}
 details summary{cursor:pointer;font-weight:600;margin:6px 0}
 """
@@ -298,11 +299,13 @@ def write_report(
     trace: Trace | None = None,
     out: str | os.PathLike[str] | None = None,
     progress: Progress | None = None,
+    embed_animation: bool = True,
 ) -> Path:
     """Write ``run_dir/report.html`` (or ``out``) for the run in ``run_dir`` and return its path.
 
     ``trace`` skips reading the run directory (when the caller already holds the trace).
-    ``run_dir/animation.gif``, when present, is embedded too."""
+    ``run_dir/animation.gif``, when present, is embedded too unless ``embed_animation``
+    is false."""
     d = Path(run_dir)
     if not d.is_dir():
         raise InputError(f"{d}: no such run directory")
@@ -310,7 +313,7 @@ def write_report(
         trace = read_run(d)
     gif_path = d / "animation.gif"
     gif = None
-    if gif_path.is_file() and gif_path.stat().st_size <= MAX_EMBED_GIF_BYTES:
+    if embed_animation and gif_path.is_file() and gif_path.stat().st_size <= MAX_EMBED_GIF_BYTES:
         gif = gif_path.read_bytes()
     page = render_report(trace, animation_gif=gif, progress=progress)
     target = Path(out) if out is not None else d / "report.html"

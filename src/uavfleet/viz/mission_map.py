@@ -14,6 +14,7 @@ redraw hundreds of frames without rebuilding the figure.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -332,9 +333,75 @@ def plot_mission(
         fig = new_figure((1200, 900))
         ax = fig.add_subplot(1, 1, 1)
         fig.subplots_adjust(left=0.08, right=0.80, bottom=0.08, top=0.93)
-    artist = MissionArtist(view or TraceView(trace), ax, legend=legend)
+    view = view or TraceView(trace)
+    artist = MissionArtist(view, ax, legend=legend)
     artist.update(t)
+    draw_moving_popup_encounters(ax, view, t)
     return ax
+
+
+def popup_encounters(view: TraceView, t_s: float) -> list[tuple[str, str, float, float]]:
+    """``(popup id, uav, time, distance)`` of each UAV's closest approach to each moving
+    pop-up between the pop-up's appearance and ``t_s`` (s), from the trace's ticks."""
+    import shapely
+
+    trace = view.trace
+    out: list[tuple[str, str, float, float]] = []
+    for pu in view.popups:
+        if not pu.moving or pu.appears_s > t_s:
+            continue
+        ks = np.nonzero((trace.times >= pu.appears_s) & (trace.times <= t_s + 1e-9))[0]
+        if len(ks) == 0:
+            continue
+        shapes = np.array([pu.shape_at(float(trace.times[k])) for k in ks], dtype=object)
+        for j, uid in enumerate(trace.uav_ids):
+            xy = trace.states[ks, j, :2]
+            ok = np.all(np.isfinite(xy), axis=1) & trace.alive[ks, j]
+            if not ok.any():
+                continue
+            d = shapely.distance(shapely.points(xy[ok]), shapes[ok])
+            i = int(np.argmin(d))
+            out.append((pu.id, uid, float(trace.times[int(ks[ok][i])]), float(d[i])))
+    return out
+
+
+def draw_moving_popup_encounters(ax: Axes, view: TraceView, t_s: float) -> None:
+    """A still map shows a moving pop-up where it is at ``t_s``, which a track it crossed
+    earlier seems to enter: also outline it where it was when each UAV came closest,
+    labelled with that time and the UAVs. Only UAVs that came within sensor range (or three
+    margins) of it count: a far one's closest approach says nothing."""
+    from matplotlib.patches import PathPatch
+
+    by_id = {p.id: p for p in view.popups}
+    sc = view.trace.scenario
+    near = max(sc.sim.sensor_range_m, 3.0 * sc.margin_m) if sc is not None else math.inf
+    met: dict[tuple[str, float], list[str]] = {}
+    for pid, uid, tc, d in popup_encounters(view, t_s):
+        if d <= near:
+            met.setdefault((pid, tc), []).append(uid)
+    for (pid, tc), uids in sorted(met.items()):
+        shape = by_id[pid].shape_at(tc)
+        ax.add_patch(
+            PathPatch(
+                polygon_path(shape),
+                fc="none",
+                ec=POPUP_FACE,
+                lw=0.9,
+                ls=":",
+                zorder=2.4,
+                gid=f"popup-encounter:{pid}:{','.join(uids)}:{tc:.3f}",
+            )
+        )
+        _, _, maxx, maxy = shape.bounds
+        ax.annotate(
+            f"{pid} @ {tc:.0f} s ({', '.join(uids)})",
+            (maxx, maxy),
+            fontsize=6,
+            color=POPUP_FACE,
+            ha="left",
+            va="bottom",
+            zorder=2.4,
+        )
 
 
 def mission_figure(

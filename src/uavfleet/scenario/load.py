@@ -172,6 +172,8 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
                 id=o.id,
                 polygon=conv.ring(o.polygon),
                 holes=tuple(conv.ring(h) for h in o.holes),
+                floor_m=o.floor_m,
+                ceiling_m=o.ceiling_m,
             )
             for o in m.obstacles
         ),

@@ -76,11 +76,15 @@ class OriginModel(_Model):
 
 
 class ObstacleModel(_Model):
-    """``obstacles[i]``: a known obstacle or no-fly zone; vertices in m, any orientation."""
+    """``obstacles[i]``: a known obstacle or no-fly zone; vertices in m, any orientation.
+    ``floor_m`` / ``ceiling_m``: optional altitude limits (m above home), kept but not
+    used by the 2-D planner (the zone blocks at every altitude)."""
 
     id: Id
     polygon: list[XY]
     holes: list[list[XY]] = []
+    floor_m: Num | None = Field(None, ge=-11_000.0, le=100_000.0)
+    ceiling_m: Num | None = Field(None, ge=-11_000.0, le=100_000.0)
 
 
 class PopUpModel(_Model):

@@ -247,3 +247,65 @@ def test_browser_page_loads_marker_moves_and_lost_link_shows(served, browser, tm
     errors = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"]
     assert errors == []
     drv.save_screenshot(str(tmp_path / "live.png"))
+
+
+def _free_tcp_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_run_web_shows_the_mission_while_it_flies(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    port = _free_tcp_port()
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-c",
+        "from uavfleet.cli import main; main()",
+        "run",
+        str(SCEN / "paper_simulation.yaml"),
+        "--out",
+        str(out),
+        "--quiet",
+        "--web",
+        f"127.0.0.1:{port}",
+        "--speed",
+        "20",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        seen: list[float] = []
+        deadline = time.monotonic() + 300  # a guard against a hang, not a speed limit
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                state = json.loads(_get(f"http://127.0.0.1:{port}/state"))
+            except OSError:
+                time.sleep(0.1)
+                continue
+            seen.append(state["t_s"])
+            if state["finished"]:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+        assert state["finished"] == "MissionCompleted"
+        # the page followed the mission as it flew: many distinct mission times, in order
+        assert len(set(seen)) >= 5 and seen == sorted(seen)
+        # stays up after the mission; Ctrl-C ends it cleanly with the run directory written
+        assert proc.stderr is not None
+        line = ""
+        while "mission over" not in line:
+            line = proc.stderr.readline()
+            assert line, "run ended without saying the mission was over"
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) == 0
+        assert (out / "summary.json").is_file()
+    finally:
+        if proc.poll() is None:
+            proc.kill()

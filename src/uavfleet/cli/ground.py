@@ -88,6 +88,12 @@ from uavfleet.cli.app import app
 @click.option("--no-picture", is_flag=True, help="Do not draw mission.png.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--quiet", is_flag=True, help="No status line per second.")
+@click.option(
+    "--web",
+    metavar="HOST:PORT",
+    help="Serve a live map of the flight here (e.g. 127.0.0.1:8080): positions, paths, "
+    "tracks, link states, the assignment and the event log.",
+)
 def ground_station(
     scenario: Path,
     links: tuple[str, ...],
@@ -103,6 +109,7 @@ def ground_station(
     no_picture: bool,
     as_json: bool,
     quiet: bool,
+    web: str | None,
 ) -> None:
     """Fly SCENARIO with MAVLink 2 vehicles: negotiation, planning and guided go-to
     commands as in the simulator, against wall time.
@@ -125,6 +132,7 @@ def ground_station(
     from uavfleet.link.signing import load_key
 
     sc = api.load_scenario(scenario)
+    api.check_out_dir(out)  # an unusable --out is found before the flight, not after
     pairs = [parse_link(s) for s in links]
     urls: dict[str, str] = {}
     for uid, url in pairs:
@@ -144,6 +152,16 @@ def ground_station(
     def status(line: str) -> None:
         click.echo(line, err=True)
 
+    feed = server = None
+    if web is not None:
+        from uavfleet.web.app import LiveServer, parse_bind
+        from uavfleet.web.feed import LiveFeed
+
+        host, port = parse_bind(web)
+        feed = LiveFeed(sc)
+        server = LiveServer(feed, host, port).start()
+        click.echo(f"live map at {server.url}", err=True)
+
     gs = GroundStation(
         sc,
         urls,
@@ -157,6 +175,7 @@ def ground_station(
         system_ids=sids,
         signing_state=signing_state if key is not None else None,
         warn=status,
+        observer=None if feed is None else feed.update,
     )
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -175,6 +194,8 @@ def ground_station(
         for s, h in old.items():
             signal.signal(s, h)
         gs.close()
+        if server is not None:
+            server.stop()
     api.write_outputs(trace, out, picture=not no_picture)
     summary = dict(trace.summary)
     if as_json:

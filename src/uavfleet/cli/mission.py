@@ -76,43 +76,87 @@ def run_mission(
     quiet: bool,
     picture: bool,
     animate: bool = False,
+    web: str | None = None,
+    speed: float = 1.0,
 ) -> dict[str, Any]:
+    """Simulate and write the run directory. Progress is measured against the work: the
+    larger of the share of tasks done and of ``t_max_s`` passed (a mission that ends early
+    does not show an ETA to ``t_max_s``). With ``web`` (HOST:PORT) the mission is flown at
+    ``speed`` × real time and shown on a live map while it runs."""
     from uavfleet import api
+    from uavfleet.sim import events as ev
 
     scenario = api.load_scenario(scenario_path)
     api.check_out_dir(out)  # an unusable --out is found before the simulation, not after
+    server = feed = None
+    if web is not None:
+        from uavfleet.web.app import LiveServer, parse_bind
+        from uavfleet.web.feed import LiveFeed
+
+        host, port = parse_bind(web)
+        feed = LiveFeed(scenario)
+        server = LiveServer(feed, host, port).start()
+        click.echo(f"live map at {server.url} ({speed:g}x real time)", err=True)
     bar: Any
-    with click.progressbar(
-        length=1000,
-        label=f"simulating {scenario.name}",
-        file=sys.stderr,
-        hidden=quiet,
-        show_eta=True,
-    ) as bar:
-        done = [0]
+    try:
+        with click.progressbar(
+            length=1000,
+            label=f"simulating {scenario.name}",
+            file=sys.stderr,
+            hidden=quiet,
+            show_eta=True,
+        ) as bar:
+            done = [0]
+            tasks = [len(scenario.tasks), 0]  # total (grows with TaskAdded), completed
+            t_max = scenario.sim.t_max_s
 
-        def progress(t: float, total: float) -> None:
-            k = int(1000 * min(1.0, t / max(total, 1e-9)))
-            if k > done[0]:
-                bar.update(k - done[0])
-                done[0] = k
+            def observe(t: float, states: Any, events: Any) -> None:
+                for e in events:
+                    if e.type == ev.TASK_COMPLETED:
+                        tasks[1] += 1
+                    elif e.type == ev.TASK_ADDED:
+                        tasks[0] += 1
+                if feed is not None:
+                    feed.update(t, states, events)
+                frac = max(t / max(t_max, 1e-9), tasks[1] / max(tasks[0], 1))
+                k = int(1000 * min(1.0, frac))
+                if k > done[0]:
+                    bar.update(k - done[0])
+                    done[0] = k
 
-        trace = api.simulate(scenario, seed=seed, progress=progress)
-        bar.update(1000 - done[0])
-    with click.progressbar(
-        length=1000, label="writing", file=sys.stderr, hidden=quiet or not animate
-    ) as abar:
-        seen = [0]
+            options: dict[str, Any] = {"observer": observe}
+            if web is not None:
+                from uavfleet.sim.clock import WallClock
 
-        def aprogress(done: int, total: int) -> None:
-            k = int(1000 * done / max(total, 1))
-            if k > seen[0]:
-                abar.update(k - seen[0])
-                seen[0] = k
+                options["clock"] = WallClock(speed)
+            trace = api.simulate(scenario, seed=seed, **options)
+            bar.update(1000 - done[0])
+        with click.progressbar(
+            length=1000, label="writing", file=sys.stderr, hidden=quiet or not animate
+        ) as abar:
+            seen = [0]
 
-        api.write_outputs(
-            trace, out, picture=picture, animation=animate, animation_progress=aprogress
-        )
+            def aprogress(done: int, total: int) -> None:
+                k = int(1000 * done / max(total, 1))
+                if k > seen[0]:
+                    abar.update(k - seen[0])
+                    seen[0] = k
+
+            api.write_outputs(
+                trace, out, picture=picture, animation=animate, animation_progress=aprogress
+            )
+        if server is not None:
+            click.echo(
+                f"mission over; the live map stays at {server.url} (Ctrl-C to stop)", err=True
+            )
+            import contextlib
+            import threading
+
+            with contextlib.suppress(KeyboardInterrupt):
+                threading.Event().wait()
+    finally:
+        if server is not None:
+            server.stop()
     return dict(trace.summary)
 
 
@@ -135,6 +179,18 @@ def run_mission(
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--no-picture", is_flag=True, help="Do not draw mission.png.")
 @click.option("--animate", is_flag=True, help="Also write OUT/animation.gif.")
+@click.option(
+    "--web",
+    metavar="HOST:PORT",
+    help="Watch it on a live map served here (e.g. 127.0.0.1:8080), flown at --speed.",
+)
+@click.option(
+    "--speed",
+    type=click.FloatRange(min=0.0, min_open=True, max=1e6),
+    default=1.0,
+    show_default=True,
+    help="With --web: mission seconds per wall-clock second.",
+)
 def run(
     scenario: Path,
     out: Path,
@@ -143,10 +199,13 @@ def run(
     quiet: bool,
     no_picture: bool,
     animate: bool,
+    web: str | None,
+    speed: float,
 ) -> None:
     """Simulate SCENARIO's whole mission and write OUT/trajectory.csv, events.jsonl,
-    summary.json, scenario.yaml and mission.png (and animation.gif with --animate)."""
-    summary = run_mission(scenario, out, seed, quiet, not no_picture, animate)
+    summary.json, scenario.yaml and mission.png (and animation.gif with --animate).
+    With --web, watch it live in a browser while it flies at --speed."""
+    summary = run_mission(scenario, out, seed, quiet, not no_picture, animate, web, speed)
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:

@@ -271,6 +271,11 @@ class Simulator:
             self._emit(
                 self.t_end, ev.MISSION_TIMED_OUT, t_max_s=cfg.t_max_s, tasks_open=sorted(self.open)
             )
+        if self.observer is not None and self._observed < len(self.events):
+            # the mission's last facts (finished, completed, timed out) come after its last
+            # recorded tick
+            self.observer(self.t_end, {}, self.events[self._observed :])
+            self._observed = len(self.events)
         wall = time.perf_counter() - wall0
         if self.progress is not None:
             self.progress(cfg.t_max_s, cfg.t_max_s)

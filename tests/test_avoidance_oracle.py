@@ -286,7 +286,7 @@ def test_integer_grids_same_decisions(kind, x, y, heading_deg, speed, others, bo
 @given(
     base=st.floats(-1e3, 1e3, allow_nan=False),
     offsets=st.lists(
-        st.sampled_from([0.0, 0.0, 1e-13, -1e-13, 1e-10, 5e-9, 2e-9, 1.0, -1.0, 1e-3]),
+        st.sampled_from([0.0, 0.0, 1e-16, -1e-16, 1e-13, 5e-13, 2e-12, 1.0, -1.0, 1e-3]),
         min_size=1,
         max_size=30,
     ),
@@ -298,9 +298,10 @@ def test_kernel_tie_rule_is_the_reference_rule(base: float, offsets: list[float]
 
 
 def test_tie_rule_picks_the_first_of_near_equal_values() -> None:
-    v = np.array([1.0 + 5e-10, 2.0, 1.0, 1.0 - 3e-10, 0.5 + 1.0])
-    assert int(first_min(v, axis=0)) == 0  # all three within 1e-9 of the minimum
-    assert int(first_min(np.array([3.0, 1.0 + 2e-9, 1.0]), axis=0)) == 2
+    t = TIE_TOL
+    v = np.array([1.0 + 0.5 * t, 2.0, 1.0, 1.0 - 0.3 * t, 0.5 + 1.0])
+    assert int(first_min(v, axis=0)) == 0  # all three within the tolerance of the minimum
+    assert int(first_min(np.array([3.0, 1.0 + 2.0 * t, 1.0]), axis=0)) == 2
     assert kern._first_min_row(v, len(v), TIE_TOL) == 0
 
 

@@ -134,7 +134,7 @@ DECAY_FRACTION = 0.2
 MAX_SAMPLES = 40
 _FAR = 1e12
 _CACHE_SIZE = 4096
-TIE_TOL = 1e-9
+TIE_TOL = 1e-12
 """Values within ``TIE_TOL · max(1, |min|)`` of a minimum tie; the first index wins."""
 
 

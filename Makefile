@@ -2,7 +2,8 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.stamp-$(shell cksum pyproject.toml | cut -d' ' -f1)
+STAMP := $(VENV)/.stamp-$(shell cat pyproject.toml constraints.txt | cksum | cut -d' ' -f1)
+PLUGIN := $(VENV)/.plugin-$(shell cksum tests/plugin_example/pyproject.toml | cut -d' ' -f1)
 EXTRAS ?= dev,viz,mavlink,geo,campaign,bus,jsbsim,web
 
 .PHONY: demo test lint typecheck pytest bench install clean images sysdeps
@@ -11,10 +12,17 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS)]'
+$(STAMP): $(BIN)/python pyproject.toml constraints.txt
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[$(EXTRAS)]'
 	rm -f $(VENV)/.stamp-*
 	touch $(STAMP)
+
+# The example plugin package (tests/plugin_example) that the plugin tests load through
+# entry points, as a third-party package would be.
+$(PLUGIN): $(STAMP) tests/plugin_example/pyproject.toml
+	$(BIN)/python -m pip install --quiet --no-deps -e tests/plugin_example
+	rm -f $(VENV)/.plugin-*
+	touch $(PLUGIN)
 
 install: $(STAMP)
 
@@ -33,8 +41,9 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-pytest: $(STAMP)
-	$(BIN)/python -m pytest
+# Independent tests run on every core (pytest-xdist); tests wait on readiness, not on time.
+pytest: $(STAMP) $(PLUGIN)
+	$(BIN)/python -m pytest -n auto
 
 # System packages some tests drive for real: a headless browser and its WebDriver (the HTML
 # report, the live map) and an MP4 encoder (animations). Installed with Debian's apt when missing and we are root;
@@ -50,7 +59,7 @@ sysdeps:
 test: sysdeps lint typecheck pytest
 
 bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS),bench]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[$(EXTRAS),bench]'
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements-nodeps.txt
 	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 

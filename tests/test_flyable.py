@@ -406,8 +406,17 @@ def test_endpoint_just_outside_the_exact_margin_gets_a_clear_status() -> None:
     slightly wide): the polyline planner refuses the point, and so does this one, saying why."""
     sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
     p = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=5.0)
-    d = MARGIN * 1.005 / math.sqrt(2.0)  # 1.005 margins from the corner, diagonally
-    corner_pt = (10.0 + d, 10.0 + d)
+    # the corner fan's vertices lie outside the margin circle (its chords touch it): half-way
+    # between the circle and the farthest vertex is free by the exact margin, blocked by the
+    # polygon
+    ring = np.asarray(p.obstacle_map.polygons[0].exterior.coords)
+    fan = ring[(ring[:, 0] > 10.0) & (ring[:, 1] > 10.0)] - 10.0
+    v = fan[int(np.argmax(np.hypot(*fan.T)))]
+    dv = float(np.hypot(*v))
+    assert dv > MARGIN * (1 + 1e-6)
+    f = (MARGIN + dv) / 2 / dv
+    corner_pt = (10.0 + f * float(v[0]), 10.0 + f * float(v[1]))
+    assert math.hypot(corner_pt[0] - 10.0, corner_pt[1] - 10.0) > MARGIN  # outside the exact margin
     assert not p.obstacle_map.index.is_free(corner_pt)  # inside the approximation
     r = p.plan(corner_pt, 0.0, (40.0, 40.0))
     assert r.status is FlyableStatus.INVALID_START and "approximation" in r.reason

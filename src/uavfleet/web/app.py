@@ -101,10 +101,9 @@ def parse_bind(text: str) -> tuple[str, int]:
 
 
 class LiveServer:
-    """uvicorn serving :func:`create_app` in a daemon thread.
-
-    >>> # server = LiveServer(feed, "127.0.0.1", 8080).start(); print(server.url); server.stop()
-    """
+    """uvicorn serving :func:`create_app` in a daemon thread: ``LiveServer(feed, host,
+    port).start()`` returns once it listens (port 0: a free one, then in :attr:`port`);
+    :meth:`stop` ends it."""
 
     def __init__(self, feed: LiveFeed, host: str = "127.0.0.1", port: int = 8080) -> None:
         uvicorn: Any = require("uvicorn", "web")

@@ -35,8 +35,18 @@ class NearestTaskAssigner:
         out: dict[str, str | None] = {}
         cost: dict[str, float] = {}
         for i, a in enumerate(agents):
+
+            def allowed(j: int, a: Any = a, i: int = i) -> bool:
+                t = tasks[j]
+                return (
+                    j not in taken
+                    and math.isfinite(c[i, j])
+                    and t.id not in a.excluded_tasks  # reported unreachable by this UAV
+                    and (t.type is None or t.type in a.capabilities)
+                )
+
             best = min(
-                (j for j in range(len(tasks)) if j not in taken and math.isfinite(c[i, j])),
+                (j for j in range(len(tasks)) if allowed(j)),
                 key=lambda j: (c[i, j], tasks[j].id),
                 default=None,
             )

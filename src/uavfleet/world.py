@@ -9,6 +9,7 @@ Values are immutable; the simulator produces new ones instead of mutating these.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -18,6 +19,17 @@ from shapely.geometry import Polygon
 
 Point = tuple[float, float]
 Ring = tuple[Point, ...]
+
+
+def natural_key(name: str) -> tuple[object, ...]:
+    """Sort key putting ``uav2`` before ``uav10``: runs of digits compare as numbers (the
+    name itself breaks ties, so ``uav01`` and ``uav1`` keep a fixed order).
+
+    >>> sorted(["uav10", "uav2", "uav1"], key=natural_key)
+    ['uav1', 'uav2', 'uav10']
+    """
+    parts = re.split(r"(\d+)", name)
+    return (*(int(t) if i % 2 else t for i, t in enumerate(parts)), name)
 
 
 class VehicleKind(StrEnum):

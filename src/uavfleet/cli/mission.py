@@ -36,6 +36,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         "tasks_unreachable",
         "makespan_s",
         "distance_m",
+        "loiter_distance_m",
         "tasks_per_uav",
         "uavs_lost",
         "min_separation_m",

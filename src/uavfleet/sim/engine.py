@@ -66,6 +66,7 @@ from uavfleet.world import (
     UAVLostEvent,
     UAVState,
     VehicleKind,
+    natural_key,
 )
 
 # Priorities at equal time: losses first (a lost UAV must not win a negotiation), then
@@ -160,7 +161,7 @@ class Simulator:
         ]
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
         self.uavs: dict[str, UAVRecord] = {}
-        for spec in sorted(scenario.uavs, key=lambda u: u.id):
+        for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
         self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
@@ -644,7 +645,10 @@ class Simulator:
         t1 = t + dt
         for u in alive:
             a, b = states[u.id].position, new_states[u.id].position
-            u.distance_m += dist(a, b)
+            if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
+                u.loiter_distance_m += dist(a, b)
+            else:
+                u.distance_m += dist(a, b)
             self._check_safety(t1, u, a, b)
         self._check_separation(t1, alive, new_states)
         self._check_tasks(t1, alive, states, new_states)
@@ -794,6 +798,7 @@ class Simulator:
             makespan_s=self.makespan,
             t_end_s=self.t_end,
             distance_m={u.id: u.distance_m for u in self.uavs.values()},
+            loiter_distance_m={u.id: u.loiter_distance_m for u in self.uavs.values()},
             tasks_per_uav={u.id: tuple(u.completed) for u in self.uavs.values()},
             uavs_lost=tuple(sorted(u.id for u in self.uavs.values() if not u.alive)),
             min_separation_m=self.safety.min_separation_m,

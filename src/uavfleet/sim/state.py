@@ -32,7 +32,8 @@ class UAVRecord:
     best_remaining: float = math.inf
     best_t: float = 0.0
     excluded: set[str] = field(default_factory=set)
-    distance_m: float = 0.0
+    distance_m: float = 0.0  # flown toward tasks
+    loiter_distance_m: float = 0.0  # flown holding (no task, or waiting for a plan)
     completed: list[str] = field(default_factory=list)
 
     @property

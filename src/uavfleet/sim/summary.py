@@ -55,6 +55,7 @@ class MissionSummary:
     makespan_s: float
     t_end_s: float
     distance_m: Mapping[str, float]
+    loiter_distance_m: Mapping[str, float]
     tasks_per_uav: Mapping[str, tuple[str, ...]]
     uavs_lost: tuple[str, ...]
     min_separation_m: float | None
@@ -77,6 +78,7 @@ class MissionSummary:
         v["makespan_s"] = round(v["makespan_s"], 6)
         v["t_end_s"] = round(v["t_end_s"], 6)
         v["distance_m"] = {k: round(d, 3) for k, d in v["distance_m"].items()}
+        v["loiter_distance_m"] = {k: round(d, 3) for k, d in v["loiter_distance_m"].items()}
         v["min_separation_m"] = _opt(v["min_separation_m"], 6)
         v["min_obstacle_clearance_m"] = _opt(v["min_obstacle_clearance_m"], 6)
         v["wall_s"] = round(v["wall_s"], 4)

@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.io.files import atomic_write_text
-from uavfleet.world import Scenario
+from uavfleet.world import Scenario, natural_key
 
 TRAJECTORY_HEADER = ("t_s", "uav", "x_m", "y_m", "heading_deg", "speed_mps")
 
@@ -159,7 +159,7 @@ def read_run(run_dir: str | os.PathLike[str]) -> Trace:
             raise InputError(f"{traj}: unexpected header {header}")
         rows = list(reader)
     times_sorted = sorted({float(r[0]) for r in rows})
-    ids = sorted({r[1] for r in rows})
+    ids = sorted({r[1] for r in rows}, key=natural_key)  # uav2 before uav10, as simulated
     tindex = {t: k for k, t in enumerate(times_sorted)}
     states = np.full((len(times_sorted), len(ids), 4), np.nan)
     alive = np.zeros((len(times_sorted), len(ids)), dtype=bool)

@@ -3,8 +3,6 @@ page in headless chromium), and --no-animation leaves an existing animation out.
 
 from __future__ import annotations
 
-import shutil
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -25,34 +23,6 @@ def test_no_animation_leaves_an_existing_gif_out(tmp_path: Path) -> None:
     assert 'id="animation"' not in (tmp_path / "report.html").read_text()
     assert run(["report", str(tmp_path), "--quiet"]) == 0  # default: embedded when present
     assert 'id="animation"' in (tmp_path / "report.html").read_text()
-
-
-@pytest.fixture()
-def browser() -> Iterator[object]:
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if not (chromium and driver):
-        pytest.skip("chromium and chromedriver absent: apt-get install chromium chromium-driver")
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = chromium
-    for flag in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-dev-shm-usage",
-        "--disable-background-networking",
-        "--no-first-run",
-        "--window-size=1280,900",
-    ):
-        opts.add_argument(flag)
-    drv = webdriver.Chrome(service=Service(executable_path=driver), options=opts)
-    drv.set_page_load_timeout(120)
-    try:
-        yield drv
-    finally:
-        drv.quit()
 
 
 def test_table_headers_do_not_cover_the_first_row(tmp_path: Path, browser) -> None:  # type: ignore[no-untyped-def]

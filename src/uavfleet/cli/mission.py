@@ -147,13 +147,14 @@ def run_mission(
                 trace, out, picture=picture, animation=animate, animation_progress=aprogress
             )
         if server is not None:
-            click.echo(
-                f"mission over; the live map stays at {server.url} (Ctrl-C to stop)", err=True
-            )
             import contextlib
             import threading
 
-            with contextlib.suppress(KeyboardInterrupt):
+            with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C from here on ends cleanly
+                click.echo(
+                    f"mission over; the live map stays at {server.url} (Ctrl-C to stop)",
+                    err=True,
+                )
                 threading.Event().wait()
     finally:
         if server is not None:

@@ -158,7 +158,7 @@ def _cdf_png(
             series.append((f"{sc} · {alg}", xs))
     if not series:
         return None
-    fig = new_figure((720, 380))
+    fig = new_figure((1000, 380))
     ax = fig.add_subplot(1, 1, 1)
     for name, xs in series:
         ys = [(i + 1) / len(xs) for i in range(len(xs))]
@@ -167,7 +167,7 @@ def _cdf_png(
     ax.set_ylabel("fraction of runs ≤ x")
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)

@@ -9,6 +9,15 @@ valid signature: unsigned or wrongly signed messages are dropped by the parser, 
 :class:`SigningStats`, and never reach the caller. Timestamps follow the MAVLink 2 signing
 rules (10 µs units since 2015-01-01 UTC from the wall clock, a stream only moves forward,
 a new stream at most 60 s old, optionally kept across restarts): see :class:`Signer`.
+
+Why :class:`Signer` replaces pymavlink's own check (2.4.50, a bug to report upstream): the
+generated ``MAVLink.check_signature`` stores a stream's timestamp *before* it compares the
+signature, so one packet with a wrong key, the stream's (link id, system, component) and
+a far-future timestamp makes the receiver refuse every later genuine packet of that stream
+as old. The signing guide says a timestamp may only advance after a valid signature. Our
+check verifies first (``hmac.compare_digest``), then applies the timestamp rules, then
+stores. Related: ``mavudp`` in ``udpin`` mode answers every address that ever sent it a
+datagram; the links here lock onto the authenticated peer instead.
 """
 
 from __future__ import annotations

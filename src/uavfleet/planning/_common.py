@@ -23,6 +23,7 @@ holes clockwise); a vertex is convex when its ring turns left there.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -36,6 +37,7 @@ from shapely.geometry.polygon import orient
 from uavfleet.errors import InputError
 from uavfleet.geometry import ObstacleMap
 from uavfleet.geometry.obstacle_map import PolygonLike
+from uavfleet.planning.base import PlanStatus
 from uavfleet.world import Point
 
 FloatArray = npt.NDArray[np.float64]
@@ -409,3 +411,22 @@ class Regions:
         if len(hits) == 0:
             return -1
         return int(min(hits, key=lambda i: (self.holes[int(i)].area, int(i))))
+
+
+def screen(
+    blocker: Blocker, regions: Regions, s: Point, g: Point, deadline: float
+) -> tuple[PlanStatus, tuple[Point, ...]] | None:
+    """The answers every planner gives before searching (local frame): an endpoint not
+    free, the budget already spent, a free straight line, or endpoints in different free
+    regions; ``None`` when a search is needed."""
+    if not blocker.point_free(s):
+        return PlanStatus.INVALID_START, ()
+    if not blocker.point_free(g):
+        return PlanStatus.INVALID_GOAL, ()
+    if time.perf_counter() >= deadline:
+        return PlanStatus.TIMEOUT, ()
+    if s == g or blocker.segment_free(s, g):
+        return PlanStatus.EXACT, (s, g)
+    if regions.locate(s) != regions.locate(g):
+        return PlanStatus.NO_PATH, ()
+    return None

@@ -96,6 +96,7 @@ from uavfleet.planning._common import (
     dedup_path,
     material_side,
     polyline_length,
+    screen,
     tangent_at,
     unit,
     world_path,
@@ -736,16 +737,9 @@ class IntersectionPlanner(EditableMap):
             out = world_path(m, path, s_w, g_w)
             return PlanResult(status, out, length, n, time.perf_counter() - t0)
 
-        if not self._blocker.point_free(s):
-            return done(PlanStatus.INVALID_START)
-        if not self._blocker.point_free(g):
-            return done(PlanStatus.INVALID_GOAL)
-        if time.perf_counter() >= deadline:
-            return done(PlanStatus.TIMEOUT)
-        if s == g or self._blocker.segment_free(s, g):
-            return done(PlanStatus.EXACT, (s, g))
-        if self._regions.locate(s) != self._regions.locate(g):
-            return done(PlanStatus.NO_PATH)
+        early = screen(self._blocker, self._regions, s, g, deadline)
+        if early is not None:
+            return done(*early)
         try:
             dist, last, n = self._search(self._start_cache(s), g, deadline)
         except _Timeout:

@@ -85,6 +85,7 @@ from uavfleet.planning._common import (
     as_point,
     dedup_path,
     polyline_length,
+    screen,
     world_path,
 )
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
@@ -334,16 +335,9 @@ class PaperPlanner(EditableMap):
                 status, world_path(m, p, s_w, g_w), length, n, time.perf_counter() - t0
             )
 
-        if not self._blocker.point_free(s):
-            return done(PlanStatus.INVALID_START)
-        if not self._blocker.point_free(g):
-            return done(PlanStatus.INVALID_GOAL)
-        if time.perf_counter() >= deadline:
-            return done(PlanStatus.TIMEOUT)
-        if s == g or self._blocker.segment_free(s, g):
-            return done(PlanStatus.EXACT, (s, g))
-        if self._regions.locate(s) != self._regions.locate(g):
-            return done(PlanStatus.NO_PATH)
+        early = screen(self._blocker, self._regions, s, g, deadline)
+        if early is not None:
+            return done(*early)
         try:
             path, n = self._search(s, g, deadline, rec)
         except _Timeout:

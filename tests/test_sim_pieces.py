@@ -1,5 +1,6 @@
 """The simulator's pieces on their own: the safety monitor against a brute-force count,
-the typed summary's JSON form, and who knows which pop-up."""
+the typed summary's JSON form, who knows which pop-up, and the tasking with a loop of its
+own."""
 
 from __future__ import annotations
 
@@ -99,7 +100,7 @@ def test_who_knows_a_popup(share: bool):
     assert [v.id for _, v in k.views(2.0)] == ["p"]
 
 
-PIECES = ("components", "knowledge", "safety", "state", "summary", "rundir")
+PIECES = ("components", "knowledge", "safety", "state", "summary", "rundir", "tasking")
 
 
 @pytest.mark.parametrize("piece", PIECES)
@@ -130,3 +131,75 @@ def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
         check=False,
     )
     assert res.returncode == 0, res.stderr
+
+
+def _tasking(path: str = "scenarios/paper_simulation.yaml"):  # type: ignore[no-untyped-def]
+    """A :class:`Tasking` on a shipped scenario with a recorded schedule instead of a loop."""
+    from uavfleet.sim.components import build
+    from uavfleet.sim.state import UAVRecord
+    from uavfleet.sim.tasking import Tasking
+    from uavfleet.sim.vehicles import SimulatedVehicle
+
+    sc = api.load_scenario(path)
+    comp = build(sc)
+    uavs = {u.id: UAVRecord(spec=u, driver=SimulatedVehicle(u)) for u in sc.uavs}
+    events: list = []
+    asked: list = []
+    tk = Tasking(
+        sc,
+        uavs,
+        events,
+        planner=comp.planner,
+        assigner=comp.assigner,
+        costs=comp.costs,
+        schedule=lambda t, kind, payload: asked.append((t, kind, payload)),
+    )
+    return sc, tk, uavs, events, asked
+
+
+def test_tasking_joins_requests_into_one_negotiation_and_plans_every_assignment():
+    sc, tk, uavs, events, asked = _tasking()
+    tk.request_negotiation(0.0, "mission_start")
+    tk.request_negotiation(0.0, "uav_lost")
+    assert asked == [(0.0, "negotiate", None)]  # asked once, both triggers kept
+    tk.negotiate(0.0)
+    (held,) = [e for e in events if e.type == ev.NEGOTIATION_HELD]
+    assert held.data["triggers"] == ["mission_start", "uav_lost"]
+    assigned = {e.data["uav"]: e.data["task"] for e in events if e.type == ev.TASK_ASSIGNED}
+    planned = {e.data["uav"]: e.data["task"] for e in events if e.type == ev.PATH_PLANNED}
+    assert assigned and assigned == planned
+    assert {u.id: u.task for u in uavs.values() if u.task} == assigned
+    assert all(uavs[uid].follower is not None for uid in assigned)
+    assert tk.negotiations == 1 and tk.open == {t.id for t in sc.tasks}
+    tk.request_negotiation(1.0, "task_completed")  # a new request after the run is news
+    assert asked[-1] == (1.0, "negotiate", None)
+
+
+def test_tasking_completes_a_task_swept_over_and_releases_the_uav():
+    sc, tk, uavs, events, asked = _tasking()
+    tk.request_negotiation(0.0, "mission_start")
+    tk.negotiate(0.0)
+    u = next(u for u in uavs.values() if u.task is not None)
+    tid = u.task
+    assert tid is not None
+    here = u.driver.state()
+    there = dataclasses.replace(here, position=sc.task(tid).position)
+    tk.check_tasks(5.0, [u], {u.id: here}, {u.id: there})
+    assert tk.completed == {tid: u.id} and tid not in tk.open and tk.makespan == 5.0
+    assert u.task is None and u.follower is None and u.loiter_center is not None
+    assert asked[-1] == (5.0, "negotiate", None)
+    assert events[-1].type == ev.TASK_COMPLETED
+
+
+def test_tasking_marks_a_task_no_uav_can_do_unreachable_once():
+    _sc, tk, uavs, events, _asked = _tasking()
+    tk.request_negotiation(0.0, "mission_start")
+    tk.negotiate(0.0)
+    u = next(u for u in uavs.values() if u.task is not None)
+    tid = u.task
+    assert tid is not None
+    tk.mark_unreachable(1.0, tid, None, "test")
+    tk.mark_unreachable(2.0, tid, None, "test")  # already closed: nothing more
+    hits = [e for e in events if e.type == ev.TASK_UNREACHABLE]
+    assert [e.t_s for e in hits] == [1.0] and tid in tk.unreachable
+    assert u.task is None and u.loiter_center is not None

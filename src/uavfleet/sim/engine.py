@@ -21,11 +21,17 @@ Outputs: an immutable :class:`~uavfleet.sim.trace.Trace` and nothing else.
 Pieces it delegates to, each given values and returning what it decided:
 :mod:`~uavfleet.sim.components` (the algorithms, built from the scenario and seed),
 :mod:`~uavfleet.sim.knowledge` (pop-ups and who has sensed them),
+:mod:`~uavfleet.sim.tasking` (task state, negotiations, planning, task completion and the
+stall watch; given the vehicle records and the event log, it asks for later work through
+a callback),
 :mod:`~uavfleet.sim.safety` (intrusions, margin breaches, clearance, separation) and
-:mod:`~uavfleet.sim.summary` (the typed summary). Why the rest is one module (about 800
-lines): the heap, the loop, the tick and the tasking (assignment events, task state,
-planning and the stall watch) all read and change the same per-UAV records within one
-event; split further, they would pass those records back and forth on every call.
+:mod:`~uavfleet.sim.summary` (the typed summary). What is left here is the heap, the loop,
+the dispatch of its entries (including the news of UAVs lost or rejoined and of pop-ups,
+which decide what the other pieces are told) and the tick (sensing, the avoider's view,
+commands, vehicle steps). Why that is one module (under 600 lines): each of those reads
+and changes the heap and the per-UAV records within one entry, in one fixed order that
+the golden runs pin; the tick alone (about 150 lines) could move out, but would take the
+records, the knowledge, the safety monitor and the tasking with it.
 """
 
 from __future__ import annotations
@@ -40,24 +46,23 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point
-from shapely.ops import nearest_points
+from shapely.geometry import Point
 
-from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
+from uavfleet.assignment.base import Assigner, CostOracle
 from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
 from uavfleet.geometry import inflate_one
-from uavfleet.planning.base import Planner, PlanStatus
+from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
-from uavfleet.sim.state import UAVRecord, dist, path_length
+from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.summary import MissionSummary, TimingStats
+from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
-from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import (
     Command,
     Scenario,
@@ -72,10 +77,9 @@ from uavfleet.world import (
 # Priorities at equal time: losses first (a lost UAV must not win a negotiation), then
 # new knowledge, then derived work, the tick last.
 _P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_REPLAN, _P_TICK = 0, 1, 2, 5, 6, 9
-
-PLAN_RETRY_S = 1.0
-"""A plan that ran out of its budget is retried this much mission time later (s): a
-timeout says nothing about whether a path exists, so the task stays the UAV's."""
+_SCHEDULED = {"negotiate": _P_NEGOTIATE, "replan": _P_REPLAN}
+"""Priority of the work the tasking asks for, by kind (see
+:data:`~uavfleet.sim.tasking.ScheduleFn`)."""
 
 XY = tuple[float, float]
 
@@ -164,24 +168,37 @@ class Simulator:
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
-        self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
-        self.open: set[str] = set(self.tasks)
-        self.completed: dict[str, str] = {}  # task -> uav
-        self.unreachable: set[str] = set()
         self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
         self._heap: list[_Entry] = []
         self._seq = itertools.count()
-        self._negotiation_at: float | None = None
-        self._pending_triggers: list[str] = []
-        self.negotiations = 0
-        self.neg_ms: list[float] = []
-        self.plan_ms: list[float] = []
-        self.plan_timeouts = 0
+        self.tasking = Tasking(
+            scenario,
+            self.uavs,
+            self.events,
+            planner=self.planner,
+            assigner=self.assigner,
+            costs=self.costs,
+            schedule=lambda t_s, kind, payload: self._push(t_s, _SCHEDULED[kind], kind, payload),
+        )
         self._pending_task_events = sum(1 for e in scenario.events if isinstance(e, TaskAddedEvent))
         self.t_end = 0.0
-        self.makespan = 0.0
         self.finished = False
+
+    @property
+    def tasks(self) -> Mapping[str, Task]:
+        """Every task of the mission so far (added ones too), by id."""
+        return self.tasking.tasks
+
+    @property
+    def open(self) -> set[str]:
+        """Tasks neither completed nor unreachable."""
+        return self.tasking.open
+
+    @property
+    def completed(self) -> Mapping[str, str]:
+        """Completed tasks and the UAV that completed each."""
+        return self.tasking.completed
 
     def _observe(
         self, observer: ObserverFn, t: float, ids: Sequence[str], row: Any, alive_row: Any
@@ -202,12 +219,6 @@ class Simulator:
     def _emit(self, t_s: float, type_: str, **data: Any) -> None:
         self.events.append(TraceEvent(t_s, type_, data))
 
-    def _request_negotiation(self, t_s: float, trigger: str) -> None:
-        self._pending_triggers.append(trigger)
-        if self._negotiation_at is None:
-            self._negotiation_at = t_s
-            self._push(t_s, _P_NEGOTIATE, "negotiate")
-
     # -- run --------------------------------------------------------------------------------
     def run(self) -> Trace:
         cfg = self.cfg
@@ -225,15 +236,15 @@ class Simulator:
         alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
         self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
         self._check_start(0.0)
-        self._request_negotiation(0.0, "mission_start")
+        self.tasking.request_negotiation(0.0, "mission_start")
         self._push(0.0, _P_TICK, "tick", 0)
         # every heap entry but the tick: kind -> handler(t, payload)
         handlers: dict[str, Callable[[float, Any], None]] = {
-            "negotiate": lambda t, _: self._negotiate(t),
+            "negotiate": lambda t, _: self.tasking.negotiate(t),
             "uav_lost": lambda t, uid: self._on_uav_lost(t, str(uid)),
             "task_added": self._on_task_added,
             "popup": lambda t, pid: self._on_popup(t, str(pid)),
-            "replan": lambda t, job: self._on_replan(t, *job),
+            "replan": lambda t, job: self.tasking.replan(t, *job),
         }
         self.clock.start()
         wall0 = time.perf_counter()
@@ -298,6 +309,9 @@ class Simulator:
     def _mission_done(self) -> bool:
         return not self.open and self._pending_task_events == 0
 
+    def _alive(self) -> list[UAVRecord]:
+        return alive_records(self.uavs)
+
     def _finish(self, t: float) -> None:
         """The mission is over (paper §3, event iii): nothing is left open. The assignment
         layer hears it as its last event, every UAV still flying is sent to loiter (a
@@ -307,7 +321,7 @@ class Simulator:
         orders: dict[str, str] = {}
         for u in self._alive():
             u.task, u.route, u.follower = None, (), None
-            self._start_loiter(u)
+            start_loiter(u)
             orders[u.id] = "hover" if u.spec.kind is VehicleKind.MULTIROTOR else "loiter"
         done = self._all_done()
         self._emit(
@@ -315,11 +329,11 @@ class Simulator:
             ev.MISSION_FINISHED,
             outcome="completed" if done else "incomplete",
             tasks_completed=len(self.completed),
-            tasks_unreachable=sorted(self.unreachable),
+            tasks_unreachable=sorted(self.tasking.unreachable),
             orders=orders,
         )
         if done:
-            self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.makespan, 6))
+            self._emit(t, ev.MISSION_COMPLETED, makespan_s=round(self.tasking.makespan, 6))
 
     def _all_done(self) -> bool:
         """Every task of the mission (added ones too) was completed."""
@@ -342,9 +356,9 @@ class Simulator:
         u.task, u.route, u.follower = None, (), None
         if not any(v.alive for v in self.uavs.values()):
             for tid in sorted(self.open):
-                self._mark_unreachable(t, tid, None, "no UAV left")
+                self.tasking.mark_unreachable(t, tid, None, "no UAV left")
             return
-        self._request_negotiation(t, "uav_lost")
+        self.tasking.request_negotiation(t, "uav_lost")
 
     def _on_news(self, t: float, news: Sequence[tuple[str, str]]) -> None:
         """Facts from the monitor (see :data:`MonitorFn`), in the order given."""
@@ -366,17 +380,16 @@ class Simulator:
         u.alive = True
         u.task, u.route, u.follower, u.loiter_center = None, (), None, None
         self._emit(t, ev.UAV_REJOINED, uav=uid)
-        self._start_loiter(u)
-        self._request_negotiation(t, "uav_rejoined")
+        start_loiter(u)
+        self.tasking.request_negotiation(t, "uav_rejoined")
 
     def _on_task_added(self, t: float, task: Task) -> None:
         self._pending_task_events -= 1
-        self.tasks[task.id] = task
-        self.open.add(task.id)
+        self.tasking.add_task(task)
         self._emit(
             t, ev.TASK_ADDED, task=task.id, position=list(task.position), task_type=task.type
         )
-        self._request_negotiation(t, "task_added")
+        self.tasking.request_negotiation(t, "task_added")
 
     def _on_popup(self, t: float, pid: str) -> None:
         appeared, detection = self.knowledge.appear(t, pid)
@@ -393,7 +406,7 @@ class Simulator:
         self.events.append(d.event())
         if not d.first:
             if d.uav is not None:
-                self._replan_if_blocked(t, self.uavs[d.uav], tr)
+                self.tasking.replan_if_blocked(t, self.uavs[d.uav], tr.grown)
             return
         p = tr.popup
         if p.moving:
@@ -403,213 +416,12 @@ class Simulator:
         tr.grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
         for u in self._alive():
             if self._knows(u, tr):
-                self._replan_if_blocked(t, u, tr)
+                self.tasking.replan_if_blocked(t, u, tr.grown)
         # Task positions swallowed by the new obstacle can no longer be reached.
-        for tid in sorted(self.open):
-            if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
-                self._mark_unreachable(t, tid, None, f"inside pop-up {p.id}")
+        self.tasking.mark_swallowed(t, p.id)
 
     def _knows(self, u: UAVRecord, tr: PopUpTrack) -> bool:
         return self.knowledge.knows(u.id, tr)
-
-    def _replan_if_blocked(self, t: float, u: UAVRecord, tr: PopUpTrack) -> None:
-        if u.task is None or u.follower is None or tr.grown is None:
-            return
-        f = u.follower
-        rest = [u.driver.state().position, *f.path[f.index :]]
-        line = LineString(rest) if len(rest) > 1 else Point(rest[0])
-        if line.intersects(tr.grown):
-            self._plan(t, u, reason="popup")
-
-    # -- assignment -------------------------------------------------------------------------
-    def _alive(self) -> list[UAVRecord]:
-        return [u for u in self.uavs.values() if u.alive]
-
-    def _anchor(self, p: tuple[float, float]) -> tuple[float, float]:
-        """A free point to plan from: ``p`` itself, or the nearest boundary point of the
-        inflated obstacle it strayed into (a fixed-wing cutting a corner flies inside the
-        margin, never inside the obstacle)."""
-        index = self.planner.obstacle_map.index
-        i = index.containing(p)
-        if i is None:
-            return p
-        poly = index.polygons[i]
-        q = nearest_points(poly.boundary, Point(p))[0]
-        return (float(q.x), float(q.y))
-
-    def _negotiate(self, t: float) -> None:
-        self._negotiation_at = None
-        triggers = self._pending_triggers
-        self._pending_triggers = []
-        alive = self._alive()
-        if not alive or not self.open:
-            for u in alive:
-                self._set_task(t, u, None, 0)
-            return
-        self.negotiations += 1
-        k = self.negotiations
-        agents = tuple(
-            Agent(
-                id=u.id,
-                position=self._anchor(u.driver.state().position),
-                capabilities=u.spec.capabilities,
-                current_task=u.task,
-                speed_mps=u.spec.speed_mps,
-                excluded_tasks=frozenset(u.excluded),
-            )
-            for u in alive
-        )
-        tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
-        problem = AssignmentProblem(
-            agents=agents,
-            tasks=tasks,
-            config=self.scenario.assignment,
-            t_s=t,
-            trigger=triggers[0],
-            previous_routes={
-                u.id: tuple(x for x in u.route if x in self.open) for u in alive if u.route
-            },
-        )
-        t0 = time.perf_counter()
-        result = self.assigner.assign(problem, self.costs)
-        ms = (time.perf_counter() - t0) * 1e3
-        self.neg_ms.append(ms)
-        self._emit(
-            t,
-            ev.NEGOTIATION_HELD,
-            k=k,
-            trigger=triggers[0],
-            triggers=triggers,
-            rounds=result.rounds,
-            messages=result.messages,
-            compute_ms=round(ms, 4),
-            assignment={a.id: result.tasks.get(a.id) for a in agents},
-            routes={uid: list(r) for uid, r in sorted(result.routes.items())},
-        )
-        # Tasks no UAV can do at all (capability or no path from anywhere) are reported.
-        self._report_infeasible(t, agents, tasks)
-        for u in alive:
-            tid = result.tasks.get(u.id)
-            if tid is not None and tid not in self.open:
-                tid = None
-            u.route = tuple(result.routes.get(u.id, (tid,) if tid else ()))
-            self._set_task(t, u, tid, k, cost=result.costs.get(u.id))
-
-    def _report_infeasible(self, t: float, agents: Sequence[Agent], tasks: Sequence[Task]) -> None:
-        if not tasks:
-            return
-        d = self.costs.costs([a.position for a in agents], [tk.position for tk in tasks])
-        for j, tk in enumerate(tasks):
-            ok = False
-            for i, a in enumerate(agents):
-                if tk.id in a.excluded_tasks:
-                    continue
-                if tk.type is not None and tk.type not in a.capabilities:
-                    continue
-                if math.isfinite(float(d[i, j])):
-                    ok = True
-                    break
-            if not ok:
-                self._mark_unreachable(t, tk.id, None, "no UAV can reach it")
-
-    def _mark_unreachable(self, t: float, tid: str, uid: str | None, reason: str) -> None:
-        if tid not in self.open:
-            return
-        self.open.discard(tid)
-        self.unreachable.add(tid)
-        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=uid, reason=reason)
-        for u in self._alive():
-            if u.task == tid:
-                self._set_task(t, u, None, self.negotiations)
-
-    def _set_task(
-        self, t: float, u: UAVRecord, tid: str | None, k: int, cost: float | None = None
-    ) -> None:
-        changed = tid != u.task
-        u.task = tid
-        if tid is None:
-            if changed or u.loiter_center is None:
-                u.follower = None
-                self._start_loiter(u)
-            return
-        u.loiter_center = None
-        if changed:
-            self._emit(
-                t,
-                ev.TASK_ASSIGNED,
-                uav=u.id,
-                task=tid,
-                negotiation=k,
-                cost_m=None if cost is None or not math.isfinite(cost) else round(cost, 6),
-            )
-            u.best_remaining, u.best_t = math.inf, t
-            self._plan(t, u, reason="assignment")
-        elif u.follower is None:
-            self._plan(t, u, reason="assignment")
-
-    def _start_loiter(self, u: UAVRecord) -> None:
-        s = u.driver.state()
-        if u.spec.kind is VehicleKind.MULTIROTOR:
-            u.loiter_center = s.position
-            return
-        from uavfleet.vehicles.kinematics import loiter_radius
-
-        r = max(loiter_radius(u.spec), 1e-6)
-        # Circle to the left of the current heading: the turn starts at once, no overshoot.
-        h = s.heading_rad
-        u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
-
-    # -- planning ---------------------------------------------------------------------------
-    def _plan(self, t: float, u: UAVRecord, reason: str) -> None:
-        assert u.task is not None
-        task = self.tasks[u.task]
-        pos = u.driver.state().position
-        start = self._anchor(pos)
-        t0 = time.perf_counter()
-        res = self.planner.plan(start, task.position, budget_s=self.scenario.planning.budget_s)
-        ms = (time.perf_counter() - t0) * 1e3
-        self.plan_ms.append(ms)
-        path = tuple(res.path)
-        if res.ok and start != pos:
-            path = (pos, *path)
-        self._emit(
-            t,
-            ev.PATH_PLANNED,
-            uav=u.id,
-            task=u.task,
-            status=str(res.status),
-            path=[[round(x, 6), round(y, 6)] for x, y in path],
-            length_m=round(res.length, 6) if math.isfinite(res.length) else None,
-            compute_ms=round(ms, 4),
-            reason=reason,
-        )
-        if res.status is PlanStatus.TIMEOUT:
-            # Out of budget is not proof that no path exists: keep the task, loiter, retry.
-            self.plan_timeouts += 1
-            u.follower = None
-            self._start_loiter(u)
-            self._push(t + PLAN_RETRY_S, _P_REPLAN, "replan", (u.id, u.task))
-            return
-        if not res.ok:
-            self._unreachable_for(t, u, u.task, f"planner: {res.status}")
-            return
-        accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
-        u.follower = PathFollower.start(path, acceptance_m=accept)
-
-    def _on_replan(self, t: float, uid: str, tid: str) -> None:
-        """Retry a plan that timed out, if the UAV still holds that task without a path."""
-        u = self.uavs[uid]
-        if u.alive and u.task == tid and u.follower is None and tid in self.open:
-            u.loiter_center = None
-            self._plan(t, u, reason="retry")
-
-    def _unreachable_for(self, t: float, u: UAVRecord, tid: str, reason: str) -> None:
-        """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
-        u.excluded.add(tid)
-        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
-        u.task, u.follower, u.route = None, None, ()
-        self._start_loiter(u)
-        self._request_negotiation(t, "task_unreachable")
 
     # -- the tick ---------------------------------------------------------------------------
     def _tick(self, t: float, dt: float) -> None:
@@ -651,8 +463,8 @@ class Simulator:
                 u.distance_m += dist(a, b)
             self._check_safety(t1, u, a, b)
         self._check_separation(t1, alive, new_states)
-        self._check_tasks(t1, alive, states, new_states)
-        self._check_progress(t1, alive, new_states)
+        self.tasking.check_tasks(t1, alive, states, new_states)
+        self.tasking.check_progress(t1, alive, new_states)
 
     def _loiter(
         self,
@@ -738,53 +550,6 @@ class Simulator:
     ) -> None:
         self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
 
-    def _check_tasks(
-        self,
-        t: float,
-        alive: Sequence[UAVRecord],
-        before: Mapping[str, UAVState],
-        after: Mapping[str, UAVState],
-    ) -> None:
-        """A task is done when the UAV commanded to it passes within ``task_radius_m`` of it
-        during the tick (paper §8: "if the UAV passes the commanded location within a
-        prescribed bound"); the swept segment is tested, so a fast UAV cannot skip over it
-        between samples. Flying over a task commanded to nobody, or to another UAV, does not
-        count: the assignment, the exported plans and Table 2 stay consistent."""
-        r = self.cfg.task_radius_m
-        done_any = False
-        for u in alive:
-            tid = u.task
-            if tid is None or tid not in self.open:
-                continue
-            seg = LineString([before[u.id].position, after[u.id].position])
-            if seg.distance(Point(self.tasks[tid].position)) > r:
-                continue
-            self.open.discard(tid)
-            self.completed[tid] = u.id
-            u.completed.append(tid)
-            self.makespan = t
-            self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
-            done_any = True
-            u.task, u.follower, u.route = None, None, ()
-            self._start_loiter(u)
-        if done_any:
-            self._request_negotiation(t, "task_completed")
-
-    def _check_progress(
-        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
-    ) -> None:
-        """No progress toward the task for ``stall_timeout_s``: the UAV reports it unreachable."""
-        for u in alive:
-            if u.task is None or u.follower is None:
-                continue
-            f = u.follower
-            pos = states[u.id].position
-            rest = dist(pos, f.target) + path_length(f.path[f.index :])
-            if rest < u.best_remaining - 0.5:
-                u.best_remaining, u.best_t = rest, t
-            elif t - u.best_t > self.cfg.stall_timeout_s:
-                self._unreachable_for(t, u, u.task, "no progress")
-
     # -- summary ----------------------------------------------------------------------------
     def _summary(self, wall_s: float) -> MissionSummary:
         return MissionSummary.rounded(
@@ -792,10 +557,10 @@ class Simulator:
             seed=self.seed,
             tasks_total=len(self.tasks),
             tasks_completed=len(self.completed),
-            tasks_unreachable=tuple(sorted(self.unreachable)),
+            tasks_unreachable=tuple(sorted(self.tasking.unreachable)),
             tasks_open=tuple(sorted(self.open)),
             mission_completed=self._all_done(),
-            makespan_s=self.makespan,
+            makespan_s=self.tasking.makespan,
             t_end_s=self.t_end,
             distance_m={u.id: u.distance_m for u in self.uavs.values()},
             loiter_distance_m={u.id: u.loiter_distance_m for u in self.uavs.values()},
@@ -807,10 +572,10 @@ class Simulator:
             obstacle_intrusions=self.safety.intrusions,
             margin_m=self.scenario.margin_m,
             margin_breaches=self.safety.breaches,
-            negotiations=self.negotiations,
-            negotiation_ms=TimingStats.of(self.neg_ms),
-            planning_ms=TimingStats.of(self.plan_ms),
-            planning_timeouts=self.plan_timeouts,
+            negotiations=self.tasking.negotiations,
+            negotiation_ms=TimingStats.of(self.tasking.neg_ms),
+            planning_ms=TimingStats.of(self.tasking.plan_ms),
+            planning_timeouts=self.tasking.plan_timeouts,
             wall_s=wall_s,
         )
 

@@ -1,13 +1,15 @@
 """The mutable state of one run that the simulator's pieces share: one record per vehicle.
 
 The records are owned by the simulator; the pieces (:mod:`~uavfleet.sim.knowledge`,
-:mod:`~uavfleet.sim.safety`) get positions and ids from them as values, never the records.
+:mod:`~uavfleet.sim.safety`) get positions and ids from them as values, never the records;
+:mod:`~uavfleet.sim.tasking` is given the records themselves (it sets tasks, routes and
+paths on them).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from uavfleet.sim.vehicles import VehicleDriver
@@ -39,6 +41,11 @@ class UAVRecord:
     @property
     def id(self) -> str:
         return self.spec.id
+
+
+def alive_records(uavs: Mapping[str, UAVRecord]) -> list[UAVRecord]:
+    """The records of the vehicles still flying, in the mapping's (visiting) order."""
+    return [u for u in uavs.values() if u.alive]
 
 
 def dist(a: Sequence[float], b: Sequence[float]) -> float:

@@ -1,0 +1,363 @@
+"""The tasking of a run: who does which task, and the path to it.
+
+It owns the task state of the mission (every task, the open ones, who completed which,
+the unreachable ones), the negotiation requests waiting for their turn, and the counters
+and compute times of negotiations and plans. On an event it runs the assignment layer,
+sets the UAVs' tasks and plans their paths (paper Fig. 4); after each tick it decides
+which tasks were completed and which UAVs stalled.
+
+It is given the run's shared values: the vehicle records and the event log, both owned by
+the simulator (it appends the events it decided to the log and changes the records'
+task, route, follower and loiter fields), and a :data:`ScheduleFn` through which it asks
+the loop for later work (a negotiation, a plan retry). It never imports or calls the
+simulator, so the loop, its heap and its priorities stay in :mod:`~uavfleet.sim.engine`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import nearest_points
+
+from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
+from uavfleet.planning.base import Planner, PlanStatus
+from uavfleet.sim import events as ev
+from uavfleet.sim.state import UAVRecord, alive_records, dist, path_length
+from uavfleet.sim.trace import TraceEvent
+from uavfleet.vehicles.guidance import PathFollower
+from uavfleet.world import Scenario, Task, UAVState, VehicleKind
+
+PLAN_RETRY_S = 1.0
+"""A plan that ran out of its budget is retried this much mission time later (s): a
+timeout says nothing about whether a path exists, so the task stays the UAV's."""
+
+XY = tuple[float, float]
+
+ScheduleFn = Callable[[float, str, Any], None]
+"""Asks the loop to run work of ``kind`` with ``payload`` at mission time ``t_s``:
+``("negotiate", None)`` or ``("replan", (uav, task))``; the loop orders it among its
+other entries and hands it back to :meth:`Tasking.negotiate` or :meth:`Tasking.replan`."""
+
+
+def start_loiter(u: UAVRecord) -> None:
+    """Hold ``u`` where it is: a multirotor hovers on the spot, a fixed-wing circles."""
+    s = u.driver.state()
+    if u.spec.kind is VehicleKind.MULTIROTOR:
+        u.loiter_center = s.position
+        return
+    from uavfleet.vehicles.kinematics import loiter_radius
+
+    r = max(loiter_radius(u.spec), 1e-6)
+    # Circle to the left of the current heading: the turn starts at once, no overshoot.
+    h = s.heading_rad
+    u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
+
+
+class Tasking:
+    """Task state, assignment and planning of one run (see the module doc).
+
+    ``uavs``: the run's vehicle records in visiting order, ``events``: the run's event log
+    (both shared with the simulator); ``schedule``: how later work reaches the loop."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        uavs: Mapping[str, UAVRecord],
+        events: list[TraceEvent],
+        *,
+        planner: Planner,
+        assigner: Assigner,
+        costs: CostOracle,
+        schedule: ScheduleFn,
+    ) -> None:
+        self.scenario = scenario
+        self.cfg = scenario.sim
+        self.uavs = uavs
+        self.events = events
+        self.planner = planner
+        self.assigner = assigner
+        self.costs = costs
+        self._schedule = schedule
+        self.tasks: dict[str, Task] = {t.id: t for t in scenario.tasks}
+        self.open: set[str] = set(self.tasks)
+        self.completed: dict[str, str] = {}  # task -> uav
+        self.unreachable: set[str] = set()
+        self._negotiation_at: float | None = None
+        self._pending_triggers: list[str] = []
+        self.negotiations = 0
+        self.neg_ms: list[float] = []
+        self.plan_ms: list[float] = []
+        self.plan_timeouts = 0
+        self.makespan = 0.0  # mission time (s) of the last task completed
+
+    def _emit(self, t_s: float, type_: str, **data: Any) -> None:
+        self.events.append(TraceEvent(t_s, type_, data))
+
+    def _alive(self) -> list[UAVRecord]:
+        return alive_records(self.uavs)
+
+    # -- tasks ------------------------------------------------------------------------------
+    def add_task(self, task: Task) -> None:
+        """A task joins the mission, open (the caller records the event and asks for a
+        negotiation)."""
+        self.tasks[task.id] = task
+        self.open.add(task.id)
+
+    def request_negotiation(self, t_s: float, trigger: str) -> None:
+        """Ask for a negotiation at ``t_s``; requests before it runs join it (their
+        triggers are recorded in order)."""
+        self._pending_triggers.append(trigger)
+        if self._negotiation_at is None:
+            self._negotiation_at = t_s
+            self._schedule(t_s, "negotiate", None)
+
+    def anchor(self, p: XY) -> XY:
+        """A free point to plan from: ``p`` itself, or the nearest boundary point of the
+        inflated obstacle it strayed into (a fixed-wing cutting a corner flies inside the
+        margin, never inside the obstacle)."""
+        index = self.planner.obstacle_map.index
+        i = index.containing(p)
+        if i is None:
+            return p
+        poly = index.polygons[i]
+        q = nearest_points(poly.boundary, Point(p))[0]
+        return (float(q.x), float(q.y))
+
+    def negotiate(self, t: float) -> None:
+        """Run the assignment layer on the open tasks and the live UAVs (its triggers are
+        the requests since the last one) and give every UAV its task."""
+        self._negotiation_at = None
+        triggers = self._pending_triggers
+        self._pending_triggers = []
+        alive = self._alive()
+        if not alive or not self.open:
+            for u in alive:
+                self.set_task(t, u, None, 0)
+            return
+        self.negotiations += 1
+        k = self.negotiations
+        agents = tuple(
+            Agent(
+                id=u.id,
+                position=self.anchor(u.driver.state().position),
+                capabilities=u.spec.capabilities,
+                current_task=u.task,
+                speed_mps=u.spec.speed_mps,
+                excluded_tasks=frozenset(u.excluded),
+            )
+            for u in alive
+        )
+        tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
+        problem = AssignmentProblem(
+            agents=agents,
+            tasks=tasks,
+            config=self.scenario.assignment,
+            t_s=t,
+            trigger=triggers[0],
+            previous_routes={
+                u.id: tuple(x for x in u.route if x in self.open) for u in alive if u.route
+            },
+        )
+        t0 = time.perf_counter()
+        result = self.assigner.assign(problem, self.costs)
+        ms = (time.perf_counter() - t0) * 1e3
+        self.neg_ms.append(ms)
+        self._emit(
+            t,
+            ev.NEGOTIATION_HELD,
+            k=k,
+            trigger=triggers[0],
+            triggers=triggers,
+            rounds=result.rounds,
+            messages=result.messages,
+            compute_ms=round(ms, 4),
+            assignment={a.id: result.tasks.get(a.id) for a in agents},
+            routes={uid: list(r) for uid, r in sorted(result.routes.items())},
+        )
+        # Tasks no UAV can do at all (capability or no path from anywhere) are reported.
+        self._report_infeasible(t, agents, tasks)
+        for u in alive:
+            tid = result.tasks.get(u.id)
+            if tid is not None and tid not in self.open:
+                tid = None
+            u.route = tuple(result.routes.get(u.id, (tid,) if tid else ()))
+            self.set_task(t, u, tid, k, cost=result.costs.get(u.id))
+
+    def _report_infeasible(self, t: float, agents: Sequence[Agent], tasks: Sequence[Task]) -> None:
+        if not tasks:
+            return
+        d = self.costs.costs([a.position for a in agents], [tk.position for tk in tasks])
+        for j, tk in enumerate(tasks):
+            ok = False
+            for i, a in enumerate(agents):
+                if tk.id in a.excluded_tasks:
+                    continue
+                if tk.type is not None and tk.type not in a.capabilities:
+                    continue
+                if math.isfinite(float(d[i, j])):
+                    ok = True
+                    break
+            if not ok:
+                self.mark_unreachable(t, tk.id, None, "no UAV can reach it")
+
+    def mark_unreachable(self, t: float, tid: str, uid: str | None, reason: str) -> None:
+        """Task ``tid`` (if still open) can be done by nobody: it closes as unreachable and
+        a UAV holding it is released."""
+        if tid not in self.open:
+            return
+        self.open.discard(tid)
+        self.unreachable.add(tid)
+        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=uid, reason=reason)
+        for u in self._alive():
+            if u.task == tid:
+                self.set_task(t, u, None, self.negotiations)
+
+    def mark_swallowed(self, t: float, popup_id: str) -> None:
+        """Open tasks whose position the planner's map no longer leaves free (a static
+        pop-up ``popup_id`` just joined it) can no longer be reached."""
+        for tid in sorted(self.open):
+            if not self.planner.obstacle_map.index.is_free(self.tasks[tid].position):
+                self.mark_unreachable(t, tid, None, f"inside pop-up {popup_id}")
+
+    def set_task(
+        self, t: float, u: UAVRecord, tid: str | None, k: int, cost: float | None = None
+    ) -> None:
+        """Give ``u`` task ``tid`` (None: none, it holds) from negotiation ``k``; a changed
+        task is recorded and planned."""
+        changed = tid != u.task
+        u.task = tid
+        if tid is None:
+            if changed or u.loiter_center is None:
+                u.follower = None
+                start_loiter(u)
+            return
+        u.loiter_center = None
+        if changed:
+            self._emit(
+                t,
+                ev.TASK_ASSIGNED,
+                uav=u.id,
+                task=tid,
+                negotiation=k,
+                cost_m=None if cost is None or not math.isfinite(cost) else round(cost, 6),
+            )
+            u.best_remaining, u.best_t = math.inf, t
+            self.plan(t, u, reason="assignment")
+        elif u.follower is None:
+            self.plan(t, u, reason="assignment")
+
+    # -- planning ---------------------------------------------------------------------------
+    def plan(self, t: float, u: UAVRecord, reason: str) -> None:
+        """Plan ``u``'s path to its task with the obstacles known so far; a timeout holds
+        it and retries :data:`PLAN_RETRY_S` later, no path reports the task unreachable."""
+        assert u.task is not None
+        task = self.tasks[u.task]
+        pos = u.driver.state().position
+        start = self.anchor(pos)
+        t0 = time.perf_counter()
+        res = self.planner.plan(start, task.position, budget_s=self.scenario.planning.budget_s)
+        ms = (time.perf_counter() - t0) * 1e3
+        self.plan_ms.append(ms)
+        path = tuple(res.path)
+        if res.ok and start != pos:
+            path = (pos, *path)
+        self._emit(
+            t,
+            ev.PATH_PLANNED,
+            uav=u.id,
+            task=u.task,
+            status=str(res.status),
+            path=[[round(x, 6), round(y, 6)] for x, y in path],
+            length_m=round(res.length, 6) if math.isfinite(res.length) else None,
+            compute_ms=round(ms, 4),
+            reason=reason,
+        )
+        if res.status is PlanStatus.TIMEOUT:
+            # Out of budget is not proof that no path exists: keep the task, loiter, retry.
+            self.plan_timeouts += 1
+            u.follower = None
+            start_loiter(u)
+            self._schedule(t + PLAN_RETRY_S, "replan", (u.id, u.task))
+            return
+        if not res.ok:
+            self.unreachable_for(t, u, u.task, f"planner: {res.status}")
+            return
+        accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
+        u.follower = PathFollower.start(path, acceptance_m=accept)
+
+    def replan(self, t: float, uid: str, tid: str) -> None:
+        """Retry a plan that timed out, if the UAV still holds that task without a path."""
+        u = self.uavs[uid]
+        if u.alive and u.task == tid and u.follower is None and tid in self.open:
+            u.loiter_center = None
+            self.plan(t, u, reason="retry")
+
+    def replan_if_blocked(self, t: float, u: UAVRecord, grown: Polygon | None) -> None:
+        """Replan ``u`` if the rest of its path crosses ``grown`` (an inflated pop-up)."""
+        if u.task is None or u.follower is None or grown is None:
+            return
+        f = u.follower
+        rest = [u.driver.state().position, *f.path[f.index :]]
+        line = LineString(rest) if len(rest) > 1 else Point(rest[0])
+        if line.intersects(grown):
+            self.plan(t, u, reason="popup")
+
+    def unreachable_for(self, t: float, u: UAVRecord, tid: str, reason: str) -> None:
+        """``u`` cannot do ``tid``: exclude the pair and renegotiate (paper §6)."""
+        u.excluded.add(tid)
+        self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
+        u.task, u.follower, u.route = None, None, ()
+        start_loiter(u)
+        self.request_negotiation(t, "task_unreachable")
+
+    # -- after a tick -----------------------------------------------------------------------
+    def check_tasks(
+        self,
+        t: float,
+        alive: Sequence[UAVRecord],
+        before: Mapping[str, UAVState],
+        after: Mapping[str, UAVState],
+    ) -> None:
+        """A task is done when the UAV commanded to it passes within ``task_radius_m`` of it
+        during the tick (paper §8: "if the UAV passes the commanded location within a
+        prescribed bound"); the swept segment is tested, so a fast UAV cannot skip over it
+        between samples. Flying over a task commanded to nobody, or to another UAV, does not
+        count: the assignment, the exported plans and Table 2 stay consistent."""
+        r = self.cfg.task_radius_m
+        done_any = False
+        for u in alive:
+            tid = u.task
+            if tid is None or tid not in self.open:
+                continue
+            seg = LineString([before[u.id].position, after[u.id].position])
+            if seg.distance(Point(self.tasks[tid].position)) > r:
+                continue
+            self.open.discard(tid)
+            self.completed[tid] = u.id
+            u.completed.append(tid)
+            self.makespan = t
+            self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
+            done_any = True
+            u.task, u.follower, u.route = None, None, ()
+            start_loiter(u)
+        if done_any:
+            self.request_negotiation(t, "task_completed")
+
+    def check_progress(
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
+    ) -> None:
+        """No progress toward the task for ``stall_timeout_s``: the UAV reports it unreachable."""
+        for u in alive:
+            if u.task is None or u.follower is None:
+                continue
+            f = u.follower
+            pos = states[u.id].position
+            rest = dist(pos, f.target) + path_length(f.path[f.index :])
+            if rest < u.best_remaining - 0.5:
+                u.best_remaining, u.best_t = rest, t
+            elif t - u.best_t > self.cfg.stall_timeout_s:
+                self.unreachable_for(t, u, u.task, "no progress")

@@ -13,6 +13,7 @@ import pytest
 from shapely.geometry import Point
 
 from uavfleet import api
+from uavfleet.geometry import MarginGeometry
 from uavfleet.sim import events as ev
 from uavfleet.sim.knowledge import Knowledge
 from uavfleet.sim.safety import SafetyMonitor
@@ -25,7 +26,7 @@ WALL = Obstacle("wall", ((0.0, 0.0), (10.0, 0.0), (10.0, 2.0), (0.0, 2.0)))
 @pytest.mark.parametrize("seed", range(5))
 def test_separation_losses_are_counted_once_per_episode(seed: int):
     rng = np.random.default_rng(seed)
-    mon = SafetyMonitor([], margin_m=0.0, separation_m=2.0)
+    mon = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
     track = np.cumsum(rng.normal(0, 0.6, size=(200, 2)), axis=0)
     n_events, inside, want, dmin = 0, False, 0, math.inf
     for k, (x, y) in enumerate(track):
@@ -42,7 +43,7 @@ def test_separation_losses_are_counted_once_per_episode(seed: int):
 @pytest.mark.parametrize("seed", range(5))
 def test_margin_breaches_and_intrusions_match_a_brute_force_count(seed: int):
     rng = np.random.default_rng(seed)
-    mon = SafetyMonitor([WALL], margin_m=1.5, separation_m=2.0)
+    mon = SafetyMonitor(MarginGeometry({WALL.id: WALL.shape()}, margin_m=1.5), separation_m=2.0)
     pts = np.column_stack([rng.uniform(-3, 13, 150), rng.uniform(-3, 5, 150)])
     shape = WALL.shape()
     breaches = inside = 0

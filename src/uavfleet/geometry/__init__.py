@@ -17,16 +17,20 @@ from uavfleet.geometry.inflate import (
     merge,
     polygons_of,
 )
+from uavfleet.geometry.margin import DEFAULT_MARGIN_M, MarginGeometry, geometry_of
 from uavfleet.geometry.obstacle_map import Component, ObstacleMap, as_polygon
 
 __all__ = [
+    "DEFAULT_MARGIN_M",
     "DEFAULT_QUAD_SEGS",
     "DEFAULT_TOL",
     "Component",
     "Hit",
+    "MarginGeometry",
     "ObstacleIndex",
     "ObstacleMap",
     "as_polygon",
+    "geometry_of",
     "inflate",
     "inflate_one",
     "inflation_radius",

@@ -90,6 +90,20 @@ class ObstacleMap:
         self._world: tuple[Component, ...] | None = None
         self.version = 0
 
+    def copy(self) -> ObstacleMap:
+        """An independent map with the same obstacles, inflated polygons and components
+        (nothing is inflated again; shapely geometries are immutable, so they are shared)."""
+        twin = ObstacleMap.__new__(ObstacleMap)
+        twin.margin, twin.quad_segs, twin.tol = self.margin, self.quad_segs, self.tol
+        twin.origin, twin.local_limit_m = self.origin, self.local_limit_m
+        twin._raw = dict(self._raw)
+        twin._inflated = dict(self._inflated)
+        twin._components = list(self._components)
+        twin._index = self._index  # read-only; a change of either map drops its own
+        twin._world = self._world
+        twin.version = self.version
+        return twin
+
     # -- the local frame ------------------------------------------------------------------
     def _local(self, raw: Polygon, what: str) -> Polygon:
         """``raw`` translated into the local frame; InputError if it lies too far out."""

@@ -7,6 +7,7 @@
 ('exact', 24.142, 4)
 """
 
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning._common import ObstaclesLike
 from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
 from uavfleet.planning.intersection import IntersectionPlanner
@@ -14,7 +15,9 @@ from uavfleet.planning.paper import PaperPlanner
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
 
-def make_planner(name: str, obstacles: ObstaclesLike = (), margin: float = 2.0) -> Planner:
+def make_planner(
+    name: str, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M
+) -> Planner:
     """The registered planner ``name`` over ``obstacles`` inflated by ``margin`` (m);
     :class:`~uavfleet.errors.InputError` naming the known planners if ``name`` is unknown."""
     return PLANNERS.get(name)(obstacles, margin=margin)

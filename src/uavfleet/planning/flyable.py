@@ -86,7 +86,7 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry import Point as ShPoint
 
 from uavfleet.errors import InputError
-from uavfleet.geometry import ObstacleMap
+from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleMap
 from uavfleet.geometry.obstacle_map import PolygonLike
 from uavfleet.planning._common import ObstaclesLike, as_obstacle_map, as_point, checked_polygon
 from uavfleet.planning.base import PlanStatus
@@ -385,7 +385,7 @@ class FlyablePlanner:
     def __init__(
         self,
         obstacles: ObstaclesLike = (),
-        margin: float = 2.0,
+        margin: float = DEFAULT_MARGIN_M,
         turn_radius_m: float = 20.0,
         *,
         extras: Sequence[float] = DEFAULT_EXTRAS,

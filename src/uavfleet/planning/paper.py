@@ -73,6 +73,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from uavfleet.errors import InputError
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning._common import (
     Blocker,
     EditableMap,
@@ -136,7 +137,7 @@ class PaperPlanner(EditableMap):
     name = "paper"
     shortest = False  # the contract tests compare its lengths with the exact planner's
 
-    def __init__(self, obstacles: ObstaclesLike = (), margin: float = 2.0) -> None:
+    def __init__(self, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M) -> None:
         self.obstacle_map = as_obstacle_map(obstacles, margin)
         self._blocker = Blocker(self.obstacle_map.tol)  # keeps eroded polygons across changes
         self.fallbacks = 0

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning._common import (
     ANGLE_EPS,
     Blocker,
@@ -91,7 +92,7 @@ class VisibilityGraphPlanner(EditableMap):
 
     name = "visibility_graph"
 
-    def __init__(self, obstacles: ObstaclesLike = (), margin: float = 0.0) -> None:
+    def __init__(self, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M) -> None:
         self.obstacle_map = as_obstacle_map(obstacles, margin)
         self._version = -1
         self._build()

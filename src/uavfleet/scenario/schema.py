@@ -26,6 +26,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.world import (
     AssignmentConfig,
     AvoidanceConfig,
@@ -176,9 +177,6 @@ class SimModel(_Model):
     share_detections: Bool = _S.share_detections
     stall_timeout_s: Num = _S.stall_timeout_s
     seed: Int = _S.seed
-
-
-DEFAULT_MARGIN_M = 2.0
 
 
 class ScenarioModel(_Model):

@@ -37,7 +37,7 @@ from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon
 
 from uavfleet.errors import Problem, ScenarioError
-from uavfleet.geometry import ObstacleMap, inflation_radius
+from uavfleet.geometry import ObstacleMap, geometry_of, inflation_radius
 from uavfleet.world import Point, Ring, Scenario, Task, TaskAddedEvent, UAVLostEvent
 
 COORD_MAX_M = 1e7
@@ -160,6 +160,7 @@ def _validity_message(poly: Polygon) -> str:
 class _Checker:
     def __init__(self, s: Scenario) -> None:
         self.s = s
+        self._index_of: dict[str, int] = {}  # obstacle map key -> index in s.obstacles
         self.problems: list[Problem] = []
 
     def add(self, path: str, message: str) -> None:
@@ -458,9 +459,16 @@ class _Checker:
                     self.add(path, f"{_fmt_xy((x, y))} is outside area_m {area}")
         if not valid_obstacles or not (_finite(s.margin_m) and 0 <= s.margin_m <= LENGTH_MAX_M):
             return
-        omap = ObstacleMap(
-            {str(i): s.obstacles[i].shape() for i in valid_obstacles}, margin=s.margin_m
-        )
+        ids = [o.id for o in s.obstacles]
+        if valid_obstacles == list(range(len(ids))) and len(set(ids)) == len(ids):
+            # the run's own geometry (built here once, shared with the planner and drawing)
+            omap = geometry_of(s).map
+            self._index_of = {oid: i for i, oid in enumerate(ids)}
+        else:  # some obstacles are broken: the scenario will not run, map the others
+            omap = ObstacleMap(
+                {str(i): s.obstacles[i].shape() for i in valid_obstacles}, margin=s.margin_m
+            )
+            self._index_of = {str(i): i for i in valid_obstacles}
         idx = omap.index
         comps = omap.components
         radius = inflation_radius(s.margin_m)
@@ -477,8 +485,8 @@ class _Checker:
                 if reg is None:
                     continue
                 names = ", ".join(
-                    f"'{self.s.obstacles[int(k)].id}'"
-                    for k in sorted(comps[reg[0]].sources, key=int)
+                    f"'{self.s.obstacles[i].id}'"
+                    for i in sorted(self._index_of[k] for k in comps[reg[0]].sources)
                 )
                 self.add(
                     path,
@@ -490,7 +498,10 @@ class _Checker:
         self, xy: Point, sources: Iterable[str], radius: float, margin_txt: str
     ) -> str:
         pt = ShapelyPoint(xy)
-        near = sorted((self.s.obstacles[int(k)].shape().distance(pt), int(k)) for k in sources)
+        near = sorted(
+            (self.s.obstacles[i].shape().distance(pt), i)
+            for i in (self._index_of[k] for k in sources)
+        )
         close = [(d, k) for d, k in near if d <= radius + 1e-9] or near[:1]
         d0, k0 = close[0]
         name = self.s.obstacles[k0].id

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from uavfleet.assignment.base import ASSIGNERS, Assigner, CostOracle
 from uavfleet.avoidance.base import AVOIDERS, Avoider
 from uavfleet.errors import Problem, ScenarioError
+from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import PLANNERS, Planner
 from uavfleet.world import Scenario
 
@@ -106,13 +107,14 @@ def ensure_valid(scenario: Scenario, source: str | None = None) -> None:
 
 def make_planner(scenario: Scenario, seed: int, algorithm: str | None = None) -> Planner:
     """The scenario's planner (or ``algorithm``) over its known obstacles, inflated by its
-    ``margin_m`` (m)."""
+    ``margin_m`` (m): a copy of the run's one inflated map (:func:`geometry_of`), which
+    the planner may change as pop-ups join it."""
     register_defaults()
     return PLANNERS.make(
         algorithm or scenario.planning.algorithm,
         scenario.planning,
         seed,
-        obstacles={o.id: o.shape() for o in scenario.obstacles},
+        obstacles=geometry_of(scenario).planner_map(),
         margin=scenario.margin_m,
     )
 

@@ -45,12 +45,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import shapely
 from shapely.geometry import Point
 
 from uavfleet.assignment.base import Assigner, CostOracle
 from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
-from uavfleet.geometry import inflate_one
+from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
@@ -156,14 +155,15 @@ class Simulator:
         self.assigner: Assigner = components.assigner
         self.avoider: Avoider = components.avoider
         self.costs: CostOracle = components.costs
-        # Raw (not inflated) static obstacles, for intrusion and clearance measurement.
-        self.safety = SafetyMonitor(
-            scenario.obstacles, scenario.margin_m, scenario.sim.separation_m
-        )
+        # The run's one obstacle geometry: raw polygons for intrusions, clearance and the
+        # avoider's view; the planner searches its inflated map.
+        self.geometry = geometry_of(scenario)
+        self.safety = SafetyMonitor(self.geometry, scenario.sim.separation_m)
         self._static_views = [
-            ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
+            ObstacleView(id=oid, polygon=poly, known=True)
+            for oid, poly in self.geometry.raw.items()
         ]
-        self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
+        self._static_tree = self.geometry.raw_tree
         self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
@@ -413,7 +413,7 @@ class Simulator:
             return  # moving threats are the avoidance layer's (paper §6)
         self.planner.add_obstacle(p.id, p.shape_at(t))
         tr.in_planner = True
-        tr.grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
+        tr.grown = self.geometry.grow(p.shape_at(t))
         for u in self._alive():
             if self._knows(u, tr):
                 self.tasking.replan_if_blocked(t, u, tr.grown)

@@ -12,15 +12,13 @@ the simulator.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
-import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from uavfleet.geometry import ObstacleIndex
+from uavfleet.geometry import MarginGeometry
 from uavfleet.sim import events as ev
 from uavfleet.sim.trace import TraceEvent
-from uavfleet.world import Obstacle
 
 XY = tuple[float, float]
 
@@ -31,16 +29,16 @@ BREACH_TOL_M = 1e-6
 class SafetyMonitor:
     """Intrusions, margin breaches, clearance and separation of one run (see module doc).
 
-    ``obstacles``: the scenario's static obstacles as drawn; ``margin_m`` (m) the clearance
-    the planner keeps; ``separation_m`` (m) the distance every pair of UAVs keeps."""
+    ``geometry``: the run's static obstacles (measured as drawn) and the margin ``margin_m``
+    (m) the planner keeps; ``separation_m`` (m) the distance every pair of UAVs keeps."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], margin_m: float, separation_m: float) -> None:
-        self.margin_m = margin_m
+    def __init__(self, geometry: MarginGeometry, separation_m: float) -> None:
+        self.margin_m = geometry.margin_m
         self.separation_m = separation_m
-        self._raw = ObstacleIndex([o.shape() for o in obstacles], tol=1e-9)
-        self._ids = [o.id for o in obstacles]
-        self._polys = [o.shape() for o in obstacles]
-        self._tree = shapely.STRtree(self._polys)
+        self._raw = geometry.raw_index
+        self._ids = list(geometry.raw)
+        self._polys = list(geometry.raw_polygons)
+        self._tree = geometry.raw_tree
         self.min_separation_m = math.inf
         self.min_clearance_m = math.inf
         self.intrusions = 0

@@ -234,13 +234,13 @@ class TraceView:
         return [o.shape() for o in self.scenario.obstacles]
 
     def margin_shapes(self) -> list[Polygon]:
-        """Known obstacles inflated by the scenario margin and merged (m)."""
-        from uavfleet.geometry import inflate
+        """Known obstacles inflated by the scenario margin and merged (m): the run's own
+        inflated map (:func:`~uavfleet.geometry.geometry_of`), not a second inflation."""
+        from uavfleet.geometry import geometry_of
 
-        shapes = self.obstacle_shapes()
-        if not shapes or self.scenario is None or self.scenario.margin_m <= 0:
+        if self.scenario is None or not self.scenario.obstacles or self.scenario.margin_m <= 0:
             return []
-        return inflate(shapes, self.scenario.margin_m)
+        return list(geometry_of(self.scenario).merged)
 
     @property
     def margin_m(self) -> float:

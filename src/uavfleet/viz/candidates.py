@@ -42,12 +42,13 @@ class CandidateSearches:
 
 def searches(scenario: Scenario, start: Point, goal: Point) -> CandidateSearches:
     """Run both planners over ``scenario``'s known obstacles (inflated by its margin)."""
+    from uavfleet.geometry import geometry_of
     from uavfleet.planning import IntersectionPlanner, PaperPlanner
     from uavfleet.planning.paper import exact_search
 
-    obs = {o.id: o.shape() for o in scenario.obstacles}
-    paper = PaperPlanner(obs, margin=scenario.margin_m).search(start, goal)
-    exact = exact_search(IntersectionPlanner(obs, margin=scenario.margin_m), start, goal)
+    g = geometry_of(scenario)  # the scenario's one inflated map, a copy for each planner
+    paper = PaperPlanner(g.planner_map()).search(start, goal)
+    exact = exact_search(IntersectionPlanner(g.planner_map()), start, goal)
     return CandidateSearches(start, goal, paper, exact)
 
 
@@ -139,12 +140,11 @@ def save_candidates_png(
 ) -> tuple[Path, CandidateSearches]:
     """Run both searches over ``scenario`` from ``start`` to ``goal`` (m), write the figure
     to ``out`` (PNG) and return its path and the searches."""
-    from uavfleet.planning import PaperPlanner
+    from uavfleet.geometry import geometry_of
 
     found = searches(scenario, start, goal)
     raws = [o.shape() for o in scenario.obstacles]
-    obs = {o.id: o.shape() for o in scenario.obstacles}
-    inflated = list(PaperPlanner(obs, margin=scenario.margin_m).obstacle_map.polygons)
+    inflated = list(geometry_of(scenario).merged)
     fig = candidates_figure(raws, inflated, found, size_px, dpi)
     path = Path(out)
     fig.savefig(path, dpi=dpi, format="png")

@@ -285,10 +285,11 @@ class MissionArtist:
             known = view.sensed(pu.id, t_s)
             body.set_alpha(0.85 if known else 0.3)
             body.set_hatch(None if known else "///")
-            if view.margin_m > 0:
-                from uavfleet.geometry import inflate
+            if view.margin_m > 0 and view.scenario is not None:
+                from uavfleet.geometry import geometry_of, polygons_of
 
-                margin.set_path(polygon_path(inflate([shape], view.margin_m)[0]))
+                grown = geometry_of(view.scenario).grow(shape)
+                margin.set_path(polygon_path(polygons_of(grown)[0]))
             else:
                 margin.set_visible(False)
             if pu.moving and t_s > pu.appears_s:

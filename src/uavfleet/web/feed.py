@@ -64,7 +64,7 @@ class LiveFeed:
     """The live map's model: a static layer from the scenario, a dynamic one from ticks."""
 
     def __init__(self, scenario: Scenario, *, geodetic: bool | None = None) -> None:
-        from uavfleet.geometry.inflate import inflate
+        from uavfleet.geometry import geometry_of
 
         self._lock = threading.Lock()
         self._origin = None
@@ -75,7 +75,7 @@ class LiveFeed:
             o = scenario.origin
             self._origin = GeoOrigin(o.lat_deg, o.lon_deg, o.alt_m)
         self.scenario = scenario
-        margins = inflate([o.shape() for o in scenario.obstacles], scenario.margin_m)
+        margins = geometry_of(scenario).merged
         self._static: dict[str, Any] = {
             "name": scenario.name,
             "frame": "lonlat" if self._origin is not None else "local",

@@ -22,6 +22,10 @@ Results are deterministic per run (same spec, same rows) except ``negotiation_ms
 and ``wall_s``. ``success``: every task done, no intrusion into a known obstacle, no
 separation breach (``min_separation_m >= separation_m``); ``report.html`` (see
 :mod:`uavfleet.viz.campaign_report`) shows success rates and distributions per group.
+
+Why one module (about 550 lines): the campaign file's schema, its expansion into runs,
+one run's execution on a worker and the result table are one pipeline over the same
+:class:`RunSpec` rows; the drawing of the report is already apart (viz).
 """
 
 from __future__ import annotations

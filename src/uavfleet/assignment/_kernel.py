@@ -15,6 +15,10 @@ Objective: ``max_k t_k + w * sum_k t_k`` with ``t_k = length[k] * inv[k]``.
 The random stream is numba's own (``seed_stream``): the same seed and inputs give the same
 result; ``anneal`` may be called in chunks of iterations (the stream and the temperature
 schedule continue across chunks).
+
+Why one module (about 500 lines): the kernels call one another and share the plan layout
+above; numba compiles and caches them per module, and a kernel split into another module
+would be a second compilation unit with its own cache for the same arrays.
 """
 
 from __future__ import annotations

@@ -16,6 +16,10 @@ Coordinates that look wrong are refused before anything is converted: a zone mor
 ``max_km`` from the origin (the local east-north frame is only meaningful near it), with a
 hint when swapping latitude and longitude would bring it close (GeoJSON and KML write
 ``[lon, lat]``; many tools write ``lat, lon``).
+
+Why one module (about 500 lines): both readers feed the same checks, the same id rules
+and the same conversion to local obstacles, so a zone's problems are reported together
+whatever the file format; split by format, the checks would be shared back anyway.
 """
 
 from __future__ import annotations

@@ -10,6 +10,10 @@ heading; lost UAVs marked ×. Axes in metres (x east, y north), equal aspect.
 The drawing is split into a static layer (built once) and a :class:`MissionArtist` whose
 :meth:`~MissionArtist.update` moves every time-dependent artist, which lets the animation
 redraw hundreds of frames without rebuilding the figure.
+
+Why one module (about 500 lines): the single map and the snapshot grid are both drawn by
+one :class:`MissionArtist` (most of the file), and the moving pop-up encounters are
+annotations of its axes; what is around it only places it on figures and writes them.
 """
 
 from __future__ import annotations

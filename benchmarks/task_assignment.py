@@ -262,10 +262,10 @@ class MatrixCosts:
         return path if len(path) >= 2 else (a, b)
 
 
-def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle], budget_s: float | None):
+def run_assigners(agents, tasks, oracle_factory: Callable[[], CostOracle]):
     out = {}
     components.register_defaults()
-    cfg = AssignmentConfig(budget_s=budget_s)
+    cfg = AssignmentConfig()
     names = {"negotiation (paper)": "negotiation", "hungarian": "hungarian", "sequence": "sequence"}
     for name, algorithm in names.items():
         t0 = time.perf_counter()
@@ -304,23 +304,20 @@ def bench(
     make_oracle: Callable[[int, int, int], tuple[Callable, Callable | None, float]],
     anchors: Sequence[float],
     skip_long_at: int,
-    budget_s: float | None,
     seeds: int = 1,
     dist: str = "uniform",
 ) -> list[tuple]:
     rows: list[tuple] = []
     for n, m in sizes:
         for seed in [1000 * n + m, *range(1, seeds)]:
-            rows += bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s, dist)
+            rows += bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, dist)
     table(label, rows)
     if seeds > 1:
         summary(label, rows)
     return rows
 
 
-def bench_one(
-    label, n, m, seed, make_oracle, anchors, skip_long_at, budget_s, dist="uniform"
-) -> list[tuple]:
+def bench_one(label, n, m, seed, make_oracle, anchors, skip_long_at, dist="uniform") -> list[tuple]:
     rows: list[tuple] = []
     build, free, side = make_oracle(n, m, seed)
     agents, tasks = instance(seed, n, m, side, free, dist)
@@ -339,7 +336,7 @@ def bench_one(
         anchor_res[f"PyVRP {secs:.0f} s"] = pyvrp_solve(mat, n, secs, lb)
     found = [v[0] for v in anchor_res.values() if v is not None]
     best = min(found) if found else math.nan
-    ours = run_assigners(agents, tasks, factory, budget_s)
+    ours = run_assigners(agents, tasks, factory)
     size = f"{n}×{m}"
     for name, r in ours.items():
         rows.append(
@@ -486,7 +483,6 @@ def main() -> None:
 
     # no time cap: the planner's step budget decides (deterministic), and the table shows
     # the time actually taken
-    cap = None
     if args.dist:
         dists = [d.strip() for d in args.dist.split(",") if d.strip()]
         bad = [d for d in dists if d not in DISTS]
@@ -499,7 +495,6 @@ def main() -> None:
                 free_space,
                 [args.anchor_s],
                 10**9,
-                cap,
                 args.seeds,
                 d,
             )
@@ -507,7 +502,7 @@ def main() -> None:
         }
         gap_table(by_dist, args.anchor_s)
         return
-    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, cap, args.seeds)
+    bench("obstacle-free (Euclidean costs)", sizes, free_space, anchors, 1000, args.seeds)
     if not obstacle_sizes:
         return
 
@@ -533,7 +528,6 @@ def main() -> None:
         with_obstacles,
         anchors,
         1000,
-        cap,
         args.seeds,
     )
 

@@ -23,6 +23,7 @@ from uavfleet.scenario import (
 )
 from uavfleet.scenario.load import degrees_exact, format_loc
 from uavfleet.scenario.schema import (
+    IGNORED_KEYS,
     AssignmentModel,
     AvoidanceModel,
     PlanningModel,
@@ -107,11 +108,25 @@ def test_multirotor_default_turn_rate_and_degrees_to_radians() -> None:
     ],
 )
 def test_config_sections_mirror_the_dataclasses(model: Any, config: Any) -> None:
-    assert list(model.model_fields) == [f.name for f in fields(config)]
+    ignored = {k for _, k in IGNORED_KEYS} if model is AssignmentModel else set()
+    names = [k for k in model.model_fields if k not in ignored]
+    assert names == [f.name for f in fields(config)]
     default = config()
     m = model()
-    for name in model.model_fields:
+    for name in names:
         assert getattr(m, name) == getattr(default, name), name
+
+
+def test_an_old_file_setting_assignment_budget_s_loads_with_a_warning() -> None:
+    """``assignment.budget_s`` is read by nothing: a file that sets it loads (warned), runs
+    as without it, and is written back without it."""
+    plain = parse_scenario(minimal())
+    with pytest.warns(FutureWarning, match=r"assignment\.budget_s is ignored"):
+        old = parse_scenario(minimal(assignment={"budget_s": 0.05}))
+    assert old == plain
+    assert "budget_s" not in scenario_to_dict(old, full=True)["assignment"]
+    with pytest.raises(ScenarioError, match=r"assignment\.budget_s"):
+        parse_scenario(minimal(assignment={"budget_s": "soon"}))  # still a number
 
 
 def test_events_origin_and_config_are_converted() -> None:

@@ -170,7 +170,6 @@ class AssignmentConfig:
     w_c: float = 1.0
     cost: str = "planner"
     character_costs: Mapping[str, float] = field(default_factory=_frozen_map)
-    budget_s: float = 0.05
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -108,6 +109,13 @@ def _parse(data: Mapping[str, Any], source: str | None = None) -> Scenario:
     problems += check_scenario(scenario)
     if problems:
         raise ScenarioError(problems, source)
+    if model.assignment.budget_s is not None:
+        where = f"{source}: " if source else ""
+        warnings.warn(
+            f"{where}assignment.budget_s is ignored (no assigner reads it); remove it",
+            FutureWarning,
+            stacklevel=3,
+        )
     return scenario
 
 
@@ -204,7 +212,6 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
             w_c=float(a.w_c),
             cost=a.cost,
             character_costs=_frozen_map({k: float(x) for k, x in a.character_costs.items()}),
-            budget_s=float(a.budget_s),
         ),
         planning=PlanningConfig(algorithm=p.algorithm, budget_s=float(p.budget_s)),
         avoidance=AvoidanceConfig(**{k: getattr(v, k) for k in AvoidanceModel.model_fields}),

@@ -134,6 +134,10 @@ class EventModel(_Model):
 _A, _P, _V, _S = AssignmentConfig(), PlanningConfig(), AvoidanceConfig(), SimConfig()
 
 
+IGNORED_KEYS: frozenset[tuple[str, str]] = frozenset({("assignment", "budget_s")})
+"""``(section, key)`` pairs a file may give that no run reads (kept so older files load)."""
+
+
 class AssignmentModel(_Model):
     """``assignment:`` see :class:`~uavfleet.world.AssignmentConfig`."""
 
@@ -142,7 +146,9 @@ class AssignmentModel(_Model):
     w_c: Num = _A.w_c
     cost: Literal["planner", "euclidean"] = "planner"  # = AssignmentConfig().cost (tested)
     character_costs: dict[Str, Num] = Field(default_factory=lambda: dict(_A.character_costs))
-    budget_s: Num = _A.budget_s
+    budget_s: Num | None = None
+    """Ignored (older files set it): no assigner reads a wall-clock budget; the assigners'
+    work is bounded in steps. The loader accepts it with a :class:`FutureWarning`."""
 
 
 class PlanningModel(_Model):

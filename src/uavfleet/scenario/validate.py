@@ -266,8 +266,6 @@ class _Checker:
         self.at_most("assignment.w_d", a.w_d, WEIGHT_MAX)
         self.positive("assignment.w_c", a.w_c, strict=False)
         self.at_most("assignment.w_c", a.w_c, WEIGHT_MAX)
-        self.positive("assignment.budget_s", a.budget_s, unit=" s")
-        self.at_most("assignment.budget_s", a.budget_s, BUDGET_MAX_S, " s")
         if a.cost not in ("planner", "euclidean"):
             self.add("assignment.cost", f"must be 'planner' or 'euclidean', got {a.cost!r}")
         for k in sorted(a.character_costs):

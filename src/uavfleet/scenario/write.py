@@ -57,6 +57,8 @@ def _section(value: Any, model: Any, full: bool) -> dict[str, Any]:
     default = model()
     out: dict[str, Any] = {}
     for k in model.model_fields:
+        if not hasattr(value, k):  # one of IGNORED_KEYS: read from files, never written
+            continue
         x = getattr(value, k)
         if isinstance(x, Mapping):
             x = {kk: x[kk] for kk in sorted(x)}

@@ -19,7 +19,7 @@ Queries use shapely's STRtree over prepared geometries, and the batch forms
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -206,8 +206,3 @@ class ObstacleIndex:
             i = cand[0]
             best = Hit(index=i, point=(float(a[0]), float(a[1])), distance=0.0)
         return best
-
-
-def index_of(polygons: Sequence[Polygon], tol: float = DEFAULT_TOL) -> ObstacleIndex:
-    """Build an :class:`ObstacleIndex` (convenience)."""
-    return ObstacleIndex(polygons, tol)

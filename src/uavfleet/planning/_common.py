@@ -171,26 +171,26 @@ class EditableMap:
 
 @dataclass
 class VertexSet:
-    """Convex vertices of oriented rings: positions ``xy``, unit vectors towards the
-    previous and next ring points ``up``/``un`` (all ``(n, 2)``), and which component each
-    vertex belongs to (``comp``, an opaque key)."""
+    """Convex vertices of oriented rings: positions ``xy`` and unit vectors towards the
+    previous and next ring points ``up``/``un`` (all ``(n, 2)``)."""
 
     xy: FloatArray
     up: FloatArray
     un: FloatArray
-    comp: IntArray
 
     @staticmethod
     def empty() -> VertexSet:
         z = np.zeros((0, 2))
-        return VertexSet(z, z.copy(), z.copy(), np.zeros(0, dtype=np.int64))
+        return VertexSet(z, z.copy(), z.copy())
 
     def __len__(self) -> int:
         return len(self.xy)
 
 
-def convex_vertices(polygon: Polygon, key: int) -> VertexSet:
-    """The convex vertices (free-space corners) of one inflated polygon, holes included."""
+def convex_vertices(polygon: Polygon, _key: object = None) -> VertexSet:
+    """The convex vertices (free-space corners) of one inflated polygon, holes included.
+    A second argument is ignored (it once labelled each vertex's component, which nothing
+    read); callers may drop it."""
     poly = orient(polygon, sign=1.0)
     rings = [poly.exterior, *poly.interiors]
     xs, ups, uns = [], [], []
@@ -213,9 +213,7 @@ def convex_vertices(polygon: Polygon, key: int) -> VertexSet:
     if not xs:
         return VertexSet.empty()
     xy = np.concatenate(xs)
-    return VertexSet(
-        xy, np.concatenate(ups), np.concatenate(uns), np.full(len(xy), key, dtype=np.int64)
-    )
+    return VertexSet(xy, np.concatenate(ups), np.concatenate(uns))
 
 
 def concat(sets: Sequence[VertexSet]) -> VertexSet:
@@ -226,7 +224,6 @@ def concat(sets: Sequence[VertexSet]) -> VertexSet:
         np.concatenate([s.xy for s in sets]),
         np.concatenate([s.up for s in sets]),
         np.concatenate([s.un for s in sets]),
-        np.concatenate([s.comp for s in sets]),
     )
 
 

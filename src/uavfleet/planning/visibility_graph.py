@@ -104,7 +104,7 @@ class VisibilityGraphPlanner(EditableMap):
         self._blocker = Blocker(m.tol)
         self._blocker.rebuild(polys)
         self._regions = Regions.of(polys)
-        self._vs = concat([convex_vertices(p, k) for k, p in enumerate(polys)])
+        self._vs = concat([convex_vertices(p) for p in polys])
         i, j = bitangent_pairs(self._vs)
         free = self._blocker.segments_free(self._vs.xy[i], self._vs.xy[j])
         self._ei, self._ej = i[free], j[free]
@@ -115,12 +115,6 @@ class VisibilityGraphPlanner(EditableMap):
     def _sync(self) -> None:
         if self._version != self.obstacle_map.version:
             self._build()
-
-    @property
-    def edge_count(self) -> int:
-        """Number of vertex-vertex edges of the graph."""
-        self._sync()
-        return len(self._ei)
 
     # -- queries --------------------------------------------------------------------------
     def _sees(self, p: Point) -> tuple[IntArray, FloatArray]:

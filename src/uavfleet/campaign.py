@@ -48,6 +48,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from uavfleet.errors import InputError, Problem, ScenarioError
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.scenario.schema import Bool, Int, Num
 from uavfleet.scenario.validate import (
     COORD_MAX_M,
@@ -115,7 +116,7 @@ class _GenerateModel(BaseModel):
     popups: Int = Field(0, ge=0, le=MAX_ZONES)
     seed: _Seed = 0
     area: tuple[Num, Num, Num, Num] | None = None
-    margin: Num = Field(2.0, gt=0, le=LENGTH_MAX_M)
+    margin: Num = Field(DEFAULT_MARGIN_M, gt=0, le=LENGTH_MAX_M)
     kind: _Kind = "fixed_wing"
     speed_mps: Num = Field(5.0, gt=0, le=SPEED_MAX_MPS)
     moving_fraction: Num = Field(0.25, ge=0, le=1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.scenario import scenario_to_yaml, write_atomic
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.scenario.validate import MAX_TASKS, MAX_UAVS, SEED_MAX
@@ -42,7 +43,9 @@ from uavfleet.world import VehicleKind
     metavar="XMIN YMIN XMAX YMAX",
     help="Field bounds (m); default: sized from the counts.",
 )
-@click.option("--margin", type=float, default=2.0, show_default=True, help="Safety margin (m).")
+@click.option(
+    "--margin", type=float, default=DEFAULT_MARGIN_M, show_default=True, help="Safety margin (m)."
+)
 @click.option(
     "--kind",
     type=click.Choice([k.value for k in VehicleKind]),

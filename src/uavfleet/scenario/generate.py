@@ -33,7 +33,7 @@ from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon, box
 
 from uavfleet.errors import InputError
-from uavfleet.geometry import ObstacleIndex, inflate_one
+from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleIndex, inflate_one
 from uavfleet.scenario.validate import (
     COORD_MAX_M,
     LENGTH_MAX_M,
@@ -108,7 +108,7 @@ def generate_scenario(
     seed: int,
     *,
     area: Sequence[float] | None = None,
-    margin: float = 2.0,
+    margin: float = DEFAULT_MARGIN_M,
     moving_fraction: float = 0.25,
     kind: VehicleKind | str = VehicleKind.FIXED_WING,
     speed_mps: float = 5.0,

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.sim import events as ev
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.world import Obstacle, PopUp, Scenario, SimConfig, Task, UAVSpec
@@ -75,7 +76,7 @@ def synthetic_trace(
     obstacles: Sequence[Obstacle] = (Obstacle("box", BOX),),
     popups: Sequence[PopUp] = (WALL, THREAT),
     lost: Mapping[str, float] | None = None,
-    margin_m: float = 2.0,
+    margin_m: float = DEFAULT_MARGIN_M,
     area_m: tuple[float, float, float, float] | None = (0.0, 0.0, 100.0, 80.0),
     name: str = "synthetic",
 ) -> Trace:

@@ -2,6 +2,11 @@
 
 Positions are [x_m, y_m] lists in the local east-north frame; polygons are lists of
 such points. Keys ending in ``_ms`` are measured wall-clock times (not deterministic).
+
+``NegotiationHeld`` (and ``TaskAssigned.negotiation``, the summary's ``negotiations`` and
+``negotiation_ms``) records one run of the assignment layer, whichever assigner it is
+(negotiation, hungarian, sequence): the paper's word, kept so that traces, summaries and
+the golden runs stay readable across versions.
 """
 
 from __future__ import annotations

@@ -64,7 +64,7 @@ class MissionSummary:
     obstacle_intrusions: int
     margin_m: float
     margin_breaches: int
-    negotiations: int
+    negotiations: int  # runs of the assignment layer, whichever assigner (see sim.events)
     negotiation_ms: TimingStats
     planning_ms: TimingStats
     planning_timeouts: int

@@ -1,4 +1,5 @@
-"""No import cycle among uavfleet's modules.
+"""No import cycle among uavfleet's modules, and the shell (cli, link, web, distributed,
+campaign) builds simulations only through :mod:`uavfleet.api`.
 
 The graph is read from the source with :mod:`ast`: an edge for every ``import`` of a
 uavfleet module, at module level and inside functions (a lazy import is still a
@@ -143,3 +144,49 @@ def test_the_check_finds_a_cycle_through_a_lazy_import(tmp_path: Path):
 )
 def test_cycles_on_small_graphs(graph: dict[str, set[str]], want: list[list[str]]):
     assert cycles({k: frozenset(v) for k, v in graph.items()}) == want
+
+
+SHELL = (
+    "uavfleet.cli",
+    "uavfleet.link",
+    "uavfleet.web",
+    "uavfleet.distributed",
+    "uavfleet.campaign",
+)
+_BUILDERS = {
+    "uavfleet.sim": {"Simulator", "simulate", "engine", "components"},
+    "uavfleet.sim.engine": {"Simulator", "simulate"},
+    "uavfleet.sim.components": None,  # any name: the shell asks the api for parts
+}
+
+
+def simulation_builders(source: str) -> list[str]:
+    """Imports in ``source`` of what builds a simulation other than :mod:`uavfleet.api`."""
+    out: list[str] = []
+    for n in ast.walk(ast.parse(source)):
+        if isinstance(n, ast.ImportFrom) and n.module in _BUILDERS:
+            allowed = _BUILDERS[n.module]
+            out += [f"{n.module}.{a.name}" for a in n.names if allowed is None or a.name in allowed]
+        elif isinstance(n, ast.Import):
+            out += [
+                a.name
+                for a in n.names
+                if a.name in ("uavfleet.sim.engine", "uavfleet.sim.components")
+            ]
+    return sorted(out)
+
+
+def test_the_api_is_the_only_way_the_shell_builds_a_simulation():
+    root = Path(uavfleet.__file__).parent
+    shell = {m: p for m, p in modules_of(root).items() if m.startswith(SHELL)}
+    assert any(m.startswith("uavfleet.cli.") for m in shell)  # the shell was found
+    found = {m: simulation_builders(p.read_text(encoding="utf-8")) for m, p in shell.items()}
+    assert {m: b for m, b in found.items() if b} == {}
+
+
+def test_the_shell_check_sees_a_hand_built_simulator():
+    assert simulation_builders("from uavfleet.sim.engine import ObserverFn\n") == []
+    assert simulation_builders(
+        "def f():\n    from uavfleet.sim.engine import Simulator, ObserverFn\n"
+        "from uavfleet.sim import components\nimport uavfleet.sim.components\n"
+    ) == ["uavfleet.sim.components", "uavfleet.sim.components", "uavfleet.sim.engine.Simulator"]

@@ -134,7 +134,7 @@ def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
     assert res.returncode == 0, res.stderr
 
 
-def _tasking(path: str = "scenarios/paper_simulation.yaml"):  # type: ignore[no-untyped-def]
+def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None):  # type: ignore[no-untyped-def]
     """A :class:`Tasking` on a shipped scenario with a recorded schedule instead of a loop."""
     from uavfleet.sim.components import build
     from uavfleet.sim.state import UAVRecord
@@ -142,7 +142,7 @@ def _tasking(path: str = "scenarios/paper_simulation.yaml"):  # type: ignore[no-
     from uavfleet.sim.vehicles import SimulatedVehicle
 
     sc = api.load_scenario(path)
-    comp = build(sc)
+    comp = build(sc, planner=planner)
     uavs = {u.id: UAVRecord(spec=u, driver=SimulatedVehicle(u)) for u in sc.uavs}
     events: list = []
     asked: list = []
@@ -204,3 +204,53 @@ def test_tasking_marks_a_task_no_uav_can_do_unreachable_once():
     hits = [e for e in events if e.type == ev.TASK_UNREACHABLE]
     assert [e.t_s for e in hits] == [1.0] and tid in tk.unreachable
     assert u.task is None and u.loiter_center is not None
+
+
+class _TimingOut:
+    """A planner whose budget always runs out (the next ``n_timeouts`` calls), then plans
+    a straight line."""
+
+    def __init__(self, n_timeouts: int) -> None:
+        from uavfleet.geometry import ObstacleMap
+
+        self.obstacle_map = ObstacleMap()
+        self.left = n_timeouts
+        self.calls = 0
+
+    def plan(self, start, goal, budget_s=None):  # type: ignore[no-untyped-def]
+        from uavfleet.planning.base import PlanResult, PlanStatus
+
+        self.calls += 1
+        if self.left > 0:
+            self.left -= 1
+            return PlanResult(PlanStatus.TIMEOUT)
+        return PlanResult(PlanStatus.EXACT, (start, goal), math.dist(start, goal))
+
+    def lengths(self, origins, goals, budget_s=None):  # type: ignore[no-untyped-def]
+        return np.array([[math.dist(o, g) for g in goals] for o in origins])
+
+    def add_obstacle(self, oid, polygon):  # type: ignore[no-untyped-def]
+        pass
+
+    def remove_obstacle(self, oid):  # type: ignore[no-untyped-def]
+        pass
+
+
+def test_tasking_keeps_a_timed_out_task_and_retries_it_through_the_loop():
+    from uavfleet.sim.tasking import PLAN_RETRY_S
+
+    planner = _TimingOut(n_timeouts=1)
+    _sc, tk, uavs, events, asked = _tasking(planner=planner)
+    tk.request_negotiation(0.0, "mission_start")
+    tk.negotiate(0.0)
+    retries = [a for a in asked if a[1] == "replan"]
+    (t, _, (uid, tid)) = retries[0]  # the first plan timed out, the others did not
+    assert len(retries) == 1 and t == PLAN_RETRY_S and tk.plan_timeouts == 1
+    u = uavs[uid]
+    assert u.task == tid and u.follower is None and u.loiter_center is not None
+    tk.replan(t, uid, tid)  # the loop hands the retry back
+    assert u.follower is not None and u.loiter_center is None
+    assert [e.data["reason"] for e in events if e.type == ev.PATH_PLANNED][-1] == "retry"
+    calls = planner.calls
+    tk.replan(t, uid, tid)  # it has a path now: nothing to retry
+    assert planner.calls == calls

@@ -8,6 +8,7 @@ import dataclasses
 
 import numpy as np
 import shapely
+import shapely.affinity
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
@@ -78,3 +79,28 @@ def test_one_scenario_object_has_one_geometry_shared_by_the_run():
     _same(pm, g.map)
     trace = sim.run()
     assert [p.wkb for p in TraceView(trace).margin_shapes()] == [p.wkb for p in g.merged]
+
+
+def test_a_map_gives_back_its_inflation_of_one_obstacle_in_world_coordinates():
+    box = shapely.box(0, 0, 4, 3)
+    near = ObstacleMap({"a": box}, margin=1.5)
+    want = inflate_one(box, 1.5 + near.tol, near.quad_segs, near.tol)
+    assert near.inflated("a").equals_exact(want, 0.0)
+    far = ObstacleMap({"a": shapely.affinity.translate(box, 5e6, -3e6)}, margin=1.5)
+    assert far.origin != (0.0, 0.0)  # built in a local frame
+    back = shapely.affinity.translate(far.inflated("a"), -5e6, 3e6)
+    assert back.equals_exact(want, 1e-6)
+    near.add("p", shapely.box(10, 10, 11, 11))  # a pop-up joining: its own inflation
+    assert near.inflated("p").equals_exact(
+        inflate_one(shapely.box(10, 10, 11, 11), 1.5 + near.tol, near.quad_segs, near.tol), 0.0
+    )
+
+
+def test_a_learnt_popup_is_inflated_once_by_the_planner_and_the_engine_reuses_it():
+    sc = api.load_scenario("scenarios/paper_flight_popups.yaml")
+    sim = Simulator(sc)
+    sim.run()
+    grown = {pid: tr.grown for pid, tr in sim.knowledge.tracks.items() if tr.grown is not None}
+    assert grown  # static pop-ups were learnt in this scenario
+    for pid, g in grown.items():
+        assert g is not None and g.equals(sim.planner.obstacle_map.inflated(pid))

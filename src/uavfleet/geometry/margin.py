@@ -7,7 +7,9 @@ the inflated and merged map (:attr:`map`, exactly what the planners search), a p
 copy of it for a planner that adds pop-ups (:meth:`planner_map`, no second inflation),
 the merged polygons to draw (:attr:`merged`), an index and a tree over the raw polygons
 (the safety monitor's intrusions and clearance, the avoider's view of known obstacles),
-and :meth:`grow`, the one inflation of a shape that appears later (a pop-up).
+and :meth:`grow`, the inflation by the same margin of a shape that appears later (a
+moving pop-up's margin as drawn, a pop-up a plug-in planner's map does not keep; a pop-up
+the planner's map keeps is read back from it, :meth:`ObstacleMap.inflated`).
 
 :func:`geometry_of` gives the same object for the same scenario object, so validation,
 the planner, the simulator and the drawing code of one run share it.
@@ -94,7 +96,7 @@ class MarginGeometry:
         return shapely.STRtree(list(self.raw_polygons))
 
     def grow(self, shape: Polygon) -> Polygon | MultiPolygon:
-        """``shape`` (a pop-up's footprint now) inflated by the same margin."""
+        """``shape`` (a pop-up's footprint now) inflated by the same margin (m)."""
         return inflate_one(shape, self.margin_m)
 
 

@@ -191,6 +191,14 @@ class ObstacleMap:
         """A source obstacle as given (not inflated)."""
         return self._raw[oid]
 
+    def inflated(self, oid: str) -> BaseGeometry:
+        """Source obstacle ``oid`` inflated by the map's margin (plus ``tol``), before
+        merging, in world coordinates: the polygon the map built when it was added."""
+        g = self._inflated[oid]
+        if self.origin == (0.0, 0.0):
+            return g
+        return shapely.transform(g, lambda q: q + np.array(self.origin))
+
     @property
     def index(self) -> ObstacleIndex:
         if self._index is None:

@@ -413,7 +413,8 @@ class Simulator:
             return  # moving threats are the avoidance layer's (paper §6)
         self.planner.add_obstacle(p.id, p.shape_at(t))
         tr.in_planner = True
-        tr.grown = self.geometry.grow(p.shape_at(t))
+        omap = self.planner.obstacle_map  # its inflation of the pop-up, if the map keeps it
+        tr.grown = omap.inflated(p.id) if p.id in omap else self.geometry.grow(p.shape_at(t))
         for u in self._alive():
             if self._knows(u, tr):
                 self.tasking.replan_if_blocked(t, u, tr.grown)

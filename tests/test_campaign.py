@@ -9,6 +9,7 @@ import csv
 import dataclasses
 import json
 import logging
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -101,6 +102,9 @@ def test_campaign_on_cluster_matches_in_process_runs_and_records_failures(
     _, err = capsys.readouterr()
     assert code == 1  # a run failed: the campaign says so in its exit status
     assert "failed: missing-s1" in err and "file not found" in err
+    # progress in runs done (stderr is not a terminal here: plain lines, no \r)
+    assert "small: 0/4 runs (0 %)" in err and "\r" not in err
+    assert re.search(r"^small: 4/4 runs \(100 %\) 1 failed done in \d+:\d\d$", err, re.M)
     assert (out / "report.html").is_file()
 
     rows = read_rows(out / "campaign.csv")

@@ -116,8 +116,10 @@ def test_cli_generate_to_stdout_and_file(
 ) -> None:
     args = ["generate", "--uavs", "3", "--tasks", "6", "--obstacles", "5", "--popups", "2"]
     assert run([*args, "--seed", "4"]) == 0
-    text = capsys.readouterr().out
-    assert text.startswith("schema_version: 1\n")
+    text, err = capsys.readouterr()
+    assert text.startswith("schema_version: 1\n")  # the progress goes to stderr only
+    assert "checking pop-ups by simulation: 0/2 pop-ups (0 %)" in err
+    assert "checking pop-ups by simulation: 2/2 pop-ups (100 %) done in" in err
     out = tmp_path / "g.yaml"
     assert run([*args, "--seed", "4", "--out", str(out)]) == 0
     capsys.readouterr()

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping
 from typing import Any
 
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress
 
 
 @app.command()
@@ -29,7 +29,7 @@ from uavfleet.cli.app import app
     metavar="ADDR",
     help="Use an existing dask.distributed cluster (tcp://host:port) instead of a local one.",
 )
-@click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary table.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress and no summary table.")
 @click.option(
     "--report/--no-report",
     default=True,
@@ -63,16 +63,12 @@ def campaign(
     from uavfleet.campaign import load_campaign, run_campaign, summary_table
 
     c = load_campaign(spec)
-    bar: Any
-    with click.progressbar(
-        length=len(c.runs),
-        label=f"{c.name}: {len(c.runs)} runs",
-        file=sys.stderr,
-        hidden=quiet,
-    ) as bar:
+    failed = [0]
+    with Progress(c.name, len(c.runs), "runs", hidden=quiet) as bar:
 
         def progress(done: int, total: int, row: Mapping[str, Any]) -> None:
-            bar.update(1)
+            failed[0] += row.get("status") != "ok"
+            bar.update(done, total, f"{failed[0]} failed" if failed[0] else None)
 
         result = run_campaign(c, out_dir, scheduler=scheduler, workers=workers, progress=progress)
     if not quiet:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress
 from uavfleet.scenario import scenario_to_yaml, write_atomic
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.scenario.validate import MAX_TASKS, MAX_UAVS, SEED_MAX
@@ -73,6 +74,7 @@ from uavfleet.world import VehicleKind
     help="Move pop-up appearance times, checked by simulation, so that none appears "
     "where a UAV cannot turn or brake away from it.",
 )
+@click.option("--quiet", is_flag=True, help="No progress (the fairness check's, on stderr).")
 def generate(
     uavs: int,
     tasks: int,
@@ -87,6 +89,7 @@ def generate(
     name: str | None,
     out: str | None,
     fair: bool,
+    quiet: bool,
 ) -> None:
     """Generate a random scenario (YAML, schema_version 1) that always validates.
 
@@ -94,7 +97,8 @@ def generate(
     UAV starts and tasks lie in free space; pop-up threats keep a few turn radii clear of
     starts and tasks, and some move. By default each pop-up's appearance time is then
     checked by simulation (--no-fair to skip): none appears where a UAV is too close to
-    turn or brake away from it. The same arguments give the same file.
+    turn or brake away from it (one simulation per pop-up; its progress goes to stderr).
+    The same arguments give the same file.
     """
     s = generate_scenario(
         uavs,
@@ -112,7 +116,9 @@ def generate(
     if fair and s.popups:
         from uavfleet.sim.fairness import fair_popups
 
-        s = fair_popups(s, seed=seed)
+        label = "checking pop-ups by simulation"
+        with Progress(label, len(s.popups), "pop-ups", hidden=quiet) as bar:
+            s = fair_popups(s, seed=seed, progress=lambda i, n: bar.update(i, n))
     text = scenario_to_yaml(s)
     if out is None:
         click.echo(text, nl=False)

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress
 from uavfleet.errors import InputError
 from uavfleet.scenario.validate import SEED_MAX
 
@@ -80,9 +80,9 @@ def run_mission(
     web: str | None = None,
     speed: float = 1.0,
 ) -> dict[str, Any]:
-    """Simulate and write the run directory. Progress is measured against the work: the
-    larger of the share of tasks done and of ``t_max_s`` passed (a mission that ends early
-    does not show an ETA to ``t_max_s``). With ``web`` (HOST:PORT) the mission is flown at
+    """Simulate and write the run directory. Progress is measured against the work: tasks
+    done of the tasks known (``t_max_s`` is a limit, not a length, and is only shown
+    beside the mission time). With ``web`` (HOST:PORT) the mission is flown at
     ``speed`` × real time and shown on a live map while it runs."""
     from uavfleet import api
     from uavfleet.sim import events as ev
@@ -98,18 +98,9 @@ def run_mission(
         feed = LiveFeed(scenario)
         server = LiveServer(feed, host, port).start()
         click.echo(f"live map at {server.url} ({speed:g}x real time)", err=True)
-    bar: Any
     try:
-        with click.progressbar(
-            length=1000,
-            label=f"simulating {scenario.name}",
-            file=sys.stderr,
-            hidden=quiet,
-            show_eta=True,
-        ) as bar:
-            done = [0]
-            tasks = [len(scenario.tasks), 0]  # total (grows with TaskAdded), completed
-            t_max = scenario.sim.t_max_s
+        tasks = [len(scenario.tasks), 0]  # total (grows with TaskAdded), completed
+        with Progress(f"simulating {scenario.name}", tasks[0], "tasks", hidden=quiet) as bar:
 
             def observe(t: float, states: Any, events: Any) -> None:
                 for e in events:
@@ -119,11 +110,7 @@ def run_mission(
                         tasks[0] += 1
                 if feed is not None:
                     feed.update(t, states, events)
-                frac = max(t / max(t_max, 1e-9), tasks[1] / max(tasks[0], 1))
-                k = int(1000 * min(1.0, frac))
-                if k > done[0]:
-                    bar.update(k - done[0])
-                    done[0] = k
+                bar.update(tasks[1], tasks[0], f"mission time {t:.0f} s")
 
             options: dict[str, Any] = {"observer": observe}
             if web is not None:
@@ -131,21 +118,20 @@ def run_mission(
 
                 options["clock"] = WallClock(speed)
             trace = api.simulate(scenario, seed=seed, **options)
-            bar.update(1000 - done[0])
-        with click.progressbar(
-            length=1000, label="writing", file=sys.stderr, hidden=quiet or not animate
-        ) as abar:
-            seen = [0]
+        if animate:
+            from uavfleet.viz.animate import frame_times
 
-            def aprogress(done: int, total: int) -> None:
-                k = int(1000 * done / max(total, 1))
-                if k > seen[0]:
-                    abar.update(k - seen[0])
-                    seen[0] = k
-
-            api.write_outputs(
-                trace, out, picture=picture, animation=animate, animation_progress=aprogress
-            )
+            frames = len(frame_times(trace, 10, None, None))  # animate_mission's defaults
+            with Progress("drawing the animation", frames, "frames", hidden=quiet) as abar:
+                api.write_outputs(
+                    trace,
+                    out,
+                    picture=picture,
+                    animation=True,
+                    animation_progress=lambda i, n: abar.update(i, n),
+                )
+        else:
+            api.write_outputs(trace, out, picture=picture)
         if server is not None:
             import contextlib
             import threading

@@ -1,6 +1,6 @@
 """``uavfleet reproduce --out DIR``: the paper's three experiments rerun and compared.
 
-Runs the shipped paper scenarios one after the other (a progress bar each), writes a run
+Runs the shipped paper scenarios one after the other (the progress of each on stderr), writes a run
 directory per scenario under DIR with its figures and HTML report, compares the paper's
 path planner (Algorithm 1) with the exact one (``DIR/planning/``, Fig. 3), then
 ``DIR/paper.md``, which sets uavfleet's numbers beside the paper's. Bad input (DIR is a file, the scenarios
@@ -9,25 +9,20 @@ are missing) exits 2 with a one-line message.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any
 
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress as WorkProgress
 from uavfleet.reproduce import SCENARIO_KEYS, Progress
 
 
-def _bar_progress(bar: Any) -> Progress:
-    """A ``progress(fraction, stage)`` callback that moves ``bar`` (1000 steps)."""
-    seen = [0]
+def _bar_progress(bar: WorkProgress) -> Progress:
+    """A ``progress(fraction, stage)`` callback that moves ``bar`` (its share, 0..1)."""
 
     def progress(frac: float, stage: str) -> None:
-        k = int(1000 * frac)
-        if k > seen[0]:
-            bar.update(k - seen[0])
-            seen[0] = k
+        bar.update(frac, detail=stage)
 
     return progress
 
@@ -40,7 +35,7 @@ def _bar_progress(bar: Any) -> Progress:
     type=click.Path(path_type=Path),
     help="Directory to write (created): one run directory per scenario and paper.md.",
 )
-@click.option("--quiet", is_flag=True, help="No progress bars.")
+@click.option("--quiet", is_flag=True, help="No progress.")
 @click.option(
     "--animate", is_flag=True, help="Also write animation.gif in each run (slow) and embed it."
 )
@@ -63,18 +58,13 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
     rp.find_scenario_dir()  # fail before any work when the scenarios are missing
     runs = []
     for key in keys:
-        bar: Any
-        with click.progressbar(
-            length=1000, label=f"{key:<20}", file=sys.stderr, hidden=quiet, show_eta=False
-        ) as bar:
+        with WorkProgress(key, 1.0, "", hidden=quiet) as bar:
             runs.append(
                 rp.run_paper_scenario(key, root, animate=animate, progress=_bar_progress(bar))
             )
-    with click.progressbar(
-        length=1, label=f"{'path planners':<20}", file=sys.stderr, hidden=quiet, show_eta=False
-    ) as bar:
+    with WorkProgress("path planners", 1.0, "", hidden=quiet) as bar:
         cmp = rp.run_planner_comparison(root)
-        bar.update(1)
+        bar.update(1.0)
     md = rp.write_paper_md(root, runs, cmp)
     for r in runs:
         s = r.trace.summary

@@ -1,20 +1,20 @@
 """``uavfleet animate DIR`` and ``uavfleet report DIR``: pictures of a run directory.
 
 Both read a run directory written by ``uavfleet run`` (trajectory.csv, events.jsonl,
-summary.json, scenario.yaml), show a progress bar on stderr while they work, and exit 2 with
+summary.json, scenario.yaml), show their progress on stderr while they work (frames drawn, report parts written), and exit 2 with
 a one-line message when DIR is not a readable run directory.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress
 from uavfleet.errors import InputError, UAVFleetError
 
 
@@ -60,15 +60,10 @@ def make_animation(
     from uavfleet.viz.animate import animate_mission, frame_times
 
     total = len(frame_times(trace, fps, duration_s, max_frames))
-    bar: Any
-    with click.progressbar(
-        length=total, label=f"animating {out.name}", file=sys.stderr, hidden=quiet, show_eta=True
-    ) as bar:
-        done = [0]
+    with Progress(f"animating {out.name}", total, "frames", hidden=quiet) as bar:
 
         def progress(i: int, n: int) -> None:
-            bar.update(i - done[0])
-            done[0] = i
+            bar.update(i, n)
 
         return animate_mission(
             trace,
@@ -155,7 +150,7 @@ def animate(
 def report(run_dir: Path, out: Path | None, animation: bool | None, quiet: bool) -> None:
     """Write DIR/report.html: one self-contained page with the scenario, the summary, the
     mission map, snapshots, compute times, the assignment table and the event log."""
-    from uavfleet.viz.report import write_report
+    from uavfleet.viz.report import REPORT_PARTS, write_report
 
     trace = load_run(run_dir)
     if animation is True and not (run_dir / "animation.gif").is_file():
@@ -169,11 +164,10 @@ def report(run_dir: Path, out: Path | None, animation: bool | None, quiet: bool)
             trail_s=None,
             quiet=quiet,
         )
-    bar: Any
-    with click.progressbar(length=6, label="writing report", file=sys.stderr, hidden=quiet) as bar:
+    with Progress("writing the report", REPORT_PARTS, "parts", hidden=quiet) as bar:
 
         def progress(label: str, i: int, n: int) -> None:
-            bar.update(1)
+            bar.update(i, n, label)
 
         path = write_report(
             run_dir, trace=trace, out=out, progress=progress, embed_animation=animation is not False

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,7 +21,8 @@ from uavfleet.reproduce.constants import (
 from uavfleet.reproduce.facts import snapshot_plan
 from uavfleet.reproduce.figures import _caption_snapshots
 from uavfleet.reproduce.planners import PlannerComparison
-from uavfleet.sim.trace import Trace
+from uavfleet.sim.events import TASK_ADDED, TASK_COMPLETED
+from uavfleet.sim.trace import Trace, TraceEvent
 
 
 @dataclass(frozen=True)
@@ -111,10 +112,16 @@ def run_paper_scenario(
     scenario = api.load_scenario(path)
     sim_share = 0.4 if animate else 0.55
 
-    def sim_progress(t: float, total: float) -> None:
-        say(sim_share * min(1.0, t / max(total, 1e-9)), "simulating")
+    tasks = [len(scenario.tasks), 0]  # known (grows with TaskAdded), completed
 
-    trace = api.simulate(scenario, progress=sim_progress)
+    def observe(t: float, states: object, events: Sequence[TraceEvent]) -> None:
+        # measured against the work (tasks done), not against t_max_s
+        for e in events:
+            tasks[1] += e.type == TASK_COMPLETED
+            tasks[0] += e.type == TASK_ADDED
+        say(sim_share * tasks[1] / max(tasks[0], 1), f"simulating, mission time {t:.0f} s")
+
+    trace = api.simulate(scenario, observer=observe)
     run_dir = root / spec.key
     say(sim_share, "writing the run")
     api.write_outputs(trace, run_dir)

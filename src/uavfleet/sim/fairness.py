@@ -13,6 +13,7 @@ planner, and the generator's clearance from the starts applies).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 from shapely.geometry import Point
@@ -34,9 +35,17 @@ def turn_away_m(spec: UAVSpec, margin_m: float, dt_s: float) -> float:
     return need + margin_m + v * dt_s
 
 
-def fair_popups(scenario: Scenario, *, seed: int = 0, tries: int = 20) -> Scenario:
+def fair_popups(
+    scenario: Scenario,
+    *,
+    seed: int = 0,
+    tries: int = 20,
+    progress: Callable[[int, int], None] | None = None,
+) -> Scenario:
     """``scenario`` with every pop-up's ``appears_s`` such that no UAV is within
     :func:`turn_away_m` of it at that moment (see the module doc). Deterministic.
+    ``progress(checked, total)`` is called after each pop-up's time is settled (a restarted
+    pass counts again from the pop-ups it fixed at 0 s).
 
     A pop-up that no later time suits is fixed at 0 s and the pass starts again with it
     in place (at most once per pop-up), so every accepted time was checked against a
@@ -45,14 +54,18 @@ def fair_popups(scenario: Scenario, *, seed: int = 0, tries: int = 20) -> Scenar
         return scenario
     at_start: set[str] = set()
     while True:
-        result, failed = _pass(scenario, at_start, seed, tries)
+        result, failed = _pass(scenario, at_start, seed, tries, progress)
         if failed is None:
             return result
         at_start.add(failed)
 
 
 def _pass(
-    scenario: Scenario, at_start: set[str], seed: int, tries: int
+    scenario: Scenario,
+    at_start: set[str],
+    seed: int,
+    tries: int,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Scenario, str | None]:
     rng = np.random.default_rng(seed)
     specs = {u.id: u for u in scenario.uavs}
@@ -78,6 +91,8 @@ def _pass(
                 return scenario, p.id
         accepted.append(dataclasses.replace(p, appears_s=t_ok))
         last_t = max(last_t, t_ok)
+        if progress is not None:
+            progress(len(accepted), len(scenario.popups))
     order = {p.id: i for i, p in enumerate(scenario.popups)}
     popups = tuple(sorted(accepted, key=lambda q: order[q.id]))
     return dataclasses.replace(scenario, popups=popups), None

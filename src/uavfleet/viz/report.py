@@ -34,6 +34,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 Progress = Callable[[str, int, int], None]
+
+REPORT_PARTS = 6
+"""Parts :func:`render_report` reports progress on: ``progress(label, done, REPORT_PARTS)``."""
 SECTIONS = (
     "scenario",
     "summary",
@@ -233,7 +236,7 @@ def render_report(
 ) -> str:
     """The report page of ``trace`` as an HTML string (see the module doc for its sections)."""
     require_matplotlib()
-    total = 6
+    total = REPORT_PARTS
     step = 0
 
     def tick(label: str) -> None:

@@ -19,7 +19,9 @@ a shared machine and noisy.
 
 ``--dist uniform,clustered,one_base,many_tasks`` runs obstacle-free instances of each task
 distribution instead (20 x 200; many_tasks 10 x 200) and prints the sequence planner's
-gap to PyVRP and OR-Tools per distribution (``--anchor-s``: their time limit).
+gap to PyVRP and OR-Tools per distribution (``--anchor-s``: their time limit;
+``--anchor-clock cpu`` counts PyVRP's limit in CPU seconds, so that a loaded machine does
+not starve it of iterations; ``--no-ortools`` leaves OR-Tools out).
 
 Run: ``make bench`` (installs the ``bench`` extra) or ``.venv/bin/python
 benchmarks/task_assignment.py [--quick]``. Prints one table per cost model.
@@ -157,9 +159,34 @@ def ortools_solve(mat: np.ndarray, n: int, seconds: float):
     return makespan_of(routes, mat, n)
 
 
+class MaxCpuTime:
+    """PyVRP stopping criterion: ``seconds`` of this process's CPU time (PyVRP's own
+    ``MaxRuntime`` counts wall time, which on a loaded machine buys it fewer iterations)."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+        self.start: float | None = None
+
+    def __call__(self, best_cost: float) -> bool:
+        now = time.process_time()
+        if self.start is None:
+            self.start = now
+        return now - self.start > self.seconds
+
+
+ANCHOR_CLOCK = {"clock": "wall", "ortools": True}  # set by --anchor-clock / --no-ortools
+
+
+def pyvrp_label(seconds: float) -> str:
+    cpu = " CPU" if ANCHOR_CLOCK["clock"] == "cpu" else ""
+    return f"PyVRP {seconds:.0f}{cpu} s"
+
+
 def pyvrp_solve(mat: np.ndarray, n: int, seconds: float, lb: float):
     from pyvrp import Model
     from pyvrp.stop import MaxRuntime
+
+    stop = MaxCpuTime if ANCHOR_CLOCK["clock"] == "cpu" else MaxRuntime
 
     size = mat.shape[0]
     dist = np.rint(np.where(np.isfinite(mat), mat, 1e7) * SCALE).astype(np.int64).tolist()
@@ -185,7 +212,7 @@ def pyvrp_solve(mat: np.ndarray, n: int, seconds: float, lb: float):
             for b, lb in enumerate(locs):
                 if a != b:
                     model.add_edge(la, lb, distance=row[b])
-        res = model.solve(stop=MaxRuntime(seconds / steps), display=False, seed=0)
+        res = model.solve(stop=stop(seconds / steps), display=False, seed=0)
         if not res.is_feasible():
             lo = limit if limit is not None else lo
             continue
@@ -333,10 +360,11 @@ def bench_one(
     for secs in anchors:
         if secs > 1 and m >= skip_long_at:
             anchor_res[f"OR-Tools {secs:.0f} s"] = None
-            anchor_res[f"PyVRP {secs:.0f} s"] = None
+            anchor_res[pyvrp_label(secs)] = None
             continue
-        anchor_res[f"OR-Tools {secs:.0f} s"] = ortools_solve(mat, n, secs)
-        anchor_res[f"PyVRP {secs:.0f} s"] = pyvrp_solve(mat, n, secs, lb)
+        if ANCHOR_CLOCK["ortools"]:
+            anchor_res[f"OR-Tools {secs:.0f} s"] = ortools_solve(mat, n, secs)
+        anchor_res[pyvrp_label(secs)] = pyvrp_solve(mat, n, secs, lb)
     found = [v[0] for v in anchor_res.values() if v is not None]
     best = min(found) if found else math.nan
     ours = run_assigners(agents, tasks, factory, budget_s)
@@ -399,7 +427,7 @@ def summary(label: str, rows: list[tuple]) -> None:
 def gap_table(rows_by_dist: dict[str, list[tuple]], anchor_s: float) -> None:
     """The sequence planner per distribution against each anchor at ``anchor_s`` (mean
     and worst over the seeds: its mission makespan over the anchor's static plan)."""
-    py, ort = f"PyVRP {anchor_s:.0f} s", f"OR-Tools {anchor_s:.0f} s"
+    py, ort = pyvrp_label(anchor_s), f"OR-Tools {anchor_s:.0f} s"
     print(f"\n### sequence planner vs the anchors at {anchor_s:.0f} s, per distribution\n")
     print("| distribution | size | runs | vs PyVRP mean | worst | vs OR-Tools mean | worst "
           "| ms/event median | max |")  # fmt: skip
@@ -466,7 +494,17 @@ def main() -> None:
         default=10.0,
         help="with --dist: the anchors' time limit per instance (s) [10; 60 for the record]",
     )
+    ap.add_argument(
+        "--anchor-clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="PyVRP's time limit in wall seconds (PyVRP's MaxRuntime) or in CPU seconds of "
+        "this process (fair on a loaded machine: the same work as on a quiet one)",
+    )
+    ap.add_argument("--no-ortools", action="store_true", help="PyVRP as the only anchor")
     args = ap.parse_args()
+    ANCHOR_CLOCK["clock"] = args.anchor_clock
+    ANCHOR_CLOCK["ortools"] = not args.no_ortools
     warnings.filterwarnings("ignore", module="pyvrp")  # penalty warnings while bisecting
     sizes = [(3, 10), (10, 50), (20, 200), (50, 1000)]
     anchors = [1.0, 10.0]

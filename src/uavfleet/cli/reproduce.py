@@ -46,11 +46,21 @@ def _bar_progress(bar: WorkProgress) -> Progress:
     type=click.Choice(SCENARIO_KEYS),
     help="Run only this paper scenario (repeatable).  [default: all three]",
 )
-def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...]) -> None:
+@click.option(
+    "--with-mavlink",
+    "mavlink",
+    is_flag=True,
+    help="Also fly the pop-up flight over MAVLink (sim-vehicle and ground-station "
+    "processes on loopback UDP, --rate 5: about a minute) and add its table to paper.md.",
+)
+def reproduce(
+    out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...], mavlink: bool
+) -> None:
     """Rerun the paper's simulation and flight experiments and write OUT/paper.md, which
     compares uavfleet's numbers with the paper's (negotiations, tasks per UAV, compute
     time per event against the tick, Table 2, pop-up detours, the paper's path planner
-    against the exact one), with the figures of each run and Fig. 3."""
+    against the exact one), with the figures of each run and Fig. 3. With --with-mavlink,
+    the pop-up flight also flies through the ground station and simulated autopilots."""
     from uavfleet import reproduce as rp
 
     keys = scenarios or SCENARIO_KEYS
@@ -62,10 +72,14 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
             runs.append(
                 rp.run_paper_scenario(key, root, animate=animate, progress=_bar_progress(bar))
             )
+    flight = None
+    if mavlink:
+        with WorkProgress("pop-up flight over MAVLink", 1.0, "", hidden=quiet) as bar:
+            flight = rp.fly_popups_over_mavlink(root, progress=_bar_progress(bar))
     with WorkProgress("path planners", 1.0, "", hidden=quiet) as bar:
         cmp = rp.run_planner_comparison(root)
         bar.update(1.0)
-    md = rp.write_paper_md(root, runs, cmp)
+    md = rp.write_paper_md(root, runs, cmp, flight)
     for r in runs:
         s = r.trace.summary
         click.echo(
@@ -77,5 +91,14 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
         click.echo(
             f"paper planner on {g.map}: length ratio median {g.median_ratio:.4f}, max "
             f"{g.max_ratio:.4f} over {g.detours} detours, {g.time_ratio:.1f}x the exact time"
+        )
+    if flight is not None:
+        s = flight.summary
+        clock = s.get("ground_station", {}).get("clock", {})
+        click.echo(
+            f"pop-up flight over MAVLink: {s.get('tasks_completed')}/{s.get('tasks_total')} "
+            f"tasks, {len(flight.popups_met())}/{flight.popups_total()} pop-ups met, "
+            f"{s.get('margin_breaches')} margin breaches, worst lag "
+            f"{clock.get('worst_lag_s')} s -> {flight.run_dir}/"
         )
     click.echo(f"wrote {md}")

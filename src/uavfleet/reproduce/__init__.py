@@ -25,8 +25,11 @@ The package's pieces, each importing only those above it:
 - :mod:`~uavfleet.reproduce.figures`: captions of the Fig. 5 snapshots
 - :mod:`~uavfleet.reproduce.planners`: the paper's path planner against the exact one
 - :mod:`~uavfleet.reproduce.runs`: running one scenario (:func:`run_paper_scenario`)
+- :mod:`~uavfleet.reproduce.mavlink_flight`: the pop-up flight over MAVLink, in processes
+  (:func:`fly_popups_over_mavlink`, optional)
 - :mod:`~uavfleet.reproduce.text`, :mod:`~uavfleet.reproduce.section_simulation`,
-  :mod:`~uavfleet.reproduce.section_flights`, :mod:`~uavfleet.reproduce.section_planning`,
+  :mod:`~uavfleet.reproduce.section_flights`, :mod:`~uavfleet.reproduce.section_mavlink`,
+  :mod:`~uavfleet.reproduce.section_planning`,
   :mod:`~uavfleet.reproduce.markdown`: ``paper.md``
 - :mod:`~uavfleet.reproduce.experiments`: all of it (:func:`reproduce`)
 - :mod:`~uavfleet.reproduce.readme_images`: the README's pictures
@@ -55,6 +58,7 @@ from uavfleet.reproduce.facts import (
 )
 from uavfleet.reproduce.figures import snapshot_caption
 from uavfleet.reproduce.markdown import render_paper_md, write_paper_md
+from uavfleet.reproduce.mavlink_flight import MavlinkFlight, fly_popups_over_mavlink
 from uavfleet.reproduce.planners import GapRow, PlannerComparison, compare_planners
 from uavfleet.reproduce.readme_images import README_IMAGE_SIZE, write_readme_images
 from uavfleet.reproduce.runs import (
@@ -75,6 +79,7 @@ __all__ = [
     "SIMULATION",
     "EventCompute",
     "GapRow",
+    "MavlinkFlight",
     "NegotiationFacts",
     "PaperScenario",
     "PlannerComparison",
@@ -84,6 +89,7 @@ __all__ = [
     "compare_planners",
     "event_computes",
     "find_scenario_dir",
+    "fly_popups_over_mavlink",
     "handovers",
     "negotiation_facts",
     "prepare_out",

@@ -9,6 +9,7 @@ from pathlib import Path
 from uavfleet.errors import InputError
 from uavfleet.reproduce.constants import SCENARIO_KEYS, SIMULATION
 from uavfleet.reproduce.markdown import write_paper_md
+from uavfleet.reproduce.mavlink_flight import DEFAULT_RATE, fly_popups_over_mavlink
 from uavfleet.reproduce.planners import PlannerComparison, compare_planners
 from uavfleet.reproduce.runs import (
     Reproduction,
@@ -29,12 +30,17 @@ def reproduce(
     animation_max_frames: int | None = None,
     progress: Callable[[str, float, str], None] | None = None,
     planning: bool = True,
+    mavlink: bool = False,
+    mavlink_rate: float = DEFAULT_RATE,
 ) -> Reproduction:
     """Run the paper scenarios ``scenarios`` and write their run directories and
     ``out/paper.md``. ``progress(scenario, fraction, stage)`` reports each one's work.
     With ``planning``, also compare the paper's path planner with the exact one
     (:func:`run_planner_comparison`: ``out/planning/candidates.png`` and a section of
-    ``paper.md``)."""
+    ``paper.md``). With ``mavlink``, also fly the pop-up scenario over MAVLink with
+    ``uavfleet sim-vehicle`` and ``uavfleet ground-station`` processes at ``mavlink_rate``
+    (:func:`~uavfleet.reproduce.mavlink_flight.fly_popups_over_mavlink`; progress reported
+    as scenario ``"mavlink"``)."""
     if not scenarios:
         raise InputError("scenarios: at least one paper scenario is needed")
     for k in scenarios:
@@ -57,9 +63,19 @@ def reproduce(
                 progress=one,
             )
         )
+    flight = None
+    if mavlink:
+
+        def fly(frac: float, stage: str) -> None:
+            if progress is not None:
+                progress("mavlink", frac, stage)
+
+        flight = fly_popups_over_mavlink(
+            root, scenario_dir=scenario_dir, rate=mavlink_rate, progress=fly
+        )
     cmp = run_planner_comparison(root, scenario_dir=scenario_dir) if planning else None
-    md = write_paper_md(root, runs, cmp)
-    return Reproduction(root, tuple(runs), md, cmp)
+    md = write_paper_md(root, runs, cmp, flight)
+    return Reproduction(root, tuple(runs), md, cmp, flight)
 
 
 def run_planner_comparison(

@@ -7,10 +7,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from uavfleet import __version__
-from uavfleet.reproduce.constants import FLIGHT_NOFLY, SIMULATION
+from uavfleet.reproduce.constants import FLIGHT_NOFLY, FLIGHT_POPUPS, SIMULATION
+from uavfleet.reproduce.mavlink_flight import MavlinkFlight
 from uavfleet.reproduce.planners import PlannerComparison
 from uavfleet.reproduce.runs import ScenarioRun, prepare_out
 from uavfleet.reproduce.section_flights import _nofly_md, _popups_md
+from uavfleet.reproduce.section_mavlink import _mavlink_md
 from uavfleet.reproduce.section_planning import _planning_md
 from uavfleet.reproduce.section_simulation import _simulation_md
 from uavfleet.reproduce.text import _rel
@@ -20,9 +22,11 @@ def render_paper_md(
     runs: Sequence[ScenarioRun],
     root: str | os.PathLike[str],
     planning: PlannerComparison | None = None,
+    mavlink: MavlinkFlight | None = None,
 ) -> str:
     """The text of ``paper.md`` for ``runs`` and, when given, the path-planning
-    comparison ``planning`` (links relative to ``root``)."""
+    comparison ``planning`` and the pop-up flight over MAVLink ``mavlink`` (links
+    relative to ``root``)."""
     base = Path(root)
     parts = [
         "# uavfleet beside the paper",
@@ -54,6 +58,11 @@ def render_paper_md(
             body, n = _nofly_md(r, base)
         else:
             body, n = _popups_md(r, base)
+        parts.append(body)
+        notes += n
+    if mavlink is not None:
+        simulated = next((r for r in runs if r.spec.key == FLIGHT_POPUPS), None)
+        body, n = _mavlink_md(mavlink, simulated, base)
         parts.append(body)
         notes += n
     if planning is not None:
@@ -88,13 +97,15 @@ def write_paper_md(
     out: str | os.PathLike[str],
     runs: Sequence[ScenarioRun],
     planning: PlannerComparison | None = None,
+    mavlink: MavlinkFlight | None = None,
 ) -> Path:
-    """Write ``out/paper.md`` for ``runs`` (and ``planning``) and return its path."""
+    """Write ``out/paper.md`` for ``runs`` (and ``planning``, ``mavlink``) and return its
+    path."""
     root = prepare_out(out)
     path = root / "paper.md"
     tmp = path.with_name(".paper.md.partial")
     try:
-        tmp.write_text(render_paper_md(runs, root, planning), encoding="utf-8")
+        tmp.write_text(render_paper_md(runs, root, planning, mavlink), encoding="utf-8")
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

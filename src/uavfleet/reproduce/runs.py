@@ -7,6 +7,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from uavfleet.errors import InputError
 from uavfleet.reproduce.constants import (
@@ -23,6 +24,9 @@ from uavfleet.reproduce.figures import _caption_snapshots
 from uavfleet.reproduce.planners import PlannerComparison
 from uavfleet.sim.events import TASK_ADDED, TASK_COMPLETED
 from uavfleet.sim.trace import Trace, TraceEvent
+
+if TYPE_CHECKING:
+    from uavfleet.reproduce.mavlink_flight import MavlinkFlight
 
 
 @dataclass(frozen=True)
@@ -42,12 +46,14 @@ class ScenarioRun:
 @dataclass(frozen=True)
 class Reproduction:
     """Everything :func:`~uavfleet.reproduce.reproduce` wrote: the runs in order,
-    ``paper.md`` and the path-planning comparison (None when not asked for)."""
+    ``paper.md``, the path-planning comparison and the pop-up flight over MAVLink (each
+    None when not asked for)."""
 
     out: Path
     runs: tuple[ScenarioRun, ...]
     paper_md: Path
     planning: PlannerComparison | None = None
+    mavlink: MavlinkFlight | None = None
 
 
 def find_scenario_dir() -> Path:

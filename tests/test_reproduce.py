@@ -149,6 +149,13 @@ def test_progress_is_monotone_and_reaches_the_end(repro):
         assert fracs == sorted(fracs), key
         assert fracs[-1] == 1.0 and 0.0 <= fracs[0] < 0.5
         assert {"simulating", "report"} <= {s for _, s in steps}
+    # the simulation's share is measured in tasks done (0.55 of the scenario's work
+    # without an animation), not in mission time against t_max_s
+    for key, steps in seen.items():
+        total = _summary(repro[0].out / key)["tasks_total"]
+        sim = {round(f, 9) for f, s in steps if s == "simulating"}
+        assert sim <= {round(0.55 * k / total, 9) for k in range(total + 1)}, (key, sim)
+        assert len(sim) > 1
 
 
 def test_paper_md_links_only_relative_files_that_exist(repro, paper_md):

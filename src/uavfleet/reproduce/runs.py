@@ -125,7 +125,7 @@ def run_paper_scenario(
         for e in events:
             tasks[1] += e.type == TASK_COMPLETED
             tasks[0] += e.type == TASK_ADDED
-        say(sim_share * tasks[1] / max(tasks[0], 1), f"simulating, mission time {t:.0f} s")
+        say(sim_share * tasks[1] / max(tasks[0], 1), "simulating")
 
     trace = api.simulate(scenario, observer=observe)
     run_dir = root / spec.key

@@ -101,11 +101,15 @@ class Progress:
         return f"{num(min(self.done, self.total))}/{num(self.total)} {self.unit}"
 
     def _line(self, final: bool) -> str:
+        return f"{self.label}: {self._rest(final)}"
+
+    def _rest(self, final: bool) -> str:
+        """The line after the label: the count, the share, the detail, the time."""
         frac = self.fraction()
         elapsed = time.monotonic() - self._start
-        parts = [f"{self.label}:", f"{100 * frac:.0f} %"]
+        parts = [f"{100 * frac:.0f} %"]
         if self.unit:
-            parts[1:] = [self._count(), f"({100 * frac:.0f} %)"]
+            parts = [self._count(), f"({100 * frac:.0f} %)"]
         if self.detail:
             parts.append(self.detail)
         if final:
@@ -125,8 +129,7 @@ class Progress:
             frac = self.fraction()
             fill = round(BAR_WIDTH * frac)
             bar = "#" * fill + "-" * (BAR_WIDTH - fill)
-            label, _, rest = self._line(final).partition(": ")
-            text = f"{label} [{bar}] {rest}"
+            text = f"{self.label} [{bar}] {self._rest(final)}"
             pad = " " * max(0, self._width - len(text))
             self._width = len(text)
             self.stream.write("\r" + text + pad + ("\n" if final else ""))

@@ -26,7 +26,7 @@ def _same(m_ref: np.ndarray, m: np.ndarray) -> None:
 
 
 def _uses_trees(ip: IntersectionPlanner) -> bool:
-    return ip._g_active
+    return ip._graph.active
 
 
 @pytest.mark.parametrize("mode", sorted(MODES))
@@ -172,11 +172,11 @@ def test_edges_blocked_by_a_removed_obstacle_are_free_again(mode: str) -> None:
 def _seen_oracle(ip: IntersectionPlanner, p: tuple[float, float]) -> set[tuple[float, float]]:
     """Vertices ``p`` sees along a tangent segment, recomputed from scratch (one shapely
     segment test each)."""
-    cand = ip._seen_from_point(np.asarray(p, dtype=float))
+    cand = ip._corners.seen_from_point(np.asarray(p, dtype=float))
     return {
         (float(ip._xy[v, 0]), float(ip._xy[v, 1]))
         for v in cand.tolist()
-        if ip._blocker.segment_free(p, (float(ip._xy[v, 0]), float(ip._xy[v, 1])))
+        if ip._corners.blocker.segment_free(p, (float(ip._xy[v, 0]), float(ip._xy[v, 1])))
     }
 
 
@@ -192,7 +192,7 @@ def test_destination_visibility_cache_is_repaired_on_map_changes(seed: int) -> N
     pts = random_points(36, rng, map_side(n, 40.0))
     o, d = pts[:8], pts[8:]
     ip.lengths(o, d)
-    assert ip._pvis
+    assert ip._graph._pvis
     extra = random_obstacles(3, rng, spacing=40.0 * np.sqrt(n / 3))
     changes = [
         ("add", "p0", extra[0]),
@@ -207,8 +207,8 @@ def test_destination_visibility_cache_is_repaired_on_map_changes(seed: int) -> N
             ip.add_obstacle(oid, poly)
         else:
             ip.remove_obstacle(oid)
-        for p in list(ip._pvis)[::3]:
-            ids, _ = ip._visible_vertices(np.asarray(p, dtype=float))
+        for p in list(ip._graph._pvis)[::3]:
+            ids, _ = ip._graph._visible_vertices(np.asarray(p, dtype=float))
             got = {(float(ip._xy[v, 0]), float(ip._xy[v, 1])) for v in ids.tolist()}
             assert got == _seen_oracle(ip, p)
         _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))

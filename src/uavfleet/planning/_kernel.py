@@ -1,0 +1,239 @@
+"""Compiled inner loops of the intersection planner: segment tests against a uniform grid
+of obstacle edges, and the candidate corners of one expansion.
+
+Lengths in metres, the planner's local frame. Written as plain loops over flat arrays so
+numba compiles them (``cache=True``: compiled once per machine, then loaded).
+
+Segment test (``seg_blocked`` / ``segs_blocked``). The edges are those of the *eroded*
+polygons of :class:`uavfleet.planning._common.Blocker` (every ring, holes included). A
+segment whose two endpoints are free (outside every eroded polygon: the start, the goal
+and the corners of the inflated polygons all are) is blocked iff it meets one of those
+edges, closed segments, touching included: exactly ``intersects(eroded polygon)``, the
+Blocker's predicate, for such endpoints. Each edge is registered in every grid cell its
+bounding box overlaps; a segment visits, column by column, every cell its own extent in
+that column overlaps. Both covers are padded by ``PAD`` cell sizes, so every edge a segment
+meets shares a visited cell with it; a per-call stamp skips edges already tested. The
+first edge met ends the walk.
+
+Candidates (``candidates``): the tangency, tautness and ``f < ub`` filters of
+:mod:`uavfleet.planning.intersection`, in one pass over the corners.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+PAD = 1e-6  # cover padding, in cell sizes
+
+
+@njit(cache=True)
+def _cell(v):
+    """``floor(v)`` as an integer, ``v`` first clamped to a range that cannot overflow."""
+    return math.floor(min(max(v, -2.0), 4.0e9))
+
+
+@njit(cache=True)
+def grid_count(ax, ay, bx, by, x0, y0, inv, nx, ny):
+    """Cells ``[i0, i1] x [j0, j1]`` per edge and the number of edges per cell."""
+    n = len(ax)
+    box = np.empty((n, 4), dtype=np.int64)
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for e in range(n):
+        lo_x = (min(ax[e], bx[e]) - x0) * inv - PAD
+        hi_x = (max(ax[e], bx[e]) - x0) * inv + PAD
+        lo_y = (min(ay[e], by[e]) - y0) * inv - PAD
+        hi_y = (max(ay[e], by[e]) - y0) * inv + PAD
+        i0 = max(0, min(nx - 1, _cell(lo_x)))
+        i1 = max(0, min(nx - 1, _cell(hi_x)))
+        j0 = max(0, min(ny - 1, _cell(lo_y)))
+        j1 = max(0, min(ny - 1, _cell(hi_y)))
+        box[e, 0], box[e, 1], box[e, 2], box[e, 3] = i0, i1, j0, j1
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                count[i * ny + j + 1] += 1
+    return box, count
+
+
+@njit(cache=True)
+def grid_fill(box, start, nx, ny):
+    """The edge ids of every cell, cell ``c``'s at ``items[start[c]:start[c + 1]]``."""
+    items = np.empty(start[-1], dtype=np.int64)
+    at = start[:-1].copy()
+    for e in range(len(box)):
+        for i in range(box[e, 0], box[e, 1] + 1):
+            for j in range(box[e, 2], box[e, 3] + 1):
+                c = i * ny + j
+                items[at[c]] = e
+                at[c] += 1
+    return items
+
+
+@njit(cache=True)
+def _orient(ax, ay, bx, by, cx, cy):
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@njit(cache=True)
+def _on(ax, ay, bx, by, cx, cy):
+    """``c`` (collinear with ``a-b``) within the segment's bounding box."""
+    return min(ax, bx) <= cx <= max(ax, bx) and min(ay, by) <= cy <= max(ay, by)
+
+
+@njit(cache=True)
+def _meets(px, py, qx, qy, ax, ay, bx, by):
+    """Whether the closed segments ``p-q`` and ``a-b`` share a point."""
+    d1 = _orient(px, py, qx, qy, ax, ay)
+    d2 = _orient(px, py, qx, qy, bx, by)
+    if (d1 > 0.0 and d2 > 0.0) or (d1 < 0.0 and d2 < 0.0):
+        return False
+    d3 = _orient(ax, ay, bx, by, px, py)
+    d4 = _orient(ax, ay, bx, by, qx, qy)
+    if (d3 > 0.0 and d4 > 0.0) or (d3 < 0.0 and d4 < 0.0):
+        return False
+    if d1 != 0.0 or d2 != 0.0 or d3 != 0.0 or d4 != 0.0:
+        return True
+    # collinear: overlapping extents
+    return (
+        _on(px, py, qx, qy, ax, ay)
+        or _on(px, py, qx, qy, bx, by)
+        or _on(ax, ay, bx, by, px, py)
+        or _on(ax, ay, bx, by, qx, qy)
+    )
+
+
+@njit(cache=True)
+def seg_blocked(px, py, qx, qy, ax, ay, bx, by, x0, y0, inv, nx, ny, start, items, stamp, tick):
+    """Whether the segment ``p-q`` meets an edge (module doc). ``stamp`` (per edge) and
+    ``tick`` (unique to this call) skip edges already tested."""
+    lo_x = (min(px, qx) - x0) * inv - PAD
+    hi_x = (max(px, qx) - x0) * inv + PAD
+    if hi_x < 0.0 or lo_x > nx:
+        return False
+    i0 = max(0, _cell(lo_x))
+    i1 = min(nx - 1, _cell(hi_x))
+    dx = qx - px
+    for i in range(i0, i1 + 1):
+        # the segment's y-extent over the column [i, i + 1] (grid units)
+        if dx != 0.0:
+            xa = max(min(px, qx), x0 + i / inv)
+            xb = min(max(px, qx), x0 + (i + 1) / inv)
+            ya = py + (xa - px) / dx * (qy - py)
+            yb = py + (xb - px) / dx * (qy - py)
+        else:
+            ya, yb = py, qy
+        lo_y = (min(ya, yb) - y0) * inv - PAD
+        hi_y = (max(ya, yb) - y0) * inv + PAD
+        if hi_y < 0.0 or lo_y > ny:
+            continue
+        j0 = max(0, _cell(lo_y))
+        j1 = min(ny - 1, _cell(hi_y))
+        for j in range(j0, j1 + 1):
+            c = i * ny + j
+            for k in range(start[c], start[c + 1]):
+                e = items[k]
+                if stamp[e] == tick:
+                    continue
+                stamp[e] = tick
+                if _meets(px, py, qx, qy, ax[e], ay[e], bx[e], by[e]):
+                    return True
+    return False
+
+
+@njit(cache=True)
+def segs_blocked(p, q, ax, ay, bx, by, x0, y0, inv, nx, ny, start, items, stamp, tick):
+    """:func:`seg_blocked` for every row of the ``(n, 2)`` arrays ``p``, ``q``; ticks
+    ``tick + 1 .. tick + n`` are used."""
+    n = len(p)
+    out = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        out[k] = seg_blocked(
+            p[k, 0],
+            p[k, 1],
+            q[k, 0],
+            q[k, 1],
+            ax,
+            ay,
+            bx,
+            by,
+            x0,
+            y0,
+            inv,
+            nx,
+            ny,
+            start,
+            items,
+            stamp,
+            tick + 1 + k,
+        )
+    return out
+
+
+@njit(cache=True)
+def _separates(dx, dy, thr, upx, upy, unx, uny):
+    a1 = dx * upy - dy * upx
+    a2 = dx * uny - dy * unx
+    return (a1 > thr and a2 < -thr) or (a1 < -thr and a2 > thr)
+
+
+@njit(cache=True)
+def candidates(
+    px,
+    py,
+    x,
+    X,
+    Y,
+    UPX,
+    UPY,
+    UNX,
+    UNY,
+    alive,
+    closed,
+    ddx,
+    ddy,
+    side,
+    gx,
+    goal_x,
+    goal_y,
+    ub,
+    eps,
+):
+    """Candidate successors of the node at ``(px, py)`` and their ``f`` (m).
+
+    ``x``: the node's corner id, or -1 for the start (a free point: only tangency at the
+    candidate, and no candidate at the point itself; -2: the point itself kept). For a corner: tangent at both ends,
+    not closed, and, when ``side`` is not 0, turning towards the corner's obstacle
+    relative to the incoming unit direction ``(ddx, ddy)``. Every kept candidate has
+    ``f = gx + |p - c| + |c - goal| < ub``."""
+    n = len(X)
+    ids = np.empty(n, dtype=np.int64)
+    fs = np.empty(n, dtype=np.float64)
+    m = 0
+    for c in range(n):
+        if not alive[c] or closed[c]:
+            continue
+        dx = X[c] - px
+        dy = Y[c] - py
+        length = math.sqrt(dx * dx + dy * dy)
+        thr = eps * length
+        if x >= 0:
+            if not thr > 0.0:
+                continue
+            if _separates(dx, dy, thr, UPX[x], UPY[x], UNX[x], UNY[x]):
+                continue
+        elif x == -1 and dx == 0.0 and dy == 0.0:
+            continue
+        if _separates(dx, dy, thr, UPX[c], UPY[c], UNX[c], UNY[c]):
+            continue
+        if side != 0.0 and length > 0.0:
+            turn = (ddx * dy - ddy * dx) / length * side
+            if turn < -eps:
+                continue
+        f = gx + length + math.hypot(X[c] - goal_x, Y[c] - goal_y)
+        if f < ub:
+            ids[m] = c
+            fs[m] = f
+            m += 1
+    return ids[:m], fs[:m]

@@ -1,0 +1,335 @@
+"""The intersection planner's many-query mechanism: the completed visibility graph with
+Dijkstra trees per destination, behind :meth:`IntersectionPlanner.lengths`.
+
+See :mod:`uavfleet.planning.intersection` for when it is used. Lengths in metres, the
+obstacle map's local frame. The graph holds every bitangent pair of live corners with its
+segment test (the reduced visibility graph); corner ids are append-only (see
+:mod:`uavfleet.planning._corners`), so after a map change the graph and the per-point
+visible sets are repaired, not rebuilt: dead pairs dropped, free pairs crossing an added
+polygon blocked, blocked pairs crossing a removed one re-tested, the new corners' pairs
+added on the next :meth:`CompletedGraph.complete`. Trees are cached per destination point
+until the map changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import Polygon
+
+from uavfleet.planning._common import ANGLE_EPS, BoolArray, FloatArray, IntArray
+from uavfleet.planning._corners import Corners
+from uavfleet.world import Point
+
+_PAIR_BLOCK = 2_000_000  # vertex pairs per numpy block when completing the graph
+_TOPK = 8  # candidates segment-tested per open row and round in via_trees_many
+
+
+def _separates(
+    dx: FloatArray,
+    dy: FloatArray,
+    thr: FloatArray,
+    upx: FloatArray | float,
+    upy: FloatArray | float,
+    unx: FloatArray | float,
+    uny: FloatArray | float,
+) -> BoolArray:
+    """Whether lines of direction (dx, dy) (``thr`` = slack x length) separate a vertex's
+    two neighbours (unit directions ``up``, ``un``): then they are not tangent there."""
+    a1 = dx * upy - dy * upx
+    a2 = dx * uny - dy * unx
+    return np.asarray(((a1 > thr) & (a2 < -thr)) | ((a1 < -thr) & (a2 > thr)))
+
+
+def _crossing_xy(geoms: list[object], a: FloatArray, c: FloatArray) -> BoolArray:
+    """Which segments ``a[k]-c[k]`` (``(n, 2)`` arrays, m) intersect any of ``geoms``."""
+    out = np.zeros(len(a), dtype=bool)
+    if not geoms or len(a) == 0:
+        return out
+    b = np.asarray(shapely.bounds(np.array(geoms, dtype=object)))
+    lo, hi = b[:, :2].min(axis=0), b[:, 2:].max(axis=0)
+    near = (
+        (np.minimum(a[:, 0], c[:, 0]) <= hi[0])
+        & (np.maximum(a[:, 0], c[:, 0]) >= lo[0])
+        & (np.minimum(a[:, 1], c[:, 1]) <= hi[1])
+        & (np.maximum(a[:, 1], c[:, 1]) >= lo[1])
+    )
+    k = np.nonzero(near)[0]
+    if len(k):
+        tree = shapely.STRtree(geoms)
+        lines = shapely.linestrings(np.stack([a[k], c[k]], axis=1))
+        hit = tree.query(lines, predicate="intersects")[0]
+        out[k[hit]] = True
+    return out
+
+
+@dataclass
+class _TreeJob:
+    """One point's lazy minimum over its visible vertices (``via_trees_many``)."""
+
+    p: FloatArray
+    cand: IntArray  # the vertices p sees (tangent test passed)
+    val: FloatArray  # rows x candidates: |p - v| + tree[row, v]; inf once v is blocked
+    state: npt.NDArray[np.int8]  # per candidate: 0 untested, 1 free, -1 blocked
+    rows: IntArray  # rows still open
+    out: FloatArray  # the answer per row
+
+
+class CompletedGraph:
+    """The completed (reduced) visibility graph over ``corners`` and the Dijkstra trees
+    of the destinations asked so far (module doc)."""
+
+    def __init__(self, corners: Corners) -> None:
+        self.c = corners
+        self.active = False  # completed at least once (then kept and repaired)
+        # bitangent pairs hi > lo among the corner ids below ``_g_n``, whether each is free
+        self._g_n = 0
+        self._g_hi: IntArray = np.zeros(0, dtype=np.int64)
+        self._g_lo: IntArray = np.zeros(0, dtype=np.int64)
+        self._g_free: BoolArray = np.zeros(0, dtype=bool)
+        self._trees: dict[Point, FloatArray] = {}
+        # per destination point: its tangent candidates (corner ids) and which it sees
+        self._pvis: dict[Point, tuple[IntArray, BoolArray]] = {}
+
+    def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
+        """Which segments ``xy[u]-xy[w]`` intersect any of ``geoms``."""
+        return _crossing_xy(geoms, self.c.xy[u], self.c.xy[w])
+
+    def repair(self, removed: list[Polygon], added: list[object], first_new: int) -> None:
+        """Follow a map change (module doc); ``added`` are the eroded new polygons."""
+        self._repair_point_vis(removed, added, first_new)
+        if self.active:
+            self._repair_graph(removed, added)
+
+    def _repair_graph(self, removed: list[Polygon], added: list[object]) -> None:
+        """Keep the completed graph exact after a map change: pairs with a dead end go,
+        free pairs crossing an added polygon become blocked, blocked pairs crossing a
+        removed one are tested again. Pairs of the new vertices wait for the next
+        :meth:`complete`. The trees are dropped (distances changed)."""
+        alive = self.c.alive
+        live = alive[self._g_hi] & alive[self._g_lo]
+        hi, lo, free = self._g_hi[live], self._g_lo[live], self._g_free[live]
+        fr = np.nonzero(free)[0]
+        free[fr[self._crossing(added, hi[fr], lo[fr])]] = False
+        bl = np.nonzero(~free)[0]
+        k = bl[self._crossing(list(removed), hi[bl], lo[bl])]
+        if len(k):
+            free[k] = self.c.grid.free(self.c.xy[hi[k]], self.c.xy[lo[k]])
+        self._g_hi, self._g_lo, self._g_free = hi, lo, free
+        self._trees.clear()
+
+    def complete(self) -> None:
+        """Add every bitangent pair of the live vertices not covered yet (ids >= ``_g_n``)
+        with its segment test, vectorised; the graph then holds all visibility edges
+        that can lie on a shortest path (the reduced visibility graph)."""
+        self.active = True
+        n_all = len(self.c.xy)
+        if self._g_n == n_all:
+            return
+        new = np.nonzero(self.c.alive[self._g_n :])[0].astype(np.int64) + self._g_n
+        live = np.nonzero(self.c.alive)[0].astype(np.int64)
+        X, Y, upx, upy, unx, uny = self.c.cols
+        his: list[IntArray] = []
+        los: list[IntArray] = []
+        step = max(1, _PAIR_BLOCK // max(len(live), 1))
+        for a in range(0, len(new), step):
+            rows = new[a : a + step]
+            # each unordered pair once (lo < hi): only columns below the block's last row
+            cols = live[: int(np.searchsorted(live, rows[-1]))]
+            dx = X[cols][None, :] - X[rows][:, None]
+            dy = Y[cols][None, :] - Y[rows][:, None]
+            thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+            # tangent at the row vertex, then at the survivors. Coincident vertices (zero
+            # length) stay: a free zero-length edge.
+            ok = cols[None, :] < rows[:, None]
+            ok &= ~_separates(
+                dx,
+                dy,
+                thr,
+                upx[rows][:, None],
+                upy[rows][:, None],
+                unx[rows][:, None],
+                uny[rows][:, None],
+            )
+            r, c = np.nonzero(ok)
+            w = cols[c]
+            keep = ~_separates(dx[r, c], dy[r, c], thr[r, c], upx[w], upy[w], unx[w], uny[w])
+            his.append(rows[r[keep]])
+            los.append(w[keep])
+        hi = np.concatenate([self._g_hi, *his])
+        lo = np.concatenate([self._g_lo, *los])
+        fresh_hi = np.concatenate(his) if his else np.zeros(0, dtype=np.int64)
+        fresh_lo = np.concatenate(los) if los else np.zeros(0, dtype=np.int64)
+        fresh = self.c.grid.free(self.c.xy[fresh_hi], self.c.xy[fresh_lo])
+        self._g_hi, self._g_lo = hi, lo
+        self._g_free = np.concatenate([self._g_free, fresh])
+        self._g_n = n_all
+        self._trees.clear()
+
+    def _graph_edges(self) -> tuple[IntArray, IntArray, FloatArray]:
+        """Free edges of the completed graph, both directions, with lengths (m)."""
+        hi, lo = self._g_hi[self._g_free], self._g_lo[self._g_free]
+        w = np.maximum(np.hypot(*(self.c.xy[hi] - self.c.xy[lo]).T), 1e-300)
+        return np.concatenate([hi, lo]), np.concatenate([lo, hi]), np.concatenate([w, w])
+
+    def _visible_vertices(self, p: FloatArray) -> tuple[IntArray, FloatArray]:
+        """Live vertices the free point ``p`` sees along a segment tangent at the vertex,
+        and their distances (m). Cached per point (see ``_repair_point_vis``)."""
+        key = (float(p[0]), float(p[1]))
+        hit = self._pvis.get(key)
+        if hit is None:
+            cand = self.c.seen_from_point(p)
+            free = self.c.grid.free(np.broadcast_to(p, (len(cand), 2)), self.c.xy[cand])
+            hit = (cand, free)
+            self._pvis[key] = hit
+        cand, free = hit
+        ids = cand[free]
+        return ids, np.hypot(*(self.c.xy[ids] - p).T)
+
+    def _repair_point_vis(
+        self, removed: list[Polygon], added: list[object], first_new: int
+    ) -> None:
+        """Keep the per-point visible sets exact after a map change, all points together:
+        dead candidates go, free segments crossing an added polygon become blocked, blocked
+        ones crossing a removed polygon are tested again, and the new vertices tangent from
+        the point are tested and appended."""
+        if not self._pvis:
+            return
+        keys = list(self._pvis)
+        alive = self.c.alive
+        cands, frees, owner = [], [], []
+        for k, key in enumerate(keys):
+            cand, free = self._pvis[key]
+            live = alive[cand]
+            cands.append(cand[live])
+            frees.append(free[live])
+            owner.append(np.full(int(live.sum()), k, dtype=np.int64))
+        cand = np.concatenate(cands)
+        free = np.concatenate(frees)
+        who = np.concatenate(owner)
+        pts = np.asarray(keys, dtype=float)
+        a, c = pts[who], self.c.xy[cand]
+        fr = np.nonzero(free)[0]
+        free[fr[_crossing_xy(added, a[fr], c[fr])]] = False
+        bl = np.nonzero(~free)[0]
+        k2 = bl[_crossing_xy(list(removed), a[bl], c[bl])]
+        if len(k2):
+            free[k2] = self.c.grid.free(a[k2], c[k2])
+        # the new vertices each point sees along a tangent segment
+        new = np.arange(first_new, len(self.c.xy), dtype=np.int64)
+        new = new[alive[new]]
+        ncand = np.zeros(0, dtype=np.int64)
+        nwho = np.zeros(0, dtype=np.int64)
+        if len(new):
+            X, Y, upx, upy, unx, uny = (col[new] for col in self.c.cols)
+            dx = X[None, :] - pts[:, 0:1]
+            dy = Y[None, :] - pts[:, 1:2]
+            thr = ANGLE_EPS * np.sqrt(dx * dx + dy * dy)
+            ok = ~_separates(dx, dy, thr, upx, upy, unx, uny)
+            r, q = np.nonzero(ok)
+            nwho, ncand = r.astype(np.int64), new[q]
+        nfree = self.c.grid.free(pts[nwho], self.c.xy[ncand])
+        cand = np.concatenate([cand, ncand])
+        free = np.concatenate([free, nfree])
+        who = np.concatenate([who, nwho])
+        order = np.argsort(who, kind="stable")
+        cand, free, who = cand[order], free[order], who[order]
+        cuts = np.searchsorted(who, np.arange(len(keys) + 1))
+        self._pvis = {
+            key: (cand[cuts[k] : cuts[k + 1]], free[cuts[k] : cuts[k + 1]])
+            for k, key in enumerate(keys)
+        }
+
+    def trim_point_vis(self, keep: list[Point]) -> None:
+        """Bound the per-point cache: once it holds far more points than the last call
+        asked for, forget the points that call did not use."""
+        if len(self._pvis) > 4 * max(len(keep), 256):
+            wanted = set(keep)
+            self._pvis = {k: v for k, v in self._pvis.items() if k in wanted}
+
+    def trees_for(self, points: list[Point]) -> FloatArray:
+        """Rows ``[k, v]``: shortest length (m) from vertex ``v`` to ``points[k]`` over the
+        completed graph (inf if unreachable). Computed by one multi-source Dijkstra for
+        the points without a cached tree; cached until the map changes."""
+        n = len(self.c.xy)
+        missing = [p for p in dict.fromkeys(points) if p not in self._trees]
+        if missing:
+            r0, c0, w0 = self._graph_edges()
+            rows, cols, ws = [r0], [c0], [w0]
+            for k, p in enumerate(missing):
+                ids, dist = self._visible_vertices(np.asarray(p, dtype=float))
+                rows.append(np.full(len(ids), n + k, dtype=np.int64))
+                cols.append(ids)
+                ws.append(np.maximum(dist, 1e-300))
+            m = n + len(missing)
+            graph = coo_matrix(
+                (np.concatenate(ws), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m)
+            ).tocsr()
+            # directed: edges leave a destination node but never enter one, so no tree
+            # runs through another destination
+            dist = np.atleast_2d(dijkstra(graph, directed=True, indices=np.arange(n, m)))
+            for k, p in enumerate(missing):
+                self._trees[p] = np.ascontiguousarray(dist[k, :n])
+        return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def via_trees_many(
+        self, points: Sequence[FloatArray], trees: FloatArray, rows: Sequence[IntArray]
+    ) -> list[FloatArray]:
+        """For each free point ``p`` and its rows ``r`` of ``trees``: ``min over the
+        vertices v that p sees of |p - v| + trees[r[k], v]`` for every k (m), gathering
+        only the columns of the vertices p sees. Lazy: each round takes every
+        row's best candidate not known to be blocked and segment-tests the untested ones,
+        those of all the points together in one call; a row is done when its best candidate
+        is visible (every better one was tested blocked), so only a few segments near the
+        optimum are ever tested."""
+        outs = [np.full(len(r), np.inf) for r in rows]
+        jobs: list[_TreeJob] = []
+        for p, r, out in zip(points, rows, outs, strict=True):
+            cand = self.c.seen_from_point(p)
+            if len(cand) == 0 or len(r) == 0:
+                continue
+            val = trees[np.ix_(r, cand)] + np.hypot(*(self.c.xy[cand] - p).T)[None, :]
+            state = np.zeros(len(cand), dtype=np.int8)
+            jobs.append(_TreeJob(p, cand, val, state, np.arange(len(r)), out))
+        while jobs:
+            batch: list[tuple[_TreeJob, IntArray]] = []
+            for job in jobs:
+                sub = job.val if len(job.rows) == len(job.val) else job.val[job.rows]
+                best = np.argmin(sub, axis=1)
+                bval = sub[np.arange(len(job.rows)), best]
+                fin = np.isfinite(bval)
+                rows, best, bval = job.rows[fin], best[fin], bval[fin]
+                done = job.state[best] == 1
+                job.out[rows[done]] = bval[done]
+                job.rows = rows[~done]
+                if not len(job.rows):
+                    continue
+                # each open row's TOPK best candidates (its best among them, untested)
+                rem = sub[fin][~done]
+                if rem.shape[1] > _TOPK:
+                    top = np.argpartition(rem, _TOPK - 1, axis=1)[:, :_TOPK]
+                    picks = top[np.isfinite(np.take_along_axis(rem, top, axis=1))]
+                else:
+                    picks = np.nonzero(np.isfinite(rem).any(axis=0))[0]
+                test = np.unique(picks)
+                batch.append((job, test[job.state[test] == 0]))
+            if not batch:
+                break
+            free = self.c.grid.free(
+                np.concatenate([np.broadcast_to(job.p, (len(test), 2)) for job, test in batch]),
+                np.concatenate([self.c.xy[job.cand[test]] for job, test in batch]),
+            )
+            at = 0
+            for job, test in batch:
+                f = free[at : at + len(test)]
+                at += len(test)
+                job.state[test] = np.where(f, 1, -1)
+                job.val[:, test[~f]] = np.inf
+            jobs = [job for job, _ in batch]
+        return outs

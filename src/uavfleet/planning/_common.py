@@ -300,7 +300,11 @@ class Blocker:
 
     def __init__(self, tol: float) -> None:
         self.tol = tol
-        self._shrunk: dict[int, tuple[Polygon, object, tuple[float, float, float, float]]] = {}
+        self._shrunk: dict[int, tuple[Polygon, object]] = {}
+        # the disks of an eroded polygon (see ``_disks``), computed when first needed
+        self._disk_of: dict[int, tuple[float, float, float, float]] = {}
+        self._polys: list[Polygon] = []
+        self._disks_ready = True
         self._tree: shapely.STRtree | None = None
         self._geoms: list[object] = []
         self._garr: npt.NDArray[np.object_] = np.zeros(0, dtype=object)
@@ -309,14 +313,14 @@ class Blocker:
         self._r2: FloatArray = np.zeros(0)
         self._big2: FloatArray = np.zeros(0)
 
-    def _entry(self, poly: Polygon) -> tuple[Polygon, object, tuple[float, float, float, float]]:
+    def _entry(self, poly: Polygon) -> tuple[Polygon, object]:
         hit = self._shrunk.get(id(poly))
         if hit is None or hit[0] is not poly:
             g = shapely.buffer(poly, -self.tol, join_style="mitre")
-            disk = _disks(g)
             shapely.prepare(g)
-            hit = (poly, g, disk)
+            hit = (poly, g)
             self._shrunk[id(poly)] = hit
+            self._disk_of.pop(id(poly), None)
         return hit
 
     def shrunk(self, poly: Polygon) -> object:
@@ -327,15 +331,28 @@ class Blocker:
         entries = [self._entry(p) for p in polygons]
         geoms = [e[1] for e in entries]
         self._shrunk = {k: v for k, v in self._shrunk.items() if k in live}
+        self._disk_of = {k: v for k, v in self._disk_of.items() if k in live}
+        self._polys = list(polygons)
         self._geoms = geoms
         self._garr = np.array(geoms, dtype=object)
-        disk = np.array([e[2] for e in entries], dtype=float).reshape(-1, 4)
+        self._disks_ready = False  # the batch test computes them when it first runs
+        self._tree = shapely.STRtree(geoms) if geoms else None
+
+    def _ensure_disks(self) -> None:
+        """The disks of every polygon for the batch test (a maximum inscribed circle each,
+        the costly part of preparing a map, so only when a batch test needs them)."""
+        if self._disks_ready:
+            return
+        for p, g in zip(self._polys, self._geoms, strict=True):
+            if id(p) not in self._disk_of:
+                self._disk_of[id(p)] = _disks(g)
+        disk = np.array([self._disk_of[id(p)] for p in self._polys], dtype=float).reshape(-1, 4)
         self._cx, self._cy = disk[:, 0].copy(), disk[:, 1].copy()
         # squared radii with the slack: decided inside below r2, outside above big2
         r = disk[:, 2] - DISK_SLACK_M
         self._r2 = np.where(r > 0, r * r, -1.0)
         self._big2 = np.where(disk[:, 3] >= 0, (disk[:, 3] + DISK_SLACK_M) ** 2, -1.0)
-        self._tree = shapely.STRtree(geoms) if geoms else None
+        self._disks_ready = True
 
     def point_free(self, p: Point) -> bool:
         if self._tree is None:
@@ -364,6 +381,7 @@ class Blocker:
                 idx = self._tree.query(lines, predicate="intersects")
                 free[lo + idx[0]] = False
                 continue
+            self._ensure_disks()
             # many lines: bounding boxes from the tree; pairs decided by the polygon's
             # disks (a segment through the inscribed disk is blocked, one missing the
             # enclosing disk is not); the rest with the predicate, the (prepared) polygon

@@ -29,6 +29,7 @@ from uavfleet.planning._common import (
 
 # Grid cells (m) hold about this many edges on average; at most GRID_MAX_CELLS cells.
 EDGES_PER_CELL = 2.0
+POINTS_PER_CELL = 2.0
 GRID_MAX_CELLS = 4_000_000
 
 
@@ -126,6 +127,28 @@ def _edges(g: object) -> FloatArray:
     return np.hstack([coords[:-1][same], coords[1:][same]])
 
 
+class PointGrid:
+    """Corner ids in a uniform grid (the layout of :class:`EdgeGrid`), for the banded
+    candidate scan of :func:`uavfleet.planning._kernel.candidates_band`."""
+
+    def __init__(self, xy: FloatArray) -> None:
+        x = np.ascontiguousarray(xy[:, 0]) if len(xy) else np.zeros(1)
+        y = np.ascontiguousarray(xy[:, 1]) if len(xy) else np.zeros(1)
+        self.x0, self.y0 = float(x.min()), float(y.min())
+        w = max(float(x.max()) - self.x0, 1e-9)
+        h = max(float(y.max()) - self.y0, 1e-9)
+        cells = min(GRID_MAX_CELLS, max(1.0, len(x) / POINTS_PER_CELL))
+        cell = max(np.sqrt(w * h / cells), max(w, h) / np.sqrt(GRID_MAX_CELLS))
+        self.inv = 1.0 / cell
+        self.nx = int(w * self.inv) + 1
+        self.ny = int(h * self.inv) + 1
+        box, count = kern.grid_count(x, y, x, y, self.x0, self.y0, self.inv, self.nx, self.ny)
+        if not len(xy):
+            box, count = box[:0], np.zeros_like(count)
+        self.start = np.cumsum(count)
+        self.items = kern.grid_fill(box, self.start, self.nx, self.ny)
+
+
 class Corners:
     """The convex corners of the map's inflated polygons (append-only ids, module doc),
     their neighbour directions, the segment checks and the segment grid."""
@@ -133,6 +156,7 @@ class Corners:
     def __init__(self, tol: float) -> None:
         self.blocker = Blocker(tol)
         self.grid = EdgeGrid([])
+        self.points = PointGrid(np.zeros((0, 2)))
         self.xy: FloatArray = np.zeros((0, 2))
         self.up: FloatArray = np.zeros((0, 2))
         self.un: FloatArray = np.zeros((0, 2))
@@ -169,6 +193,7 @@ class Corners:
         self.cols = tuple(np.ascontiguousarray(a) for a in (*self.xy.T, *self.up.T, *self.un.T))
         self.blocker.rebuild(polys)
         self.grid = EdgeGrid([self.blocker.shrunk(p) for p in polys])
+        self.points = PointGrid(self.xy)
         return removed, added, first_new
 
     def seen_from_point(self, p: FloatArray, itself: bool = True) -> IntArray:

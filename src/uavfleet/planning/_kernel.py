@@ -16,7 +16,8 @@ meets shares a visited cell with it; a per-call stamp skips edges already tested
 first edge met ends the walk.
 
 Candidates (``candidates``): the tangency, tautness and ``f < ub`` filters of
-:mod:`uavfleet.planning.intersection`, in one pass over the corners.
+:mod:`uavfleet.planning.intersection`, in one pass over the corners; ``candidates_band``
+the same over one band of ``f`` (see :mod:`uavfleet.planning._lazy`).
 """
 
 from __future__ import annotations
@@ -237,3 +238,147 @@ def candidates(
             fs[m] = f
             m += 1
     return ids[:m], fs[:m]
+
+
+@njit(cache=True)
+def candidates_band(
+    px,
+    py,
+    x,
+    X,
+    Y,
+    UPX,
+    UPY,
+    UNX,
+    UNY,
+    alive,
+    closed,
+    ddx,
+    ddy,
+    side,
+    gx,
+    goal_x,
+    goal_y,
+    f_lo,
+    f_hi,
+    ub,
+    eps,
+    x0,
+    y0,
+    inv,
+    nx,
+    ny,
+    start,
+    items,
+):
+    """:func:`candidates` restricted to ``f_lo <= f < min(f_hi, ub)``, reading only the
+    cells of the corner grid (``x0, y0, inv, nx, ny, start, items``, as for edges) that
+    meet the ellipse ``|p - c| + |c - goal| < f_hi - gx`` (column by column: the
+    ellipse's y-extent over each column, padded). When the ellipse's bounding box covers
+    the whole grid, ``f_hi`` is lifted (every ``f >= f_lo`` is taken) and
+    ``full`` is returned True: no later band is needed."""
+    top = min(f_hi, ub)
+    ids = np.empty(0, dtype=np.int64)
+    fs = np.empty(0, dtype=np.float64)
+    mx = my = hx = hy = b = ux = uy = 0.0
+    qa = qb = qc = x_top = 0.0
+    lo_x = hi_x = lo_y = hi_y = 0.0
+    ex, ey = goal_x - px, goal_y - py
+    dist = math.sqrt(ex * ex + ey * ey)
+    a = 0.5 * (f_hi - gx)
+    full = not (a < math.inf)
+    if not full:
+        if 2.0 * a <= dist:
+            return ids, fs, False
+        c2 = 0.25 * dist * dist
+        b = math.sqrt(max(a * a - c2, 0.0))
+        ux, uy = (ex / dist, ey / dist) if dist > 0.0 else (1.0, 0.0)
+        hx = math.sqrt(a * a * ux * ux + b * b * uy * uy)
+        hy = math.sqrt(a * a * uy * uy + b * b * ux * ux)
+        mx, my = px + 0.5 * ex, py + 0.5 * ey
+        lo_x = (mx - hx - x0) * inv - PAD
+        hi_x = (mx + hx - x0) * inv + PAD
+        lo_y = (my - hy - y0) * inv - PAD
+        hi_y = (my + hy - y0) * inv + PAD
+        full = lo_x <= 0.0 and lo_y <= 0.0 and hi_x >= nx and hi_y >= ny
+    if full:
+        top = ub
+        i0, i1 = 0, nx - 1
+    else:
+        if hi_x < 0.0 or lo_x > nx or hi_y < 0.0 or lo_y > ny:
+            return ids, fs, False
+        i0 = max(0, _cell(lo_x))
+        i1 = min(nx - 1, _cell(hi_x))
+        # the ellipse s^2/a^2 + t^2/b^2 <= 1 (s along u, t across) over vertical lines:
+        # A qy^2 + B qy + C <= 0 with q = point - centre
+        b = max(b, 1e-9 * a + 1e-12)
+        ia2, ib2 = 1.0 / (a * a), 1.0 / (b * b)
+        qa = uy * uy * ia2 + ux * ux * ib2
+        qb = 2.0 * ux * uy * (ia2 - ib2)
+        qc = ux * ux * ia2 + uy * uy * ib2
+        x_top = ux * uy * (a * a - b * b) / hy if hy > 0.0 else 0.0
+    m = 0
+    for i in range(i0, i1 + 1):
+        if full:
+            j0, j1 = 0, ny - 1
+        else:
+            # the ellipse's y-extent over the column (centre frame): at both ends of the
+            # column (clamped into the ellipse) and at its top/bottom points if inside
+            xa = max(x0 + i / inv - mx, -hx)
+            xb = min(x0 + (i + 1) / inv - mx, hx)
+            if xa > xb:
+                continue
+            y_lo, y_hi = math.inf, -math.inf
+            for qx in (xa, xb):
+                bb = qb * qx
+                disc = max(bb * bb - 4.0 * qa * (qc * qx * qx - 1.0), 0.0)
+                r = math.sqrt(disc)
+                y_lo = min(y_lo, (-bb - r) / (2.0 * qa))
+                y_hi = max(y_hi, (-bb + r) / (2.0 * qa))
+            if xa <= x_top <= xb:
+                y_hi = hy
+            if xa <= -x_top <= xb:
+                y_lo = -hy
+            lo = (my + y_lo - y0) * inv - PAD
+            hi = (my + y_hi - y0) * inv + PAD
+            if hi < 0.0 or lo > ny:
+                continue
+            j0 = max(0, _cell(lo))
+            j1 = min(ny - 1, _cell(hi))
+        kk0, kk1 = start[i * ny + j0], start[i * ny + j1 + 1]
+        if m + kk1 - kk0 > len(ids):
+            grow = max(2 * len(ids), m + kk1 - kk0)
+            ids2 = np.empty(grow, dtype=np.int64)
+            fs2 = np.empty(grow, dtype=np.float64)
+            ids2[:m] = ids[:m]
+            fs2[:m] = fs[:m]
+            ids, fs = ids2, fs2
+        for k in range(kk0, kk1):
+            c = items[k]
+            if not alive[c] or closed[c]:
+                continue
+            dx = X[c] - px
+            dy = Y[c] - py
+            length = math.sqrt(dx * dx + dy * dy)
+            hx_, hy_ = X[c] - goal_x, Y[c] - goal_y
+            f = gx + length + math.sqrt(hx_ * hx_ + hy_ * hy_)
+            if f < f_lo or not f < top:
+                continue
+            thr = eps * length
+            if x >= 0:
+                if not thr > 0.0:
+                    continue
+                if _separates(dx, dy, thr, UPX[x], UPY[x], UNX[x], UNY[x]):
+                    continue
+            elif x == -1 and dx == 0.0 and dy == 0.0:
+                continue
+            if _separates(dx, dy, thr, UPX[c], UPY[c], UNX[c], UNY[c]):
+                continue
+            if side != 0.0 and length > 0.0:
+                turn = (ddx * dy - ddy * dx) / length * side
+                if turn < -eps:
+                    continue
+            ids[m] = c
+            fs[m] = f
+            m += 1
+    return ids[:m], fs[:m], full

@@ -10,8 +10,19 @@ numpy candidate filters over every corner (0.3 ms per expansion at 17 000 corner
 rest in Python bookkeeping; a query closes a median of 35 (200 obstacles) to 70 (1000)
 corners, up to a few hundred. Now each segment test walks a uniform grid of obstacle edges
 and stops at the first edge met (a few µs), and the candidates of an expansion come from
-one compiled pass over the corners (tens of µs at 17 000), so the per-expansion cost is
-dominated by the heap and the call overheads.
+a compiled scan of the corners, so the per-expansion cost is dominated by the heap and
+the call overheads.
+
+Bands (partial expansion). Most candidates of an expansion are never popped: only those
+with ``f <= L*``. So an expansion of ``x`` generates its candidates in bands of ``f``:
+band ``k`` holds those with ``f < g(x) + d(x) + s * BAND_GROWTH**k`` (``d(x)`` the
+distance to the goal, ``s = BAND_SHARE * d(x) + BAND_M``) not in an earlier band, read
+from a grid of the corners over the ellipse ``|x - c| + |c - goal| < f - g(x)`` only;
+an entry keyed by the band's upper ``f`` stands for the rest in the open list, and
+popping it generates the next band. Every candidate not yet generated has an ``f`` at
+least the key of that entry, so entries still leave the open list in non-decreasing
+``f`` and the search is the same A* (same closed corners, same lengths); at 1000
+obstacles a band reads a few hundred corners instead of 17 000.
 """
 
 from __future__ import annotations
@@ -28,8 +39,14 @@ from uavfleet.planning._corners import Corners
 from uavfleet.world import Point
 
 START = -1
-_GOAL, _BATCH = 0, 1
-_NO_DIR = (0.0, 0.0, 0.0)
+_GOAL, _BATCH, _MORE = 0, 1, 2
+_KMAX = 1 << 16  # band index packing: corner * _KMAX + band
+# Bands of candidates (module doc): band k holds the candidates of a node x with
+# ``f < g(x) + d(x) + s * BAND_GROWTH**k`` (and not in an earlier band), where d(x) is
+# x's distance to the goal and ``s = BAND_SHARE * d(x) + BAND_M``.
+BAND_SHARE = 0.02
+BAND_M = 1.0
+BAND_GROWTH = 4.0
 
 
 class Timeout(Exception):
@@ -69,13 +86,51 @@ def search(
     def pos(node: int) -> tuple[float, float]:
         return (sx, sy) if node == START else (float(X[node]), float(Y[node]))
 
+    pts = corners.points
+    seg = kern.seg_blocked
+    e_ax, e_ay, e_bx, e_by = grid.ax, grid.ay, grid.bx, grid.by
+    e_x0, e_y0, e_inv, e_nx, e_ny = grid.x0, grid.y0, grid.inv, grid.nx, grid.ny
+    e_start, e_items, e_stamp = grid.start, grid.items, grid.stamp
+    # per expanded node: its incoming direction and side (the tautness test), its
+    # distance to the goal and the next band to generate
+    dirs: dict[int, tuple[float, float, float, float]] = {}
+
+    def band(x: int, k: int) -> None:
+        """Generate the candidates of ``x`` in band ``k`` (module doc) and, unless it was
+        the last, schedule band ``k + 1`` at the band's upper ``f``."""
+        nonlocal seq
+        px, py = pos(x)
+        g = gcost[x]
+        ddx, ddy, side, dist = dirs[x]
+        slack = (BAND_SHARE * dist + BAND_M) * BAND_GROWTH**k
+        f_lo = -math.inf if k == 0 else g + dist + slack / BAND_GROWTH
+        f_hi = g + dist + slack
+        ids, f, full = kern.candidates_band(
+            px, py, x, X, Y, upx, upy, unx, uny, alive, closed, ddx, ddy, side, g, gx_, gy_,
+            f_lo, f_hi, ub, ANGLE_EPS,
+            pts.x0, pts.y0, pts.inv, pts.nx, pts.ny, pts.start, pts.items,
+        )  # fmt: skip
+        if len(ids):
+            order = np.argsort(f, kind="stable")
+            batches.append(_Batch(x, ids[order], f[order]))
+            heapq.heappush(heap, (float(f[order[0]]), seq, _BATCH, len(batches) - 1))
+            seq += 1
+        if not full and f_hi < ub:
+            heapq.heappush(heap, (f_hi, seq, _MORE, x * _KMAX + k + 1 if x >= 0 else -(k + 1)))
+            seq += 1
+
     def expand(x: int) -> None:
         nonlocal ub, seq
         px, py = pos(x)
         g = gcost[x]
+        dist = math.hypot(gx_ - px, gy_ - py)
         # DrawLine (Eq. 2): a free line to the goal is the only continuation worth having
-        if not grid.blocked((px, py), goal):
-            fg = g + math.hypot(gx_ - px, gy_ - py)
+        grid.tick += 1
+        if not seg(
+            px, py, gx_, gy_, e_ax, e_ay, e_bx, e_by, e_x0, e_y0, e_inv, e_nx, e_ny,
+            e_start, e_items, e_stamp, grid.tick,
+        ):  # fmt: skip
+            fg = g + dist
             if fg < ub:
                 ub = fg
                 heapq.heappush(heap, (fg, seq, _GOAL, x))
@@ -89,16 +144,8 @@ def search(
             if norm > 0:
                 ddx, ddy = dx / norm, dy / norm
                 side = material_side(ddx, ddy, corners.up[x], corners.un[x])
-        ids, f = kern.candidates(
-            px, py, x, X, Y, upx, upy, unx, uny, alive, closed, ddx, ddy, side, g, gx_, gy_, ub,
-            ANGLE_EPS,
-        )  # fmt: skip
-        if len(ids) == 0:
-            return
-        order = np.argsort(f, kind="stable")
-        batches.append(_Batch(x, ids[order], f[order]))
-        heapq.heappush(heap, (float(f[order[0]]), seq, _BATCH, len(batches) - 1))
-        seq += 1
+        dirs[x] = (ddx, ddy, side, dist)
+        band(x, 0)
 
     expand(START)
     pops = 0
@@ -110,6 +157,12 @@ def search(
         f, _, kind, payload = heapq.heappop(heap)
         if kind == _GOAL:
             return f, payload, n_closed, parent
+        if kind == _MORE:
+            if payload < 0:
+                band(START, -payload)
+            else:
+                band(payload // _KMAX, payload % _KMAX)
+            continue
         b = batches[payload]
         u, ids, fs, k = b.u, b.ids, b.f, b.k
         b.k = k + 1
@@ -120,8 +173,12 @@ def search(
         if closed[w]:
             continue
         wx, wy = float(X[w]), float(Y[w])
-        ux, uy = pos(u)
-        if grid.blocked((ux, uy), (wx, wy)):
+        ux, uy = (sx, sy) if u == START else (float(X[u]), float(Y[u]))
+        grid.tick += 1
+        if seg(
+            ux, uy, wx, wy, e_ax, e_ay, e_bx, e_by, e_x0, e_y0, e_inv, e_nx, e_ny,
+            e_start, e_items, e_stamp, grid.tick,
+        ):  # fmt: skip
             continue
         closed[w] = True
         n_closed += 1

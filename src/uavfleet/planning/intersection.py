@@ -267,7 +267,7 @@ class IntersectionPlanner(EditableMap):
         oxy = np.asarray(os_, dtype=float)
         starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
         ends = np.concatenate([dxy[w] for _, w in wants])
-        free_all = self._corners.blocker.segments_free(starts, ends)
+        free_all = self._corners.grid.free(starts, ends)  # free endpoints
         todo: list[tuple[int, IntArray]] = []
         at = 0
         for i, want in wants:

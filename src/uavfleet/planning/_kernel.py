@@ -22,10 +22,12 @@ the same over one band of ``f`` (see :mod:`uavfleet.planning._lazy`).
 
 from __future__ import annotations
 
+import heapq
 import math
+import time
 
 import numpy as np
-from numba import njit
+from numba import njit, objmode
 
 PAD = 1e-6  # cover padding, in cell sizes
 
@@ -382,3 +384,182 @@ def candidates_band(
             fs[m] = f
             m += 1
     return ids[:m], fs[:m], full
+
+
+@njit(cache=True)
+def _material_side(dx, dy, upx, upy, unx, uny, eps):
+    """+1 if the obstacle at a corner lies left of a line of direction (dx, dy), -1 if
+    right, 0 if undecided (as :func:`uavfleet.planning._common.material_side`)."""
+    s = (dx * upy - dy * upx) + (dx * uny - dy * unx)
+    if s > eps:
+        return 1.0
+    if s < -eps:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True)
+def _grow_i(a, need):
+    if need <= len(a):
+        return a
+    b = np.empty(max(need, 2 * len(a)), dtype=a.dtype)
+    b[: len(a)] = a
+    return b
+
+
+@njit(cache=True)
+def search(
+    sx, sy, gx, gy, X, Y, UPX, UPY, UNX, UNY, alive,
+    ax, ay, bx, by, ex0, ey0, einv, enx, eny, estart, eitems, stamp, tick,
+    cx0, cy0, cinv, cnx, cny, cstart, citems,
+    eps, share, metres, growth, deadline,
+):  # fmt: skip
+    """The lazy A* of :mod:`uavfleet.planning._lazy`, compiled: from the free point
+    ``(sx, sy)`` (node ``n`` = ``len(X)``) to the free point ``(gx, gy)`` over the corners,
+    candidates in bands of ``f`` from the corner grid, segment tests on the edge grid.
+    ``deadline``: ``time.perf_counter`` value, checked every 64 pops (from the first).
+
+    Returns ``(status, length, last, n_closed, tick, parent)``: status 0 done (length inf
+    if there is no path), 1 timed out; ``last`` the node before the goal; ``parent[w]``
+    the node ``w`` was closed from (-1: not closed)."""
+    n = len(X)
+    S = n
+    closed = np.zeros(n + 1, dtype=np.bool_)
+    gcost = np.zeros(n + 1)
+    parent = np.full(n + 1, -1, dtype=np.int64)
+    ndx = np.zeros(n + 1)
+    ndy = np.zeros(n + 1)
+    nside = np.zeros(n + 1)
+    ndist = np.zeros(n + 1)
+    px_ = np.empty(n + 1)
+    py_ = np.empty(n + 1)
+    px_[:n] = X
+    py_[:n] = Y
+    px_[S] = sx
+    py_[S] = sy
+    # batches: candidates pool[lo:hi] (sorted by f) of node u, next one at k
+    pool_i = np.empty(1024, dtype=np.int64)
+    pool_f = np.empty(1024)
+    used = 0
+    b_u = np.empty(256, dtype=np.int64)
+    b_k = np.empty(256, dtype=np.int64)
+    b_hi = np.empty(256, dtype=np.int64)
+    nb = 0
+    kmax = 1 << 16
+    heap = [(0.0, 0, -1, 0)]  # (f, seq, kind, payload): kind 0 goal, 1 batch, 2 band
+    heapq.heappop(heap)
+    seq = 0
+    ub = math.inf
+    n_closed = 0
+    closed_c = closed[:n]
+    # expansion of node x: DrawLine, else its first band; band k of x: generate, then
+    # schedule band k + 1
+    todo_x = S
+    todo_k = -1  # -1: expand todo_x; >= 0: band todo_k of todo_x; -2: nothing
+    pops = 0
+    while True:
+        if todo_k != -2:
+            x = todo_x
+            px, py = px_[x], py_[x]
+            g = gcost[x]
+            if todo_k == -1:
+                dist = math.sqrt((gx - px) ** 2 + (gy - py) ** 2)
+                tick += 1
+                if not seg_blocked(
+                    px, py, gx, gy, ax, ay, bx, by, ex0, ey0, einv, enx, eny, estart, eitems,
+                    stamp, tick,
+                ):  # fmt: skip
+                    fg = g + dist
+                    if fg < ub:
+                        ub = fg
+                        heapq.heappush(heap, (fg, seq, 0, x))
+                        seq += 1
+                    todo_k = -2
+                    continue
+                ddx = ddy = side = 0.0
+                if x != S:
+                    u = parent[x]
+                    dx, dy = px - px_[u], py - py_[u]
+                    norm = math.sqrt(dx * dx + dy * dy)
+                    if norm > 0.0:
+                        ddx, ddy = dx / norm, dy / norm
+                        side = _material_side(ddx, ddy, UPX[x], UPY[x], UNX[x], UNY[x], eps)
+                ndx[x], ndy[x], nside[x], ndist[x] = ddx, ddy, side, dist
+                todo_k = 0
+            k = todo_k
+            dist = ndist[x]
+            slack = (share * dist + metres) * growth**k
+            f_lo = -math.inf if k == 0 else g + dist + slack / growth
+            f_hi = g + dist + slack
+            ids, fs, full = candidates_band(
+                px, py, x if x != S else -1, X, Y, UPX, UPY, UNX, UNY, alive, closed_c,
+                ndx[x], ndy[x], nside[x], g, gx, gy, f_lo, f_hi, ub, eps,
+                cx0, cy0, cinv, cnx, cny, cstart, citems,
+            )  # fmt: skip
+            m = len(ids)
+            if m:
+                order = np.argsort(fs, kind="mergesort")
+                pool_i = _grow_i(pool_i, used + m)
+                if len(pool_f) < len(pool_i):
+                    f2 = np.empty(len(pool_i))
+                    f2[:used] = pool_f[:used]
+                    pool_f = f2
+                pool_i[used : used + m] = ids[order]
+                pool_f[used : used + m] = fs[order]
+                if nb == len(b_u):
+                    b_u = _grow_i(b_u, nb + 1)
+                    b_k = _grow_i(b_k, nb + 1)
+                    b_hi = _grow_i(b_hi, nb + 1)
+                b_u[nb], b_k[nb], b_hi[nb] = x, used, used + m
+                heapq.heappush(heap, (pool_f[used], seq, 1, nb))
+                seq += 1
+                nb += 1
+                used += m
+            if not full and f_hi < ub:
+                heapq.heappush(heap, (f_hi, seq, 2, x * kmax + k + 1))
+                seq += 1
+            todo_k = -2
+        if len(heap) == 0:
+            return 0, math.inf, S, n_closed, tick, parent
+        pops += 1
+        if pops % 64 == 1:  # from the first pop: loads the object-mode call early
+            with objmode(now="float64"):
+                now = time.perf_counter()
+            if now >= deadline:
+                return 1, math.inf, S, n_closed, tick, parent
+        f, _, kind, payload = heapq.heappop(heap)
+        if kind == 0:
+            return 0, f, payload, n_closed, tick, parent
+        if kind == 2:
+            todo_x, todo_k = payload // kmax, payload % kmax
+            continue
+        u = b_u[payload]
+        ux, uy = px_[u], py_[u]
+        limit = heap[0][0] if len(heap) else math.inf
+        k = b_k[payload]
+        hi = b_hi[payload]
+        free = False
+        while k < hi and pool_f[k] <= limit:
+            w = pool_i[k]
+            if not closed[w]:
+                tick += 1
+                if not seg_blocked(
+                    ux, uy, X[w], Y[w], ax, ay, bx, by, ex0, ey0, einv, enx, eny, estart,
+                    eitems, stamp, tick,
+                ):  # fmt: skip
+                    free = True
+                    break
+            k += 1
+        if free:
+            w = pool_i[k]
+            k += 1
+        b_k[payload] = k
+        if k < hi:
+            heapq.heappush(heap, (pool_f[k], seq, 1, payload))
+            seq += 1
+        if free:
+            closed[w] = True
+            n_closed += 1
+            gcost[w] = gcost[u] + math.sqrt((X[w] - ux) ** 2 + (Y[w] - uy) ** 2)
+            parent[w] = u
+            todo_x, todo_k = w, -1

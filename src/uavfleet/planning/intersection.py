@@ -141,6 +141,7 @@ class IntersectionPlanner(EditableMap):
         self._last_parent: dict[int, int] = {_START: _START}
         self._version = -1
         self._sync()
+        _lazy.warm_up()
 
     @property
     def _xy(self) -> npt.NDArray[np.float64]:

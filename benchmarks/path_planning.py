@@ -1,12 +1,19 @@
 """Path planning among polygons: uavfleet's planners (the exact intersection planner, the
-visibility graph and the paper's Algorithm 1 as printed) against extremitypathfinder and
-pyvisgraph, in the same run, on seeded maps of 10, 50, 200 and 1000 obstacles (buildings
-and no-fly zones, 2 m margin, overlapping margins merged), 100 start/goal pairs each.
+visibility graph and the paper's Algorithm 1 as printed) against networkx A* over a
+prebuilt reduced visibility graph, extremitypathfinder and pyvisgraph, in the same run,
+on seeded maps of 10, 50, 200 and 1000 obstacles (buildings and no-fly zones, 2 m margin,
+overlapping margins merged), 100 start/goal pairs each.
+
+The networkx peer is the plain approach: the reduced visibility graph (convex corners,
+bitangent free edges; uavfleet's visibility-graph planner builds it) loaded into a
+networkx graph once; a query connects start and goal to the corners they see (tangent
+filter in numpy, segment tests as one vectorised shapely batch) and runs
+``networkx.astar_path`` with the Euclidean heuristic.
 
 Columns: preprocessing (s; ours includes inflating and merging, the peers get the merged
-inflated polygons for free), median and p95 query (ms, first pass over the pairs), warm
-median (ms, the same pairs again; only the intersection planner keeps state between
-queries), first plan after adding one pop-up obstacle (ms: change + query; the peers and
+inflated polygons for free), median, p99 and max query (ms, first pass over the pairs),
+warm median, p99 and max (ms, the same pairs again; only the intersection planner keeps
+state between queries, so the others' warm figures are their first pass), first plan after adding one pop-up obstacle (ms: change + query; the peers and
 the visibility graph rebuild), optimality gap against the best valid length found by any
 planner (0 when below a relative 1e-9), and invalid paths (a segment entering an inflated obstacle by more than 1 µm, or
 no path where one exists). Each planner runs in its own process with a time limit.
@@ -24,6 +31,7 @@ import argparse
 import itertools
 import math
 import multiprocessing as mp
+import os
 import queue
 import sys
 import time
@@ -44,7 +52,14 @@ OURS = {
     "visibility_graph": VisibilityGraphPlanner,
     "paper": PaperPlanner,
 }
-KINDS = ["intersection", "visibility_graph", "paper", "extremitypathfinder", "pyvisgraph"]
+KINDS = [
+    "intersection",
+    "visibility_graph",
+    "networkx",
+    "paper",
+    "extremitypathfinder",
+    "pyvisgraph",
+]
 Path_ = list[tuple[float, float]]
 Solve = Callable[[tuple[float, float], tuple[float, float]], tuple[Path_, float | None]]
 
@@ -65,6 +80,49 @@ def _ours(kind: str, bm: BenchMap) -> tuple[Solve, Callable[[], Solve]]:
         return solve
 
     return solve, change
+
+
+def _networkx(bm: BenchMap, after: bool = False) -> Solve:
+    """A* (networkx) over the prebuilt reduced visibility graph of the map (module doc)."""
+    import networkx as nx
+
+    from uavfleet.geometry import ObstacleMap
+
+    m = ObstacleMap(bm.obstacles, margin=bm.margin)
+    if after:
+        m.add(*bm.popup)
+    vg = VisibilityGraphPlanner(m)
+    xy = vg._vs.xy
+    graph = nx.Graph()
+    graph.add_weighted_edges_from(
+        zip(vg._ei.tolist(), vg._ej.tolist(), vg._ew.tolist(), strict=True)
+    )
+
+    def solve(a: tuple[float, float], b: tuple[float, float]) -> tuple[Path_, float | None]:
+        if vg._blocker.segment_free(a, b):
+            return [a, b], math.dist(a, b)
+        ends = {"s": a, "g": b}
+        for name, p in ends.items():
+            ids, dist = vg._sees(p)
+            graph.add_weighted_edges_from(
+                (name, k, d) for k, d in zip(ids.tolist(), dist.tolist(), strict=True)
+            )
+
+        def at(k: Any) -> tuple[float, float]:
+            return ends[k] if isinstance(k, str) else (float(xy[k, 0]), float(xy[k, 1]))
+
+        try:
+            nodes = nx.astar_path(graph, "s", "g", heuristic=lambda u, v: math.dist(at(u), at(v)))
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            return [], None
+        finally:
+            for name in ends:
+                if name in graph:
+                    graph.remove_node(name)
+        pts = [at(k) for k in nodes]
+        return pts, _plen(pts)
+
+    return solve
 
 
 def _epf(polys: tuple[Any, ...]) -> Solve:
@@ -115,6 +173,12 @@ def _child(kind: str, bm: BenchMap, out: Any) -> None:
         t0 = time.perf_counter()
         if kind in OURS:
             solve, change = _ours(kind, bm)
+        elif kind == "networkx":
+            solve = _networkx(bm)
+
+            def change() -> Solve:
+                return _networkx(bm, after=True)
+
         else:
             make = _epf if kind == "extremitypathfinder" else _pvg
             solve = make(bm.polygons)
@@ -196,17 +260,19 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
     nv = sum(len(q.exterior.coords) - 1 for q in bm.polygons)
     print(f"\n### {bm.n} obstacles ({len(bm.polygons)} merged polygons, {nv} vertices), ", end="")
     print(f"{n_pairs} pairs, margin {bm.margin} m\n")
-    head = "| planner | prep s | query median ms | query p95 ms | warm median ms | "
+    head = "| planner | prep s | query median ms | p99 | max | warm median ms | p99 | max | "
     head += "first plan after +1 obstacle ms | max gap % | invalid paths | notes |"
     print(head)
-    print("|" + "---|" * 9)
+    print("|" + "---|" * 12)
     for r in results:
         if "times" not in r:
             prep = f"{r['prep']:.2f}" if "prep" in r else "—"
-            print(f"| {r['kind']} | {prep} | — | — | — | — | — | — | {r.get('note', '')} |")
+            dashes = " — |" * 9
+            print(f"| {r['kind']} | {prep} |{dashes} {r.get('note', '')} |")
             continue
         t = np.asarray(r["times"]) * 1e3
-        warm = f"{np.median(r['warm']) * 1e3:.2f}" if r["warm"] else "—"
+        wt = np.asarray(r["warm"] or r["times"]) * 1e3
+        warm = f"{np.median(wt):.2f} | {np.percentile(wt, 99):.2f} | {wt.max():.2f}"
         gaps, invalid = [], 0
         for k, (p, ln) in enumerate(zip(r["paths"], r["lengths"], strict=True)):
             if ln is None:
@@ -223,15 +289,15 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
         worst = max(gaps) if gaps else math.nan
         gap = "—" if not gaps else "0" if worst < 1e-9 else f"{worst * 100:.3g}"
         print(
-            f"| {r['kind']} | {r['prep']:.2f} | {np.median(t):.2f} | {np.percentile(t, 95):.2f} "
-            f"| {warm} | {r['after'] * 1e3:.1f} | {gap} | {invalid} / {n_pairs + 1} "
+            f"| {r['kind']} | {r['prep']:.2f} | {np.median(t):.2f} | {np.percentile(t, 99):.2f} "
+            f"| {t.max():.2f} | {warm} | {r['after'] * 1e3:.1f} | {gap} | {invalid} / {n_pairs + 1} "
             f"| {r.get('note', '')} |"
         )
     by = {r["kind"]: r for r in results}
     _paper_vs_exact(bm, by.get("paper", {}), by.get("intersection", {}))
     ours = by.get("intersection", {})
     if "after" in ours:
-        for peer in ("extremitypathfinder", "pyvisgraph", "visibility_graph"):
+        for peer in ("extremitypathfinder", "pyvisgraph", "visibility_graph", "networkx"):
             pr = by.get(peer, {})
             if "prep" in pr and "times" in pr:
                 ratio = (pr["prep"] + float(np.median(pr["times"]))) / ours["after"]
@@ -239,13 +305,16 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
                 print(f"{ratio:.0f}x the intersection planner's change + query", end="")
             elif "note" in pr:
                 print(f"\nfirst plan after a change: {peer} {pr['note']}", end="")
-        warm_ours = float(np.median(ours["warm"]))
-        for peer in ("extremitypathfinder", "pyvisgraph", "visibility_graph"):
+        warm = np.asarray(ours["warm"])
+        stats = (np.median, lambda a: np.percentile(a, 99), np.max)
+        for peer in ("networkx", "extremitypathfinder", "pyvisgraph", "visibility_graph"):
             pr = by.get(peer, {})
             if "times" in pr:
-                ratio = float(np.median(pr["times"])) / warm_ours
+                t = np.asarray(pr["times"])
+                ratios = " / ".join(f"{float(f(t)) / float(f(warm)):.1f}x" for f in stats)
                 print(
-                    f"\nwarm median query: {peer} is {ratio:.1f}x the intersection planner's",
+                    f"\nwarm queries (median / p99 / max): {peer} takes {ratios} "
+                    "the intersection planner's time",
                     end="",
                 )
         print()
@@ -309,14 +378,18 @@ def main() -> None:
     args = ap.parse_args()
     kinds = args.planners.split(",")
     print("## Path planning: uavfleet vs extremitypathfinder and pyvisgraph")
-    print(f"seed {args.seed}; times are wall-clock on a shared machine (trust 2x ratios)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"seed {args.seed}; times are wall-clock on a shared machine (load average "
+        f"{load:.1f} on {os.cpu_count()} cores at the start): read the ratios of one run"
+    )
     if "paper" in kinds:
         paper_map_table(args.pairs, args.seed)
     for n in (int(s) for s in args.sizes.split(",")):
         bm = bench_map(n, seed=args.seed, n_pairs=args.pairs)
         results = []
         for kind in kinds:
-            lim = args.oracle_limit if kind == "visibility_graph" else args.prep_limit
+            lim = args.oracle_limit if kind in ("visibility_graph", "networkx") else args.prep_limit
             results.append(run_one(kind, bm, lim, args.query_limit))
         report(bm, results)
         sys.stdout.flush()

@@ -15,6 +15,19 @@ obstacle (the common case) needs no union: its inflated ring is the fans' outer
 vertices in order. Mitre joins would turn acute corners into long spikes; square joins
 overshoot by 41 %.
 
+A non-convex obstacle without holes needs no union either. Orient the obstacle
+counter-clockwise; every strip and fan is a simple polygon, and the sum of their
+boundaries, all turning the same way, is the obstacle's boundary plus one closed chain:
+the strips' outer edges joined by the fans' outer vertices at convex corners and by a
+detour through the corner itself at reflex ones (the strips' radial ends, which the
+neighbouring pieces do not cancel there). That chain winds once more around a point than
+the number of pieces holding it, plus one inside the obstacle, and never negatively: the
+inflated polygon is exactly the set of points it winds around, which is GEOS's zero
+buffer of the self-intersecting ring (positive winding kept), about twice as fast as the
+union of the pieces. The result is checked (every boundary point ``margin`` away, no
+gross over-cover), and the union of the pieces stays as the fallback, and for obstacles
+with holes.
+
 Overlapping inflated polygons are merged with ``unary_union`` so no dead-end slivers
 remain where margins overlap. A merged polygon may enclose pockets of free space: they
 are kept as holes (interior rings), so what lies inside a pocket stays reachable from
@@ -112,7 +125,7 @@ def _ring_points(ring: BaseGeometry) -> list[tuple[float, float]]:
 
 def _offset_pieces(
     polygon: Polygon, d: float, quad_segs: int
-) -> tuple[Polygon | None, list[BaseGeometry]]:
+) -> tuple[Polygon | None, _Pieces, list[tuple[float, float]]]:
     """The pieces whose union is ``polygon`` inflated by ``d`` (m) (module doc): either
     the finished polygon (convex obstacles) or the half-strips and corner fans, one
     piece per edge.
@@ -122,8 +135,9 @@ def _offset_pieces(
     poly = orient(polygon, sign=1.0)  # material on the left of every ring
     step = math.pi / (2 * quad_segs)
     cos, sin, atan2 = math.cos, math.sin, math.atan2
-    rings: list[list[tuple[float, float]]] = []  # the pieces' rings
+    parts: list[_RingParts] = []  # per ring: the data of its pieces
     outline: list[tuple[float, float]] = []  # the corner vertices, convex obstacles
+    traced: list[tuple[float, float]] = []  # the pieces' outer chain (module doc)
     all_convex = not poly.interiors
     for ring in [poly.exterior, *poly.interiors]:
         x = _ring_points(ring)
@@ -158,7 +172,13 @@ def _offset_pieces(
             if abs(th) > math.pi - 1e-9:  # the ring doubles back: a spike's tip, round it
                 th, all_convex = math.pi, False
             if th <= 1e-12:
-                continue  # straight or reflex: the half-strips cover it
+                # straight or reflex: the half-strips cover it; the chain goes through
+                # the corner itself (the strips' radial ends)
+                if th >= -1e-12:
+                    traced.append(a_off[i])
+                else:
+                    traced.extend((b_off[i - 1], x[i], a_off[i]))
+                continue
             k = max(1, math.ceil(th / step - 1e-9))
             phi = th / k
             r = d / cos(phi / 2)
@@ -169,33 +189,59 @@ def _offset_pieces(
                 for j in range(k)
             ]
             outline.extend(mids)
+            traced.extend(mids)
             fans[i] = mids
-        # one piece per edge: its half-strip and the fan at its end (a simple polygon,
-        # the fan turning by at most 180°), so the union has half as many pieces
-        for i in range(n):
-            j = (i + 1) % n
-            if j in fans:
-                rings.append([x[i], x[j], a_off[j], *reversed(fans[j]), a_off[i]])
-            else:
-                rings.append([x[i], x[j], b_off[i], a_off[i]])
+        parts.append((x, a_off, b_off, fans))
     if all_convex and len(outline) >= 3:
         whole = Polygon(outline)
         if whole.is_valid and whole.covers(poly):
-            return whole, []
-    if not rings:
-        return None, [poly]
-    sizes = [len(q) + 1 for q in rings]
-    coords = np.array([p for q in rings for p in (*q, q[0])], dtype=float)
-    lr = shapely.linearrings(coords, indices=np.repeat(np.arange(len(rings)), sizes))
-    return None, [poly, *shapely.polygons(lr).tolist()]
+            return whole, _Pieces(poly, []), []
+    return None, _Pieces(poly, parts), [] if poly.interiors else traced
+
+
+_XY = tuple[float, float]
+# one ring's corners, offset edge ends (a: start, b: end) and fans by corner
+_RingParts = tuple[list[_XY], list[_XY], list[_XY], dict[int, list[_XY]]]
+
+
+class _Pieces:
+    """The obstacle and its half-strip-and-fan pieces, made into shapely polygons only if
+    asked for (:func:`offset_polygon` needs them only as a fallback)."""
+
+    def __init__(self, poly: Polygon, parts: list[_RingParts]) -> None:
+        self.poly, self.parts = poly, parts
+
+    def polygons(self) -> list[BaseGeometry]:
+        # one piece per edge: its half-strip and the fan at its end (the fan turning by
+        # at most 180°), so the union has half as many pieces
+        rings: list[list[_XY]] = []
+        for x, a_off, b_off, fans in self.parts:
+            n = len(x)
+            for i in range(n):
+                j = (i + 1) % n
+                if j in fans:
+                    rings.append([x[i], x[j], a_off[j], *reversed(fans[j]), a_off[i]])
+                else:
+                    rings.append([x[i], x[j], b_off[i], a_off[i]])
+        if not rings:
+            return [self.poly]
+        sizes = [len(q) + 1 for q in rings]
+        coords = np.array([p for q in rings for p in (*q, q[0])], dtype=float)
+        lr = shapely.linearrings(coords, indices=np.repeat(np.arange(len(rings)), sizes))
+        return [self.poly, *shapely.polygons(lr).tolist()]
 
 
 def offset_polygon(polygon: Polygon, d: float, quad_segs: int = DEFAULT_QUAD_SEGS) -> BaseGeometry:
     """``polygon`` (valid) inflated by ``d`` > 0 (m): contains every point within ``d``
     of it, corner vertices at most ``inflation_radius(d, quad_segs)`` out (module doc)."""
-    whole, pieces = _offset_pieces(polygon, d, quad_segs)
+    whole, lazy, traced = _offset_pieces(polygon, d, quad_segs)
     if whole is not None:
         return whole
+    if len(traced) >= 3:
+        out = _winding_region(traced)
+        if _keeps(out, polygon, d) and _not_over(out, polygon, d, quad_segs):
+            return out
+    pieces = lazy.polygons()
     out = shapely.unary_union(pieces)
     if _keeps(out, polygon, d):
         return out
@@ -211,6 +257,25 @@ def offset_polygon(polygon: Polygon, d: float, quad_segs: int = DEFAULT_QUAD_SEG
     if _keeps(out, polygon, d):
         return out
     raise InputError("an obstacle polygon is too degenerate to be inflated by the margin")
+
+
+def _winding_region(chain: list[tuple[float, float]]) -> BaseGeometry:
+    """The points around which the closed ``chain`` winds at least once (it never winds
+    negatively: module doc), i.e. GEOS's reading of a self-intersecting ring (a zero
+    buffer keeps the areas of positive winding)."""
+    return shapely.buffer(Polygon(chain), 0.0)
+
+
+def _not_over(grown: BaseGeometry, polygon: Polygon, d: float, quad_segs: int) -> bool:
+    """A guard against a gross over-cover: ``grown`` has no more area than the polygon,
+    its edges' strips and one full corner polygon of radius ``inflation_radius``."""
+    r = inflation_radius(d, quad_segs)
+    bound = (
+        polygon.area
+        + polygon.length * d
+        + 4 * quad_segs * r * r * math.tan(math.pi / (4 * quad_segs))
+    )
+    return bool(grown.area <= bound * (1.0 + 1e-9))
 
 
 def _keeps(grown: BaseGeometry, polygon: Polygon, d: float) -> bool:

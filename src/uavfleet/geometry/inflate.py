@@ -20,8 +20,8 @@ counter-clockwise; every strip and fan is a simple polygon, and the sum of their
 boundaries, all turning the same way, is the obstacle's boundary plus one closed chain:
 the strips' outer edges joined by the fans' outer vertices at convex corners and by a
 detour through the corner itself at reflex ones (the strips' radial ends, which the
-neighbouring pieces do not cancel there). That chain winds once more around a point than
-the number of pieces holding it, plus one inside the obstacle, and never negatively: the
+neighbouring pieces do not cancel there). That chain winds around a point as many times
+as there are pieces holding it, plus one inside the obstacle, so never negatively: the
 inflated polygon is exactly the set of points it winds around, which is GEOS's zero
 buffer of the self-intersecting ring (positive winding kept), about twice as fast as the
 union of the pieces. The result is checked (every boundary point ``margin`` away, no

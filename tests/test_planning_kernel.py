@@ -73,6 +73,7 @@ def test_bands_partition_the_full_candidate_scan(seed: int) -> None:
     rng = np.random.default_rng(seed)
     X, Y, upx, upy, unx, uny = c.cols
     closed = rng.uniform(size=len(X)) < 0.1
+    seen = several = 0
     for _ in range(25):
         x = int(rng.integers(0, len(X)))
         node = -1 if rng.uniform() < 0.2 else x
@@ -118,7 +119,9 @@ def test_bands_partition_the_full_candidate_scan(seed: int) -> None:
         else:
             pytest.fail("the bands never reached the whole grid")
         assert sorted(got) == sorted(full_ids.tolist())
-        assert len(full_ids) > 0 or ub < math.inf
+        seen += len(full_ids)
+        several += k > 0
+    assert seen > 100 and several > 5  # real candidate sets, spread over several bands
 
 
 @pytest.mark.parametrize("seed", range(2))

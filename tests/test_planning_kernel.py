@@ -153,3 +153,19 @@ def test_search_past_its_deadline_times_out() -> None:
     with pytest.raises(_lazy.Timeout):
         _lazy.search(c, a, b, 0.0)
     assert math.isfinite(_lazy.search(c, a, b, math.inf)[0])
+
+
+def test_grid_holds_every_part_of_a_split_polygon() -> None:
+    """An eroded polygon can come apart (a neck thinner than twice the tolerance): the
+    edges of every part, and of holes, are in the grid."""
+    from shapely.geometry import MultiPolygon, Polygon, box
+
+    from uavfleet.planning._corners import EdgeGrid
+
+    ring = Polygon(box(20, 0, 30, 10).exterior, [box(23, 3, 27, 7).exterior.coords])
+    grid = EdgeGrid([MultiPolygon([box(0, 0, 10, 10), box(12, 0, 18, 10)]), ring])
+    assert grid.blocked((-1.0, 5.0), (11.0, 5.0))
+    assert grid.blocked((11.0, 5.0), (19.0, 5.0))  # the second part
+    assert not grid.blocked((11.0, -1.0), (11.0, 11.0))  # the gap between the parts
+    assert grid.blocked((24.0, 5.0), (31.0, 5.0))  # from inside the hole out
+    assert not grid.blocked((24.0, 4.0), (26.0, 6.0))  # inside the hole

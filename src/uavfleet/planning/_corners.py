@@ -38,8 +38,7 @@ class EdgeGrid:
     compiled segment tests between free points (see :mod:`uavfleet.planning._kernel`)."""
 
     def __init__(self, geoms: Sequence[object]) -> None:
-        edges = [_edges(g) for g in geoms]
-        e = np.concatenate(edges) if edges else np.zeros((0, 4))
+        e = _edges(geoms)
         self.ax, self.ay, self.bx, self.by = (np.ascontiguousarray(e[:, k]) for k in range(4))
         self.stamp = np.zeros(len(e), dtype=np.int64)
         self.tick = 0
@@ -116,9 +115,13 @@ class EdgeGrid:
         return np.asarray(~out)
 
 
-def _edges(g: object) -> FloatArray:
-    """``(n, 4)`` rows ``ax, ay, bx, by`` of every ring edge of a (multi)polygon."""
-    rings = shapely.get_rings(g)
+def _edges(geoms: Sequence[object]) -> FloatArray:
+    """``(n, 4)`` rows ``ax, ay, bx, by`` of every ring edge of the (multi)polygons, every
+    part included (an eroded polygon may split into several)."""
+    if not len(geoms):
+        return np.zeros((0, 4))
+    parts = shapely.get_parts(np.asarray(geoms, dtype=object))
+    rings = shapely.get_rings(parts)
     if len(rings) == 0:
         return np.zeros((0, 4))
     coords, idx = shapely.get_coordinates(rings, return_index=True)

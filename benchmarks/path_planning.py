@@ -13,7 +13,9 @@ filter in numpy, segment tests as one vectorised shapely batch) and runs
 Columns: preprocessing (s; ours includes inflating and merging, the peers get the merged
 inflated polygons for free), median, p99 and max query (ms, first pass over the pairs),
 warm median, p99 and max (ms, the same pairs again; only the intersection planner keeps
-state between queries, so the others' warm figures are their first pass), first plan after adding one pop-up obstacle (ms: change + query; the peers and
+state between queries, so the others' warm figures are their first pass), the p99 of the
+warm queries' CPU time (ms: on a loaded machine the wall-clock tail is mostly the time
+the process waited for a core), first plan after adding one pop-up obstacle (ms: change + query; the peers and
 the visibility graph rebuild), optimality gap against the best valid length found by any
 planner (0 when below a relative 1e-9), and invalid paths (a segment entering an inflated obstacle by more than 1 µm, or
 no path where one exists). Each planner runs in its own process with a time limit.
@@ -187,25 +189,27 @@ def _child(kind: str, bm: BenchMap, out: Any) -> None:
                 return make(bm.polygons_after)
 
         out.put(("prep", time.perf_counter() - t0))
-        paths, lengths, times = [], [], []
+        paths, lengths, times, cpu = [], [], [], []
         for a, b in bm.pairs:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             path, length = solve(a, b)
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
             paths.append(path)
             lengths.append(length)
         warm = None
         if kind == "intersection":
-            warm = []
+            warm, cpu = [], []
             for a, b in bm.pairs:
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 solve(a, b)
                 warm.append(time.perf_counter() - t)
+                cpu.append(time.process_time() - c)
         t = time.perf_counter()
         solve2 = change()
         after_path, after_len = solve2(*bm.pairs[0])
         after_s = time.perf_counter() - t
-        out.put(("done", (paths, lengths, times, warm, after_path, after_len, after_s)))
+        out.put(("done", (paths, lengths, times, warm, cpu, after_path, after_len, after_s)))
     except Exception as exc:
         out.put(("error", f"{type(exc).__name__}: {str(exc)[:80]}"))
 
@@ -226,7 +230,7 @@ def run_one(kind: str, bm: BenchMap, prep_limit: float, total_limit: float) -> d
         if tag == "error":
             res["note"] = f"failed after preprocessing: {val}"
             return res
-        keys = ("paths", "lengths", "times", "warm", "apath", "alen", "after")
+        keys = ("paths", "lengths", "times", "warm", "cpu", "apath", "alen", "after")
         res.update(zip(keys, val, strict=True))
     except queue.Empty:
         stage = "preprocessing" if "prep" not in res else "queries"
@@ -261,18 +265,21 @@ def report(bm: BenchMap, results: list[dict[str, Any]]) -> None:
     print(f"\n### {bm.n} obstacles ({len(bm.polygons)} merged polygons, {nv} vertices), ", end="")
     print(f"{n_pairs} pairs, margin {bm.margin} m\n")
     head = "| planner | prep s | query median ms | p99 | max | warm median ms | p99 | max | "
-    head += "first plan after +1 obstacle ms | max gap % | invalid paths | notes |"
+    head += (
+        "warm CPU p99 ms | first plan after +1 obstacle ms | max gap % | invalid paths | notes |"
+    )
     print(head)
-    print("|" + "---|" * 12)
+    print("|" + "---|" * 13)
     for r in results:
         if "times" not in r:
             prep = f"{r['prep']:.2f}" if "prep" in r else "—"
-            dashes = " — |" * 9
+            dashes = " — |" * 10
             print(f"| {r['kind']} | {prep} |{dashes} {r.get('note', '')} |")
             continue
         t = np.asarray(r["times"]) * 1e3
         wt = np.asarray(r["warm"] or r["times"]) * 1e3
         warm = f"{np.median(wt):.2f} | {np.percentile(wt, 99):.2f} | {wt.max():.2f}"
+        warm += f" | {np.percentile(np.asarray(r['cpu']) * 1e3, 99):.2f}"
         gaps, invalid = [], 0
         for k, (p, ln) in enumerate(zip(r["paths"], r["lengths"], strict=True)):
             if ln is None:

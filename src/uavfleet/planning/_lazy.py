@@ -3,15 +3,22 @@
 See :mod:`uavfleet.planning.intersection` for the procedure and why it is exact. Lengths
 in metres, the obstacle map's local frame.
 
-Where the time goes (measured on generated maps, 2 m margin): before the compiled
-kernels, a warm query on 200 obstacles spent about 45 % of its time in shapely segment
-tests (STRtree queries, ~0.1 ms each, 0.5 ms for long lines at 1000 obstacles), 30 % in
-numpy candidate filters over every corner (0.3 ms per expansion at 17 000 corners) and the
-rest in Python bookkeeping; a query closes a median of 35 (200 obstacles) to 70 (1000)
-corners, up to a few hundred. Now each segment test walks a uniform grid of obstacle edges
-and stops at the first edge met (a few µs), and the candidates of an expansion come from
-a compiled scan of the corners, so the per-expansion cost is dominated by the heap and
-the call overheads.
+Where the time goes (profiled with cProfile on generated maps, 2 m margin; a query
+closes a median of 18 corners at 200 obstacles and 70-77 at 1000, up to ~1 250, and pops a
+few times more open-list entries). In the pure-Python planner, a warm query on 200
+obstacles spent about 45 % of its time in shapely segment tests (STRtree queries, ~0.1 ms
+each, 0.5 ms for long lines at 1000 obstacles), 30 % in numpy candidate filters over every
+corner (0.3 ms per expansion at 17 000 corners) and the rest in Python bookkeeping. Each
+fix moved the time to the next item:
+
+1. segment tests walk a uniform grid of obstacle edges and stop at the first edge met
+   (a few µs): the candidate scans over all corners became most of the time;
+2. bands of candidates (below) read a few hundred corners per expansion instead of all:
+   the Python loop (heap operations and one kernel dispatch per pop, ~10 µs each) became
+   most of the time;
+3. the whole loop is compiled (:func:`uavfleet.planning._kernel.search`): what is left
+   is the compiled work itself, about half candidate bands and half segment tests, plus
+   ~0.1 ms of Python around a query (endpoint checks, the path).
 
 Bands (partial expansion). Most candidates of an expansion are never popped: only those
 with ``f <= L*``. So an expansion of ``x`` generates its candidates in bands of ``f``:

@@ -2,7 +2,8 @@
 round-join buffers with the fixed ``1 / cos(pi / 16)`` radius correction (the previous
 method), in the same run, on seeded maps of 10, 200 and 1000 obstacles (2 m margin).
 
-Columns: time to inflate every obstacle (ms, best of ``--repeat``), time to merge them
+Columns: time to inflate every obstacle (ms, best of ``--repeat``; wall-clock on a shared
+machine, so read the ratio printed below each table), time to merge them
 (ms), vertices of the merged polygons, and the worst clearance of an inflated boundary
 from its own obstacle, as a share of the margin (below 1: the margin is cut).
 
@@ -35,7 +36,7 @@ def geos_round(p: Polygon, margin: float) -> BaseGeometry:
 
 def run(
     name: str, f: Callable[[Polygon, float], BaseGeometry], obs: list[Polygon], rep: int
-) -> str:
+) -> tuple[str, float]:
     best = math.inf
     grown: list[BaseGeometry] = []
     for _ in range(rep):
@@ -51,7 +52,7 @@ def run(
         for p, g in zip(obs, grown, strict=True)
         if polygons_of(g)
     )
-    return f"| {name} | {best * 1e3:.0f} | {t_merge * 1e3:.0f} | {verts} | {worst:.4f} |"
+    return f"| {name} | {best * 1e3:.0f} | {t_merge * 1e3:.0f} | {verts} | {worst:.4f} |", best
 
 
 def main() -> None:
@@ -64,8 +65,11 @@ def main() -> None:
         print(f"\n{n} obstacles, margin {MARGIN} m\n")
         print("| method | inflate (ms) | merge (ms) | vertices | worst clearance / margin |")
         print("|---|---|---|---|---|")
-        print(run("uavfleet (tangent fans)", inflate_one, obs, args.repeat))
-        print(run("GEOS round buffer, 1/cos(pi/16)", geos_round, obs, args.repeat))
+        ours, t_ours = run("uavfleet (tangent fans)", inflate_one, obs, args.repeat)
+        geos, t_geos = run("GEOS round buffer, 1/cos(pi/16)", geos_round, obs, args.repeat)
+        print(ours)
+        print(geos)
+        print(f"\ninflating takes {t_ours / t_geos:.1f}x GEOS's time (same run)")
 
 
 if __name__ == "__main__":

@@ -193,7 +193,7 @@ def _offset_pieces(
             fans[i] = mids
         parts.append((x, a_off, b_off, fans))
     if all_convex and len(outline) >= 3:
-        whole = Polygon(outline)
+        whole = shapely.polygons(np.asarray(outline, dtype=float))  # faster than Polygon()
         if whole.is_valid and whole.covers(poly):
             return whole, _Pieces(poly, []), []
     return None, _Pieces(poly, parts), [] if poly.interiors else traced
@@ -263,7 +263,7 @@ def _winding_region(chain: list[tuple[float, float]]) -> BaseGeometry:
     """The points around which the closed ``chain`` winds at least once (it never winds
     negatively: module doc), i.e. GEOS's reading of a self-intersecting ring (a zero
     buffer keeps the areas of positive winding)."""
-    return shapely.buffer(Polygon(chain), 0.0)
+    return shapely.buffer(shapely.polygons(np.asarray(chain, dtype=float)), 0.0)
 
 
 def _not_over(grown: BaseGeometry, polygon: Polygon, d: float, quad_segs: int) -> bool:

@@ -2,7 +2,13 @@
 of obstacle edges, and the candidate corners of one expansion.
 
 Lengths in metres, the planner's local frame. Written as plain loops over flat arrays so
-numba compiles them (``cache=True``: compiled once per machine, then loaded).
+numba compiles them (``cache=True``: compiled once per machine, then loaded; compiling
+from scratch takes tens of seconds, once).
+
+One module of ~560 lines on purpose: these are the planner's only compiled loops, they
+share one grid layout (``grid_count``/``grid_fill``, read by ``seg_blocked`` and
+``candidates_band``) and ``search`` calls the others, so each is read beside the code it
+must agree with; the Python around them lives in ``_corners`` and ``_lazy``.
 
 Segment test (``seg_blocked`` / ``segs_blocked``). The edges are those of the *eroded*
 polygons of :class:`uavfleet.planning._common.Blocker` (every ring, holes included). A

@@ -317,6 +317,11 @@ def file_dicts(draw: st.DrawFn) -> dict[str, Any]:
             u["max_turn_rate_dps"] = draw(pos)
         if draw(st.booleans()):
             u["capabilities"] = ["camera"]
+        if u["kind"] == "fixed_wing" and draw(st.booleans()):
+            rate = math.radians(u.get("max_turn_rate_dps", 40.0))
+            radius = u["speed_mps"] / rate * draw(st.floats(1.01, 3))
+            if radius <= 1e5:
+                u["min_turn_radius_m"] = radius
         uavs.append(u)
     caps = any("capabilities" in u for u in uavs)
     tasks = [
@@ -339,6 +344,7 @@ def file_dicts(draw: st.DrawFn) -> dict[str, Any]:
         ],
         "sim": {"dt_s": draw(st.floats(0.001, 1)), "seed": draw(st.integers(0, 2**31))},
         "avoidance": {"candidates": draw(st.integers(1, 50))},
+        "planning": {"flyable": draw(st.booleans())},
     }
     if draw(st.booleans()):
         d["events"] = [

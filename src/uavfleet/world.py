@@ -101,7 +101,9 @@ class UAVSpec:
 
     ``speed_mps`` is the constant airspeed of a fixed-wing aircraft and the top speed of a
     multirotor. ``max_turn_rate_rad_s`` bounds the yaw rate (a fixed-wing's minimum turn
-    radius is ``speed_mps / max_turn_rate_rad_s``).
+    radius is ``speed_mps / max_turn_rate_rad_s``). ``turn_radius_m`` (m): the file's
+    ``min_turn_radius_m`` where it gives one, a fixed-wing's declared tightest turn (never
+    below ``speed_mps / max_turn_rate_rad_s``, checked by validation); ``None``: that ratio.
     """
 
     id: str
@@ -112,12 +114,16 @@ class UAVSpec:
     max_turn_rate_rad_s: float = DEFAULT_TURN_RATE_RAD_S[VehicleKind.FIXED_WING]
     max_accel_mps2: float = DEFAULT_ACCEL_MPS2
     capabilities: frozenset[str] = frozenset()
+    turn_radius_m: float | None = None
 
     @property
     def min_turn_radius_m(self) -> float:
-        """Radius of the tightest turn at full speed (m); 0 for a multirotor."""
+        """Radius of the tightest turn at full speed (m): ``turn_radius_m`` when given, else
+        ``speed_mps / max_turn_rate_rad_s``; 0 for a multirotor."""
         if self.kind is VehicleKind.MULTIROTOR:
             return 0.0
+        if self.turn_radius_m is not None:
+            return self.turn_radius_m
         return self.speed_mps / self.max_turn_rate_rad_s
 
 
@@ -175,10 +181,17 @@ class AssignmentConfig:
 
 @dataclass(frozen=True)
 class PlanningConfig:
-    """``planning:`` section: the path planner and its time budget per query (s)."""
+    """``planning:`` section: the path planner and its time budget per query (s).
+
+    ``flyable``: fixed-wing UAVs get flyable plans (lines and arcs of their minimum turn
+    radius that keep the margin, :mod:`uavfleet.planning.flyable`, flown on the curvature
+    by :mod:`uavfleet.vehicles.arc_guidance`); false: polylines from ``algorithm`` for
+    every UAV. Multirotors always get polylines.
+    """
 
     algorithm: str = "intersection"
     budget_s: float = 2.0
+    flyable: bool = True
 
 
 @dataclass(frozen=True)

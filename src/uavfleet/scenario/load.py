@@ -157,6 +157,7 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
                 float(u.max_accel_mps2) if u.max_accel_mps2 is not None else DEFAULT_ACCEL_MPS2
             ),
             capabilities=frozenset(u.capabilities),
+            turn_radius_m=(float(u.min_turn_radius_m) if u.min_turn_radius_m is not None else None),
         )
         for u in m.uavs
     )
@@ -206,7 +207,9 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
             character_costs=_frozen_map({k: float(x) for k, x in a.character_costs.items()}),
             budget_s=float(a.budget_s),
         ),
-        planning=PlanningConfig(algorithm=p.algorithm, budget_s=float(p.budget_s)),
+        planning=PlanningConfig(
+            algorithm=p.algorithm, budget_s=float(p.budget_s), flyable=bool(p.flyable)
+        ),
         avoidance=AvoidanceConfig(**{k: getattr(v, k) for k in AvoidanceModel.model_fields}),
         sim=SimConfig(**{k: getattr(s, k) for k in SimModel.model_fields}),
         schema_version=m.schema_version,

@@ -97,7 +97,8 @@ class PopUpModel(_Model):
 
 
 class UAVModel(_Model):
-    """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind."""
+    """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind;
+    ``min_turn_radius_m`` (m, fixed-wings only) defaults to ``speed_mps / max_turn_rate``."""
 
     id: Id
     position: XY
@@ -107,6 +108,7 @@ class UAVModel(_Model):
     max_turn_rate_dps: Num | None = None
     max_accel_mps2: Num | None = None
     capabilities: list[Str] = []
+    min_turn_radius_m: Num | None = None
 
 
 class TaskModel(_Model):
@@ -149,6 +151,7 @@ class PlanningModel(_Model):
 
     algorithm: Str = _P.algorithm
     budget_s: Num = _P.budget_s
+    flyable: Bool = _P.flyable
 
 
 class AvoidanceModel(_Model):

@@ -38,7 +38,16 @@ from shapely.geometry import Polygon
 
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.geometry import ObstacleMap, inflation_radius
-from uavfleet.world import Point, Ring, Scenario, Task, TaskAddedEvent, UAVLostEvent
+from uavfleet.world import (
+    Point,
+    Ring,
+    Scenario,
+    Task,
+    TaskAddedEvent,
+    UAVLostEvent,
+    UAVSpec,
+    VehicleKind,
+)
 
 COORD_MAX_M = 1e7
 """Largest |x| or |y| (m) in the local frame: 10 000 km, beyond any mission; float spacing
@@ -404,6 +413,37 @@ class _Checker:
                 )
             self.positive(f"{path}.max_accel_mps2", u.max_accel_mps2, unit=" m/s^2")
             self.at_most(f"{path}.max_accel_mps2", u.max_accel_mps2, ACCEL_MAX_MPS2, " m/s^2")
+            self.turn_radius(u, path)
+
+    def turn_radius(self, u: UAVSpec, path: str) -> None:
+        """``min_turn_radius_m``: a fixed-wing's declared tightest turn (m), positive, within
+        ``LENGTH_MAX_M`` and not below ``speed / max_turn_rate`` (the kinematics turn that
+        tight, so a smaller radius would be a plan the aircraft is told it can fly but the
+        limits say it cannot be held to)."""
+        r = u.turn_radius_m
+        if r is None:
+            return
+        key = f"{path}.min_turn_radius_m"
+        if u.kind is VehicleKind.MULTIROTOR:
+            self.add(key, f"only for kind: fixed_wing ({u.id!r} is a multirotor: it hovers)")
+            return
+        if not (_finite(r) and r > 0):
+            self.add(key, f"must be > 0 m, got {fmt(r)} (UAV {u.id!r})")
+            return
+        if r > LENGTH_MAX_M:
+            self.add(key, f"must be <= {fmt(LENGTH_MAX_M)} m, got {fmt(r)} (UAV {u.id!r})")
+            return
+        v, w = u.speed_mps, u.max_turn_rate_rad_s
+        if not (_finite(v, w) and v > 0 and w > 0):
+            return  # reported on speed_mps / max_turn_rate_dps
+        least = v / w
+        if r < least * (1.0 - 1e-9):
+            self.add(
+                key,
+                f"{fmt(r)} m is below speed_mps / max_turn_rate = {fmt(least)} m for UAV "
+                f"{u.id!r} ({fmt(v)} m/s at {fmt(math.degrees(w))} deg/s turns no tighter); "
+                "raise min_turn_radius_m or max_turn_rate_dps",
+            )
 
     def _task(self, t: Task, path: str, capable: set[str]) -> None:
         if not t.id:

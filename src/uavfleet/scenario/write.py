@@ -111,6 +111,8 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
             ud["max_accel_mps2"] = u.max_accel_mps2
         if u.capabilities:
             ud["capabilities"] = sorted(u.capabilities)
+        if u.turn_radius_m is not None:
+            ud["min_turn_radius_m"] = u.turn_radius_m
         d["uavs"].append(ud)
     d["tasks"] = [_task_dict(t) for t in s.tasks]
     events: list[dict[str, Any]] = []

@@ -88,6 +88,17 @@ class Line:
     def headings_at(self, s: FloatArray) -> FloatArray:
         return np.full(np.shape(s), self.heading)
 
+    def pose(self, s: float) -> tuple[float, float, float]:
+        """``(x, y, heading)`` (m, m, rad) at arc length ``s`` (m, clipped): one point of
+        :meth:`points_at` without the arrays."""
+        n = self.length
+        f = min(max(s, 0.0), n) / n if n > 0 else 0.0
+        return (
+            self.a[0] + f * (self.b[0] - self.a[0]),
+            self.a[1] + f * (self.b[1] - self.a[1]),
+            self.heading,
+        )
+
 
 @dataclass(frozen=True)
 class Arc:
@@ -158,6 +169,17 @@ class Arc:
         h = self.angles_at(s) + self.direction * 0.5 * math.pi
         return np.asarray((h + math.pi) % TWO_PI - math.pi, dtype=np.float64)
 
+    def pose(self, s: float) -> tuple[float, float, float]:
+        """``(x, y, heading)`` (m, m, rad) at arc length ``s`` (m, clipped): one point of
+        :meth:`points_at` without the arrays."""
+        d = self.direction
+        ang = self.start_angle + d * min(max(s, 0.0), self.length) / self.radius
+        return (
+            self.center[0] + self.radius * math.cos(ang),
+            self.center[1] + self.radius * math.sin(ang),
+            wrap(ang + d * 0.5 * math.pi),
+        )
+
     def chord_angle(self, max_error_m: float) -> float:
         """The largest angular step (rad) whose chord stays within ``max_error_m`` (m) of
         the arc (sagitta ``radius (1 - cos(step / 2))``), at most 10 degrees."""
@@ -201,14 +223,21 @@ class FlyablePath:
         return tuple(g for g in self.segments if isinstance(g, Arc))
 
     def offsets(self) -> FloatArray:
-        """Arc length (m) at the start of each segment, and the total: ``(len + 1,)``."""
-        return np.concatenate([[0.0], np.cumsum([g.length for g in self.segments])])
+        """Arc length (m) at the start of each segment, and the total: ``(len + 1,)``
+        (computed once per path; read-only)."""
+        off = self.__dict__.get("_offsets")
+        if off is None:
+            off = np.concatenate([[0.0], np.cumsum([g.length for g in self.segments])])
+            off.setflags(write=False)
+            object.__setattr__(self, "_offsets", off)  # a cache, not a field
+        return off
 
     def locate(self, s: float) -> tuple[int, float]:
         """The segment holding arc length ``s`` (m, clipped to the path) and the arc length
         within it."""
         off = self.offsets()
-        s = min(max(s, 0.0), float(off[-1]))
+        total = float(off[-1])
+        s = min(max(s, 0.0), total)
         i = int(np.searchsorted(off, s, side="right")) - 1
         i = min(max(i, 0), len(self.segments) - 1)
         return i, s - float(off[i])
@@ -216,9 +245,7 @@ class FlyablePath:
     def pose_at(self, s: float) -> tuple[float, float, float]:
         """``(x, y, heading)`` (m, m, rad) at arc length ``s`` (m, clipped to the path)."""
         i, u = self.locate(s)
-        g = self.segments[i]
-        p = g.points_at(np.array([u]))[0]
-        return float(p[0]), float(p[1]), float(g.headings_at(np.array([u]))[0])
+        return self.segments[i].pose(u)
 
     def curvature_at(self, s: float) -> float:
         """Signed curvature (1/m) at arc length ``s`` (m)."""

@@ -25,8 +25,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.vehicles.kinematics import wrap_angle
 from uavfleet.world import Command, Point, UAVSpec, UAVState
@@ -45,12 +43,12 @@ class Projection:
 
 def project(path: FlyablePath, p: Point, s_min: float, s_max: float) -> Projection:
     """The point of ``path`` nearest ``p`` (m) with arc length in ``[s_min, s_max]`` (m)."""
-    off = path.offsets()
-    total = float(off[-1])
+    off = path.offsets().tolist()
+    total = off[-1]
     s_min, s_max = max(0.0, s_min), min(total, s_max)
     best: tuple[float, float] | None = None  # (distance, s)
     for i, g in enumerate(path.segments):
-        a, b = float(off[i]), float(off[i + 1])
+        a, b = off[i], off[i + 1]
         if b < s_min or a > s_max:
             continue
         lo, hi = max(0.0, s_min - a), min(g.length, s_max - a)
@@ -64,8 +62,8 @@ def project(path: FlyablePath, p: Point, s_min: float, s_max: float) -> Projecti
         else:
             u = _arc_local(g, p)
         u = min(max(u, lo), hi)
-        q = g.points_at(np.array([u]))[0]
-        d = math.hypot(p[0] - q[0], p[1] - q[1])
+        qx, qy, _ = g.pose(u)
+        d = math.hypot(p[0] - qx, p[1] - qy)
         if best is None or d < best[0] - 1e-12:
             best = (d, a + u)
     s = s_min if best is None else best[1]
@@ -86,10 +84,10 @@ def _arc_local(arc: Arc, p: Point) -> float:
 def heading_change(path: FlyablePath, s0: float, s1: float) -> float:
     """Total heading change (rad, signed, unwrapped) of ``path`` between arc lengths
     ``s0 <= s1`` (m): the integral of the curvature (0 past the end)."""
-    off = path.offsets()
+    off = path.offsets().tolist()
     out = 0.0
     for i, g in enumerate(path.segments):
-        a, b = float(off[i]), float(off[i + 1])
+        a, b = off[i], off[i + 1]
         lo, hi = max(a, s0), min(b, s1)
         if hi > lo:
             out += g.curvature * (hi - lo)

@@ -1,0 +1,213 @@
+"""Flyable plans in the simulator: fixed-wings fly lines and arcs of their turn radius.
+
+Frame and units: local east-north plane, metres, seconds, radians (CCW from east).
+
+With ``planning.flyable`` (the default), a fixed-wing UAV whose vehicle flies the turn-rate
+command (the kinematic model; see :func:`flies_commands`) is planned with
+:class:`~uavfleet.planning.flyable.FlyablePlanner` from its current position **and
+heading** (mission start, task change, a pop-up that blocks the rest of its path, and after
+an avoidance detour) and follows the plan with
+:class:`~uavfleet.vehicles.arc_guidance.ArcTracker` instead of vertex chasing.
+:class:`FlyablePlans` holds one planner per turn radius, fed the same known obstacles as the
+run's polyline planner; :class:`ArcFollower` is the follower the simulator keeps per UAV.
+
+The avoidance layer still gets its turn: each tick the tracker's command is the *nominal*
+command of the avoider's :class:`~uavfleet.avoidance.base.Situation` and the waypoint is a
+point of the plan ahead (``carrot``), so the potential field scores its candidates against
+staying on the plan. The avoider is consulted when something the plan does not account
+for is near (another UAV within ``influence_m``, an obstacle the planner does not know) or
+the aircraft is off its plan by more than the tracking allowance; otherwise the tracker's
+command is flown as is (the plan was verified against the known obstacles with the margin,
+and the potential field's constant-turn-rate roll-out of the nominal command would only
+second-guess the arcs). After a detour (the aircraft ends up off the plan by more than the
+allowance) the UAV is replanned from its pose.
+
+Tracking allowance (the margin budget): the kinematic fixed-wing flies exact arcs at the
+commanded turn rate, and the tracker's feed-forward is the path's own heading change over
+the coming tick, so the only error left is a tick that straddles a line/arc junction:
+``(v dt)^2 / (2 R) + 1 cm`` (:func:`tracking_allowance_m`, tested on random plans in
+``tests/test_flyable.py``). The flown clearance to known obstacles is therefore at least
+``margin_m`` minus that allowance wherever the avoider did not have to intervene (the sweep
+in ``tests/test_sim_flyable.py`` checks it on dense maps).
+
+Where no flyable plan exists from the pose (``cannot_round``; a start inside the margin
+after a detour; see the planner's statuses), the UAV falls back to the run's polyline
+planner from the nearest free point, as every UAV did before, and the ``PathPlanned``
+event says so (``flyable`` holds the flyable status).
+
+The assignment's cost oracle stays the polyline planner's lengths: a lower bound of the
+flyable length (the planner's benchmark puts the overhead at a few per cent on the
+benchmark maps), cheap enough for the cost matrices of every negotiation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from uavfleet.planning.dubins import Arc, FlyablePath
+from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
+from uavfleet.vehicles.arc_guidance import ArcTracker
+from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+
+CHORD_FRACTION = 0.005
+"""Chords of the plan's polyline (events, blocking checks) stay within this fraction of the
+turn radius of the arcs (at most 5 cm): a faithful drawing, a few dozen points a turn."""
+
+
+def flies_commands(driver: object) -> bool:
+    """Whether a vehicle driver flies the turn-rate command it is given (a simulated model)
+    rather than steering for the waypoint with an autopilot of its own (a MAVLink vehicle):
+    only the former can fly arcs on their curvature. Drivers say so with a
+    ``follows_turn_rate`` attribute (default: no)."""
+    return bool(getattr(driver, "follows_turn_rate", False))
+
+
+def tracking_allowance_m(spec: UAVSpec, dt_s: float) -> float:
+    """How far (m) the kinematic fixed-wing may stray from a flyable plan it tracks:
+    ``(v dt)^2 / (2 R) + 0.01`` (see the module doc)."""
+    r = max(spec.min_turn_radius_m, 1e-6)
+    return (spec.speed_mps * dt_s) ** 2 / (2.0 * r) + 0.01
+
+
+class FlyablePlans:
+    """One :class:`FlyablePlanner` per turn radius (m) over the run's known obstacles
+    (``obstacles``: id -> raw polygon, m) with ``margin_m`` (m); pop-ups join every planner
+    with :meth:`add_obstacle`."""
+
+    def __init__(
+        self, obstacles: Mapping[str, Polygon], margin_m: float, *, enabled: bool = True
+    ) -> None:
+        self.enabled = bool(enabled)
+        self.margin_m = float(margin_m)
+        self._obstacles: dict[str, Polygon] = dict(obstacles)
+        self._planners: dict[float, FlyablePlanner] = {}
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> FlyablePlans:
+        """The plans of ``scenario``: its known obstacles, margin and ``planning.flyable``."""
+        return cls(
+            {o.id: o.shape() for o in scenario.obstacles},
+            scenario.margin_m,
+            enabled=scenario.planning.flyable,
+        )
+
+    def applies(self, spec: UAVSpec, driver: object) -> bool:
+        """Whether ``spec`` gets flyable plans: flyable planning on, a fixed-wing, a driver
+        that flies commands (:func:`flies_commands`)."""
+        return (
+            self.enabled
+            and spec.kind is VehicleKind.FIXED_WING
+            and spec.min_turn_radius_m > 0.0
+            and flies_commands(driver)
+        )
+
+    def planner(self, radius_m: float) -> FlyablePlanner:
+        """The planner for turn radius ``radius_m`` (m), built on first use."""
+        p = self._planners.get(radius_m)
+        if p is None:
+            p = FlyablePlanner(dict(self._obstacles), self.margin_m, radius_m)
+            self._planners[radius_m] = p
+        return p
+
+    def add_obstacle(self, oid: str, polygon: Polygon) -> None:
+        """A static pop-up joins the map of every planner (and of those built later)."""
+        self._obstacles[oid] = polygon
+        for p in self._planners.values():
+            p.add_obstacle(oid, polygon)
+
+    def plan(
+        self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point
+    ) -> FlyableResult:
+        """A flyable path for ``spec`` from the pose (m, rad) to ``goal`` (m)."""
+        return self.planner(spec.min_turn_radius_m).plan(position, heading_rad, goal)
+
+
+def densify(path: FlyablePath, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points of ``path`` (``(n, 2)``, m) and their arc lengths (``(n,)``, m): every line's
+    ends, and each arc as chords within ``CHORD_FRACTION * radius_m`` (at most 5 cm)."""
+    err = min(0.05, max(1e-3, CHORD_FRACTION * radius_m))
+    pts: list[np.ndarray] = [np.array([path.start], dtype=np.float64)]
+    ss: list[np.ndarray] = [np.zeros(1)]
+    s0 = 0.0
+    for g in path.segments:
+        if isinstance(g, Arc):
+            n = max(1, math.ceil(abs(g.sweep) / g.chord_angle(err)))
+            u = np.linspace(0.0, g.length, n + 1)[1:]
+            pts.append(g.points_at(u))
+            ss.append(s0 + u)
+        else:
+            pts.append(np.array([g.end], dtype=np.float64))
+            ss.append(np.array([s0 + g.length]))
+        s0 += g.length
+    return np.concatenate(pts), np.concatenate(ss)
+
+
+@dataclass(frozen=True)
+class ArcFollower:
+    """A flyable plan being flown: the tracker (progress ``s`` along the path, m) and the
+    plan's points with their arc lengths (see :func:`densify`). Frozen: :meth:`command`
+    returns the next follower."""
+
+    tracker: ArcTracker
+    points: np.ndarray
+    s_of_points: np.ndarray
+
+    @classmethod
+    def start(cls, path: FlyablePath, spec: UAVSpec) -> ArcFollower:
+        radius = spec.min_turn_radius_m
+        pts, ss = densify(path, radius)
+        return cls(ArcTracker.start(path, spec, radius), pts, ss)
+
+    @property
+    def path(self) -> FlyablePath:
+        return self.tracker.path
+
+    @property
+    def done(self) -> bool:
+        """The progress reached the end of the plan."""
+        return self.tracker.done
+
+    @property
+    def goal(self) -> Point:
+        return self.path.end
+
+    def polyline(self) -> tuple[Point, ...]:
+        """The whole plan as points (m)."""
+        return tuple((float(x), float(y)) for x, y in self.points)
+
+    def rest(self, position: Point) -> list[Point]:
+        """``position`` (m) and the plan's points beyond the current progress: what is
+        left to fly (for blocking checks)."""
+        i = int(np.searchsorted(self.s_of_points, self.tracker.s, side="right"))
+        return [position, *((float(x), float(y)) for x, y in self.points[i:])]
+
+    def remaining_m(self, position: Point) -> float:
+        """Distance (m) left: from ``position`` back to the plan, then along it."""
+        x, y, _ = self.path.pose_at(self.tracker.s)
+        return math.hypot(position[0] - x, position[1] - y) + self.path.length - self.tracker.s
+
+    def off_track_m(self, position: Point) -> float:
+        """Distance (m) from ``position`` to the plan near the current progress."""
+        return abs(self.tracker.locate(position).cross_track_m)
+
+    def carrot(self, speed_mps: float, horizon_s: float) -> Point:
+        """The plan's point ``speed * horizon`` (m) beyond the progress (its end at most):
+        the waypoint the avoider scores its candidates against."""
+        x, y, _ = self.path.pose_at(self.tracker.s + speed_mps * max(horizon_s, 1e-3))
+        return (x, y)
+
+    def command(
+        self, spec: UAVSpec, state: UAVState, dt_s: float
+    ) -> tuple[ArcFollower, Command, float]:
+        """The follower after the vehicle reached ``state``, the tracker's command for the
+        next tick of ``dt_s`` (s), and how far (m) the vehicle is from the plan's point at
+        the new progress (its cross-track error, without a second projection)."""
+        tr, cmd = self.tracker.command(spec, state, dt_s)
+        x, y, _ = tr.path.pose_at(tr.s)
+        off = math.hypot(state.position[0] - x, state.position[1] - y)
+        return ArcFollower(tr, self.points, self.s_of_points), cmd, off

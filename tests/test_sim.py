@@ -13,6 +13,7 @@ from uavfleet.sim import events as ev
 from uavfleet.world import (
     AssignmentConfig,
     Obstacle,
+    PlanningConfig,
     PopUp,
     Scenario,
     SimConfig,
@@ -92,9 +93,10 @@ def test_same_seed_same_trace_and_files(tmp_path):
     np.testing.assert_allclose(back.states[:, :, :2], a.states[:, :, :2], atol=1e-3)
 
 
-def test_detours_around_a_known_obstacle_without_intrusion():
+@pytest.mark.parametrize(("flyable", "status"), [(False, "exact"), (True, "found")])
+def test_detours_around_a_known_obstacle_without_intrusion(flyable: bool, status: str):
     wall = box("wall", 10, -10, 14, 10)
-    tr = api.simulate(scenario(obstacles=(wall,)))
+    tr = api.simulate(scenario(obstacles=(wall,), planning=PlanningConfig(flyable=flyable)))
     s = tr.summary
     assert s["tasks_completed"] == 1 and s["obstacle_intrusions"] == 0
     assert s["min_obstacle_clearance_m"] > 0.0
@@ -104,7 +106,7 @@ def test_detours_around_a_known_obstacle_without_intrusion():
     # flew around it: at least to the wall's end plus the margin
     assert np.nanmax(np.abs(track[:, 1])) > 10.0
     plans = types(tr, ev.PATH_PLANNED)
-    assert plans and plans[0].data["status"] == "exact" and len(plans[0].data["path"]) >= 3
+    assert plans and plans[0].data["status"] == status and len(plans[0].data["path"]) >= 3
 
 
 def test_lost_uav_task_goes_to_another():

@@ -19,6 +19,7 @@ from uavfleet.sim import events as ev
 from uavfleet.world import (
     Command,
     Obstacle,
+    PlanningConfig,
     Scenario,
     SimConfig,
     Task,
@@ -46,6 +47,9 @@ def scenario(**kw: object) -> Scenario:
         "uavs": (uav("u1", 0, 0),),
         "tasks": (Task("t1", (30, 0)),),
         "sim": SimConfig(dt_s=0.1, t_max_s=120, task_radius_m=1.0, separation_m=2.0),
+        # the injected polyline planners below are what these runs test (fixed-wings
+        # with flyable plans would not ask them)
+        "planning": PlanningConfig(flyable=False),
     }
     base.update(kw)
     return Scenario(**base)  # type: ignore[arg-type]

@@ -56,6 +56,7 @@ from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
+from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
@@ -321,7 +322,7 @@ class Simulator:
         orders: dict[str, str] = {}
         for u in self._alive():
             u.task, u.route, u.follower = None, (), None
-            start_loiter(u)
+            start_loiter(u, self.tasking.flyable)
             orders[u.id] = "hover" if u.spec.kind is VehicleKind.MULTIROTOR else "loiter"
         done = self._all_done()
         self._emit(
@@ -380,7 +381,7 @@ class Simulator:
         u.alive = True
         u.task, u.route, u.follower, u.loiter_center = None, (), None, None
         self._emit(t, ev.UAV_REJOINED, uav=uid)
-        start_loiter(u)
+        start_loiter(u, self.tasking.flyable)
         self.tasking.request_negotiation(t, "uav_rejoined")
 
     def _on_task_added(self, t: float, task: Task) -> None:
@@ -411,7 +412,7 @@ class Simulator:
         p = tr.popup
         if p.moving:
             return  # moving threats are the avoidance layer's (paper §6)
-        self.planner.add_obstacle(p.id, p.shape_at(t))
+        self.tasking.add_obstacle(p.id, p.shape_at(t))
         tr.in_planner = True
         tr.grown = inflate_one(p.shape_at(t), self.scenario.margin_m)
         for u in self._alive():
@@ -446,13 +447,14 @@ class Simulator:
         ]
         for i, u in enumerate(alive):
             s = states[u.id]
-            target = self._target(u, s)
             neighbours = (*seen[:i], *seen[i + 1 :])
             near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
-            if (u.task is None or u.follower is None) and u.loiter_center is not None:
-                cmd = self._loiter(u, s, near, neighbours, dt)
+            if u.task is not None and isinstance(u.follower, ArcFollower):
+                cmd, target = self._fly_arcs(t, u, s, near, neighbours, dt)
+            elif (u.task is None or u.follower is None) and u.hold is not None:
+                cmd, target = self._fly_hold(u, s, near, neighbours, dt)
             else:
-                cmd = self.avoider.command(self._situation(u, s, target, near, neighbours, dt))
+                cmd, target = self._fly_vertices(u, s, near, neighbours, dt)
             new_states[u.id] = u.driver.apply(cmd, target, t, dt)
         t1 = t + dt
         for u in alive:
@@ -465,6 +467,108 @@ class Simulator:
         self._check_separation(t1, alive, new_states)
         self.tasking.check_tasks(t1, alive, states, new_states)
         self.tasking.check_progress(t1, alive, new_states)
+
+    def _fly_vertices(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command, XY | None]:
+        """One tick of a UAV on a polyline (or holding): the avoider steers for the
+        follower's vertex (or loiters)."""
+        target = self._target(u, s)
+        if (u.task is None or u.follower is None) and u.loiter_center is not None:
+            return self._loiter(u, s, near, neighbours, dt), target
+        return self.avoider.command(self._situation(u, s, target, near, neighbours, dt)), target
+
+    def _fly_arcs(
+        self,
+        t: float,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command, XY | None]:
+        """One tick of a fixed-wing on a flyable plan (see :mod:`uavfleet.sim.flyable`): the
+        arc tracker's command, through the avoider (as its nominal command, a point of the
+        plan ahead as the waypoint) when another UAV is within ``influence_m``, an obstacle
+        the planner does not know is near, or the aircraft is off its plan by more than the
+        tracking allowance. Off the plan with nothing to avoid (after a detour), or at the
+        plan's end short of the task, it is replanned from its pose first."""
+        busy = self._busy(s, near, neighbours)
+        f = u.follower
+        assert isinstance(f, ArcFollower)
+        f, nominal, off_m = f.command(u.spec, s, dt)
+        off = off_m > tracking_allowance_m(u.spec, dt)
+        if (off and not busy) or f.done:
+            self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
+            if not (u.task is not None and isinstance(u.follower, ArcFollower)):
+                if (u.task is None or u.follower is None) and u.hold is not None:
+                    return self._fly_hold(u, s, near, neighbours, dt)
+                return self._fly_vertices(u, s, near, neighbours, dt)  # a polyline, or held
+            f, nominal, off_m = u.follower.command(u.spec, s, dt)
+            off = False
+        u.follower = f
+        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+
+    def _fly_hold(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command, XY | None]:
+        """One tick of a fixed-wing on its holding circle, like a plan (:meth:`_fly_arcs`):
+        the circle starts over after each turn; off it with nothing to avoid, the UAV takes
+        a new holding circle from its pose (or loiters as before if none is clear)."""
+        busy = self._busy(s, near, neighbours)
+        f = u.hold
+        assert f is not None
+        f, nominal, off_m = f.command(u.spec, s, dt)
+        off = off_m > tracking_allowance_m(u.spec, dt)
+        if off and not busy:
+            start_loiter(u, self.tasking.flyable)
+            if u.hold is None:
+                return self._fly_vertices(u, s, near, neighbours, dt)
+            f, nominal, off_m = u.hold.command(u.spec, s, dt)
+            off = False
+        elif f.done:
+            f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
+        u.hold = f
+        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+
+    def _busy(
+        self, s: UAVState, near: tuple[ObstacleView, ...], neighbours: tuple[Neighbour, ...]
+    ) -> bool:
+        """Something a flyable plan does not account for is near: another UAV within
+        ``influence_m``, or an obstacle the planner does not know."""
+        r = self.scenario.avoidance.influence_m
+        return any(not v.known for v in near) or any(
+            dist(n.position, s.position) < r for n in neighbours
+        )
+
+    def _through_avoider(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        f: ArcFollower,
+        nominal: Command,
+        ask: bool,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command, XY | None]:
+        """The tracker's ``nominal`` command, or (``ask``) the avoider's with it as the
+        nominal and the plan's point ahead as the waypoint."""
+        carrot = f.carrot(s.speed_mps, max(self.scenario.avoidance.horizon_s, 2.0))
+        if not ask:
+            return nominal, carrot
+        sit = self._situation(u, s, carrot, near, neighbours, dt, nominal=nominal)
+        return self.avoider.command(sit), carrot
 
     def _loiter(
         self,
@@ -494,8 +598,10 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
+        nominal: Command | None = None,
     ) -> Situation:
-        """What the avoider sees this tick: the one place a :class:`Situation` is built."""
+        """What the avoider sees this tick: the one place a :class:`Situation` is built
+        (``nominal``: plain guidance's command, when it is not steering for ``waypoint``)."""
         return Situation(
             state=s,
             spec=u.spec,
@@ -506,12 +612,15 @@ class Simulator:
             margin_m=self.scenario.margin_m,
             separation_m=self.cfg.separation_m,
             config=self.scenario.avoidance,
+            nominal=nominal,
         )
 
     def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
         """The path vertex to steer for (the follower skips vertices reached or passed)."""
         if u.follower is None or u.task is None:
             return u.loiter_center
+        if isinstance(u.follower, ArcFollower):  # not reached: _fly_arcs handles those
+            return u.follower.goal
         u.follower = u.follower.update(s.position)
         return u.follower.target
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 MISSION_STARTED = "MissionStarted"  # uavs: [id], tasks: [id]
 NEGOTIATION_HELD = "NegotiationHeld"  # k, trigger, rounds, messages, compute_ms, assignment {uav: task|None}, routes {uav: [task]}
 TASK_ASSIGNED = "TaskAssigned"  # uav, task, cost_m, negotiation (k)
-PATH_PLANNED = "PathPlanned"  # uav, task, status, path [[x, y]], length_m, compute_ms, reason
+PATH_PLANNED = "PathPlanned"  # uav, task, status, path [[x, y]], length_m, compute_ms, reason; a flyable plan: status found, planner flyable, lower_bound_m, path its arcs as chords; a fixed-wing falling back to a polyline: flyable (why)
 TASK_COMPLETED = "TaskCompleted"  # uav, task
 TASK_ADDED = "TaskAdded"  # task, position, task_type
 TASK_UNREACHABLE = "TaskUnreachable"  # task, uav (or null: for every UAV), reason

@@ -30,6 +30,12 @@ the coming tick, so the only error left is a tick that straddles a line/arc junc
 ``margin_m`` minus that allowance wherever the avoider did not have to intervene (the sweep
 in ``tests/test_sim_flyable.py`` checks it on dense maps).
 
+Holding (no task, or waiting for a plan): a fixed-wing with flyable plans circles on a
+verified circle tangent to its pose (:meth:`FlyablePlans.hold`: 1.5, 1.25 or 1 turn radii,
+left or right, the first that keeps the margin), flown by the tracker like a plan; where
+no such circle is clear it loiters as before (a left circle of 1.5 turn radii, steered by
+the avoider near obstacles).
+
 Where no flyable plan exists from the pose (``cannot_round``; a start inside the margin
 after a detour; see the planner's statuses), the UAV falls back to the run's polyline
 planner from the nearest free point, as every UAV did before, and the ``PathPlanned``
@@ -57,6 +63,10 @@ from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleK
 CHORD_FRACTION = 0.005
 """Chords of the plan's polyline (events, blocking checks) stay within this fraction of the
 turn radius of the arcs (at most 5 cm): a faithful drawing, a few dozen points a turn."""
+
+
+HOLD_RADII = (1.5, 1.25, 1.0)
+"""Radii of the holding circles tried (turn radii): the loiter's 1.5 first."""
 
 
 def flies_commands(driver: object) -> bool:
@@ -119,6 +129,24 @@ class FlyablePlans:
         self._obstacles[oid] = polygon
         for p in self._planners.values():
             p.add_obstacle(oid, polygon)
+
+    def hold(self, spec: UAVSpec, position: Point, heading_rad: float) -> FlyablePath | None:
+        """A holding circle for ``spec`` from the pose (m, rad): the first of the circles
+        tangent to it (radius ``HOLD_RADII`` turn radii, to the left, then to the right)
+        that keeps the margin from every known obstacle (checked like the planner's arcs),
+        as one full turn; None when none does."""
+        r0 = spec.min_turn_radius_m
+        v = self.planner(r0).verifier
+        for k in HOLD_RADII:
+            r = k * r0
+            for side in (1.0, -1.0):
+                cx = position[0] - side * r * math.sin(heading_rad)
+                cy = position[1] + side * r * math.cos(heading_rad)
+                a0 = math.atan2(position[1] - cy, position[0] - cx)
+                arc = Arc((cx, cy), r, a0, side * 2.0 * math.pi)
+                if v.segment_clear(arc):
+                    return FlyablePath((arc,))
+        return None
 
     def plan(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point

@@ -12,6 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+from uavfleet.sim.flyable import ArcFollower
 from uavfleet.sim.vehicles import VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import UAVSpec
@@ -29,8 +30,9 @@ class UAVRecord:
     alive: bool = True
     task: str | None = None
     route: tuple[str, ...] = ()
-    follower: PathFollower | None = None
+    follower: PathFollower | ArcFollower | None = None
     loiter_center: tuple[float, float] | None = None
+    hold: ArcFollower | None = None  # a fixed-wing's verified holding circle, if any
     best_remaining: float = math.inf
     best_t: float = 0.0
     excluded: set[str] = field(default_factory=set)

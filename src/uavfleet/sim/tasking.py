@@ -26,6 +26,7 @@ from shapely.ops import nearest_points
 from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
 from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
+from uavfleet.sim.flyable import ArcFollower, FlyablePlans
 from uavfleet.sim.state import UAVRecord, alive_records, dist, path_length
 from uavfleet.sim.trace import TraceEvent
 from uavfleet.vehicles.guidance import PathFollower
@@ -43,12 +44,21 @@ ScheduleFn = Callable[[float, str, Any], None]
 other entries and hands it back to :meth:`Tasking.negotiate` or :meth:`Tasking.replan`."""
 
 
-def start_loiter(u: UAVRecord) -> None:
-    """Hold ``u`` where it is: a multirotor hovers on the spot, a fixed-wing circles."""
+def start_loiter(u: UAVRecord, plans: FlyablePlans | None = None) -> None:
+    """Hold ``u`` where it is: a multirotor hovers on the spot, a fixed-wing circles (on a
+    verified holding circle when it has flyable ``plans``, see
+    :meth:`~uavfleet.sim.flyable.FlyablePlans.hold`)."""
     s = u.driver.state()
+    u.hold = None
     if u.spec.kind is VehicleKind.MULTIROTOR:
         u.loiter_center = s.position
         return
+    if plans is not None and plans.applies(u.spec, u.driver):
+        circle = plans.hold(u.spec, s.position, s.heading_rad)
+        if circle is not None:
+            u.hold = ArcFollower.start(circle, u.spec)
+            u.loiter_center = circle.segments[0].center  # type: ignore[union-attr]
+            return
     from uavfleet.vehicles.kinematics import loiter_radius
 
     r = max(loiter_radius(u.spec), 1e-6)
@@ -79,6 +89,7 @@ class Tasking:
         self.uavs = uavs
         self.events = events
         self.planner = planner
+        self.flyable = FlyablePlans.of(scenario)
         self.assigner = assigner
         self.costs = costs
         self._schedule = schedule
@@ -114,6 +125,12 @@ class Tasking:
         if self._negotiation_at is None:
             self._negotiation_at = t_s
             self._schedule(t_s, "negotiate", None)
+
+    def add_obstacle(self, oid: str, polygon: Polygon) -> None:
+        """A static pop-up joins the planners' maps (the polyline planner's and the
+        flyable ones')."""
+        self.planner.add_obstacle(oid, polygon)
+        self.flyable.add_obstacle(oid, polygon)
 
     def anchor(self, p: XY) -> XY:
         """A free point to plan from: ``p`` itself, or the nearest boundary point of the
@@ -233,7 +250,7 @@ class Tasking:
         if tid is None:
             if changed or u.loiter_center is None:
                 u.follower = None
-                start_loiter(u)
+                start_loiter(u, self.flyable)
             return
         u.loiter_center = None
         if changed:
@@ -253,9 +270,18 @@ class Tasking:
     # -- planning ---------------------------------------------------------------------------
     def plan(self, t: float, u: UAVRecord, reason: str) -> None:
         """Plan ``u``'s path to its task with the obstacles known so far; a timeout holds
-        it and retries :data:`PLAN_RETRY_S` later, no path reports the task unreachable."""
+        it and retries :data:`PLAN_RETRY_S` later, no path reports the task unreachable.
+        A fixed-wing with flyable plans gets one from its pose (:meth:`plan_flyable`);
+        where none exists from there it gets a polyline like everybody else, and the event
+        says why (``flyable``: the flyable planner's status)."""
         assert u.task is not None
         task = self.tasks[u.task]
+        extra: dict[str, Any] = {}
+        if self.flyable.applies(u.spec, u.driver):
+            why = self.plan_flyable(t, u, reason)
+            if not why:
+                return
+            extra["flyable"] = why
         pos = u.driver.state().position
         start = self.anchor(pos)
         t0 = time.perf_counter()
@@ -275,12 +301,13 @@ class Tasking:
             length_m=round(res.length, 6) if math.isfinite(res.length) else None,
             compute_ms=round(ms, 4),
             reason=reason,
+            **extra,
         )
         if res.status is PlanStatus.TIMEOUT:
             # Out of budget is not proof that no path exists: keep the task, loiter, retry.
             self.plan_timeouts += 1
             u.follower = None
-            start_loiter(u)
+            start_loiter(u, self.flyable)
             self._schedule(t + PLAN_RETRY_S, "replan", (u.id, u.task))
             return
         if not res.ok:
@@ -288,6 +315,36 @@ class Tasking:
             return
         accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
         u.follower = PathFollower.start(path, acceptance_m=accept)
+
+    def plan_flyable(self, t: float, u: UAVRecord, reason: str) -> str:
+        """A flyable plan for the fixed-wing ``u`` from its position and heading (see
+        :mod:`uavfleet.sim.flyable`), recorded and given to ``u`` to fly: returns ``""``;
+        when none exists from there, records nothing and returns the planner's status."""
+        assert u.task is not None
+        s = u.driver.state()
+        t0 = time.perf_counter()
+        res = self.flyable.plan(u.spec, s.position, s.heading_rad, self.tasks[u.task].position)
+        ms = (time.perf_counter() - t0) * 1e3
+        self.plan_ms.append(ms)
+        if not res.ok or res.path is None:
+            return str(res.status)
+        f = ArcFollower.start(res.path, u.spec)
+        lower = round(res.lower_bound, 6) if math.isfinite(res.lower_bound) else None
+        self._emit(
+            t,
+            ev.PATH_PLANNED,
+            uav=u.id,
+            task=u.task,
+            status=str(res.status),
+            path=[[round(x, 6), round(y, 6)] for x, y in f.polyline()],
+            length_m=round(res.length, 6),
+            compute_ms=round(ms, 4),
+            reason=reason,
+            planner="flyable",
+            lower_bound_m=lower,
+        )
+        u.follower = f
+        return ""
 
     def replan(self, t: float, uid: str, tid: str) -> None:
         """Retry a plan that timed out, if the UAV still holds that task without a path."""
@@ -301,7 +358,8 @@ class Tasking:
         if u.task is None or u.follower is None or grown is None:
             return
         f = u.follower
-        rest = [u.driver.state().position, *f.path[f.index :]]
+        pos = u.driver.state().position
+        rest = f.rest(pos) if isinstance(f, ArcFollower) else [pos, *f.path[f.index :]]
         line = LineString(rest) if len(rest) > 1 else Point(rest[0])
         if line.intersects(grown):
             self.plan(t, u, reason="popup")
@@ -311,7 +369,7 @@ class Tasking:
         u.excluded.add(tid)
         self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=u.id, reason=reason)
         u.task, u.follower, u.route = None, None, ()
-        start_loiter(u)
+        start_loiter(u, self.flyable)
         self.request_negotiation(t, "task_unreachable")
 
     # -- after a tick -----------------------------------------------------------------------
@@ -343,7 +401,7 @@ class Tasking:
             self._emit(t, ev.TASK_COMPLETED, uav=u.id, task=tid)
             done_any = True
             u.task, u.follower, u.route = None, None, ()
-            start_loiter(u)
+            start_loiter(u, self.flyable)
         if done_any:
             self.request_negotiation(t, "task_completed")
 
@@ -356,7 +414,10 @@ class Tasking:
                 continue
             f = u.follower
             pos = states[u.id].position
-            rest = dist(pos, f.target) + path_length(f.path[f.index :])
+            if isinstance(f, ArcFollower):
+                rest = f.remaining_m(pos)
+            else:
+                rest = dist(pos, f.target) + path_length(f.path[f.index :])
             if rest < u.best_remaining - 0.5:
                 u.best_remaining, u.best_t = rest, t
             elif t - u.best_t > self.cfg.stall_timeout_s:

@@ -26,6 +26,9 @@ class VehicleDriver(Protocol):
 class SimulatedVehicle:
     """The uavfleet kinematic model (see :mod:`uavfleet.vehicles.kinematics`)."""
 
+    follows_turn_rate = True
+    """It flies the commanded turn rate (so a fixed-wing can fly a flyable plan's arcs)."""
+
     def __init__(self, spec: UAVSpec, state: UAVState | None = None) -> None:
         self.spec = spec
         self._state = state or UAVState(

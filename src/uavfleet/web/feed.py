@@ -212,7 +212,7 @@ class LiveFeed:
             self._uavs[uid]["link"] = "rejoined"
         elif e.type in (ev.MISSION_COMPLETED, ev.MISSION_TIMED_OUT, ev.MISSION_STOPPED):
             self.finished = e.type
-        if e.type != ev.PATH_PLANNED or d.get("status") != "exact":
+        if e.type != ev.PATH_PLANNED or d.get("status") not in ("exact", "found"):
             self._log.append({"t_s": round(e.t_s, 2), "type": e.type, "text": _describe(e)})
         if len(self._log) > LOG_LINES:
             drop = len(self._log) - LOG_LINES

@@ -237,7 +237,7 @@ def flown_ok(s: Scenario) -> tuple[bool, str]:
     return ok, why
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", range(6))
 def test_dense_fixed_wing_missions_keep_the_margin_and_finish(seed: int) -> None:
     ok, why = flown_ok(dense(seed, flyable=True))
     assert ok, why

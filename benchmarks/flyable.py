@@ -20,8 +20,18 @@ JSBSim: a c172x at 50 m/s (turn radius 441 m at 30° bank, planned with 530 m) f
 kilometre-scale plan with the arc tracker at 10 Hz; real-time factor alone (autopilot only)
 and with the guidance, cross-track error.
 
+Missions (``--missions N`` seeds per case, 0 to skip): whole simulated fixed-wing missions
+on dense generated maps (``scenario/generate.py``; the test sweep's case and a bigger one),
+each seed flown with polylines (``planning.flyable: false``) and with flyable plans in the
+same run. Columns: missions passing the issue's check (no intrusion into a known
+obstacle, flown clearance >= margin - tracking allowance, every task done); intrusions
+and margin breaches summed; the least flown clearance; makespan and distance flown to
+tasks, flyable over polyline; the flyable plans' length over their polyline lower bound
+(median / p95); planning ms per plan (median / p95; flyable plans include the start turn
+and the verification); wall time per mission.
+
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
-        [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim]
+        [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]
 """
 
 from __future__ import annotations
@@ -235,6 +245,89 @@ def bench_jsbsim() -> dict[str, float] | None:
     }
 
 
+MISSION_CASES: dict[str, dict[str, Any]] = {
+    # the test sweep's case (tests/test_sim_flyable.py): R 57 m among 24-56 m buildings
+    "3 UAVs, 5 tasks, 10 obstacles": {"uavs": 3, "tasks": 5, "obstacles": 10},
+    "6 UAVs, 12 tasks, 20 obstacles": {"uavs": 6, "tasks": 12, "obstacles": 20},
+}
+MISSION_KW: dict[str, Any] = {"speed_mps": 15.0, "max_turn_rate_dps": 15.0, "obstacle_size_m": 40.0}
+
+
+def bench_missions(case: dict[str, Any], seeds: int) -> dict[str, Any]:
+    from dataclasses import replace
+
+    from uavfleet import api
+    from uavfleet.scenario.generate import generate_scenario
+    from uavfleet.sim.flyable import tracking_allowance_m
+    from uavfleet.world import SimConfig
+
+    out: dict[str, Any] = {}
+    for flyable in (False, True):
+        out[flyable] = {
+            "ok": 0, "intr": 0, "breach": 0, "clear": [], "mk": [], "dist": [],
+            "over": [], "ms": [], "wall": [], "fallbacks": 0, "plans": 0,
+        }  # fmt: skip
+    for seed in range(seeds):
+        s = generate_scenario(
+            **case, popups=0, seed=seed, **MISSION_KW, sim=SimConfig(t_max_s=600.0)
+        )
+        allowance = tracking_allowance_m(s.uavs[0], s.sim.dt_s)
+        for flyable in (False, True):
+            o = out[flyable]
+            t0 = time.perf_counter()
+            tr = api.simulate(replace(s, planning=replace(s.planning, flyable=flyable)))
+            o["wall"].append(time.perf_counter() - t0)
+            m = tr.summary
+            o["ok"] += int(
+                m["obstacle_intrusions"] == 0
+                and m["min_obstacle_clearance_m"] >= s.margin_m - allowance
+                and m["mission_completed"]
+            )
+            o["intr"] += m["obstacle_intrusions"]
+            o["breach"] += m["margin_breaches"]
+            o["clear"].append(m["min_obstacle_clearance_m"])
+            o["mk"].append(m["makespan_s"])
+            o["dist"].append(sum(m["distance_m"].values()))
+            for e in tr.events_of("PathPlanned"):
+                d = e.data
+                o["plans"] += 1
+                o["ms"].append(float(d["compute_ms"]))
+                o["fallbacks"] += int(bool(d.get("flyable")))
+                if d.get("lower_bound_m"):
+                    o["over"].append(d["length_m"] / d["lower_bound_m"] - 1.0)
+    return out
+
+
+def print_missions(seeds: int) -> None:
+    print(
+        f"\nFixed-wing missions, polylines vs flyable plans, {seeds} seeds per case "
+        "(v 15 m/s, R 57 m, margin 2 m, obstacles 24-56 m, 3 m corridors)"
+    )
+    print(
+        "| case | plans | missions passing | intrusions | margin breaches | least clearance (m) "
+        "| makespan fly/poly median | distance fly/poly median | length over lower bound "
+        "median / p95 | plan ms median / p95 | polyline fallbacks | wall s / mission |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, case in MISSION_CASES.items():
+        r = bench_missions(case, seeds)
+        p, f = r[False], r[True]
+        mk = [b / a for a, b in zip(p["mk"], f["mk"], strict=True) if a > 0]
+        di = [b / a for a, b in zip(p["dist"], f["dist"], strict=True) if a > 0]
+        for label, o in (("polyline", p), ("flyable", f)):
+            fly = o is f
+            ratio = f"{_q(mk, 50):.2f} | {_q(di, 50):.2f}" if fly else "1 | 1"
+            over = o["over"]
+            length = f"{100 * _q(over, 50):.1f} % / {100 * _q(over, 95):.1f} %" if fly else "-"
+            back = f"{o['fallbacks']}/{o['plans']}" if fly else "-"
+            print(
+                f"| {name} | {label} | {o['ok']}/{seeds} | {o['intr']} | {o['breach']} "
+                f"| {min(o['clear']):.3f} | {ratio} | {length} "
+                f"| {_q(o['ms'], 50):.1f} / {_q(o['ms'], 95):.1f} | {back} "
+                f"| {_q(o['wall'], 50):.1f} |"
+            )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="10,50")
@@ -244,7 +337,13 @@ def main() -> None:
     ap.add_argument("--ompl-budget", type=float, default=1.0)
     ap.add_argument("--no-ompl", action="store_true")
     ap.add_argument("--no-jsbsim", action="store_true")
+    ap.add_argument("--missions", type=int, default=12, help="seeds per mission case (0: skip)")
+    ap.add_argument("--no-planner", action="store_true", help="skip the planner tables")
     args = ap.parse_args()
+    if args.missions > 0:
+        print_missions(args.missions)
+    if args.no_planner:
+        return
     rows = [
         bench_planner(
             int(n), float(r), args.queries, args.ompl_queries, args.ompl_budget, not args.no_ompl

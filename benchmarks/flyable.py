@@ -246,7 +246,7 @@ def bench_jsbsim() -> dict[str, float] | None:
 
 
 MISSION_CASES: dict[str, dict[str, Any]] = {
-    # the test sweep's case (tests/test_sim_flyable.py): R 57 m among 24-56 m buildings
+    # the test sweep's case (tests/test_sim_flyable.py): R 57 m, generator obstacle size 40 m
     "3 UAVs, 5 tasks, 10 obstacles": {"uavs": 3, "tasks": 5, "obstacles": 10},
     "6 UAVs, 12 tasks, 20 obstacles": {"uavs": 6, "tasks": 12, "obstacles": 20},
 }
@@ -301,7 +301,7 @@ def bench_missions(case: dict[str, Any], seeds: int) -> dict[str, Any]:
 def print_missions(seeds: int) -> None:
     print(
         f"\nFixed-wing missions, polylines vs flyable plans, {seeds} seeds per case "
-        "(v 15 m/s, R 57 m, margin 2 m, obstacles 24-56 m, 3 m corridors)"
+        "(v 15 m/s, R 57 m, margin 2 m, obstacle size 40 m, 3 m corridors)"
     )
     print(
         "| case | plans | missions passing | intrusions | margin breaches | least clearance (m) "

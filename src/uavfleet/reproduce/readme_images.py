@@ -14,6 +14,11 @@ from uavfleet.reproduce.runs import _spec, find_scenario_dir, prepare_out
 
 README_IMAGE_SIZE = (900, 700)
 README_FIG3_SIZE = (1200, 640)
+FIXED_WING_PANEL_SIZE = (640, 600)
+FIXED_WING_CASE = {"uavs": 3, "tasks": 5, "obstacles": 10, "popups": 0, "seed": 2}
+"""The README's fixed-wing mission: the flyable test sweep's dense case
+(``tests/test_sim_flyable.py``), a seed where polylines cut the margin."""
+FIXED_WING_KW = {"speed_mps": 15.0, "max_turn_rate_dps": 15.0, "obstacle_size_m": 40.0}
 
 
 def write_readme_images(
@@ -58,9 +63,43 @@ def write_readme_images(
         size_px=README_FIG3_SIZE,
     )
     paths.append(fig3)
+    paths.append(write_fixed_wing_image(root / "fixed_wing_flyable.png"))
     for p in paths:
         _shrink_png(p)
     return paths
+
+
+def write_fixed_wing_image(path: str | os.PathLike[str]) -> Path:
+    """``fixed_wing_flyable.png``: one dense fixed-wing mission (:data:`FIXED_WING_CASE`,
+    turn radius 57 m) flown with polylines (left, ``planning.flyable: false``) and with
+    flyable plans (right), the two mission maps side by side (shrunk like the others)."""
+    from dataclasses import replace
+
+    from PIL import Image
+
+    from uavfleet import api
+    from uavfleet.scenario.generate import generate_scenario
+    from uavfleet.viz.mission_map import save_mission_png
+    from uavfleet.world import SimConfig
+
+    out = Path(path)
+    s = generate_scenario(**FIXED_WING_CASE, **FIXED_WING_KW, sim=SimConfig(t_max_s=600.0))
+    panels = []
+    for flyable in (False, True):
+        name = "flyable plans" if flyable else "polylines"
+        run = replace(s, name=f"{name}", planning=replace(s.planning, flyable=flyable))
+        panel = out.with_name(f"{out.stem}_{int(flyable)}.png")
+        save_mission_png(api.simulate(run), panel, size_px=FIXED_WING_PANEL_SIZE)
+        panels.append(panel)
+    w, h = FIXED_WING_PANEL_SIZE
+    both = Image.new("RGB", (2 * w, h), "white")
+    for i, panel in enumerate(panels):
+        with Image.open(panel) as im:
+            both.paste(im.convert("RGB"), (i * w, 0))
+        panel.unlink()
+    both.save(out, format="PNG")
+    _shrink_png(out)
+    return out
 
 
 def _shrink_png(path: Path, colours: int = 256) -> None:

@@ -15,10 +15,10 @@ from uavfleet.reproduce.runs import _spec, find_scenario_dir, prepare_out
 README_IMAGE_SIZE = (900, 700)
 README_FIG3_SIZE = (1200, 640)
 FIXED_WING_PANEL_SIZE = (640, 600)
-FIXED_WING_CASE = {"uavs": 3, "tasks": 5, "obstacles": 10, "popups": 0, "seed": 2}
-"""The README's fixed-wing mission: the flyable test sweep's dense case
-(``tests/test_sim_flyable.py``), a seed where polylines cut the margin."""
-FIXED_WING_KW = {"speed_mps": 15.0, "max_turn_rate_dps": 15.0, "obstacle_size_m": 40.0}
+FIXED_WING_CASE = (3, 5, 10, 0, 2)
+"""The README's fixed-wing mission (UAVs, tasks, obstacles, pop-ups, seed): the flyable
+test sweep's dense case (``tests/test_sim_flyable.py``, 15 m/s, 15 deg/s, obstacle size
+40 m), a seed where polylines cut the margin."""
 
 
 def write_readme_images(
@@ -83,7 +83,13 @@ def write_fixed_wing_image(path: str | os.PathLike[str]) -> Path:
     from uavfleet.world import SimConfig
 
     out = Path(path)
-    s = generate_scenario(**FIXED_WING_CASE, **FIXED_WING_KW, sim=SimConfig(t_max_s=600.0))
+    s = generate_scenario(
+        *FIXED_WING_CASE,
+        speed_mps=15.0,
+        max_turn_rate_dps=15.0,
+        obstacle_size_m=40.0,
+        sim=SimConfig(t_max_s=600.0),
+    )
     panels = []
     for flyable in (False, True):
         name = "flyable plans" if flyable else "polylines"

@@ -571,6 +571,7 @@ def test_readme_images_are_small(tmp_path):
         "paper_simulation_frame.png",
         "paper_simulation_snapshots.png",
         "paper_planning_candidates.png",
+        "fixed_wing_flyable.png",
     ]
     for p in paths:
         assert p.stat().st_size <= 200_000, p
@@ -578,6 +579,9 @@ def test_readme_images_are_small(tmp_path):
     for p in paths[:2]:
         with Image.open(p) as im:
             assert im.size == rp.README_IMAGE_SIZE
+    w, h = rp.FIXED_WING_PANEL_SIZE
+    with Image.open(paths[-1]) as im:
+        assert im.size == (2 * w, h)  # polylines beside flyable plans
 
 
 def test_bad_out_and_scenarios_are_input_errors(tmp_path):

@@ -195,8 +195,8 @@ def test_a_popup_on_the_plan_is_replanned_from_the_pose_and_heading() -> None:
 
 def test_a_fixed_wing_without_a_flyable_route_falls_back_to_a_polyline() -> None:
     """Starting 3.5 m from a wall (margin 3 m) and heading straight at it, no turn of 19 m
-    and no run-out keeps the margin: the flyable planner says so, the UAV gets a polyline
-    like before, and the event says why it fell back."""
+    and no run-out keeps the margin (nothing can: it will touch the wall): the flyable
+    planner says so, the UAV gets a polyline like before, and the event says why."""
     sc = scenario(
         uavs=(UAVSpec("u1", (0.0, 0.0), 0.0, 10.0, max_turn_rate_rad_s=W),),
         obstacles=(box("wall", 3.5, -100.0, 10.0, 100.0),),
@@ -206,6 +206,12 @@ def test_a_fixed_wing_without_a_flyable_route_falls_back_to_a_polyline() -> None
     first = plans(tr)[0].data
     assert first["flyable"] == "cannot_round"
     assert first["status"] == "exact" and "planner" not in first
+    # no holding circle fits there either: it flies the polyline and tries again one turn
+    # radius further on (R / v = 1.9 s), where a flyable plan exists
+    again = plans(tr)[1]
+    assert again.t_s == pytest.approx(10.0 / W / 10.0, abs=0.1)
+    assert again.data["reason"] == "retry" and again.data["planner"] == "flyable"
+    assert tr.summary["mission_completed"]
 
 
 # -- the sweep: dense maps, many fixed-wings ---------------------------------------------

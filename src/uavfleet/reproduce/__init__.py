@@ -56,7 +56,12 @@ from uavfleet.reproduce.facts import (
 from uavfleet.reproduce.figures import snapshot_caption
 from uavfleet.reproduce.markdown import render_paper_md, write_paper_md
 from uavfleet.reproduce.planners import GapRow, PlannerComparison, compare_planners
-from uavfleet.reproduce.readme_images import README_IMAGE_SIZE, write_readme_images
+from uavfleet.reproduce.readme_images import (
+    FIXED_WING_PANEL_SIZE,
+    README_IMAGE_SIZE,
+    write_fixed_wing_image,
+    write_readme_images,
+)
 from uavfleet.reproduce.runs import (
     Reproduction,
     ScenarioRun,
@@ -66,6 +71,7 @@ from uavfleet.reproduce.runs import (
 )
 
 __all__ = [
+    "FIXED_WING_PANEL_SIZE",
     "FLIGHT_NOFLY",
     "FLIGHT_POPUPS",
     "PAPER",
@@ -95,6 +101,7 @@ __all__ = [
     "snapshot_plan",
     "table2",
     "tasks_completed_by",
+    "write_fixed_wing_image",
     "write_paper_md",
     "write_readme_images",
 ]

@@ -37,9 +37,12 @@ no such circle is clear it loiters as before (a left circle of 1.5 turn radii, s
 the avoider near obstacles).
 
 Where no flyable plan exists from the pose (``cannot_round``; a start inside the margin
-after a detour; see the planner's statuses), the UAV falls back to the run's polyline
-planner from the nearest free point, as every UAV did before, and the ``PathPlanned``
-event says so (``flyable`` holds the flyable status).
+after a detour; see the planner's statuses), the UAV holds on a verified circle and tries
+again from headings 30 degrees apart, up to a full turn (``PathPlanned`` without a path,
+``retry_s``); without a clear holding circle, or after that turn, it falls back to the run's
+polyline planner from the nearest free point, as every UAV did before (the ``PathPlanned``
+event's ``flyable`` holds the flyable status), and tries a flyable plan again every
+``R / v`` seconds (:data:`~uavfleet.sim.tasking.FLYABLE_RETRIES` times in all).
 
 The assignment's cost oracle stays the polyline planner's lengths: a lower bound of the
 flyable length (the planner's benchmark puts the overhead at a few per cent on the

@@ -36,6 +36,13 @@ PLAN_RETRY_S = 1.0
 """A plan that ran out of its budget is retried this much mission time later (s): a
 timeout says nothing about whether a path exists, so the task stays the UAV's."""
 
+FLYABLE_RETRIES = 12
+"""A fixed-wing without a flyable plan from its pose holds on a verified circle and tries
+again this many times, spread over one turn of the circle (every 30 degrees of heading),
+before it falls back to a polyline; without a clear holding circle it flies the fallback
+polyline and tries again every ``R / v`` seconds (one turn radius further on), as many
+times."""
+
 XY = tuple[float, float]
 
 ScheduleFn = Callable[[float, str, Any], None]
@@ -104,6 +111,7 @@ class Tasking:
         self.plan_ms: list[float] = []
         self.plan_timeouts = 0
         self.makespan = 0.0  # mission time (s) of the last task completed
+        self._flyable_tries: dict[tuple[str, str], int] = {}  # (uav, task) -> holds so far
 
     def _emit(self, t_s: float, type_: str, **data: Any) -> None:
         self.events.append(TraceEvent(t_s, type_, data))
@@ -279,7 +287,7 @@ class Tasking:
         extra: dict[str, Any] = {}
         if self.flyable.applies(u.spec, u.driver):
             why = self.plan_flyable(t, u, reason)
-            if not why:
+            if not why or self._hold_and_retry(t, u, why, reason):
                 return
             extra["flyable"] = why
         pos = u.driver.state().position
@@ -315,6 +323,50 @@ class Tasking:
             return
         accept = max(self.cfg.task_radius_m, 0.5 * u.spec.min_turn_radius_m, 1e-3)
         u.follower = PathFollower.start(path, acceptance_m=accept)
+        if "flyable" in extra:  # a fixed-wing on a fallback polyline: try again further on
+            key = (u.id, u.task)
+            n = self._flyable_tries.get(key, 0)
+            if n < FLYABLE_RETRIES:
+                self._flyable_tries[key] = n + 1
+                wait = u.spec.min_turn_radius_m / u.spec.speed_mps
+                self._schedule(t + wait, "replan", (u.id, u.task))
+
+    def _hold_and_retry(self, t: float, u: UAVRecord, why: str, reason: str) -> bool:
+        """No flyable plan from ``u``'s pose (status ``why``): hold on a verified circle
+        and try again from a heading 30 degrees further round it, up to a full turn
+        (:data:`FLYABLE_RETRIES` tries, recorded as a ``PathPlanned`` without a path); False
+        when that is over or no holding circle is clear (the caller falls back to a
+        polyline)."""
+        assert u.task is not None
+        key = (u.id, u.task)
+        n = self._flyable_tries.get(key, 0)
+        if n >= FLYABLE_RETRIES:
+            return False
+        pos = u.driver.state().position
+        if u.hold is not None and u.hold.off_track_m(pos) <= 1.0:  # on its circle: keep it
+            u.loiter_center = u.hold.path.segments[0].center  # type: ignore[union-attr]
+        else:
+            start_loiter(u, self.flyable)
+        if u.hold is None:
+            return False
+        self._flyable_tries[key] = n + 1
+        u.follower = None
+        wait = u.hold.path.length / u.spec.speed_mps / FLYABLE_RETRIES
+        self._emit(
+            t,
+            ev.PATH_PLANNED,
+            uav=u.id,
+            task=u.task,
+            status=why,
+            path=[],
+            length_m=None,
+            compute_ms=round(self.plan_ms[-1], 4),
+            reason=reason,
+            planner="flyable",
+            retry_s=round(wait, 6),
+        )
+        self._schedule(t + wait, "replan", (u.id, u.task))
+        return True
 
     def plan_flyable(self, t: float, u: UAVRecord, reason: str) -> str:
         """A flyable plan for the fixed-wing ``u`` from its position and heading (see
@@ -347,9 +399,13 @@ class Tasking:
         return ""
 
     def replan(self, t: float, uid: str, tid: str) -> None:
-        """Retry a plan that timed out, if the UAV still holds that task without a path."""
+        """Retry a plan that timed out, if the UAV still holds that task without a path
+        (or a fixed-wing's flyable plan, if it still flies a fallback polyline)."""
         u = self.uavs[uid]
-        if u.alive and u.task == tid and u.follower is None and tid in self.open:
+        waiting = u.follower is None or (
+            isinstance(u.follower, PathFollower) and self.flyable.applies(u.spec, u.driver)
+        )
+        if u.alive and u.task == tid and waiting and tid in self.open:
             u.loiter_center = None
             self.plan(t, u, reason="retry")
 

@@ -10,6 +10,10 @@ heading; lost UAVs marked ×. Axes in metres (x east, y north), equal aspect.
 The drawing is split into a static layer (built once) and a :class:`MissionArtist` whose
 :meth:`~MissionArtist.update` moves every time-dependent artist, which lets the animation
 redraw hundreds of frames without rebuilding the figure.
+
+Why one module (about 500 lines): the single map and the snapshot grid are both drawn by
+one :class:`MissionArtist` (most of the file), and the moving pop-up encounters are
+annotations of its axes; what is around it only places it on figures and writes them.
 """
 
 from __future__ import annotations
@@ -285,10 +289,11 @@ class MissionArtist:
             known = view.sensed(pu.id, t_s)
             body.set_alpha(0.85 if known else 0.3)
             body.set_hatch(None if known else "///")
-            if view.margin_m > 0:
-                from uavfleet.geometry import inflate
+            if view.margin_m > 0 and view.scenario is not None:
+                from uavfleet.geometry import geometry_of, polygons_of
 
-                margin.set_path(polygon_path(inflate([shape], view.margin_m)[0]))
+                grown = geometry_of(view.scenario).grow(shape)
+                margin.set_path(polygon_path(polygons_of(grown)[0]))
             else:
                 margin.set_visible(False)
             if pu.moving and t_s > pu.appears_s:

@@ -134,14 +134,18 @@ def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
     assert res.returncode == 0, res.stderr
 
 
-def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None):  # type: ignore[no-untyped-def]
-    """A :class:`Tasking` on a shipped scenario with a recorded schedule instead of a loop."""
+def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None, flyable=True):  # type: ignore[no-untyped-def]
+    """A :class:`Tasking` on a shipped scenario with a recorded schedule instead of a loop
+    (``flyable=False``: its fixed-wings ask the polyline ``planner``)."""
+    from dataclasses import replace
+
     from uavfleet.sim.components import build
     from uavfleet.sim.state import UAVRecord
     from uavfleet.sim.tasking import Tasking
     from uavfleet.sim.vehicles import SimulatedVehicle
 
     sc = api.load_scenario(path)
+    sc = replace(sc, planning=replace(sc.planning, flyable=flyable))
     comp = build(sc, planner=planner)
     uavs = {u.id: UAVRecord(spec=u, driver=SimulatedVehicle(u)) for u in sc.uavs}
     events: list = []
@@ -240,7 +244,7 @@ def test_tasking_keeps_a_timed_out_task_and_retries_it_through_the_loop():
     from uavfleet.sim.tasking import PLAN_RETRY_S
 
     planner = _TimingOut(n_timeouts=1)
-    _sc, tk, uavs, events, asked = _tasking(planner=planner)
+    _sc, tk, uavs, events, asked = _tasking(planner=planner, flyable=False)
     tk.request_negotiation(0.0, "mission_start")
     tk.negotiate(0.0)
     retries = [a for a in asked if a[1] == "replan"]

@@ -161,7 +161,9 @@ def test_random_maps_paths_respect_radius_margin_and_continuity(seed: int) -> No
             assert r.status is FlyableStatus.CANNOT_ROUND and r.reason
             continue
         _check_path(r.path, s, h, g, radius, raw, MARGIN)
-        assert r.length >= r.lower_bound * (1 - 1e-9)
+        # the lower bound hugs the margin's polygonal corner fans (circumscribed about the
+        # exact margin), which a verified arc may cut inside by micrometres
+        assert r.length >= r.lower_bound * (1 - 1e-6)
 
 
 def test_most_random_queries_are_found() -> None:

@@ -72,6 +72,10 @@ class Assignment:
     compute_s: float = 0.0
     capped: bool = False
     """True when a time cap cut the search short (the result then depends on machine speed)."""
+    comms: Mapping[str, float | int | bool] | None = None
+    """Over a lossy link (see :mod:`uavfleet.assignment.lossy`): ``epochs``, ``messages``,
+    ``lost``, ``duration_s`` (mission time the exchange took) and ``complete`` (False when
+    a UAV stayed unreached: negotiate again soon). None for a perfect link."""
 
 
 @runtime_checkable

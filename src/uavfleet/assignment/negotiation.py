@@ -42,6 +42,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +55,9 @@ from uavfleet.assignment.base import (
 )
 from uavfleet.assignment.costs import cost_matrix
 from uavfleet.errors import InputError
+
+if TYPE_CHECKING:
+    from uavfleet.environment import LossyChannel
 
 Label = str | int
 CostsInput = Mapping[Label, Mapping[Label, float]] | npt.ArrayLike
@@ -294,14 +298,55 @@ class NegotiationAssigner:
 
     Every UAV of the problem takes part, busy ones included (their current task is open
     again and they bid from where they are); spare UAVs get ``None`` (loiter).
+
+    ``channel``: the link the messages travel (``environment.comms``, a
+    :class:`~uavfleet.environment.LossyChannel`); when it loses or delays messages the
+    negotiation runs with the ground as the single writer of awards, acknowledgements and
+    retransmission (:mod:`uavfleet.assignment.lossy`, at most ``max_epochs`` round trips
+    per phase). None or a perfect link: the exchange of the module docstring.
     """
+
+    def __init__(
+        self, channel: LossyChannel[Any] | None = None, max_epochs: int | None = None
+    ) -> None:
+        self.channel = channel
+        self.max_epochs = max_epochs
 
     def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
         t0 = time.perf_counter()
         j, _ = cost_matrix(problem, costs)
-        res = negotiate_detailed(
-            j, uavs=[a.id for a in problem.agents], tasks=[t.id for t in problem.tasks]
-        )
+        uavs = [a.id for a in problem.agents]
+        tasks = [t.id for t in problem.tasks]
+        ch = self.channel
+        if ch is not None and ch.config.enabled:
+            from uavfleet.assignment.lossy import DEFAULT_MAX_EPOCHS, negotiate_lossy
+
+            lossy = negotiate_lossy(
+                j,
+                ch,
+                uavs=uavs,
+                tasks=tasks,
+                current={a.id: a.current_task for a in problem.agents},
+                t0_s=problem.t_s,
+                max_epochs=self.max_epochs or DEFAULT_MAX_EPOCHS,
+            )
+            return Assignment(
+                tasks={
+                    str(u): (None if t is None else str(t)) for u, t in lossy.assignment.items()
+                },
+                costs={str(u): c for u, c in lossy.costs.items()},
+                rounds=lossy.rounds,
+                messages=lossy.messages,
+                compute_s=time.perf_counter() - t0,
+                comms={
+                    "epochs": lossy.epochs,
+                    "messages": lossy.messages,
+                    "lost": lossy.lost,
+                    "duration_s": round(lossy.duration_s, 6),
+                    "complete": lossy.complete,
+                },
+            )
+        res = negotiate_detailed(j, uavs=uavs, tasks=tasks)
         return Assignment(
             tasks={str(u): (None if t is None else str(t)) for u, t in res.assignment.items()},
             costs={str(u): c for u, c in res.costs.items()},

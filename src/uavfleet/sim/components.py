@@ -18,10 +18,13 @@ validation problem naming its field (:func:`check`), found when the scenario is 
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
+from typing import Any
 
 from uavfleet.assignment.base import ASSIGNERS, Assigner, CostOracle
 from uavfleet.avoidance.base import AVOIDERS, Avoider
+from uavfleet.environment import LossyChannel, SeedTree
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.planning.base import PLANNERS, Planner
 from uavfleet.world import Scenario
@@ -117,6 +120,33 @@ def make_planner(scenario: Scenario, seed: int, algorithm: str | None = None) ->
     )
 
 
+def comms_channel(scenario: Scenario, seed: int) -> LossyChannel[Any] | None:
+    """The link of the run's assignment messages (``environment.comms``), drawing its losses
+    from the run's seed tree (stream ``comms/assignment``); None for a perfect link."""
+    env = getattr(scenario, "environment", None)
+    comms = getattr(env, "comms", None)
+    if comms is None or not comms.enabled:
+        return None
+    return LossyChannel(comms, SeedTree(seed).rng("comms/assignment"))
+
+
+def make_assigner(scenario: Scenario, seed: int) -> Assigner:
+    """The scenario's assigner; one whose factory takes a ``channel`` (the negotiation) gets
+    the run's lossy link (:func:`comms_channel`) when ``environment.comms`` is on."""
+    register_defaults()
+    name = scenario.assignment.algorithm
+    channel = comms_channel(scenario, seed)
+    if channel is not None:
+        spec = ASSIGNERS.spec(name)
+        try:
+            takes = "channel" in inspect.signature(spec.factory).parameters
+        except (TypeError, ValueError):
+            takes = False
+        if takes:
+            return ASSIGNERS.make(name, scenario.assignment, seed, channel=channel)
+    return ASSIGNERS.make(name, scenario.assignment, seed)
+
+
 def make_costs(scenario: Scenario, planner: Planner) -> CostOracle:
     """The cost oracle ``assignment.cost`` asks for, over ``planner``."""
     from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
@@ -143,7 +173,7 @@ def build(
     if planner is None:
         planner = make_planner(scenario, s)
     if assigner is None:
-        assigner = ASSIGNERS.make(scenario.assignment.algorithm, scenario.assignment, s)
+        assigner = make_assigner(scenario, s)
     if avoider is None:
         avoider = AVOIDERS.make(scenario.avoidance.algorithm, scenario.avoidance, s)
     if costs is None:

@@ -76,6 +76,8 @@ _P_LOST, _P_TASK_ADDED, _P_POPUP, _P_NEGOTIATE, _P_REPLAN, _P_TICK = 0, 1, 2, 5,
 PLAN_RETRY_S = 1.0
 """A plan that ran out of its budget is retried this much mission time later (s): a
 timeout says nothing about whether a path exists, so the task stays the UAV's."""
+COMMS_RETRY_S = 1.0
+"""Delay (s) before negotiating again when lost messages left a UAV unreached."""
 
 XY = tuple[float, float]
 
@@ -485,7 +487,11 @@ class Simulator:
             compute_ms=round(ms, 4),
             assignment={a.id: result.tasks.get(a.id) for a in agents},
             routes={uid: list(r) for uid, r in sorted(result.routes.items())},
+            **({} if result.comms is None else {"comms": dict(result.comms)}),
         )
+        if result.comms is not None and not result.comms.get("complete", True):
+            # lost messages left a UAV unreached (it loiters or keeps its task): ask again
+            self._request_negotiation(t + COMMS_RETRY_S, "comms_retry")
         # Tasks no UAV can do at all (capability or no path from anywhere) are reported.
         self._report_infeasible(t, agents, tasks)
         for u in alive:

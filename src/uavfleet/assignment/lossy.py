@@ -1,0 +1,303 @@
+"""The paper's negotiation (§3, Fig. 1) over a link that loses and delays messages.
+
+The in-process driver (:func:`~uavfleet.assignment.negotiation.negotiate_detailed`) assumes
+every bid reaches everybody at once. Over a lossy link (``environment.comms``: each message
+lost with probability ``loss``, delivered after ``latency_s``) a lost bid could leave two
+UAVs each believing it holds a task, or a task nobody flies. This module runs the same
+negotiation with **the ground station as the single writer of awards**: UAVs bid to the
+ground, the ground alone applies the claim rule (lowest ``(cost, uav id)`` wins) and tells
+each UAV what it holds, and every message is retransmitted until it is acknowledged, for a
+bounded number of epochs.
+
+An epoch is one round trip: the ground sends a downlink message to every UAV it still needs
+to hear from, each UAV that received one answers on the uplink, the ground processes the
+answers. With latency ``L`` an epoch lasts ``2 L`` s of mission time (:attr:`duration_s`).
+Three phases, each of at most ``max_epochs`` epochs:
+
+1. **join**: the ground announces the negotiation; a UAV that hears it releases its current
+   task and answers. A UAV the ground never heard from keeps flying its current task, and
+   the ground holds that task for it (nobody else can win it), so the two never overlap.
+2. **bid**: the ground sends each joined UAV a numbered state (what it holds, the last bid
+   of it the ground processed, and the standing claims); the UAV answers with its bid: its
+   pending bid again (a retransmission, same sequence number) until the ground's state says
+   it was processed, then the next task in its own cost order it could still win, or
+   nothing (it holds a task, or nothing is left for it). The ground applies each fresh bid
+   once (duplicates are ignored), so a lost bid or a lost answer only costs an epoch. The
+   phase ends when every joined UAV has acknowledged its latest state with nothing to bid.
+3. **go**: the ground sends each UAV its final award until acknowledged. A UAV flies only
+   an award it received in this phase; a joined UAV that never hears its award loiters.
+
+Guarantees (tested over many seeds and loss rates):
+
+- never two UAVs on one task, whatever is lost and however small ``max_epochs`` is: the
+  ground's table is one-to-one, a UAV flies only what the ground's final table gives it (or
+  its current task, which the ground then held for it);
+- when the phases complete (every UAV heard from; almost surely with enough epochs) the
+  outcome is exactly the lossless negotiation's: this is deferred acceptance with UAVs
+  proposing in their own cost order, whose stable outcome does not depend on the order in
+  which proposals arrive; so no reachable open task is left while a UAV loiters;
+- deterministic: the losses are drawn from the channel's generator (from the run's seed).
+
+When a phase runs out of epochs the result says so (:attr:`LossyNegotiation.complete` is
+False); the simulator then negotiates again a little later.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uavfleet.assignment.negotiation import CostsInput, Label, _normalise
+
+if TYPE_CHECKING:
+    from uavfleet.environment import LossyChannel
+
+DEFAULT_MAX_EPOCHS = 400
+"""Epochs per phase before the ground gives up on a silent UAV (at 10 % loss a round trip
+fails with probability 0.19; at 90 % loss, 0.99: then even 400 epochs may not be enough)."""
+
+_INF_CLAIM = -math.inf  # the ground's hold on the current task of a UAV it never heard
+
+
+@dataclass(frozen=True)
+class _Down:
+    uav: int
+    phase: str  # "join" | "bid" | "go"
+    version: int
+    task: int | None
+    heard_seq: int
+    claims: Mapping[int, tuple[float, int]]
+
+
+@dataclass(frozen=True)
+class _Up:
+    uav: int
+    phase: str
+    version: int
+    bid: tuple[int, int, float] | None  # (seq, task, cost)
+
+
+@dataclass(frozen=True)
+class LossyNegotiation:
+    """The outcome: ``assignment[uav]`` is what the UAV flies (task or None),
+    ``ground[uav]`` the ground's final table, ``complete`` whether every phase finished
+    (every UAV heard from and informed)."""
+
+    assignment: Mapping[Label, Label | None]
+    costs: Mapping[Label, float]
+    ground: Mapping[Label, Label | None]
+    complete: bool
+    epochs: int
+    rounds: int
+    messages: int
+    lost: int
+    duration_s: float
+
+
+class _Uav:
+    """One UAV's side: its own cost order and what the ground last told it."""
+
+    def __init__(self, rank: int, row: Sequence[float], current: int | None) -> None:
+        self.rank = rank
+        self.row = [float(c) for c in row]
+        arr = np.asarray(self.row, dtype=np.float64)
+        self.order = [int(j) for j in np.argsort(arr, kind="stable") if math.isfinite(arr[j])]
+        self.ptr = 0
+        self.current = current
+        self.joined = False
+        self.version = -1
+        self.held: int | None = None
+        self.claims: Mapping[int, tuple[float, int]] = {}
+        self.seq = 0  # sequence number of the last bid sent
+        self.pending: int | None = None  # task of an unresolved bid
+        self.go: int | None = None
+        self.got_go = False
+
+    def on_down(self, m: _Down) -> _Up:
+        if m.phase == "join":
+            self.joined = True
+            return _Up(self.rank, "join", m.version, None)
+        if m.phase == "go":
+            self.got_go, self.go = True, m.task
+            return _Up(self.rank, "go", m.version, None)
+        if m.version > self.version:
+            self.version, self.claims = m.version, m.claims
+            was_held, self.held = self.held, m.task
+            if self.pending is not None and m.heard_seq >= self.seq:
+                if self.held != self.pending:
+                    self.ptr += 1  # lost the bid: claims only get cheaper, lost for good
+                self.pending = None
+            elif was_held is not None and self.held is None:
+                self.ptr += 1  # outbid on a standing claim
+        return _Up(self.rank, "bid", self.version, self._bid())
+
+    def _bid(self) -> tuple[int, int, float] | None:
+        if self.pending is not None:  # not processed yet: send it again, same number
+            return (self.seq, self.pending, self.row[self.pending])
+        if self.held is not None:
+            return None
+        while self.ptr < len(self.order):
+            j = self.order[self.ptr]
+            c = self.row[j]
+            held = self.claims.get(j)
+            if held is None or (c, self.rank) < held:
+                self.seq += 1
+                self.pending = j
+                return (self.seq, j, c)
+            self.ptr += 1
+        return None
+
+
+def negotiate_lossy(
+    costs: CostsInput,
+    channel: LossyChannel[Any],
+    *,
+    uavs: Sequence[Label] | None = None,
+    tasks: Sequence[Label] | None = None,
+    current: Mapping[Label, Label | None] | None = None,
+    t0_s: float = 0.0,
+    max_epochs: int = DEFAULT_MAX_EPOCHS,
+) -> LossyNegotiation:
+    """Run the negotiation over ``channel`` (see the module docstring).
+
+    ``costs`` as for :func:`~uavfleet.assignment.negotiation.negotiate_detailed`;
+    ``current[uav]``: the task it flies now (it keeps it if the ground never reaches it);
+    ``t0_s``: mission time (s) at which the negotiation starts (the channel's clock).
+    """
+    if max_epochs < 1:
+        raise ValueError(f"max_epochs: must be at least 1, got {max_epochs}")
+    mat, u_labels, t_labels = _normalise(costs, uavs, tasks)
+    n = len(u_labels)
+    tpos = {t: j for j, t in enumerate(t_labels)}
+    cur = current or {}
+
+    def now(u: Label) -> int | None:
+        tid = cur.get(u)
+        return None if tid is None else tpos.get(tid)
+
+    agents = [_Uav(i, mat[i].tolist(), now(u)) for i, u in enumerate(u_labels)]
+    latency = float(channel.config.latency_s)
+    sent0, lost0 = channel.sent, channel.dropped
+    t = t0_s
+    epochs = rounds = 0
+
+    # the ground's state
+    joined = [False] * n
+    holder: list[int | None] = [None] * n
+    claims: dict[int, tuple[float, int]] = {}
+    version = [0] * n
+    heard_seq = [0] * n
+    acked = [-1] * n  # last version each UAV acknowledged with nothing to bid
+    informed = [False] * n
+
+    def exchange(targets: list[int], make: Callable[[int], _Down]) -> list[_Up]:
+        """One epoch: downlink to ``targets``, the UAVs' answers on the uplink."""
+        nonlocal t, epochs
+        epochs += 1
+        for i in targets:
+            channel.send(t, make(i))
+        t += latency
+        downs: list[_Down] = [m for m in channel.deliver(t) if isinstance(m, _Down)]
+        for m in sorted(downs, key=lambda m: m.uav):
+            channel.send(t, agents[m.uav].on_down(m))
+        t += latency
+        ups = [m for m in channel.deliver(t) if isinstance(m, _Up)]
+        return sorted(ups, key=lambda m: m.uav)
+
+    # 1. join
+    for _ in range(max_epochs):
+        todo = [i for i in range(n) if not joined[i]]
+        if not todo:
+            break
+        for m in exchange(todo, lambda i: _Down(i, "join", 0, None, 0, {})):
+            joined[m.uav] = True
+    for i in range(n):
+        if not joined[i] and agents[i].current is not None:
+            j = agents[i].current
+            assert j is not None
+            holder[i] = j
+            claims[j] = (_INF_CLAIM, i)
+
+    # 2. bid
+    for _ in range(max_epochs):
+        todo = [i for i in range(n) if joined[i] and acked[i] < version[i]]
+        if not todo:
+            break
+        snapshot = dict(claims)
+
+        def state(i: int, snapshot: Mapping[int, tuple[float, int]] = snapshot) -> _Down:
+            return _Down(i, "bid", version[i], holder[i], heard_seq[i], snapshot)
+
+        ups = exchange(todo, state)
+        fresh: dict[int, list[tuple[float, int]]] = {}
+        for m in ups:
+            i = m.uav
+            if m.phase != "bid":
+                continue
+            if m.bid is None:
+                if m.version == version[i]:
+                    acked[i] = version[i]
+                continue
+            seq, j, c = m.bid
+            if seq <= heard_seq[i]:
+                continue  # a retransmission of a bid already applied
+            heard_seq[i] = seq
+            version[i] += 1
+            if holder[i] is None:
+                fresh.setdefault(j, []).append((c, i))
+        contested = False
+        for j in sorted(fresh):
+            parties = sorted(fresh[j] + ([claims[j]] if j in claims else []))
+            contested |= len(parties) > 1
+            _, w = parties[0]
+            old = claims.get(j)
+            if old is not None and old[1] != w:
+                holder[old[1]] = None
+                version[old[1]] += 1
+            claims[j] = parties[0]
+            if holder[w] != j:
+                holder[w] = j
+                version[w] += 1
+        rounds += contested
+    bid_done = all(acked[i] == version[i] for i in range(n) if joined[i])
+
+    # 3. go
+    for _ in range(max_epochs):
+        todo = [i for i in range(n) if not informed[i]]
+        if not todo:
+            break
+        for m in exchange(todo, lambda i: _Down(i, "go", version[i], holder[i], 0, {})):
+            if m.phase == "go":
+                informed[m.uav] = True
+
+    flies: dict[Label, Label | None] = {}
+    won: dict[Label, float] = {}
+    for a in agents:
+        u = u_labels[a.rank]
+        if a.got_go:
+            j = a.go
+        elif a.joined:
+            j = None  # released its task and never heard its award: loiter
+        else:
+            j = a.current
+        flies[u] = None if j is None else t_labels[j]
+        if j is not None:
+            won[u] = a.row[j]
+    ground: dict[Label, Label | None] = {}
+    for i, h in enumerate(holder):
+        ground[u_labels[i]] = None if h is None else t_labels[h]
+    return LossyNegotiation(
+        assignment=flies,
+        costs=won,
+        ground=ground,
+        complete=all(joined) and bid_done and all(informed),
+        epochs=epochs,
+        rounds=rounds,
+        messages=channel.sent - sent0,
+        lost=channel.dropped - lost0,
+        duration_s=t - t0_s,
+    )

@@ -17,7 +17,15 @@ import pytest
 import yaml
 
 from uavfleet import api
-from uavfleet.campaign import CSV_HEADER, load_campaign, parse_campaign, run_campaign
+from uavfleet.campaign import (
+    CSV_HEADER,
+    RunSpec,
+    batches,
+    execute_batch,
+    load_campaign,
+    parse_campaign,
+    run_campaign,
+)
 from uavfleet.cli import run
 from uavfleet.errors import ScenarioError
 from uavfleet.scenario.generate import generate_scenario
@@ -240,3 +248,144 @@ def test_bad_spec_exits_2_naming_the_field(
 def test_missing_spec_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert run(["campaign", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "o")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+# -- seeds: {count}, batches, disturbance columns ------------------------------------------
+
+
+def test_seed_ranges_expand_like_the_explicit_list(tmp_path: Path) -> None:
+    def seeds(s: Any) -> list[int]:
+        spec = parse_campaign({"runs": [{"scenario": "x.yaml", "seeds": s}]}, base_dir=tmp_path)
+        return [r.seed for r in spec.runs]
+
+    assert seeds({"count": 3}) == [0, 1, 2] == seeds([0, 1, 2])
+    assert seeds({"start": 10, "count": 2}) == [10, 11]
+    spec = parse_campaign(
+        {"runs": [{"scenario": "x.yaml", "seeds": {"count": 2}, "algorithms": ["hungarian"]}]},
+        base_dir=tmp_path,
+    )
+    assert [r.id for r in spec.runs] == ["x-s0-hungarian", "x-s1-hungarian"]
+
+
+SEED_SPECS = [
+    ({"count": 0}, "runs[0].seeds.count: Input should be greater than or equal to 1"),
+    ({"count": 100_001}, "runs[0].seeds.count: Input should be less than or equal to 100000"),
+    ({"count": "3"}, "runs[0].seeds.count: Input should be a valid integer"),
+    ({"count": 2.0}, "runs[0].seeds.count: Input should be a valid integer"),
+    ({"start": -1, "count": 2}, "runs[0].seeds.start"),
+    ({"cnt": 3}, "runs[0].seeds.cnt: unknown field"),
+    ({"start": 2**63 - 1, "count": 2}, "runs[0].seeds: start + count - 1"),
+    ("many", "runs[0].seeds: Input should be a valid list"),
+]
+
+
+@pytest.mark.parametrize(("seeds", "text"), SEED_SPECS, ids=[str(s) for s, _ in SEED_SPECS])
+def test_bad_seed_ranges_name_the_field(
+    seeds: Any, text: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = write_spec(tmp_path, {"runs": [{"scenario": "x.yaml", "seeds": seeds}]})
+    assert run(["campaign", str(spec), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert text in err, err
+    assert "list[" not in err and "function-after" not in err  # no pydantic internals
+    assert not (tmp_path / "out").exists()
+
+
+def test_too_many_runs_is_refused_before_expanding_them(tmp_path: Path) -> None:
+    doc = {
+        "runs": [
+            {"scenario": "x.yaml", "id": f"e{i}", "seeds": {"count": 100_000}}
+            for i in range(1000)  # 10**8 runs: refused at once, not built
+        ]
+    }
+    with pytest.raises(ScenarioError, match=r"too many: 100000000 runs, at most 100000"):
+        parse_campaign(doc, base_dir=tmp_path)
+
+
+def test_batches_keep_sources_together_and_lose_no_run(tmp_path: Path) -> None:
+    spec = parse_campaign(
+        {
+            "runs": [
+                {
+                    "generate": GEN,
+                    "seeds": {"count": 7},
+                    "algorithms": ["negotiation", "hungarian"],
+                },
+                {"generate": {**GEN, "seed": 4}, "seeds": {"count": 3}},
+            ]
+        },
+        base_dir=tmp_path,
+    )
+    for size in (1, 2, 3, 50):
+        bs = batches(spec.runs, size)
+        assert sorted(r.id for b in bs for r in b) == sorted(r.id for r in spec.runs)
+        for b in bs:
+            assert 1 <= len(b) <= size
+            assert len({json.dumps([r.generate, r.overrides], sort_keys=True) for r in b}) == 1
+
+
+def test_rows_do_not_depend_on_batching_or_workers(cluster: Any, tmp_path: Path) -> None:
+    spec = parse_campaign(
+        {
+            "runs": [
+                {"generate": GEN, "seeds": {"count": 5}, "algorithms": ["negotiation", "hungarian"]}
+            ]
+        },
+        base_dir=tmp_path,
+    )
+    noisy = {"negotiation_ms_max", "wall_s"}
+    got = []
+    for k, size in enumerate((1, 3, None)):
+        res = run_campaign(
+            spec, tmp_path / f"o{k}", scheduler=cluster.scheduler_address, batch=size
+        )
+        got.append([{c: v for c, v in r.items() if c not in noisy} for r in res.rows])
+    assert got[0] == got[1] == got[2]
+    assert [r["id"] for r in got[0]] == [r.id for r in spec.runs]
+    assert [r["makespan_s"] for r in got[0][::2]] == [
+        oracle_generated(s)["makespan_s"] for s in range(5)
+    ]
+    for r in got[0]:  # a perfect world: no disturbance in effect, no message sent over a link
+        assert (r["wind_mps"], r["gust_mps"], r["position_sigma_m"], r["comms_loss"]) == (
+            0,
+            0,
+            0,
+            0,
+        )
+        assert (r["messages"], r["messages_lost"]) == (0, 0)
+
+
+def test_scheduler_from_the_environment(
+    cluster: Any,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    spec = write_spec(tmp_path, {"runs": [{"generate": GEN, "seeds": {"count": 2}}]})
+    monkeypatch.setenv("UAVFLEET_SCHEDULER", cluster.scheduler_address)
+    code = run(["campaign", str(spec), "--out", str(tmp_path / "out"), "-q", "--no-report"])
+    assert code == 0, capsys.readouterr().err
+    assert len(read_rows(tmp_path / "out" / "campaign.csv")) == 2
+    monkeypatch.setenv("UAVFLEET_SCHEDULER", "tcp://127.0.0.1:9")  # nobody there
+    code = run(["campaign", str(spec), "--out", str(tmp_path / "o2"), "-q", "--no-report"])
+    assert code == 2
+    assert "scheduler: cannot connect" in capsys.readouterr().err
+
+
+def test_an_edited_scenario_file_is_built_again(tmp_path: Path) -> None:
+    """The worker's scenario cache is keyed by the file's size and modification time."""
+    import os
+
+    path = tmp_path / "s.yaml"
+    path.write_text(POPUPS.read_text(encoding="utf-8"), encoding="utf-8")
+    r = RunSpec("a", 1, str(path))
+    first = execute_batch([r], str(tmp_path / "out"))[0]
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    data["tasks"] = data["tasks"][:1]
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    os.utime(path, ns=(1, 1))
+    second = execute_batch([r], str(tmp_path / "out"))[0]
+    assert (first["tasks_total"], second["tasks_total"]) == (
+        len(yaml.safe_load(POPUPS.read_text())["tasks"]),
+        1,
+    )

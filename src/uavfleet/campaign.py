@@ -11,17 +11,25 @@ A campaign file (YAML or JSON, validated with pydantic; problems are reported as
         algorithms: [negotiation, hungarian]  # assignment.algorithm overrides
         overrides: {sim.t_max_s: 200}         # dotted scenario keys
       - generate: {uavs: 3, tasks: 6, obstacles: 4, popups: 1, seed: 7}
-        seeds: [1]
+        seeds: {count: 500}                  # seeds 0..499; {start: 100, count: 500}: 100..599
 
-Each entry expands into one run per (seed, algorithm); a run's id is
-``<entry id or scenario name>-s<seed>[-<algorithm>]``. :func:`run_campaign` submits one
-dask task per run; each task builds its scenario, simulates it and writes
-``out_dir/<run id>/`` (see :func:`uavfleet.api.write_outputs`), then returns one row.
-A run that raises is recorded as ``failed`` with its error; the campaign carries on.
-Results are deterministic per run (same spec, same rows) except ``negotiation_ms_max``
-and ``wall_s``. ``success``: every task done, no intrusion into a known obstacle, no
-separation breach (``min_separation_m >= separation_m``); ``report.html`` (see
-:mod:`uavfleet.viz.campaign_report`) shows success rates and distributions per group.
+Each entry expands into one run per (seed, algorithm), at most :data:`MAX_RUNS` in all; a
+run's id is ``<entry id or scenario name>-s<seed>[-<algorithm>]``. :func:`run_campaign`
+submits the runs in batches (one dask task per batch, runs of one scenario source
+together); a worker builds each scenario once, then simulates each run and writes
+``out_dir/<run id>/`` (see :func:`uavfleet.api.write_outputs`) and returns its row. A run
+that raises is recorded as ``failed`` with its error; the campaign carries on. Results are
+deterministic per run (same spec, same rows, whatever the batching and the workers) except
+``negotiation_ms_max`` and ``wall_s``. ``success``: every task done, no intrusion into a
+known obstacle, no separation breach (``min_separation_m >= separation_m``);
+``report.html`` (see :mod:`uavfleet.viz.campaign_report`) shows success rates and
+distributions per group. Each row carries the disturbances in effect (the scenario's
+``environment:``): ``wind_mps``, ``gust_mps``, ``position_sigma_m``, ``comms_loss``, and the
+assignment messages the run sent and lost (``messages``, ``messages_lost``).
+
+One module, over 500 lines, because the file schema, the expansion into runs, a run's
+execution on a worker and the collection of rows share :class:`RunSpec` and the row
+layout (:data:`CSV_HEADER`), and change together when a column or a field is added.
 """
 
 from __future__ import annotations
@@ -41,7 +49,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Strict,
+    Tag,
+    ValidationError,
+    model_validator,
+)
 
 from uavfleet.errors import InputError, Problem, ScenarioError
 from uavfleet.scenario.schema import Bool, Int, Num
@@ -82,6 +99,12 @@ CSV_HEADER = (
     "margin_breaches",
     "success",
     "negotiation_ms_max",
+    "wind_mps",
+    "gust_mps",
+    "position_sigma_m",
+    "comms_loss",
+    "messages_lost",
+    "messages",
     "wall_s",
     "error",
 )
@@ -131,12 +154,41 @@ class _GenerateModel(BaseModel):
         return self
 
 
+class _SeedRangeModel(BaseModel):
+    """``seeds: {count: N}`` or ``{start: S, count: N}``: the seeds S, S+1, ..., S+N-1."""
+
+    model_config = ConfigDict(extra="forbid")
+    count: Int = Field(ge=1, le=MAX_RUNS)
+    start: _Seed = 0
+
+    @model_validator(mode="after")
+    def _fits(self) -> _SeedRangeModel:
+        if self.start + self.count - 1 > 2**63 - 1:
+            raise ValueError("start + count - 1: the last seed must be at most 2**63 - 1")
+        return self
+
+    def seeds(self) -> list[int]:
+        return list(range(self.start, self.start + self.count))
+
+
+def _seeds_kind(v: Any) -> str:
+    return "range" if isinstance(v, Mapping | _SeedRangeModel) else "list"
+
+
+_Seeds = Annotated[
+    Annotated[list[_Seed], Field(min_length=1, max_length=MAX_RUNS), Tag("list")]
+    | Annotated[_SeedRangeModel, Tag("range")],
+    Discriminator(_seeds_kind),
+]
+_SEEDS_TAGS = ("list", "range")
+
+
 class _EntryModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
     id: str | None = Field(None, min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     scenario: str | None = Field(None, min_length=1)
     generate: _GenerateModel | None = None
-    seeds: list[_Seed] = Field(default_factory=lambda: [0], min_length=1, max_length=MAX_RUNS)
+    seeds: _Seeds = Field(default_factory=lambda: [0])
     algorithms: list[str] | None = Field(None, min_length=1)
     overrides: dict[str, Any] = Field(default_factory=dict)
 
@@ -145,6 +197,9 @@ class _EntryModel(BaseModel):
         if (self.scenario is None) == (self.generate is None):
             raise ValueError("give exactly one of 'scenario' (a file) or 'generate'")
         return self
+
+    def seed_list(self) -> list[int]:
+        return self.seeds.seeds() if isinstance(self.seeds, _SeedRangeModel) else self.seeds
 
 
 class _CampaignModel(BaseModel):
@@ -217,10 +272,22 @@ def parse_campaign(
             elif "input" in err and err["type"] not in ("missing", "value_error"):
                 got = repr(err["input"])
                 msg += f", got {got if len(got) <= 40 else got[:37] + '...'}"
-            bad.append(Problem(_loc(tuple(err["loc"])), msg))
+            loc = tuple(err["loc"])
+            if len(loc) > 3 and loc[2] == "seeds" and loc[3] in _SEEDS_TAGS:
+                loc = loc[:3] + loc[4:]  # the union's branch is no field of the file
+            bad.append(Problem(_loc(loc), msg))
         raise ScenarioError(bad, source) from None
     known = _known_assigners()
     problems: list[Problem] = []
+    total = sum(
+        (e.seeds.count if isinstance(e.seeds, _SeedRangeModel) else len(e.seeds))
+        * len(e.algorithms or [None])
+        for e in model.runs
+    )
+    if total > MAX_RUNS:  # before expanding them
+        raise ScenarioError(
+            [Problem("runs", f"too many: {total} runs, at most {MAX_RUNS}")], source
+        )
     runs: list[RunSpec] = []
     base = Path(base_dir)
     for i, e in enumerate(model.runs):
@@ -250,7 +317,7 @@ def parse_campaign(
             gen = e.generate.model_dump()
             g = e.generate
             stem = e.id or f"gen-u{g.uavs}-t{g.tasks}-o{g.obstacles}-p{g.popups}-g{g.seed}"
-        for seed in e.seeds:
+        for seed in e.seed_list():
             algs: list[str | None] = list(e.algorithms) if e.algorithms else [None]
             for alg in algs:
                 ov = dict(e.overrides)
@@ -324,9 +391,37 @@ def build_scenario(run: RunSpec) -> Any:
     return parse_scenario(_apply_overrides(scenario_to_dict(s), run.overrides), source=run.id)
 
 
-def execute_run(run: RunSpec, out_dir: str, pictures: bool = False) -> dict[str, Any]:
+def disturbances(scenario: Any) -> dict[str, float]:
+    """The run's disturbances in effect (its ``environment:``; zeros for a perfect world):
+    steady wind (m/s), gust standard deviation (m/s), navigation position sigma (m) and the
+    probability that a message is lost."""
+    env = getattr(scenario, "environment", None)
+    wind, nav, comms = (getattr(env, k, None) for k in ("wind", "navigation", "comms"))
+    return {
+        "wind_mps": float(getattr(wind, "speed_mps", 0.0)),
+        "gust_mps": float(getattr(wind, "gust_mps", 0.0)),
+        "position_sigma_m": float(getattr(nav, "position_sigma_m", 0.0)),
+        "comms_loss": float(getattr(comms, "loss", 0.0)),
+    }
+
+
+def comms_figures(events: Sequence[Any]) -> dict[str, int]:
+    """Assignment messages sent and lost over the run (its ``NegotiationHeld`` events)."""
+    sent = lost = 0
+    for e in events:
+        c = e.data.get("comms") if e.type == "NegotiationHeld" else None
+        if c:
+            sent += int(c.get("messages", 0))
+            lost += int(c.get("lost", 0))
+    return {"messages": sent, "messages_lost": lost}
+
+
+def execute_run(
+    run: RunSpec, out_dir: str, pictures: bool = False, scenario: Any = None
+) -> dict[str, Any]:
     """Simulate one run, write ``out_dir/<run id>/`` and return its CSV row (never raises
-    for a failing run: the row then has ``status: failed`` and ``error``)."""
+    for a failing run: the row then has ``status: failed`` and ``error``). ``scenario``:
+    the run's scenario when already built (:func:`execute_batch`)."""
     t0 = time.perf_counter()
     row: dict[str, Any] = {
         "id": run.id,
@@ -337,9 +432,11 @@ def execute_run(run: RunSpec, out_dir: str, pictures: bool = False) -> dict[str,
     try:
         from uavfleet import api
 
-        scenario = build_scenario(run)
+        scenario = scenario if scenario is not None else build_scenario(run)
         row["algorithm"] = scenario.assignment.algorithm
+        row.update(disturbances(scenario))
         trace = api.simulate(scenario, seed=run.seed)
+        row.update(comms_figures(trace.events))
         api.write_outputs(trace, Path(out_dir) / run.id, picture=pictures)
         s = trace.summary
         row.update(
@@ -365,6 +462,72 @@ def execute_run(run: RunSpec, out_dir: str, pictures: bool = False) -> dict[str,
         row.update(status="failed", success=False, error=f"{type(exc).__name__}: {exc}")
     row["wall_s"] = round(time.perf_counter() - t0, 4)
     return {k: row.get(k) for k in CSV_HEADER}
+
+
+def _source_key(run: RunSpec) -> str | None:
+    """What the run's scenario is built from (None: not cacheable). A file's key includes
+    its size and modification time, so an edited file is read again."""
+    src: Any = None
+    if run.scenario is not None:
+        try:
+            st = os.stat(run.scenario)
+        except OSError:
+            return None
+        src = [run.scenario, st.st_size, st.st_mtime_ns]
+    try:
+        return json.dumps([src, run.generate, run.overrides], sort_keys=True, default=str)
+    except (TypeError, ValueError):
+        return None
+
+
+_SCENARIOS: dict[str, Any] = {}
+_SCENARIOS_MAX = 32  # scenarios kept per worker process
+
+
+def _cached_scenario(run: RunSpec) -> Any:
+    """The run's scenario, built once per worker process (:func:`build_scenario` is
+    deterministic: the same source gives the same frozen Scenario)."""
+    key = _source_key(run)
+    if key is None:
+        return build_scenario(run)
+    hit = _SCENARIOS.pop(key, None)
+    if hit is None:
+        hit = build_scenario(run)
+    _SCENARIOS[key] = hit  # most recently used last
+    while len(_SCENARIOS) > _SCENARIOS_MAX:
+        del _SCENARIOS[next(iter(_SCENARIOS))]
+    return hit
+
+
+def execute_batch(
+    runs: Sequence[RunSpec], out_dir: str, pictures: bool = False
+) -> list[dict[str, Any]]:
+    """:func:`execute_run` for each of ``runs`` (one dask task), each scenario built once."""
+    rows = []
+    for run in runs:
+        try:
+            scenario = _cached_scenario(run)
+        except Exception:  # its own row says why (execute_run builds it again and fails)
+            scenario = None
+        rows.append(execute_run(run, out_dir, pictures, scenario=scenario))
+    return rows
+
+
+def batches(runs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
+    """``runs`` cut into lists of at most ``size``, runs of one scenario source together
+    (in the order of their first run), so a worker builds a scenario once per batch."""
+    groups: dict[str, list[RunSpec]] = {}
+    for r in runs:
+        groups.setdefault(_source_key(r) or r.id, []).append(r)
+    out: list[list[RunSpec]] = []
+    for g in groups.values():
+        out += [g[k : k + size] for k in range(0, len(g), size)]
+    return out
+
+
+MAX_BATCH = 50
+"""Most runs in one dask task (:func:`run_campaign` sizes batches to give every worker
+about four of them)."""
 
 
 # -- the campaign -----------------------------------------------------------------------
@@ -421,14 +584,22 @@ def run_campaign(
     scheduler: Any = None,
     workers: int = 2,
     progress: ProgressFn | None = None,
+    batch: int | None = None,
 ) -> CampaignResult:
-    """Run every run of ``spec`` as one task on a dask.distributed cluster and write
+    """Run every run of ``spec`` on a dask.distributed cluster and write
     ``out_dir/campaign.csv`` and ``out_dir/campaign.json`` (rows in spec order).
+
+    Runs go to the workers in batches of ``batch`` runs per task (default: about four
+    batches per worker thread, at most :data:`MAX_BATCH` runs), grouped by scenario source;
+    a worker builds each scenario once and keeps it for its later batches. The rows do not
+    depend on the batching or the number of workers.
 
     ``scheduler``: None for a new LocalCluster of ``workers`` processes (one thread each,
     no dashboard, shut down afterwards), a scheduler address (``tcp://host:port``; the
     workers must see ``out_dir`` and the scenario files at the same paths) or a
     ``distributed.Client``."""
+    if batch is not None and batch < 1:
+        raise InputError(f"batch: must be at least 1, got {batch}")
     out = Path(out_dir).resolve()
     client, cluster = _client(scheduler, workers)
     as_completed: Any = importlib.import_module("distributed").as_completed
@@ -439,30 +610,26 @@ def run_campaign(
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(f"out: cannot create {out_dir}: {exc.strerror}") from None
+        if batch is None:
+            threads = max(1, sum(client.nthreads().values()))
+            batch = max(1, min(MAX_BATCH, math.ceil(len(spec.runs) / (4 * threads))))
         futures = {
-            client.submit(execute_run, r, str(out), spec.pictures, key=f"run-{r.id}", pure=False): r
-            for r in spec.runs
+            client.submit(
+                execute_batch, b, str(out), spec.pictures, key=f"runs-{b[0].id}", pure=False
+            ): b
+            for b in batches(spec.runs, batch)
         }
-        total = len(futures)
+        total = len(spec.runs)
         for fut in as_completed(list(futures)):
-            run = futures[fut]
             if fut.status == "finished":
-                row = fut.result()
+                done = fut.result()
             else:  # the task itself died (a worker lost, a pickling error...)
                 died = fut.exception()
-                row = {k: "" for k in CSV_HEADER}
-                row.update(
-                    id=run.id,
-                    scenario=run.label,
-                    seed=run.seed,
-                    algorithm=run.algorithm or "",
-                    status="failed",
-                    success=False,
-                    error=f"{type(died).__name__}: {died}",
-                )
-            rows[run.id] = row
-            if progress is not None:
-                progress(len(rows), total, row)
+                done = [_died(run, died) for run in futures[fut]]
+            for row in done:
+                rows[str(row["id"])] = row
+                if progress is not None:
+                    progress(len(rows), total, row)
     finally:
         if client is not scheduler:  # ours: close it (and the LocalCluster, if any)
             client.close()
@@ -471,6 +638,20 @@ def run_campaign(
     ordered = tuple(rows[r.id] for r in spec.runs)
     csv_path, json_path = _write(spec, ordered, out)
     return CampaignResult(ordered, csv_path, json_path)
+
+
+def _died(run: RunSpec, exc: BaseException) -> dict[str, Any]:
+    row: dict[str, Any] = {k: "" for k in CSV_HEADER}
+    row.update(
+        id=run.id,
+        scenario=run.label,
+        seed=run.seed,
+        algorithm=run.algorithm or "",
+        status="failed",
+        success=False,
+        error=f"{type(exc).__name__}: {exc}",
+    )
+    return row
 
 
 def _write(spec: CampaignSpec, rows: Sequence[Mapping[str, Any]], out: Path) -> tuple[Path, Path]:

@@ -27,7 +27,15 @@ from uavfleet.cli.app import app
     "--scheduler",
     default=None,
     metavar="ADDR",
+    envvar="UAVFLEET_SCHEDULER",
+    show_envvar=True,
     help="Use an existing dask.distributed cluster (tcp://host:port) instead of a local one.",
+)
+@click.option(
+    "--batch",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Runs per dask task (default: about four tasks per worker, at most 50 runs each).",
 )
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary table.")
 @click.option(
@@ -46,6 +54,7 @@ def campaign(
     out_dir: str,
     workers: int,
     scheduler: str | None,
+    batch: int | None,
     quiet: bool,
     report: bool,
     allow_failures: bool,
@@ -74,7 +83,9 @@ def campaign(
         def progress(done: int, total: int, row: Mapping[str, Any]) -> None:
             bar.update(1)
 
-        result = run_campaign(c, out_dir, scheduler=scheduler, workers=workers, progress=progress)
+        result = run_campaign(
+            c, out_dir, scheduler=scheduler, workers=workers, progress=progress, batch=batch
+        )
     if not quiet:
         click.echo(summary_table(result.rows))
     for r in result.failed:

@@ -546,6 +546,13 @@ class CampaignResult:
         return [r for r in self.rows if r["status"] != "ok"]
 
 
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+"""dask configuration of the local cluster's workers: no statistical profiler (it samples
+every thread's stack every 10 ms, which doubled the time of a small run, 0.6 s against
+0.27 s in a plain process). Workers of an existing cluster take it from their environment:
+``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``."""
+
+
 def _client(scheduler: Any, workers: int) -> tuple[Any, Any]:
     """(client, cluster-or-None). ``scheduler``: None (a new LocalCluster), an address
     string or an existing ``distributed.Client``."""
@@ -559,7 +566,8 @@ def _client(scheduler: Any, workers: int) -> tuple[Any, Any]:
     if scheduler is None:
         if workers < 1:
             raise InputError(f"workers: must be at least 1, got {workers}")
-        with warnings.catch_warnings():
+        dask: Any = importlib.import_module("dask")
+        with warnings.catch_warnings(), dask.config.set(WORKER_CONFIG):
             # the scheduler's small HTTP server (health checks; no dashboard) moves to a free
             # port when another cluster holds the default one: not worth a warning
             warnings.filterwarnings("ignore", message="Port .* is already in use")

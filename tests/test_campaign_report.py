@@ -147,3 +147,39 @@ def test_report_renders_in_headless_chromium(tmp_path: Path) -> None:
     assert dom.count("<img") == 3
     assert "100.0%" in dom  # both groups succeeded every run
     assert "paper" in dom and "sequence" in dom
+
+
+def test_disturbance_label_reads_the_columns() -> None:
+    from uavfleet.viz.campaign_report import disturbance_label
+
+    calm = [_row(i, wind_mps=0, gust_mps=0, position_sigma_m=0, comms_loss=0) for i in range(2)]
+    assert disturbance_label(calm) == "no disturbance"
+    assert disturbance_label([_row(0)]) == "no disturbance"  # a file written before the columns
+    rough = [
+        _row(0, wind_mps=5, gust_mps=1.5, position_sigma_m=1, comms_loss=0.1),
+        _row(1, wind_mps=5, gust_mps=1.5, position_sigma_m=1, comms_loss=0.2),
+    ]
+    assert disturbance_label(rough) == (
+        "wind 5 m/s + gusts 1.5 m/s, navigation noise 1 m, message loss 10–20 %"
+    )
+
+
+def test_robustness_picture_has_a_bar_per_group_with_its_interval(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from uavfleet.viz.campaign_report import robustness_figure
+
+    rows = [_row(i, success=str(i % 4 != 0)) for i in range(20)]
+    rows += [_row(100 + i, algorithm="hungarian", min_clearance_m=1.0 + i / 10) for i in range(5)]
+    fig = robustness_figure(rows)
+    bars = fig.axes[0].patches
+    assert [round(b.get_width(), 6) for b in bars] == [1.0, 0.75]  # hungarian, negotiation
+    lines = fig.axes[1].get_lines()
+    assert len([ln for ln in lines if len(ln.get_xdata()) > 2]) == 2  # one CDF per group
+    out = tmp_path / "c"
+    _write_campaign(out, rows)
+    png = tmp_path / "robust.png"
+    assert run(["campaign-report", str(out), "--png", str(png)]) == 0
+    with Image.open(png) as im:
+        assert im.size == (1100, 420)
+    assert run(["campaign-report", str(out), "--png", str(tmp_path / "no" / "x.png")]) == 2

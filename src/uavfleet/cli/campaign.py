@@ -107,10 +107,19 @@ def campaign(
 
 @app.command("campaign-report")
 @click.argument("out_dir", type=click.Path(file_okay=False))
-def campaign_report(out_dir: str) -> None:
+@click.option(
+    "--png",
+    "png",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Also write the robustness picture (success rate with its interval, clearance CDF).",
+)
+def campaign_report(out_dir: str, png: str | None) -> None:
     """Write OUT_DIR/report.html for a campaign's output directory (from campaign.csv):
     success rate with a 95 % interval, distributions of makespan, separation and obstacle
     clearance per scenario and assigner, and the worst runs linked for replay."""
-    from uavfleet.viz.campaign_report import write_campaign_report
+    from uavfleet.viz.campaign_report import write_campaign_report, write_robustness_png
 
     click.echo(f"wrote {write_campaign_report(out_dir)}")
+    if png is not None:
+        click.echo(f"wrote {write_robustness_png(out_dir, png)}")

@@ -266,3 +266,95 @@ def write_campaign_report(out_dir: str | os.PathLike[str], name: str | None = No
     path = out / "report.html"
     atomic_write_text(path, render_campaign_report(rows, name=name, out_dir=out))
     return path
+
+
+def disturbance_label(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The disturbances in effect over ``rows`` (their ``wind_mps``, ``gust_mps``,
+    ``position_sigma_m`` and ``comms_loss`` columns; ranges when runs differ), e.g.
+    ``wind 5 m/s + gusts 1.5 m/s, navigation noise 1 m, message loss 10 %``."""
+
+    def span(key: str, fmt: str, scale: float = 1.0) -> str | None:
+        xs = sorted({x * scale for r in rows if (x := _float(r.get(key))) is not None})
+        if not xs or xs[-1] == 0:
+            return None
+        return format(xs[0], fmt) if len(xs) == 1 else f"{xs[0]:{fmt}}–{xs[-1]:{fmt}}"
+
+    parts = []
+    if (w := span("wind_mps", "g")) is not None:
+        g = span("gust_mps", "g")
+        parts.append(f"wind {w} m/s" + (f" + gusts {g} m/s" if g else ""))
+    elif (g := span("gust_mps", "g")) is not None:
+        parts.append(f"gusts {g} m/s")
+    if (n := span("position_sigma_m", "g")) is not None:
+        parts.append(f"navigation noise {n} m")
+    if (loss := span("comms_loss", "g", 100.0)) is not None:
+        parts.append(f"message loss {loss} %")
+    return ", ".join(parts) or "no disturbance"
+
+
+def robustness_figure(
+    rows: Sequence[Mapping[str, Any]], size_px: tuple[int, int] = (1100, 420)
+) -> Any:
+    """Two panels per campaign: the success rate of each scenario × assigner with its 95 %
+    Wilson interval (left), and the empirical CDF of each run's minimum clearance to known
+    obstacles (m; right, 0 = touching an obstacle)."""
+    groups = group_rows(rows)
+    fig = new_figure(size_px)
+    left, right = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    names, rates, errs = [], [], []
+    for (sc, alg), rs in groups.items():
+        st = group_stats(rs)
+        p = st["success_rate"] or 0.0
+        lo, hi = st["ci95"]
+        names.append(f"{Path(sc).stem}\n{alg}")
+        rates.append(p)
+        errs.append((p - lo, hi - p))
+    ys = list(range(len(names)))
+    left.barh(ys, rates, color="#4c78a8", alpha=0.85)
+    left.errorbar(
+        rates,
+        ys,
+        xerr=[[e[0] for e in errs], [e[1] for e in errs]],
+        fmt="none",
+        color="k",
+        capsize=4,
+    )
+    for y, p, rs in zip(ys, rates, groups.values(), strict=True):
+        left.text(0.02, y, f"{p:.0%} of {len(rs)}", va="center", color="white", fontsize=8)
+    left.set_yticks(ys, names, fontsize=7)
+    left.invert_yaxis()
+    left.set_xlim(0, 1)
+    left.set_xlabel("success rate (all tasks, no intrusion, no separation breach), 95 % CI")
+    left.grid(axis="x", alpha=0.3)
+    for (sc, alg), rs in groups.items():
+        xs = sorted(x for r in rs if (x := _float(r.get("min_clearance_m"))) is not None)
+        if xs:
+            right.step(
+                xs,
+                [(i + 1) / len(xs) for i in range(len(xs))],
+                where="post",
+                label=f"{Path(sc).stem} · {alg}",
+            )
+    right.axvline(0.0, color="#b00", lw=1)
+    right.set_xlabel("minimum clearance to known obstacles per run (m)")
+    right.set_ylabel("fraction of runs ≤ x")
+    right.set_ylim(0, 1.02)
+    right.grid(alpha=0.3)
+    right.legend(fontsize=7, loc="lower right")
+    fig.suptitle(disturbance_label(rows), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def write_robustness_png(out_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
+    """:func:`robustness_figure` of the campaign in ``out_dir``, saved as a PNG at ``path``."""
+    fig = robustness_figure(read_rows(out_dir))
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp")
+    try:
+        fig.savefig(tmp, format="png", dpi=100)
+        os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    return target

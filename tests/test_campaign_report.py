@@ -19,6 +19,7 @@ from uavfleet.viz.campaign_report import (
     _worst_key,
     group_stats,
     read_rows,
+    render_campaign_report,
     run_succeeded,
     wilson_interval,
     write_campaign_report,
@@ -171,6 +172,8 @@ def test_robustness_picture_has_a_bar_per_group_with_its_interval(tmp_path: Path
 
     rows = [_row(i, success=str(i % 4 != 0)) for i in range(20)]
     rows += [_row(100 + i, algorithm="hungarian", min_clearance_m=1.0 + i / 10) for i in range(5)]
+    page = render_campaign_report([{**r, "comms_loss": 0.1} for r in rows])
+    assert "<span id='disturbances'>message loss 10 %</span>" in page
     fig = robustness_figure(rows)
     bars = fig.axes[0].patches
     assert [round(b.get_width(), 6) for b in bars] == [1.0, 0.75]  # hungarian, negotiation

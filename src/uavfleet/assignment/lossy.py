@@ -39,7 +39,10 @@ Guarantees (tested over many seeds and loss rates):
 - deterministic: the losses are drawn from the channel's generator (from the run's seed).
 
 When a phase runs out of epochs the result says so (:attr:`LossyNegotiation.complete` is
-False); the simulator then negotiates again a little later.
+False); the simulator then negotiates again a little later. The simulator applies the
+outcome at the time of the event that triggered the negotiation; the mission time the
+exchange would take (:attr:`LossyNegotiation.duration_s`, with the epochs, messages and
+losses) is reported in the ``NegotiationHeld`` event's ``comms``, not waited for.
 """
 
 from __future__ import annotations

@@ -188,6 +188,7 @@ def render_campaign_report(
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         f"<title>{esc(name)}: campaign report</title><style>{_CSS}</style></head><body>",
         f"<header><h1>{esc(name)}</h1><p>{len(rows)} runs in {len(groups)} groups · "
+        f"<span id='disturbances'>{esc(disturbance_label(rows))}</span> · "
         f"uavfleet {esc(__version__)}</p></header><main>",
         "<section id='groups'><h2>Success rate</h2><p>A run succeeds when every task was "
         "completed, no UAV entered a known obstacle and no two UAVs came closer than the "

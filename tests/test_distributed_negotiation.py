@@ -424,3 +424,67 @@ def test_views_agree_under_random_stops_in_threads(seed: int) -> None:
         ref = negotiate_detailed({u: rows[u] for u in r0.view})
         assert dict(r0.assignment) == dict(ref.assignment)
         assert r0.log == ref.log and r0.messages == ref.messages
+
+
+class _LossyThreadBus(_ThreadBus):
+    """Like :class:`_ThreadBus`, but each delivery to another node is lost with probability
+    ``loss`` (seeded): the node must live on its resends and view changes."""
+
+    def __init__(self, router: _Router, uav: str, loss: float, rng: np.random.Generator) -> None:
+        super().__init__(router, uav, None, 0.0)
+        self.loss, self.rng = loss, rng
+
+    def publish(self, key: str, body: Mapping[str, Any]) -> None:
+        data = json.loads(json.dumps(body))
+        for u, q in self.router.queues.items():
+            if u == self.uav or self.rng.random() >= self.loss:
+                q.put(Message(key, data))
+        self.sent += 1
+
+
+@pytest.mark.parametrize("loss", [0.1, 0.5])
+@pytest.mark.parametrize("seed", range(3))
+def test_lost_messages_never_split_the_decision_nor_double_a_task(seed: int, loss: float) -> None:
+    # safety under message loss: every node that decides decides the same, no task is taken
+    # twice, a node out of the view takes none; with the whole fleet in the view the result
+    # is the in-process negotiation's
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 5))
+    mat = rng.uniform(5.0, 50.0, size=(n, n + 1))
+    rows = {f"u{i}": {f"t{j}": float(c) for j, c in enumerate(r)} for i, r in enumerate(mat)}
+    router = _Router()
+    nodes = {}
+    for k, u in enumerate(rows):
+        cfg = NodeConfig(
+            uav=u,
+            costs=rows[u],
+            peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
+            listen="tcp/127.0.0.1:1",
+            round_timeout_s=0.5,
+            startup_timeout_s=3.0,
+            resend_s=0.05,
+            linger_s=1.0,
+            decision_timeout_s=10.0,
+        )
+        router.queues[u] = queue.Queue()
+        bus = _LossyThreadBus(router, u, loss, np.random.default_rng([seed, k]))
+        nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]
+    results: dict[str, Any] = {}
+    threads = [
+        threading.Thread(target=lambda u=u: results.__setitem__(u, nodes[u].run())) for u in rows
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert set(results) == set(rows)
+    decided = [r for r in results.values() if r.decided]
+    assert len({(r.view, r.epoch, tuple(sorted(r.assignment.items()))) for r in decided}) <= 1
+    tasks = [r.task for r in results.values() if r.task is not None]
+    assert len(tasks) == len(set(tasks))
+    for u, r in results.items():
+        if not r.decided or u not in r.view:
+            assert r.task is None
+    full = [r for r in decided if set(r.view) == set(rows)]
+    if full:
+        assert dict(full[0].assignment) == dict(negotiate_detailed(rows).assignment)

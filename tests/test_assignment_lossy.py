@@ -235,3 +235,70 @@ def test_an_unreached_uav_makes_the_simulator_ask_again() -> None:
     for e in held:
         c = Counter(t for t in e.data["assignment"].values() if t is not None)
         assert all(v == 1 for v in c.values())
+
+
+# -- central assigners, awards over the lossy link -------------------------------------------
+
+
+@st.composite
+def central_problems(draw: Any) -> Any:
+    from uavfleet.assignment.base import Agent, AssignmentProblem
+    from uavfleet.world import Task
+
+    n, m = draw(st.integers(1, 5)), draw(st.integers(0, 7))
+    xy = st.tuples(st.floats(0, 100), st.floats(0, 100))
+    tasks = tuple(Task(f"t{j}", draw(xy)) for j in range(m))
+    free = [t.id for t in tasks]
+    agents = []
+    for i in range(n):
+        cur = draw(st.sampled_from([None, *free])) if free else None
+        if cur is not None:
+            free.remove(cur)
+        agents.append(Agent(f"u{i}", draw(xy), current_task=cur))
+    return AssignmentProblem(agents=tuple(agents), tasks=tasks)
+
+
+@pytest.mark.parametrize("name", ["hungarian", "sequence"])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(prob=central_problems(), loss=st.sampled_from(LOSSES), seed=st.integers(0, 2**32))
+def test_central_assigners_over_the_link(name: str, prob: Any, loss: float, seed: int) -> None:
+    from uavfleet.assignment.base import ASSIGNERS
+    from uavfleet.assignment.costs import EuclideanCosts
+    from uavfleet.assignment.lossy import OverLossyLink
+    from uavfleet.sim.components import register_defaults
+    from uavfleet.world import AssignmentConfig
+
+    register_defaults()
+    inner = ASSIGNERS.make(name, AssignmentConfig(), 1)
+    want = inner.assign(prob, EuclideanCosts())
+    for max_epochs, must_complete in ((2, False), (5000, True)):
+        got = OverLossyLink(inner, channel(loss, seed), max_epochs).assign(prob, EuclideanCosts())
+        flown_ = [t for t in got.tasks.values() if t is not None]
+        assert len(flown_) == len(set(flown_)), got
+        assert got.comms is not None
+        current = {a.id: a.current_task for a in prob.agents}
+        for u, t in got.tasks.items():
+            assert (
+                t is None or t == want.tasks.get(u) or t == current[u] or not got.comms["complete"]
+            )
+        if must_complete:
+            assert got.comms["complete"]
+            assert dict(got.tasks) == {a.id: want.tasks.get(a.id) for a in prob.agents}
+            for u, r in got.routes.items():
+                assert r[0] == got.tasks[u]
+
+
+def test_a_dead_link_keeps_central_awards_from_nobody() -> None:
+    from uavfleet.assignment.base import Agent, AssignmentProblem
+    from uavfleet.assignment.costs import EuclideanCosts
+    from uavfleet.assignment.hungarian import HungarianAssigner
+    from uavfleet.assignment.lossy import OverLossyLink
+    from uavfleet.world import Task
+
+    prob = AssignmentProblem(
+        agents=(Agent("u1", (0.0, 0.0), current_task="b"), Agent("u2", (9.0, 0.0))),
+        tasks=(Task("a", (1.0, 0.0)), Task("b", (9.0, 0.0))),
+    )
+    got = OverLossyLink(HungarianAssigner(), channel(1.0, 0), 10).assign(prob, EuclideanCosts())
+    assert dict(got.tasks) == {"u1": "b", "u2": None}
+    assert got.comms is not None and got.comms["complete"] is False

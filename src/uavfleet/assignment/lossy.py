@@ -47,13 +47,16 @@ losses) is reported in the ``NegotiationHeld`` event's ``comms``, not waited for
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uavfleet.assignment.base import Assigner, Assignment, AssignmentProblem, CostOracle
 from uavfleet.assignment.negotiation import CostsInput, Label, _normalise
 
 if TYPE_CHECKING:
@@ -138,6 +141,13 @@ class _Uav:
                 self.ptr += 1  # outbid on a standing claim
         return _Up(self.rank, "bid", self.version, self._bid())
 
+    def flies(self) -> int | None:
+        """What the UAV flies after the exchange: its award if it heard it, nothing if it
+        released its task and never heard its award, else its current task."""
+        if self.got_go:
+            return self.go
+        return None if self.joined else self.current
+
     def _bid(self) -> tuple[int, int, float] | None:
         if self.pending is not None:  # not processed yet: send it again, same number
             return (self.seq, self.pending, self.row[self.pending])
@@ -153,6 +163,52 @@ class _Uav:
                 return (self.seq, j, c)
             self.ptr += 1
         return None
+
+
+class _Link:
+    """The ground's side of the link: epochs of downlink then uplink over ``channel``, the
+    mission clock ``t`` advancing by the latency each way."""
+
+    def __init__(self, channel: LossyChannel[Any], agents: Sequence[_Uav], t0_s: float) -> None:
+        self.channel, self.agents, self.t, self.epochs = channel, agents, t0_s, 0
+        self.latency = float(channel.config.latency_s)
+
+    def exchange(self, targets: list[int], make: Callable[[int], _Down]) -> list[_Up]:
+        """One epoch: downlink to ``targets``, the UAVs' answers on the uplink."""
+        ch = self.channel
+        self.epochs += 1
+        for i in targets:
+            ch.send(self.t, make(i))
+        self.t += self.latency
+        downs = [m for m in ch.deliver(self.t) if isinstance(m, _Down)]
+        for m in sorted(downs, key=lambda m: m.uav):
+            ch.send(self.t, self.agents[m.uav].on_down(m))
+        self.t += self.latency
+        ups = [m for m in ch.deliver(self.t) if isinstance(m, _Up)]
+        return sorted(ups, key=lambda m: m.uav)
+
+    def join(self, max_epochs: int) -> list[bool]:
+        """Phase 1: which UAVs the ground heard join (they released their current task)."""
+        joined = [False] * len(self.agents)
+        for _ in range(max_epochs):
+            todo = [i for i, ok in enumerate(joined) if not ok]
+            if not todo:
+                break
+            for m in self.exchange(todo, lambda i: _Down(i, "join", 0, None, 0, {})):
+                joined[m.uav] = True
+        return joined
+
+    def go(self, award: Sequence[int | None], max_epochs: int) -> list[bool]:
+        """Phase 3: send each UAV its award until acknowledged; which ones acknowledged."""
+        informed = [False] * len(self.agents)
+        for _ in range(max_epochs):
+            todo = [i for i, ok in enumerate(informed) if not ok]
+            if not todo:
+                break
+            for m in self.exchange(todo, lambda i: _Down(i, "go", 0, award[i], 0, {})):
+                if m.phase == "go":
+                    informed[m.uav] = True
+        return informed
 
 
 def negotiate_lossy(
@@ -183,41 +239,21 @@ def negotiate_lossy(
         return None if tid is None else tpos.get(tid)
 
     agents = [_Uav(i, mat[i].tolist(), now(u)) for i, u in enumerate(u_labels)]
-    latency = float(channel.config.latency_s)
     sent0, lost0 = channel.sent, channel.dropped
-    t = t0_s
-    epochs = rounds = 0
+    rounds = 0
 
     # the ground's state
-    joined = [False] * n
     holder: list[int | None] = [None] * n
     claims: dict[int, tuple[float, int]] = {}
     version = [0] * n
     heard_seq = [0] * n
     acked = [-1] * n  # last version each UAV acknowledged with nothing to bid
-    informed = [False] * n
 
-    def exchange(targets: list[int], make: Callable[[int], _Down]) -> list[_Up]:
-        """One epoch: downlink to ``targets``, the UAVs' answers on the uplink."""
-        nonlocal t, epochs
-        epochs += 1
-        for i in targets:
-            channel.send(t, make(i))
-        t += latency
-        downs: list[_Down] = [m for m in channel.deliver(t) if isinstance(m, _Down)]
-        for m in sorted(downs, key=lambda m: m.uav):
-            channel.send(t, agents[m.uav].on_down(m))
-        t += latency
-        ups = [m for m in channel.deliver(t) if isinstance(m, _Up)]
-        return sorted(ups, key=lambda m: m.uav)
+    link = _Link(channel, agents, t0_s)
+    exchange = link.exchange
 
     # 1. join
-    for _ in range(max_epochs):
-        todo = [i for i in range(n) if not joined[i]]
-        if not todo:
-            break
-        for m in exchange(todo, lambda i: _Down(i, "join", 0, None, 0, {})):
-            joined[m.uav] = True
+    joined = link.join(max_epochs)
     for i in range(n):
         if not joined[i] and agents[i].current is not None:
             j = agents[i].current
@@ -269,24 +305,13 @@ def negotiate_lossy(
     bid_done = all(acked[i] == version[i] for i in range(n) if joined[i])
 
     # 3. go
-    for _ in range(max_epochs):
-        todo = [i for i in range(n) if not informed[i]]
-        if not todo:
-            break
-        for m in exchange(todo, lambda i: _Down(i, "go", version[i], holder[i], 0, {})):
-            if m.phase == "go":
-                informed[m.uav] = True
+    informed = link.go(holder, max_epochs)
 
     flies: dict[Label, Label | None] = {}
     won: dict[Label, float] = {}
     for a in agents:
         u = u_labels[a.rank]
-        if a.got_go:
-            j = a.go
-        elif a.joined:
-            j = None  # released its task and never heard its award: loiter
-        else:
-            j = a.current
+        j = a.flies()
         flies[u] = None if j is None else t_labels[j]
         if j is not None:
             won[u] = a.row[j]
@@ -298,9 +323,82 @@ def negotiate_lossy(
         costs=won,
         ground=ground,
         complete=all(joined) and bid_done and all(informed),
-        epochs=epochs,
+        epochs=link.epochs,
         rounds=rounds,
         messages=channel.sent - sent0,
         lost=channel.dropped - lost0,
-        duration_s=t - t0_s,
+        duration_s=link.t - t0_s,
     )
+
+
+class OverLossyLink:
+    """Any assigner run at the ground station (``hungarian``, ``sequence``, a plugin) with
+    its awards sent over a lossy link: the join and go phases of the module docstring
+    around a central decision. UAVs the ground never heard keep their current task (it is
+    taken out of the problem for the others); the assigner decides for the rest; a UAV
+    that never hears its award loiters. Never two UAVs on one task; when every message
+    gets through, exactly the inner assigner's decision."""
+
+    def __init__(
+        self, inner: Assigner, channel: LossyChannel[Any], max_epochs: int | None = None
+    ) -> None:
+        self.inner = inner
+        self.channel = channel
+        self.max_epochs = max_epochs or DEFAULT_MAX_EPOCHS
+
+    def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
+        t0 = time.perf_counter()
+        ch = self.channel
+        sent0, lost0 = ch.sent, ch.dropped
+        ids = [t.id for t in problem.tasks]
+        tpos = {tid: j for j, tid in enumerate(ids)}
+        agents = [
+            _Uav(i, [], tpos.get(a.current_task) if a.current_task is not None else None)
+            for i, a in enumerate(problem.agents)
+        ]
+        link = _Link(ch, agents, problem.t_s)
+        joined = link.join(self.max_epochs)
+        kept = {agents[i].current for i in range(len(agents)) if not joined[i]} - {None}
+        sub = dataclasses.replace(
+            problem,
+            agents=tuple(a for i, a in enumerate(problem.agents) if joined[i]),
+            tasks=tuple(t for j, t in enumerate(problem.tasks) if j not in kept),
+        )
+        inner = self.inner.assign(sub, costs) if sub.agents else Assignment(tasks={})
+        award: list[int | None] = []
+        for i, a in enumerate(problem.agents):
+            tid = inner.tasks.get(a.id) if joined[i] else None
+            award.append(
+                tpos.get(tid) if tid is not None else (None if joined[i] else agents[i].current)
+            )
+        informed = link.go(award, self.max_epochs)
+        tasks: dict[str, str | None] = {}
+        routes: dict[str, tuple[str, ...]] = {}
+        won: dict[str, float] = {}
+        for i, a in enumerate(problem.agents):
+            j = agents[i].flies()
+            tasks[a.id] = None if j is None else ids[j]
+            if j is None:
+                continue
+            if joined[i] and a.id in inner.routes:
+                routes[a.id] = tuple(inner.routes[a.id])
+            elif inner.routes:  # a route planner's UAV kept its task: that task alone
+                routes[a.id] = (ids[j],)
+            if joined[i] and a.id in inner.costs:
+                won[a.id] = inner.costs[a.id]
+        return Assignment(
+            tasks=tasks,
+            routes=routes,
+            costs=won,
+            rounds=inner.rounds,
+            messages=inner.messages,
+            compute_s=time.perf_counter() - t0,
+            capped=inner.capped,
+            comms={
+                "epochs": link.epochs,
+                "messages": ch.sent - sent0,
+                "lost": ch.dropped - lost0,
+                "duration_s": round(link.t - problem.t_s, 6),
+                "complete": all(joined) and all(informed),
+            },
+        )

@@ -131,8 +131,10 @@ def comms_channel(scenario: Scenario, seed: int) -> LossyChannel[Any] | None:
 
 
 def make_assigner(scenario: Scenario, seed: int) -> Assigner:
-    """The scenario's assigner; one whose factory takes a ``channel`` (the negotiation) gets
-    the run's lossy link (:func:`comms_channel`) when ``environment.comms`` is on."""
+    """The scenario's assigner. When ``environment.comms`` is on, one whose factory takes a
+    ``channel`` (the negotiation) gets the run's lossy link (:func:`comms_channel`); any
+    other decides at the ground and sends its awards over that link
+    (:class:`~uavfleet.assignment.lossy.OverLossyLink`)."""
     register_defaults()
     name = scenario.assignment.algorithm
     channel = comms_channel(scenario, seed)
@@ -144,6 +146,9 @@ def make_assigner(scenario: Scenario, seed: int) -> Assigner:
             takes = False
         if takes:
             return ASSIGNERS.make(name, scenario.assignment, seed, channel=channel)
+        from uavfleet.assignment.lossy import OverLossyLink
+
+        return OverLossyLink(ASSIGNERS.make(name, scenario.assignment, seed), channel)
     return ASSIGNERS.make(name, scenario.assignment, seed)
 
 

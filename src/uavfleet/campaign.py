@@ -27,9 +27,10 @@ distributions per group. Each row carries the disturbances in effect (the scenar
 ``environment:``): ``wind_mps``, ``gust_mps``, ``position_sigma_m``, ``comms_loss``, and the
 assignment messages the run sent and lost (``messages``, ``messages_lost``).
 
-One module, over 500 lines, because the file schema, the expansion into runs, a run's
-execution on a worker and the collection of rows share :class:`RunSpec` and the row
-layout (:data:`CSV_HEADER`), and change together when a column or a field is added.
+Why one module (about 700 lines): the campaign file's schema, its expansion into runs,
+the batches, one run's execution on a worker and the result table are one pipeline over the
+same :class:`RunSpec` rows and row layout (:data:`CSV_HEADER`); the drawing of the report
+is already apart (viz).
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ from pydantic import (
 )
 
 from uavfleet.errors import InputError, Problem, ScenarioError
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.scenario.schema import Bool, Int, Num
 from uavfleet.scenario.validate import (
     COORD_MAX_M,
@@ -134,7 +136,7 @@ class _GenerateModel(BaseModel):
     popups: Int = Field(0, ge=0, le=MAX_ZONES)
     seed: _Seed = 0
     area: tuple[Num, Num, Num, Num] | None = None
-    margin: Num = Field(2.0, gt=0, le=LENGTH_MAX_M)
+    margin: Num = Field(DEFAULT_MARGIN_M, gt=0, le=LENGTH_MAX_M)
     kind: _Kind = "fixed_wing"
     speed_mps: Num = Field(5.0, gt=0, le=SPEED_MAX_MPS)
     moving_fraction: Num = Field(0.25, ge=0, le=1)

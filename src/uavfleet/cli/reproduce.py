@@ -1,6 +1,6 @@
 """``uavfleet reproduce --out DIR``: the paper's three experiments rerun and compared.
 
-Runs the shipped paper scenarios one after the other (a progress bar each), writes a run
+Runs the shipped paper scenarios one after the other (the progress of each on stderr), writes a run
 directory per scenario under DIR with its figures and HTML report, compares the paper's
 path planner (Algorithm 1) with the exact one (``DIR/planning/``, Fig. 3), then
 ``DIR/paper.md``, which sets uavfleet's numbers beside the paper's. Bad input (DIR is a file, the scenarios
@@ -9,25 +9,20 @@ are missing) exits 2 with a one-line message.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any
 
 import click
 
 from uavfleet.cli.app import app
+from uavfleet.cli.progress import Progress as WorkProgress
 from uavfleet.reproduce import SCENARIO_KEYS, Progress
 
 
-def _bar_progress(bar: Any) -> Progress:
-    """A ``progress(fraction, stage)`` callback that moves ``bar`` (1000 steps)."""
-    seen = [0]
+def _bar_progress(bar: WorkProgress) -> Progress:
+    """A ``progress(fraction, stage)`` callback that moves ``bar`` (its share, 0..1)."""
 
     def progress(frac: float, stage: str) -> None:
-        k = int(1000 * frac)
-        if k > seen[0]:
-            bar.update(k - seen[0])
-            seen[0] = k
+        bar.update(frac, detail=stage)
 
     return progress
 
@@ -40,7 +35,7 @@ def _bar_progress(bar: Any) -> Progress:
     type=click.Path(path_type=Path),
     help="Directory to write (created): one run directory per scenario and paper.md.",
 )
-@click.option("--quiet", is_flag=True, help="No progress bars.")
+@click.option("--quiet", is_flag=True, help="No progress.")
 @click.option(
     "--animate", is_flag=True, help="Also write animation.gif in each run (slow) and embed it."
 )
@@ -51,11 +46,21 @@ def _bar_progress(bar: Any) -> Progress:
     type=click.Choice(SCENARIO_KEYS),
     help="Run only this paper scenario (repeatable).  [default: all three]",
 )
-def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...]) -> None:
+@click.option(
+    "--with-mavlink",
+    "mavlink",
+    is_flag=True,
+    help="Also fly the pop-up flight over MAVLink (sim-vehicle and ground-station "
+    "processes on loopback UDP, --rate 5: about a minute) and add its table to paper.md.",
+)
+def reproduce(
+    out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...], mavlink: bool
+) -> None:
     """Rerun the paper's simulation and flight experiments and write OUT/paper.md, which
     compares uavfleet's numbers with the paper's (negotiations, tasks per UAV, compute
     time per event against the tick, Table 2, pop-up detours, the paper's path planner
-    against the exact one), with the figures of each run and Fig. 3."""
+    against the exact one), with the figures of each run and Fig. 3. With --with-mavlink,
+    the pop-up flight also flies through the ground station and simulated autopilots."""
     from uavfleet import reproduce as rp
 
     keys = scenarios or SCENARIO_KEYS
@@ -63,19 +68,18 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
     rp.find_scenario_dir()  # fail before any work when the scenarios are missing
     runs = []
     for key in keys:
-        bar: Any
-        with click.progressbar(
-            length=1000, label=f"{key:<20}", file=sys.stderr, hidden=quiet, show_eta=False
-        ) as bar:
+        with WorkProgress(key, 1.0, "", hidden=quiet) as bar:
             runs.append(
                 rp.run_paper_scenario(key, root, animate=animate, progress=_bar_progress(bar))
             )
-    with click.progressbar(
-        length=1, label=f"{'path planners':<20}", file=sys.stderr, hidden=quiet, show_eta=False
-    ) as bar:
+    flight = None
+    if mavlink:
+        with WorkProgress("pop-up flight over MAVLink", 1.0, "", hidden=quiet) as bar:
+            flight = rp.fly_popups_over_mavlink(root, progress=_bar_progress(bar))
+    with WorkProgress("path planners", 1.0, "", hidden=quiet) as bar:
         cmp = rp.run_planner_comparison(root)
-        bar.update(1)
-    md = rp.write_paper_md(root, runs, cmp)
+        bar.update(1.0)
+    md = rp.write_paper_md(root, runs, cmp, flight)
     for r in runs:
         s = r.trace.summary
         click.echo(
@@ -87,5 +91,14 @@ def reproduce(out: Path, quiet: bool, animate: bool, scenarios: tuple[str, ...])
         click.echo(
             f"paper planner on {g.map}: length ratio median {g.median_ratio:.4f}, max "
             f"{g.max_ratio:.4f} over {g.detours} detours, {g.time_ratio:.1f}x the exact time"
+        )
+    if flight is not None:
+        s = flight.summary
+        clock = s.get("ground_station", {}).get("clock", {})
+        click.echo(
+            f"pop-up flight over MAVLink: {s.get('tasks_completed')}/{s.get('tasks_total')} "
+            f"tasks, {len(flight.popups_met())}/{flight.popups_total()} pop-ups met, "
+            f"{s.get('margin_breaches')} margin breaches, worst lag "
+            f"{clock.get('worst_lag_s')} s -> {flight.run_dir}/"
         )
     click.echo(f"wrote {md}")

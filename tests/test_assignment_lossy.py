@@ -302,3 +302,31 @@ def test_a_dead_link_keeps_central_awards_from_nobody() -> None:
     got = OverLossyLink(HungarianAssigner(), channel(1.0, 0), 10).assign(prob, EuclideanCosts())
     assert dict(got.tasks) == {"u1": "b", "u2": None}
     assert got.comms is not None and got.comms["complete"] is False
+
+
+def test_components_hand_the_run_s_lossy_link_to_the_assigner() -> None:
+    from types import SimpleNamespace
+
+    from uavfleet.assignment.lossy import OverLossyLink
+    from uavfleet.environment import EnvironmentConfig
+    from uavfleet.sim.components import comms_channel, make_assigner
+    from uavfleet.world import AssignmentConfig
+
+    def scen(alg: str, loss: float) -> Any:
+        env = EnvironmentConfig(comms=CommsConfig(loss=loss, latency_s=0.2))
+        return SimpleNamespace(assignment=AssignmentConfig(algorithm=alg), environment=env)
+
+    assert comms_channel(scen("negotiation", 0.0), 1) is not None  # latency alone is a link
+    calm = SimpleNamespace(assignment=AssignmentConfig(), environment=EnvironmentConfig())
+    assert comms_channel(calm, 1) is None
+    neg = make_assigner(scen("negotiation", 0.1), 1)  # type: ignore[arg-type]
+    assert isinstance(neg, NegotiationAssigner) and neg.channel is not None
+    assert neg.channel.config.loss == 0.1
+    hun = make_assigner(scen("hungarian", 0.1), 1)  # type: ignore[arg-type]
+    assert isinstance(hun, OverLossyLink)
+    plain = make_assigner(calm, 1)  # type: ignore[arg-type]
+    assert isinstance(plain, NegotiationAssigner) and plain.channel is None
+    # the channel's losses follow the run's seed tree: same seed, same draws
+    a, b = comms_channel(scen("negotiation", 0.5), 7), comms_channel(scen("negotiation", 0.5), 7)
+    assert a is not None and b is not None
+    assert [a.send(0.0, k) for k in range(50)] == [b.send(0.0, k) for k in range(50)]

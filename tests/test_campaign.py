@@ -393,3 +393,13 @@ def test_an_edited_scenario_file_is_built_again(tmp_path: Path) -> None:
         len(yaml.safe_load(POPUPS.read_text())["tasks"]),
         1,
     )
+
+
+def test_robustness_campaign_is_valid() -> None:
+    c = load_campaign(ROOT / "scenarios" / "campaigns" / "robustness.yaml")
+    assert len(c.runs) == 200
+    assert {r.algorithm for r in c.runs} == {"negotiation", "hungarian"}
+    assert sorted({r.seed for r in c.runs}) == list(range(100))
+    env = c.runs[0].overrides["environment"]
+    assert env["wind"]["speed_mps"] == 5 and env["comms"]["loss"] == 0.1
+    assert env["navigation"]["position_sigma_m"] == 1.0

@@ -27,7 +27,15 @@ from uavfleet.cli.progress import Progress
     "--scheduler",
     default=None,
     metavar="ADDR",
+    envvar="UAVFLEET_SCHEDULER",
+    show_envvar=True,
     help="Use an existing dask.distributed cluster (tcp://host:port) instead of a local one.",
+)
+@click.option(
+    "--batch",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Runs per dask task (default: about four tasks per worker, at most 50 runs each).",
 )
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no summary table.")
 @click.option(
@@ -46,6 +54,7 @@ def campaign(
     out_dir: str,
     workers: int,
     scheduler: str | None,
+    batch: int | None,
     quiet: bool,
     report: bool,
     allow_failures: bool,
@@ -70,7 +79,9 @@ def campaign(
             failed[0] += row.get("status") != "ok"
             bar.update(done, total, f"{failed[0]} failed" if failed[0] else None)
 
-        result = run_campaign(c, out_dir, scheduler=scheduler, workers=workers, progress=progress)
+        result = run_campaign(
+            c, out_dir, scheduler=scheduler, workers=workers, progress=progress, batch=batch
+        )
     if not quiet:
         click.echo(summary_table(result.rows))
     for r in result.failed:
@@ -92,10 +103,19 @@ def campaign(
 
 @app.command("campaign-report")
 @click.argument("out_dir", type=click.Path(file_okay=False))
-def campaign_report(out_dir: str) -> None:
+@click.option(
+    "--png",
+    "png",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Also write the robustness picture (success rate with its interval, clearance CDF).",
+)
+def campaign_report(out_dir: str, png: str | None) -> None:
     """Write OUT_DIR/report.html for a campaign's output directory (from campaign.csv):
     success rate with a 95 % interval, distributions of makespan, separation and obstacle
     clearance per scenario and assigner, and the worst runs linked for replay."""
-    from uavfleet.viz.campaign_report import write_campaign_report
+    from uavfleet.viz.campaign_report import write_campaign_report, write_robustness_png
 
     click.echo(f"wrote {write_campaign_report(out_dir)}")
+    if png is not None:
+        click.echo(f"wrote {write_robustness_png(out_dir, png)}")

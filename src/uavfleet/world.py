@@ -39,6 +39,14 @@ class VehicleKind(StrEnum):
     MULTIROTOR = "multirotor"
 
 
+class Dynamics(StrEnum):
+    """What flies a vehicle in simulation: uavfleet's kinematic model, or JSBSim (a shipped
+    light aircraft under uavfleet's autopilot, :mod:`uavfleet.vehicles.jsbsim_model`)."""
+
+    KINEMATIC = "kinematic"
+    JSBSIM = "jsbsim"
+
+
 @dataclass(frozen=True)
 class Obstacle:
     """A known obstacle or no-fly zone, as drawn (the margin is applied by the geometry core).
@@ -102,6 +110,10 @@ class UAVSpec:
     ``speed_mps`` is the constant airspeed of a fixed-wing aircraft and the top speed of a
     multirotor. ``max_turn_rate_rad_s`` bounds the yaw rate (a fixed-wing's minimum turn
     radius is ``speed_mps / max_turn_rate_rad_s``).
+
+    ``dynamics``: what flies it in simulation; with :attr:`Dynamics.JSBSIM`, ``aircraft``
+    names the JSBSim model (:data:`uavfleet.vehicles.aircraft.AIRCRAFT`) and the turn rate
+    is the aircraft's (``g tan(30°) / speed_mps``, checked by validation).
     """
 
     id: str
@@ -112,6 +124,8 @@ class UAVSpec:
     max_turn_rate_rad_s: float = DEFAULT_TURN_RATE_RAD_S[VehicleKind.FIXED_WING]
     max_accel_mps2: float = DEFAULT_ACCEL_MPS2
     capabilities: frozenset[str] = frozenset()
+    dynamics: Dynamics = Dynamics.KINEMATIC
+    aircraft: str | None = None
 
     @property
     def min_turn_radius_m(self) -> float:

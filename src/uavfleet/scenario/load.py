@@ -34,6 +34,7 @@ from uavfleet.scenario.schema import (
     ScenarioModel,
     SimModel,
     TaskModel,
+    UAVModel,
 )
 from uavfleet.scenario.validate import check_scenario
 from uavfleet.scenario.write import (
@@ -48,6 +49,7 @@ from uavfleet.world import (
     DEFAULT_TURN_RATE_RAD_S,
     AssignmentConfig,
     AvoidanceConfig,
+    Dynamics,
     Obstacle,
     Origin,
     PlanningConfig,
@@ -135,6 +137,19 @@ def _event(
     return TaskAddedEvent(at_s=float(e.at_s), task=_task(e.task, conv))
 
 
+def _turn_rate(u: UAVModel) -> float:
+    """The file's turn rate (rad/s); else a jsbsim UAV's aircraft's (its speed and bank
+    limit), else the kind's default. A file value for a jsbsim UAV that disagrees with its
+    aircraft is left as given, for validation to name."""
+    if u.max_turn_rate_dps is not None:
+        return math.radians(u.max_turn_rate_dps)
+    if u.dynamics is Dynamics.JSBSIM and u.speed_mps > 0 and math.isfinite(u.speed_mps):
+        from uavfleet.vehicles.aircraft import turn_rate_rad_s
+
+        return turn_rate_rad_s(float(u.speed_mps))
+    return DEFAULT_TURN_RATE_RAD_S[u.kind]
+
+
 def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
     """Convert a parsed file to core values; also returns conversion problems (events).
 
@@ -148,15 +163,13 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
             heading_rad=math.radians(u.heading_deg),
             speed_mps=float(u.speed_mps),
             kind=u.kind,
-            max_turn_rate_rad_s=(
-                math.radians(u.max_turn_rate_dps)
-                if u.max_turn_rate_dps is not None
-                else DEFAULT_TURN_RATE_RAD_S[u.kind]
-            ),
+            max_turn_rate_rad_s=_turn_rate(u),
             max_accel_mps2=(
                 float(u.max_accel_mps2) if u.max_accel_mps2 is not None else DEFAULT_ACCEL_MPS2
             ),
             capabilities=frozenset(u.capabilities),
+            dynamics=u.dynamics,
+            aircraft=u.aircraft,
         )
         for u in m.uavs
     )

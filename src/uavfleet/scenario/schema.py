@@ -29,6 +29,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 from uavfleet.world import (
     AssignmentConfig,
     AvoidanceConfig,
+    Dynamics,
     PlanningConfig,
     SimConfig,
     VehicleKind,
@@ -97,7 +98,9 @@ class PopUpModel(_Model):
 
 
 class UAVModel(_Model):
-    """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind."""
+    """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind;
+    ``dynamics: jsbsim`` flies it as the JSBSim ``aircraft`` (whose turn rate it then
+    takes, see :mod:`uavfleet.vehicles.aircraft`)."""
 
     id: Id
     position: XY
@@ -107,6 +110,8 @@ class UAVModel(_Model):
     max_turn_rate_dps: Num | None = None
     max_accel_mps2: Num | None = None
     capabilities: list[Str] = []
+    dynamics: Dynamics = Dynamics.KINEMATIC
+    aircraft: Str | None = None
 
 
 class TaskModel(_Model):

@@ -38,7 +38,17 @@ from shapely.geometry import Polygon
 
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.geometry import ObstacleMap, inflation_radius
-from uavfleet.world import Point, Ring, Scenario, Task, TaskAddedEvent, UAVLostEvent
+from uavfleet.world import (
+    Dynamics,
+    Point,
+    Ring,
+    Scenario,
+    Task,
+    TaskAddedEvent,
+    UAVLostEvent,
+    UAVSpec,
+    VehicleKind,
+)
 
 COORD_MAX_M = 1e7
 """Largest |x| or |y| (m) in the local frame: 10 000 km, beyond any mission; float spacing
@@ -404,6 +414,42 @@ class _Checker:
                 )
             self.positive(f"{path}.max_accel_mps2", u.max_accel_mps2, unit=" m/s^2")
             self.at_most(f"{path}.max_accel_mps2", u.max_accel_mps2, ACCEL_MAX_MPS2, " m/s^2")
+            if u.dynamics is Dynamics.JSBSIM:
+                self._jsbsim(u, path)
+            elif u.aircraft is not None:
+                self.add(f"{path}.aircraft", "only for dynamics: jsbsim (this UAV is kinematic)")
+
+    def _jsbsim(self, u: UAVSpec, path: str) -> None:
+        """A JSBSim UAV: a fixed-wing naming an aircraft our autopilot flies, at a speed it
+        is tuned for, turning as that aircraft does (the turn rate is not the file's to
+        choose: a value that disagrees by more than 1 % is refused, not overridden)."""
+        from uavfleet.vehicles import aircraft as ac
+
+        if u.kind is not VehicleKind.FIXED_WING:
+            self.add(f"{path}.kind", "dynamics: jsbsim flies fixed-wing aircraft only")
+            return
+        why = ac.problem(u.aircraft)
+        if why is not None or u.aircraft is None:
+            self.add(f"{path}.aircraft", why or "required")
+            return
+        t = ac.AIRCRAFT[u.aircraft]
+        v = u.speed_mps
+        if not (_finite(v) and t.min_speed_mps <= v <= t.max_speed_mps):
+            self.add(
+                f"{path}.speed_mps",
+                f"the {t.name} flies at {fmt(t.min_speed_mps)}-{fmt(t.max_speed_mps)} m/s "
+                f"(airspeed), got {fmt(v)}",
+            )
+            return
+        w = ac.turn_rate_rad_s(v)
+        if _finite(u.max_turn_rate_rad_s) and abs(u.max_turn_rate_rad_s - w) > 0.01 * w:
+            self.add(
+                f"{path}.max_turn_rate_dps",
+                f"a jsbsim UAV turns as its aircraft does: the {t.name} at {fmt(v)} m/s, "
+                f"banking at most {fmt(ac.MAX_BANK_DEG)} deg, turns at "
+                f"{math.degrees(w):.3g} deg/s (radius {ac.turn_radius_m(v):.4g} m); leave "
+                f"the key out, got {fmt(math.degrees(u.max_turn_rate_rad_s))}",
+            )
 
     def _task(self, t: Task, path: str, capable: set[str]) -> None:
         if not t.id:

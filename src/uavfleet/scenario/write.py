@@ -17,7 +17,7 @@ import yaml
 
 from uavfleet.io.files import atomic_write_text as write_atomic
 from uavfleet.scenario.schema import AssignmentModel, AvoidanceModel, PlanningModel, SimModel
-from uavfleet.world import DEFAULT_ACCEL_MPS2, Scenario, Task, UAVLostEvent
+from uavfleet.world import DEFAULT_ACCEL_MPS2, Dynamics, Scenario, Task, UAVLostEvent
 
 
 def degrees_exact(rad: float) -> float:
@@ -111,6 +111,10 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
             ud["max_accel_mps2"] = u.max_accel_mps2
         if u.capabilities:
             ud["capabilities"] = sorted(u.capabilities)
+        if u.dynamics is not Dynamics.KINEMATIC:
+            ud["dynamics"] = u.dynamics.value
+        if u.aircraft is not None:
+            ud["aircraft"] = u.aircraft
         d["uavs"].append(ud)
     d["tasks"] = [_task_dict(t) for t in s.tasks]
     events: list[dict[str, Any]] = []

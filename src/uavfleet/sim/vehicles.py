@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from uavfleet.world import Command, Point, UAVSpec, UAVState
+from uavfleet.world import Command, Dynamics, Origin, Point, UAVSpec, UAVState
 
 
 class VehicleDriver(Protocol):
@@ -44,3 +44,28 @@ class SimulatedVehicle:
 
         self._state = step(self.spec, self._state, command, dt_s)
         return self._state
+
+
+def make_driver(spec: UAVSpec, origin: Origin | None = None) -> VehicleDriver:
+    """The simulated vehicle a scenario's UAV asks for: the kinematic model, or with
+    ``dynamics: jsbsim`` its JSBSim aircraft (the ``jsbsim`` extra), started at the UAV's
+    position and heading, trimmed level at its speed and at
+    :data:`~uavfleet.vehicles.aircraft.CRUISE_ALTITUDE_M`, placed on the earth at the
+    scenario's ``origin`` (or at 47° N 8° E when it has none)."""
+    if spec.dynamics is not Dynamics.JSBSIM:
+        return SimulatedVehicle(spec)
+    from uavfleet.vehicles.aircraft import CRUISE_ALTITUDE_M
+    from uavfleet.vehicles.jsbsim_model import JSBSimAircraft, JSBSimDriver
+
+    lat, lon = (47.0, 8.0) if origin is None else (origin.lat_deg, origin.lon_deg)
+    aircraft = JSBSimAircraft(
+        spec.id,
+        spec.aircraft or "c172x",
+        spec.position,
+        spec.heading_rad,
+        spec.speed_mps,
+        CRUISE_ALTITUDE_M,
+        origin_lat_deg=lat,
+        origin_lon_deg=lon,
+    )
+    return JSBSimDriver(aircraft, spec)

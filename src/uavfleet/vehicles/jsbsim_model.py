@@ -39,6 +39,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from uavfleet.errors import InputError, require
+from uavfleet.vehicles.aircraft import AIRCRAFT as _CATALOGUE
+from uavfleet.vehicles.aircraft import MAX_BANK_DEG
 from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 G = 9.80665  # m/s^2
@@ -47,7 +49,7 @@ KT = 0.514444  # m/s per knot
 _WGS_A = 6378137.0
 _WGS_E2 = 6.69437999014e-3
 
-AIRCRAFT = ("c172x", "c172p", "J3Cub")  # shipped light aircraft this model is tuned for
+AIRCRAFT = tuple(_CATALOGUE)  # shipped light aircraft this model is tuned for
 
 
 def _jsbsim() -> Any:
@@ -97,7 +99,7 @@ class JSBSimAircraft:
         airspeed_mps: float = 50.0,
         altitude_m: float = 1000.0,
         *,
-        max_bank_deg: float = 30.0,
+        max_bank_deg: float = MAX_BANK_DEG,
         fdm_hz: float = 120.0,
         autopilot_hz: float = 30.0,
         origin_lat_deg: float = 47.0,
@@ -284,9 +286,11 @@ class JSBSimDriver:
     :class:`uavfleet.sim.vehicles.SimulatedVehicle`): the command's turn rate is flown, the
     target waypoint is not needed (the guidance already turned it into the command)."""
 
-    def __init__(self, aircraft: JSBSimAircraft) -> None:
+    def __init__(self, aircraft: JSBSimAircraft, spec: UAVSpec | None = None) -> None:
+        """``spec``: the scenario's UAV this aircraft flies (default: the aircraft's own
+        equivalent, :attr:`JSBSimAircraft.spec`)."""
         self.aircraft = aircraft
-        self.spec = aircraft.spec
+        self.spec = spec if spec is not None else aircraft.spec
 
     def state(self) -> UAVState:
         return self.aircraft.state

@@ -6,6 +6,7 @@ and print; errors are :class:`~uavfleet.errors.UAVFleetError` (exit status 2).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
@@ -123,8 +124,28 @@ def import_zones(
     "scenario's heading_deg is counter-clockwise from east; --scenario converts it).  "
     "[default: 0, north]",
 )
-@click.option("--speed", "speed_mps", type=click.FloatRange(min=0.1), help="m/s.  [default: 15]")
-@click.option("--turn-rate-dps", type=click.FloatRange(min=0.1), help="[default: 30]")
+@click.option(
+    "--speed",
+    "speed_mps",
+    type=click.FloatRange(min=0.1),
+    help="m/s.  [default: 15; with --dynamics jsbsim, the middle of the aircraft's range]",
+)
+@click.option(
+    "--turn-rate-dps",
+    type=click.FloatRange(min=0.1),
+    help="[default: 30; with --dynamics jsbsim, the aircraft's (not settable)]",
+)
+@click.option(
+    "--dynamics",
+    type=click.Choice(["kinematic", "jsbsim"]),
+    help="Fly uavfleet's kinematic model, or a JSBSim aircraft (--aircraft) under uavfleet's "
+    "autopilot loops (the jsbsim extra).  [default: kinematic, or the --scenario UAV's]",
+)
+@click.option(
+    "--aircraft",
+    help="The JSBSim aircraft for --dynamics jsbsim: c172x, c172p or J3Cub.  "
+    "[default: c172x, or the --scenario UAV's]",
+)
 @click.option(
     "--rate",
     type=click.FloatRange(min=0.01, max=1000.0),
@@ -165,6 +186,8 @@ def sim_vehicle(
     heading_deg: float | None,
     speed_mps: float | None,
     turn_rate_dps: float | None,
+    dynamics: str | None,
+    aircraft: str | None,
     rate: float,
     system_id: int | None,
     key_file: Path | None,
@@ -207,7 +230,11 @@ def sim_vehicle(
             heading_deg = compass_deg(spec.heading_rad)
         if speed_mps is None:
             speed_mps = spec.speed_mps
-        if turn_rate_dps is None:
+        if dynamics is None:
+            dynamics = spec.dynamics.value
+        if aircraft is None and spec.aircraft is not None:
+            aircraft = spec.aircraft
+        if turn_rate_dps is None and dynamics != "jsbsim":
             turn_rate_dps = math.degrees(spec.max_turn_rate_rad_s)
         if system_id is None:
             from uavfleet.link.ground_station import resolve_system_ids
@@ -217,6 +244,10 @@ def sim_vehicle(
         raise InputError("--lat and --lon (or --scenario with --id) are required")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise InputError(f"--lat/--lon: ({lat}, {lon}) is not a point on Earth")
+    if dynamics == "jsbsim":
+        speed_mps, aircraft = _jsbsim_options(aircraft, speed_mps, turn_rate_dps)
+    elif aircraft is not None:
+        raise InputError("--aircraft: only with --dynamics jsbsim")
     key = load_key(key_file) if key_file is not None else None
     address = url or f"udpout:{host}:{port}"
     if system_id is None:
@@ -232,6 +263,8 @@ def sim_vehicle(
         speed_mps=15.0 if speed_mps is None else speed_mps,
         turn_rate_dps=30.0 if turn_rate_dps is None else turn_rate_dps,
         system_id=system_id,
+        dynamics=dynamics or "kinematic",
+        aircraft=aircraft or "c172x",
     )
     stop = threading.Event()
 
@@ -248,8 +281,9 @@ def sim_vehicle(
         clock=ScaledClock(rate),
         signing_state=signing_state if key is not None else None,
     )
+    what = f"JSBSim {aircraft}" if dynamics == "jsbsim" else "simulated fixed-wing"
     click.echo(
-        f"{uav_id}: simulated fixed-wing at {lat:.7f}, {lon:.7f}, MAVLink 2 system {system_id} "
+        f"{uav_id}: {what} at {lat:.7f}, {lon:.7f}, MAVLink 2 system {system_id} "
         f"on {address}{' (signed)' if key else ''}{f', {rate:g}x time' if rate != 1 else ''}; "
         "Ctrl-C to stop",
         err=True,
@@ -274,3 +308,30 @@ def sim_vehicle(
         f"{len(vehicle.stats.commands_accepted)} commands accepted, {rejected} messages rejected",
         err=True,
     )
+
+
+def _jsbsim_options(
+    aircraft: str | None, speed_mps: float | None, turn_rate_dps: float | None
+) -> tuple[float, str]:
+    """``--aircraft`` and ``--speed`` for ``--dynamics jsbsim``, checked as a scenario's
+    (:mod:`uavfleet.vehicles.aircraft`); the turn rate is the aircraft's."""
+    from uavfleet.errors import InputError, require
+    from uavfleet.vehicles import aircraft as ac
+
+    name = aircraft or "c172x"
+    why = ac.problem(name)
+    if why is not None:
+        raise InputError(f"--aircraft: {why}")
+    require("jsbsim", "jsbsim")
+    t = ac.AIRCRAFT[name]
+    v = 0.5 * (t.min_speed_mps + t.max_speed_mps) if speed_mps is None else speed_mps
+    if not t.min_speed_mps <= v <= t.max_speed_mps:
+        raise InputError(
+            f"--speed: the {name} flies at {t.min_speed_mps:g}-{t.max_speed_mps:g} m/s, got {v:g}"
+        )
+    if turn_rate_dps is not None:
+        raise InputError(
+            "--turn-rate-dps: a JSBSim aircraft turns as it does "
+            f"({math.degrees(ac.turn_rate_rad_s(v)):.3g} deg/s at {v:g} m/s); leave it out"
+        )
+    return v, name

@@ -35,6 +35,10 @@ def avoidance_target(
     return (x1 + lead_m * (x1 - x0) / d, y1 + lead_m * (y1 - y0) / d)
 
 
+LEAD_TURN_RADII = 2.5
+"""Smallest push beyond a vertex (m), in turn radii of the vehicle: see :class:`MavlinkVehicle`."""
+
+
 class MavlinkVehicle:
     """A :class:`~uavfleet.sim.vehicles.VehicleDriver` over a :class:`VehicleLink`.
 
@@ -42,7 +46,10 @@ class MavlinkVehicle:
     see contiguous segments of the flown track); :meth:`apply` polls the link, sends a
     go-to or loiter only when the order changed, and returns the newest telemetry.
     ``assigned`` tells whether the mission loop's target is a path vertex (True) or a
-    loiter centre (False); ``alt_m``: commanded height above home (m).
+    loiter centre (False); ``alt_m``: commanded height above home (m); ``lead_m``: how
+    far beyond a vertex (m) the last go-to to it is pushed, at least
+    :data:`LEAD_TURN_RADII` turn radii (a light aircraft's autopilot circles a point from
+    a kilometre away).
     """
 
     def __init__(
@@ -57,7 +64,10 @@ class MavlinkVehicle:
         self.spec = spec
         self.link = link
         self.alt_m = alt_m
-        self.lead_m = lead_m
+        # the pushed point must lie beyond where the autopilot starts circling it (1.2
+        # loiter radii = 1.8 turn radii) by the path follower's acceptance (half a turn
+        # radius): else a large aircraft circles short of the vertex and never reaches it
+        self.lead_m = max(lead_m, LEAD_TURN_RADII * spec.min_turn_radius_m)
         self.assigned: Callable[[], bool] = assigned or (lambda: True)
         self.commands_sent = 0
         self.detours_sent = 0  # go-tos to the avoider's detour point (part of commands_sent)

@@ -7,9 +7,11 @@ loiter (``MAV_CMD_NAV_LOITER_UNLIM``) and mode changes, acknowledging commands w
 ``COMMAND_ACK``; and serves the mission protocol. With a signing key, anything not signed
 with that key is rejected by the parser and counted, never acted on.
 
-It flies at constant airspeed with a bounded turn rate (uavfleet's fixed-wing model) in a
-local east-north frame about its start point; on reaching a go-to target it circles it,
-as ArduPlane does in GUIDED mode. It starts loitering about its start point.
+It flies at constant airspeed with a bounded turn rate (uavfleet's fixed-wing model), or
+with ``dynamics="jsbsim"`` as a JSBSim aircraft (:mod:`uavfleet.vehicles.jsbsim_model`:
+a shipped light aircraft under our bank, altitude and airspeed loops, its turn radius the
+aircraft's), in a local east-north frame about its start point; on reaching a go-to target
+it circles it, as ArduPlane does in GUIDED mode. It starts loitering about its start point.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from uavfleet.io.geo import GeoOrigin
 from uavfleet.link._mav import connect, lock_peer, mavlink, system_id_for
 from uavfleet.link.mission_protocol import MissionServer
 from uavfleet.link.signing import SigningStats, enable_signing
-from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Dynamics, Point, UAVSpec, UAVState, VehicleKind
 
 PEER_TIMEOUT_S = 5.0
 """A vehicle listening on ``udpin`` forgets its ground station's address after this many
@@ -101,6 +103,8 @@ class SimVehicleConfig:
     component_id: int = 1
     loiter_radius_m: float | None = None
     mission_drop_once: tuple[int, ...] = ()
+    dynamics: str = "kinematic"  # or "jsbsim": fly ``aircraft`` in JSBSim
+    aircraft: str = "c172x"
 
     @property
     def mav_system_id(self) -> int:
@@ -108,6 +112,21 @@ class SimVehicleConfig:
         return self.system_id if self.system_id is not None else system_id_for(self.id)
 
     def spec(self) -> UAVSpec:
+        """The kinematic vehicle this one is (with ``dynamics="jsbsim"``: the aircraft's
+        turn rate at ``speed_mps``, whatever ``turn_rate_dps`` says)."""
+        if self.dynamics == "jsbsim":
+            from uavfleet.vehicles.aircraft import turn_rate_rad_s
+
+            return UAVSpec(
+                id=self.id,
+                position=(0.0, 0.0),
+                heading_rad=enu_heading_rad(self.heading_deg),
+                speed_mps=self.speed_mps,
+                kind=VehicleKind.FIXED_WING,
+                max_turn_rate_rad_s=turn_rate_rad_s(self.speed_mps),
+                dynamics=Dynamics.JSBSIM,
+                aircraft=self.aircraft,
+            )
         return UAVSpec(
             id=self.id,
             position=(0.0, 0.0),
@@ -149,6 +168,23 @@ class SimVehicle:
         self._t0 = clock()
         self._t_phys = self._t0
         self.state = UAVState(config.id, 0.0, (0.0, 0.0), self.spec.heading_rad, config.speed_mps)
+        self.jsbsim: Any = None  # the JSBSimAircraft, with dynamics="jsbsim"
+        if config.dynamics == "jsbsim":
+            from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+
+            self.jsbsim = JSBSimAircraft(
+                config.id,
+                config.aircraft,
+                (0.0, 0.0),
+                self.spec.heading_rad,
+                config.speed_mps,
+                config.home_amsl_m + config.alt_m,
+                origin_lat_deg=config.lat_deg,
+                origin_lon_deg=config.lon_deg,
+            )
+            self.state = self.jsbsim.state
+        elif config.dynamics != "kinematic":
+            raise ValueError(f"dynamics: kinematic or jsbsim, got {config.dynamics!r}")
         self.mode = PLANE_MODE_LOITER
         self.target: Point = (0.0, 0.0)
         self.alt_m = config.alt_m
@@ -184,7 +220,10 @@ class SimVehicle:
             now = self._clock()
             dt = 1.0 / self.config.physics_hz
             while now - self._t_phys >= dt:
-                self.state = fly_step(self.spec, self.state, self._guidance(), dt)
+                if self.jsbsim is not None:
+                    self.state = self.jsbsim.step(self._guidance(), dt)
+                else:
+                    self.state = fly_step(self.spec, self.state, self._guidance(), dt)
                 self._t_phys += dt
             self.missions.tick()
             if now >= self._next_hb:
@@ -280,6 +319,8 @@ class SimVehicle:
         self.target = self.home.point_to_local(lat_deg, lon_deg)
         if alt_m is not None and math.isfinite(alt_m) and alt_m > 0:
             self.alt_m = alt_m
+            if self.jsbsim is not None:  # the altitude hold's setpoint (m above sea level)
+                self.jsbsim.altitude_cmd_m = self.home.alt_m + alt_m
         self.mode = PLANE_MODE_GUIDED
 
     def _loiter_here(self, lat_deg: float | None = None, lon_deg: float | None = None) -> None:
@@ -390,18 +431,19 @@ class SimVehicle:
         ve = st.speed_mps * math.cos(st.heading_rad)
         vn = st.speed_mps * math.sin(st.heading_rad)
         hdg = compass_deg(st.heading_rad)
-        amsl = self.home.alt_m + self.alt_m
+        alt = self.alt_m if self.jsbsim is None else self.jsbsim.altitude_m - self.home.alt_m
+        amsl = self.home.alt_m + alt
         mav = self.conn.mav
         mav.global_position_int_send(
             boot_ms,
             round(float(lat) * 1e7),
             round(float(lon) * 1e7),
             round(amsl * 1000),
-            round(self.alt_m * 1000),
+            round(alt * 1000),
             round(vn * 100),
             round(ve * 100),
             0,
             round(hdg * 100) % 36000,
         )
-        mav.local_position_ned_send(boot_ms, north, east, -self.alt_m, vn, ve, 0.0)
+        mav.local_position_ned_send(boot_ms, north, east, -alt, vn, ve, 0.0)
         mav.vfr_hud_send(st.speed_mps, st.speed_mps, round(hdg) % 360, 50, amsl, 0.0)

@@ -53,6 +53,9 @@ AIRCRAFT = tuple(_CATALOGUE)  # shipped light aircraft this model is tuned for
 
 
 def _jsbsim() -> Any:
+    # JSBSim prints a banner and trim reports on stdout unless told not to, read from the
+    # environment when the first FGFDMExec is built: a command's output is its own
+    os.environ.setdefault("JSBSIM_DEBUG", "0")
     return require("jsbsim", "jsbsim")
 
 

@@ -1,0 +1,68 @@
+"""Whole missions flown by JSBSim aircraft: generated kilometre-scale maps of light
+aircraft (a small sweep here; ``benchmarks/flyable.py --jsbsim-seeds N`` runs the larger
+one), the shipped scenario, and determinism.
+
+Checked per mission: every task done, zero intrusions into known obstacles, and the flown
+clearance at least ``margin_m`` minus the tracking allowance (:data:`ALLOWANCE_R` turn
+radii, the cross-track bound the JSBSim tracking test holds a c172x to).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("jsbsim")
+
+from uavfleet import api
+from uavfleet.scenario.generate_aircraft import generate_aircraft_scenario
+from uavfleet.sim import Trace
+from uavfleet.sim.vehicles import make_driver
+from uavfleet.vehicles.jsbsim_model import JSBSimDriver
+from uavfleet.world import Dynamics, Scenario
+
+ROOT = Path(__file__).parent.parent
+ALLOWANCE_R = 0.05
+
+
+def _fly(sc: Scenario) -> Trace:
+    drivers = {u.id: make_driver(u, sc.origin) for u in sc.uavs}
+    assert all(isinstance(d, JSBSimDriver) for d in drivers.values())
+    return api.simulate(sc, drivers=drivers)
+
+
+def _check(sc: Scenario, tr: Trace) -> None:
+    s = tr.summary
+    radius = max(u.min_turn_radius_m for u in sc.uavs)
+    assert s["mission_completed"] is True, s
+    assert s["tasks_completed"] == len(sc.tasks) and s["tasks_open"] == []
+    assert s["obstacle_intrusions"] == 0
+    assert s["min_obstacle_clearance_m"] >= sc.margin_m - ALLOWANCE_R * radius, s
+
+
+def test_generated_maps_are_scaled_to_the_aircraft_and_seeded() -> None:
+    a, b = generate_aircraft_scenario(3), generate_aircraft_scenario(3)
+    assert a == b != generate_aircraft_scenario(4)
+    r = a.uavs[0].min_turn_radius_m
+    assert r == pytest.approx(45.0**2 / (9.80665 * 0.5773502691896257), rel=1e-9)
+    assert all(u.dynamics is Dynamics.JSBSIM and u.aircraft == "c172x" for u in a.uavs)
+    assert a.margin_m == pytest.approx(r / 3, abs=0.1)
+    assert a.area_m is not None and a.area_m[2] > 10 * r  # kilometres
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_jsbsim_missions_keep_the_margin_and_finish(seed: int) -> None:
+    sc = generate_aircraft_scenario(seed)
+    _check(sc, _fly(sc))
+
+
+def test_shipped_jsbsim_scenario_flies() -> None:
+    sc = api.load_scenario(ROOT / "scenarios" / "jsbsim_fixed_wing.yaml")
+    assert {u.aircraft for u in sc.uavs} == {"c172x", "J3Cub"}
+    _check(sc, _fly(sc))
+
+
+def test_same_seed_same_jsbsim_mission() -> None:
+    sc = generate_aircraft_scenario(5, uavs=2, tasks=3, obstacles=6)
+    assert _fly(sc).fingerprint() == _fly(sc).fingerprint()

@@ -18,6 +18,7 @@ pytest.importorskip("jsbsim")
 from uavfleet import api
 from uavfleet.scenario.generate_aircraft import generate_aircraft_scenario
 from uavfleet.sim import Trace
+from uavfleet.sim.engine import Simulator
 from uavfleet.sim.vehicles import make_driver
 from uavfleet.vehicles.jsbsim_model import JSBSimDriver
 from uavfleet.world import Dynamics, Scenario
@@ -27,9 +28,10 @@ ALLOWANCE_R = 0.05
 
 
 def _fly(sc: Scenario) -> Trace:
-    drivers = {u.id: make_driver(u, sc.origin) for u in sc.uavs}
-    assert all(isinstance(d, JSBSimDriver) for d in drivers.values())
-    return api.simulate(sc, drivers=drivers)
+    """The simulator's own driver choice: each UAV's JSBSim aircraft."""
+    sim = Simulator(sc)
+    assert all(isinstance(u.driver, JSBSimDriver) for u in sim.uavs.values())
+    return sim.run()
 
 
 def _check(sc: Scenario, tr: Trace) -> None:
@@ -64,5 +66,9 @@ def test_shipped_jsbsim_scenario_flies() -> None:
 
 
 def test_same_seed_same_jsbsim_mission() -> None:
+    """Twice the same trace, and the same as with the drivers built by hand."""
     sc = generate_aircraft_scenario(5, uavs=2, tasks=3, obstacles=6)
-    assert _fly(sc).fingerprint() == _fly(sc).fingerprint()
+    a = _fly(sc).fingerprint()
+    assert a == _fly(sc).fingerprint()
+    drivers = {u.id: make_driver(u, sc.origin) for u in sc.uavs}
+    assert api.simulate(sc, drivers=drivers).fingerprint() == a

@@ -62,7 +62,7 @@ from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
+from uavfleet.sim.vehicles import VehicleDriver, make_driver
 from uavfleet.world import (
     Command,
     Scenario,
@@ -166,7 +166,7 @@ class Simulator:
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
         self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
-            drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
+            drv = (drivers or {}).get(spec.id) or make_driver(spec, scenario.origin)
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
         self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []

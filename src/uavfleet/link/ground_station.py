@@ -60,6 +60,7 @@ from uavfleet.link.clock import MAX_SKIPPED_TICKS, GroundClock, ScaledClock
 from uavfleet.link.driver import MavlinkVehicle, avoidance_target
 from uavfleet.link.endpoint import SharedEndpoint
 from uavfleet.link.vehicle_link import LinkError, VehicleLink
+from uavfleet.planning.base import Planner
 from uavfleet.sim.engine import ObserverFn
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Scenario, UAVState
@@ -154,6 +155,12 @@ class GroundStation:
     (``<uav>.signing.json``), kept across restarts. ``warn``: gets warnings (the loop
     running late); ``slow_hook``: called with the mission time in the work of every tick
     that is not skipped (tests make ticks slow with it).
+
+    ``tracking_allowance_m``: the plans keep this much (m) beyond ``margin_m`` from every
+    obstacle, for the autopilot's waypoint following (it flies a go-to's straight line and
+    turns at its own rate: corners are cut or overshot), default
+    :func:`tracking_allowance` of the fleet. Clearances and breaches are still measured
+    against ``margin_m``.
     """
 
     def __init__(
@@ -167,6 +174,7 @@ class GroundStation:
         t_max_s: float | None = None,
         alt_m: float = 100.0,
         lead_m: float = 100.0,
+        tracking_allowance_m: float | None = None,
         connect_timeout_s: float = 15.0,
         status: Callable[[str], None] | None = None,
         system_ids: Mapping[str, int] | None = None,
@@ -213,6 +221,15 @@ class GroundStation:
         self.t_max_s = t_max_s
         self.alt_m = alt_m
         self.lead_m = lead_m
+        if tracking_allowance_m is not None and not (
+            math.isfinite(tracking_allowance_m) and tracking_allowance_m >= 0
+        ):
+            raise InputError(
+                f"tracking_allowance_m: must be a number >= 0, got {tracking_allowance_m}"
+            )
+        self.tracking_allowance_m = (
+            tracking_allowance(scenario) if tracking_allowance_m is None else tracking_allowance_m
+        )
         self.connect_timeout_s = connect_timeout_s
         self.status = status
         self.links: dict[str, VehicleLink] = {}
@@ -337,6 +354,7 @@ class GroundStation:
 
         sim = api.simulator(
             scenario,
+            planner=mission_planner(scenario, self.tracking_allowance_m),
             clock=gclock,
             drivers=self.drivers,
             monitor=self._monitor,
@@ -356,6 +374,7 @@ class GroundStation:
         summary["ground_station"] = {
             "rate": self.rate,
             "lost_after_s": self.lost_after_s,
+            "tracking_allowance_m": self.tracking_allowance_m,
             "signed": any(lk.signing is not None for lk in self.links.values()),
             "clock": gclock.report(),
             "bad_telemetry": sum(sum(lk.bad_telemetry.values()) for lk in self.links.values()),
@@ -461,6 +480,35 @@ class GroundStation:
             + (f" (lost: {', '.join(lost)})" if lost else "")
             + (f"  rejected {rejected}" if rejected else "")
         )
+
+
+TRACKING_ALLOWANCE_R = 0.1
+"""A fixed-wing's tracking allowance for go-to flight, in turn radii: see
+:func:`tracking_allowance`."""
+
+
+def tracking_allowance(scenario: Scenario) -> float:
+    """How far (m) beyond the margin the ground station's plans keep from obstacles:
+    :data:`TRACKING_ALLOWANCE_R` times the largest fixed-wing turn radius (0 without
+    fixed-wings: a multirotor stops at its go-to).
+
+    Measured by flying the paper's two flights through the ground station's driver and the
+    sim-vehicle's autopilot without the network (:mod:`uavfleet.link.loopback`): planned at
+    the margin, the flown track came 0.05-0.16 m inside it (turn radius 30 m); planned
+    1 m wider, still 0.04 m inside; 2 m and more wider, outside. 0.1 R = 3 m there."""
+    radii = [u.min_turn_radius_m for u in scenario.uavs]
+    return TRACKING_ALLOWANCE_R * max(radii, default=0.0)
+
+
+def mission_planner(scenario: Scenario, allowance_m: float) -> Planner | None:
+    """The scenario's planner at ``margin_m + allowance_m`` (m), or None (the simulator's
+    own) when ``allowance_m`` is 0."""
+    if allowance_m <= 0:
+        return None
+    from uavfleet.sim.components import make_planner
+
+    wide = dataclasses.replace(scenario, margin_m=scenario.margin_m + allowance_m)
+    return make_planner(wide, scenario.sim.seed)
 
 
 def _assigned_query(sim: Any, uid: str) -> Callable[[], bool]:

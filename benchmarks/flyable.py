@@ -20,8 +20,11 @@ JSBSim: a c172x at 50 m/s (turn radius 441 m at 30° bank, planned with 530 m) f
 kilometre-scale plan with the arc tracker at 10 Hz; real-time factor alone (autopilot only)
 and with the guidance, cross-track error.
 
+JSBSim missions (``--jsbsim-seeds N``, default 4): generated kilometre-scale c172x
+missions, each flown with the kinematic model and with JSBSim, in the same run.
+
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
-        [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim]
+        [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--jsbsim-seeds 4]
 """
 
 from __future__ import annotations
@@ -235,6 +238,56 @@ def bench_jsbsim() -> dict[str, float] | None:
     }
 
 
+def bench_jsbsim_missions(seeds: int) -> list[dict[str, Any]] | None:
+    """Generated c172x missions (scenario.generate_aircraft: 3 aircraft, 6 tasks, 12
+    zones, maps scaled to the turn radius), each flown with the kinematic model and with
+    JSBSim: tasks, intrusions, clearance against margin minus 0.05 R, and JSBSim's
+    real-time factor in the mission (simulated aircraft-seconds per wall second, the whole
+    mission loop included)."""
+    try:
+        import jsbsim  # noqa: F401
+    except ImportError:
+        return None
+    import dataclasses
+
+    from uavfleet import api
+    from uavfleet.scenario.generate_aircraft import generate_aircraft_scenario
+    from uavfleet.world import Dynamics
+
+    rows: list[dict[str, Any]] = []
+    for seed in range(seeds):
+        sc = generate_aircraft_scenario(seed)
+        r = max(u.min_turn_radius_m for u in sc.uavs)
+        kin = dataclasses.replace(
+            sc,
+            uavs=tuple(
+                dataclasses.replace(u, dynamics=Dynamics.KINEMATIC, aircraft=None) for u in sc.uavs
+            ),
+        )
+        for mode, scen in (("kinematic", kin), ("jsbsim", sc)):
+            t = time.perf_counter()
+            tr = api.simulate(scen)
+            wall = time.perf_counter() - t
+            s = tr.summary
+            rows.append(
+                {
+                    "seed": seed,
+                    "mode": mode,
+                    "done": s["tasks_completed"] == len(sc.tasks),
+                    "intrusions": s["obstacle_intrusions"],
+                    "clear": s["min_obstacle_clearance_m"],
+                    "floor": sc.margin_m - 0.05 * r,
+                    "margin": sc.margin_m,
+                    "breaches": s["margin_breaches"],
+                    "makespan": s["makespan_s"],
+                    "rtf": tr.times[-1] * len(sc.uavs) / wall,
+                    "wall": wall,
+                }
+            )
+            print(f"  seed {seed} {mode}: {wall:.1f} s wall", file=sys.stderr, flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="10,50")
@@ -244,6 +297,9 @@ def main() -> None:
     ap.add_argument("--ompl-budget", type=float, default=1.0)
     ap.add_argument("--no-ompl", action="store_true")
     ap.add_argument("--no-jsbsim", action="store_true")
+    ap.add_argument(
+        "--jsbsim-seeds", type=int, default=4, help="generated JSBSim missions (0: none)"
+    )
     args = ap.parse_args()
     rows = [
         bench_planner(
@@ -308,6 +364,31 @@ def main() -> None:
                 f"{j['rtf_guided']:.0f}x | "
                 f"{j['xtrack']:.1f} |"
             )
+
+    if not args.no_jsbsim and args.jsbsim_seeds > 0:
+        ms = bench_jsbsim_missions(args.jsbsim_seeds)
+        if ms is not None:
+            print(
+                f"\nGenerated c172x missions ({args.jsbsim_seeds} seeds: 3 aircraft at 45 m/s, "
+                "R 358 m, margin R/3, 6 tasks, 12 zones), kinematic model vs JSBSim"
+            )
+            print(
+                "| dynamics | all tasks done | intrusions | min clearance - margin (m) "
+                "| runs below margin - 0.05 R | margin breaches | makespan mean (s) "
+                "| real-time factor in the mission loop, median |"
+            )
+            print("|---|---|---|---|---|---|---|---|")
+            for mode in ("kinematic", "jsbsim"):
+                rs = [r for r in ms if r["mode"] == mode]
+                print(
+                    f"| {mode} | {sum(r['done'] for r in rs)}/{len(rs)} "
+                    f"| {sum(r['intrusions'] for r in rs)} "
+                    f"| {min(r['clear'] - r['margin'] for r in rs):+.1f} "
+                    f"| {sum(r['clear'] < r['floor'] for r in rs)} "
+                    f"| {sum(r['breaches'] for r in rs)} "
+                    f"| {np.mean([r['makespan'] for r in rs]):.0f} "
+                    f"| {np.median([r['rtf'] for r in rs]):.0f}x |"
+                )
 
 
 if __name__ == "__main__":

@@ -40,3 +40,5 @@ sim:
 avoidance:
   horizon_s: 6.0
   influence_m: 600.0
+assignment:
+  algorithm: sequence  # whole routes per aircraft: each of the three gets a share

@@ -30,7 +30,10 @@ _MEASURED = ("negotiation_ms", "planning_ms", "wall_s")
 def golden_record(path: Path) -> dict[str, Any]:
     """What is compared for one scenario: summary (minus measured times), how many events
     of each type, and the trace fingerprint."""
-    trace = api.simulate(api.load_scenario(path))
+    scenario = api.load_scenario(path)
+    if any(u.dynamics == "jsbsim" for u in scenario.uavs):
+        pytest.importorskip("jsbsim")
+    trace = api.simulate(scenario)
     summary = {k: v for k, v in trace.summary.items() if k not in _MEASURED}
     counts = Counter(e.type for e in trace.events)
     return {

@@ -225,9 +225,19 @@ def run(
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def demo(out: Path, quiet: bool) -> None:
-    """Fly the paper's simulation scenario (3 UAVs, 10 obstacles, 10 tasks) and print its
-    summary."""
+    """Fly the paper's simulation scenario (3 UAVs, 10 obstacles, 10 tasks) and, with the
+    jsbsim extra, three light aircraft in JSBSim (jsbsim_fixed_wing.yaml, about 10 s of
+    CPU), and print their summaries."""
+    import importlib.util
+
     path = find_shipped("paper_simulation.yaml")
     summary = run_mission(path, out / "paper_simulation", None, quiet, True)
     click.echo(f"paper simulation ({path.name}) -> {out / 'paper_simulation'}/")
+    click.echo(format_summary(summary))
+    if importlib.util.find_spec("jsbsim") is None:
+        click.echo("(the JSBSim mission needs the jsbsim extra: pip install 'uavfleet[jsbsim]')")
+        return
+    path = find_shipped("jsbsim_fixed_wing.yaml")
+    summary = run_mission(path, out / "jsbsim_fixed_wing", None, quiet, True)
+    click.echo(f"JSBSim fixed-wing mission ({path.name}) -> {out / 'jsbsim_fixed_wing'}/")
     click.echo(format_summary(summary))

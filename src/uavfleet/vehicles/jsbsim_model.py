@@ -289,6 +289,8 @@ class JSBSimDriver:
     :class:`uavfleet.sim.vehicles.SimulatedVehicle`): the command's turn rate is flown, the
     target waypoint is not needed (the guidance already turned it into the command)."""
 
+    follows_turn_rate = True  # it flies the commanded turn rate: plans may be arcs
+
     def __init__(self, aircraft: JSBSimAircraft, spec: UAVSpec | None = None) -> None:
         """``spec``: the scenario's UAV this aircraft flies (default: the aircraft's own
         equivalent, :attr:`JSBSimAircraft.spec`)."""

@@ -90,6 +90,20 @@ class ObstacleMap:
         self._world: tuple[Component, ...] | None = None
         self.version = 0
 
+    def copy(self) -> ObstacleMap:
+        """An independent map with the same obstacles, inflated polygons and components
+        (nothing is inflated again; shapely geometries are immutable, so they are shared)."""
+        twin = ObstacleMap.__new__(ObstacleMap)
+        twin.margin, twin.quad_segs, twin.tol = self.margin, self.quad_segs, self.tol
+        twin.origin, twin.local_limit_m = self.origin, self.local_limit_m
+        twin._raw = dict(self._raw)
+        twin._inflated = dict(self._inflated)
+        twin._components = list(self._components)
+        twin._index = self._index  # read-only; a change of either map drops its own
+        twin._world = self._world
+        twin.version = self.version
+        return twin
+
     # -- the local frame ------------------------------------------------------------------
     def _local(self, raw: Polygon, what: str) -> Polygon:
         """``raw`` translated into the local frame; InputError if it lies too far out."""
@@ -176,6 +190,14 @@ class ObstacleMap:
     def raw(self, oid: str) -> Polygon:
         """A source obstacle as given (not inflated)."""
         return self._raw[oid]
+
+    def inflated(self, oid: str) -> BaseGeometry:
+        """Source obstacle ``oid`` inflated by the map's margin (plus ``tol``), before
+        merging, in world coordinates: the polygon the map built when it was added."""
+        g = self._inflated[oid]
+        if self.origin == (0.0, 0.0):
+            return g
+        return shapely.transform(g, lambda q: q + np.array(self.origin))
 
     @property
     def index(self) -> ObstacleIndex:

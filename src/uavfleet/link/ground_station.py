@@ -505,10 +505,10 @@ def mission_planner(scenario: Scenario, allowance_m: float) -> Planner | None:
     own) when ``allowance_m`` is 0."""
     if allowance_m <= 0:
         return None
-    from uavfleet.sim.components import make_planner
+    from uavfleet import api
 
     wide = dataclasses.replace(scenario, margin_m=scenario.margin_m + allowance_m)
-    return make_planner(wide, scenario.sim.seed)
+    return api.make_planner(wide)
 
 
 def _assigned_query(sim: Any, uid: str) -> Callable[[], bool]:

@@ -8,7 +8,7 @@ description: >-
   159 m), so the map is scaled to them: a 150 m margin, gaps between zones of at least
   1.6 km, check points at least two turn radii from every zone and from each other.
 origin: {lat_deg: 47.26, lon_deg: 11.35, alt_m: 580.0}
-area_m: [0, 0, 12000, 10000]
+area_m: [-1500, -1500, 13500, 11500]  # the field, and room for loitering at the start over MAVLink
 margin_m: 150.0
 obstacles:
   - id: zone_west

@@ -2,7 +2,7 @@
 schema_version: 1
 name: jsbsim-link
 origin: {lat_deg: 47.26, lon_deg: 11.35, alt_m: 580.0}
-area_m: [0, 0, 6000, 5000]
+area_m: [-1500, -1500, 7500, 6500]  # room for the start loiters before the ground station takes over
 margin_m: 150.0
 obstacles:
   - id: zone

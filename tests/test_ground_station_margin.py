@@ -74,3 +74,25 @@ def test_loopback_link_reports_at_its_telemetry_rate() -> None:
     assert 8 <= len(times) <= 9
     s = link.state(2.0)
     assert s is not None and s.position[0] == pytest.approx(15.0 * s.t_s, rel=1e-6)
+
+
+@pytest.mark.parametrize("allowance", [True, False])
+def test_go_to_flight_of_jsbsim_aircraft(allowance: bool) -> None:
+    """scenarios/jsbsim_fixed_wing.yaml (two c172x and a J3Cub) flown by go-to through the
+    ground station's driver and the sim-vehicle's autopilot in JSBSim: with the allowance
+    (0.1 R = 44 m) the margin holds (161 m of 150 m); planned at the margin, the Cessnas
+    come inside it (149.2 m)."""
+    pytest.importorskip("jsbsim")
+    sc = api.load_scenario(ROOT / "scenarios" / "jsbsim_fixed_wing.yaml")
+    drivers = loopback_drivers(sc)
+    assert all(d.link.jsbsim is not None for d in drivers.values())
+    a = tracking_allowance(sc) if allowance else 0.0
+    sim = api.simulator(sc, drivers=drivers, planner=mission_planner(sc, a))
+    bind(sim, drivers)
+    s = sim.run().summary
+    assert s["mission_completed"] is True and s["tasks_open"] == []
+    assert s["obstacle_intrusions"] == 0
+    if allowance:
+        assert s["margin_breaches"] == 0 and s["min_obstacle_clearance_m"] >= sc.margin_m, s
+    else:
+        assert s["margin_breaches"] >= 1 and s["min_obstacle_clearance_m"] < sc.margin_m, s

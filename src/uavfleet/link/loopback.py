@@ -1,6 +1,6 @@
 """A vehicle link without the network: the simulated vehicle's autopilot
-(:class:`~uavfleet.link.sim_vehicle.SimVehicle`'s GUIDED/LOITER guidance and its physics,
-kinematic or JSBSim) flown in process, in mission time, behind the
+(:class:`~uavfleet.link.sim_vehicle.SimVehicle`'s GUIDED/LOITER guidance and its physics:
+the kinematic model, or the UAV's JSBSim aircraft with ``dynamics: jsbsim``) flown in process, in mission time, behind the
 :class:`~uavfleet.link.vehicle_link.VehicleLink` calls the ground station's
 :class:`~uavfleet.link.driver.MavlinkVehicle` makes (``poll``, ``state``, ``goto``,
 ``loiter``, ``target_system``).
@@ -21,7 +21,7 @@ from uavfleet.link.sim_vehicle import (
     SimVehicleConfig,
     fly_step,
 )
-from uavfleet.world import Point, UAVSpec, UAVState
+from uavfleet.world import Dynamics, Point, UAVSpec, UAVState
 
 
 class LoopbackLink:
@@ -50,6 +50,19 @@ class LoopbackLink:
         self._reported = self.state_now
         self._next_tel = 0.0
         self.commands = 0
+        self.jsbsim: Any = None  # with dynamics: jsbsim, the aircraft (as the sim-vehicle's)
+        if spec.dynamics is Dynamics.JSBSIM:
+            from uavfleet.vehicles.aircraft import CRUISE_ALTITUDE_M
+            from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+
+            self.jsbsim = JSBSimAircraft(
+                spec.id,
+                spec.aircraft or "c172x",
+                spec.position,
+                spec.heading_rad,
+                spec.speed_mps,
+                CRUISE_ALTITUDE_M,
+            )
 
     # -- the VehicleLink calls ---------------------------------------------------------
     def poll(self, max_messages: int = 1000) -> int:
@@ -59,7 +72,13 @@ class LoopbackLink:
         """Fly to ``t_s`` (mission s) and return the last telemetry sent by then."""
         if t_s is not None:
             while self.state_now.t_s + self._dt <= t_s + 1e-9:
-                self.state_now = fly_step(self.spec, self.state_now, self._guidance(), self._dt)
+                if self.jsbsim is not None:
+                    s = self.jsbsim.step(self._guidance(), self._dt)
+                    self.state_now = UAVState(
+                        s.id, self.state_now.t_s + self._dt, s.position, s.heading_rad, s.speed_mps
+                    )
+                else:
+                    self.state_now = fly_step(self.spec, self.state_now, self._guidance(), self._dt)
                 if self.state_now.t_s >= self._next_tel - 1e-9:
                     self._reported = self.state_now
                     self._next_tel = self.state_now.t_s + self._tel_dt

@@ -290,12 +290,22 @@ class JSBSimDriver:
     target waypoint is not needed (the guidance already turned it into the command)."""
 
     follows_turn_rate = True  # it flies the commanded turn rate: plans may be arcs
+    TRACKING_ALLOWANCE_R = 0.05
+    """Cross-track error (in turn radii) the aircraft keeps to on a flyable plan flown by
+    the arc tracker (tested on a kilometre-scale plan): its share of the margin budget."""
 
     def __init__(self, aircraft: JSBSimAircraft, spec: UAVSpec | None = None) -> None:
         """``spec``: the scenario's UAV this aircraft flies (default: the aircraft's own
         equivalent, :attr:`JSBSimAircraft.spec`)."""
         self.aircraft = aircraft
         self.spec = spec if spec is not None else aircraft.spec
+
+    @property
+    def tracking_allowance_m(self) -> float:
+        """How far (m) the aircraft may stray from a flyable plan it tracks:
+        :attr:`TRACKING_ALLOWANCE_R` of the UAV's turn radius (roll-in, speed and altitude
+        wander: far more than the kinematic model's exact arcs)."""
+        return self.TRACKING_ALLOWANCE_R * self.spec.min_turn_radius_m
 
     def state(self) -> UAVState:
         return self.aircraft.state

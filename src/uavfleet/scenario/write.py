@@ -113,6 +113,8 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
             ud["max_accel_mps2"] = u.max_accel_mps2
         if u.capabilities:
             ud["capabilities"] = sorted(u.capabilities)
+        if u.turn_radius_m is not None:
+            ud["min_turn_radius_m"] = u.turn_radius_m
         if u.dynamics is not Dynamics.KINEMATIC:
             ud["dynamics"] = u.dynamics.value
         if u.aircraft is not None:

@@ -162,3 +162,13 @@ def test_a_jsbsim_uav_gets_a_jsbsim_driver_at_its_start() -> None:
 def test_spec_defaults_keep_code_built_scenarios_kinematic() -> None:
     u = UAVSpec("u", (0.0, 0.0), 0.0, 10.0)
     assert u.dynamics is Dynamics.KINEMATIC and u.kind is VehicleKind.FIXED_WING
+
+
+def test_a_disagreeing_turn_radius_is_refused_naming_the_field() -> None:
+    msg = _problems(dynamics="jsbsim", aircraft="c172x", min_turn_radius_m=200.0)[
+        "uavs[0].min_turn_radius_m"
+    ]
+    assert "turns on 441.6 m" in msg and "200" in msg
+    r = 50.0**2 / (9.80665 * math.tan(math.radians(30.0)))
+    u = parse_scenario(_doc(dynamics="jsbsim", aircraft="c172x", min_turn_radius_m=r)).uavs[0]
+    assert u.min_turn_radius_m == pytest.approx(r)

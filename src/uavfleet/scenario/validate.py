@@ -472,6 +472,13 @@ class _Checker:
             )
             return
         w = ac.turn_rate_rad_s(v)
+        r = ac.turn_radius_m(v)
+        if u.turn_radius_m is not None and not abs(u.turn_radius_m - r) <= 0.01 * r:
+            self.add(
+                f"{path}.min_turn_radius_m",
+                f"a jsbsim UAV's turn radius is its aircraft's: the {t.name} at {fmt(v)} m/s "
+                f"turns on {r:.4g} m; leave the key out, got {fmt(u.turn_radius_m)}",
+            )
         if _finite(u.max_turn_rate_rad_s) and abs(u.max_turn_rate_rad_s - w) > 0.01 * w:
             self.add(
                 f"{path}.max_turn_rate_dps",

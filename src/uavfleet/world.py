@@ -39,6 +39,14 @@ class VehicleKind(StrEnum):
     MULTIROTOR = "multirotor"
 
 
+class Dynamics(StrEnum):
+    """What flies a vehicle in simulation: uavfleet's kinematic model, or JSBSim (a shipped
+    light aircraft under uavfleet's autopilot, :mod:`uavfleet.vehicles.jsbsim_model`)."""
+
+    KINEMATIC = "kinematic"
+    JSBSIM = "jsbsim"
+
+
 @dataclass(frozen=True)
 class Obstacle:
     """A known obstacle or no-fly zone, as drawn (the margin is applied by the geometry core).
@@ -104,6 +112,10 @@ class UAVSpec:
     radius is ``speed_mps / max_turn_rate_rad_s``). ``turn_radius_m`` (m): the file's
     ``min_turn_radius_m`` where it gives one, a fixed-wing's declared tightest turn (never
     below ``speed_mps / max_turn_rate_rad_s``, checked by validation); ``None``: that ratio.
+
+    ``dynamics``: what flies it in simulation; with :attr:`Dynamics.JSBSIM`, ``aircraft``
+    names the JSBSim model (:data:`uavfleet.vehicles.aircraft.AIRCRAFT`) and the turn rate
+    is the aircraft's (``g tan(30°) / speed_mps``, checked by validation).
     """
 
     id: str
@@ -115,6 +127,8 @@ class UAVSpec:
     max_accel_mps2: float = DEFAULT_ACCEL_MPS2
     capabilities: frozenset[str] = frozenset()
     turn_radius_m: float | None = None
+    dynamics: Dynamics = Dynamics.KINEMATIC
+    aircraft: str | None = None
 
     @property
     def min_turn_radius_m(self) -> float:

@@ -30,6 +30,7 @@ from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.world import (
     AssignmentConfig,
     AvoidanceConfig,
+    Dynamics,
     PlanningConfig,
     SimConfig,
     VehicleKind,
@@ -99,7 +100,9 @@ class PopUpModel(_Model):
 
 class UAVModel(_Model):
     """``uavs[i]``: a vehicle at mission start. ``max_turn_rate_dps`` defaults per kind;
-    ``min_turn_radius_m`` (m, fixed-wings only) defaults to ``speed_mps / max_turn_rate``."""
+    ``min_turn_radius_m`` (m, fixed-wings only) defaults to ``speed_mps / max_turn_rate``;
+    ``dynamics: jsbsim`` flies it as the JSBSim ``aircraft`` (whose turn rate it then
+    takes, see :mod:`uavfleet.vehicles.aircraft`)."""
 
     id: Id
     position: XY
@@ -110,6 +113,8 @@ class UAVModel(_Model):
     max_accel_mps2: Num | None = None
     capabilities: list[Str] = []
     min_turn_radius_m: Num | None = None
+    dynamics: Dynamics = Dynamics.KINEMATIC
+    aircraft: Str | None = None
 
 
 class TaskModel(_Model):

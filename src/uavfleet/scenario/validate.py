@@ -39,6 +39,7 @@ from shapely.geometry import Polygon
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.geometry import ObstacleMap, geometry_of, inflation_radius
 from uavfleet.world import (
+    Dynamics,
     Point,
     Ring,
     Scenario,
@@ -413,6 +414,10 @@ class _Checker:
             self.positive(f"{path}.max_accel_mps2", u.max_accel_mps2, unit=" m/s^2")
             self.at_most(f"{path}.max_accel_mps2", u.max_accel_mps2, ACCEL_MAX_MPS2, " m/s^2")
             self.turn_radius(u, path)
+            if u.dynamics is Dynamics.JSBSIM:
+                self._jsbsim(u, path)
+            elif u.aircraft is not None:
+                self.add(f"{path}.aircraft", "only for dynamics: jsbsim (this UAV is kinematic)")
 
     def turn_radius(self, u: UAVSpec, path: str) -> None:
         """``min_turn_radius_m``: a fixed-wing's declared tightest turn (m), positive, within
@@ -442,6 +447,45 @@ class _Checker:
                 f"{fmt(r)} m is below speed_mps / max_turn_rate = {fmt(least)} m for UAV "
                 f"{u.id!r} ({fmt(v)} m/s at {fmt(math.degrees(w))} deg/s turns no tighter); "
                 "raise min_turn_radius_m or max_turn_rate_dps",
+            )
+
+    def _jsbsim(self, u: UAVSpec, path: str) -> None:
+        """A JSBSim UAV: a fixed-wing naming an aircraft our autopilot flies, at a speed it
+        is tuned for, turning as that aircraft does (the turn rate is not the file's to
+        choose: a value that disagrees by more than 1 % is refused, not overridden)."""
+        from uavfleet.vehicles import aircraft as ac
+
+        if u.kind is not VehicleKind.FIXED_WING:
+            self.add(f"{path}.kind", "dynamics: jsbsim flies fixed-wing aircraft only")
+            return
+        why = ac.problem(u.aircraft)
+        if why is not None or u.aircraft is None:
+            self.add(f"{path}.aircraft", why or "required")
+            return
+        t = ac.AIRCRAFT[u.aircraft]
+        v = u.speed_mps
+        if not (_finite(v) and t.min_speed_mps <= v <= t.max_speed_mps):
+            self.add(
+                f"{path}.speed_mps",
+                f"the {t.name} flies at {fmt(t.min_speed_mps)}-{fmt(t.max_speed_mps)} m/s "
+                f"(airspeed), got {fmt(v)}",
+            )
+            return
+        w = ac.turn_rate_rad_s(v)
+        r = ac.turn_radius_m(v)
+        if u.turn_radius_m is not None and not abs(u.turn_radius_m - r) <= 0.01 * r:
+            self.add(
+                f"{path}.min_turn_radius_m",
+                f"a jsbsim UAV's turn radius is its aircraft's: the {t.name} at {fmt(v)} m/s "
+                f"turns on {r:.4g} m; leave the key out, got {fmt(u.turn_radius_m)}",
+            )
+        if _finite(u.max_turn_rate_rad_s) and abs(u.max_turn_rate_rad_s - w) > 0.01 * w:
+            self.add(
+                f"{path}.max_turn_rate_dps",
+                f"a jsbsim UAV turns as its aircraft does: the {t.name} at {fmt(v)} m/s, "
+                f"banking at most {fmt(ac.MAX_BANK_DEG)} deg, turns at "
+                f"{math.degrees(w):.3g} deg/s (radius {ac.turn_radius_m(v):.4g} m); leave "
+                f"the key out, got {fmt(math.degrees(u.max_turn_rate_rad_s))}",
             )
 
     def _task(self, t: Task, path: str, capable: set[str]) -> None:

@@ -62,7 +62,7 @@ from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
+from uavfleet.sim.vehicles import VehicleDriver, make_driver
 from uavfleet.world import (
     Command,
     Scenario,
@@ -167,7 +167,7 @@ class Simulator:
         self._static_tree = self.geometry.raw_tree
         self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
-            drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
+            drv = (drivers or {}).get(spec.id) or make_driver(spec, scenario.origin)
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
         self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
@@ -503,7 +503,7 @@ class Simulator:
         f = u.follower
         assert isinstance(f, ArcFollower)
         f, nominal, off_m = f.command(u.spec, s, dt)
-        off = off_m > tracking_allowance_m(u.spec, dt)
+        off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if (off and not busy) or f.done:
             self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
             if not (u.task is not None and isinstance(u.follower, ArcFollower)):
@@ -530,7 +530,7 @@ class Simulator:
         f = u.hold
         assert f is not None
         f, nominal, off_m = f.command(u.spec, s, dt)
-        off = off_m > tracking_allowance_m(u.spec, dt)
+        off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if off and not busy:
             start_loiter(u, self.tasking.flyable)
             if u.hold is None:
@@ -699,3 +699,9 @@ def simulate(
 ) -> Trace:
     """Run ``scenario`` to completion (or ``sim.t_max_s``) and return its trace."""
     return Simulator(scenario, seed=seed, progress=progress, **components).run()
+
+
+def _driver_allowance(u: UAVRecord) -> float:
+    """How far (m) the UAV's vehicle may stray from a flyable plan by its own account (a
+    JSBSim aircraft: roll-in, speed and altitude wander), 0 when it does not say."""
+    return float(getattr(u.driver, "tracking_allowance_m", 0.0))

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from uavfleet.errors import InputError, require
+from uavfleet.vehicles.aircraft import AIRCRAFT as _CATALOGUE
+from uavfleet.vehicles.aircraft import MAX_BANK_DEG
 from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 G = 9.80665  # m/s^2
@@ -47,10 +49,13 @@ KT = 0.514444  # m/s per knot
 _WGS_A = 6378137.0
 _WGS_E2 = 6.69437999014e-3
 
-AIRCRAFT = ("c172x", "c172p", "J3Cub")  # shipped light aircraft this model is tuned for
+AIRCRAFT = tuple(_CATALOGUE)  # shipped light aircraft this model is tuned for
 
 
 def _jsbsim() -> Any:
+    # JSBSim prints a banner and trim reports on stdout unless told not to, read from the
+    # environment when the first FGFDMExec is built: a command's output is its own
+    os.environ.setdefault("JSBSIM_DEBUG", "0")
     return require("jsbsim", "jsbsim")
 
 
@@ -97,7 +102,7 @@ class JSBSimAircraft:
         airspeed_mps: float = 50.0,
         altitude_m: float = 1000.0,
         *,
-        max_bank_deg: float = 30.0,
+        max_bank_deg: float = MAX_BANK_DEG,
         fdm_hz: float = 120.0,
         autopilot_hz: float = 30.0,
         origin_lat_deg: float = 47.0,
@@ -284,9 +289,23 @@ class JSBSimDriver:
     :class:`uavfleet.sim.vehicles.SimulatedVehicle`): the command's turn rate is flown, the
     target waypoint is not needed (the guidance already turned it into the command)."""
 
-    def __init__(self, aircraft: JSBSimAircraft) -> None:
+    follows_turn_rate = True  # it flies the commanded turn rate: plans may be arcs
+    TRACKING_ALLOWANCE_R = 0.05
+    """Cross-track error (in turn radii) the aircraft keeps to on a flyable plan flown by
+    the arc tracker (tested on a kilometre-scale plan): its share of the margin budget."""
+
+    def __init__(self, aircraft: JSBSimAircraft, spec: UAVSpec | None = None) -> None:
+        """``spec``: the scenario's UAV this aircraft flies (default: the aircraft's own
+        equivalent, :attr:`JSBSimAircraft.spec`)."""
         self.aircraft = aircraft
-        self.spec = aircraft.spec
+        self.spec = spec if spec is not None else aircraft.spec
+
+    @property
+    def tracking_allowance_m(self) -> float:
+        """How far (m) the aircraft may stray from a flyable plan it tracks:
+        :attr:`TRACKING_ALLOWANCE_R` of the UAV's turn radius (roll-in, speed and altitude
+        wander: far more than the kinematic model's exact arcs)."""
+        return self.TRACKING_ALLOWANCE_R * self.spec.min_turn_radius_m
 
     def state(self) -> UAVState:
         return self.aircraft.state

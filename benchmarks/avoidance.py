@@ -12,7 +12,9 @@ intrusions (agent-ticks whose path entered the pop-up as drawn) and compute per 
 agents at once, each of its steps counts as that many agent-steps of a equal share). CPU
 time rather than wall time because the host is shared: waiting for a core is not compute.
 
-The compiled avoider flies every run; the reference is timed on every ``REF_EVERY``-th of
+The compiled avoider flies every run twice: one call per agent, and one batched call per
+tick for all agents (``command_many``, the simulator's way; it flies the same tracks). The
+reference is timed on every ``REF_EVERY``-th of
 the same situations (it is ~50x slower) and its command is compared with the compiled one
 (``mismatch``: decisions that differ; they are tested equal, so its flying outcome is the
 compiled one's). ORCA is holonomic and has no acceleration or turn-rate limits: it is
@@ -38,7 +40,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from uavfleet.avoidance.base import Situation
+from uavfleet.avoidance.base import Crowd, Situation
 from uavfleet.avoidance.harness import (
     Agent,
     SpecFactory,
@@ -165,13 +167,29 @@ class Paired:
         return cmd
 
 
+class PairedBatch(Paired):
+    """Flies the compiled avoider one batched call per tick (the agent-step's time is an
+    equal share of the call) and checks every ``every``-th situation against the
+    reference."""
+
+    def command_many(self, situations: Sequence[Situation], crowd: Crowd | None) -> list[Command]:
+        t0 = CLOCK()
+        cmds = self.fast.command_many(situations, crowd)
+        share = (CLOCK() - t0) / len(situations)
+        self.t_fast += [share] * len(situations)
+        for sit, cmd in zip(situations, cmds, strict=True):
+            if self.calls % self.every == 0:
+                self.mismatch += not _same(cmd, self.ref.command(sit))
+                self.t_ref.append(0.0)
+            self.calls += 1
+        return cmds
+
+
 def run_pf(
     name: str, agents: list[Agent], obstacles: list[TimedObstacle], kind: str
 ) -> list[tuple[object, ...]]:
     pair = Paired(REF_EVERY)
-    r = run(
-        agents,
-        pair,
+    kw = dict(
         obstacles=obstacles,
         dt_s=DT,
         t_max_s=t_limit(agents),
@@ -179,9 +197,20 @@ def run_pf(
         margin_m=MARGIN,
         goal_radius_m=GOAL_R,
     )
+    r = run(agents, pair, **kw)  # type: ignore[arg-type]
+    batch = PairedBatch(REF_EVERY)
+    rb = run(agents, batch, batch=True, **kw)  # type: ignore[arg-type]
     out = (r.arrival_s, r.min_separation_m, r.intrusions)
+    outb = (rb.arrival_s, rb.min_separation_m, rb.intrusions)
     return [
         row(f"potential field ({kind})", name, *out, timing(pair.t_fast)),
+        row(
+            "  batched per tick",
+            name,
+            *outb,
+            timing(batch.t_fast),
+            f"{batch.mismatch}/{len(batch.t_ref)} differ",
+        ),
         row(
             f"  reference ({kind})",
             name,

@@ -5,6 +5,7 @@ rate and speed within 1e-9 relative, the same preview) and so do the cost terms.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
-from uavfleet.avoidance.base import Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import Crowd, Neighbour, ObstacleView, Situation
 from uavfleet.avoidance.harness import (
     Agent,
     TimedObstacle,
@@ -408,3 +409,117 @@ def test_edge_rows_equal_the_reference_edges() -> None:
         assert bounds == e.bounds
         checked += 1
     assert checked > 100
+
+
+# -- the batched call ------------------------------------------------------------------------
+
+
+def _identical(a: Command, b: Command) -> None:
+    assert a.turn_rate_rad_s == b.turn_rate_rad_s and a.speed_mps == b.speed_mps
+    assert a.preview == b.preview
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_batched_call_decides_like_one_call_each_and_like_the_reference(seed: int) -> None:
+    """``command_many`` over a mixed batch (both kinds, every scene, several horizons and
+    configurations, so several profiles in one call) gives, bit for bit, the commands of one
+    ``command`` call each, and those are the reference's."""
+    rng = np.random.default_rng(100 + seed)
+    sits = []
+    for i in range(40):
+        knobs = Knobs(
+            VehicleKind.FIXED_WING if rng.random() < 0.5 else VehicleKind.MULTIROTOR,
+            str(rng.choice(["ring", "crossing", "obstacles", "popup"])),
+            float(rng.choice([0.05, 0.1, 0.2])),
+            float(rng.choice([0.0, 1.0, 2.0])),
+            float(rng.choice([2.0, 4.0])),
+            CONFIGS[i % len(CONFIGS)],
+        )
+        sits.append(random_situation(rng, knobs))
+    many = PotentialFieldAvoider().command_many(sits)
+    one = PotentialFieldAvoider()
+    kinds: Counter[str] = Counter()
+    for sit, got in zip(sits, many, strict=True):
+        _identical(got, one.command(sit))
+        kinds[kind_of(sit, assert_same(sit))] += 1
+    assert kinds["avoid"] >= 3, kinds
+
+
+def crowd_scene(
+    rng: np.random.Generator, n: int, kind: VehicleKind
+) -> tuple[list[Situation], Crowd]:
+    """``n`` vehicles of one tick, each seeing all the others (in index order), some
+    obstacles near, as the simulator builds them; and the crowd table of them."""
+    speed = 5.0 if kind is VehicleKind.MULTIROTOR else 10.0
+    spread = float(rng.uniform(10.0, 60.0))
+    states = []
+    for i in range(n):
+        p = (float(rng.uniform(-spread, spread)), float(rng.uniform(-spread, spread)))
+        states.append(UAVState(f"u{i}", 0.0, p, float(rng.uniform(-math.pi, math.pi)), speed))
+    seen = [
+        Neighbour(
+            s.id,
+            s.position,
+            (s.speed_mps * math.cos(s.heading_rad), s.speed_mps * math.sin(s.heading_rad)),
+        )
+        for s in states
+    ]
+    views = tuple(
+        ObstacleView(f"o{j}", polygon(rng, *rng.uniform(-spread, spread, 2), 8.0), known=j % 2 == 0)
+        for j in range(int(rng.integers(0, 4)))
+    )
+    sits = []
+    for i, s in enumerate(states):
+        goal = (float(rng.uniform(-100, 100)), float(rng.uniform(-100, 100)))
+        spec = dataclasses.replace(spec_of(kind, speed), id=s.id)
+        sits.append(
+            Situation(
+                state=s,
+                spec=spec,
+                waypoint=goal,
+                obstacles=views[: i % (len(views) + 1)],
+                neighbours=(*seen[:i], *seen[i + 1 :]),
+                margin_m=1.0,
+            )
+        )
+    table = np.array([[*nb.position, *nb.velocity] for nb in seen])
+    return sits, Crowd(table, np.arange(n, dtype=np.int64))
+
+
+@pytest.mark.parametrize("kind", [VehicleKind.MULTIROTOR, VehicleKind.FIXED_WING])
+def test_batched_crowd_table_decides_like_the_neighbour_tuples(kind: VehicleKind) -> None:
+    """Read from a crowd table (every vehicle but one's own), the batched call decides as one
+    call per situation with its neighbour tuple does, and as the reference does."""
+    rng = np.random.default_rng(7 + (kind is VehicleKind.FIXED_WING))
+    kinds: Counter[str] = Counter()
+    for _ in range(8):
+        sits, crowd = crowd_scene(rng, int(rng.integers(2, 30)), kind)
+        many = PotentialFieldAvoider().command_many(sits, crowd)
+        for sit, got in zip(sits, many, strict=True):
+            _identical(got, FAST.command(sit))
+            kinds[kind_of(sit, assert_same(sit))] += 1
+    assert kinds["avoid"] >= 10, kinds
+
+
+def test_batched_crowd_must_match_the_situations() -> None:
+    sits, crowd = crowd_scene(np.random.default_rng(1), 5, VehicleKind.MULTIROTOR)
+    with pytest.raises(ValueError, match=r"crowd\.own"):
+        PotentialFieldAvoider().command_many(sits, Crowd(crowd.table, crowd.own[:3]))
+    assert PotentialFieldAvoider().command_many([]) == []
+
+
+@pytest.mark.parametrize("make", [fixed_wing, multirotor], ids=["fixed_wing", "multirotor"])
+def test_closed_loop_batched_flies_the_same_tracks(make) -> None:
+    """Flown in closed loop (a ring that needs avoiding, a pop-up and a moving threat), one
+    batched call per tick flies exactly the tracks of one call per agent."""
+    agents = ring(10, 40.0, make)
+    pop = [
+        TimedObstacle("pop", box(0.0, 0.0, 6.0, 6.0), appears_s=1.0),
+        TimedObstacle("threat", box(20.0, 25.0, 4.0, 4.0), appears_s=0.0, velocity=(0.0, -4.0)),
+    ]
+    kw = dict(obstacles=pop, t_max_s=12.0, separation_m=2.0, margin_m=1.0)
+    one = run(agents, PotentialFieldAvoider(), **kw)
+    many = run(agents, PotentialFieldAvoider(), batch=True, **kw)
+    np.testing.assert_array_equal(one.tracks, many.tracks)
+    assert one.commands == many.commands
+    assert len(many.step_compute_s) == len(one.step_compute_s)

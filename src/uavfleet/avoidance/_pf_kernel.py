@@ -695,3 +695,54 @@ def edge_rows(r):
         box[2] = max(box[2], r[i + 1, 0])
         box[3] = max(box[3], r[i + 1, 1])
     return rows, box
+
+
+@njit(cache=True)
+def decide_many(S, NB, NBOFF, OWN, crowd, WALL, TALL, PIDX, E, EOFF, OB, OBOFF, CODES):
+    """:func:`decide` for every situation of a tick in one call (same inputs, same decision).
+
+    Per situation ``a``: ``S[a, :X_HEAD]`` the head of its ``X``; its neighbours are the
+    rows ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of
+    ``NB`` but ``OWN[a]`` (in order; ``-1``: none left out); ``WALL[a]`` a copy of its
+    profile's ``W`` (the outputs land there), ``TALL[PIDX[a]]`` its candidate tables
+    (padded to the largest profile's), its edges ``E[EOFF[a]:EOFF[a + 1]]`` and obstacle rows
+    ``OB[OBOFF[a]:OBOFF[a + 1]]`` (edge indices relative to its own edges). Writes the
+    candidate codes into ``CODES``."""
+    N = S.shape[0]
+    if crowd:
+        width = NB.shape[0]
+    else:
+        width = 0
+        for a in range(N):
+            width = max(width, NBOFF[a + 1] - NBOFF[a])
+    X = np.empty(X_HEAD + 4 * width)
+    for a in range(N):
+        for q in range(X_HEAD):
+            X[q] = S[a, q]
+        cnt = 0
+        if crowd:
+            for j in range(NB.shape[0]):
+                if j == OWN[a]:
+                    continue
+                b = X_HEAD + 4 * cnt
+                X[b] = NB[j, 0]
+                X[b + 1] = NB[j, 1]
+                X[b + 2] = NB[j, 2]
+                X[b + 3] = NB[j, 3]
+                cnt += 1
+        else:
+            for j in range(NBOFF[a], NBOFF[a + 1]):
+                b = X_HEAD + 4 * cnt
+                X[b] = NB[j, 0]
+                X[b + 1] = NB[j, 1]
+                X[b + 2] = NB[j, 2]
+                X[b + 3] = NB[j, 3]
+                cnt += 1
+        X[X_NB] = cnt
+        CODES[a] = decide(
+            X,
+            WALL[a],
+            TALL[PIDX[a]],
+            E[EOFF[a] : EOFF[a + 1]],
+            OB[OBOFF[a] : OBOFF[a + 1]],
+        )

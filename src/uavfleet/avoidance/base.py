@@ -1,10 +1,17 @@
-"""The collision-avoidance protocol (paper §5): one vehicle, one tick, one command."""
+"""The collision-avoidance protocol (paper §5): one vehicle, one tick, one command.
+
+An avoider may also decide all the vehicles of a tick in one call (``command_many``, see
+:class:`BatchAvoider`); :func:`commands` uses it when there, else one call per vehicle.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
+import numpy as np
+import numpy.typing as npt
 from shapely.geometry import Polygon
 
 from uavfleet.registry import Registry
@@ -52,6 +59,41 @@ class Situation:
 @runtime_checkable
 class Avoider(Protocol):
     def command(self, situation: Situation) -> Command: ...
+
+
+@dataclass(frozen=True)
+class Crowd:
+    """The vehicles of one tick as each other's neighbours, as one array: ``table`` rows
+    ``(x, y, vx, vy)`` (m, m/s) in the order the situations list their neighbours, and
+    ``own[a]`` the row of situation ``a``'s own vehicle (``-1``: none). Situation ``a``'s
+    ``neighbours`` are exactly the rows of ``table`` but ``own[a]``, in order (a promise
+    the caller makes: a batch avoider reads the table instead of the tuples)."""
+
+    table: npt.NDArray[np.float64]
+    own: npt.NDArray[np.int64]
+
+
+@runtime_checkable
+class BatchAvoider(Protocol):
+    def command(self, situation: Situation) -> Command: ...
+
+    def command_many(
+        self, situations: Sequence[Situation], crowd: Crowd | None = None
+    ) -> list[Command]:
+        """``[command(s) for s in situations]``, decided together."""
+        ...
+
+
+def commands(
+    avoider: Avoider, situations: Sequence[Situation], crowd: Crowd | None = None
+) -> list[Command]:
+    """The commands of ``situations``: one batch call if ``avoider`` has ``command_many``,
+    else one :meth:`Avoider.command` per situation (``crowd`` is then not needed)."""
+    many = getattr(avoider, "command_many", None)
+    if many is not None and situations:
+        out: list[Command] = many(situations, crowd)
+        return out
+    return [avoider.command(s) for s in situations]
 
 
 AVOIDERS: Registry[Avoider] = Registry("avoider")

@@ -24,7 +24,7 @@ import shapely
 from shapely.affinity import translate
 from shapely.geometry import LineString, Polygon
 
-from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.vehicles.guidance import PathFollower, heading_command
 from uavfleet.vehicles.kinematics import initial_state, loiter_command, step, sweep, velocity
 from uavfleet.world import AvoidanceConfig, Command, Point, UAVSpec, UAVState, VehicleKind
@@ -94,11 +94,15 @@ def run(
     config: AvoidanceConfig | None = None,
     sensor_range_m: float = math.inf,
     clock: Callable[[], float] = time.perf_counter,
+    batch: bool = False,
 ) -> Run:
     """Fly ``agents`` until all reached their goals (then one more second) or ``t_max_s``.
 
     ``avoider=None`` flies plain guidance (no avoidance), for comparison. Obstacles and
-    other agents farther than ``sensor_range_m`` are not shown to the avoider."""
+    other agents farther than ``sensor_range_m`` are not shown to the avoider. ``batch``:
+    decide every agent of a tick in one ``command_many`` call when the avoider has one
+    (with a :class:`~uavfleet.avoidance.base.Crowd` table when every agent sees every
+    other); each agent-step is then charged an equal share of the call."""
     cfg = config or AvoidanceConfig()
     n = len(agents)
     states = [initial_state(a.spec) for a in agents]
@@ -120,6 +124,8 @@ def run(
             ObstacleView(o.id, sh, o.velocity, o.known) for o, sh in zip(live, shapes, strict=True)
         ]
         new_states: list[UAVState] = []
+        tick_cmds: list[Command | None] = [None] * n
+        sits: list[Situation] = []
         for i, (ag, s) in enumerate(zip(agents, states, strict=True)):
             followers[i] = followers[i].update(s.position)
             f = followers[i]
@@ -155,9 +161,29 @@ def run(
                     config=cfg,
                     nominal=nominal,
                 )
+                if batch:
+                    sits.append(sit)
+                    continue
                 t0 = clock()
                 cmd = avoider.command(sit)
                 compute.append(clock() - t0)
+            tick_cmds[i] = cmd
+        if sits:
+            crowd = None
+            if math.isinf(sensor_range_m):
+                crowd = Crowd(
+                    np.array([[*o.position, *velocity(o)] for o in states]).reshape(-1, 4),
+                    np.arange(n, dtype=np.int64),
+                )
+            t0 = clock()
+            got = commands(avoider, sits, crowd) if avoider is not None else []
+            share = (clock() - t0) / len(sits)
+            compute += [share] * len(sits)
+            tick_cmds = list(got)
+        for i, (ag, s) in enumerate(zip(agents, states, strict=True)):
+            decided = tick_cmds[i]
+            assert decided is not None
+            cmd = decided
             cmds[i].append(cmd)
             swept = sweep(ag.spec, s, cmd, dt_s, 4)
             line = LineString(swept)

@@ -54,7 +54,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
-from uavfleet.avoidance.base import AVOIDERS, ObstacleView, Situation
+from uavfleet.avoidance.base import AVOIDERS, Crowd, ObstacleView, Situation
 from uavfleet.avoidance.potential_field_reference import (
     DECAY_FRACTION,
     HARD_PENALTY,
@@ -193,6 +193,7 @@ class PotentialFieldAvoider:
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
         self._last: tuple[FloatArray, int, int] | None = None
+        self._talls: dict[tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray]] = {}
         warm_up()
 
     @property
@@ -267,14 +268,13 @@ class PotentialFieldAvoider:
             return Command(0.0, 0.0)
         return Command(0.0, spec.speed_mps)
 
-    def command(self, situation: Situation) -> Command:
-        sit = situation
+    def _head(self, sit: Situation) -> tuple[list[Any], Command]:
+        """The first ``X_HEAD`` values of the kernel's ``X`` for ``sit`` (the neighbour
+        count left 0) and the nominal command."""
         nominal = sit.nominal if sit.nominal is not None else self._nominal(sit)
-        p = self._profile(sit)
         st = sit.state
         wp = sit.waypoint
-        nbs = sit.neighbours
-        flat: list[Any] = [
+        head: list[Any] = [
             st.position[0],
             st.position[1],
             st.heading_rad,
@@ -284,15 +284,12 @@ class PotentialFieldAvoider:
             0.0 if wp is None else 1.0,
             nominal.turn_rate_rad_s,
             nominal.speed_mps,
-            len(nbs),
+            0,
         ]
-        for nb in nbs:
-            flat += nb.position
-            flat += nb.velocity
-        e, ob = self._obstacle_table(sit.obstacles)
-        w = p.W
-        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
-        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        return head, nominal
+
+    @staticmethod
+    def _result(w: FloatArray, p: _Profile, code: int, nominal: Command) -> Command:
         out = w[kern.W_OUT : p.o_turn + 2].tolist()  # preview (x, y interleaved), turn, speed
         speed = out.pop()
         turn = out.pop()
@@ -301,6 +298,113 @@ class PotentialFieldAvoider:
         if code < 0:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
         return Command(turn, speed, preview)
+
+    def command(self, situation: Situation) -> Command:
+        sit = situation
+        flat, nominal = self._head(sit)
+        p = self._profile(sit)
+        nbs = sit.neighbours
+        flat[kern.X_NB] = len(nbs)
+        for nb in nbs:
+            flat += nb.position
+            flat += nb.velocity
+        e, ob = self._obstacle_table(sit.obstacles)
+        w = p.W
+        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
+        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        return self._result(w, p, code, nominal)
+
+    def _tall(self, profiles: Sequence[_Profile]) -> tuple[FloatArray, dict[int, int]]:
+        """The distinct profiles' candidate tables in one array padded to the largest
+        (cached by the profiles' identity) and each profile's index in it."""
+        uniq = list({id(p): p for p in profiles}.values())
+        key = tuple(map(id, uniq))
+        hit = self._talls.get(key)
+        if hit is None or not all(a is b for a, b in zip(hit[0], uniq, strict=True)):
+            shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+            tall = np.zeros((len(uniq), *shape))
+            for i, p in enumerate(uniq):
+                a, b, c = p.T.shape
+                tall[i, :a, :b, :c] = p.T
+            if len(self._talls) >= 64:
+                self._talls.pop(next(iter(self._talls)))
+            hit = self._talls[key] = (tuple(uniq), tall)
+        return hit[1], {id(p): i for i, p in enumerate(uniq)}
+
+    def command_many(
+        self, situations: Sequence[Situation], crowd: Crowd | None = None
+    ) -> list[Command]:
+        """``[self.command(s) for s in situations]`` in one compiled call (the same
+        decisions, bit for bit). With ``crowd`` (see :class:`~uavfleet.avoidance.base.Crowd`)
+        the neighbours are read from its table instead of each situation's tuple;
+        ``last_scores`` then describes the last situation."""
+        n = len(situations)
+        if n == 0:
+            return []
+        heads = np.empty((n, kern.X_HEAD))
+        nominals: list[Command] = []
+        profiles: list[_Profile] = []
+        es: list[FloatArray] = []
+        obs: list[FloatArray] = []
+        nb_rows: list[float] = []
+        nb_off = np.zeros(n + 1, dtype=np.int64)
+        for a, sit in enumerate(situations):
+            head, nominal = self._head(sit)
+            heads[a] = head
+            nominals.append(nominal)
+            profiles.append(self._profile(sit))
+            e, ob = self._obstacle_table(sit.obstacles)
+            es.append(e)
+            obs.append(ob)
+            if crowd is None:
+                for nb in sit.neighbours:
+                    nb_rows += nb.position
+                    nb_rows += nb.velocity
+                nb_off[a + 1] = nb_off[a] + len(sit.neighbours)
+        if crowd is None:
+            table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
+            own = np.full(n, -1, dtype=np.int64)
+        else:
+            table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
+            own = np.ascontiguousarray(crowd.own, dtype=np.int64)
+            if len(own) != n:
+                raise ValueError(f"crowd.own: {len(own)} rows for {n} situations")
+        tall, pidx_of = self._tall(profiles)
+        width = max(len(p.W) for p in profiles)
+        wall = np.empty((n, width))
+        pidx = np.empty(n, dtype=np.int64)
+        for a, p in enumerate(profiles):
+            wall[a, : len(p.W)] = p.W
+            pidx[a] = pidx_of[id(p)]
+        e_off = np.zeros(n + 1, dtype=np.int64)
+        e_off[1:] = np.cumsum([len(e) for e in es])
+        o_off = np.zeros(n + 1, dtype=np.int64)
+        o_off[1:] = np.cumsum([len(o) for o in obs])
+        e_all = np.concatenate(es) if e_off[-1] else _NO_EDGES
+        o_all = np.concatenate(obs) if o_off[-1] else _NO_OBSTACLES
+        codes = np.empty(n, dtype=np.int64)
+        kern.decide_many(
+            heads,
+            table,
+            nb_off,
+            own,
+            crowd is not None,
+            wall,
+            tall,
+            pidx,
+            e_all,
+            e_off,
+            o_all,
+            o_off,
+            codes,
+        )
+        out = []
+        for a in range(n):
+            p, code = profiles[a], int(codes[a])
+            out.append(self._result(wall[a], p, code, nominals[a]))
+        p, code = profiles[-1], int(codes[-1])
+        self._last = None if code == -1 else (wall[-1], p.o_turn + 2, p.c)
+        return out
 
 
 def warm_up() -> None:
@@ -318,16 +422,17 @@ def warm_up() -> None:
     square = Polygon([(5.0, -2.0), (9.0, -2.0), (9.0, 2.0), (5.0, 2.0)])
     for kind, speed in ((VehicleKind.FIXED_WING, 10.0), (VehicleKind.MULTIROTOR, 5.0)):
         spec = UAVSpec("w", (0.0, 0.0), 0.0, speed, kind, math.radians(40.0), 2.0)
-        av.command(
-            Situation(
-                state=UAVState("w", 0.0, (0.0, 0.0), 0.0, speed),
-                spec=spec,
-                waypoint=(50.0, 0.0),
-                obstacles=(ObstacleView("o", square),),
-                neighbours=(Neighbour("n", (8.0, 3.0), (-1.0, 0.0)),),
-                margin_m=1.0,
-            )
+        sit = Situation(
+            state=UAVState("w", 0.0, (0.0, 0.0), 0.0, speed),
+            spec=spec,
+            waypoint=(50.0, 0.0),
+            obstacles=(ObstacleView("o", square),),
+            neighbours=(Neighbour("n", (8.0, 3.0), (-1.0, 0.0)),),
+            margin_m=1.0,
         )
+        av.command(sit)
+        av.command_many([sit])
+        av.command_many([sit], Crowd(np.array([[8.0, 3.0, -1.0, 0.0]]), np.array([-1])))
 
 
 @AVOIDERS.register("potential_field")

@@ -698,16 +698,19 @@ def edge_rows(r):
 
 
 @njit(cache=True)
-def decide_many(S, NB, NBOFF, OWN, crowd, WALL, TALL, PIDX, E, EOFF, OB, OBOFF, CODES):
+def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CODES, OUT):
     """:func:`decide` for every situation of a tick in one call (same inputs, same decision).
 
     Per situation ``a``: ``S[a, :X_HEAD]`` the head of its ``X``; its neighbours are the
     rows ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of
-    ``NB`` but ``OWN[a]`` (in order; ``-1``: none left out); ``WALL[a]`` a copy of its
-    profile's ``W`` (the outputs land there), ``TALL[PIDX[a]]`` its candidate tables
-    (padded to the largest profile's), its edges ``E[EOFF[a]:EOFF[a + 1]]`` and obstacle rows
+    ``NB`` but ``OWN[a]`` (in order; ``-1``: none left out); its profile is number
+    ``PIDX[a]``: ``W`` ``WP[PIDX[a]]`` (one buffer per profile, padded, reused like a single
+    call reuses it) and candidate tables ``TALL[PIDX[a]]`` (padded to the largest
+    profile's); its edges ``E[EOFF[a]:EOFF[a + 1]]`` and obstacle rows
     ``OB[OBOFF[a]:OBOFF[a + 1]]`` (edge indices relative to its own edges). Writes the
-    candidate codes into ``CODES``."""
+    candidate codes into ``CODES`` and each decision's output area (preview, turn rate,
+    speed: ``W[W_OUT : W_OUT + 2 * (K + 1) + 2]``) into ``OUT[a]``; the cost terms of the
+    last situation of each profile stay in its ``W``."""
     N = S.shape[0]
     if crowd:
         width = NB.shape[0]
@@ -739,10 +742,14 @@ def decide_many(S, NB, NBOFF, OWN, crowd, WALL, TALL, PIDX, E, EOFF, OB, OBOFF, 
                 X[b + 3] = NB[j, 3]
                 cnt += 1
         X[X_NB] = cnt
+        W = WP[PIDX[a]]
         CODES[a] = decide(
             X,
-            WALL[a],
+            W,
             TALL[PIDX[a]],
             E[EOFF[a] : EOFF[a + 1]],
             OB[OBOFF[a] : OBOFF[a + 1]],
         )
+        m = 2 * (int(W[W_K]) + 1) + 2
+        for q in range(m):
+            OUT[a, q] = W[W_OUT + q]

@@ -187,13 +187,18 @@ class PotentialFieldAvoider:
         """Take the quiet short cut (only the nominal path is checked when no other UAV and
         no unknown obstacle is in range). ``False`` scores every candidate every time: same
         decisions, slower."""
-        self._profiles: dict[tuple[int, int, float, float, float], _Profile] = {}
+        self._profiles: dict[
+            tuple[int, int, float, float, float], tuple[UAVSpec, AvoidanceConfig, _Profile]
+        ] = {}
+        self._shared: dict[tuple[Any, ...], _Profile] = {}
         self._edges: dict[int, tuple[Polygon, FloatArray, tuple[float, float, float, float]]] = {}
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
         self._last: tuple[FloatArray, int, int] | None = None
-        self._talls: dict[tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray]] = {}
+        self._stacks: dict[
+            tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
+        ] = {}
         warm_up()
 
     @property
@@ -207,15 +212,33 @@ class PotentialFieldAvoider:
         return Scores(*terms)
 
     def _profile(self, sit: Situation) -> _Profile:
+        """The profile of ``sit``'s vehicle, tick, margin and configuration: cached by the
+        identity of its spec and configuration (held, so an id cannot be reused), and
+        shared by vehicles whose specs agree on everything a profile reads."""
         spec, cfg = sit.spec, sit.config
         key = (id(spec), id(cfg), sit.dt_s, sit.margin_m, sit.separation_m)
-        p = self._profiles.get(key)
-        if p is not None and p.spec is spec and p.cfg is cfg:
-            return p
-        p = _Profile(spec, cfg, sit.dt_s, sit.margin_m, sit.separation_m, self.shortcut)
-        if len(self._profiles) >= 64:
+        hit = self._profiles.get(key)
+        if hit is not None and hit[0] is spec and hit[1] is cfg:
+            return hit[2]
+        same = (
+            spec.kind,
+            spec.speed_mps,
+            spec.max_turn_rate_rad_s,
+            spec.max_accel_mps2,
+            id(cfg),
+            sit.dt_s,
+            sit.margin_m,
+            sit.separation_m,
+        )
+        p = self._shared.get(same)
+        if p is None or p.cfg is not cfg:
+            p = _Profile(spec, cfg, sit.dt_s, sit.margin_m, sit.separation_m, self.shortcut)
+            if len(self._shared) >= 64:
+                self._shared.pop(next(iter(self._shared)))
+            self._shared[same] = p
+        if len(self._profiles) >= _CACHE_SIZE:
             self._profiles.pop(next(iter(self._profiles)))
-        self._profiles[key] = p
+        self._profiles[key] = (spec, cfg, p)
         return p
 
     def _edges_of(self, poly: Polygon) -> tuple[FloatArray, tuple[float, float, float, float]]:
@@ -314,22 +337,27 @@ class PotentialFieldAvoider:
         self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
         return self._result(w, p, code, nominal)
 
-    def _tall(self, profiles: Sequence[_Profile]) -> tuple[FloatArray, dict[int, int]]:
-        """The distinct profiles' candidate tables in one array padded to the largest
-        (cached by the profiles' identity) and each profile's index in it."""
+    def _stacked(
+        self, profiles: Sequence[_Profile]
+    ) -> tuple[FloatArray, FloatArray, dict[int, int]]:
+        """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
+        array padded to the largest (cached by the profiles' identity), and each profile's
+        index in them."""
         uniq = list({id(p): p for p in profiles}.values())
         key = tuple(map(id, uniq))
-        hit = self._talls.get(key)
+        hit = self._stacks.get(key)
         if hit is None or not all(a is b for a, b in zip(hit[0], uniq, strict=True)):
             shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
             tall = np.zeros((len(uniq), *shape))
+            wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
             for i, p in enumerate(uniq):
                 a, b, c = p.T.shape
                 tall[i, :a, :b, :c] = p.T
-            if len(self._talls) >= 64:
-                self._talls.pop(next(iter(self._talls)))
-            hit = self._talls[key] = (tuple(uniq), tall)
-        return hit[1], {id(p): i for i, p in enumerate(uniq)}
+                wp[i, : len(p.W)] = p.W
+            if len(self._stacks) >= 64:
+                self._stacks.pop(next(iter(self._stacks)))
+            hit = self._stacks[key] = (tuple(uniq), wp, tall)
+        return hit[1], hit[2], {id(p): i for i, p in enumerate(uniq)}
 
     def command_many(
         self, situations: Sequence[Situation], crowd: Crowd | None = None
@@ -341,7 +369,7 @@ class PotentialFieldAvoider:
         n = len(situations)
         if n == 0:
             return []
-        heads = np.empty((n, kern.X_HEAD))
+        heads: list[list[Any]] = []
         nominals: list[Command] = []
         profiles: list[_Profile] = []
         es: list[FloatArray] = []
@@ -350,7 +378,7 @@ class PotentialFieldAvoider:
         nb_off = np.zeros(n + 1, dtype=np.int64)
         for a, sit in enumerate(situations):
             head, nominal = self._head(sit)
-            heads[a] = head
+            heads.append(head)
             nominals.append(nominal)
             profiles.append(self._profile(sit))
             e, ob = self._obstacle_table(sit.obstacles)
@@ -369,13 +397,8 @@ class PotentialFieldAvoider:
             own = np.ascontiguousarray(crowd.own, dtype=np.int64)
             if len(own) != n:
                 raise ValueError(f"crowd.own: {len(own)} rows for {n} situations")
-        tall, pidx_of = self._tall(profiles)
-        width = max(len(p.W) for p in profiles)
-        wall = np.empty((n, width))
-        pidx = np.empty(n, dtype=np.int64)
-        for a, p in enumerate(profiles):
-            wall[a, : len(p.W)] = p.W
-            pidx[a] = pidx_of[id(p)]
+        wp, tall, index = self._stacked(profiles)
+        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
         e_off = np.zeros(n + 1, dtype=np.int64)
         e_off[1:] = np.cumsum([len(e) for e in es])
         o_off = np.zeros(n + 1, dtype=np.int64)
@@ -383,13 +406,14 @@ class PotentialFieldAvoider:
         e_all = np.concatenate(es) if e_off[-1] else _NO_EDGES
         o_all = np.concatenate(obs) if o_off[-1] else _NO_OBSTACLES
         codes = np.empty(n, dtype=np.int64)
+        out = np.empty((n, max(2 * p.k + 4 for p in profiles)))
         kern.decide_many(
-            heads,
+            np.array(heads, dtype=np.float64),
             table,
             nb_off,
             own,
             crowd is not None,
-            wall,
+            wp,
             tall,
             pidx,
             e_all,
@@ -397,14 +421,21 @@ class PotentialFieldAvoider:
             o_all,
             o_off,
             codes,
+            out,
         )
-        out = []
-        for a in range(n):
-            p, code = profiles[a], int(codes[a])
-            out.append(self._result(wall[a], p, code, nominals[a]))
+        got = []
+        for p, code, nominal, vals in zip(
+            profiles, codes.tolist(), nominals, out.tolist(), strict=True
+        ):
+            m = 2 * p.k + 2  # preview (x, y interleaved), turn, speed
+            preview = tuple(zip(vals[0:m:2], vals[1:m:2], strict=True))
+            if code < 0:
+                got.append(Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview))
+            else:
+                got.append(Command(vals[m], vals[m + 1], preview))
         p, code = profiles[-1], int(codes[-1])
-        self._last = None if code == -1 else (wall[-1], p.o_turn + 2, p.c)
-        return out
+        self._last = None if code == -1 else (wp[int(pidx[-1])], p.o_turn + 2, p.c)
+        return got
 
 
 def warm_up() -> None:

@@ -130,3 +130,82 @@ def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
         check=False,
     )
     assert res.returncode == 0, res.stderr
+
+
+def _random_obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
+    out = []
+    for i in range(n):
+        cx, cy = rng.uniform(0, 100, 2)
+        w, h = rng.uniform(2, 15, 2)
+        out.append(
+            Obstacle(
+                f"o{i}",
+                (
+                    (cx, cy),
+                    (cx + w, cy),
+                    (cx + w, cy + h),
+                    (cx + w / 2, cy + h * 1.5),
+                    (cx, cy + h),
+                ),
+            )
+        )
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
+    """The vectorised tick measurement (nearest obstacle, entering segments, obstacles in
+    the margin, all UAVs at once) gives the per-UAV calls' events in their order, and the
+    same counters, over random walks that enter, graze and leave obstacles and margins."""
+    rng = np.random.default_rng(seed)
+    obstacles = _random_obstacles(rng, int(rng.integers(10, 25)))
+    margin = float(rng.choice([0.0, 1.0, 3.0]))
+    one = SafetyMonitor(obstacles, margin_m=margin, separation_m=2.0)
+    many = SafetyMonitor(obstacles, margin_m=margin, separation_m=2.0)
+    n = int(rng.integers(8, 30))
+    ids = [f"u{i}" for i in range(n)]
+    pos = rng.uniform(0, 100, (n, 2))
+    kinds: set[str] = set()
+    for k in range(60):
+        new = pos + rng.normal(0, 3.0, (n, 2))
+        if k % 7 == 0:
+            new[0] = pos[0]  # a UAV holding still: a point, not a segment
+        t = 0.1 * (k + 1)
+        want = []
+        for i, u in enumerate(ids):
+            want += one.flown(t, u, tuple(map(float, pos[i])), tuple(map(float, new[i])), {})
+        got = many.flown_many(t, ids, pos, new, {})
+        assert [(e.t_s, e.type, e.data) for e in got] == [(e.t_s, e.type, e.data) for e in want]
+        kinds |= {e.type for e in want}
+        pos = new
+    for attr in ("intrusions", "breaches", "min_clearance_m"):
+        assert getattr(many, attr) == getattr(one, attr), attr
+    assert many._breaching == one._breaching and many._intruding == one._intruding
+    assert ev.OBSTACLE_INTRUSION in kinds and (margin == 0 or ev.MARGIN_BREACHED in kinds)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
+    """Above a few UAVs the pairs are screened with numpy and only those that can decide
+    something are measured the loop's way: the same losses in the same order, the same
+    minimum, bit for bit, including pairs exactly at the limit."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(9, 60))
+    ids = [f"u{i}" for i in range(n)]
+    fast = SafetyMonitor([], margin_m=0.0, separation_m=2.0)
+    slow = SafetyMonitor([], margin_m=0.0, separation_m=2.0)
+    pos = rng.uniform(0, 12, (n, 2))
+    lost = 0
+    for k in range(80):
+        pos = pos + rng.normal(0, 0.4, (n, 2))
+        if k % 5 == 0:  # a pair exactly at the limit
+            pos[1] = pos[0] + (2.0, 0.0)
+        alive = [i for i in range(n) if (i + k) % 11 != 0]  # some UAVs drop out and back
+        positions = {ids[i]: (float(pos[i, 0]), float(pos[i, 1])) for i in alive}
+        got = fast.separation(0.1 * k, positions)
+        want = slow._separation_loop(0.1 * k, list(positions), positions)
+        assert [e.data for e in got] == [e.data for e in want]
+        assert fast.min_separation_m == slow.min_separation_m
+        assert fast._sep_lost == slow._sep_lost
+        lost += len(want)
+    assert lost > 10

@@ -7,6 +7,12 @@ every pair of UAVs. It owns its counters and the "currently inside" sets that ma
 intrusion, a breach or a separation loss count once per episode; it is given positions
 and pop-up shapes as values and returns the events it decided, never calling back into
 the simulator.
+
+Cost: :meth:`SafetyMonitor.flown_many` measures every UAV of a tick with a handful of
+vectorised spatial-index queries (nearest obstacle, segments entering one, obstacles
+within the margin) instead of several shapely calls per UAV, and :meth:`separation`
+screens all pairs with numpy; both decide exactly as the per-UAV forms (the pairs and
+points near a threshold are measured again the per-UAV way).
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
@@ -26,6 +34,12 @@ XY = tuple[float, float]
 
 BREACH_TOL_M = 1e-6
 """Flown clearance below ``margin_m - BREACH_TOL_M`` (m) counts as a margin breach."""
+
+_PAIRS_BY_LOOP = 8
+"""Up to this many UAVs, :meth:`SafetyMonitor.separation` loops over the pairs directly."""
+_SCREEN_REL, _SCREEN_ABS = 1e-9, 1e-9
+"""numpy's and math's hypot differ by an ulp at most: pairs within these of a threshold
+are measured again."""
 
 
 class SafetyMonitor:
@@ -73,6 +87,63 @@ class SafetyMonitor:
         out += self._margin(t, uid, b, popups)
         return out
 
+    def flown_many(
+        self,
+        t: float,
+        uids: Sequence[str],
+        a: npt.ArrayLike,
+        b: npt.ArrayLike,
+        popups: Mapping[str, Polygon],
+    ) -> list[TraceEvent]:
+        """:meth:`flown` for every UAV of a tick at once: ``uids[i]`` flew from ``a[i]`` to
+        ``b[i]`` (``(n, 2)`` arrays, m). The same counters and events, in the same order,
+        as one :meth:`flown` call per UAV in ``uids`` order."""
+        pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        n = len(uids)
+        if n == 0:
+            return []
+        if popups or not self._polys or self._raw.origin != (0.0, 0.0):
+            out: list[TraceEvent] = []
+            for i, uid in enumerate(uids):
+                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                bi = (float(pb[i, 0]), float(pb[i, 1]))
+                out += self.flown(t, uid, ai, bi, popups)
+            return out
+        pts = shapely.points(pb)
+        # clearance: the nearest raw obstacle's distance (any of equally near ones)
+        near = self._tree.query_nearest(pts, all_matches=False)
+        clear = np.full(n, math.inf)
+        clear[near[0]] = shapely.distance(
+            np.asarray(self._polys, dtype=object)[near[1]], pts[near[0]]
+        )
+        self.min_clearance_m = min(self.min_clearance_m, float(clear.min()))
+        # intrusions: only segments the index finds not free can enter an obstacle
+        blocked = np.flatnonzero(~self._raw.segments_free(pa, pb))
+        # margins: every (UAV, obstacle) pair within the limit, nearest first per UAV
+        close: list[dict[str, float]] = [{} for _ in range(n)]
+        if self.margin_m > 0:
+            limit = self.margin_m - BREACH_TOL_M
+            hit = self._tree.query(pts, predicate="dwithin", distance=limit)
+            if hit.shape[1]:
+                order = np.lexsort((hit[1], hit[0]))
+                ui, oi = hit[0][order], hit[1][order]
+                dd = shapely.distance(np.asarray(self._polys, dtype=object)[oi], pts[ui])
+                for u, o, d in zip(ui.tolist(), oi.tolist(), dd.tolist(), strict=True):
+                    close[u][self._ids[o]] = d
+        out = []
+        blocked_set = set(blocked.tolist())
+        for i, uid in enumerate(uids):
+            if i in blocked_set:
+                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                bi = (float(pb[i, 0]), float(pb[i, 1]))
+                for j in self._raw.blocking(ai, bi):
+                    out += self._intrusion(t, uid, self._ids[j], bi)
+            if self.margin_m > 0 and (close[i] or self._breaching):
+                bi = (float(pb[i, 0]), float(pb[i, 1]))
+                out += self._margin_events(t, uid, bi, close[i])
+        return out
+
     def _margin(self, t: float, uid: str, p: XY, popups: Mapping[str, Polygon]) -> list[TraceEvent]:
         """A margin breach: flown clearance to a (raw) obstacle below ``margin_m``. Counted
         once per UAV and obstacle until the UAV is back outside the margin."""
@@ -87,6 +158,15 @@ class SafetyMonitor:
                 close[self._ids[int(i)]] = float(self._polys[int(i)].distance(pt))
         for pid, shape in popups.items():
             close[pid] = float(shape.distance(pt))
+        return self._margin_events(t, uid, p, close)
+
+    def _margin_events(
+        self, t: float, uid: str, p: XY, close: Mapping[str, float]
+    ) -> list[TraceEvent]:
+        """The breaches that begin and end for ``uid`` at ``p`` given the distances (m) to
+        the obstacles within the limit (``close``, in the order to report them)."""
+        margin = self.margin_m
+        limit = margin - BREACH_TOL_M
         out: list[TraceEvent] = []
         for oid, d in close.items():
             key = (uid, oid)
@@ -119,19 +199,50 @@ class SafetyMonitor:
     def separation(self, t: float, positions: Mapping[str, XY]) -> list[TraceEvent]:
         """Every pair of the UAVs at ``positions`` (id -> m, in visiting order) at ``t``;
         returns the separation losses that began."""
-        out: list[TraceEvent] = []
         ids = list(positions)
+        if len(ids) <= _PAIRS_BY_LOOP:
+            return self._separation_loop(t, ids, positions)
+        # numpy screens every pair; the pairs that can decide something (the closest, those
+        # near or below the limit, those in a loss) are measured again with math.hypot, so
+        # the outcome is exactly the loop's
+        pts = np.array([positions[u] for u in ids], dtype=np.float64)
+        ia, ib = np.triu_indices(len(ids), 1)
+        d = np.hypot(pts[ia, 0] - pts[ib, 0], pts[ia, 1] - pts[ib, 1])
+        lo = float(d.min())
+        check = (d <= lo * (1.0 + _SCREEN_REL) + _SCREEN_ABS) | (
+            d < self.separation_m * (1.0 + _SCREEN_REL) + _SCREEN_ABS
+        )
+        if self._sep_lost:
+            at = {u: k for k, u in enumerate(ids)}
+            n = len(ids)
+            for a, b in self._sep_lost:
+                ka, kb = at.get(a), at.get(b)
+                if ka is not None and kb is not None and ka < kb:
+                    check[ka * n - ka * (ka + 1) // 2 + (kb - ka - 1)] = True
+        out: list[TraceEvent] = []
+        for k in np.flatnonzero(check).tolist():
+            a, b = ids[ia[k]], ids[ib[k]]
+            out += self._pair(t, a, b, positions[a], positions[b])
+        return out
+
+    def _separation_loop(
+        self, t: float, ids: Sequence[str], positions: Mapping[str, XY]
+    ) -> list[TraceEvent]:
+        out: list[TraceEvent] = []
         for i, a in enumerate(ids):
             for b in ids[i + 1 :]:
-                pa, pb = positions[a], positions[b]
-                d = math.hypot(pa[0] - pb[0], pa[1] - pb[1])
-                self.min_separation_m = min(self.min_separation_m, d)
-                key = (a, b)
-                if d < self.separation_m:
-                    if key not in self._sep_lost:
-                        self._sep_lost.add(key)
-                        data = {"uavs": [a, b], "distance_m": round(d, 6)}
-                        out.append(TraceEvent(t, ev.SEPARATION_LOST, data))
-                else:
-                    self._sep_lost.discard(key)
+                out += self._pair(t, a, b, positions[a], positions[b])
         return out
+
+    def _pair(self, t: float, a: str, b: str, pa: XY, pb: XY) -> list[TraceEvent]:
+        d = math.hypot(pa[0] - pb[0], pa[1] - pb[1])
+        self.min_separation_m = min(self.min_separation_m, d)
+        key = (a, b)
+        if d < self.separation_m:
+            if key not in self._sep_lost:
+                self._sep_lost.add(key)
+                data = {"uavs": [a, b], "distance_m": round(d, 6)}
+                return [TraceEvent(t, ev.SEPARATION_LOST, data)]
+        else:
+            self._sep_lost.discard(key)
+        return []

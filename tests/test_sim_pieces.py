@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely.affinity
 from shapely.geometry import Point
 
 from uavfleet import api
@@ -160,6 +161,7 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
     same counters, over random walks that enter, graze and leave obstacles and margins."""
     rng = np.random.default_rng(seed)
     obstacles = _random_obstacles(rng, int(rng.integers(10, 25)))
+    pops = _random_obstacles(rng, 2)
     margin = float(rng.choice([0.0, 1.0, 3.0]))
     one = SafetyMonitor(obstacles, margin_m=margin, separation_m=2.0)
     many = SafetyMonitor(obstacles, margin_m=margin, separation_m=2.0)
@@ -172,10 +174,13 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
         if k % 7 == 0:
             new[0] = pos[0]  # a UAV holding still: a point, not a segment
         t = 0.1 * (k + 1)
+        popups = {}
+        if seed % 2 and k > 10:  # pop-ups, one of them moving across the field
+            popups = {"p0": pops[0].shape(), "p1": shapely.affinity.translate(pops[1].shape(), k)}
         want = []
         for i, u in enumerate(ids):
-            want += one.flown(t, u, tuple(map(float, pos[i])), tuple(map(float, new[i])), {})
-        got = many.flown_many(t, ids, pos, new, {})
+            want += one.flown(t, u, tuple(map(float, pos[i])), tuple(map(float, new[i])), popups)
+        got = many.flown_many(t, ids, pos, new, popups)
         assert [(e.t_s, e.type, e.data) for e in got] == [(e.t_s, e.type, e.data) for e in want]
         kinds |= {e.type for e in want}
         pos = new

@@ -49,7 +49,7 @@ import shapely
 from shapely.geometry import Point
 
 from uavfleet.assignment.base import Assigner, CostOracle
-from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import inflate_one
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
@@ -164,6 +164,7 @@ class Simulator:
             ObstacleView(id=o.id, polygon=o.shape(), known=True) for o in scenario.obstacles
         ]
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
+        self._near_cache: dict[str, tuple[tuple[int, ...], tuple[ObstacleView, ...]]] = {}
         self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
@@ -425,13 +426,16 @@ class Simulator:
 
     # -- the tick ---------------------------------------------------------------------------
     def _tick(self, t: float, dt: float) -> None:
+        """One tick for every live UAV: sense, decide (every avoider situation of the tick
+        in one batch call when the avoider has one), step, measure. The decisions only read
+        the states at the start of the tick, so deciding them together is deciding them
+        one after the other."""
         alive = self._alive()
         if not alive:
             return
         states = {u.id: u.driver.state() for u in alive}
         self._sense(t, alive, states)
         views = self.knowledge.views(t)
-        new_states: dict[str, UAVState] = {}
         # every UAV as the others see it, built once per tick
         seen = [
             Neighbour(
@@ -444,15 +448,41 @@ class Simulator:
             )
             for o in alive
         ]
+        near_all = self._near_all(alive, states, views)
+        influence = self.scenario.avoidance.influence_m
+        targets: list[XY | None] = []
+        cmds: list[Command | None] = []
+        sits: list[Situation] = []
+        own: list[int] = []
         for i, u in enumerate(alive):
             s = states[u.id]
             target = self._target(u, s)
+            targets.append(target)
             neighbours = (*seen[:i], *seen[i + 1 :])
-            near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
+            near = near_all[i]
+            waypoint = target
             if (u.task is None or u.follower is None) and u.loiter_center is not None:
-                cmd = self._loiter(u, s, near, neighbours, dt)
-            else:
-                cmd = self.avoider.command(self._situation(u, s, target, near, neighbours, dt))
+                waypoint = u.loiter_center
+                if not near and not any(
+                    dist(n.position, s.position) < influence for n in neighbours
+                ):
+                    from uavfleet.vehicles.kinematics import loiter_command
+
+                    cmds.append(loiter_command(u.spec, s, u.loiter_center))
+                    continue
+            cmds.append(None)
+            sits.append(self._situation(u, s, waypoint, near, neighbours, dt))
+            own.append(i)
+        if sits:
+            crowd = Crowd(
+                np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                np.array(own, dtype=np.int64),
+            )
+            decided = iter(commands(self.avoider, sits, crowd))
+            cmds = [c if c is not None else next(decided) for c in cmds]
+        new_states: dict[str, UAVState] = {}
+        for u, cmd, target in zip(alive, cmds, targets, strict=True):
+            assert cmd is not None
             new_states[u.id] = u.driver.apply(cmd, target, t, dt)
         t1 = t + dt
         for u in alive:
@@ -461,30 +491,16 @@ class Simulator:
                 u.loiter_distance_m += dist(a, b)
             else:
                 u.distance_m += dist(a, b)
-            self._check_safety(t1, u, a, b)
+        self.events += self.safety.flown_many(
+            t1,
+            [u.id for u in alive],
+            [states[u.id].position for u in alive],
+            [new_states[u.id].position for u in alive],
+            self.knowledge.shapes(t1),
+        )
         self._check_separation(t1, alive, new_states)
         self.tasking.check_tasks(t1, alive, states, new_states)
         self.tasking.check_progress(t1, alive, new_states)
-
-    def _loiter(
-        self,
-        u: UAVRecord,
-        s: UAVState,
-        near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
-        dt: float,
-    ) -> Command:
-        from uavfleet.vehicles.kinematics import loiter_command
-
-        assert u.loiter_center is not None
-        close = [
-            n
-            for n in neighbours
-            if dist(n.position, s.position) < self.scenario.avoidance.influence_m
-        ]
-        if not near and not close:
-            return loiter_command(u.spec, s, u.loiter_center)
-        return self.avoider.command(self._situation(u, s, u.loiter_center, near, neighbours, dt))
 
     def _situation(
         self,
@@ -519,17 +535,46 @@ class Simulator:
         for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
             self._on_detection(d)
 
-    def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
-        """Obstacles the avoider should see: within what the vehicle can cover over the
-        horizon plus the influence distance and the margin (the avoider filters finer)."""
+    def _near_all(
+        self,
+        alive: Sequence[UAVRecord],
+        states: Mapping[str, UAVState],
+        views: Sequence[tuple[PopUpTrack, ObstacleView]],
+    ) -> list[tuple[ObstacleView, ...]]:
+        """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
+        over the horizon plus the influence distance and the margin (the avoider filters
+        finer); static ones in index order (one spatial query for the whole tick), then the
+        pop-ups it knows. A UAV seeing the same static obstacles as at its last tick gets
+        the same tuple back (the avoider caches its tables by identity)."""
         av = self.scenario.avoidance
-        reach = s.speed_mps * max(av.horizon_s, 2.0) + av.influence_m + self.scenario.margin_m
-        p = Point(s.position)
-        static: list[ObstacleView] = []
+        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
+        reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
+        static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
         if self._static_views:
-            idx = self._static_tree.query(p, predicate="dwithin", distance=reach)
-            static = [self._static_views[int(i)] for i in sorted(idx)]
-        return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
+            pts = shapely.points([states[u.id].position for u in alive])
+            hit = self._static_tree.query(pts, predicate="dwithin", distance=np.array(reach))
+            by_uav: list[list[int]] = [[] for _ in alive]
+            for i, j in zip(hit[0].tolist(), hit[1].tolist(), strict=True):
+                by_uav[i].append(j)
+            for i, u in enumerate(alive):
+                idx = tuple(sorted(by_uav[i]))
+                last = self._near_cache.get(u.id)
+                if last is not None and last[0] == idx:
+                    static[i] = last[1]
+                else:
+                    static[i] = tuple(self._static_views[j] for j in idx)
+                    self._near_cache[u.id] = (idx, static[i])
+        if not views:
+            return static
+        out = []
+        for i, u in enumerate(alive):
+            known = [v for tr, v in views if self._knows(u, tr)]
+            if not known:
+                out.append(static[i])
+                continue
+            p = Point(states[u.id].position)
+            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
+        return out
 
     # -- measurements -----------------------------------------------------------------------
     def _check_start(self, t: float) -> None:

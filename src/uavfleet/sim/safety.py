@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from uavfleet.geometry import ObstacleIndex
 from uavfleet.sim import events as ev
@@ -77,15 +78,22 @@ class SafetyMonitor:
             out += self._intrusion(t, uid, self._ids[i], b)
         for pid, shape in popups.items():
             clear = min(clear, shape.distance(Point(b)))
-            if shape.intersects(seg) and not shape.exterior.contains(seg):
-                depth = shape.intersection(seg)
-                if not depth.is_empty and (depth.length > 1e-9 or shape.contains(Point(b))):
-                    out += self._intrusion(t, uid, pid, b)
-                    continue
-            self._intruding.discard((uid, pid))
+            out += self._popup(t, uid, pid, shape, seg, b)
         self.min_clearance_m = min(self.min_clearance_m, clear)
         out += self._margin(t, uid, b, popups)
         return out
+
+    def _popup(
+        self, t: float, uid: str, pid: str, shape: Polygon, seg: BaseGeometry, b: XY
+    ) -> list[TraceEvent]:
+        """The intrusion into pop-up ``pid`` of the swept ``seg`` ending at ``b``, if one
+        begins (an episode ends when the segment stays out)."""
+        if shape.intersects(seg) and not shape.exterior.contains(seg):
+            depth = shape.intersection(seg)
+            if not depth.is_empty and (depth.length > 1e-9 or shape.contains(Point(b))):
+                return self._intrusion(t, uid, pid, b)
+        self._intruding.discard((uid, pid))
+        return []
 
     def flown_many(
         self,
@@ -103,7 +111,7 @@ class SafetyMonitor:
         n = len(uids)
         if n == 0:
             return []
-        if popups or not self._polys or self._raw.origin != (0.0, 0.0):
+        if not self._polys or self._raw.origin != (0.0, 0.0):
             out: list[TraceEvent] = []
             for i, uid in enumerate(uids):
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
@@ -134,13 +142,21 @@ class SafetyMonitor:
         out = []
         blocked_set = set(blocked.tolist())
         for i, uid in enumerate(uids):
+            bi = (float(pb[i, 0]), float(pb[i, 1]))
             if i in blocked_set:
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
-                bi = (float(pb[i, 0]), float(pb[i, 1]))
                 for j in self._raw.blocking(ai, bi):
                     out += self._intrusion(t, uid, self._ids[j], bi)
+            if popups:
+                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                seg = LineString([ai, bi]) if ai != bi else Point(bi)
+                end = Point(bi)
+                for pid, shape in popups.items():
+                    d = float(shape.distance(end))
+                    self.min_clearance_m = min(self.min_clearance_m, d)
+                    out += self._popup(t, uid, pid, shape, seg, bi)
+                    close[i][pid] = d
             if self.margin_m > 0 and (close[i] or self._breaching):
-                bi = (float(pb[i, 0]), float(pb[i, 1]))
                 out += self._margin_events(t, uid, bi, close[i])
         return out
 

@@ -281,3 +281,34 @@ def test_arc_samples_equal_rollout(h: float, w: list[float], steps: int) -> None
     assert np.allclose(y, pos[..., 1], atol=1e-9)
     assert np.allclose(c, np.cos(hdg), atol=1e-12)
     assert np.allclose(s, np.sin(hdg), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_step_many_is_step_bit_for_bit(seed: int) -> None:
+    """The fleet's vectorised step gives exactly each vehicle's own :func:`step` (both kinds
+    mixed, turn rates at, beyond and far below the limit, speeds to clip, hovering, tiny
+    turns on the series branch, a dead vehicle)."""
+    from uavfleet.vehicles.kinematics import step_many
+
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        n = int(rng.integers(1, 60))
+        specs, states, cmds = [], [], []
+        for i in range(n):
+            fixed = rng.random() < 0.5
+            kind = VehicleKind.FIXED_WING if fixed else VehicleKind.MULTIROTOR
+            top = float(rng.uniform(1, 30))
+            turn_lim = math.radians(float(rng.choice([40, 90, 180])))
+            specs.append(UAVSpec(f"u{i}", (0.0, 0.0), 0.0, top, kind, turn_lim, 2.0))
+            pos = tuple(rng.uniform(-1e3, 1e3, 2).tolist())
+            v = float(rng.choice([0.0, top, rng.uniform(0, top)]))
+            alive = bool(rng.random() > 0.02)
+            states.append(
+                UAVState(f"u{i}", 1.0, pos, float(rng.uniform(-math.pi, math.pi)), v, alive)
+            )
+            w = float(rng.choice([0.0, 1e-5, rng.normal(0, 1), 10.0, -10.0]))
+            cmds.append(Command(w, float(rng.choice([0.0, top, rng.uniform(-1, 2 * top)]))))
+        dt = float(rng.choice([0.05, 0.1, 0.25]))
+        got = step_many(specs, states, cmds, dt)
+        want = [step(sp, s, c, dt) for sp, s, c in zip(specs, states, cmds, strict=True)]
+        assert got == want

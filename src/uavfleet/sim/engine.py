@@ -63,6 +63,7 @@ from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
+from uavfleet.vehicles.kinematics import step_many
 from uavfleet.world import (
     Command,
     Scenario,
@@ -480,10 +481,7 @@ class Simulator:
             )
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
-        new_states: dict[str, UAVState] = {}
-        for u, cmd, target in zip(alive, cmds, targets, strict=True):
-            assert cmd is not None
-            new_states[u.id] = u.driver.apply(cmd, target, t, dt)
+        new_states = self._apply(alive, cmds, targets, t, dt)
         t1 = t + dt
         for u in alive:
             a, b = states[u.id].position, new_states[u.id].position
@@ -501,6 +499,41 @@ class Simulator:
         self._check_separation(t1, alive, new_states)
         self.tasking.check_tasks(t1, alive, states, new_states)
         self.tasking.check_progress(t1, alive, new_states)
+
+    @staticmethod
+    def _apply(
+        alive: Sequence[UAVRecord],
+        cmds: Sequence[Command | None],
+        targets: Sequence[XY | None],
+        t: float,
+        dt: float,
+    ) -> dict[str, UAVState]:
+        """Every driver acts on its order. The plain kinematic vehicles (exactly
+        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
+        of its state) are stepped together by
+        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
+        other driver gets its own ``apply`` call."""
+        orders = [c for c in cmds if c is not None]
+        assert len(orders) == len(alive)
+        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
+        stepped: dict[int, UAVState] = {}
+        if len(plain) > 1:
+            got = step_many(
+                [alive[i].driver.spec for i in plain],
+                [alive[i].driver.state() for i in plain],
+                [orders[i] for i in plain],
+                dt,
+            )
+            for i, st in zip(plain, got, strict=True):
+                drv = alive[i].driver
+                assert isinstance(drv, SimulatedVehicle)
+                drv._state = st  # what its apply would have set
+                stepped[i] = st
+        out: dict[str, UAVState] = {}
+        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
+            st_i = stepped.get(i)
+            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
+        return out
 
     def _situation(
         self,

@@ -30,6 +30,7 @@ closed form). The scheme is exact for the commanded motion: no integration error
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -111,6 +112,53 @@ def step(spec: UAVSpec, state: UAVState, command: Command, dt_s: float) -> UAVSt
         speed_mps=max(0.0, float(v0 + a * dt_s)),
         alive=True,
     )
+
+
+def step_many(
+    specs: Sequence[UAVSpec], states: Sequence[UAVState], commands: Sequence[Command], dt_s: float
+) -> list[UAVState]:
+    """``[step(spec, state, command, dt_s) ...]`` for many vehicles in one set of array
+    operations: the same expressions element by element, so the same states bit for bit
+    (tested); a simulator's fleet costs a few array calls per tick instead of a dozen per
+    vehicle."""
+    if dt_s <= 0.0:
+        raise ValueError(f"dt_s: must be positive, got {dt_s}")
+    n = len(states)
+    if n == 0:
+        return []
+    fixed = np.array([sp.kind is VehicleKind.FIXED_WING for sp in specs], dtype=bool)
+    top = np.array([sp.speed_mps for sp in specs], dtype=np.float64)
+    lim = np.array([sp.max_turn_rate_rad_s for sp in specs], dtype=np.float64)
+    acc = np.array([sp.max_accel_mps2 for sp in specs], dtype=np.float64)
+    v0 = np.where(fixed, top, np.array([s.speed_mps for s in states], dtype=np.float64))
+    turn = np.array([c.turn_rate_rad_s for c in commands], dtype=np.float64)
+    speed = np.array([c.speed_mps for c in commands], dtype=np.float64)
+    w = np.clip(turn, -lim, lim)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        target = np.clip(speed, 0.0, top)
+        a = np.where(fixed, 0.0, np.clip((target - v0) / dt_s, -acc, acc))
+    head = np.array([s.heading_rad for s in states], dtype=np.float64)
+    dx, dy = displacement(head, v0, a, w, np.full(n, dt_s))
+    v1 = v0 + a * dt_s
+    out = []
+    for i, (s, ddx, ddy, wi, vi) in enumerate(
+        zip(states, dx.tolist(), dy.tolist(), w.tolist(), v1.tolist(), strict=True)
+    ):
+        if not s.alive:
+            out.append(step(specs[i], s, commands[i], dt_s))
+            continue
+        x, y = s.position
+        out.append(
+            UAVState(
+                id=s.id,
+                t_s=s.t_s + dt_s,
+                position=(x + ddx, y + ddy),
+                heading_rad=wrap_angle(s.heading_rad + wi * dt_s),
+                speed_mps=max(0.0, vi),
+                alive=True,
+            )
+        )
+    return out
 
 
 def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int) -> FloatArray:

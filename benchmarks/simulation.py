@@ -1,77 +1,168 @@
-"""Mission simulation speed: simulated seconds per wall second at 3, 10 and 50 UAVs.
+"""Mission simulation speed: simulated seconds per second, the paper's scenario and generated
+missions of 3 to 200 UAVs.
 
-Seeded generated missions (buildings, no-fly zones, pop-ups, moving threats), the default
-stack (negotiation, intersection planner, potential field). Each row simulates up to
-``T_MAX`` seconds of mission (or until it completes) and reports the speed-up over real
-time, the median wall time per tick and the share spent in each layer.
+Rows: the paper's simulation (``scenarios/paper_simulation.yaml``, 3 UAVs, 10 obstacles,
+flown to completion) and seeded generated missions (buildings, no-fly zones, pop-ups,
+moving threats) with the default stack (negotiation, intersection planner, potential
+field), each simulated up to ``T_MAX`` seconds of mission (or until it completes). Columns:
+the speed-up over real time by wall clock and by process CPU time (the host is shared:
+waiting for a core is not work, so the CPU figure is the steadier one), the mean wall
+time per tick, the share of the wall time in each layer (avoidance decisions, path
+planning, assignment events including their cost queries) and the assignment events'
+compute per event (median and max, ms, from the trace's ``NegotiationHeld`` events) against
+the tick (``sim.dt_s``).
 
-Run: ``make bench`` or ``.venv/bin/python benchmarks/simulation.py``.
+Where the time goes (cProfile, ``--profile``; shared 2-core host, so shares rather than
+times): before the batched tick, at 50 UAVs x 200 tasks x 80 obstacles about half of the
+wall time went to assignment events (their cost queries: ``planner.lengths`` from every
+UAV to every open task, since UAVs are somewhere new at every event), and of the tick,
+the safety measurements (several shapely calls per UAV: 35 % of the tick), the vehicle
+steps (numpy on 0-d arrays per UAV: 20 %), the avoider (each situation flattened in
+Python, then one compiled call: 11 %), the obstacles near each UAV (one spatial query per
+UAV: 13 %) and the task-completion tests (a shapely segment per UAV). The paper's 3-UAV
+run spent 30 % of its time in the safety checks, 17 % in the vehicle steps and 16 % in
+its ten assignment events. The tick now makes one call per layer for the whole fleet
+(avoider batch, ``kinematics.step_many``, ``SafetyMonitor.flown_many``, one spatial
+query for the nearby obstacles), so what is left per UAV is Python bookkeeping (the
+situation, the neighbour tuple, the follower).
+
+Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
+rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
 """
 
 from __future__ import annotations
 
+import cProfile
 import dataclasses
+import pstats
+import statistics
+import sys
 import time
+from collections.abc import Sequence
+from pathlib import Path
 
 from uavfleet import api
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.sim import components
+from uavfleet.sim import events as ev
+from uavfleet.world import Scenario
 
-CASES = [(3, 10, 10, 2), (10, 40, 30, 5), (50, 200, 80, 10)]
-T_MAX = 120.0
+ROOT = Path(__file__).resolve().parents[1]
+CASES = [(3, 10, 10, 2), (10, 40, 30, 5), (50, 200, 80, 10), (200, 400, 80, 10)]
+T_MAX = 60.0
 
 
 class Timed:
-    """Wraps a component and adds up the wall time of one method."""
+    """Wraps a component and adds up the wall time of some of its methods."""
 
-    def __init__(self, inner: object, method: str) -> None:
-        self.inner, self.method, self.total = inner, method, 0.0
+    def __init__(self, inner: object, *methods: str) -> None:
+        self.inner, self.methods, self.total = inner, methods, 0.0
+        self.cpu: list[float] = []
+        """Process CPU time (s) of each call."""
 
     def __getattr__(self, name: str) -> object:
         attr = getattr(self.inner, name)
-        if name != self.method:
+        if name not in self.methods:
             return attr
 
         def timed(*a: object, **k: object) -> object:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 return attr(*a, **k)
             finally:
                 self.total += time.perf_counter() - t0
+                self.cpu.append(time.process_time() - c0)
 
         return timed
 
 
-def main() -> None:
-    print(
-        f"{'UAVs':>5} {'tasks':>5} {'obst':>5} {'sim s':>7} {'wall s':>7} {'sim/wall':>9} "
-        f"{'tick ms':>8} {'avoid %':>8} {'plan %':>7} {'assign %':>9} {'done':>6}"
+def case(name: str) -> Scenario:
+    """``paper`` or ``UxTxO[xP]`` (UAVs, tasks, obstacles, pop-ups) as a scenario."""
+    if name == "paper":
+        return api.load_scenario(ROOT / "scenarios" / "paper_simulation.yaml")
+    n = [int(x) for x in name.split("x")]
+    u, t, o = n[:3]
+    p = n[3] if len(n) > 3 else 10
+    s = generate_scenario(u, t, o, p, seed=1)
+    return dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=T_MAX))
+
+
+def measure(s: Scenario) -> dict[str, float]:
+    """One run of ``s``: speed-ups, tick time, layer shares, event compute."""
+    parts = components.build(s, seed=1)
+    avoid = Timed(parts.avoider, "command", "command_many")
+    plan = Timed(parts.planner, "plan")
+    assign = Timed(parts.assigner, "assign")
+    sim = api.simulator(
+        s,
+        seed=1,
+        components=parts.replace(planner=plan, assigner=assign, avoider=avoid),  # type: ignore[arg-type]
     )
-    for n_uav, n_task, n_obs, n_pop in CASES:
-        s = generate_scenario(n_uav, n_task, n_obs, n_pop, seed=1)
-        s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=T_MAX))
-        parts = components.build(s, seed=1)
-        avoid = Timed(parts.avoider, "command")
-        plan = Timed(parts.planner, "plan")
-        assign = Timed(parts.assigner, "assign")
-        sim = api.simulator(
-            s,
-            seed=1,
-            components=parts.replace(planner=plan, assigner=assign, avoider=avoid),  # type: ignore[arg-type]
-        )
-        t0 = time.perf_counter()
-        tr = sim.run()
-        wall = time.perf_counter() - t0
-        sim_s = float(tr.times[-1])
-        ticks = max(1, len(tr.times) - 1)
-        summ = tr.summary
+    c0, t0 = time.process_time(), time.perf_counter()
+    tr = sim.run()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    sim_s = float(tr.times[-1])
+    ticks = max(1, len(tr.times) - 1)
+    neg = [float(e.data["compute_ms"]) for e in tr.events if e.type == ev.NEGOTIATION_HELD]
+    return {
+        "uavs": len(s.uavs),
+        "tasks": len(s.tasks),
+        "obstacles": len(s.obstacles),
+        "sim_s": sim_s,
+        "wall_s": wall,
+        "speed_wall": sim_s / wall,
+        "speed_cpu": sim_s / cpu,
+        "tick_ms": 1e3 * (wall - plan.total - assign.total) / ticks,
+        "avoid_pct": 100 * avoid.total / wall,
+        "plan_pct": 100 * plan.total / wall,
+        "assign_pct": 100 * assign.total / wall,
+        "event_med_ms": statistics.median(neg) if neg else float("nan"),
+        "event_max_ms": max(neg) if neg else float("nan"),
+        "event_cpu_med_ms": 1e3 * statistics.median(assign.cpu) if assign.cpu else float("nan"),
+        "event_cpu_max_ms": 1e3 * max(assign.cpu) if assign.cpu else float("nan"),
+        "tick_cpu_ms": 1e3 * (cpu - sum(assign.cpu) - sum(plan.cpu)) / ticks,
+        "events": len(neg),
+        "dt_ms": 1e3 * s.sim.dt_s,
+        "done": tr.summary["tasks_completed"],
+        "total": tr.summary["tasks_total"],
+    }
+
+
+def main(argv: Sequence[str] = ()) -> int:
+    args = list(argv)
+    if "--profile" in args:
+        name = args[args.index("--profile") + 1]
+        pr = cProfile.Profile()
+        pr.enable()
+        measure(case(name))
+        pr.disable()
+        pstats.Stats(pr).sort_stats("cumulative").print_stats(40)
+        return 0
+    names = ["paper"] + ["x".join(map(str, c)) for c in CASES]
+    if "--quick" in args:
+        names = names[:3]
+    api.simulate(case("3x10x10x2"), seed=1)  # load the compiled kernels first
+    print("x real: simulated s per s of wall clock / of process CPU time; tick: without the")
+    print("assignment events and plans; event: assignment compute per event, wall (from the")
+    print("trace) and CPU, median/max ms, against the tick dt (ms)")
+    print(
+        f"{'case':<15} {'sim s':>6} {'wall s':>7} {'x wall':>7} {'x CPU':>7} "
+        f"{'tick ms':>8} {'tick CPU':>8} {'avoid %':>8} {'plan %':>7} {'assign %':>9} "
+        f"{'event wall':>13} {'event CPU':>13} {'dt':>4} {'done':>8}"
+    )
+    for name in names:
+        m = measure(case(name))
+        label = "paper (3x10x10)" if name == "paper" else name
         print(
-            f"{n_uav:>5} {n_task:>5} {n_obs:>5} {sim_s:>7.1f} {wall:>7.2f} {sim_s / wall:>9.1f} "
-            f"{1e3 * wall / ticks:>8.2f} {100 * avoid.total / wall:>8.1f} "
-            f"{100 * plan.total / wall:>7.1f} {100 * assign.total / wall:>9.1f} "
-            f"{summ['tasks_completed']:>3}/{summ['tasks_total']:<3}"
+            f"{label:<15} {m['sim_s']:>6.1f} {m['wall_s']:>7.2f} {m['speed_wall']:>7.1f} "
+            f"{m['speed_cpu']:>7.1f} {m['tick_ms']:>8.2f} {m['tick_cpu_ms']:>8.2f} "
+            f"{m['avoid_pct']:>8.1f} {m['plan_pct']:>7.1f} {m['assign_pct']:>9.1f} "
+            f"{m['event_med_ms']:>6.1f}/{m['event_max_ms']:<6.1f} "
+            f"{m['event_cpu_med_ms']:>6.1f}/{m['event_cpu_max_ms']:<6.1f} {m['dt_ms']:>4.0f} "
+            f"{int(m['done']):>3}/{int(m['total']):<4}"
         )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main(sys.argv[1:]))

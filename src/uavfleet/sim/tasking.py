@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
 
@@ -329,12 +330,22 @@ class Tasking:
         count: the assignment, the exported plans and Table 2 stay consistent."""
         r = self.cfg.task_radius_m
         done_any = False
+        # every swept segment's distance to its UAV's task in one vectorised call
+        holding = [u for u in alive if u.task is not None and u.task in self.open]
+        gap: dict[str, float] = {}
+        if holding:
+            segs = shapely.linestrings(
+                [[before[u.id].position, after[u.id].position] for u in holding]
+            )
+            goals = shapely.points([self.tasks[str(u.task)].position for u in holding])
+            gap = dict(
+                zip([u.id for u in holding], shapely.distance(segs, goals).tolist(), strict=True)
+            )
         for u in alive:
             tid = u.task
             if tid is None or tid not in self.open:
                 continue
-            seg = LineString([before[u.id].position, after[u.id].position])
-            if seg.distance(Point(self.tasks[tid].position)) > r:
+            if gap[u.id] > r:
                 continue
             self.open.discard(tid)
             self.completed[tid] = u.id

@@ -4,7 +4,8 @@ missions of 3 to 200 UAVs.
 Rows: the paper's simulation (``scenarios/paper_simulation.yaml``, 3 UAVs, 10 obstacles,
 flown to completion) and seeded generated missions (buildings, no-fly zones, pop-ups,
 moving threats) with the default stack (negotiation, intersection planner, potential
-field), each simulated up to ``T_MAX`` seconds of mission (or until it completes). Columns:
+field), each simulated up to ``T_MAX`` seconds of mission (``T_MAX_LARGE`` at 100 UAVs and
+more), or until it completes. Columns:
 the speed-up over real time by wall clock and by process CPU time (the host is shared:
 waiting for a core is not work, so the CPU figure is the steadier one), the mean wall
 time per tick, the share of the wall time in each layer (avoidance decisions, path
@@ -50,6 +51,8 @@ from uavfleet.world import Scenario
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [(3, 10, 10, 2), (10, 40, 30, 5), (50, 200, 80, 10), (200, 400, 80, 10)]
 T_MAX = 60.0
+T_MAX_LARGE = 20.0
+"""Mission time (s) simulated at 100 UAVs and more (the benchmark stays a few minutes)."""
 
 
 class Timed:
@@ -84,7 +87,8 @@ def case(name: str) -> Scenario:
     u, t, o = n[:3]
     p = n[3] if len(n) > 3 else 10
     s = generate_scenario(u, t, o, p, seed=1)
-    return dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=T_MAX))
+    t_max = T_MAX if u < 100 else T_MAX_LARGE
+    return dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=t_max))
 
 
 def measure(s: Scenario) -> dict[str, float]:

@@ -39,6 +39,16 @@ medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host)
 about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
 1.3 ms for the reference; ``benchmarks/avoidance.py`` prints both and ORCA's.
 
+A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
+(the simulator's way): one compiled loop (:func:`uavfleet.avoidance._pf_kernel.decide_many`)
+over all situations, reading the neighbours from one crowd table of the fleet (every
+vehicle but the decider's own, :class:`~uavfleet.avoidance.base.Crowd`) instead of
+flattening each situation's neighbour tuple, one ``W`` buffer per profile (vehicles with
+equal specs share one), the outputs copied out per decision. The decisions are those of
+one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). In a 50-UAV
+mission the kernel's share is then about 6 µs per decision; what remains per vehicle is
+Python: its nominal command (the guidance call), its head row and its :class:`Command`.
+
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.
 """

@@ -28,10 +28,16 @@ a callback),
 :mod:`~uavfleet.sim.summary` (the typed summary). What is left here is the heap, the loop,
 the dispatch of its entries (including the news of UAVs lost or rejoined and of pop-ups,
 which decide what the other pieces are told) and the tick (sensing, the avoider's view,
-commands, vehicle steps). Why that is one module (under 600 lines): each of those reads
+commands, vehicle steps). Why that is one module (under 700 lines): each of those reads
 and changes the heap and the per-UAV records within one entry, in one fixed order that
-the golden runs pin; the tick alone (about 150 lines) could move out, but would take the
+the golden runs pin; the tick alone (about 230 lines) could move out, but would take the
 records, the knowledge, the safety monitor and the tasking with it.
+
+The tick works on the whole fleet at once where a layer allows it: one spatial query for
+the obstacles near every UAV, one avoider call for every situation (when the avoider has
+``command_many``), one vectorised step for the plain kinematic vehicles, one safety
+measurement of all swept segments. Each gives exactly what the per-UAV calls gave (the
+decisions of a tick only read the states at its start), so the golden runs are unchanged.
 """
 
 from __future__ import annotations

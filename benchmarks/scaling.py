@@ -3,7 +3,7 @@ of UAVs, of tasks and of obstacles, printed and plotted (``docs/images/scaling.p
 
 Each point is one seeded generated mission (``generate_scenario(uavs, tasks, obstacles,
 10 pop-ups, seed=1)``, the default stack) simulated for ``T_S`` seconds of mission time.
-Per tick: the mean time of a tick without the assignment events and plans it
+Per tick: the mean time of a tick, everything but the assigner's and the planner's calls it
 triggered (those are separate rows); per event: the median and the largest compute of
 the ``NegotiationHeld`` events (negotiation and its cost queries, ms), to hold against the
 tick (``sim.dt_s``, 100 ms): the paper's rule (e) is that assignment runs in real time.

@@ -287,3 +287,30 @@ def test_tasking_marks_a_task_no_uav_can_do_unreachable_once():
     hits = [e for e in events if e.type == ev.TASK_UNREACHABLE]
     assert [e.t_s for e in hits] == [1.0] and tid in tk.unreachable
     assert u.task is None and u.loiter_center is not None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
+    """The loitering UAV's 'anyone close?' test, screened with numpy over the fleet, says what
+    the loop over its neighbours says, also for UAVs exactly at the influence distance."""
+    from uavfleet.avoidance.base import Neighbour
+    from uavfleet.sim.engine import Simulator
+    from uavfleet.sim.state import dist
+
+    rng = np.random.default_rng(seed)
+    r = 15.0
+    hits = 0
+    for _ in range(200):
+        n = int(rng.integers(1, 40))
+        pts = rng.uniform(0, 80, (n, 2))
+        if n > 1 and rng.random() < 0.3:
+            pts[1] = pts[0] + (r, 0.0)  # exactly at the distance: not closer
+        seen = [
+            Neighbour(f"u{j}", (float(x), float(y)), (0.0, 0.0)) for j, (x, y) in enumerate(pts)
+        ]
+        xy = np.array([s.position for s in seen])
+        for i in range(n):
+            want = any(dist(o.position, seen[i].position) < r for j, o in enumerate(seen) if j != i)
+            assert Simulator._anyone_within(i, seen, xy, r) == want
+            hits += want
+    assert hits > 100

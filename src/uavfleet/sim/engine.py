@@ -456,6 +456,7 @@ class Simulator:
             for o in alive
         ]
         near_all = self._near_all(alive, states, views)
+        xy = np.array([n.position for n in seen], dtype=np.float64)
         influence = self.scenario.avoidance.influence_m
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
@@ -465,19 +466,17 @@ class Simulator:
             s = states[u.id]
             target = self._target(u, s)
             targets.append(target)
-            neighbours = (*seen[:i], *seen[i + 1 :])
             near = near_all[i]
             waypoint = target
             if (u.task is None or u.follower is None) and u.loiter_center is not None:
                 waypoint = u.loiter_center
-                if not near and not any(
-                    dist(n.position, s.position) < influence for n in neighbours
-                ):
+                if not near and not self._anyone_within(i, seen, xy, influence):
                     from uavfleet.vehicles.kinematics import loiter_command
 
                     cmds.append(loiter_command(u.spec, s, u.loiter_center))
                     continue
             cmds.append(None)
+            neighbours = (*seen[:i], *seen[i + 1 :])
             sits.append(self._situation(u, s, waypoint, near, neighbours, dt))
             own.append(i)
         if sits:
@@ -505,6 +504,17 @@ class Simulator:
         self._check_separation(t1, alive, new_states)
         self.tasking.check_tasks(t1, alive, states, new_states)
         self.tasking.check_progress(t1, alive, new_states)
+
+    @staticmethod
+    def _anyone_within(i: int, seen: Sequence[Neighbour], xy: np.ndarray, r: float) -> bool:
+        """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
+        :func:`~uavfleet.sim.state.dist` says: numpy screens the fleet, only the UAVs near
+        ``r`` are measured again."""
+        p = seen[i].position
+        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        d[i] = math.inf
+        cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9)
+        return any(dist(seen[j].position, p) < r for j in cand.tolist())
 
     @staticmethod
     def _apply(

@@ -82,6 +82,7 @@ def main(argv: Sequence[str] = ()) -> int:
 
 def plot(rows: dict[str, list[dict[str, float]]], out: Path) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -96,6 +97,9 @@ def plot(rows: dict[str, list[dict[str, float]]], out: Path) -> None:
         ax.axhline(pts[0]["dt_ms"], color="grey", lw=0.8, ls=":", label="one tick of mission")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.set_xticks(x)
+        ax.set_xticklabels([str(int(v)) for v in x])
+        ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
         ax.set_xlabel(axis)
         ax.set_ylabel("process CPU time (ms)")
         others = {"UAVs": "200 tasks, 40 obstacles", "tasks": "20 UAVs, 40 obstacles"}

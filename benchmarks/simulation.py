@@ -146,9 +146,9 @@ def main(argv: Sequence[str] = ()) -> int:
     if "--quick" in args:
         names = names[:3]
     api.simulate(case("3x10x10x2"), seed=1)  # load the compiled kernels first
-    print("x real: simulated s per s of wall clock / of process CPU time; tick: without the")
-    print("assignment events and plans; event: assignment compute per event, wall (from the")
-    print("trace) and CPU, median/max ms, against the tick dt (ms)")
+    print("x real: simulated s per s of wall clock / of process CPU time; tick: all but the")
+    print("assigner's and planner's calls, per tick; event: assignment compute per event,")
+    print("wall (from the trace) and CPU, median/max ms, against the tick dt (ms)")
     print(
         f"{'case':<15} {'sim s':>6} {'wall s':>7} {'x wall':>7} {'x CPU':>7} "
         f"{'tick ms':>8} {'tick CPU':>8} {'avoid %':>8} {'plan %':>7} {'assign %':>9} "

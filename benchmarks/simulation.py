@@ -25,7 +25,11 @@ run spent 30 % of its time in the safety checks, 17 % in the vehicle steps and 1
 its ten assignment events. The tick now makes one call per layer for the whole fleet
 (avoider batch, ``kinematics.step_many``, ``SafetyMonitor.flown_many``, one spatial
 query for the nearby obstacles), so what is left per UAV is Python bookkeeping (the
-situation, the neighbour tuple, the follower).
+situation, the neighbour tuple, the follower, the nominal guidance command: the compiled
+avoider itself is about 6 µs of a decision). Measured after (CPU, same run): a tick costs
+1.2 ms at 3 UAVs (2.3 before), 2.8 ms at 10 (8.6 before), 11 ms at 50; at 50 UAVs about
+85 % of the run is now in the assignment events: ``planner.lengths`` about 70 % of an
+event, the Eq. 1 character costs and the negotiation's Python most of the rest.
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely.affinity
 from shapely.geometry import Point
 
 from uavfleet import api
@@ -132,6 +133,93 @@ def test_each_piece_imports_first_in_a_fresh_interpreter(piece: str):
         check=False,
     )
     assert res.returncode == 0, res.stderr
+
+
+def _random_obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
+    out = []
+    for i in range(n):
+        cx, cy = rng.uniform(0, 100, 2)
+        w, h = rng.uniform(2, 15, 2)
+        out.append(
+            Obstacle(
+                f"o{i}",
+                (
+                    (cx, cy),
+                    (cx + w, cy),
+                    (cx + w, cy + h),
+                    (cx + w / 2, cy + h * 1.5),
+                    (cx, cy + h),
+                ),
+            )
+        )
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
+    """The vectorised tick measurement (nearest obstacle, entering segments, obstacles in
+    the margin, all UAVs at once) gives the per-UAV calls' events in their order, and the
+    same counters, over random walks that enter, graze and leave obstacles and margins."""
+    rng = np.random.default_rng(seed)
+    obstacles = _random_obstacles(rng, int(rng.integers(10, 25)))
+    pops = _random_obstacles(rng, 2)
+    margin = float(rng.choice([0.0, 1.0, 3.0]))
+    one = SafetyMonitor(
+        MarginGeometry({o.id: o.shape() for o in obstacles}, margin_m=margin), separation_m=2.0
+    )
+    many = SafetyMonitor(
+        MarginGeometry({o.id: o.shape() for o in obstacles}, margin_m=margin), separation_m=2.0
+    )
+    n = int(rng.integers(8, 30))
+    ids = [f"u{i}" for i in range(n)]
+    pos = rng.uniform(0, 100, (n, 2))
+    kinds: set[str] = set()
+    for k in range(60):
+        new = pos + rng.normal(0, 3.0, (n, 2))
+        if k % 7 == 0:
+            new[0] = pos[0]  # a UAV holding still: a point, not a segment
+        t = 0.1 * (k + 1)
+        popups = {}
+        if seed % 2 and k > 10:  # pop-ups, one of them moving across the field
+            popups = {"p0": pops[0].shape(), "p1": shapely.affinity.translate(pops[1].shape(), k)}
+        want = []
+        for i, u in enumerate(ids):
+            want += one.flown(t, u, tuple(map(float, pos[i])), tuple(map(float, new[i])), popups)
+        got = many.flown_many(t, ids, pos, new, popups)
+        assert [(e.t_s, e.type, e.data) for e in got] == [(e.t_s, e.type, e.data) for e in want]
+        kinds |= {e.type for e in want}
+        pos = new
+    for attr in ("intrusions", "breaches", "min_clearance_m"):
+        assert getattr(many, attr) == getattr(one, attr), attr
+    assert many._breaching == one._breaching and many._intruding == one._intruding
+    assert ev.OBSTACLE_INTRUSION in kinds and (margin == 0 or ev.MARGIN_BREACHED in kinds)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
+    """Above a few UAVs the pairs are screened with numpy and only those that can decide
+    something are measured the loop's way: the same losses in the same order, the same
+    minimum, bit for bit, including pairs exactly at the limit."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(9, 60))
+    ids = [f"u{i}" for i in range(n)]
+    fast = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
+    slow = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
+    pos = rng.uniform(0, 12, (n, 2))
+    lost = 0
+    for k in range(80):
+        pos = pos + rng.normal(0, 0.4, (n, 2))
+        if k % 5 == 0:  # a pair exactly at the limit
+            pos[1] = pos[0] + (2.0, 0.0)
+        alive = [i for i in range(n) if (i + k) % 11 != 0]  # some UAVs drop out and back
+        positions = {ids[i]: (float(pos[i, 0]), float(pos[i, 1])) for i in alive}
+        got = fast.separation(0.1 * k, positions)
+        want = slow._separation_loop(0.1 * k, list(positions), positions)
+        assert [e.data for e in got] == [e.data for e in want]
+        assert fast.min_separation_m == slow.min_separation_m
+        assert fast._sep_lost == slow._sep_lost
+        lost += len(want)
+    assert lost > 10
 
 
 def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None, flyable=True):  # type: ignore[no-untyped-def]
@@ -258,3 +346,30 @@ def test_tasking_keeps_a_timed_out_task_and_retries_it_through_the_loop():
     calls = planner.calls
     tk.replan(t, uid, tid)  # it has a path now: nothing to retry
     assert planner.calls == calls
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
+    """The loitering UAV's 'anyone close?' test, screened with numpy over the fleet, says what
+    the loop over its neighbours says, also for UAVs exactly at the influence distance."""
+    from uavfleet.avoidance.base import Neighbour
+    from uavfleet.sim.engine import Simulator
+    from uavfleet.sim.state import dist
+
+    rng = np.random.default_rng(seed)
+    r = 15.0
+    hits = 0
+    for _ in range(200):
+        n = int(rng.integers(1, 40))
+        pts = rng.uniform(0, 80, (n, 2))
+        if n > 1 and rng.random() < 0.3:
+            pts[1] = pts[0] + (r, 0.0)  # exactly at the distance: not closer
+        seen = [
+            Neighbour(f"u{j}", (float(x), float(y)), (0.0, 0.0)) for j, (x, y) in enumerate(pts)
+        ]
+        xy = np.array([s.position for s in seen])
+        for i in range(n):
+            want = any(dist(o.position, seen[i].position) < r for j, o in enumerate(seen) if j != i)
+            assert Simulator._anyone_within(i, seen, xy, r) == want
+            hits += want
+    assert hits > 100

@@ -39,6 +39,16 @@ medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host)
 about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
 1.3 ms for the reference; ``benchmarks/avoidance.py`` prints both and ORCA's.
 
+A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
+(the simulator's way): one compiled loop (:func:`uavfleet.avoidance._pf_kernel.decide_many`)
+over all situations, reading the neighbours from one crowd table of the fleet (every
+vehicle but the decider's own, :class:`~uavfleet.avoidance.base.Crowd`) instead of
+flattening each situation's neighbour tuple, one ``W`` buffer per profile (vehicles with
+equal specs share one), the outputs copied out per decision. The decisions are those of
+one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). In a 50-UAV
+mission the kernel's share is then about 6 µs per decision; what remains per vehicle is
+Python: its nominal command (the guidance call), its head row and its :class:`Command`.
+
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.
 """
@@ -54,7 +64,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
-from uavfleet.avoidance.base import AVOIDERS, ObstacleView, Situation
+from uavfleet.avoidance.base import AVOIDERS, Crowd, ObstacleView, Situation
 from uavfleet.avoidance.potential_field_reference import (
     DECAY_FRACTION,
     HARD_PENALTY,
@@ -187,12 +197,18 @@ class PotentialFieldAvoider:
         """Take the quiet short cut (only the nominal path is checked when no other UAV and
         no unknown obstacle is in range). ``False`` scores every candidate every time: same
         decisions, slower."""
-        self._profiles: dict[tuple[int, int, float, float, float], _Profile] = {}
+        self._profiles: dict[
+            tuple[int, int, float, float, float], tuple[UAVSpec, AvoidanceConfig, _Profile]
+        ] = {}
+        self._shared: dict[tuple[Any, ...], _Profile] = {}
         self._edges: dict[int, tuple[Polygon, FloatArray, tuple[float, float, float, float]]] = {}
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
         self._last: tuple[FloatArray, int, int] | None = None
+        self._stacks: dict[
+            tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
+        ] = {}
         warm_up()
 
     @property
@@ -206,15 +222,33 @@ class PotentialFieldAvoider:
         return Scores(*terms)
 
     def _profile(self, sit: Situation) -> _Profile:
+        """The profile of ``sit``'s vehicle, tick, margin and configuration: cached by the
+        identity of its spec and configuration (held, so an id cannot be reused), and
+        shared by vehicles whose specs agree on everything a profile reads."""
         spec, cfg = sit.spec, sit.config
         key = (id(spec), id(cfg), sit.dt_s, sit.margin_m, sit.separation_m)
-        p = self._profiles.get(key)
-        if p is not None and p.spec is spec and p.cfg is cfg:
-            return p
-        p = _Profile(spec, cfg, sit.dt_s, sit.margin_m, sit.separation_m, self.shortcut)
-        if len(self._profiles) >= 64:
+        hit = self._profiles.get(key)
+        if hit is not None and hit[0] is spec and hit[1] is cfg:
+            return hit[2]
+        same = (
+            spec.kind,
+            spec.speed_mps,
+            spec.max_turn_rate_rad_s,
+            spec.max_accel_mps2,
+            id(cfg),
+            sit.dt_s,
+            sit.margin_m,
+            sit.separation_m,
+        )
+        p = self._shared.get(same)
+        if p is None or p.cfg is not cfg:
+            p = _Profile(spec, cfg, sit.dt_s, sit.margin_m, sit.separation_m, self.shortcut)
+            if len(self._shared) >= 64:
+                self._shared.pop(next(iter(self._shared)))
+            self._shared[same] = p
+        if len(self._profiles) >= _CACHE_SIZE:
             self._profiles.pop(next(iter(self._profiles)))
-        self._profiles[key] = p
+        self._profiles[key] = (spec, cfg, p)
         return p
 
     def _edges_of(self, poly: Polygon) -> tuple[FloatArray, tuple[float, float, float, float]]:
@@ -267,14 +301,13 @@ class PotentialFieldAvoider:
             return Command(0.0, 0.0)
         return Command(0.0, spec.speed_mps)
 
-    def command(self, situation: Situation) -> Command:
-        sit = situation
+    def _head(self, sit: Situation) -> tuple[list[Any], Command]:
+        """The first ``X_HEAD`` values of the kernel's ``X`` for ``sit`` (the neighbour
+        count left 0) and the nominal command."""
         nominal = sit.nominal if sit.nominal is not None else self._nominal(sit)
-        p = self._profile(sit)
         st = sit.state
         wp = sit.waypoint
-        nbs = sit.neighbours
-        flat: list[Any] = [
+        head: list[Any] = [
             st.position[0],
             st.position[1],
             st.heading_rad,
@@ -284,15 +317,12 @@ class PotentialFieldAvoider:
             0.0 if wp is None else 1.0,
             nominal.turn_rate_rad_s,
             nominal.speed_mps,
-            len(nbs),
+            0,
         ]
-        for nb in nbs:
-            flat += nb.position
-            flat += nb.velocity
-        e, ob = self._obstacle_table(sit.obstacles)
-        w = p.W
-        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
-        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        return head, nominal
+
+    @staticmethod
+    def _result(w: FloatArray, p: _Profile, code: int, nominal: Command) -> Command:
         out = w[kern.W_OUT : p.o_turn + 2].tolist()  # preview (x, y interleaved), turn, speed
         speed = out.pop()
         turn = out.pop()
@@ -301,6 +331,121 @@ class PotentialFieldAvoider:
         if code < 0:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
         return Command(turn, speed, preview)
+
+    def command(self, situation: Situation) -> Command:
+        sit = situation
+        flat, nominal = self._head(sit)
+        p = self._profile(sit)
+        nbs = sit.neighbours
+        flat[kern.X_NB] = len(nbs)
+        for nb in nbs:
+            flat += nb.position
+            flat += nb.velocity
+        e, ob = self._obstacle_table(sit.obstacles)
+        w = p.W
+        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
+        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        return self._result(w, p, code, nominal)
+
+    def _stacked(
+        self, profiles: Sequence[_Profile]
+    ) -> tuple[FloatArray, FloatArray, dict[int, int]]:
+        """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
+        array padded to the largest (cached by the profiles' identity), and each profile's
+        index in them."""
+        uniq = list({id(p): p for p in profiles}.values())
+        key = tuple(map(id, uniq))
+        hit = self._stacks.get(key)
+        if hit is None or not all(a is b for a, b in zip(hit[0], uniq, strict=True)):
+            shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+            tall = np.zeros((len(uniq), *shape))
+            wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
+            for i, p in enumerate(uniq):
+                a, b, c = p.T.shape
+                tall[i, :a, :b, :c] = p.T
+                wp[i, : len(p.W)] = p.W
+            if len(self._stacks) >= 64:
+                self._stacks.pop(next(iter(self._stacks)))
+            hit = self._stacks[key] = (tuple(uniq), wp, tall)
+        return hit[1], hit[2], {id(p): i for i, p in enumerate(uniq)}
+
+    def command_many(
+        self, situations: Sequence[Situation], crowd: Crowd | None = None
+    ) -> list[Command]:
+        """``[self.command(s) for s in situations]`` in one compiled call (the same
+        decisions, bit for bit). With ``crowd`` (see :class:`~uavfleet.avoidance.base.Crowd`)
+        the neighbours are read from its table instead of each situation's tuple;
+        ``last_scores`` then describes the last situation."""
+        n = len(situations)
+        if n == 0:
+            return []
+        heads: list[list[Any]] = []
+        nominals: list[Command] = []
+        profiles: list[_Profile] = []
+        es: list[FloatArray] = []
+        obs: list[FloatArray] = []
+        nb_rows: list[float] = []
+        nb_off = np.zeros(n + 1, dtype=np.int64)
+        for a, sit in enumerate(situations):
+            head, nominal = self._head(sit)
+            heads.append(head)
+            nominals.append(nominal)
+            profiles.append(self._profile(sit))
+            e, ob = self._obstacle_table(sit.obstacles)
+            es.append(e)
+            obs.append(ob)
+            if crowd is None:
+                for nb in sit.neighbours:
+                    nb_rows += nb.position
+                    nb_rows += nb.velocity
+                nb_off[a + 1] = nb_off[a] + len(sit.neighbours)
+        if crowd is None:
+            table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
+            own = np.full(n, -1, dtype=np.int64)
+        else:
+            table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
+            own = np.ascontiguousarray(crowd.own, dtype=np.int64)
+            if len(own) != n:
+                raise ValueError(f"crowd.own: {len(own)} rows for {n} situations")
+        wp, tall, index = self._stacked(profiles)
+        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        e_off = np.zeros(n + 1, dtype=np.int64)
+        e_off[1:] = np.cumsum([len(e) for e in es])
+        o_off = np.zeros(n + 1, dtype=np.int64)
+        o_off[1:] = np.cumsum([len(o) for o in obs])
+        e_all = np.concatenate(es) if e_off[-1] else _NO_EDGES
+        o_all = np.concatenate(obs) if o_off[-1] else _NO_OBSTACLES
+        codes = np.empty(n, dtype=np.int64)
+        out = np.empty((n, max(2 * p.k + 4 for p in profiles)))
+        kern.decide_many(
+            np.array(heads, dtype=np.float64),
+            table,
+            nb_off,
+            own,
+            crowd is not None,
+            wp,
+            tall,
+            pidx,
+            e_all,
+            e_off,
+            o_all,
+            o_off,
+            codes,
+            out,
+        )
+        got = []
+        for p, code, nominal, vals in zip(
+            profiles, codes.tolist(), nominals, out.tolist(), strict=True
+        ):
+            m = 2 * p.k + 2  # preview (x, y interleaved), turn, speed
+            preview = tuple(zip(vals[0:m:2], vals[1:m:2], strict=True))
+            if code < 0:
+                got.append(Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview))
+            else:
+                got.append(Command(vals[m], vals[m + 1], preview))
+        p, code = profiles[-1], int(codes[-1])
+        self._last = None if code == -1 else (wp[int(pidx[-1])], p.o_turn + 2, p.c)
+        return got
 
 
 def warm_up() -> None:
@@ -318,16 +463,17 @@ def warm_up() -> None:
     square = Polygon([(5.0, -2.0), (9.0, -2.0), (9.0, 2.0), (5.0, 2.0)])
     for kind, speed in ((VehicleKind.FIXED_WING, 10.0), (VehicleKind.MULTIROTOR, 5.0)):
         spec = UAVSpec("w", (0.0, 0.0), 0.0, speed, kind, math.radians(40.0), 2.0)
-        av.command(
-            Situation(
-                state=UAVState("w", 0.0, (0.0, 0.0), 0.0, speed),
-                spec=spec,
-                waypoint=(50.0, 0.0),
-                obstacles=(ObstacleView("o", square),),
-                neighbours=(Neighbour("n", (8.0, 3.0), (-1.0, 0.0)),),
-                margin_m=1.0,
-            )
+        sit = Situation(
+            state=UAVState("w", 0.0, (0.0, 0.0), 0.0, speed),
+            spec=spec,
+            waypoint=(50.0, 0.0),
+            obstacles=(ObstacleView("o", square),),
+            neighbours=(Neighbour("n", (8.0, 3.0), (-1.0, 0.0)),),
+            margin_m=1.0,
         )
+        av.command(sit)
+        av.command_many([sit])
+        av.command_many([sit], Crowd(np.array([[8.0, 3.0, -1.0, 0.0]]), np.array([-1])))
 
 
 @AVOIDERS.register("potential_field")

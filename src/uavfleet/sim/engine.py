@@ -28,10 +28,16 @@ a callback),
 :mod:`~uavfleet.sim.summary` (the typed summary). What is left here is the heap, the loop,
 the dispatch of its entries (including the news of UAVs lost or rejoined and of pop-ups,
 which decide what the other pieces are told) and the tick (sensing, the avoider's view,
-commands, vehicle steps). Why that is one module (under 600 lines): each of those reads
+commands, vehicle steps). Why that is one module (under 700 lines): each of those reads
 and changes the heap and the per-UAV records within one entry, in one fixed order that
-the golden runs pin; the tick alone (about 150 lines) could move out, but would take the
+the golden runs pin; the tick alone (about 230 lines) could move out, but would take the
 records, the knowledge, the safety monitor and the tasking with it.
+
+The tick works on the whole fleet at once where a layer allows it: one spatial query for
+the obstacles near every UAV, one avoider call for every situation (when the avoider has
+``command_many``), one vectorised step for the plain kinematic vehicles, one safety
+measurement of all swept segments. Each gives exactly what the per-UAV calls gave (the
+decisions of a tick only read the states at its start), so the golden runs are unchanged.
 """
 
 from __future__ import annotations
@@ -45,10 +51,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 from shapely.geometry import Point
 
 from uavfleet.assignment.base import Assigner, CostOracle
-from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
@@ -62,7 +69,8 @@ from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
-from uavfleet.sim.vehicles import VehicleDriver, make_driver
+from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, make_driver
+from uavfleet.vehicles.kinematics import step_many
 from uavfleet.world import (
     Command,
     Scenario,
@@ -165,6 +173,11 @@ class Simulator:
             for oid, poly in self.geometry.raw.items()
         ]
         self._static_tree = self.geometry.raw_tree
+        self._near_cache: dict[str, tuple[tuple[int, ...], tuple[ObstacleView, ...]]] = {}
+        # this tick's fleet as the avoider sees it (set by _tick; read by the closeness test)
+        self._seen: list[Neighbour] = []
+        self._seen_xy = np.zeros((0, 2))
+        self._seen_at: dict[str, int] = {}
         self.uavs: dict[str, UAVRecord] = {}
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or make_driver(spec, scenario.origin)
@@ -427,13 +440,16 @@ class Simulator:
 
     # -- the tick ---------------------------------------------------------------------------
     def _tick(self, t: float, dt: float) -> None:
+        """One tick for every live UAV: sense, decide (every avoider situation of the tick
+        in one batch call when the avoider has one), step, measure. The decisions only read
+        the states at the start of the tick, so deciding them together is deciding them
+        one after the other."""
         alive = self._alive()
         if not alive:
             return
         states = {u.id: u.driver.state() for u in alive}
         self._sense(t, alive, states)
         views = self.knowledge.views(t)
-        new_states: dict[str, UAVState] = {}
         # every UAV as the others see it, built once per tick
         seen = [
             Neighbour(
@@ -446,17 +462,40 @@ class Simulator:
             )
             for o in alive
         ]
+        near_all = self._near_all(alive, states, views)
+        xy = np.array([n.position for n in seen], dtype=np.float64)
+        self._seen, self._seen_xy = seen, xy
+        self._seen_at = {u.id: i for i, u in enumerate(alive)}
+        targets: list[XY | None] = []
+        cmds: list[Command | None] = []
+        sits: list[Situation] = []
+        own: list[int] = []
         for i, u in enumerate(alive):
             s = states[u.id]
+            near = near_all[i]
             neighbours = (*seen[:i], *seen[i + 1 :])
-            near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
+            order: Command | Situation
             if u.task is not None and isinstance(u.follower, ArcFollower):
-                cmd, target = self._fly_arcs(t, u, s, near, neighbours, dt)
+                order, target = self._fly_arcs(t, u, s, near, neighbours, dt)
             elif (u.task is None or u.follower is None) and u.hold is not None:
-                cmd, target = self._fly_hold(u, s, near, neighbours, dt)
+                order, target = self._fly_hold(u, s, near, neighbours, dt)
             else:
-                cmd, target = self._fly_vertices(u, s, near, neighbours, dt)
-            new_states[u.id] = u.driver.apply(cmd, target, t, dt)
+                order, target = self._fly_vertices(u, s, near, neighbours, dt)
+            targets.append(target)
+            if isinstance(order, Situation):  # decided below, with the tick's others
+                cmds.append(None)
+                sits.append(order)
+                own.append(i)
+            else:
+                cmds.append(order)
+        if sits:
+            crowd = Crowd(
+                np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                np.array(own, dtype=np.int64),
+            )
+            decided = iter(commands(self.avoider, sits, crowd))
+            cmds = [c if c is not None else next(decided) for c in cmds]
+        new_states = self._apply(alive, cmds, targets, t, dt)
         t1 = t + dt
         for u in alive:
             a, b = states[u.id].position, new_states[u.id].position
@@ -464,7 +503,13 @@ class Simulator:
                 u.loiter_distance_m += dist(a, b)
             else:
                 u.distance_m += dist(a, b)
-            self._check_safety(t1, u, a, b)
+        self.events += self.safety.flown_many(
+            t1,
+            [u.id for u in alive],
+            [states[u.id].position for u in alive],
+            [new_states[u.id].position for u in alive],
+            self.knowledge.shapes(t1),
+        )
         self._check_separation(t1, alive, new_states)
         self.tasking.check_tasks(t1, alive, states, new_states)
         self.tasking.check_progress(t1, alive, new_states)
@@ -476,13 +521,13 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
-    ) -> tuple[Command, XY | None]:
-        """One tick of a UAV on a polyline (or holding): the avoider steers for the
-        follower's vertex (or loiters)."""
+    ) -> tuple[Command | Situation, XY | None]:
+        """One tick of a UAV on a polyline (or holding): the avoider's situation steering
+        for the follower's vertex (or a loiter)."""
         target = self._target(u, s)
         if (u.task is None or u.follower is None) and u.loiter_center is not None:
             return self._loiter(u, s, near, neighbours, dt), target
-        return self.avoider.command(self._situation(u, s, target, near, neighbours, dt)), target
+        return self._situation(u, s, target, near, neighbours, dt), target
 
     def _fly_arcs(
         self,
@@ -492,14 +537,14 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
-    ) -> tuple[Command, XY | None]:
+    ) -> tuple[Command | Situation, XY | None]:
         """One tick of a fixed-wing on a flyable plan (see :mod:`uavfleet.sim.flyable`): the
         arc tracker's command, through the avoider (as its nominal command, a point of the
         plan ahead as the waypoint) when another UAV is within ``influence_m``, an obstacle
         the planner does not know is near, or the aircraft is off its plan by more than the
         tracking allowance. Off the plan with nothing to avoid (after a detour), or at the
         plan's end short of the task, it is replanned from its pose first."""
-        busy = self._busy(s, near, neighbours)
+        busy = self._busy(u, near)
         f = u.follower
         assert isinstance(f, ArcFollower)
         f, nominal, off_m = f.command(u.spec, s, dt)
@@ -522,11 +567,11 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
-    ) -> tuple[Command, XY | None]:
+    ) -> tuple[Command | Situation, XY | None]:
         """One tick of a fixed-wing on its holding circle, like a plan (:meth:`_fly_arcs`):
         the circle starts over after each turn; off it with nothing to avoid, the UAV takes
         a new holding circle from its pose (or loiters as before if none is clear)."""
-        busy = self._busy(s, near, neighbours)
+        busy = self._busy(u, near)
         f = u.hold
         assert f is not None
         f, nominal, off_m = f.command(u.spec, s, dt)
@@ -542,14 +587,11 @@ class Simulator:
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
 
-    def _busy(
-        self, s: UAVState, near: tuple[ObstacleView, ...], neighbours: tuple[Neighbour, ...]
-    ) -> bool:
+    def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
         """Something a flyable plan does not account for is near: another UAV within
         ``influence_m``, or an obstacle the planner does not know."""
-        r = self.scenario.avoidance.influence_m
-        return any(not v.known for v in near) or any(
-            dist(n.position, s.position) < r for n in neighbours
+        return any(not v.known for v in near) or self._crowded(
+            u, self.scenario.avoidance.influence_m
         )
 
     def _through_avoider(
@@ -562,14 +604,13 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
-    ) -> tuple[Command, XY | None]:
+    ) -> tuple[Command | Situation, XY | None]:
         """The tracker's ``nominal`` command, or (``ask``) the avoider's with it as the
         nominal and the plan's point ahead as the waypoint."""
         carrot = f.carrot(s.speed_mps, max(self.scenario.avoidance.horizon_s, 2.0))
         if not ask:
             return nominal, carrot
-        sit = self._situation(u, s, carrot, near, neighbours, dt, nominal=nominal)
-        return self.avoider.command(sit), carrot
+        return self._situation(u, s, carrot, near, neighbours, dt, nominal=nominal), carrot
 
     def _loiter(
         self,
@@ -578,18 +619,66 @@ class Simulator:
         near: tuple[ObstacleView, ...],
         neighbours: tuple[Neighbour, ...],
         dt: float,
-    ) -> Command:
+    ) -> Command | Situation:
+        """A UAV loitering about its centre: plain loiter guidance, or the avoider's
+        situation when an obstacle or another UAV (within ``influence_m``) is near."""
         from uavfleet.vehicles.kinematics import loiter_command
 
         assert u.loiter_center is not None
-        close = [
-            n
-            for n in neighbours
-            if dist(n.position, s.position) < self.scenario.avoidance.influence_m
-        ]
-        if not near and not close:
+        if not near and not self._crowded(u, self.scenario.avoidance.influence_m):
             return loiter_command(u.spec, s, u.loiter_center)
-        return self.avoider.command(self._situation(u, s, u.loiter_center, near, neighbours, dt))
+        return self._situation(u, s, u.loiter_center, near, neighbours, dt)
+
+    def _crowded(self, u: UAVRecord, r: float) -> bool:
+        """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
+        i = self._seen_at[u.id]
+        return self._anyone_within(i, self._seen, self._seen_xy, r)
+
+    @staticmethod
+    def _anyone_within(i: int, seen: Sequence[Neighbour], xy: np.ndarray, r: float) -> bool:
+        """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
+        :func:`~uavfleet.sim.state.dist` says: numpy screens the fleet, only the UAVs near
+        ``r`` are measured again."""
+        p = seen[i].position
+        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        d[i] = math.inf
+        cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9)
+        return any(dist(seen[j].position, p) < r for j in cand.tolist())
+
+    @staticmethod
+    def _apply(
+        alive: Sequence[UAVRecord],
+        cmds: Sequence[Command | None],
+        targets: Sequence[XY | None],
+        t: float,
+        dt: float,
+    ) -> dict[str, UAVState]:
+        """Every driver acts on its order. The plain kinematic vehicles (exactly
+        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
+        of its state) are stepped together by
+        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
+        other driver gets its own ``apply`` call."""
+        orders = [c for c in cmds if c is not None]
+        assert len(orders) == len(alive)
+        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
+        stepped: dict[int, UAVState] = {}
+        if len(plain) > 1:
+            got = step_many(
+                [alive[i].driver.spec for i in plain],
+                [alive[i].driver.state() for i in plain],
+                [orders[i] for i in plain],
+                dt,
+            )
+            for i, st in zip(plain, got, strict=True):
+                drv = alive[i].driver
+                assert isinstance(drv, SimulatedVehicle)
+                drv._state = st  # what its apply would have set
+                stepped[i] = st
+        out: dict[str, UAVState] = {}
+        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
+            st_i = stepped.get(i)
+            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
+        return out
 
     def _situation(
         self,
@@ -629,17 +718,46 @@ class Simulator:
         for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
             self._on_detection(d)
 
-    def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:
-        """Obstacles the avoider should see: within what the vehicle can cover over the
-        horizon plus the influence distance and the margin (the avoider filters finer)."""
+    def _near_all(
+        self,
+        alive: Sequence[UAVRecord],
+        states: Mapping[str, UAVState],
+        views: Sequence[tuple[PopUpTrack, ObstacleView]],
+    ) -> list[tuple[ObstacleView, ...]]:
+        """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
+        over the horizon plus the influence distance and the margin (the avoider filters
+        finer); static ones in index order (one spatial query for the whole tick), then the
+        pop-ups it knows. A UAV seeing the same static obstacles as at its last tick gets
+        the same tuple back (the avoider caches its tables by identity)."""
         av = self.scenario.avoidance
-        reach = s.speed_mps * max(av.horizon_s, 2.0) + av.influence_m + self.scenario.margin_m
-        p = Point(s.position)
-        static: list[ObstacleView] = []
+        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
+        reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
+        static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
         if self._static_views:
-            idx = self._static_tree.query(p, predicate="dwithin", distance=reach)
-            static = [self._static_views[int(i)] for i in sorted(idx)]
-        return tuple(static) + tuple(v for v in dynamic if v.polygon.distance(p) <= reach)
+            pts = shapely.points([states[u.id].position for u in alive])
+            hit = self._static_tree.query(pts, predicate="dwithin", distance=np.array(reach))
+            by_uav: list[list[int]] = [[] for _ in alive]
+            for i, j in zip(hit[0].tolist(), hit[1].tolist(), strict=True):
+                by_uav[i].append(j)
+            for i, u in enumerate(alive):
+                idx = tuple(sorted(by_uav[i]))
+                last = self._near_cache.get(u.id)
+                if last is not None and last[0] == idx:
+                    static[i] = last[1]
+                else:
+                    static[i] = tuple(self._static_views[j] for j in idx)
+                    self._near_cache[u.id] = (idx, static[i])
+        if not views:
+            return static
+        out = []
+        for i, u in enumerate(alive):
+            known = [v for tr, v in views if self._knows(u, tr)]
+            if not known:
+                out.append(static[i])
+                continue
+            p = Point(states[u.id].position)
+            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
+        return out
 
     # -- measurements -----------------------------------------------------------------------
     def _check_start(self, t: float) -> None:

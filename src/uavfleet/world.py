@@ -17,6 +17,8 @@ from types import MappingProxyType
 
 from shapely.geometry import Polygon
 
+from uavfleet.environment import EnvironmentConfig
+
 Point = tuple[float, float]
 Ring = tuple[Point, ...]
 
@@ -255,6 +257,7 @@ class Scenario:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     avoidance: AvoidanceConfig = field(default_factory=AvoidanceConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
     schema_version: int = 1
 
     def uav(self, uav_id: str) -> UAVSpec:

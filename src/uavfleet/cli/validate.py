@@ -26,7 +26,30 @@ def summary(s: Scenario) -> str:
         area = f"{fmt(x1 - x0)} m x {fmt(y1 - y0)} m ([{', '.join(fmt(v) for v in s.area_m)}])"
     else:
         area = "unbounded"
-    return f"{s.name}: {counts}\n  area {area}, margin {fmt(s.margin_m)} m"
+    out = f"{s.name}: {counts}\n  area {area}, margin {fmt(s.margin_m)} m"
+    env = environment_line(s)
+    return out + (f"\n  {env}" if env else "")
+
+
+def environment_line(s: Scenario) -> str:
+    """The disturbances that are on, in one line (empty when the world is perfect)."""
+    e = s.environment
+    parts: list[str] = []
+    if e.wind.enabled:
+        parts.append(
+            f"wind {fmt(e.wind.speed_mps)} m/s from {fmt(e.wind.from_deg)} deg"
+            + (f", gusts {fmt(e.wind.gust_mps)} m/s" if e.wind.gust_mps > 0 else "")
+        )
+    if e.navigation.enabled:
+        parts.append(
+            f"navigation noise {fmt(e.navigation.position_sigma_m)} m, "
+            f"{fmt(e.navigation.heading_sigma_deg)} deg"
+        )
+    if e.comms.enabled:
+        parts.append(f"message loss {fmt(e.comms.loss)}, latency {fmt(e.comms.latency_s)} s")
+    if e.detection.enabled:
+        parts.append(f"detection probability {fmt(e.detection.probability)}")
+    return ("environment: " + "; ".join(parts)) if parts else ""
 
 
 @app.command()
@@ -36,7 +59,8 @@ def validate(files: tuple[str, ...], quiet: bool) -> None:
     """Check scenario FILEs (YAML or JSON, schema_version 1).
 
     A valid file gets a short summary on stdout (name, counts of UAVs, tasks,
-    obstacles, pop-ups and events, area and margin). An invalid one gets every
+    obstacles, pop-ups and events, area and margin, the environment's disturbances
+    when any is on). An invalid one gets every
     problem on stderr, each with its field path (such as uavs[2].position) and line.
     Exit status 0 when every file is valid, 2 otherwise.
     """

@@ -23,6 +23,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from uavfleet.environment import (
+    CommsConfig,
+    DetectionConfig,
+    EnvironmentConfig,
+    NavigationConfig,
+    WindConfig,
+)
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.scenario.geodetic import ToLocal, geodetic_problems, xy
 from uavfleet.scenario.problems import format_loc, labelled, problems_of, with_line
@@ -30,6 +37,7 @@ from uavfleet.scenario.read import read_data, yaml_lines
 from uavfleet.scenario.schema import (
     SCHEMA_VERSION,
     AvoidanceModel,
+    EnvironmentModel,
     EventModel,
     ScenarioModel,
     SimModel,
@@ -135,6 +143,18 @@ def _event(
     return TaskAddedEvent(at_s=float(e.at_s), task=_task(e.task, conv))
 
 
+def _environment(e: EnvironmentModel) -> EnvironmentConfig:
+    def fields(model: Any) -> dict[str, float]:
+        return {k: float(getattr(model, k)) for k in type(model).model_fields}
+
+    return EnvironmentConfig(
+        wind=WindConfig(**fields(e.wind)),
+        navigation=NavigationConfig(**fields(e.navigation)),
+        comms=CommsConfig(**fields(e.comms)),
+        detection=DetectionConfig(**fields(e.detection)),
+    )
+
+
 def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
     """Convert a parsed file to core values; also returns conversion problems (events).
 
@@ -209,6 +229,7 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
         planning=PlanningConfig(algorithm=p.algorithm, budget_s=float(p.budget_s)),
         avoidance=AvoidanceConfig(**{k: getattr(v, k) for k in AvoidanceModel.model_fields}),
         sim=SimConfig(**{k: getattr(s, k) for k in SimModel.model_fields}),
+        environment=_environment(m.environment),
         schema_version=m.schema_version,
     )
     return scenario, problems

@@ -26,6 +26,12 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
+from uavfleet.environment import (
+    CommsConfig,
+    DetectionConfig,
+    NavigationConfig,
+    WindConfig,
+)
 from uavfleet.world import (
     AssignmentConfig,
     AvoidanceConfig,
@@ -178,6 +184,50 @@ class SimModel(_Model):
     seed: Int = _S.seed
 
 
+_W, _N, _C, _D = WindConfig(), NavigationConfig(), CommsConfig(), DetectionConfig()
+
+
+class WindModel(_Model):
+    """``environment.wind``: see :class:`~uavfleet.environment.WindConfig` (m/s, compass
+    degrees the wind blows from, m/s, m)."""
+
+    speed_mps: Num = _W.speed_mps
+    from_deg: Num = _W.from_deg
+    gust_mps: Num = _W.gust_mps
+    length_scale_m: Num = _W.length_scale_m
+
+
+class NavigationModel(_Model):
+    """``environment.navigation``: see :class:`~uavfleet.environment.NavigationConfig`."""
+
+    position_sigma_m: Num = _N.position_sigma_m
+    heading_sigma_deg: Num = _N.heading_sigma_deg
+    correlation_s: Num = _N.correlation_s
+
+
+class CommsModel(_Model):
+    """``environment.comms``: see :class:`~uavfleet.environment.CommsConfig`."""
+
+    loss: Num = _C.loss
+    latency_s: Num = _C.latency_s
+
+
+class DetectionModel(_Model):
+    """``environment.detection``: see :class:`~uavfleet.environment.DetectionConfig`."""
+
+    probability: Num = _D.probability
+
+
+class EnvironmentModel(_Model):
+    """``environment:`` the disturbances (all off by default); see
+    :mod:`uavfleet.environment`."""
+
+    wind: WindModel = Field(default_factory=WindModel)
+    navigation: NavigationModel = Field(default_factory=NavigationModel)
+    comms: CommsModel = Field(default_factory=CommsModel)
+    detection: DetectionModel = Field(default_factory=DetectionModel)
+
+
 DEFAULT_MARGIN_M = 2.0
 
 
@@ -200,6 +250,7 @@ class ScenarioModel(_Model):
     planning: PlanningModel = Field(default_factory=PlanningModel)
     avoidance: AvoidanceModel = Field(default_factory=AvoidanceModel)
     sim: SimModel = Field(default_factory=SimModel)
+    environment: EnvironmentModel = Field(default_factory=EnvironmentModel)
 
 
 def model_at(loc: tuple[int | str, ...]) -> type[BaseModel] | None:

@@ -303,6 +303,28 @@ class _Checker:
         self.at_most("sim.stall_timeout_s", m.stall_timeout_s, TIME_MAX_S, " s")
         if not 0 <= m.seed <= SEED_MAX:
             self.add("sim.seed", f"must be in [0, 2**63 - 1], got {m.seed}")
+        self.environment()
+
+    def environment(self) -> None:
+        """``environment:`` values within their physical ranges, and a steady wind every
+        UAV can fly against: at or above a UAV's airspeed a fixed-wing is blown backwards
+        and a multirotor cannot hold a track into the wind."""
+        from uavfleet.environment import config_problems
+
+        env = self.s.environment
+        bad = config_problems(env)
+        for path, msg in bad:
+            self.add(path, msg)
+        if any(p == "environment.wind.speed_mps" for p, _ in bad):
+            return
+        w = env.wind.speed_mps
+        for i, u in enumerate(self.s.uavs):
+            if w > 0 and _finite(u.speed_mps) and w >= u.speed_mps:
+                self.add(
+                    "environment.wind.speed_mps",
+                    f"{fmt(w)} m/s is not below uavs[{i}] ({u.id})'s speed_mps "
+                    f"{fmt(u.speed_mps)} m/s: it could not make way against the wind",
+                )
 
     def ticks(self, dt_s: float, t_max_s: float) -> None:
         """The run must be affordable: ticks and UAV-ticks within their limits."""

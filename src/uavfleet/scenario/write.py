@@ -16,7 +16,16 @@ from typing import Any
 import yaml
 
 from uavfleet.io.files import atomic_write_text as write_atomic
-from uavfleet.scenario.schema import AssignmentModel, AvoidanceModel, PlanningModel, SimModel
+from uavfleet.scenario.schema import (
+    AssignmentModel,
+    AvoidanceModel,
+    CommsModel,
+    DetectionModel,
+    NavigationModel,
+    PlanningModel,
+    SimModel,
+    WindModel,
+)
 from uavfleet.world import DEFAULT_ACCEL_MPS2, Scenario, Task, UAVLostEvent
 
 
@@ -130,6 +139,18 @@ def scenario_to_dict(s: Scenario, *, full: bool = False) -> dict[str, Any]:
         sec = _section(getattr(s, key), model, full)
         if sec:
             d[key] = sec
+    env: dict[str, Any] = {}
+    for key, sub in (
+        ("wind", WindModel),
+        ("navigation", NavigationModel),
+        ("comms", CommsModel),
+        ("detection", DetectionModel),
+    ):
+        sec = _section(getattr(s.environment, key), sub, full)
+        if sec:
+            env[key] = sec
+    if env:
+        d["environment"] = env
     return d
 
 

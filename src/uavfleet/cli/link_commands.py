@@ -153,6 +153,13 @@ def import_zones(
 @click.option(
     "--duration", type=float, help="Stop after this many seconds (default: run until killed)."
 )
+@click.option(
+    "--wind",
+    metavar="SPEED@FROM",
+    help="Steady wind: SPEED in m/s @ the compass direction it blows FROM, in degrees "
+    "clockwise from north (5@270: 5 m/s from the west, drifting the aircraft east). "
+    "SPEED must be below the airspeed.  [default: no wind]",
+)
 def sim_vehicle(
     uav_id: str,
     port: int,
@@ -170,6 +177,7 @@ def sim_vehicle(
     key_file: Path | None,
     signing_state: Path | None,
     duration: float | None,
+    wind: str | None,
 ) -> None:
     """Run a simulated fixed-wing aircraft that speaks MAVLink 2 over UDP.
 
@@ -232,6 +240,7 @@ def sim_vehicle(
         speed_mps=15.0 if speed_mps is None else speed_mps,
         turn_rate_dps=30.0 if turn_rate_dps is None else turn_rate_dps,
         system_id=system_id,
+        wind_mps=parse_wind(wind, 15.0 if speed_mps is None else speed_mps),
     )
     stop = threading.Event()
 
@@ -274,3 +283,30 @@ def sim_vehicle(
         f"{len(vehicle.stats.commands_accepted)} commands accepted, {rejected} messages rejected",
         err=True,
     )
+
+
+def parse_wind(text: str | None, airspeed_mps: float) -> tuple[float, float]:
+    """``--wind SPEED@FROM`` (m/s @ compass degrees the wind blows from) as the air's east
+    and north velocity (m/s); ``(0, 0)`` for None. A bad value is an
+    :class:`~uavfleet.errors.InputError` naming ``--wind``."""
+    import math
+
+    from uavfleet.environment import WindConfig
+    from uavfleet.errors import InputError
+
+    if text is None:
+        return (0.0, 0.0)
+    speed_s, sep, from_s = text.partition("@")
+    try:
+        speed, from_deg = float(speed_s), float(from_s)
+    except ValueError:
+        speed = from_deg = math.nan
+    if not sep or not (math.isfinite(speed) and math.isfinite(from_deg)):
+        raise InputError(f"--wind: expected SPEED@FROM such as 5@270 (m/s @ deg), got {text!r}")
+    if not 0.0 <= speed < airspeed_mps:
+        raise InputError(
+            f"--wind: {speed:g} m/s must be >= 0 and below the airspeed ({airspeed_mps:g} m/s)"
+        )
+    if not -360.0 <= from_deg <= 360.0:
+        raise InputError(f"--wind: direction {from_deg:g} deg must be within [-360, 360]")
+    return WindConfig(speed_mps=speed, from_deg=from_deg).steady_mps

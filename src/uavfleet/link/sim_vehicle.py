@@ -9,7 +9,10 @@ with that key is rejected by the parser and counted, never acted on.
 
 It flies at constant airspeed with a bounded turn rate (uavfleet's fixed-wing model) in a
 local east-north frame about its start point; on reaching a go-to target it circles it,
-as ArduPlane does in GUIDED mode. It starts loitering about its start point.
+as ArduPlane does in GUIDED mode. It starts loitering about its start point. In a steady
+wind (``wind_mps``) the air mass carries it: its ground velocity is the air velocity plus
+the wind, its guidance steers the course over the ground (so it crabs into a crosswind)
+and its telemetry reports ground velocity (``GLOBAL_POSITION_INT``) beside airspeed.
 """
 
 from __future__ import annotations
@@ -101,6 +104,7 @@ class SimVehicleConfig:
     component_id: int = 1
     loiter_radius_m: float | None = None
     mission_drop_once: tuple[int, ...] = ()
+    wind_mps: tuple[float, float] = (0.0, 0.0)  # the air's velocity, east and north (m/s)
 
     @property
     def mav_system_id(self) -> int:
@@ -184,7 +188,7 @@ class SimVehicle:
             now = self._clock()
             dt = 1.0 / self.config.physics_hz
             while now - self._t_phys >= dt:
-                self.state = fly_step(self.spec, self.state, self._guidance(), dt)
+                self.state = self._drift(fly_step(self.spec, self.state, self._guidance(), dt), dt)
                 self._t_phys += dt
             self.missions.tick()
             if now >= self._next_hb:
@@ -237,6 +241,25 @@ class SimVehicle:
         with self._lock:
             return self.state, self.mode, self.target
 
+    # -- wind -------------------------------------------------------------------------
+
+    def _drift(self, state: UAVState, dt: float) -> UAVState:
+        """``state`` moved ``dt`` seconds with the air mass (nothing without wind)."""
+        we, wn = self.config.wind_mps
+        if we == 0.0 and wn == 0.0:
+            return state
+        x, y = state.position
+        pos = (x + we * dt, y + wn * dt)
+        return UAVState(state.id, state.t_s, pos, state.heading_rad, state.speed_mps)
+
+    def ground_velocity(self) -> tuple[float, float]:
+        """East and north ground velocity (m/s): air velocity plus the wind."""
+        st, (we, wn) = self.state, self.config.wind_mps
+        return (
+            st.speed_mps * math.cos(st.heading_rad) + we,
+            st.speed_mps * math.sin(st.heading_rad) + wn,
+        )
+
     # -- guidance ---------------------------------------------------------------------
 
     def _guidance(self) -> Command:
@@ -255,7 +278,9 @@ class SimVehicle:
             ux, uy = -dx / d, -dy / d  # unit vector from the centre to the vehicle
             k = max(-1.0, min(1.0, (r - d) / r))  # > 0 inside the circle: steer outwards
             desired = math.atan2(ux + k * uy, -uy + k * ux)
-        err = _wrap(desired - self.state.heading_rad)
+        ve, vn = self.ground_velocity()  # steer the course over the ground, not the nose
+        course = math.atan2(vn, ve) if math.hypot(ve, vn) > 1e-9 else self.state.heading_rad
+        err = _wrap(desired - course)
         wmax = self.spec.max_turn_rate_rad_s
         return Command(max(-wmax, min(wmax, 2.0 * err)), self.spec.speed_mps)
 
@@ -387,8 +412,7 @@ class SimVehicle:
         st = self.state
         east, north = st.position
         lat, lon, _ = self.home.to_geodetic(east, north)
-        ve = st.speed_mps * math.cos(st.heading_rad)
-        vn = st.speed_mps * math.sin(st.heading_rad)
+        ve, vn = self.ground_velocity()
         hdg = compass_deg(st.heading_rad)
         amsl = self.home.alt_m + self.alt_m
         mav = self.conn.mav
@@ -404,4 +428,4 @@ class SimVehicle:
             round(hdg * 100) % 36000,
         )
         mav.local_position_ned_send(boot_ms, north, east, -self.alt_m, vn, ve, 0.0)
-        mav.vfr_hud_send(st.speed_mps, st.speed_mps, round(hdg) % 360, 50, amsl, 0.0)
+        mav.vfr_hud_send(st.speed_mps, math.hypot(ve, vn), round(hdg) % 360, 50, amsl, 0.0)

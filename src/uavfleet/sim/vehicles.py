@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from uavfleet.world import Command, Point, UAVSpec, UAVState
+from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
 
 
 class VehicleDriver(Protocol):
@@ -43,4 +43,51 @@ class SimulatedVehicle:
         from uavfleet.vehicles.kinematics import step
 
         self._state = step(self.spec, self._state, command, dt_s)
+        return self._state
+
+
+class WindVehicle:
+    """The kinematic model in a moving air mass (:mod:`uavfleet.vehicles.wind`): its state
+    is what navigation sees, course over the ground (``heading_rad``) and ground speed;
+    the air heading of a fixed-wing is kept inside. Before each :meth:`apply` the
+    simulator sets the tick's wind with :meth:`set_wind`: ``steady`` (what the autopilot
+    corrects for) and ``actual`` (steady plus gust, what moves it), east/north m/s."""
+
+    def __init__(self, spec: UAVSpec, steady: Point, state: UAVState | None = None) -> None:
+        from uavfleet.vehicles.wind import start_in_wind
+
+        self.spec = spec
+        start = state or UAVState(
+            id=spec.id,
+            t_s=0.0,
+            position=spec.position,
+            heading_rad=spec.heading_rad,
+            speed_mps=spec.speed_mps,
+        )
+        self._state, self._air = start_in_wind(spec, start, steady)
+        self._steady: Point = steady
+        self._actual: Point = steady
+
+    @property
+    def air_heading_rad(self) -> float:
+        """Where the nose points (rad): the course plus the crab angle."""
+        return self._air.heading_rad
+
+    def set_wind(self, steady: Point, actual: Point) -> None:
+        self._steady, self._actual = steady, actual
+
+    def state(self) -> UAVState:
+        return self._state
+
+    def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
+        from uavfleet.vehicles.wind import fixed_wing_step, multirotor_step
+
+        if self.spec.kind is VehicleKind.FIXED_WING:
+            self._state, self._air = fixed_wing_step(
+                self.spec, self._state, self._air, command, dt_s, self._steady, self._actual
+            )
+        else:
+            self._state = multirotor_step(
+                self.spec, self._state, command, dt_s, self._steady, self._actual
+            )
         return self._state

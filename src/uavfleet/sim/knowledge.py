@@ -1,7 +1,9 @@
 """What the fleet knows of the pop-up obstacles, and when it learns it (sensing).
 
 A pop-up *appears* at its scheduled time; it becomes *known* when a UAV senses it (within
-``sensor_range_m``), or at once when sensing is off. With ``share_detections`` a
+``sensor_range_m``, and on each sensing tick only with the ``environment.detection``
+probability: ``detects(uav)`` draws it), or at once when sensing is off (detection
+probability then plays no part). With ``share_detections`` a
 detection is everybody's; without, each UAV knows only what it sensed itself. This piece
 owns the per-pop-up records and returns what happened as :class:`Detection` values; the
 simulator decides what follows (a static pop-up joins the planner's map, paths it blocks
@@ -10,7 +12,7 @@ are replanned), so nothing here calls back into the loop.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from shapely.geometry import Point, Polygon
@@ -84,9 +86,16 @@ class Knowledge:
             tr.seen_by.add(uid)
         return Detection(t, tr, uid, first)
 
-    def sense(self, t: float, positions: Mapping[str, XY]) -> Iterator[Detection]:
+    def sense(
+        self,
+        t: float,
+        positions: Mapping[str, XY],
+        detects: Callable[[str], bool] | None = None,
+    ) -> Iterator[Detection]:
         """The detections at ``t`` of the UAVs at ``positions`` (id -> m, visiting order),
-        one at a time: the caller acts on each before the next is looked for."""
+        one at a time: the caller acts on each before the next is looked for. A UAV in
+        range of a pop-up it does not know detects it when ``detects(uav)`` says so (one
+        draw per UAV per pop-up in range per tick; None: always)."""
         if not self.cfg.sensing:
             return
         rng = self.cfg.sensor_range_m
@@ -97,7 +106,7 @@ class Knowledge:
             for uid, pos in positions.items():
                 if tr.known and (self.cfg.share_detections or uid in tr.seen_by):
                     continue
-                if shape.distance(Point(pos)) <= rng:
+                if shape.distance(Point(pos)) <= rng and (detects is None or detects(uid)):
                     yield self._learn(t, tr, uid)
 
     def knows(self, uid: str, tr: PopUpTrack) -> bool:

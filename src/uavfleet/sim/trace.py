@@ -29,6 +29,9 @@ from uavfleet.io.files import atomic_write_text
 from uavfleet.world import Scenario, natural_key
 
 TRAJECTORY_HEADER = ("t_s", "uav", "x_m", "y_m", "heading_deg", "speed_mps")
+BELIEVED_HEADER = ("t_s", "uav", "x_m", "y_m", "heading_deg")
+"""``believed.csv``: what each UAV believed of itself (written only with navigation noise;
+``trajectory.csv`` keeps the truth and its header, so readers of old runs are unaffected)."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,10 @@ class Trace:
     ``times``: (n,) tick times (s). ``uav_ids``: vehicle ids (sorted). ``states``:
     (n, m, 4) array of x (m), y (m), heading (rad, CCW from east), speed (m/s);
     ``alive``: (n, m) booleans (a lost UAV's rows after its loss are NaN and False).
+    ``states`` is the truth. In wind, heading is the course over the ground and speed the
+    ground speed. ``believed``: (n, m, 3) x (m), y (m), heading (rad) as each UAV believed
+    them (its navigation solution), present only when navigation noise was on (None: the
+    belief was the truth).
     """
 
     scenario: Scenario | None
@@ -66,6 +73,7 @@ class Trace:
     alive: npt.NDArray[np.bool_]
     events: tuple[TraceEvent, ...]
     summary: Mapping[str, Any] = field(default_factory=dict)
+    believed: npt.NDArray[np.float64] | None = None
 
     def events_of(self, *types: str) -> Iterator[TraceEvent]:
         return (e for e in self.events if e.type in types)
@@ -73,6 +81,13 @@ class Trace:
     def track(self, uav: str) -> npt.NDArray[np.float64]:
         """(n, 2) positions (m) of one UAV over time (NaN after it was lost)."""
         return self.states[:, self.uav_ids.index(uav), :2]
+
+    def believed_track(self, uav: str) -> npt.NDArray[np.float64]:
+        """(n, 2) positions (m) ``uav`` believed it was at (its true track without
+        navigation noise)."""
+        if self.believed is None:
+            return self.track(uav)
+        return self.believed[:, self.uav_ids.index(uav), :2]
 
     def at(self, t_s: float) -> int:
         """Index of the last tick at or before ``t_s``."""
@@ -84,6 +99,9 @@ class Trace:
         h.update(np.ascontiguousarray(np.round(self.times, 9)).tobytes())
         h.update(np.ascontiguousarray(np.nan_to_num(np.round(self.states, 9), nan=1e300)).tobytes())
         h.update(",".join(self.uav_ids).encode())
+        if self.believed is not None:  # absent in a perfect world: fingerprints of before
+            b = np.nan_to_num(np.round(self.believed, 9), nan=1e300)
+            h.update(np.ascontiguousarray(b).tobytes())
         for e in self.events:
             d = {k: v for k, v in e.to_json().items() if not k.endswith("_ms")}
             h.update(json.dumps(d, sort_keys=True, default=str).encode())
@@ -103,9 +121,21 @@ def trajectory_rows(trace: Trace) -> Iterator[tuple[str, ...]]:
             yield (f"{t:.3f}", uid, f"{x:.4f}", f"{y:.4f}", f"{hd:.3f}", f"{v:.4f}")
 
 
+def believed_rows(trace: Trace) -> Iterator[tuple[str, ...]]:
+    """``believed.csv`` rows (live UAVs only), like :func:`trajectory_rows`."""
+    if trace.believed is None:
+        return
+    for k, t in enumerate(trace.times):
+        for j, uid in enumerate(trace.uav_ids):
+            if not trace.alive[k, j]:
+                continue
+            x, y, h = trace.believed[k, j]
+            yield (f"{t:.3f}", uid, f"{x:.4f}", f"{y:.4f}", f"{math.degrees(h) % 360.0:.3f}")
+
+
 def write_run(trace: Trace, out_dir: str | os.PathLike[str]) -> Path:
     """Write ``trajectory.csv``, ``events.jsonl``, ``summary.json`` and ``scenario.yaml``
-    into ``out_dir`` (created). Each file is written to a temporary name and renamed."""
+    (and ``believed.csv`` when the trace has believed states) into ``out_dir`` (created). Each file is written to a temporary name and renamed."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     import io
@@ -115,6 +145,14 @@ def write_run(trace: Trace, out_dir: str | os.PathLike[str]) -> Path:
     w.writerow(TRAJECTORY_HEADER)
     w.writerows(trajectory_rows(trace))
     atomic_write_text(out / "trajectory.csv", buf.getvalue())
+    if trace.believed is not None:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(BELIEVED_HEADER)
+        w.writerows(believed_rows(trace))
+        atomic_write_text(out / "believed.csv", buf.getvalue())
+    elif (out / "believed.csv").exists():
+        (out / "believed.csv").unlink()  # a previous run's, not this one's
     lines = [json.dumps(e.to_json(), sort_keys=False, default=_json_default) for e in trace.events]
     atomic_write_text(out / "events.jsonl", "\n".join(lines) + ("\n" if lines else ""))
     atomic_write_text(
@@ -167,6 +205,24 @@ def read_run(run_dir: str | os.PathLike[str]) -> Trace:
         k, j = tindex[float(r[0])], ids.index(r[1])
         states[k, j] = (float(r[2]), float(r[3]), math.radians(float(r[4])), float(r[5]))
         alive[k, j] = True
+    believed = None
+    bel = d / "believed.csv"
+    if bel.is_file():
+        believed = np.full((len(times_sorted), len(ids), 3), np.nan)
+        with bel.open(encoding="utf-8", newline="") as f:
+            reader = csv.reader(f)
+            header = tuple(next(reader, ()))
+            if header != BELIEVED_HEADER:
+                raise InputError(f"{bel}: unexpected header {header}")
+            for r in reader:
+                kk = tindex.get(float(r[0]))
+                if kk is None or r[1] not in ids:
+                    raise InputError(f"{bel}: row {r[:2]} has no row in trajectory.csv")
+                believed[kk, ids.index(r[1])] = (
+                    float(r[2]),
+                    float(r[3]),
+                    math.radians(float(r[4])),
+                )
     events: list[TraceEvent] = []
     ev = d / "events.jsonl"
     if ev.is_file():
@@ -192,4 +248,5 @@ def read_run(run_dir: str | os.PathLike[str]) -> Trace:
         alive=alive,
         events=tuple(events),
         summary=summary,
+        believed=believed,
     )

@@ -1,0 +1,182 @@
+"""The run's imperfect world: the scenario's ``environment:`` made into per-UAV random
+streams from the run's seed, asked by the simulator once per tick.
+
+Every draw comes from :class:`~uavfleet.environment.SeedTree` streams named by what they
+drive and by UAV (``wind/uav3``, ``navigation/uav3``, ``detection/uav3``,
+``comms/positions/uav3``), so one UAV's draws never depend on how many others there are
+or in which order they are visited. With everything off, nothing is drawn and the
+simulator runs exactly as in a perfect world (the seed is then inert).
+
+What each disturbance does to the mission:
+
+* **wind** (:class:`~uavfleet.environment.WindField`): each tick's wind per UAV, steady
+  plus turbulence, handed to its :class:`~uavfleet.sim.vehicles.WindVehicle`;
+* **navigation** (:class:`~uavfleet.environment.NavigationNoise`): the state a UAV
+  *believes* (position and course off by the error), which its guidance, avoidance, task
+  completion, progress watch and plans use; the safety measurements use the truth;
+* **detection** (:class:`~uavfleet.environment.Detector`): whether a UAV's sensing tick
+  detects a pop-up it is within range of;
+* **comms** (:class:`PositionLinks`): the other UAVs' positions as a UAV's avoider knows
+  them: broadcast every tick (the believed state), each message lost with probability
+  ``loss`` and delivered ``latency_s`` later; a receiver extrapolates the last message it
+  got along its velocity to now (dead reckoning). Messages of the assignment layer are
+  the negotiation's business.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from uavfleet.environment import (
+    CommsConfig,
+    Detector,
+    EnvironmentConfig,
+    NavigationNoise,
+    SeedTree,
+    WindField,
+)
+from uavfleet.world import Point, UAVState
+
+
+@dataclass(frozen=True)
+class PositionReport:
+    """What one UAV broadcasts about itself: sent at ``t_s`` (s), position (m) and ground
+    velocity (m/s) as it believes them."""
+
+    sender: str
+    t_s: float
+    position: Point
+    velocity: Point
+
+    def at(self, t_s: float) -> Point:
+        """The position extrapolated to ``t_s`` along the velocity (m)."""
+        age = max(0.0, t_s - self.t_s)
+        return (
+            self.position[0] + self.velocity[0] * age,
+            self.position[1] + self.velocity[1] * age,
+        )
+
+
+class PositionLinks:
+    """The UAV-to-UAV position broadcasts: for every receiver, the last report it got from
+    each sender. Per receiver one stream (``comms/positions/<receiver>``), one draw per
+    sender per tick in id order; the delay is the same for every message, so each
+    receiver's queue stays in send order."""
+
+    def __init__(
+        self,
+        config: CommsConfig,
+        ids: Sequence[str],
+        seeds: SeedTree,
+        start: Sequence[PositionReport],
+    ) -> None:
+        self.config = config
+        self.ids = tuple(ids)
+        self._rng = {r: seeds.rng(f"comms/positions/{r}") for r in self.ids}
+        self._queue: dict[str, deque[PositionReport]] = {r: deque() for r in self.ids}
+        # the mission plan tells everybody where everybody starts
+        self.last: dict[str, dict[str, PositionReport]] = {
+            r: {p.sender: p for p in start if p.sender != r} for r in self.ids
+        }
+        self.sent = 0
+        self.dropped = 0
+
+    def broadcast(self, t_s: float, reports: Sequence[PositionReport]) -> None:
+        """Every report of ``reports`` (one per live sender, in id order) offered to every
+        other live UAV at ``t_s``; those due by ``t_s`` are delivered at once."""
+        senders = {p.sender for p in reports}
+        loss, latency = self.config.loss, self.config.latency_s
+        for r in self.ids:
+            if r not in senders:
+                continue
+            out = [p for p in reports if p.sender != r]
+            if not out:
+                continue
+            self.sent += len(out)
+            draws = self._rng[r].random(len(out)) if loss > 0 else None
+            q = self._queue[r]
+            for i, p in enumerate(out):
+                if draws is not None and draws[i] < loss:
+                    self.dropped += 1
+                    continue
+                q.append(PositionReport(p.sender, p.t_s + latency, p.position, p.velocity))
+            last = self.last[r]
+            while q and q[0].t_s <= t_s + 1e-9:
+                m = q.popleft()
+                sent_at = m.t_s - latency  # stored as the delivery time while queued
+                last[m.sender] = PositionReport(m.sender, sent_at, m.position, m.velocity)
+
+    def known(self, receiver: str, t_s: float) -> dict[str, tuple[Point, Point, float]]:
+        """What ``receiver`` knows of the others at ``t_s``: sender -> (extrapolated
+        position m, velocity m/s, age of the report s)."""
+        return {
+            s: (p.at(t_s), p.velocity, t_s - p.t_s) for s, p in self.last.get(receiver, {}).items()
+        }
+
+
+class Disturbances:
+    """The disturbances of one run (see the module doc). Build with the scenario's
+    environment, the UAVs' start states (id order) and the run's seed."""
+
+    def __init__(self, config: EnvironmentConfig, start: Sequence[UAVState], seed: int) -> None:
+        self.config = config
+        self.seeds = SeedTree(seed)
+        ids = [s.id for s in start]
+        self.ids = tuple(ids)
+        self.wind = WindField(config.wind, ids, self.seeds) if config.wind.enabled else None
+        self.navigation = (
+            NavigationNoise(config.navigation, ids, self.seeds)
+            if config.navigation.enabled
+            else None
+        )
+        self.detectors = (
+            {u: Detector(config.detection, self.seeds.rng(f"detection/{u}")) for u in ids}
+            if config.detection.enabled
+            else None
+        )
+        self.positions = (
+            PositionLinks(config.comms, ids, self.seeds, [report(s) for s in start])
+            if config.comms.enabled
+            else None
+        )
+        self._wind_now: dict[str, Point] = {}
+
+    @property
+    def steady_wind(self) -> Point:
+        """The steady wind (east, north m/s); (0, 0) without wind."""
+        return self.config.wind.steady_mps if self.wind is not None else (0.0, 0.0)
+
+    def advance_wind(self, dt_s: float, airspeed_mps: Mapping[str, float]) -> dict[str, Point]:
+        """The wind each UAV meets over the coming tick (m/s), turbulence advanced."""
+        if self.wind is None:
+            return {}
+        self._wind_now = self.wind.step(dt_s, dict(airspeed_mps))
+        return self._wind_now
+
+    def believed(self, truth: UAVState) -> UAVState:
+        """What the UAV believes of itself (the truth without navigation noise)."""
+        if self.navigation is None:
+            return truth
+        pos, heading = self.navigation.believed(truth.id, truth.position, truth.heading_rad)
+        return UAVState(truth.id, truth.t_s, pos, heading, truth.speed_mps, truth.alive)
+
+    def advance_navigation(self, dt_s: float) -> None:
+        if self.navigation is not None:
+            self.navigation.step(dt_s)
+
+    def detects(self, uav: str) -> bool:
+        """One sensing tick of ``uav`` on a pop-up in its range: detected or not."""
+        return self.detectors is None or self.detectors[uav].detects()
+
+
+def report(s: UAVState) -> PositionReport:
+    """``s`` as a position broadcast (its ground velocity from course and speed)."""
+    return PositionReport(
+        s.id,
+        s.t_s,
+        s.position,
+        (s.speed_mps * math.cos(s.heading_rad), s.speed_mps * math.sin(s.heading_rad)),
+    )

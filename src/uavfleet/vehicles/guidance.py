@@ -77,6 +77,28 @@ class PathFollower:
             break
         return self if i == self.index else PathFollower(self.path, i, self.acceptance_m)
 
+    def carrot(self, position: Point, lookahead_m: float) -> Point:
+        """The point to steer for to fly the *leg* to the target, not merely to reach the
+        target (m): on the segment from the previous vertex to the target, ``lookahead_m``
+        beyond the vehicle's projection onto it (the target itself once that is nearer).
+        Steering for it closes a cross-track error (wind, gusts, navigation noise) over
+        about the lookahead, where steering for the vertex would fly a new straight line
+        from wherever the vehicle was pushed to."""
+        i = min(self.index, len(self.path) - 1)
+        if i == 0:
+            return self.path[0]
+        a, b = self.path[i - 1], self.path[i]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        n = math.hypot(ex, ey)
+        if n == 0.0:
+            return b
+        ux, uy = ex / n, ey / n
+        s = (position[0] - a[0]) * ux + (position[1] - a[1]) * uy + lookahead_m
+        if s >= n:
+            return b
+        s = max(s, 0.0)
+        return (a[0] + s * ux, a[1] + s * uy)
+
 
 def _passed(a: Point, b: Point, p: Point) -> bool:
     """True when the projection of ``p`` onto the segment ``a``-``b`` lies beyond ``b``."""

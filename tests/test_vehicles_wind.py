@@ -165,3 +165,31 @@ def test_arc_tracker_holds_the_ground_track_in_a_crosswind(from_deg: float) -> N
     x = np.array([s.position[0] for s in states])
     assert np.abs(y[x > 200.0]).max() < 0.5
     assert np.abs(y).max() < 5.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.tuples(st.floats(-100, 100), st.floats(-100, 100)),
+    st.tuples(st.floats(-100, 100), st.floats(-100, 100)),
+    st.tuples(st.floats(-150, 150), st.floats(-150, 150)),
+    st.floats(0.1, 80.0),
+)
+def test_carrot_is_on_the_leg_a_lookahead_past_the_projection(
+    a: tuple[float, float], b: tuple[float, float], p: tuple[float, float], look: float
+) -> None:
+    from uavfleet.vehicles.guidance import PathFollower
+
+    if math.dist(a, b) < 1e-3:
+        return
+    f = PathFollower.start([a, b, (b[0] + 10.0, b[1])], acceptance_m=0.01)
+    c = f.carrot(p, look)
+    n = math.dist(a, b)
+    u = ((b[0] - a[0]) / n, (b[1] - a[1]) / n)
+    s_c = (c[0] - a[0]) * u[0] + (c[1] - a[1]) * u[1]
+    assert cross_wind(math.atan2(u[1], u[0]), (c[0] - a[0], c[1] - a[1])) == pytest.approx(
+        0.0, abs=1e-7
+    )  # on the line through the leg
+    assert -1e-9 <= s_c <= n + 1e-9  # and on the leg
+    s_p = (p[0] - a[0]) * u[0] + (p[1] - a[1]) * u[1]
+    expect = min(n, max(0.0, s_p + look))
+    assert s_c == pytest.approx(expect, abs=1e-7)

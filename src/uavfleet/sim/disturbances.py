@@ -21,15 +21,25 @@ What each disturbance does to the mission:
   ``loss`` and delivered ``latency_s`` later; a receiver extrapolates the last message it
   got along its velocity to now (dead reckoning). Messages of the assignment layer are
   the negotiation's business.
+
+How the guidance copes (see :meth:`Disturbances.steers_legs`): with wind or navigation
+noise a UAV steers for a point on its current leg a lookahead ahead
+(:meth:`~uavfleet.vehicles.guidance.PathFollower.carrot`: :func:`lookahead_m`) instead of
+the leg's end, so a push off the leg is flown back to it; and the avoider predicts a
+fixed-wing's candidate paths at its ground speed (:meth:`Disturbances.guidance_spec`).
+In a perfect world neither applies (the vehicle is always on its leg), so runs without
+disturbances are those of before, bit for bit.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+from uavfleet.avoidance.base import Neighbour
 from uavfleet.environment import (
     CommsConfig,
     Detector,
@@ -38,7 +48,11 @@ from uavfleet.environment import (
     SeedTree,
     WindField,
 )
-from uavfleet.world import Point, UAVState
+from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, WindVehicle
+from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+
+NeighbourView = Callable[[int, str], tuple[Neighbour, ...]]
+"""``view(i, uav)``: the other UAVs as UAV ``uav`` (the ``i``-th live one) knows them."""
 
 
 @dataclass(frozen=True)
@@ -143,6 +157,68 @@ class Disturbances:
             else None
         )
         self._wind_now: dict[str, Point] = {}
+        self._ground_specs: dict[tuple[str, float], UAVSpec] = {}
+
+    @property
+    def steers_legs(self) -> bool:
+        """Whether guidance must fly legs back (wind or navigation noise push UAVs off)."""
+        return self.wind is not None or self.navigation is not None
+
+    def guidance_spec(self, spec: UAVSpec, state: UAVState) -> UAVSpec:
+        """The vehicle as the avoider should predict it: in wind a fixed-wing flies its
+        candidate arcs over the ground at its ground speed (rounded to 0.25 m/s, so the
+        avoider's per-vehicle tables are reused), not at its airspeed; else ``spec``."""
+        if self.wind is None or spec.kind is not VehicleKind.FIXED_WING:
+            return spec
+        v = max(0.25, round(state.speed_mps * 4.0) / 4.0)
+        key = (spec.id, v)
+        got = self._ground_specs.get(key)
+        if got is None or got.speed_mps != v or got.id != spec.id:
+            got = dataclasses.replace(spec, speed_mps=v)
+            self._ground_specs[key] = got
+        return got
+
+    def set_winds(self, dt_s: float, drivers: Mapping[str, VehicleDriver]) -> None:
+        """Advance the turbulence and tell each wind-carried vehicle its wind for the
+        coming tick (its airspeed sets how fast its turbulence decorrelates)."""
+        if self.wind is None:
+            return
+        winds = self.advance_wind(dt_s, {u: d.spec.speed_mps for u, d in drivers.items()})
+        steady = self.steady_wind
+        for u, d in drivers.items():
+            if isinstance(d, WindVehicle):
+                d.set_wind(steady, winds[u])
+
+    def neighbours(self, t_s: float, states: Mapping[str, UAVState]) -> NeighbourView:
+        """How each live UAV (``states``: believed states, visiting order) sees the others
+        this tick: their states as broadcast, at once, in a perfect link; with ``comms``,
+        the last report received, extrapolated to now."""
+        ids = list(states)
+        if self.positions is None:
+            seen = [
+                Neighbour(
+                    id=o,
+                    position=(st := states[o]).position,
+                    velocity=(
+                        st.speed_mps * math.cos(st.heading_rad),
+                        st.speed_mps * math.sin(st.heading_rad),
+                    ),
+                )
+                for o in ids
+            ]
+            return lambda i, _u: (*seen[:i], *seen[i + 1 :])
+        links = self.positions
+        links.broadcast(t_s, [report(states[o]) for o in ids])
+
+        def heard(_i: int, u: str) -> tuple[Neighbour, ...]:
+            known = links.known(u, t_s)
+            return tuple(
+                Neighbour(id=o, position=known[o][0], velocity=known[o][1])
+                for o in ids
+                if o != u and o in known
+            )
+
+        return heard
 
     @property
     def steady_wind(self) -> Point:
@@ -170,6 +246,23 @@ class Disturbances:
     def detects(self, uav: str) -> bool:
         """One sensing tick of ``uav`` on a pop-up in its range: detected or not."""
         return self.detectors is None or self.detectors[uav].detects()
+
+
+def simulated_vehicle(config: EnvironmentConfig, spec: UAVSpec) -> VehicleDriver:
+    """The simulated vehicle for ``spec``: in wind, one the air mass carries."""
+    if config.wind.enabled:
+        return WindVehicle(spec, config.wind.steady_mps)
+    return SimulatedVehicle(spec)
+
+
+def lookahead_m(spec: UAVSpec, task_radius_m: float) -> float:
+    """How far along its leg a UAV pushed off it steers to rejoin it (m): two minimum turn
+    radii of a fixed-wing, two seconds of flight of a multirotor, never under two task
+    radii."""
+    r = 2.0 * task_radius_m
+    if spec.kind is VehicleKind.FIXED_WING:
+        return max(r, 2.0 * spec.min_turn_radius_m)
+    return max(r, 2.0 * spec.speed_mps)
 
 
 def report(s: UAVState) -> PositionReport:

@@ -24,11 +24,13 @@ Pieces it delegates to, each given values and returning what it decided:
 :mod:`~uavfleet.sim.tasking` (task state, negotiations, planning, task completion and the
 stall watch; given the vehicle records and the event log, it asks for later work through
 a callback),
+:mod:`~uavfleet.sim.disturbances` (the environment's wind, believed states, detection
+draws and position broadcasts, from the run's seed),
 :mod:`~uavfleet.sim.safety` (intrusions, margin breaches, clearance, separation) and
 :mod:`~uavfleet.sim.summary` (the typed summary). What is left here is the heap, the loop,
 the dispatch of its entries (including the news of UAVs lost or rejoined and of pop-ups,
 which decide what the other pieces are told) and the tick (sensing, the avoider's view,
-commands, vehicle steps). Why that is one module (under 600 lines): each of those reads
+commands, vehicle steps). Why that is one module (about 620 lines): each of those reads
 and changes the heap and the per-UAV records within one entry, in one fixed order that
 the golden runs pin; the tick alone (about 150 lines) could move out, but would take the
 records, the knowledge, the safety monitor and the tasking with it.
@@ -50,19 +52,21 @@ from shapely.geometry import Point
 
 from uavfleet.assignment.base import Assigner, CostOracle
 from uavfleet.avoidance.base import Avoider, Neighbour, ObstacleView, Situation
+from uavfleet.environment import EnvironmentConfig
 from uavfleet.geometry import inflate_one
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
+from uavfleet.sim.disturbances import Disturbances, lookahead_m, simulated_vehicle
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.summary import MissionSummary, TimingStats
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import Trace, TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver
+from uavfleet.sim.vehicles import VehicleDriver
 from uavfleet.world import (
     Command,
     Scenario,
@@ -165,9 +169,14 @@ class Simulator:
         ]
         self._static_tree = shapely.STRtree([v.polygon for v in self._static_views])
         self.uavs: dict[str, UAVRecord] = {}
+        # vehicles behind drivers (a ground station's) fly in the real world's disturbances
+        env = scenario.environment if not drivers else EnvironmentConfig()
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
-            drv = (drivers or {}).get(spec.id) or SimulatedVehicle(spec)
+            drv = (drivers or {}).get(spec.id) or simulated_vehicle(env, spec)
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
+        self.disturbances = Disturbances(
+            env, [u.driver.state() for u in self.uavs.values()], self.seed
+        )
         self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
         self._heap: list[_Entry] = []
@@ -234,6 +243,9 @@ class Simulator:
         ids = tuple(self.uavs)
         states = np.full((n_ticks + 1, len(ids), 4), np.nan)
         alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
+        noisy = self.disturbances.navigation is not None
+        self._believed = np.full((n_ticks + 1, len(ids), 3), np.nan) if noisy else None
+        self._update_beliefs()
         self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
         self._check_start(0.0)
         self.tasking.request_negotiation(0.0, "mission_start")
@@ -304,6 +316,7 @@ class Simulator:
             alive=alive,
             events=tuple(self.events),
             summary=summary,
+            believed=None if self._believed is None else self._believed[: last_k + 1],
         )
 
     def _mission_done(self) -> bool:
@@ -340,11 +353,23 @@ class Simulator:
         return self.finished and len(self.completed) == len(self.tasks)
 
     def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
+        bel = self._believed
         for j, u in enumerate(self.uavs.values()):
             if u.alive:
                 s = u.driver.state()
                 states[k, j] = (s.position[0], s.position[1], s.heading_rad, s.speed_mps)
                 alive[k, j] = True
+                if bel is not None and u.believed is not None:
+                    b = u.believed
+                    bel[k, j] = (b.position[0], b.position[1], b.heading_rad)
+
+    def _update_beliefs(self) -> None:
+        """Each live UAV's navigation solution from its true state (navigation noise on)."""
+        d = self.disturbances
+        if d.navigation is None:
+            return
+        for u in self.uavs.values():
+            u.believed = d.believed(u.driver.state()) if u.alive else None
 
     # -- events -----------------------------------------------------------------------------
     def _on_uav_lost(self, t: float, uid: str) -> None:
@@ -428,26 +453,19 @@ class Simulator:
         alive = self._alive()
         if not alive:
             return
-        states = {u.id: u.driver.state() for u in alive}
-        self._sense(t, alive, states)
+        d = self.disturbances
+        truth = {u.id: u.driver.state() for u in alive}
+        d.set_winds(dt, {u.id: u.driver for u in alive})
+        # decisions use what each UAV believes of itself, the measurements the truth
+        states = {u.id: u.nav_state() for u in alive}
+        self._sense(t, alive, truth)
         views = self.knowledge.views(t)
         new_states: dict[str, UAVState] = {}
-        # every UAV as the others see it, built once per tick
-        seen = [
-            Neighbour(
-                id=o.id,
-                position=(st := states[o.id]).position,
-                velocity=(
-                    st.speed_mps * math.cos(st.heading_rad),
-                    st.speed_mps * math.sin(st.heading_rad),
-                ),
-            )
-            for o in alive
-        ]
+        seen = d.neighbours(t, states)  # every UAV as the others know it
         for i, u in enumerate(alive):
             s = states[u.id]
             target = self._target(u, s)
-            neighbours = (*seen[:i], *seen[i + 1 :])
+            neighbours = seen(i, u.id)
             near = self._near(s, [v for tr, v in views if self._knows(u, tr)])
             if (u.task is None or u.follower is None) and u.loiter_center is not None:
                 cmd = self._loiter(u, s, near, neighbours, dt)
@@ -455,16 +473,19 @@ class Simulator:
                 cmd = self.avoider.command(self._situation(u, s, target, near, neighbours, dt))
             new_states[u.id] = u.driver.apply(cmd, target, t, dt)
         t1 = t + dt
+        d.advance_navigation(dt)
+        self._update_beliefs()
+        believed = {u.id: u.nav_state() for u in alive}
         for u in alive:
-            a, b = states[u.id].position, new_states[u.id].position
+            a, b = truth[u.id].position, new_states[u.id].position
             if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
                 u.loiter_distance_m += dist(a, b)
             else:
                 u.distance_m += dist(a, b)
             self._check_safety(t1, u, a, b)
         self._check_separation(t1, alive, new_states)
-        self.tasking.check_tasks(t1, alive, states, new_states)
-        self.tasking.check_progress(t1, alive, new_states)
+        self.tasking.check_tasks(t1, alive, states, believed)
+        self.tasking.check_progress(t1, alive, believed)
 
     def _loiter(
         self,
@@ -498,7 +519,7 @@ class Simulator:
         """What the avoider sees this tick: the one place a :class:`Situation` is built."""
         return Situation(
             state=s,
-            spec=u.spec,
+            spec=self.disturbances.guidance_spec(u.spec, s),
             waypoint=waypoint,
             obstacles=near,
             neighbours=neighbours,
@@ -509,14 +530,20 @@ class Simulator:
         )
 
     def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
-        """The path vertex to steer for (the follower skips vertices reached or passed)."""
+        """The path vertex to steer for (the follower skips vertices reached or passed);
+        pushed about by wind or navigation noise, the point of the leg a lookahead ahead."""
         if u.follower is None or u.task is None:
             return u.loiter_center
         u.follower = u.follower.update(s.position)
-        return u.follower.target
+        if not self.disturbances.steers_legs:
+            return u.follower.target
+        return u.follower.carrot(s.position, lookahead_m(u.spec, self.cfg.task_radius_m))
 
     def _sense(self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]) -> None:
-        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
+        """Sensing at the UAVs' true positions, with the detection probability."""
+        dist_ = self.disturbances
+        draw = dist_.detects if dist_.detectors is not None else None
+        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}, draw):
             self._on_detection(d)
 
     def _near(self, s: UAVState, dynamic: Sequence[ObstacleView]) -> tuple[ObstacleView, ...]:

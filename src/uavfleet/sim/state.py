@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from uavfleet.sim.vehicles import VehicleDriver
 from uavfleet.vehicles.guidance import PathFollower
-from uavfleet.world import UAVSpec
+from uavfleet.world import UAVSpec, UAVState
 
 
 @dataclass
@@ -37,10 +37,16 @@ class UAVRecord:
     distance_m: float = 0.0  # flown toward tasks
     loiter_distance_m: float = 0.0  # flown holding (no task, or waiting for a plan)
     completed: list[str] = field(default_factory=list)
+    believed: UAVState | None = None  # its navigation solution now (None: it is the truth)
 
     @property
     def id(self) -> str:
         return self.spec.id
+
+    def nav_state(self) -> UAVState:
+        """The state the UAV's own decisions use: what it believes of itself with
+        navigation noise, else its true state."""
+        return self.believed if self.believed is not None else self.driver.state()
 
 
 def alive_records(uavs: Mapping[str, UAVRecord]) -> list[UAVRecord]:

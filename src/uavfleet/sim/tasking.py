@@ -45,7 +45,7 @@ other entries and hands it back to :meth:`Tasking.negotiate` or :meth:`Tasking.r
 
 def start_loiter(u: UAVRecord) -> None:
     """Hold ``u`` where it is: a multirotor hovers on the spot, a fixed-wing circles."""
-    s = u.driver.state()
+    s = u.nav_state()
     if u.spec.kind is VehicleKind.MULTIROTOR:
         u.loiter_center = s.position
         return
@@ -143,7 +143,7 @@ class Tasking:
         agents = tuple(
             Agent(
                 id=u.id,
-                position=self.anchor(u.driver.state().position),
+                position=self.anchor(u.nav_state().position),
                 capabilities=u.spec.capabilities,
                 current_task=u.task,
                 speed_mps=u.spec.speed_mps,
@@ -256,7 +256,7 @@ class Tasking:
         it and retries :data:`PLAN_RETRY_S` later, no path reports the task unreachable."""
         assert u.task is not None
         task = self.tasks[u.task]
-        pos = u.driver.state().position
+        pos = u.nav_state().position
         start = self.anchor(pos)
         t0 = time.perf_counter()
         res = self.planner.plan(start, task.position, budget_s=self.scenario.planning.budget_s)
@@ -301,7 +301,7 @@ class Tasking:
         if u.task is None or u.follower is None or grown is None:
             return
         f = u.follower
-        rest = [u.driver.state().position, *f.path[f.index :]]
+        rest = [u.nav_state().position, *f.path[f.index :]]
         line = LineString(rest) if len(rest) > 1 else Point(rest[0])
         if line.intersects(grown):
             self.plan(t, u, reason="popup")

@@ -245,3 +245,22 @@ def test_environment_is_kept_by_the_run_directory(tmp_path: Path) -> None:
     back = read_run(out)
     assert back.scenario is not None and back.scenario.environment == ALL
     assert dataclasses.replace(back.scenario, environment=ALL) == back.scenario
+
+
+def test_vehicles_behind_external_drivers_get_no_simulated_disturbances() -> None:
+    """A ground station hands the simulator its vehicles' drivers: the real air and the
+    real navigation are theirs, so the scenario's environment adds nothing."""
+    from uavfleet.sim.engine import Simulator
+    from uavfleet.sim.vehicles import SimulatedVehicle
+
+    calm = crossing(EnvironmentConfig())
+    rough = crossing(ALL)
+
+    def drivers(sc: Scenario) -> dict[str, SimulatedVehicle]:
+        return {u.id: SimulatedVehicle(u) for u in sc.uavs}
+
+    a = Simulator(calm, seed=1, drivers=drivers(calm)).run()
+    b = Simulator(rough, seed=2, drivers=drivers(rough)).run()
+    assert b.believed is None
+    np.testing.assert_array_equal(a.states, b.states)
+    assert [e.type for e in a.events] == [e.type for e in b.events]

@@ -185,16 +185,18 @@ def test_safety_is_measured_on_the_truth_and_the_belief_is_recorded(tmp_path: Pa
         sim=SimConfig(dt_s=0.1, t_max_s=60.0, task_radius_m=2.0),
         environment=env,
     )
-    tr = api.simulate(sc, seed=3)
-    assert tr.believed is not None
-    true_xy, believed_xy = tr.track("u"), tr.believed_track("u")
-    gap = np.nanmax(np.hypot(*(true_xy - believed_xy).T))
-    assert gap > 0.5
     poly = wall.shape()
-    truth_clear = _clearance(true_xy, poly)
-    belief_clear = _clearance(believed_xy, poly)
-    assert abs(truth_clear - belief_clear) > 0.1
-    assert tr.summary["min_obstacle_clearance_m"] == pytest.approx(truth_clear, abs=0.01)
+    differ = 0
+    for seed in range(4):
+        tr = api.simulate(sc, seed=seed)
+        assert tr.believed is not None
+        true_xy, believed_xy = tr.track("u"), tr.believed_track("u")
+        assert np.nanmax(np.hypot(*(true_xy - believed_xy).T)) > 0.5
+        truth_clear = _clearance(true_xy, poly)
+        differ += abs(truth_clear - _clearance(believed_xy, poly)) > 0.5
+        # (the summary measures the flown arcs, this the chords between samples)
+        assert tr.summary["min_obstacle_clearance_m"] == pytest.approx(truth_clear, abs=0.05)
+    assert differ >= 2  # the summary could not have been measured on the belief
     # the task was done where the UAV believed it passed it (within task_radius_m)
     done = next(tr.events_of(ev.TASK_COMPLETED))
     k = tr.at(done.t_s)

@@ -26,7 +26,9 @@ How the guidance copes (see :meth:`Disturbances.steers_legs`): with wind or navi
 noise a UAV steers for a point on its current leg a lookahead ahead
 (:meth:`~uavfleet.vehicles.guidance.PathFollower.carrot`: :func:`lookahead_m`) instead of
 the leg's end, so a push off the leg is flown back to it; and the avoider predicts a
-fixed-wing's candidate paths at its ground speed (:meth:`Disturbances.guidance_spec`).
+fixed-wing's candidate paths at its ground speed (:meth:`Disturbances.guidance_spec`);
+with navigation noise the avoider keeps the believed position a further
+:attr:`Disturbances.navigation_allowance_m` from obstacles.
 In a perfect world neither applies (the vehicle is always on its leg), so runs without
 disturbances are those of before, bit for bit.
 """
@@ -50,6 +52,12 @@ from uavfleet.environment import (
 )
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, WindVehicle
 from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+
+ALLOWANCE_SIGMAS = 2.0
+"""Navigation allowance in standard deviations of the position error. Measured on the
+paper's simulation (2 m margin, 1 m noise): without it a UAV hugging the margin with its
+believed position intruded 0.1 m into a wall when its error reached 2.8 m (1 run in 22);
+with 2 sigma that run keeps 1.97 m."""
 
 NeighbourView = Callable[[int, str], tuple[Neighbour, ...]]
 """``view(i, uav)``: the other UAVs as UAV ``uav`` (the ``i``-th live one) knows them."""
@@ -177,6 +185,16 @@ class Disturbances:
             got = dataclasses.replace(spec, speed_mps=v)
             self._ground_specs[key] = got
         return got
+
+    @property
+    def navigation_allowance_m(self) -> float:
+        """How much further than the margin the avoider keeps a UAV's *believed* position
+        from obstacles (m): ``ALLOWANCE_SIGMAS`` standard deviations of the position
+        error, so that the true position crosses the obstacle's edge only when the error
+        across the track exceeds ``margin_m`` plus that allowance."""
+        if self.navigation is None:
+            return 0.0
+        return ALLOWANCE_SIGMAS * self.config.navigation.position_sigma_m
 
     def set_winds(self, dt_s: float, drivers: Mapping[str, VehicleDriver]) -> None:
         """Advance the turbulence and tell each wind-carried vehicle its wind for the

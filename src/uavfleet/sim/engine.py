@@ -524,7 +524,7 @@ class Simulator:
             obstacles=near,
             neighbours=neighbours,
             dt_s=dt,
-            margin_m=self.scenario.margin_m,
+            margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
             separation_m=self.cfg.separation_m,
             config=self.scenario.avoidance,
         )

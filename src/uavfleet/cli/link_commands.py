@@ -174,6 +174,13 @@ def import_zones(
 @click.option(
     "--duration", type=float, help="Stop after this many seconds (default: run until killed)."
 )
+@click.option(
+    "--wind",
+    metavar="SPEED@FROM",
+    help="Steady wind: SPEED in m/s @ the compass direction it blows FROM, in degrees "
+    "clockwise from north (5@270: 5 m/s from the west, drifting the aircraft east). "
+    "SPEED must be below the airspeed.  [default: no wind]",
+)
 def sim_vehicle(
     uav_id: str,
     port: int,
@@ -193,6 +200,7 @@ def sim_vehicle(
     key_file: Path | None,
     signing_state: Path | None,
     duration: float | None,
+    wind: str | None,
 ) -> None:
     """Run a simulated fixed-wing aircraft that speaks MAVLink 2 over UDP.
 
@@ -248,6 +256,8 @@ def sim_vehicle(
         speed_mps, aircraft = _jsbsim_options(aircraft, speed_mps, turn_rate_dps)
     elif aircraft is not None:
         raise InputError("--aircraft: only with --dynamics jsbsim")
+    if dynamics == "jsbsim" and wind is not None:
+        raise InputError("--wind: the JSBSim vehicle flies in still air; leave --wind out")
     key = load_key(key_file) if key_file is not None else None
     address = url or f"udpout:{host}:{port}"
     if system_id is None:
@@ -265,6 +275,7 @@ def sim_vehicle(
         system_id=system_id,
         dynamics=dynamics or "kinematic",
         aircraft=aircraft or "c172x",
+        wind_mps=parse_wind(wind, 15.0 if speed_mps is None else speed_mps),
     )
     stop = threading.Event()
 
@@ -335,3 +346,30 @@ def _jsbsim_options(
             f"({math.degrees(ac.turn_rate_rad_s(v)):.3g} deg/s at {v:g} m/s); leave it out"
         )
     return v, name
+
+
+def parse_wind(text: str | None, airspeed_mps: float) -> tuple[float, float]:
+    """``--wind SPEED@FROM`` (m/s @ compass degrees the wind blows from) as the air's east
+    and north velocity (m/s); ``(0, 0)`` for None. A bad value is an
+    :class:`~uavfleet.errors.InputError` naming ``--wind``."""
+    import math
+
+    from uavfleet.environment import WindConfig
+    from uavfleet.errors import InputError
+
+    if text is None:
+        return (0.0, 0.0)
+    speed_s, sep, from_s = text.partition("@")
+    try:
+        speed, from_deg = float(speed_s), float(from_s)
+    except ValueError:
+        speed = from_deg = math.nan
+    if not sep or not (math.isfinite(speed) and math.isfinite(from_deg)):
+        raise InputError(f"--wind: expected SPEED@FROM such as 5@270 (m/s @ deg), got {text!r}")
+    if not 0.0 <= speed < airspeed_mps:
+        raise InputError(
+            f"--wind: {speed:g} m/s must be >= 0 and below the airspeed ({airspeed_mps:g} m/s)"
+        )
+    if not -360.0 <= from_deg <= 360.0:
+        raise InputError(f"--wind: direction {from_deg:g} deg must be within [-360, 360]")
+    return WindConfig(speed_mps=speed, from_deg=from_deg).steady_mps

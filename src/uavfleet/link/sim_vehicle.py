@@ -12,6 +12,10 @@ with ``dynamics="jsbsim"`` as a JSBSim aircraft (:mod:`uavfleet.vehicles.jsbsim_
 a shipped light aircraft under our bank, altitude and airspeed loops, its turn radius the
 aircraft's), in a local east-north frame about its start point; on reaching a go-to target
 it circles it, as ArduPlane does in GUIDED mode. It starts loitering about its start point.
+In a steady wind (``wind_mps``, kinematic model only) the air mass carries it: its ground
+velocity is the air velocity plus the wind, its guidance steers the course over the ground
+(so it crabs into a crosswind) and its telemetry reports ground velocity
+(``GLOBAL_POSITION_INT``) beside airspeed.
 """
 
 from __future__ import annotations
@@ -105,6 +109,7 @@ class SimVehicleConfig:
     mission_drop_once: tuple[int, ...] = ()
     dynamics: str = "kinematic"  # or "jsbsim": fly ``aircraft`` in JSBSim
     aircraft: str = "c172x"
+    wind_mps: tuple[float, float] = (0.0, 0.0)  # the air's velocity, east and north (m/s)
 
     @property
     def mav_system_id(self) -> int:
@@ -223,7 +228,8 @@ class SimVehicle:
                 if self.jsbsim is not None:
                     self.state = self.jsbsim.step(self._guidance(), dt)
                 else:
-                    self.state = fly_step(self.spec, self.state, self._guidance(), dt)
+                    st = fly_step(self.spec, self.state, self._guidance(), dt)
+                    self.state = self._drift(st, dt)
                 self._t_phys += dt
             self.missions.tick()
             if now >= self._next_hb:
@@ -276,6 +282,25 @@ class SimVehicle:
         with self._lock:
             return self.state, self.mode, self.target
 
+    # -- wind -------------------------------------------------------------------------
+
+    def _drift(self, state: UAVState, dt: float) -> UAVState:
+        """``state`` moved ``dt`` seconds with the air mass (nothing without wind)."""
+        we, wn = self.config.wind_mps
+        if we == 0.0 and wn == 0.0:
+            return state
+        x, y = state.position
+        pos = (x + we * dt, y + wn * dt)
+        return UAVState(state.id, state.t_s, pos, state.heading_rad, state.speed_mps)
+
+    def ground_velocity(self) -> tuple[float, float]:
+        """East and north ground velocity (m/s): air velocity plus the wind."""
+        st, (we, wn) = self.state, self.config.wind_mps
+        return (
+            st.speed_mps * math.cos(st.heading_rad) + we,
+            st.speed_mps * math.sin(st.heading_rad) + wn,
+        )
+
     # -- guidance ---------------------------------------------------------------------
 
     def _guidance(self) -> Command:
@@ -294,7 +319,9 @@ class SimVehicle:
             ux, uy = -dx / d, -dy / d  # unit vector from the centre to the vehicle
             k = max(-1.0, min(1.0, (r - d) / r))  # > 0 inside the circle: steer outwards
             desired = math.atan2(ux + k * uy, -uy + k * ux)
-        err = _wrap(desired - self.state.heading_rad)
+        ve, vn = self.ground_velocity()  # steer the course over the ground, not the nose
+        course = math.atan2(vn, ve) if math.hypot(ve, vn) > 1e-9 else self.state.heading_rad
+        err = _wrap(desired - course)
         wmax = self.spec.max_turn_rate_rad_s
         return Command(max(-wmax, min(wmax, 2.0 * err)), self.spec.speed_mps)
 
@@ -428,8 +455,7 @@ class SimVehicle:
         st = self.state
         east, north = st.position
         lat, lon, _ = self.home.to_geodetic(east, north)
-        ve = st.speed_mps * math.cos(st.heading_rad)
-        vn = st.speed_mps * math.sin(st.heading_rad)
+        ve, vn = self.ground_velocity()
         hdg = compass_deg(st.heading_rad)
         alt = self.alt_m if self.jsbsim is None else self.jsbsim.altitude_m - self.home.alt_m
         amsl = self.home.alt_m + alt
@@ -446,4 +472,4 @@ class SimVehicle:
             round(hdg * 100) % 36000,
         )
         mav.local_position_ned_send(boot_ms, north, east, -alt, vn, ve, 0.0)
-        mav.vfr_hud_send(st.speed_mps, st.speed_mps, round(hdg) % 360, 50, amsl, 0.0)
+        mav.vfr_hud_send(st.speed_mps, math.hypot(ve, vn), round(hdg) % 360, 50, amsl, 0.0)

@@ -24,6 +24,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from uavfleet.environment import (
+    CommsConfig,
+    DetectionConfig,
+    EnvironmentConfig,
+    NavigationConfig,
+    WindConfig,
+)
 from uavfleet.errors import Problem, ScenarioError
 from uavfleet.scenario.geodetic import ToLocal, geodetic_problems, xy
 from uavfleet.scenario.problems import format_loc, labelled, problems_of, with_line
@@ -31,6 +38,7 @@ from uavfleet.scenario.read import read_data, yaml_lines
 from uavfleet.scenario.schema import (
     SCHEMA_VERSION,
     AvoidanceModel,
+    EnvironmentModel,
     EventModel,
     ScenarioModel,
     SimModel,
@@ -158,6 +166,18 @@ def _turn_rate(u: UAVModel) -> float:
     return DEFAULT_TURN_RATE_RAD_S[u.kind]
 
 
+def _environment(e: EnvironmentModel) -> EnvironmentConfig:
+    def fields(model: Any) -> dict[str, float]:
+        return {k: float(getattr(model, k)) for k in type(model).model_fields}
+
+    return EnvironmentConfig(
+        wind=WindConfig(**fields(e.wind)),
+        navigation=NavigationConfig(**fields(e.navigation)),
+        comms=CommsConfig(**fields(e.comms)),
+        detection=DetectionConfig(**fields(e.detection)),
+    )
+
+
 def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
     """Convert a parsed file to core values; also returns conversion problems (events).
 
@@ -232,6 +252,7 @@ def from_model(m: ScenarioModel) -> tuple[Scenario, list[Problem]]:
         ),
         avoidance=AvoidanceConfig(**{k: getattr(v, k) for k in AvoidanceModel.model_fields}),
         sim=SimConfig(**{k: getattr(s, k) for k in SimModel.model_fields}),
+        environment=_environment(m.environment),
         schema_version=m.schema_version,
     )
     return scenario, problems

@@ -24,6 +24,8 @@ Pieces it delegates to, each given values and returning what it decided:
 :mod:`~uavfleet.sim.tasking` (task state, negotiations, planning, task completion and the
 stall watch; given the vehicle records and the event log, it asks for later work through
 a callback),
+:mod:`~uavfleet.sim.disturbances` (the environment's wind, believed states, detection
+draws and position broadcasts, from the run's seed),
 :mod:`~uavfleet.sim.safety` (intrusions, margin breaches, clearance, separation) and
 :mod:`~uavfleet.sim.summary` (the typed summary). What is left here is the heap, the loop,
 the dispatch of its entries (including the news of UAVs lost or rejoined and of pop-ups,
@@ -56,12 +58,14 @@ from shapely.geometry import Point
 
 from uavfleet.assignment.base import Assigner, CostOracle
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
+from uavfleet.environment import EnvironmentConfig
 from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
+from uavfleet.sim.disturbances import Disturbances, lookahead_m, simulated_vehicle
 from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
@@ -73,6 +77,7 @@ from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, make_driver
 from uavfleet.vehicles.kinematics import step_many
 from uavfleet.world import (
     Command,
+    Dynamics,
     Scenario,
     Task,
     TaskAddedEvent,
@@ -178,10 +183,20 @@ class Simulator:
         self._seen: list[Neighbour] = []
         self._seen_xy = np.zeros((0, 2))
         self._seen_at: dict[str, int] = {}
+        self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self.uavs: dict[str, UAVRecord] = {}
+        # vehicles behind drivers (a ground station's) fly in the real world's disturbances
+        env = scenario.environment if not drivers else EnvironmentConfig()
         for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
-            drv = (drivers or {}).get(spec.id) or make_driver(spec, scenario.origin)
+            drv = (drivers or {}).get(spec.id) or (
+                make_driver(spec, scenario.origin)
+                if spec.dynamics is Dynamics.JSBSIM
+                else simulated_vehicle(env, spec)
+            )
             self.uavs[spec.id] = UAVRecord(spec=spec, driver=drv)
+        self.disturbances = Disturbances(
+            env, [u.driver.state() for u in self.uavs.values()], self.seed
+        )
         self.knowledge = Knowledge(scenario.popups, scenario.sim)
         self.events: list[TraceEvent] = []
         self._heap: list[_Entry] = []
@@ -248,6 +263,9 @@ class Simulator:
         ids = tuple(self.uavs)
         states = np.full((n_ticks + 1, len(ids), 4), np.nan)
         alive = np.zeros((n_ticks + 1, len(ids)), dtype=bool)
+        noisy = self.disturbances.navigation is not None
+        self._believed = np.full((n_ticks + 1, len(ids), 3), np.nan) if noisy else None
+        self._update_beliefs()
         self._emit(0.0, ev.MISSION_STARTED, uavs=list(ids), tasks=sorted(self.tasks))
         self._check_start(0.0)
         self.tasking.request_negotiation(0.0, "mission_start")
@@ -318,6 +336,7 @@ class Simulator:
             alive=alive,
             events=tuple(self.events),
             summary=summary,
+            believed=None if self._believed is None else self._believed[: last_k + 1],
         )
 
     def _mission_done(self) -> bool:
@@ -354,11 +373,23 @@ class Simulator:
         return self.finished and len(self.completed) == len(self.tasks)
 
     def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
+        bel = self._believed
         for j, u in enumerate(self.uavs.values()):
             if u.alive:
                 s = u.driver.state()
                 states[k, j] = (s.position[0], s.position[1], s.heading_rad, s.speed_mps)
                 alive[k, j] = True
+                if bel is not None and u.believed is not None:
+                    b = u.believed
+                    bel[k, j] = (b.position[0], b.position[1], b.heading_rad)
+
+    def _update_beliefs(self) -> None:
+        """Each live UAV's navigation solution from its true state (navigation noise on)."""
+        d = self.disturbances
+        if d.navigation is None:
+            return
+        for u in self.uavs.values():
+            u.believed = d.believed(u.driver.state()) if u.alive else None
 
     # -- events -----------------------------------------------------------------------------
     def _on_uav_lost(self, t: float, uid: str) -> None:
@@ -447,10 +478,17 @@ class Simulator:
         alive = self._alive()
         if not alive:
             return
-        states = {u.id: u.driver.state() for u in alive}
-        self._sense(t, alive, states)
+        d = self.disturbances
+        truth = {u.id: u.driver.state() for u in alive}
+        d.set_winds(dt, {u.id: u.driver for u in alive})
+        # decisions use what each UAV believes of itself, the measurements the truth
+        states = {u.id: u.nav_state() for u in alive}
+        self._sense(t, alive, truth)
         views = self.knowledge.views(t)
-        # every UAV as the others see it, built once per tick
+        # every UAV as the others see it, built once per tick; with position reports lost
+        # or late (comms), each UAV has its own view of the others (``heard``)
+        heard = None if d.positions is None else d.neighbours(t, states)
+        self._heard = heard
         seen = [
             Neighbour(
                 id=o.id,
@@ -473,7 +511,7 @@ class Simulator:
         for i, u in enumerate(alive):
             s = states[u.id]
             near = near_all[i]
-            neighbours = (*seen[:i], *seen[i + 1 :])
+            neighbours = (*seen[:i], *seen[i + 1 :]) if heard is None else heard(i, u.id)
             order: Command | Situation
             if u.task is not None and isinstance(u.follower, ArcFollower):
                 order, target = self._fly_arcs(t, u, s, near, neighbours, dt)
@@ -489,16 +527,23 @@ class Simulator:
             else:
                 cmds.append(order)
         if sits:
-            crowd = Crowd(
-                np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
-                np.array(own, dtype=np.int64),
+            crowd = (
+                Crowd(
+                    np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                    np.array(own, dtype=np.int64),
+                )
+                if heard is None
+                else None  # the tuples differ per UAV: the avoider reads them
             )
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
         new_states = self._apply(alive, cmds, targets, t, dt)
         t1 = t + dt
+        d.advance_navigation(dt)
+        self._update_beliefs()
+        believed = {u.id: u.nav_state() for u in alive}
         for u in alive:
-            a, b = states[u.id].position, new_states[u.id].position
+            a, b = truth[u.id].position, new_states[u.id].position
             if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
                 u.loiter_distance_m += dist(a, b)
             else:
@@ -506,13 +551,13 @@ class Simulator:
         self.events += self.safety.flown_many(
             t1,
             [u.id for u in alive],
-            [states[u.id].position for u in alive],
+            [truth[u.id].position for u in alive],
             [new_states[u.id].position for u in alive],
             self.knowledge.shapes(t1),
         )
         self._check_separation(t1, alive, new_states)
-        self.tasking.check_tasks(t1, alive, states, new_states)
-        self.tasking.check_progress(t1, alive, new_states)
+        self.tasking.check_tasks(t1, alive, states, believed)
+        self.tasking.check_progress(t1, alive, believed)
 
     def _fly_vertices(
         self,
@@ -632,6 +677,9 @@ class Simulator:
     def _crowded(self, u: UAVRecord, r: float) -> bool:
         """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
         i = self._seen_at[u.id]
+        if self._heard is not None:  # what it has heard of the others
+            p = self._seen[i].position
+            return any(dist(n.position, p) < r for n in self._heard(i, u.id))
         return self._anyone_within(i, self._seen, self._seen_xy, r)
 
     @staticmethod
@@ -694,28 +742,34 @@ class Simulator:
         (``nominal``: plain guidance's command, when it is not steering for ``waypoint``)."""
         return Situation(
             state=s,
-            spec=u.spec,
+            spec=self.disturbances.guidance_spec(u.spec, s),
             waypoint=waypoint,
             obstacles=near,
             neighbours=neighbours,
             dt_s=dt,
-            margin_m=self.scenario.margin_m,
+            margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
             separation_m=self.cfg.separation_m,
             config=self.scenario.avoidance,
             nominal=nominal,
         )
 
     def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
-        """The path vertex to steer for (the follower skips vertices reached or passed)."""
+        """The path vertex to steer for (the follower skips vertices reached or passed);
+        pushed about by wind or navigation noise, the point of the leg a lookahead ahead."""
         if u.follower is None or u.task is None:
             return u.loiter_center
         if isinstance(u.follower, ArcFollower):  # not reached: _fly_arcs handles those
             return u.follower.goal
         u.follower = u.follower.update(s.position)
-        return u.follower.target
+        if not self.disturbances.steers_legs:
+            return u.follower.target
+        return u.follower.carrot(s.position, lookahead_m(u.spec, self.cfg.task_radius_m))
 
     def _sense(self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]) -> None:
-        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}):
+        """Sensing at the UAVs' true positions, with the detection probability."""
+        dist_ = self.disturbances
+        draw = dist_.detects if dist_.detectors is not None else None
+        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}, draw):
             self._on_detection(d)
 
     def _near_all(

@@ -58,7 +58,7 @@ def start_loiter(u: UAVRecord, plans: FlyablePlans | None = None) -> None:
     """Hold ``u`` where it is: a multirotor hovers on the spot, a fixed-wing circles (on a
     verified holding circle when it has flyable ``plans``, see
     :meth:`~uavfleet.sim.flyable.FlyablePlans.hold`)."""
-    s = u.driver.state()
+    s = u.nav_state()
     u.hold = None
     if u.spec.kind is VehicleKind.MULTIROTOR:
         u.loiter_center = s.position
@@ -171,7 +171,7 @@ class Tasking:
         agents = tuple(
             Agent(
                 id=u.id,
-                position=self.anchor(u.driver.state().position),
+                position=self.anchor(u.nav_state().position),
                 capabilities=u.spec.capabilities,
                 current_task=u.task,
                 speed_mps=u.spec.speed_mps,
@@ -297,7 +297,7 @@ class Tasking:
             if not why or self._hold_and_retry(t, u, why, reason):
                 return
             extra["flyable"] = why
-        pos = u.driver.state().position
+        pos = u.nav_state().position
         start = self.anchor(pos)
         t0 = time.perf_counter()
         res = self.planner.plan(start, task.position, budget_s=self.scenario.planning.budget_s)
@@ -349,7 +349,7 @@ class Tasking:
         n = self._flyable_tries.get(key, 0)
         if n >= FLYABLE_RETRIES:
             return False
-        pos = u.driver.state().position
+        pos = u.nav_state().position
         if u.hold is not None and u.hold.off_track_m(pos) <= 1.0:  # on its circle: keep it
             u.loiter_center = u.hold.path.segments[0].center  # type: ignore[union-attr]
         else:
@@ -380,7 +380,7 @@ class Tasking:
         :mod:`uavfleet.sim.flyable`), recorded and given to ``u`` to fly: returns ``""``;
         when none exists from there, records nothing and returns the planner's status."""
         assert u.task is not None
-        s = u.driver.state()
+        s = u.nav_state()
         t0 = time.perf_counter()
         res = self.flyable.plan(u.spec, s.position, s.heading_rad, self.tasks[u.task].position)
         ms = (time.perf_counter() - t0) * 1e3
@@ -421,7 +421,7 @@ class Tasking:
         if u.task is None or u.follower is None or grown is None:
             return
         f = u.follower
-        pos = u.driver.state().position
+        pos = u.nav_state().position
         rest = f.rest(pos) if isinstance(f, ArcFollower) else [pos, *f.path[f.index :]]
         line = LineString(rest) if len(rest) > 1 else Point(rest[0])
         if line.intersects(grown):

@@ -57,7 +57,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uavfleet.assignment.base import Assigner, Assignment, AssignmentProblem, CostOracle
-from uavfleet.assignment.negotiation import CostsInput, Label, _normalise
+from uavfleet.assignment.labels import CostsInput, Label
+from uavfleet.assignment.labels import normalise as _normalise
 
 if TYPE_CHECKING:
     from uavfleet.environment import LossyChannel

@@ -67,12 +67,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uavfleet.assignment.labels import label_key
 from uavfleet.assignment.negotiation import (
     Bid,
     ExchangeLog,
     NegotiationAgent,
     exchange_log,
-    label_key,
 )
 from uavfleet.distributed.bus import Bus, Message, check_endpoint
 from uavfleet.errors import InputError

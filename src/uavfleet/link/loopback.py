@@ -12,6 +12,7 @@ fast enough to sweep (a test of the ground station's guidance, not of MAVLink).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from uavfleet.link.sim_vehicle import (
@@ -111,6 +112,12 @@ class _GuidanceView:
         self.mode = link.mode
         self.loiter_radius_m = link.loiter_radius_m
         self.spec = link.spec
+
+    def ground_velocity(self) -> tuple[float, float]:
+        """East and north ground velocity (m/s): the air velocity (the loopback flies in
+        still air)."""
+        st = self.state
+        return (st.speed_mps * math.cos(st.heading_rad), st.speed_mps * math.sin(st.heading_rad))
 
 
 def loopback_drivers(scenario: Any, *, lead_m: float = 100.0) -> dict[str, Any]:

@@ -397,9 +397,25 @@ def test_an_edited_scenario_file_is_built_again(tmp_path: Path) -> None:
 
 def test_robustness_campaign_is_valid() -> None:
     c = load_campaign(ROOT / "scenarios" / "campaigns" / "robustness.yaml")
-    assert len(c.runs) == 200
+    assert len(c.runs) == 400
     assert {r.algorithm for r in c.runs} == {"negotiation", "hungarian"}
     assert sorted({r.seed for r in c.runs}) == list(range(100))
     env = c.runs[0].overrides["environment"]
     assert env["wind"]["speed_mps"] == 5 and env["comms"]["loss"] == 0.1
     assert env["navigation"]["position_sigma_m"] == 1.0
+
+
+@pytest.mark.parametrize("name", ["robustness.yaml", "uncertain_world.yaml", "example.yaml"])
+def test_shipped_campaign_runs_build_valid_scenarios(name: str) -> None:
+    """Every distinct scenario a shipped campaign flies (its overrides applied) passes
+    validation: a campaign whose every run fails (a wind the aircraft cannot fly against,
+    say) is caught here rather than after hours of runs."""
+    from uavfleet.campaign import build_scenario
+
+    c = load_campaign(ROOT / "scenarios" / "campaigns" / name)
+    seen = {}
+    for r in c.runs:
+        key = repr((r.scenario, r.generate, sorted(r.overrides.items())))
+        if key not in seen:
+            seen[key] = build_scenario(r)
+    assert seen

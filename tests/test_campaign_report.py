@@ -186,3 +186,25 @@ def test_robustness_picture_has_a_bar_per_group_with_its_interval(tmp_path: Path
     with Image.open(png) as im:
         assert im.size == (1100, 420)
     assert run(["campaign-report", str(out), "--png", str(tmp_path / "no" / "x.png")]) == 2
+
+
+def test_wilson_interval_contains_the_observed_rate_at_every_count() -> None:
+    """At 0 % and 100 % the bounds are the rate itself (rounding put the upper bound
+    below 1 at 25 of 25, and the robustness picture's error bar then went negative)."""
+    from uavfleet.viz.campaign_report import wilson_interval
+
+    for n in range(1, 301):
+        for s in range(n + 1):
+            lo, hi = wilson_interval(s, n)
+            assert 0.0 <= lo <= s / n <= hi <= 1.0, (s, n, lo, hi)
+
+
+def test_robustness_picture_of_a_campaign_where_every_run_succeeded() -> None:
+    from uavfleet.viz.campaign_report import robustness_figure
+
+    rows = [
+        {"scenario": "a", "algorithm": alg, "success": True, "min_clearance_m": 2.0 + k / 10}
+        for alg in ("negotiation", "hungarian")
+        for k in range(25)
+    ]
+    robustness_figure(rows)

@@ -82,14 +82,16 @@ def run_succeeded(row: Mapping[str, Any]) -> bool:
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (95 % by default)."""
+    """The Wilson score interval of a binomial proportion (95 % by default); it always
+    contains the observed proportion (at 0 or 1 rounding would otherwise put the bound a
+    few ulps on the wrong side of it)."""
     if n <= 0:
         return (0.0, 1.0)
     p = successes / n
     den = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    return (max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half)))
 
 
 def read_rows(out_dir: str | os.PathLike[str]) -> list[dict[str, str]]:

@@ -155,11 +155,16 @@ def make_assigner(scenario: Scenario, seed: int) -> Assigner:
 
 
 def make_costs(scenario: Scenario, planner: Planner) -> CostOracle:
-    """The cost oracle ``assignment.cost`` asks for, over ``planner``."""
+    """The cost oracle ``assignment.cost`` asks for, over ``planner``: in a steady wind,
+    least flight times around the planner's obstacles in still-air metres
+    (:mod:`uavfleet.assignment.wind_costs`)."""
     from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
 
     if scenario.assignment.cost == "planner":
-        return PlannerCosts(planner)
+        from uavfleet.assignment.wind_costs import wind_costs
+
+        timed = wind_costs(scenario, planner.obstacle_map)
+        return PlannerCosts(planner) if timed is None else timed
     return EuclideanCosts()
 
 

@@ -48,10 +48,12 @@ from uavfleet.environment import (
     EnvironmentConfig,
     NavigationNoise,
     SeedTree,
+    WindConfig,
     WindField,
 )
+from uavfleet.planning.wind import ground_turn_radius_m, wind_bound_mps
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, WindVehicle
-from uavfleet.world import Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
 ALLOWANCE_SIGMAS = 2.0
 """Navigation allowance in standard deviations of the position error. Measured on the
@@ -267,10 +269,76 @@ class Disturbances:
 
 
 def simulated_vehicle(config: EnvironmentConfig, spec: UAVSpec) -> VehicleDriver:
-    """The simulated vehicle for ``spec``: in wind, one the air mass carries."""
+    """The simulated vehicle for ``spec``: in wind, one the air mass carries (a fixed-wing
+    saying how far it may stray from a flyable plan: :func:`wind_tracking_allowance_m`)."""
     if config.wind.enabled:
-        return WindVehicle(spec, config.wind.steady_mps)
+        drv = WindVehicle(spec, config.wind.steady_mps)
+        if spec.kind is VehicleKind.FIXED_WING:
+            drv.allowance_m = wind_tracking_allowance_m(config.wind)
+        return drv
     return SimulatedVehicle(spec)
+
+
+STEADY_TRACKING_M = 0.3
+"""Cross-track error (m) of a fixed-wing flying a flyable plan of its ground turn radius in
+a steady wind (any direction, any speed below its airspeed): at most 0.18 m measured on
+random plans at 15 m/s, 10 Hz; the property test in ``tests/test_wind_flight.py`` holds
+the bound on random winds and plans."""
+
+GUST_TRACKING_S = 2.0
+"""What gusts add to that error, in seconds of the gust's standard deviation (m per m/s):
+flying random plans at 15 m/s in a 5 m/s wind with 1.5 m/s gusts (length scale 200 m),
+the worst cross-track error of 40 flights was 2.6 m (median 1.1 m), i.e. 1.7 s of the
+gust; the autopilot corrects for the wind it estimates over
+:data:`~uavfleet.sim.vehicles.WIND_ESTIMATE_S`, the arc tracker's feedback the rest."""
+
+
+def wind_tracking_allowance_m(wind: WindConfig) -> float:
+    """How far (m) a wind-carried fixed-wing may stray from the flyable plan it tracks:
+    ``STEADY_TRACKING_M + GUST_TRACKING_S * gust_mps`` (0 without wind)."""
+    if not wind.enabled:
+        return 0.0
+    return STEADY_TRACKING_M + GUST_TRACKING_S * float(wind.gust_mps)
+
+
+def planning_allowance_m(config: EnvironmentConfig) -> float:
+    """How much wider than ``margin_m`` (m) the run's planners keep their paths from the
+    known obstacles in an imperfect world: the navigation allowance (the believed position
+    the guidance keeps on the plan is that far from the truth, :data:`ALLOWANCE_SIGMAS`
+    sigmas) plus, in wind, the tracking allowance (:func:`wind_tracking_allowance_m`).
+    The margin breaches are still measured against ``margin_m``."""
+    nav = (
+        ALLOWANCE_SIGMAS * config.navigation.position_sigma_m if config.navigation.enabled else 0.0
+    )
+    return nav + wind_tracking_allowance_m(config.wind)
+
+
+def planning_scenario(scenario: Scenario, config: EnvironmentConfig | None = None) -> Scenario:
+    """``scenario`` as the run's planners see it in the disturbances ``config`` (default:
+    its ``environment``): the margin widened by :func:`planning_allowance_m`, and each
+    kinematic fixed-wing given the turn radius it can hold over the ground in the wind
+    (:func:`~uavfleet.planning.wind.ground_turn_radius_m` with
+    :func:`~uavfleet.planning.wind.wind_bound_mps`), so that its flyable plans are arcs
+    it flies. A perfect world returns ``scenario`` itself (the runs of before, bit for
+    bit)."""
+    env = scenario.environment if config is None else config
+    extra = planning_allowance_m(env)
+    w_max = wind_bound_mps(env.wind)
+    if extra <= 0.0 and w_max <= 0.0:
+        return scenario
+    uavs = tuple(
+        dataclasses.replace(
+            u,
+            turn_radius_m=max(
+                u.min_turn_radius_m,
+                ground_turn_radius_m(u.speed_mps, u.max_turn_rate_rad_s, w_max),
+            ),
+        )
+        if w_max > 0.0 and u.kind is VehicleKind.FIXED_WING and u.dynamics is Dynamics.KINEMATIC
+        else u
+        for u in scenario.uavs
+    )
+    return dataclasses.replace(scenario, margin_m=scenario.margin_m + extra, uavs=uavs)
 
 
 def lookahead_m(spec: UAVSpec, task_radius_m: float) -> float:

@@ -65,7 +65,12 @@ from uavfleet.sim import events as ev
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
-from uavfleet.sim.disturbances import Disturbances, lookahead_m, simulated_vehicle
+from uavfleet.sim.disturbances import (
+    Disturbances,
+    lookahead_m,
+    planning_scenario,
+    simulated_vehicle,
+)
 from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
@@ -152,9 +157,12 @@ class Simulator:
         self.seed = scenario.sim.seed if seed is None else int(seed)
         self.clock = clock or SimClock()
         self.progress = progress
+        # planners see the margin widened by the disturbances' allowances and, in wind,
+        # fixed-wings' ground turn radii; the safety measurements keep the scenario's own
+        plans = planning_scenario(scenario, EnvironmentConfig() if drivers else None)
         if components is None:
             components = build_components(
-                scenario,
+                plans,
                 self.seed,
                 planner=planner,
                 assigner=assigner,
@@ -187,7 +195,7 @@ class Simulator:
         self.uavs: dict[str, UAVRecord] = {}
         # vehicles behind drivers (a ground station's) fly in the real world's disturbances
         env = scenario.environment if not drivers else EnvironmentConfig()
-        for spec in sorted(scenario.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
+        for spec in sorted(plans.uavs, key=lambda u: natural_key(u.id)):  # uav2 < uav10
             drv = (drivers or {}).get(spec.id) or (
                 make_driver(spec, scenario.origin)
                 if spec.dynamics is Dynamics.JSBSIM
@@ -202,7 +210,7 @@ class Simulator:
         self._heap: list[_Entry] = []
         self._seq = itertools.count()
         self.tasking = Tasking(
-            scenario,
+            plans,
             self.uavs,
             self.events,
             planner=self.planner,

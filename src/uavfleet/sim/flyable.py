@@ -30,6 +30,15 @@ the coming tick, so the only error left is a tick that straddles a line/arc junc
 ``margin_m`` minus that allowance wherever the avoider did not have to intervene (the sweep
 in ``tests/test_sim_flyable.py`` checks it on dense maps).
 
+In wind (:class:`~uavfleet.sim.vehicles.WindVehicle`, which flies the commanded course
+rate over the ground with its nose crabbed into the wind it estimates), the plans are
+ground paths: each kinematic fixed-wing is planned with the radius it can hold over the
+ground, ``R_g = (V + W_max)^2 / (V w_max)`` (:func:`~uavfleet.planning.wind.
+ground_turn_radius_m`: its spec in the run carries it, see
+:func:`~uavfleet.sim.disturbances.planning_scenario`), and the vehicle states its own
+allowance (:func:`~uavfleet.sim.disturbances.wind_tracking_allowance_m`: gusts), which the
+planners keep beyond the margin.
+
 Holding (no task, or waiting for a plan): a fixed-wing with flyable plans circles on a
 verified circle tangent to its pose (:meth:`FlyablePlans.hold`: 1.5, 1.25 or 1 turn radii,
 left or right, the first that keeps the margin), flown by the tracker like a plan; where

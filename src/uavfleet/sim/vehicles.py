@@ -7,6 +7,7 @@ command with the kinematics; a MAVLink vehicle forwards the waypoint to its auto
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 from uavfleet.world import Command, Dynamics, Origin, Point, UAVSpec, UAVState, VehicleKind
@@ -74,12 +75,28 @@ def make_driver(spec: UAVSpec, origin: Origin | None = None) -> VehicleDriver:
     return JSBSimDriver(aircraft, spec)
 
 
+WIND_ESTIMATE_S = 0.3
+"""Time constant (s) of a wind-carried vehicle's wind estimate (a first-order low-pass of
+the wind that moved it): the gust's slow part is corrected for like the steady wind, its
+fast part is left to the guidance's feedback."""
+
+
 class WindVehicle:
     """The kinematic model in a moving air mass (:mod:`uavfleet.vehicles.wind`): its state
     is what navigation sees, course over the ground (``heading_rad``) and ground speed;
     the air heading of a fixed-wing is kept inside. Before each :meth:`apply` the
-    simulator sets the tick's wind with :meth:`set_wind`: ``steady`` (what the autopilot
-    corrects for) and ``actual`` (steady plus gust, what moves it), east/north m/s."""
+    simulator sets the tick's wind with :meth:`set_wind`: ``steady`` (the forecast) and
+    ``actual`` (steady plus gust, what moves it), east/north m/s.
+
+    The autopilot corrects for the wind it *estimates*: the wind that moved it (ground
+    velocity minus air velocity, what satellite navigation and the air data give),
+    low-passed over :data:`WIND_ESTIMATE_S`, starting at the forecast. It flies the
+    commanded course rate (``follows_turn_rate``), so a fixed-wing flies a flyable plan's
+    ground arcs when they are planned with the radius it can hold in the wind
+    (:func:`~uavfleet.planning.wind.ground_turn_radius_m`)."""
+
+    follows_turn_rate = True
+    """It flies the commanded course rate over the ground (arcs of the ground radius)."""
 
     def __init__(self, spec: UAVSpec, steady: Point, state: UAVState | None = None) -> None:
         from uavfleet.vehicles.wind import start_in_wind
@@ -95,6 +112,7 @@ class WindVehicle:
         self._state, self._air = start_in_wind(spec, start, steady)
         self._steady: Point = steady
         self._actual: Point = steady
+        self._estimate: Point = steady
 
     @property
     def air_heading_rad(self) -> float:
@@ -104,18 +122,34 @@ class WindVehicle:
     def set_wind(self, steady: Point, actual: Point) -> None:
         self._steady, self._actual = steady, actual
 
+    @property
+    def wind_estimate(self) -> Point:
+        """The wind the autopilot corrects for (east, north m/s)."""
+        return self._estimate
+
+    @property
+    def tracking_allowance_m(self) -> float:
+        """How far (m) this vehicle may stray from a flyable plan in its wind: see
+        :func:`~uavfleet.sim.disturbances.wind_tracking_allowance_m` (0 until the
+        simulator tells it, :attr:`allowance_m`)."""
+        return self.allowance_m
+
+    allowance_m: float = 0.0
+
     def state(self) -> UAVState:
         return self._state
 
     def apply(self, command: Command, target: Point | None, t_s: float, dt_s: float) -> UAVState:
         from uavfleet.vehicles.wind import fixed_wing_step, multirotor_step
 
+        est = self._estimate
         if self.spec.kind is VehicleKind.FIXED_WING:
             self._state, self._air = fixed_wing_step(
-                self.spec, self._state, self._air, command, dt_s, self._steady, self._actual
+                self.spec, self._state, self._air, command, dt_s, est, self._actual
             )
         else:
-            self._state = multirotor_step(
-                self.spec, self._state, command, dt_s, self._steady, self._actual
-            )
+            self._state = multirotor_step(self.spec, self._state, command, dt_s, est, self._actual)
+        a = 1.0 - math.exp(-dt_s / WIND_ESTIMATE_S)
+        ax, ay = self._actual
+        self._estimate = (est[0] + a * (ax - est[0]), est[1] + a * (ay - est[1]))
         return self._state

@@ -5,7 +5,7 @@ Each point is one seeded generated mission (``generate_scenario(uavs, tasks, obs
 10 pop-ups, seed=1)``, the default stack) simulated for ``T_S`` seconds of mission time.
 Per tick: the mean time of a tick, everything but the assigner's and the planner's calls it
 triggered (those are separate rows); per event: the median and the largest compute of
-the ``NegotiationHeld`` events (negotiation and its cost queries, ms), to hold against the
+the ``AssignmentHeld`` events (negotiation and its cost queries, ms), to hold against the
 tick (``sim.dt_s``, 100 ms): the paper's rule (e) is that assignment runs in real time.
 
 The three sweeps vary one count from a base of 20 UAVs x 200 tasks x 40 obstacles.

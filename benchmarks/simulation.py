@@ -10,7 +10,7 @@ the speed-up over real time by wall clock and by process CPU time (the host is s
 waiting for a core is not work, so the CPU figure is the steadier one), the mean wall
 time per tick, the share of the wall time in each layer (avoidance decisions, path
 planning, assignment events including their cost queries) and the assignment events'
-compute per event (median and max, ms, from the trace's ``NegotiationHeld`` events) against
+compute per event (median and max, ms, from the trace's ``AssignmentHeld`` events) against
 the tick (``sim.dt_s``).
 
 Where the time goes (cProfile, ``--profile``; shared 2-core host, so shares rather than
@@ -111,7 +111,7 @@ def measure(s: Scenario) -> dict[str, float]:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     sim_s = float(tr.times[-1])
     ticks = max(1, len(tr.times) - 1)
-    neg = [float(e.data["compute_ms"]) for e in tr.events if e.type == ev.NEGOTIATION_HELD]
+    neg = [float(e.data["compute_ms"]) for e in tr.events if e.type == ev.ASSIGNMENT_HELD]
     return {
         "uavs": len(s.uavs),
         "tasks": len(s.tasks),

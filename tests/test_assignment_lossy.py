@@ -199,7 +199,7 @@ def _decisions(trace: Any) -> list[tuple[float, str, dict[str, Any]]]:
 
 
 def _held(trace: Any) -> list[dict[str, Any]]:
-    return [e.data["assignment"] for e in trace.events if e.type == "NegotiationHeld"]
+    return [e.data["assignment"] for e in trace.events if e.type == "AssignmentHeld"]
 
 
 @pytest.mark.parametrize("loss", [0.1, 0.5])
@@ -217,7 +217,7 @@ def test_a_lossy_mission_completes_without_double_assignment(loss: float) -> Non
     for held in _held(trace):
         c = Counter(t for t in held.values() if t is not None)
         assert all(v == 1 for v in c.values()), held
-    comms = [e.data["comms"] for e in trace.events if e.type == "NegotiationHeld"]
+    comms = [e.data["comms"] for e in trace.events if e.type == "AssignmentHeld"]
     assert comms and sum(c["lost"] for c in comms) > 0
     assert _decisions(runs[1]) == _decisions(trace)  # same seed, same run
     assert np.array_equal(runs[1].states, trace.states, equal_nan=True)
@@ -229,7 +229,7 @@ def test_an_unreached_uav_makes_the_simulator_ask_again() -> None:
     scenario = api.load_scenario("scenarios/paper_simulation.yaml")
     assigner = NegotiationAssigner(channel=channel(0.9, 3), max_epochs=2)
     trace = api.simulate(scenario, seed=3, assigner=assigner)
-    held = [e for e in trace.events if e.type == "NegotiationHeld"]
+    held = [e for e in trace.events if e.type == "AssignmentHeld"]
     assert any(not e.data["comms"]["complete"] for e in held)
     assert any(e.data["trigger"] == "comms_retry" for e in held)
     for e in held:

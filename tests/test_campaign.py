@@ -138,7 +138,7 @@ def test_campaign_on_cluster_matches_in_process_runs_and_records_failures(
         assert float(r["makespan_s"]) == summary["makespan_s"]
         assert float(r["min_separation_m"]) == summary["min_separation_m"]
         assert int(r["intrusions"]) == summary["obstacle_intrusions"]
-        assert float(r["negotiation_ms_max"]) >= 0.0
+        assert float(r["assignment_ms_max"]) >= 0.0
         # the run directory written by the worker holds the same mission
         on_disk = json.loads((out / rid / "summary.json").read_text(encoding="utf-8"))
         assert deterministic(on_disk) == deterministic(json.loads(json.dumps(summary)))
@@ -166,7 +166,7 @@ def test_same_spec_same_rows_on_a_default_local_cluster(cluster: Any, tmp_path: 
     spec = parse_campaign({"runs": [{"generate": GEN, "seeds": [1, 4]}]}, base_dir=tmp_path)
     a = run_campaign(spec, tmp_path / "a", workers=1)  # its own LocalCluster, shut down after
     b = run_campaign(spec, tmp_path / "b", scheduler=cluster.scheduler_address)
-    noisy = {"negotiation_ms_max", "wall_s"}
+    noisy = {"assignment_ms_max", "wall_s"}
     strip = [{k: v for k, v in r.items() if k not in noisy} for r in a.rows]
     assert strip == [{k: v for k, v in r.items() if k not in noisy} for r in b.rows]
     assert [r["makespan_s"] for r in a.rows] == [
@@ -337,7 +337,7 @@ def test_rows_do_not_depend_on_batching_or_workers(cluster: Any, tmp_path: Path)
         },
         base_dir=tmp_path,
     )
-    noisy = {"negotiation_ms_max", "wall_s"}
+    noisy = {"assignment_ms_max", "wall_s"}
     got = []
     for k, size in enumerate((1, 3, None)):
         res = run_campaign(

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden"
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
 # measured wall-clock figures: not deterministic
-_MEASURED = ("negotiation_ms", "planning_ms", "wall_s")
+_MEASURED = ("assignment_ms", "planning_ms", "wall_s")
 
 
 def golden_record(path: Path) -> dict[str, Any]:

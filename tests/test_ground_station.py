@@ -191,13 +191,13 @@ def test_killed_vehicle_is_lost_its_task_taken_over_and_rejoins(fleet: Fleet) ->
     assert lost.data["uav"] == victim
     held = lost.data["task"]
     assert held is not None
-    neg = next(e for e in tr.events_of(ev.NEGOTIATION_HELD) if e.t_s >= lost.t_s)
+    neg = next(e for e in tr.events_of(ev.ASSIGNMENT_HELD) if e.t_s >= lost.t_s)
     assert neg.data["trigger"] == "uav_lost" and victim not in neg.data["assignment"]
     (back,) = tr.events_of(ev.UAV_REJOINED)
     assert back.data == {"uav": victim} and back.t_s > lost.t_s
     # events at the same tick share one negotiation: the rejoin is one of its triggers
     rejoin_neg = next(
-        e for e in tr.events_of(ev.NEGOTIATION_HELD) if "uav_rejoined" in e.data["triggers"]
+        e for e in tr.events_of(ev.ASSIGNMENT_HELD) if "uav_rejoined" in e.data["triggers"]
     )
     assert rejoin_neg.t_s == back.t_s and victim in rejoin_neg.data["assignment"]
     taken = [

@@ -186,12 +186,12 @@ def test_simulation_numbers_are_the_runs(repro, paper_md):
     d = result.out / rp.SIMULATION
     summary = _summary(d)
     events = _events(d)
-    negs = [e for e in events if e["type"] == "NegotiationHeld"]
+    negs = [e for e in events if e["type"] == "AssignmentHeld"]
     sec = _section(paper_md, "Simulation")
     rows = _kv(_table_with(sec, "quantity", "paper", "uavfleet"))
 
     assert rows["negotiations held"]["paper"] == "10"
-    assert rows["negotiations held"]["uavfleet"] == str(summary["negotiations"]) == str(len(negs))
+    assert rows["negotiations held"]["uavfleet"] == str(summary["assignments"]) == str(len(negs))
     assert rows["tasks"]["uavfleet"] == str(summary["tasks_total"])
     assert rows["negotiations during the mission (peaks in Fig. 6)"]["uavfleet"] == str(
         len(negs) - 1
@@ -199,9 +199,9 @@ def test_simulation_numbers_are_the_runs(repro, paper_md):
     ms = [float(e["compute_ms"]) for e in negs]
     assert rows["maximum negotiation compute"]["paper"].startswith("900.00 ms")
     assert rows["maximum negotiation compute"]["uavfleet"] == (
-        f"{summary['negotiation_ms']['max']:.2f} ms"
+        f"{summary['assignment_ms']['max']:.2f} ms"
     )
-    assert math.isclose(max(ms), summary["negotiation_ms"]["max"], rel_tol=1e-3)
+    assert math.isclose(max(ms), summary["assignment_ms"]["max"], rel_tol=1e-3)
     first = rows["compute of the first negotiation (before the mission)"]
     assert first["uavfleet"] == f"{ms[0]:.2f} ms" and first["paper"].startswith("900.00 ms")
     slowest = 1 + int(np.argmax(ms))
@@ -235,7 +235,7 @@ def test_event_compute_table_is_the_trace_against_the_tick(repro, paper_md):
     events = _events(d)
     tick_ms = 1000.0 * read_run(d).scenario.sim.dt_s
     # plain sums per mission time, from events.jsonl
-    neg: dict[float, dict] = {e["t_s"]: e for e in events if e["type"] == "NegotiationHeld"}
+    neg: dict[float, dict] = {e["t_s"]: e for e in events if e["type"] == "AssignmentHeld"}
     plans: dict[float, list[float]] = {}
     for e in events:
         if e["type"] == "PathPlanned":
@@ -330,7 +330,7 @@ def test_table2_rows_match_the_assignment_events(repro, paper_md):
     result, _ = repro
     d = result.out / rp.FLIGHT_NOFLY
     events = _events(d)
-    negs = [e for e in events if e["type"] == "NegotiationHeld"]
+    negs = [e for e in events if e["type"] == "AssignmentHeld"]
     sec = _section(paper_md, "Flight test 1")
     table = _table_with(sec, "Step", "paper UAV #1")
     head = table[0]
@@ -480,11 +480,11 @@ def test_detour_figure_marks_each_detection_where_the_uav_was(repro):
 
 def _neg(t: float, k: int, assignment: dict) -> TraceEvent:
     return TraceEvent(
-        t, "NegotiationHeld", {"k": k, "compute_ms": float(k), "assignment": assignment}
+        t, "AssignmentHeld", {"k": k, "compute_ms": float(k), "assignment": assignment}
     )
 
 
-def test_negotiation_facts_counts_swaps_of_held_unfinished_tasks():
+def test_assignment_facts_counts_swaps_of_held_unfinished_tasks():
     events = (
         _neg(0.0, 1, {"a": "t1", "b": "t2"}),
         TraceEvent(5.0, "TaskCompleted", {"uav": "a", "task": "t1"}),
@@ -502,7 +502,7 @@ def test_negotiation_facts_counts_swaps_of_held_unfinished_tasks():
         alive=np.ones((2, 2), dtype=bool),
         events=events,
     )
-    f = rp.negotiation_facts(trace)
+    f = rp.assignment_facts(trace)
     assert f.count == 4 and f.during_mission == 3
     assert f.swaps == (3, 4)
     assert f.max_ms == 4.0 and f.max_k == 4 and f.in_flight_max_ms == 4.0
@@ -513,12 +513,10 @@ def test_event_computes_sum_what_each_mission_time_computed():
         return TraceEvent(t, "PathPlanned", {"uav": "a", "compute_ms": ms})
 
     events = (
-        TraceEvent(0.0, "NegotiationHeld", {"k": 1, "trigger": "mission_start", "compute_ms": 9.0}),
+        TraceEvent(0.0, "AssignmentHeld", {"k": 1, "trigger": "mission_start", "compute_ms": 9.0}),
         plan(0.0, 1.0),
         plan(0.0, 2.0),
-        TraceEvent(
-            3.0, "NegotiationHeld", {"k": 2, "trigger": "task_completed", "compute_ms": 4.0}
-        ),
+        TraceEvent(3.0, "AssignmentHeld", {"k": 2, "trigger": "task_completed", "compute_ms": 4.0}),
         plan(5.0, 0.5),  # a replan without a negotiation (a pop-up)
     )
     trace = Trace(
@@ -531,13 +529,13 @@ def test_event_computes_sum_what_each_mission_time_computed():
         events=events,
     )
     got = rp.event_computes(trace)
-    assert [(e.t_s, e.negotiation, e.plans) for e in got] == [
+    assert [(e.t_s, e.assignment, e.plans) for e in got] == [
         (0.0, 1, 2),
         (3.0, 2, 0),
         (5.0, None, 1),
     ]
     assert [e.total_ms for e in got] == [12.0, 4.0, 0.5]
-    assert got[0].trigger == "mission_start" and got[2].negotiation_ms is None
+    assert got[0].trigger == "mission_start" and got[2].assignment_ms is None
 
 
 def test_remaining_path_length():

@@ -65,7 +65,7 @@ def test_single_uav_flies_straight_to_its_task():
     assert s["distance_m"]["u1"] == pytest.approx(29.0, abs=0.3)
     assert [e.type for e in tr.events][:3] == [
         ev.MISSION_STARTED,
-        ev.NEGOTIATION_HELD,
+        ev.ASSIGNMENT_HELD,
         ev.TASK_ASSIGNED,
     ]
     assert types(tr, ev.MISSION_COMPLETED)[0].data["makespan_s"] == s["makespan_s"]
@@ -129,7 +129,7 @@ def test_task_added_mid_mission_is_done():
     sc = scenario(events=(TaskAddedEvent(3.0, Task("late", (0, 30))),))
     tr = api.simulate(sc)
     assert tr.summary["tasks_completed"] == 2
-    negs = types(tr, ev.NEGOTIATION_HELD)
+    negs = types(tr, ev.ASSIGNMENT_HELD)
     assert any(n.data["trigger"] == "task_added" for n in negs)
 
 

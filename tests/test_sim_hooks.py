@@ -51,7 +51,7 @@ def test_lost_then_rejoined_is_renegotiated_each_time(scenario: Scenario) -> Non
     assert lost.t_s == 10.0 and lost.data["uav"] == "uav3"
     held = lost.data["task"]
     assert held is not None  # it was on its way somewhere
-    negs = list(tr.events_of(ev.NEGOTIATION_HELD))
+    negs = list(tr.events_of(ev.ASSIGNMENT_HELD))
     after_loss = next(n for n in negs if n.t_s >= 10.0)
     assert after_loss.t_s == 10.0 and after_loss.data["trigger"] == "uav_lost"
     assert "uav3" not in after_loss.data["assignment"]

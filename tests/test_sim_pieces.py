@@ -68,9 +68,9 @@ def test_the_summary_type_writes_the_same_json_as_before():
         **{
             k: (v if not isinstance(v, list) else tuple(v))
             for k, v in s.items()
-            if k not in ("negotiation_ms", "planning_ms", "tasks_per_uav")
+            if k not in ("assignment_ms", "planning_ms", "tasks_per_uav")
         },
-        negotiation_ms=_stats(s["negotiation_ms"]),
+        assignment_ms=_stats(s["assignment_ms"]),
         planning_ms=_stats(s["planning_ms"]),
         tasks_per_uav={k: tuple(v) for k, v in s["tasks_per_uav"].items()},
     )
@@ -256,14 +256,14 @@ def test_tasking_joins_requests_into_one_negotiation_and_plans_every_assignment(
     tk.request_negotiation(0.0, "uav_lost")
     assert asked == [(0.0, "negotiate", None)]  # asked once, both triggers kept
     tk.negotiate(0.0)
-    (held,) = [e for e in events if e.type == ev.NEGOTIATION_HELD]
+    (held,) = [e for e in events if e.type == ev.ASSIGNMENT_HELD]
     assert held.data["triggers"] == ["mission_start", "uav_lost"]
     assigned = {e.data["uav"]: e.data["task"] for e in events if e.type == ev.TASK_ASSIGNED}
     planned = {e.data["uav"]: e.data["task"] for e in events if e.type == ev.PATH_PLANNED}
     assert assigned and assigned == planned
     assert {u.id: u.task for u in uavs.values() if u.task} == assigned
     assert all(uavs[uid].follower is not None for uid in assigned)
-    assert tk.negotiations == 1 and tk.open == {t.id for t in sc.tasks}
+    assert tk.assignments == 1 and tk.open == {t.id for t in sc.tasks}
     tk.request_negotiation(1.0, "task_completed")  # a new request after the run is news
     assert asked[-1] == (1.0, "negotiate", None)
 

@@ -106,7 +106,7 @@ def test_summary_table_and_assignment_table_content(report):
     cells = page.cells
     i = cells.index("tasks_completed")
     assert cells[i + 1] == "7"
-    assert "negotiation_ms.max" in cells and "distance_m.uav2" in cells
+    assert "assignment_ms.max" in cells and "distance_m.uav2" in cells
     assert cells[cells.index("name") + 1] == "synthetic"
     text = report.read_text(encoding="utf-8")
     assert '<table id="assignment-table"' in text

@@ -21,7 +21,7 @@ from uavfleet.viz.assignment_table import (
 )
 from uavfleet.viz.pixels import near_colour, pixel_of, render_rgb
 from uavfleet.viz.synthetic import synthetic_trace
-from uavfleet.viz.timing import EVENT_STYLES, NEGOTIATION_COLOUR, save_timing_png, timing_figure
+from uavfleet.viz.timing import ASSIGNMENT_COLOUR, EVENT_STYLES, save_timing_png, timing_figure
 
 
 @pytest.fixture(scope="module")
@@ -42,15 +42,15 @@ def test_timing_golden_peaks_and_event_lines(trace):
     ax_n, ax_p = fig.axes[0], fig.axes[1]
     img = render_rgb(fig)
     h = img.shape[0]
-    negs = list(trace.events_of(ev.NEGOTIATION_HELD))
+    negs = list(trace.events_of(ev.ASSIGNMENT_HELD))
     assert len(negs) == 9
     for e in negs:
         t, m = e.t_s, float(e.data["compute_ms"])
         # the marker sits at (t, compute_ms); the stem runs down to zero below it
-        assert near_colour(img, *pixel_of(ax_n, t, m, h), NEGOTIATION_COLOUR, tol=30, radius=1)
-        assert near_colour(img, *pixel_of(ax_n, t, m * 0.5, h), NEGOTIATION_COLOUR, radius=1)
+        assert near_colour(img, *pixel_of(ax_n, t, m, h), ASSIGNMENT_COLOUR, tol=30, radius=1)
+        assert near_colour(img, *pixel_of(ax_n, t, m * 0.5, h), ASSIGNMENT_COLOUR, radius=1)
     # no peak where nothing was negotiated
-    assert not near_colour(img, *pixel_of(ax_n, 15.0, 0.9, h), NEGOTIATION_COLOUR, radius=2)
+    assert not near_colour(img, *pixel_of(ax_n, 15.0, 0.9, h), ASSIGNMENT_COLOUR, radius=2)
     # the pop-up at 30 s and the loss at 55 s are marked on both panels
     for t, etype in ((30.0, ev.OBSTACLE_APPEARED), (55.0, ev.UAV_LOST)):
         colour = EVENT_STYLES[etype][0]
@@ -71,7 +71,7 @@ def test_timing_without_events_still_draws(trace):
     bare = replace(trace, events=())
     fig = timing_figure(bare)
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
-    assert "no negotiations" in texts and "no plans recorded" in texts
+    assert "no assignments" in texts and "no plans recorded" in texts
 
 
 # -- Table 2 -------------------------------------------------------------------------------
@@ -126,7 +126,7 @@ def test_paper_table2_reads_as_in_the_paper(trace):
         if done is not None:
             events.append(TraceEvent(t, ev.TASK_COMPLETED, {"uav": done[0], "task": done[1]}))
         events.append(
-            TraceEvent(t, ev.NEGOTIATION_HELD, {"k": k, "trigger": "x", "assignment": assignment})
+            TraceEvent(t, ev.ASSIGNMENT_HELD, {"k": k, "trigger": "x", "assignment": assignment})
         )
     tr = replace(trace, scenario=None, events=tuple(events))
     cells = [r.cells for r in assignment_table(tr).rows]
@@ -188,7 +188,7 @@ def test_html_escapes_ids():
     tr = synthetic_trace()
     evs = [
         TraceEvent(e.t_s, e.type, {**e.data, "trigger": "<script>"})
-        if e.type == ev.NEGOTIATION_HELD
+        if e.type == ev.ASSIGNMENT_HELD
         else e
         for e in tr.events
     ]

@@ -20,7 +20,7 @@ together); a worker builds each scenario once, then simulates each run and write
 ``out_dir/<run id>/`` (see :func:`uavfleet.api.write_outputs`) and returns its row. A run
 that raises is recorded as ``failed`` with its error; the campaign carries on. Results are
 deterministic per run (same spec, same rows, whatever the batching and the workers) except
-``negotiation_ms_max`` and ``wall_s``. ``success``: every task done, no intrusion into a
+``assignment_ms_max`` and ``wall_s``. ``success``: every task done, no intrusion into a
 known obstacle, no separation breach (``min_separation_m >= separation_m``);
 ``report.html`` (see :mod:`uavfleet.viz.campaign_report`) shows success rates and
 distributions per group. Each row carries the disturbances in effect (the scenario's
@@ -100,7 +100,7 @@ CSV_HEADER = (
     "intrusions",
     "margin_breaches",
     "success",
-    "negotiation_ms_max",
+    "assignment_ms_max",
     "wind_mps",
     "gust_mps",
     "position_sigma_m",
@@ -408,10 +408,10 @@ def disturbances(scenario: Any) -> dict[str, float]:
 
 
 def comms_figures(events: Sequence[Any]) -> dict[str, int]:
-    """Assignment messages sent and lost over the run (its ``NegotiationHeld`` events)."""
+    """Assignment messages sent and lost over the run (its ``AssignmentHeld`` events)."""
     sent = lost = 0
     for e in events:
-        c = e.data.get("comms") if e.type == "NegotiationHeld" else None
+        c = e.data.get("comms") if e.type == "AssignmentHeld" else None
         if c:
             sent += int(c.get("messages", 0))
             lost += int(c.get("lost", 0))
@@ -451,7 +451,7 @@ def execute_run(
             min_clearance_m=s.get("min_obstacle_clearance_m"),
             intrusions=s.get("obstacle_intrusions"),
             margin_breaches=s.get("margin_breaches"),
-            negotiation_ms_max=(s.get("negotiation_ms") or {}).get("max"),
+            assignment_ms_max=(s.get("assignment_ms") or {}).get("max"),
             error="",
         )
         sep, need = row["min_separation_m"], row["separation_m"]

@@ -42,7 +42,7 @@ When a phase runs out of epochs the result says so (:attr:`LossyNegotiation.comp
 False); the simulator then negotiates again a little later. The simulator applies the
 outcome at the time of the event that triggered the negotiation; the mission time the
 exchange would take (:attr:`LossyNegotiation.duration_s`, with the epochs, messages and
-losses) is reported in the ``NegotiationHeld`` event's ``comms``, not waited for.
+losses) is reported in the ``AssignmentHeld`` event's ``comms``, not waited for.
 """
 
 from __future__ import annotations

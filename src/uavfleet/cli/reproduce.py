@@ -84,7 +84,7 @@ def reproduce(
         s = r.trace.summary
         click.echo(
             f"{r.spec.key}: {s.get('tasks_completed')}/{s.get('tasks_total')} tasks, "
-            f"{s.get('negotiations')} negotiations, makespan {s.get('makespan_s')} s -> "
+            f"{s.get('assignments')} assignments, makespan {s.get('makespan_s')} s -> "
             f"{r.run_dir}/"
         )
     for g in cmp.rows:

@@ -8,7 +8,7 @@ writes one run directory per scenario under ``out`` (trajectory, events, summary
 sets uavfleet's numbers beside the paper's.
 
 Every uavfleet number in ``paper.md`` is computed here from the traces (the functions
-:func:`negotiation_facts`, :func:`tasks_completed_by`, :func:`table2`,
+:func:`assignment_facts`, :func:`tasks_completed_by`, :func:`table2`,
 :func:`~uavfleet.viz.detours.popup_detours`, :func:`event_computes`) and, for path
 planning, by running the paper's planner and the exact one on the same queries
 (:func:`compare_planners`, ``out/planning/candidates.png``); only the paper's own figures
@@ -47,11 +47,11 @@ from uavfleet.reproduce.constants import (
 )
 from uavfleet.reproduce.experiments import reproduce, run_planner_comparison
 from uavfleet.reproduce.facts import (
+    AssignmentFacts,
     EventCompute,
-    NegotiationFacts,
+    assignment_facts,
     event_computes,
     handovers,
-    negotiation_facts,
     snapshot_plan,
     table2,
     tasks_completed_by,
@@ -83,21 +83,21 @@ __all__ = [
     "README_IMAGE_SIZE",
     "SCENARIO_KEYS",
     "SIMULATION",
+    "AssignmentFacts",
     "EventCompute",
     "GapRow",
     "MavlinkFlight",
-    "NegotiationFacts",
     "PaperScenario",
     "PlannerComparison",
     "Progress",
     "Reproduction",
     "ScenarioRun",
+    "assignment_facts",
     "compare_planners",
     "event_computes",
     "find_scenario_dir",
     "fly_popups_over_mavlink",
     "handovers",
-    "negotiation_facts",
     "prepare_out",
     "render_paper_md",
     "reproduce",

@@ -16,7 +16,7 @@ from uavfleet.sim.trace import Trace, TraceEvent
 
 
 @dataclass(frozen=True)
-class NegotiationFacts:
+class AssignmentFacts:
     """The negotiations of one run.
 
     ``compute_ms``: measured compute time (ms) of each negotiation, in order; ``times_s``:
@@ -52,9 +52,9 @@ class NegotiationFacts:
         return max(self.compute_ms[1:]) if len(self.compute_ms) > 1 else None
 
 
-def negotiation_facts(trace: Trace) -> NegotiationFacts:
-    """Count, compute times and task swaps of the ``NegotiationHeld`` events of ``trace``."""
-    negs = list(trace.events_of(ev.NEGOTIATION_HELD))
+def assignment_facts(trace: Trace) -> AssignmentFacts:
+    """Count, compute times and task swaps of the ``AssignmentHeld`` events of ``trace``."""
+    negs = list(trace.events_of(ev.ASSIGNMENT_HELD))
     done_at: dict[str, float] = {}
     for e in trace.events_of(ev.TASK_COMPLETED):
         done_at.setdefault(str(e.data.get("task")), e.t_s)
@@ -79,7 +79,7 @@ def negotiation_facts(trace: Trace) -> NegotiationFacts:
     for e in negs:
         v = e.data.get("compute_ms")
         ms.append(float(v) if v is not None else math.nan)
-    return NegotiationFacts(
+    return AssignmentFacts(
         count=len(negs),
         tasks=tasks,
         times_s=tuple(e.t_s for e in negs),
@@ -145,7 +145,7 @@ def snapshot_plan(trace: Trace) -> tuple[list[float], bool]:
 class EventCompute:
     """The compute of one mission event (one mission time ``t_s``), from the trace.
 
-    ``negotiation_ms``: the ``NegotiationHeld`` event's measured time, which spans the whole
+    ``assignment_ms``: the ``AssignmentHeld`` event's measured time, which spans the whole
     ``assign`` call, so it includes the path-length (cost) queries the assigner makes
     through the planner while it negotiates (None when the event held no negotiation: a
     replan after a pop-up); ``plans`` / ``plans_ms``: the ``PathPlanned`` events at the
@@ -153,9 +153,9 @@ class EventCompute:
     summed measured time. Milliseconds of wall clock."""
 
     t_s: float
-    negotiation: int | None
+    assignment: int | None
     trigger: str | None
-    negotiation_ms: float | None
+    assignment_ms: float | None
     plans: int
     plans_ms: float
 
@@ -163,14 +163,14 @@ class EventCompute:
     def total_ms(self) -> float:
         """Everything the event computed (ms): the negotiation with its cost queries and
         the paths planned after it."""
-        return (self.negotiation_ms or 0.0) + self.plans_ms
+        return (self.assignment_ms or 0.0) + self.plans_ms
 
 
 def event_computes(trace: Trace) -> list[EventCompute]:
     """One :class:`EventCompute` per mission time at which the trace records a negotiation
     or a path plan, in time order."""
     negs: dict[float, TraceEvent] = {}
-    for e in trace.events_of(ev.NEGOTIATION_HELD):
+    for e in trace.events_of(ev.ASSIGNMENT_HELD):
         negs.setdefault(e.t_s, e)
     plans: dict[float, list[float]] = {}
     for e in trace.events_of(ev.PATH_PLANNED):
@@ -183,9 +183,9 @@ def event_computes(trace: Trace) -> list[EventCompute]:
         out.append(
             EventCompute(
                 t_s=t,
-                negotiation=int(n.data["k"]) if n is not None and "k" in n.data else None,
+                assignment=int(n.data["k"]) if n is not None and "k" in n.data else None,
                 trigger=str(n.data.get("trigger")) if n is not None else None,
-                negotiation_ms=float(ms) if ms is not None else None,
+                assignment_ms=float(ms) if ms is not None else None,
                 plans=len(plans.get(t, [])),
                 plans_ms=float(sum(plans.get(t, []))),
             )

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from uavfleet.reproduce.constants import PAPER
 from uavfleet.reproduce.facts import (
+    assignment_facts,
     handovers,
-    negotiation_facts,
     table2,
     tasks_completed_by,
 )
@@ -43,7 +43,7 @@ def _nofly_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     )
     done = tasks_completed_by(tr)
     idle = [u for u in ids if not done.get(u)]
-    f = negotiation_facts(tr)
+    f = assignment_facts(tr)
     paper_uavs = [f"UAV #{i + 1}" for i in range(len(paper_rows[0]))]
     paper_ho = handovers(paper_rows, paper_uavs)
     our_ho = handovers([c for _, _, c in rows2], ids)

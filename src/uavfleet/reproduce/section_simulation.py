@@ -8,8 +8,8 @@ from pathlib import Path
 
 from uavfleet.reproduce.constants import PAPER
 from uavfleet.reproduce.facts import (
+    assignment_facts,
     event_computes,
-    negotiation_facts,
     tasks_completed_by,
 )
 from uavfleet.reproduce.runs import ScenarioRun
@@ -19,7 +19,7 @@ from uavfleet.reproduce.text import _ids, _m, _md_table, _ms, _ordinal, _rel, _s
 def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     tr = run.trace
     s = tr.summary
-    f = negotiation_facts(tr)
+    f = assignment_facts(tr)
     done = tasks_completed_by(tr)
     ids = _ids(tr)
     sc = tr.scenario
@@ -32,7 +32,7 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     first_ms = f.compute_ms[0] if f.compute_ms else None
     below = "yes" if in_flight is not None and tick_ms is not None and in_flight < tick_ms else "no"
     events = event_computes(tr)
-    flight_events = [e for e in events if e.negotiation != 1]
+    flight_events = [e for e in events if e.assignment != 1]
     ev_max = max((e.total_ms for e in flight_events), default=None)
     ev_below = "yes" if ev_max is not None and tick_ms is not None and ev_max < tick_ms else "no"
     over = [e for e in flight_events if tick_ms is not None and e.total_ms >= tick_ms]
@@ -53,9 +53,9 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
         ],
         [
             "negotiations held",
-            str(PAPER["sim_negotiations"]),
+            str(PAPER["sim_assignments"]),
             str(f.count),
-            _same(PAPER["sim_negotiations"], f.count),
+            _same(PAPER["sim_assignments"], f.count),
         ],
         [
             "negotiations during the mission (peaks in Fig. 6)",
@@ -71,21 +71,21 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
         ],
         [
             "maximum negotiation compute",
-            f"{1000 * PAPER['sim_max_negotiation_s']:.2f} ms (0.9 s)",
+            f"{1000 * PAPER['sim_max_assignment_s']:.2f} ms (0.9 s)",
             _ms(f.max_ms),
             "differs",
         ],
         [
             "compute of the first negotiation (before the mission)",
-            f"{1000 * PAPER['sim_max_negotiation_s']:.2f} ms (0.9 s)",
+            f"{1000 * PAPER['sim_max_assignment_s']:.2f} ms (0.9 s)",
             _ms(first_ms),
-            _same(1000 * PAPER["sim_max_negotiation_s"], first_ms),
+            _same(1000 * PAPER["sim_max_assignment_s"], first_ms),
         ],
         [
             "slowest negotiation",
-            _ordinal(PAPER["sim_max_negotiation_k"]),
+            _ordinal(PAPER["sim_max_assignment_k"]),
             _ordinal(f.max_k) if f.max_k is not None else "—",
-            _same(PAPER["sim_max_negotiation_k"], f.max_k),
+            _same(PAPER["sim_max_assignment_k"], f.max_k),
         ],
         [
             "maximum compute of a negotiation during the mission",
@@ -192,10 +192,10 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
             ),
             [
                 [
-                    f"negotiation {e.negotiation}" if e.negotiation is not None else "replan",
+                    f"assignment {e.assignment}" if e.assignment is not None else "replan",
                     f"{e.t_s:g}",
                     e.trigger or "—",
-                    "—" if e.negotiation_ms is None else f"{e.negotiation_ms:.2f}",
+                    "—" if e.assignment_ms is None else f"{e.assignment_ms:.2f}",
                     str(e.plans),
                     f"{e.plans_ms:.2f}",
                     f"{e.total_ms:.2f}",
@@ -209,7 +209,7 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
     notes = [
         (
             f"**Negotiations.** uavfleet held {f.count} negotiations for {f.tasks} tasks, "
-            f"the paper {PAPER['sim_negotiations']} for {PAPER['sim_tasks']}: one when the "
+            f"the paper {PAPER['sim_assignments']} for {PAPER['sim_tasks']}: one when the "
             "mission starts and one after every completed task but the last. A held, "
             f"unfinished task changed hands in {len(f.swaps)} of ours ({swaps}) and in "
             f"{len(PAPER['sim_swaps_at'])} of the paper's ({paper_swaps}); which tasks are "
@@ -218,10 +218,10 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
         ),
         (
             f"**Compute time.** Our slowest negotiation took {_ms(f.max_ms)}, the paper's "
-            f"{PAPER['sim_max_negotiation_s']} s; "
+            f"{PAPER['sim_max_assignment_s']} s; "
             + (
                 "both were the 1st; "
-                if f.max_k == PAPER["sim_max_negotiation_k"]
+                if f.max_k == PAPER["sim_max_assignment_k"]
                 else f"ours was the {_ordinal(f.max_k or 0)} (the 1st took {_ms(first_ms)}), "
                 "theirs the 1st; "
             )

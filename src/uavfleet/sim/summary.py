@@ -64,8 +64,8 @@ class MissionSummary:
     obstacle_intrusions: int
     margin_m: float
     margin_breaches: int
-    negotiations: int  # runs of the assignment layer, whichever assigner (see sim.events)
-    negotiation_ms: TimingStats
+    assignments: int  # runs of the assignment layer, whichever assigner (see sim.events)
+    assignment_ms: TimingStats
     planning_ms: TimingStats
     planning_timeouts: int
     wall_s: float

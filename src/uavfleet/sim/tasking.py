@@ -2,7 +2,7 @@
 
 It owns the task state of the mission (every task, the open ones, who completed which,
 the unreachable ones), the negotiation requests waiting for their turn, and the counters
-and compute times of negotiations and plans. On an event it runs the assignment layer,
+and compute times of assignments and plans. On an event it runs the assignment layer,
 sets the UAVs' tasks and plans their paths (paper Fig. 4); after each tick it decides
 which tasks were completed and which UAVs stalled.
 
@@ -109,7 +109,7 @@ class Tasking:
         self.unreachable: set[str] = set()
         self._negotiation_at: float | None = None
         self._pending_triggers: list[str] = []
-        self.negotiations = 0
+        self.assignments = 0
         self.neg_ms: list[float] = []
         self.plan_ms: list[float] = []
         self.plan_timeouts = 0
@@ -166,8 +166,8 @@ class Tasking:
             for u in alive:
                 self.set_task(t, u, None, 0)
             return
-        self.negotiations += 1
-        k = self.negotiations
+        self.assignments += 1
+        k = self.assignments
         agents = tuple(
             Agent(
                 id=u.id,
@@ -196,7 +196,7 @@ class Tasking:
         self.neg_ms.append(ms)
         self._emit(
             t,
-            ev.NEGOTIATION_HELD,
+            ev.ASSIGNMENT_HELD,
             k=k,
             trigger=triggers[0],
             triggers=triggers,
@@ -246,7 +246,7 @@ class Tasking:
         self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=uid, reason=reason)
         for u in self._alive():
             if u.task == tid:
-                self.set_task(t, u, None, self.negotiations)
+                self.set_task(t, u, None, self.assignments)
 
     def mark_swallowed(self, t: float, popup_id: str) -> None:
         """Open tasks whose position the planner's map no longer leaves free (a static
@@ -274,7 +274,7 @@ class Tasking:
                 ev.TASK_ASSIGNED,
                 uav=u.id,
                 task=tid,
-                negotiation=k,
+                assignment=k,
                 cost_m=None if cost is None or not math.isfinite(cost) else round(cost, 6),
             )
             u.best_remaining, u.best_t = math.inf, t

@@ -6,7 +6,7 @@ exports read a trace (or a run directory written from one); nothing reaches back
 the simulator.
 
 Determinism: two runs of the same scenario and seed give equal traces except for the
-measured wall-clock fields, whose keys end in ``_ms`` (compute times of negotiations
+measured wall-clock fields, whose keys end in ``_ms`` (compute times of assignments
 and plans). :meth:`Trace.fingerprint` leaves those out.
 """
 
@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.io.files import atomic_write_text
+from uavfleet.sim.events import upgrade_event, upgrade_summary
 from uavfleet.world import Scenario, natural_key
 
 TRAJECTORY_HEADER = ("t_s", "uav", "x_m", "y_m", "heading_deg", "speed_mps")
@@ -48,8 +49,11 @@ class TraceEvent:
 
     @staticmethod
     def from_json(obj: Mapping[str, Any]) -> TraceEvent:
+        """The event of a ``to_json`` mapping; older names are mapped to today's
+        (:func:`uavfleet.sim.events.upgrade_event`)."""
         data = {k: v for k, v in obj.items() if k not in ("t_s", "type")}
-        return TraceEvent(float(obj["t_s"]), str(obj["type"]), data)
+        type_, data = upgrade_event(str(obj["type"]), data)
+        return TraceEvent(float(obj["t_s"]), type_, data)
 
 
 @dataclass(frozen=True)
@@ -182,7 +186,8 @@ def _json_default(o: object) -> object:
 
 
 def read_run(run_dir: str | os.PathLike[str]) -> Trace:
-    """Read a run directory written by :func:`write_run` back into a :class:`Trace`."""
+    """Read a run directory written by :func:`write_run` back into a :class:`Trace`
+    (one written before today's event and summary names reads in today's names)."""
     from uavfleet.errors import InputError
 
     d = Path(run_dir)
@@ -232,7 +237,7 @@ def read_run(run_dir: str | os.PathLike[str]) -> Trace:
     summary: dict[str, Any] = {}
     sm = d / "summary.json"
     if sm.is_file():
-        summary = json.loads(sm.read_text(encoding="utf-8"))
+        summary = upgrade_summary(json.loads(sm.read_text(encoding="utf-8")))
     scenario = None
     sc = d / "scenario.yaml"
     if sc.is_file():

@@ -1,6 +1,6 @@
-"""The assignment history, one row per negotiation, like the paper's Table 2.
+"""The assignment history, one row per assignment step, like the paper's Table 2.
 
-Each ``NegotiationHeld`` event of a trace becomes a step; each UAV a column. A cell holds
+Each ``AssignmentHeld`` event of a trace becomes a step; each UAV a column. A cell holds
 the task the UAV was given at that step, ``Finish`` when it got none because every open
 task went to another UAV (nothing left for it, as in the paper), ``—`` when it got none
 although some open task stayed unassigned (it could not or should not take one), and
@@ -24,7 +24,7 @@ LOST = "lost"
 
 @dataclass(frozen=True)
 class AssignmentRow:
-    """One negotiation: its number, time (s), trigger and one cell per UAV."""
+    """One assignment step: its number, time (s), trigger and one cell per UAV."""
 
     step: int
     t_s: float
@@ -91,7 +91,7 @@ def _known_tasks(trace: Trace) -> list[tuple[str, float]]:
 
 
 def assignment_table(trace: Trace) -> AssignmentTable:
-    """The assignment history of ``trace`` (one row per ``NegotiationHeld``, in order)."""
+    """The assignment history of ``trace`` (one row per ``AssignmentHeld``, in order)."""
     uavs = tuple(trace.uav_ids)
     known = _known_tasks(trace)
     completed: dict[str, float] = {}
@@ -105,8 +105,8 @@ def assignment_table(trace: Trace) -> AssignmentTable:
         elif e.type == ev.UAV_LOST:
             lost.setdefault(str(e.data.get("uav")), e.t_s)
     rows: list[AssignmentRow] = []
-    negotiations = [e for e in trace.events if e.type == ev.NEGOTIATION_HELD]
-    for step, e in enumerate(negotiations, start=1):
+    steps = [e for e in trace.events if e.type == ev.ASSIGNMENT_HELD]
+    for step, e in enumerate(steps, start=1):
         t = e.t_s
         raw: Mapping[str, Any] = e.data.get("assignment") or {}
         assignment = {str(u): (None if v is None else str(v)) for u, v in raw.items()}

@@ -288,8 +288,8 @@ def render_report(
     sections.append(
         (
             "timing",
-            "Compute time (negotiations and plans)",
-            _img(uri, "negotiation and planning compute time against mission time", "img-timing"),
+            "Compute time (assignments and plans)",
+            _img(uri, "assignment and planning compute time against mission time", "img-timing"),
         )
     )
     tick("timing")
@@ -298,13 +298,13 @@ def render_report(
     tbody = (
         f'<div class="scroll">{table.to_html()}</div>'
         if table.rows
-        else "<p>No negotiation was held.</p>"
+        else "<p>No assignment was held.</p>"
     )
     sections.append(
         (
             "assignments",
-            f"Task assignment per negotiation ({len(table.rows)} steps)",
-            "<p>Each step is one negotiation; <em>Finish</em>: no task left for that UAV, "
+            f"Task assignment per assignment step ({len(table.rows)} steps)",
+            "<p>Each step is one run of the assigner; <em>Finish</em>: no task left for that UAV, "
             "<em>—</em>: unassigned while tasks stay open, <em>lost</em>: UAV lost.</p>" + tbody,
         )
     )

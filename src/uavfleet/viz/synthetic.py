@@ -2,7 +2,7 @@
 
 :func:`synthetic_trace` flies each UAV at constant speed along a given polyline, marks the
 tasks on it done when the UAV passes within ``task_radius_m``, and writes the events a
-simulator would (negotiations with their assignments, plans, completions, pop-ups, a lost
+simulator would (assignments with their assignments, plans, completions, pop-ups, a lost
 UAV, the end of the mission). Everything is deterministic and known in advance, so tests
 can check that a picture draws each thing exactly where it is.
 """
@@ -83,7 +83,7 @@ def synthetic_trace(
     """A deterministic trace of UAVs flying ``routes`` (id → (start, legs)) at ``speed_mps``.
 
     ``lost`` maps a UAV id to its loss time (s; default: ``uav3`` at 55 s when present).
-    A negotiation is held at the start, after every completed task and after every loss;
+    An assignment is held at the start, after every completed task and after every loss;
     it assigns each live UAV the next task on its own route (``None`` when it has none left;
     a lost UAV's tasks stay unassigned)."""
     if lost is None:
@@ -135,23 +135,23 @@ def synthetic_trace(
     events: list[TraceEvent] = [
         TraceEvent(0.0, ev.MISSION_STARTED, {"uavs": list(ids), "tasks": [t.id for t in tasks]})
     ]
-    negotiations = 0
+    assignments = 0
 
     def negotiate(t: float, trigger: str, k: int, changed: Sequence[str]) -> None:
-        nonlocal negotiations
-        negotiations += 1
+        nonlocal assignments
+        assignments += 1
         live = [u for u in ids if not (u in lost and lost[u] <= t)]
         assignment = {u: (queue[u][0] if queue[u] else None) for u in live}
         events.append(
             TraceEvent(
                 t,
-                ev.NEGOTIATION_HELD,
+                ev.ASSIGNMENT_HELD,
                 {
-                    "k": negotiations,
+                    "k": assignments,
                     "trigger": trigger,
                     "rounds": 1,
                     "messages": len(live),
-                    "compute_ms": round(0.4 + 0.15 * negotiations, 3),
+                    "compute_ms": round(0.4 + 0.15 * assignments, 3),
                     "assignment": assignment,
                     "routes": {u: list(queue[u]) for u in live},
                 },
@@ -173,7 +173,7 @@ def synthetic_trace(
                         "uav": u,
                         "task": task,
                         "cost_m": round(length, 3),
-                        "negotiation": negotiations,
+                        "assignment": assignments,
                     },
                 )
             )
@@ -234,7 +234,7 @@ def synthetic_trace(
         )
     else:
         events.append(TraceEvent(t_last, ev.MISSION_COMPLETED, {"makespan_s": t_last}))
-    neg_ms = [float(e.data["compute_ms"]) for e in events if e.type == ev.NEGOTIATION_HELD]
+    neg_ms = [float(e.data["compute_ms"]) for e in events if e.type == ev.ASSIGNMENT_HELD]
     plan_ms = [float(e.data["compute_ms"]) for e in events if e.type == ev.PATH_PLANNED]
     summary = {
         "seed": 0,
@@ -246,8 +246,8 @@ def synthetic_trace(
         "min_separation_m": 10.0,
         "min_obstacle_clearance_m": 5.0,
         "obstacle_intrusions": 0,
-        "negotiations": negotiations,
-        "negotiation_ms": {"mean": float(np.mean(neg_ms)), "max": float(np.max(neg_ms))},
+        "assignments": assignments,
+        "assignment_ms": {"mean": float(np.mean(neg_ms)), "max": float(np.max(neg_ms))},
         "planning_ms": {"mean": float(np.mean(plan_ms)), "max": float(np.max(plan_ms))},
     }
     events.sort(key=lambda e: e.t_s)  # stable: same-time events keep their order

@@ -1,6 +1,6 @@
 """Compute time against mission time, like the paper's Fig. 6.
 
-Top panel: each negotiation's measured compute time (``NegotiationHeld.compute_ms``, ms)
+Top panel: each assignment's measured compute time (``AssignmentHeld.compute_ms``, ms)
 at its mission time (s), drawn as a peak, with the events that triggered work marked by
 vertical lines (task completed, pop-up appeared or detected, UAV lost, task added).
 Bottom panel: the planning time of every (re)plan (``PathPlanned.compute_ms``, ms) in the
@@ -20,7 +20,7 @@ from uavfleet.viz._common import LEGEND_MAX_UAVS, TraceView, new_figure
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-NEGOTIATION_COLOUR = "#1f77b4"
+ASSIGNMENT_COLOUR = "#1f77b4"
 EVENT_STYLES: dict[str, tuple[str, str, str]] = {
     # type: (colour, line style, legend label)
     ev.TASK_COMPLETED: ("#2ca02c", ":", "task completed"),
@@ -46,18 +46,18 @@ def timing_figure(trace: Trace, size_px: tuple[int, int] = (1200, 800), dpi: int
     ax_n, ax_p = fig.subplots(2, 1, sharex=True)
     fig.subplots_adjust(left=0.08, right=0.80, bottom=0.08, top=0.93, hspace=0.12)
 
-    negs = [(e.t_s, _ms(e.data.get("compute_ms"))) for e in trace.events_of(ev.NEGOTIATION_HELD)]
+    negs = [(e.t_s, _ms(e.data.get("compute_ms"))) for e in trace.events_of(ev.ASSIGNMENT_HELD)]
     negs_ok = [(t, m) for t, m in negs if m is not None]
     if negs_ok:
         ts = [t for t, _ in negs_ok]
         ms = [m for _, m in negs_ok]
-        ax_n.vlines(ts, 0.0, ms, color=NEGOTIATION_COLOUR, lw=1.2, zorder=3)
+        ax_n.vlines(ts, 0.0, ms, color=ASSIGNMENT_COLOUR, lw=1.2, zorder=3)
         ax_n.plot(
             ts,
             ms,
             ls="none",
             marker="o",
-            color=NEGOTIATION_COLOUR,
+            color=ASSIGNMENT_COLOUR,
             ms=5 if len(ms) <= 100 else 2.5,
             zorder=4,
         )
@@ -73,15 +73,15 @@ def timing_figure(trace: Trace, size_px: tuple[int, int] = (1200, 800), dpi: int
         )
         ax_n.set_ylim(0.0, max(ms) * 1.18)
     else:
-        ax_n.text(0.5, 0.5, "no negotiations", transform=ax_n.transAxes, ha="center")
-    ax_n.set_ylabel("negotiation compute [ms]")
+        ax_n.text(0.5, 0.5, "no assignments", transform=ax_n.transAxes, ha="center")
+    ax_n.set_ylabel("assignment compute [ms]")
     name = trace.scenario.name if trace.scenario is not None else "mission"
-    ax_n.set_title(f"{name}: compute time against mission time ({len(negs)} negotiations)")
+    ax_n.set_title(f"{name}: compute time against mission time ({len(negs)} assignments)")
 
     from matplotlib.lines import Line2D
 
     handles: list[Any] = [
-        Line2D([], [], color=NEGOTIATION_COLOUR, marker="o", lw=1.2, label="negotiation")
+        Line2D([], [], color=ASSIGNMENT_COLOUR, marker="o", lw=1.2, label="assignment")
     ]
     for etype, (colour, ls, label) in EVENT_STYLES.items():
         times = sorted({e.t_s for e in trace.events_of(etype)})

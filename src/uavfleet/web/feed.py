@@ -54,7 +54,7 @@ def _describe(e: TraceEvent) -> str:
         return f"{d.get('uav')} link back"
     if t == ev.OBSTACLE_DETECTED:
         return f"{d.get('uav')} detected {d.get('obstacle')}"
-    if t == ev.NEGOTIATION_HELD:
+    if t == ev.ASSIGNMENT_HELD:
         return f"assignment held ({d.get('trigger')})"
     keys = ", ".join(f"{k}={v}" for k, v in d.items() if not isinstance(v, list | dict))
     return keys
@@ -190,7 +190,7 @@ class LiveFeed:
         if e.type == ev.TASK_ASSIGNED and uid in self._uavs:
             self._uavs[uid]["task"] = d.get("task")
             self._assignment[uid] = d.get("task")
-        elif e.type == ev.NEGOTIATION_HELD and isinstance(d.get("assignment"), dict):
+        elif e.type == ev.ASSIGNMENT_HELD and isinstance(d.get("assignment"), dict):
             for u, task in d["assignment"].items():
                 if u in self._uavs:
                     self._assignment[u] = task

@@ -131,6 +131,10 @@ def test_wind_vehicle_flies_turn_rates_and_states_its_allowance():
     drv = simulated_vehicle(EnvironmentConfig(wind=wind), spec)
     assert flies_commands(drv)
     assert drv.tracking_allowance_m == pytest.approx(wind_tracking_allowance_m(wind))  # type: ignore[attr-defined]
+    env = EnvironmentConfig(wind=wind, navigation=NavigationConfig(position_sigma_m=1.0))
+    assert simulated_vehicle(env, spec).tracking_allowance_m == pytest.approx(  # type: ignore[attr-defined]
+        planning_allowance_m(env)
+    )
     mr = dataclasses.replace(spec, kind=VehicleKind.MULTIROTOR)
     assert simulated_vehicle(EnvironmentConfig(wind=wind), mr).tracking_allowance_m == 0.0  # type: ignore[attr-defined]
 

@@ -270,11 +270,13 @@ class Disturbances:
 
 def simulated_vehicle(config: EnvironmentConfig, spec: UAVSpec) -> VehicleDriver:
     """The simulated vehicle for ``spec``: in wind, one the air mass carries (a fixed-wing
-    saying how far it may stray from a flyable plan: :func:`wind_tracking_allowance_m`)."""
+    saying how far it may stray from a flyable plan: :func:`planning_allowance_m`, the
+    gusts' tracking allowance and, with navigation noise, the believed position's wander:
+    a plan is flown back to from within that, and replanned from the pose beyond it)."""
     if config.wind.enabled:
         drv = WindVehicle(spec, config.wind.steady_mps)
         if spec.kind is VehicleKind.FIXED_WING:
-            drv.allowance_m = wind_tracking_allowance_m(config.wind)
+            drv.allowance_m = planning_allowance_m(config)
         return drv
     return SimulatedVehicle(spec)
 

@@ -129,8 +129,8 @@ class WindVehicle:
 
     @property
     def tracking_allowance_m(self) -> float:
-        """How far (m) this vehicle may stray from a flyable plan in its wind: see
-        :func:`~uavfleet.sim.disturbances.wind_tracking_allowance_m` (0 until the
+        """How far (m) this vehicle may stray from a flyable plan in its wind and with its
+        navigation: see :func:`~uavfleet.sim.disturbances.simulated_vehicle` (0 until the
         simulator tells it, :attr:`allowance_m`)."""
         return self.allowance_m
 

@@ -82,7 +82,7 @@ def fly_in_wind(wind: WindConfig, seed: int) -> tuple[float, FlyablePath, bool]:
     return worst, path, tracker.done
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(
     speed=st.floats(0.1, 0.8 * V),
     from_deg=st.floats(0.0, 360.0),

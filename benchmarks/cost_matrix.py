@@ -50,7 +50,7 @@ def run(n_obs: int, n_uav: int, n_task: int) -> list[list[str]]:
     mats: dict[str, list[np.ndarray]] = {}
     for cls in (IntersectionPlanner, VisibilityGraphPlanner):
         t0 = time.perf_counter()
-        p = cls(dict(obs), margin=sc.margin_m)
+        p = cls(dict(obs), margin_m=sc.margin_m)
         tb = time.perf_counter() - t0
         t0 = time.perf_counter()
         m1 = p.lengths(o, d)

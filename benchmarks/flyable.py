@@ -126,7 +126,7 @@ def bench_planner(
     for mode, exhaustive in (("shortest", True), ("first width", False)):
         t0 = time.perf_counter()
         planner = FlyablePlanner(
-            bm.obstacles, margin=bm.margin, turn_radius_m=radius, exhaustive=exhaustive
+            bm.obstacles, margin_m=bm.margin, turn_radius_m=radius, exhaustive=exhaustive
         )
         build = time.perf_counter() - t0
         # warm-up: the per-width polyline planners are built on first use
@@ -168,7 +168,7 @@ def bench_planner(
             if not math.isfinite(lb):
                 continue
             if mine is None:  # ours failed: arrive along the last leg of the polyline optimum
-                poly = IntersectionPlanner(bm.obstacles, margin=bm.margin).plan(a, b).path
+                poly = IntersectionPlanner(bm.obstacles, margin_m=bm.margin).plan(a, b).path
                 end_h = math.atan2(poly[-1][1] - poly[-2][1], poly[-1][0] - poly[-2][0])
             else:
                 end_h = mine[1]
@@ -223,7 +223,7 @@ def bench_jsbsim() -> dict[str, float] | None:
     rtf_alone = 60.0 / (time.perf_counter() - t)
     ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.6, 50.0, 1000.0)
     radius = 1.2 * ac.turn_radius_m
-    res = FlyablePlanner(blocks, margin=100.0, turn_radius_m=radius).plan(
+    res = FlyablePlanner(blocks, margin_m=100.0, turn_radius_m=radius).plan(
         ac.state.position, ac.state.heading_rad, (5500.0, 300.0)
     )
     assert res.path is not None

@@ -71,7 +71,7 @@ def _plen(path: Path_) -> float:
 
 
 def _ours(kind: str, bm: BenchMap) -> tuple[Solve, Callable[[], Solve]]:
-    p = OURS[kind](bm.obstacles, margin=bm.margin)
+    p = OURS[kind](bm.obstacles, margin_m=bm.margin)
 
     def solve(a: tuple[float, float], b: tuple[float, float]) -> tuple[Path_, float | None]:
         r = p.plan(a, b)
@@ -358,7 +358,7 @@ def paper_map_table(n_pairs: int, seed: int) -> None:
     sc = api.load_scenario(Path(__file__).resolve().parents[1] / "scenarios/paper_simulation.yaml")
     obs = {o.id: o.shape() for o in sc.obstacles}
     x0, y0, x1, y1 = sc.area_m or (0.0, 0.0, 120.0, 120.0)
-    qs = free_queries(PaperPlanner(obs, margin=sc.margin_m), (x0, y0), (x1, y1), n_pairs, seed)
+    qs = free_queries(PaperPlanner(obs, margin_m=sc.margin_m), (x0, y0), (x1, y1), n_pairs, seed)
     g = gap_row(sc.name, obs, sc.margin_m, qs)
     print(
         f"\n### The paper's map: {g.obstacles} obstacles, {g.queries} pairs, margin {g.margin_m} m\n"

@@ -550,7 +550,7 @@ def main() -> None:
     def with_obstacles(n: int, m: int, seed: int):
         count = 40
         rng = np.random.default_rng(seed)
-        planner = IntersectionPlanner(random_obstacles(count, rng, spacing=150.0), margin=2.0)
+        planner = IntersectionPlanner(random_obstacles(count, rng, spacing=150.0), margin_m=2.0)
         idx = planner.obstacle_map.index
 
         def build(agents, tasks):

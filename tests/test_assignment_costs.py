@@ -28,7 +28,7 @@ def test_eq1_weights_character_costs_and_capabilities():
 
 
 def test_planner_costs_go_around_and_cache_per_map_version():
-    planner = planning.IntersectionPlanner({"wall": WALL}, margin=1.0)
+    planner = planning.IntersectionPlanner({"wall": WALL}, margin_m=1.0)
     oracle = PlannerCosts(planner)
     o, d = [(0.0, 0.0), (0.0, 20.0)], [(10.0, 0.0), (10.0, 20.0)]
     got = oracle.costs(o, d)
@@ -59,7 +59,7 @@ def test_planner_costs_go_around_and_cache_per_map_version():
 def test_planner_costs_equal_the_planner_whatever_the_call_sequence(calls, max_origins):
     """Rows grow as destinations appear, origins are evicted past max_origins, duplicates
     are allowed: every answer still equals a direct planner query."""
-    planner = planning.IntersectionPlanner({"wall": WALL}, margin=1.0)
+    planner = planning.IntersectionPlanner({"wall": WALL}, margin_m=1.0)
     pool_o = [(0.0, -12.0 + 3.0 * k) for k in range(8)]
     pool_d = [(10.0 + (k % 3), -14.0 + 3.0 * k) for k in range(10)]
     oracle = PlannerCosts(planner, max_origins=max_origins)
@@ -71,7 +71,7 @@ def test_planner_costs_equal_the_planner_whatever_the_call_sequence(calls, max_o
 
 
 def test_planner_costs_ask_only_for_what_is_missing():
-    planner = planning.IntersectionPlanner({"wall": WALL}, margin=1.0)
+    planner = planning.IntersectionPlanner({"wall": WALL}, margin_m=1.0)
     oracle = PlannerCosts(planner)
     o, d = [(0.0, 0.0), (0.0, 20.0)], [(10.0, 0.0), (10.0, 20.0)]
     oracle.costs(o, d)

@@ -121,7 +121,7 @@ def test_square_detour_keeps_margin_radius_and_start_heading() -> None:
     sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
     raw = [Polygon(sq)]
     for h in (0.0, math.pi / 2, -math.pi / 2, math.pi):
-        p = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=5.0)
+        p = FlyablePlanner([sq], margin_m=MARGIN, turn_radius_m=5.0)
         r = p.plan((-20.0, 5.0), h, (30.0, 5.0))
         assert r.ok, r.reason
         _check_path(r.path, (-20.0, 5.0), h, (30.0, 5.0), 5.0, raw, MARGIN)
@@ -146,7 +146,7 @@ def _random_case(seed: int):
 def test_random_maps_paths_respect_radius_margin_and_continuity(seed: int) -> None:
     obs, radius, queries = _random_case(seed)
     raw = [Polygon(o) for o in obs]
-    planner = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius)
+    planner = FlyablePlanner(obs, margin_m=MARGIN, turn_radius_m=radius)
     for s, h, g in queries:
         r = planner.plan(s, h, g)
         if r.status is FlyableStatus.INVALID_START:
@@ -155,7 +155,7 @@ def test_random_maps_paths_respect_radius_margin_and_continuity(seed: int) -> No
         if r.status is FlyableStatus.INVALID_GOAL:
             continue
         if r.status is FlyableStatus.NO_PATH:
-            assert not IntersectionPlanner(obs, margin=MARGIN).plan(s, g).ok
+            assert not IntersectionPlanner(obs, margin_m=MARGIN).plan(s, g).ok
             continue
         if not r.ok:
             assert r.status is FlyableStatus.CANNOT_ROUND and r.reason
@@ -171,7 +171,7 @@ def test_most_random_queries_are_found() -> None:
     found = tried = 0
     for seed in range(12):
         obs, radius, queries = _random_case(seed)
-        planner = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius)
+        planner = FlyablePlanner(obs, margin_m=MARGIN, turn_radius_m=radius)
         for s, h, g in queries:
             r = planner.plan(s, h, g)
             if r.status in (FlyableStatus.INVALID_START, FlyableStatus.INVALID_GOAL):
@@ -188,7 +188,7 @@ def test_narrow_gap_is_not_cut() -> None:
     the margin (here the planner goes around the walls)."""
     walls = [[(-50, -1), (-3, -1), (-3, 1), (-50, 1)], [(3, -1), (50, -1), (50, 1), (3, 1)]]
     raw = [Polygon(w) for w in walls]
-    p = FlyablePlanner(walls, margin=MARGIN, turn_radius_m=10.0)
+    p = FlyablePlanner(walls, margin_m=MARGIN, turn_radius_m=10.0)
     r = p.plan((0.0, -30.0), math.pi, (0.0, 30.0))  # heading west, goal across the wall
     if r.ok:
         _check_path(r.path, (0.0, -30.0), math.pi, (0.0, 30.0), 10.0, raw, MARGIN)
@@ -199,7 +199,7 @@ def test_narrow_gap_is_not_cut() -> None:
 def test_enclosed_goal_is_no_path_and_close_start_is_invalid() -> None:
     ring = [(-20, -20), (20, -20), (20, 20), (-20, 20)]
     hole = [(-10, -10), (10, -10), (10, 10), (-10, 10)]
-    p = FlyablePlanner([Polygon(ring, [hole])], margin=1.0, turn_radius_m=2.0)
+    p = FlyablePlanner([Polygon(ring, [hole])], margin_m=1.0, turn_radius_m=2.0)
     r = p.plan((-40.0, 0.0), 0.0, (0.0, 0.0))
     assert r.status is FlyableStatus.NO_PATH and r.path is None and "free region" in r.reason
     r = p.plan((-20.5, 0.0), 0.0, (-40.0, 0.0))
@@ -254,7 +254,7 @@ def test_round_polyline_merges_close_same_side_corners() -> None:
 
 
 def test_obstacle_added_and_removed() -> None:
-    p = FlyablePlanner([], margin=MARGIN, turn_radius_m=5.0)
+    p = FlyablePlanner([], margin_m=MARGIN, turn_radius_m=5.0)
     free = p.plan((0.0, 0.0), 0.0, (100.0, 0.0))
     assert free.ok and free.length == pytest.approx(100.0)
     box = [(40.0, -10.0), (60.0, -10.0), (60.0, 10.0), (40.0, 10.0)]
@@ -268,7 +268,7 @@ def test_obstacle_added_and_removed() -> None:
 
 def test_replanning_mid_flight_starts_at_the_current_pose() -> None:
     sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
-    p = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=5.0)
+    p = FlyablePlanner([sq], margin_m=MARGIN, turn_radius_m=5.0)
     r = p.plan((-20.0, 5.0), 0.0, (30.0, 5.0))
     assert r.ok
     for s in (0.3 * r.length, 0.6 * r.length):
@@ -309,7 +309,7 @@ def test_kinematic_fixed_wing_tracks_the_plan(seed: int, dt: float) -> None:
     side = map_side(12)
     spec = UAVSpec("u", (0.0, 0.0), 0.0, 15.0, max_turn_rate_rad_s=float(rng.uniform(0.3, 1.0)))
     radius = spec.min_turn_radius_m
-    planner = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius)
+    planner = FlyablePlanner(obs, margin_m=MARGIN, turn_radius_m=radius)
     flown = 0
     for s, g in zip(random_points(4, rng, side), random_points(4, rng, side), strict=True):
         r = planner.plan(s, float(rng.uniform(-math.pi, math.pi)), g)
@@ -345,7 +345,7 @@ def test_unroundable_gap_falls_back_to_a_wider_route() -> None:
     route around the wall's end instead (its variant says a width above 0 won)."""
     walls = [[(-200, -1), (-3, -1), (-3, 1), (-200, 1)], [(3, -1), (60, -1), (60, 1), (3, 1)]]
     raw = [Polygon(w) for w in walls]
-    p = FlyablePlanner(walls, margin=MARGIN, turn_radius_m=10.0)
+    p = FlyablePlanner(walls, margin_m=MARGIN, turn_radius_m=10.0)
     r = p.plan((-30.0, -30.0), 0.0, (30.0, 30.0))
     assert r.ok, r.reason
     _check_path(r.path, (-30.0, -30.0), 0.0, (30.0, 30.0), 10.0, raw, MARGIN)
@@ -385,7 +385,9 @@ def test_fly_path_drives_a_vehicle_step_to_the_end() -> None:
 
     spec = UAVSpec("u", (0.0, 0.0), 0.0, 15.0, max_turn_rate_rad_s=0.5)
     sq = [(40.0, -10.0), (60.0, -10.0), (60.0, 10.0), (40.0, 10.0)]
-    r = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=30.0).plan((0.0, 0.0), 0.0, (120.0, 0.0))
+    r = FlyablePlanner([sq], margin_m=MARGIN, turn_radius_m=30.0).plan(
+        (0.0, 0.0), 0.0, (120.0, 0.0)
+    )
     assert r.ok and r.path is not None
     tracker = ArcTracker.start(r.path, spec, 30.0)
     state = UAVState("u", 0.0, (0.0, 0.0), 0.0, 15.0)
@@ -407,7 +409,7 @@ def test_endpoint_just_outside_the_exact_margin_gets_a_clear_status() -> None:
     """Between the exact margin and its polygonal approximation (the round joins are drawn
     slightly wide): the polyline planner refuses the point, and so does this one, saying why."""
     sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
-    p = FlyablePlanner([sq], margin=MARGIN, turn_radius_m=5.0)
+    p = FlyablePlanner([sq], margin_m=MARGIN, turn_radius_m=5.0)
     # the corner fan's vertices lie outside the margin circle (its chords touch it): half-way
     # between the circle and the farthest vertex is free by the exact margin, blocked by the
     # polygon
@@ -431,12 +433,12 @@ def test_same_query_same_path_whatever_was_asked_before(seed: int) -> None:
     """Determinism across cache histories: a fresh planner and one that answered other
     queries first return the same path."""
     obs, radius, queries = _random_case(seed)
-    warm = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius)
+    warm = FlyablePlanner(obs, margin_m=MARGIN, turn_radius_m=radius)
     for s, h, g in queries[:-1]:
         warm.plan(s, h, g)
     s, h, g = queries[-1]
     a = warm.plan(s, h, g)
-    b = FlyablePlanner(obs, margin=MARGIN, turn_radius_m=radius).plan(s, h, g)
+    b = FlyablePlanner(obs, margin_m=MARGIN, turn_radius_m=radius).plan(s, h, g)
     assert a.ok and a.status is b.status
     assert a.path == b.path
     assert a.variant == b.variant

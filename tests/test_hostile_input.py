@@ -690,7 +690,7 @@ def assert_affordable(s: Any) -> None:
     assert ticks * len(s.uavs) * 33 <= 0.65 * 2**30
     assert 1 <= s.avoidance.candidates <= 1001
     assert s.uavs[0].speed_mps * s.sim.t_max_s < 1e12
-    planner = IntersectionPlanner([o.shape() for o in s.obstacles], margin=s.margin_m)
+    planner = IntersectionPlanner([o.shape() for o in s.obstacles], margin_m=s.margin_m)
     if s.tasks:
         for u in s.uavs:
             r = planner.plan(u.position, s.tasks[0].position)

@@ -32,7 +32,7 @@ BLOCKS = [
 def _fly(heading: float, guidance_dt: float = 0.1) -> tuple[list, float, JSBSimAircraft, object]:
     ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), heading, SPEED, 1000.0)
     radius = RESERVE * ac.turn_radius_m
-    planner = FlyablePlanner(BLOCKS, margin=100.0, turn_radius_m=radius)
+    planner = FlyablePlanner(BLOCKS, margin_m=100.0, turn_radius_m=radius)
     st = ac.state
     res = planner.plan(st.position, st.heading_rad, (5500.0, 300.0))
     assert res.ok, res.reason

@@ -73,7 +73,7 @@ def test_the_issue_reproducer_keeps_the_margin() -> None:
     raw = Polygon(corner_quad(33.5))
     assert boundary_clearance(inflate_one(raw, M), raw) >= M * (1 - 1e-12)
     for name in NAMES:
-        p = make_planner(name, [corner_quad(33.5)], margin=M)
+        p = make_planner(name, [corner_quad(33.5)], margin_m=M)
         s, g = grazing_query(33.5)
         r = p.plan(s, g)
         assert r.ok and len(r.path) > 2  # it does wrap the corner
@@ -85,7 +85,7 @@ def test_planned_paths_keep_the_margin_around_every_corner_angle(name: str) -> N
     grazing = 0
     angles = np.round(np.arange(1.0, 179.0 + 1e-9, 0.5), 1).tolist()
     for a in angles:
-        p = make_planner(name, [corner_quad(a)], margin=M)
+        p = make_planner(name, [corner_quad(a)], margin_m=M)
         s, g = grazing_query(a)
         r = p.plan(s, g)
         assert r.ok, (a, r.status)
@@ -144,7 +144,7 @@ def test_random_polygons_paths_keep_the_margin_in_both_planners(
     for poly in m.polygons:  # every merged polygon keeps the margin on its boundary
         assert min(float(r.distance(poly.boundary)) for r in raws) >= margin * (1 - REL)
     for name in NAMES:
-        p = make_planner(name, polys, margin=margin)
+        p = make_planner(name, polys, margin_m=margin)
         for s, g in queries:
             r = p.plan(s, g)
             if r.ok:
@@ -165,7 +165,7 @@ def test_merged_margins_keep_the_margin() -> None:
     rng = np.random.default_rng(3)
     checked = 0
     for name in NAMES:
-        p = make_planner(name, [a, b, c], margin=M)
+        p = make_planner(name, [a, b, c], margin_m=M)
         for _ in range(40):
             s = tuple(rng.uniform(-15, 35, 2).tolist())
             g = tuple(rng.uniform(-15, 35, 2).tolist())

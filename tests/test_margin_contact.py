@@ -44,7 +44,7 @@ def test_a_self_touching_obstacle_keeps_every_part(margin: float) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_planners_go_around_both_parts_of_a_self_touching_obstacle(name: str) -> None:
-    p = make_planner(name, [FIGURE_EIGHT], margin=0.0)
+    p = make_planner(name, [FIGURE_EIGHT], margin_m=0.0)
     for a, b in [((-5.0, 5.0), (25.0, 5.0)), ((15.0, 5.0), (15.0, 25.0))]:
         r = p.plan(a, b)
         assert r.ok
@@ -79,8 +79,8 @@ def test_the_segment_checker_blocks_a_point_contact() -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_every_alignment_goes_around_a_point_contact(name: str) -> None:
-    p = make_planner(name, corner_pair(), margin=0.0)
-    vg = make_planner("visibility_graph", corner_pair(), margin=0.0)
+    p = make_planner(name, corner_pair(), margin_m=0.0)
+    vg = make_planner("visibility_graph", corner_pair(), margin_m=0.0)
     rng = np.random.default_rng(7)
     c = (10.0, 10.0)
     n = 0
@@ -111,7 +111,7 @@ def test_a_hole_touching_its_shell_is_closed_for_every_alignment(name: str) -> N
     hole = [(0.0, 20.0), (20.0, 10.0), (20.0, 30.0)]  # touches the shell at (0, 20)
     poly = Polygon(shell, [hole])
     assert poly.is_valid
-    p = make_planner(name, [poly], margin=0.0)
+    p = make_planner(name, [poly], margin_m=0.0)
     inside = (10.0, 20.0)
     # exactly through the contact, and off it: both closed
     assert p.plan((-5.0, 20.0), inside).status is PlanStatus.NO_PATH
@@ -125,7 +125,7 @@ def test_a_hole_touching_its_shell_is_closed_for_every_alignment(name: str) -> N
 def test_a_vertex_touching_an_edge_blocks(name: str) -> None:
     # a triangle's apex touching the middle of a square's bottom edge
     tri = [(5.0, 0.0), (0.0, -8.0), (10.0, -8.0)]
-    p = make_planner(name, [box(0, 0, 10, 10), tri], margin=0.0)
+    p = make_planner(name, [box(0, 0, 10, 10), tri], margin_m=0.0)
     a, b = (1.0, -1.0), (9.0, -1.0)  # in the two notches either side of the apex
     r = p.plan(a, b)
     assert r.ok and LineString(r.path).distance(Point(5.0, 0.0)) > 1e-5

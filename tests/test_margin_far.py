@@ -35,8 +35,8 @@ def rel_tol(o: float) -> float:
 @pytest.mark.parametrize("o", OFFSETS)
 @pytest.mark.parametrize("name", NAMES)
 def test_square_detour_far_away_has_the_length_at_the_origin(name: str, o: float) -> None:
-    p0 = make_planner(name, [SQ], margin=2.0)
-    p1 = make_planner(name, [shifted(SQ, o)], margin=2.0)
+    p0 = make_planner(name, [SQ], margin_m=2.0)
+    p1 = make_planner(name, [shifted(SQ, o)], margin_m=2.0)
     a, b = (-5.0, 5.0), (15.0, 5.0)
     r0 = p0.plan(a, b)
     r1 = p1.plan((a[0] + o, a[1] + 2 * o), (b[0] + o, b[1] + 2 * o))
@@ -55,8 +55,8 @@ def test_random_map_far_away_has_the_lengths_at_the_origin(name: str, o: float) 
     rng = np.random.default_rng(11)
     obs = [list(q) for q in random_obstacles(10, rng)]
     pts = random_points(24, rng, map_side(10))
-    p0 = make_planner(name, obs, margin=2.0)
-    p1 = make_planner(name, [shifted(q, o) for q in obs], margin=2.0)
+    p0 = make_planner(name, obs, margin_m=2.0)
+    p1 = make_planner(name, [shifted(q, o) for q in obs], margin_m=2.0)
     detours = 0
     for a, b in zip(pts[::2], pts[1::2], strict=True):
         r0 = p0.plan(a, b)
@@ -92,7 +92,7 @@ def test_index_far_away_answers_as_at_the_origin(o: float) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_a_point_too_far_from_the_map_is_a_clear_error(name: str) -> None:
-    p = make_planner(name, [SQ], margin=2.0)
+    p = make_planner(name, [SQ], margin_m=2.0)
     with pytest.raises(InputError, match=r"goal: .*from the map's reference point"):
         p.plan((-5.0, 5.0), (1e12, 5.0))
     with pytest.raises(InputError, match=r"destinations\[1\]"):

@@ -18,7 +18,7 @@ def test_plan_json_matches_the_oracle(capsys: pytest.CaptureFixture[str]) -> Non
     assert run(["plan", SCENARIO, "--from", "10,6", "--to", "106,108", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     s = load_scenario(SCENARIO)
-    oracle = VisibilityGraphPlanner({o.id: o.shape() for o in s.obstacles}, margin=s.margin_m)
+    oracle = VisibilityGraphPlanner({o.id: o.shape() for o in s.obstacles}, margin_m=s.margin_m)
     expect = oracle.plan((10.0, 6.0), (106.0, 108.0))
     assert out["status"] == "exact"
     assert out["length_m"] == pytest.approx(expect.length, rel=1e-9)

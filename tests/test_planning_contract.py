@@ -27,7 +27,7 @@ def world() -> tuple[list, list]:
 
 @pytest.fixture(scope="module", params=NAMES)
 def planner(request: pytest.FixtureRequest, world: tuple[list, list]) -> Planner:
-    return make_planner(request.param, world[0], margin=2.0)
+    return make_planner(request.param, world[0], margin_m=2.0)
 
 
 def _queries(planner: Planner, pts: list) -> list[tuple]:
@@ -68,7 +68,7 @@ def test_paths_start_end_free_and_measured(planner: Planner, world: tuple[list, 
 def test_reversal_gives_the_same_length(planner: Planner, world: tuple[list, list]) -> None:
     # a planner that is not shortest (``shortest = False``) may differ by direction, but
     # neither direction beats the exact planner
-    exact = make_planner("visibility_graph", world[0], margin=2.0)
+    exact = make_planner("visibility_graph", world[0], margin_m=2.0)
     for a, b in _queries(planner, world[1])[:12]:
         f, r = planner.plan(a, b), planner.plan(b, a)
         if getattr(type(planner), "shortest", True):
@@ -117,7 +117,7 @@ def test_bad_point_is_a_clear_error(planner: Planner) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_add_and_remove_obstacle(name: str) -> None:
-    p = make_planner(name, {"a": [(0, 0), (10, 0), (10, 10), (0, 10)]}, margin=1.0)
+    p = make_planner(name, {"a": [(0, 0), (10, 0), (10, 10), (0, 10)]}, margin_m=1.0)
     a, b = (20.0, -20.0), (20.0, 30.0)
     assert p.plan(a, b).length == pytest.approx(50.0)
     p.add_obstacle("wall", [(10, 4), (30, 4), (30, 6), (10, 6)])
@@ -133,11 +133,49 @@ def test_add_and_remove_obstacle(name: str) -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_bad_obstacles_name_the_field(name: str) -> None:
     with pytest.raises(InputError, match=r"obstacles\[1\]"):
-        make_planner(name, [[(0, 0), (1, 0), (1, 1)], [(0, 0), (1, 1)]], margin=0.0)
-    with pytest.raises(InputError, match="margin"):
-        make_planner(name, [], margin=-1.0)
+        make_planner(name, [[(0, 0), (1, 0), (1, 1)], [(0, 0), (1, 1)]], margin_m=0.0)
+    with pytest.raises(InputError, match="margin_m"):
+        make_planner(name, [], margin_m=-1.0)
 
 
 def test_unknown_planner_is_a_clear_error() -> None:
     with pytest.raises(InputError, match="known: "):
         make_planner("nope", [])
+
+
+def _build(name: str, obs: list, **kw: float) -> Planner:
+    if name == "flyable":
+        from uavfleet.planning.flyable import FlyablePlanner
+
+        return FlyablePlanner(obs, turn_radius_m=3.0, **kw)  # type: ignore[return-value]
+    return PLANNERS.get(name)(obs, **kw)  # type: ignore[no-any-return]
+
+
+@pytest.mark.parametrize("name", [*NAMES, "flyable"])
+def test_old_margin_keyword_warns_and_plans_the_same(name: str) -> None:
+    obs = [[(0, 0), (10, 0), (10, 10), (0, 10)], [(20, -5), (24, -5), (24, 30), (20, 30)]]
+    with pytest.warns(FutureWarning, match="'margin' is deprecated, use 'margin_m'") as got:
+        old = _build(name, obs, margin=3.5)
+    assert [w.filename for w in got] == [__file__]  # points at the caller
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        new = _build(name, obs, margin_m=3.5)
+    default = _build(name, obs)
+    assert old.obstacle_map.margin == new.obstacle_map.margin == 3.5
+    assert default.obstacle_map.margin != 3.5  # the keyword was not ignored
+    for a, b in [((-8.0, 5.0), (30.0, 5.0)), ((5.0, -8.0), (5.0, 40.0))]:
+        if name == "flyable":
+            ro, rn = old.plan(a, 0.0, b), new.plan(a, 0.0, b)  # type: ignore[call-arg]
+        else:
+            ro, rn = old.plan(a, b), new.plan(a, b)
+        assert ro.status == rn.status and ro.length == rn.length and ro.path == rn.path
+        assert ro.length > math.dist(a, b)  # the obstacles are in the way
+
+
+def test_make_planner_old_margin_keyword_warns() -> None:
+    with pytest.warns(FutureWarning, match="make_planner") as got:
+        p = make_planner("intersection", [[(0, 0), (1, 0), (1, 1)]], margin=0.25)
+    assert [w.filename for w in got] == [__file__]
+    assert p.obstacle_map.margin == 0.25

@@ -129,7 +129,7 @@ def test_compiled_search_equals_the_oracle_on_larger_maps(seed: int) -> None:
     rng = np.random.default_rng(40 + seed)
     n = 120
     obs = random_obstacles(n, rng)
-    ip = IntersectionPlanner(obs, margin=2.0)
+    ip = IntersectionPlanner(obs, margin_m=2.0)
     vg = VisibilityGraphPlanner(ip.obstacle_map)
     pts = [p for p in random_points(120, rng, map_side(n)) if ip.obstacle_map.index.is_free(p)]
     pairs = list(zip(pts[::2], pts[1::2], strict=False))[:30]

@@ -35,8 +35,8 @@ def test_matrix_equals_oracle_on_seeded_maps(mode: str, seed: int) -> None:
     rng = np.random.default_rng(500 + seed)
     n = int(rng.integers(10, 30))
     obs = random_obstacles(n, rng, spacing=45.0)
-    ip = IntersectionPlanner(obs, margin=2.0, **MODES[mode])
-    vg = VisibilityGraphPlanner(obs, margin=2.0)
+    ip = IntersectionPlanner(obs, margin_m=2.0, **MODES[mode])
+    vg = VisibilityGraphPlanner(obs, margin_m=2.0)
     # random points: some fall inside inflated obstacles (rows / columns of inf)
     pts = random_points(45, rng, map_side(n, 45.0))
     o, d = pts[:12], pts[12:]
@@ -61,7 +61,7 @@ def test_matrix_after_adds_and_removes_equals_fresh_oracle(mode: str, seed: int)
     n = 22
     side = map_side(n, 45.0)
     obs = random_obstacles(n, rng, spacing=45.0)
-    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, **MODES[mode])
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin_m=2.0, **MODES[mode])
     pts = random_points(40, rng, side)
     o, d = pts[:10], pts[10:]
     extra = random_obstacles(5, rng, spacing=45.0 * np.sqrt(n / 5))
@@ -87,7 +87,7 @@ def test_matrix_graph_survives_a_change_between_uses(mode: str) -> None:
     obstacle that merges with others (vertices die and appear)."""
     rng = np.random.default_rng(7)
     obs = random_obstacles(15, rng, spacing=40.0)
-    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, **MODES[mode])
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin_m=2.0, **MODES[mode])
     pts = random_points(30, rng, map_side(15, 40.0))
     o, d = pts[:8], pts[8:]
     ip.lengths(o, d)
@@ -112,8 +112,8 @@ def _walls() -> list[object]:
 
 @pytest.mark.parametrize("mode", sorted(MODES))
 def test_unreachable_destinations_and_blocked_endpoints_are_inf(mode: str) -> None:
-    ip = IntersectionPlanner(_walls(), margin=0.0, **MODES[mode])
-    vg = VisibilityGraphPlanner(_walls(), margin=0.0)
+    ip = IntersectionPlanner(_walls(), margin_m=0.0, **MODES[mode])
+    vg = VisibilityGraphPlanner(_walls(), margin_m=0.0)
     origins = [(-50.0, 15.0), (-35.0, 15.0), (15.0, 15.0), (-20.0, 40.0)]  # 2nd: inside
     dests = [(15.0, 5.0), (-20.0, 15.0), (-60.0, 20.0), (31.0, 15.0), (40.0, 15.0)]  # 4th: inside
     m = ip.lengths(origins, dests)
@@ -129,11 +129,11 @@ def test_unreachable_destinations_and_blocked_endpoints_are_inf(mode: str) -> No
 
 @pytest.mark.parametrize("mode", sorted(MODES))
 def test_empty_inputs(mode: str) -> None:
-    ip = IntersectionPlanner(_walls(), margin=1.0, **MODES[mode])
+    ip = IntersectionPlanner(_walls(), margin_m=1.0, **MODES[mode])
     assert ip.lengths([], [(1.0, 2.0)]).shape == (0, 1)
     assert ip.lengths([(1.0, 2.0), (3.0, 4.0)], []).shape == (2, 0)
     assert ip.lengths([], []).shape == (0, 0)
-    empty = IntersectionPlanner((), margin=1.0, **MODES[mode])
+    empty = IntersectionPlanner((), margin_m=1.0, **MODES[mode])
     m = empty.lengths([(0.0, 0.0)], [(3.0, 4.0), (0.0, 0.0)])
     assert m.tolist() == [[5.0, 0.0]]
 
@@ -142,14 +142,14 @@ def test_default_switches_to_trees_for_large_matrices_only() -> None:
     rng = np.random.default_rng(11)
     obs = random_obstacles(25, rng, spacing=40.0)
     pts = random_points(400, rng, map_side(25, 40.0))
-    small = IntersectionPlanner(obs, margin=2.0)
+    small = IntersectionPlanner(obs, margin_m=2.0)
     small.lengths(pts[:2], pts[2:6])
     assert not _uses_trees(small)
-    big = IntersectionPlanner(obs, margin=2.0)
+    big = IntersectionPlanner(obs, margin_m=2.0)
     o, d = pts[:40], pts[40:]
     m = big.lengths(o, d)
     assert _uses_trees(big)
-    _same(VisibilityGraphPlanner(obs, margin=2.0).lengths(o, d), m)
+    _same(VisibilityGraphPlanner(obs, margin_m=2.0).lengths(o, d), m)
 
 
 @pytest.mark.parametrize("mode", sorted(MODES))
@@ -157,7 +157,7 @@ def test_edges_blocked_by_a_removed_obstacle_are_free_again(mode: str) -> None:
     """The wall blocks the corner-to-corner segments of two buildings it does not touch;
     once it is removed those segments must be usable again."""
     obs = {"a": box(0, 0, 10, 10), "b": box(0, 40, 10, 50), "c": box(60, 20, 70, 30)}
-    ip = IntersectionPlanner(obs, margin=0.0, **MODES[mode])
+    ip = IntersectionPlanner(obs, margin_m=0.0, **MODES[mode])
     o = [(5.0, -5.0), (-3.0, 5.0), (13.0, 2.0)]
     d = [(5.0, 55.0), (-4.0, 45.0), (12.0, 48.0), (65.0, 35.0)]
     before = ip.lengths(o, d)
@@ -188,7 +188,9 @@ def test_destination_visibility_cache_is_repaired_on_map_changes(seed: int) -> N
     rng = np.random.default_rng(900 + seed)
     n = 18
     obs = random_obstacles(n, rng, spacing=40.0)
-    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, graph_min_pairs=1)
+    ip = IntersectionPlanner(
+        {f"o{k}": p for k, p in enumerate(obs)}, margin_m=2.0, graph_min_pairs=1
+    )
     pts = random_points(36, rng, map_side(n, 40.0))
     o, d = pts[:8], pts[8:]
     ip.lengths(o, d)
@@ -225,7 +227,7 @@ def test_vectorised_segment_test_equals_shapely_per_segment(seed: int) -> None:
 
     rng = np.random.default_rng(950 + seed)
     obs = random_obstacles(20, rng, spacing=35.0)
-    ip = IntersectionPlanner(obs, margin=2.0)
+    ip = IntersectionPlanner(obs, margin_m=2.0)
     polys = [*ip.obstacle_map.polygons, box(-50, -50, -50 + 1e-9, -49)]
     blk = Blocker(ip.obstacle_map.tol)
     blk.rebuild(polys)

@@ -46,8 +46,8 @@ def test_intersection_equals_visibility_graph(seed: int, margin: float) -> None:
     rng = np.random.default_rng(seed)
     n = int(rng.integers(8, 30))
     obs = random_obstacles(n, rng, spacing=45.0)
-    vg = VisibilityGraphPlanner(obs, margin=margin)
-    ip = IntersectionPlanner(obs, margin=margin)
+    vg = VisibilityGraphPlanner(obs, margin_m=margin)
+    ip = IntersectionPlanner(obs, margin_m=margin)
     pairs = _free_pairs(vg.obstacle_map, random_points(80, rng, map_side(n, 45.0)))
     for a, b in pairs:
         r1, r2 = vg.plan(a, b), ip.plan(a, b)
@@ -63,8 +63,8 @@ def test_intersection_equals_visibility_graph(seed: int, margin: float) -> None:
 def test_lengths_matrix_equals_oracle(seed: int) -> None:
     rng = np.random.default_rng(100 + seed)
     obs = random_obstacles(20, rng, spacing=45.0)
-    vg = VisibilityGraphPlanner(obs, margin=2.0)
-    ip = IntersectionPlanner(obs, margin=2.0)
+    vg = VisibilityGraphPlanner(obs, margin_m=2.0)
+    ip = IntersectionPlanner(obs, margin_m=2.0)
     pts = random_points(20, rng, map_side(20, 45.0))
     o, d = pts[:7], pts[7:]
     m1, m2 = vg.lengths(o, d), ip.lengths(o, d)
@@ -81,7 +81,7 @@ def test_visibility_graph_equals_brute_force(seed: int) -> None:
     rng = np.random.default_rng(200 + seed)
     obs = random_obstacles(6, rng, spacing=35.0)
     for margin in (0.0, 1.0):
-        vg = VisibilityGraphPlanner(obs, margin=margin)
+        vg = VisibilityGraphPlanner(obs, margin_m=margin)
         for a, b in _free_pairs(vg.obstacle_map, random_points(16, rng, map_side(6, 35.0))):
             bf = brute_force_length(vg.obstacle_map, a, b)
             r = vg.plan(a, b)
@@ -99,7 +99,7 @@ def test_incremental_map_changes_match_a_fresh_oracle(seed: int) -> None:
     n = 25
     side = map_side(n, 45.0)
     obs = random_obstacles(n, rng, spacing=45.0)
-    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0)
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin_m=2.0)
     pts = random_points(40, rng, side)
     extra = random_obstacles(6, rng, spacing=45.0 * np.sqrt(n / 6))
     for step in range(6):
@@ -137,8 +137,8 @@ def test_property_intersection_matches_oracle_and_is_symmetric(
     boxes: list, a: tuple, b: tuple, margin: float
 ) -> None:
     obs = [_rect(*r) for r in boxes]
-    vg = VisibilityGraphPlanner(obs, margin=margin)
-    ip = IntersectionPlanner(obs, margin=margin)
+    vg = VisibilityGraphPlanner(obs, margin_m=margin)
+    ip = IntersectionPlanner(obs, margin_m=margin)
     r1, r2, r3 = vg.plan(a, b), ip.plan(a, b), ip.plan(b, a)
     assert r1.status is r2.status
     if r1.ok:

@@ -64,8 +64,8 @@ def test_admissible_and_never_shorter_than_exact_on_random_maps(
     rng = np.random.default_rng(seed)
     obs = random_obstacles(n, rng)
     pts = random_points(24, rng, map_side(n))
-    paper = PaperPlanner(obs, margin=margin)
-    exact = IntersectionPlanner(obs, margin=margin)
+    paper = PaperPlanner(obs, margin_m=margin)
+    exact = IntersectionPlanner(obs, margin_m=margin)
     raws = [Polygon(o) for o in obs]
     inflated = list(paper.obstacle_map.polygons)
     for a, b in zip(pts[::2], pts[1::2], strict=True):
@@ -86,10 +86,10 @@ def test_admissible_and_never_shorter_than_exact_on_random_maps(
 
 
 def test_obstacle_free_and_straight_lines_equal_the_exact_planner() -> None:
-    p = PaperPlanner([], margin=2.0)
+    p = PaperPlanner([], margin_m=2.0)
     r = p.plan((0, 0), (3, 4))
     assert r.path == ((0.0, 0.0), (3.0, 4.0)) and r.length == 5.0 and r.expanded == 0
-    q = PaperPlanner([SQ], margin=1.0)
+    q = PaperPlanner([SQ], margin_m=1.0)
     r = q.plan((-5.0, 20.0), (30.0, 20.0))
     assert r.path == ((-5.0, 20.0), (30.0, 20.0))
     same = q.plan((-3.0, -3.0), (-3.0, -3.0))
@@ -97,7 +97,7 @@ def test_obstacle_free_and_straight_lines_equal_the_exact_planner() -> None:
 
 
 def test_around_one_box_is_the_exact_detour() -> None:
-    p = PaperPlanner([SQ], margin=0.0)
+    p = PaperPlanner([SQ], margin_m=0.0)
     r = p.plan((-5.0, 5.0), (15.0, 5.0))
     assert r.ok and r.length == pytest.approx(2 * math.hypot(5, 5) + 10)
     assert len(r.path) == 4  # two corners of the box
@@ -108,8 +108,8 @@ def test_front_corners_make_it_longer_than_the_exact_path() -> None:
     # exact path never visits, so the paper's path is strictly longer
     u = [(0, 0), (30, 0), (30, 30), (25, 30), (25, 5), (5, 5), (5, 30), (0, 30)]
     a, b = (15.0, 40.0), (15.0, -10.0)
-    r = PaperPlanner([u], margin=0.0).plan(a, b)
-    q = IntersectionPlanner([u], margin=0.0).plan(a, b)
+    r = PaperPlanner([u], margin_m=0.0).plan(a, b)
+    q = IntersectionPlanner([u], margin_m=0.0).plan(a, b)
     assert r.ok and q.ok
     assert_admissible(r.path, [Polygon(u)], [Polygon(u)], 0.0)
     assert r.length >= q.length - 1e-9
@@ -118,8 +118,8 @@ def test_front_corners_make_it_longer_than_the_exact_path() -> None:
 def test_paper_simulation_map_gap_is_small_but_real() -> None:
     sc = api.load_scenario("scenarios/paper_simulation.yaml")
     obs = {o.id: o.shape() for o in sc.obstacles}
-    paper = PaperPlanner(obs, margin=sc.margin_m)
-    exact = IntersectionPlanner(obs, margin=sc.margin_m)
+    paper = PaperPlanner(obs, margin_m=sc.margin_m)
+    exact = IntersectionPlanner(obs, margin_m=sc.margin_m)
     idx = paper.obstacle_map.index
     rng = np.random.default_rng(3)
     pts = [p for p in map(tuple, rng.uniform(0, 120, size=(80, 2))) if idx.is_free(p)]
@@ -137,7 +137,7 @@ def _pocket() -> list[list[tuple[float, float]]]:
 
 
 def test_statuses_on_unreachable_and_invalid_queries() -> None:
-    p = PaperPlanner(_pocket(), margin=0.0)
+    p = PaperPlanner(_pocket(), margin_m=0.0)
     r = p.plan((-20.0, 15.0), (15.0, 15.0))
     assert r.status is PlanStatus.NO_PATH and r.path == () and r.length == math.inf
     assert p.plan((15.0, 15.0), (-20.0, 15.0)).status is PlanStatus.NO_PATH
@@ -150,7 +150,7 @@ def test_statuses_on_unreachable_and_invalid_queries() -> None:
     r = p.plan((5.0, 15.0), (25.0, 15.0))
     assert r.ok and r.length == pytest.approx(10 + 2 * math.hypot(5, 5))
     donut = Polygon(box(0, 0, 40, 40), [box(10, 10, 30, 30)])
-    d = PaperPlanner([donut], margin=0.0)
+    d = PaperPlanner([donut], margin_m=0.0)
     assert d.plan((-5.0, 5.0), (20.0, 20.0)).status is PlanStatus.NO_PATH
 
 
@@ -158,7 +158,7 @@ def test_same_query_same_path_and_registered() -> None:
     rng = np.random.default_rng(9)
     obs = random_obstacles(20, rng)
     pts = random_points(10, rng, map_side(20))
-    p, q = PaperPlanner(obs, margin=2.0), PaperPlanner(obs, margin=2.0)
+    p, q = PaperPlanner(obs, margin_m=2.0), PaperPlanner(obs, margin_m=2.0)
     for a, b in zip(pts[::2], pts[1::2], strict=True):
         assert p.plan(a, b).path == q.plan(a, b).path == p.plan(a, b).path
     assert "paper" in PLANNERS and PLANNERS.get("paper") is PaperPlanner
@@ -167,7 +167,7 @@ def test_same_query_same_path_and_registered() -> None:
 def test_search_output_is_the_search() -> None:
     sc = api.load_scenario("scenarios/paper_simulation.yaml")
     obs = {o.id: o.shape() for o in sc.obstacles}
-    p = PaperPlanner(obs, margin=sc.margin_m)
+    p = PaperPlanner(obs, margin_m=sc.margin_m)
     a, b = (5.0, 5.0), (110.0, 110.0)
     s = p.search(a, b)
     plain = p.plan(a, b)
@@ -185,19 +185,19 @@ def test_search_output_is_the_search() -> None:
         assert (u, v) in cands
     assert set(plain.path[1:-1]) <= reached
     # the exact planner's search, read the same way
-    e = exact_search(IntersectionPlanner(obs, margin=sc.margin_m), a, b)
+    e = exact_search(IntersectionPlanner(obs, margin_m=sc.margin_m), a, b)
     assert e.result.ok and e.result.length <= plain.length + 1e-9
     assert e.tree and set(e.result.path[1:-1]) <= {v for _, v in e.tree}
-    straight = exact_search(IntersectionPlanner(obs, margin=sc.margin_m), a, (6.0, 6.0))
+    straight = exact_search(IntersectionPlanner(obs, margin_m=sc.margin_m), a, (6.0, 6.0))
     assert straight.tree == []
 
 
 def test_a_dead_end_is_answered_by_the_exact_planner(monkeypatch: pytest.MonkeyPatch) -> None:
-    p = PaperPlanner([SQ], margin=1.0)
+    p = PaperPlanner([SQ], margin_m=1.0)
     monkeypatch.setattr(p, "_search", lambda *a: (None, 3))
     s = p.search((-5.0, 5.0), (15.0, 5.0))
     assert s.fallback and p.fallbacks == 1
-    exact = IntersectionPlanner([SQ], margin=1.0).plan((-5.0, 5.0), (15.0, 5.0))
+    exact = IntersectionPlanner([SQ], margin_m=1.0).plan((-5.0, 5.0), (15.0, 5.0))
     assert s.result.ok and s.result.length == pytest.approx(exact.length)
     assert p.plan((-5.0, 5.0), (15.0, 5.0), budget_s=0.0).status is PlanStatus.TIMEOUT
 
@@ -206,7 +206,7 @@ def test_lengths_are_the_plans() -> None:
     rng = np.random.default_rng(4)
     obs = random_obstacles(12, rng)
     pts = random_points(14, rng, map_side(12))
-    p = PaperPlanner(obs, margin=2.0)
+    p = PaperPlanner(obs, margin_m=2.0)
     inside = p.obstacle_map.polygons[0].representative_point()
     origins = [*pts[:6], (inside.x, inside.y)]
     m = p.lengths(origins, pts[6:])

@@ -290,8 +290,8 @@ def test_paper_md_has_the_planner_gap_table(repro, paper_md):
     # the paper map's row recomputed by a plain loop over fresh planners
     sc = api.load_scenario(result.runs[0].scenario_file)
     obs = {o.id: o.shape() for o in sc.obstacles}
-    paper = PaperPlanner(obs, margin=sc.margin_m)
-    exact = IntersectionPlanner(obs, margin=sc.margin_m)
+    paper = PaperPlanner(obs, margin_m=sc.margin_m)
+    exact = IntersectionPlanner(obs, margin_m=sc.margin_m)
     x0, y0, x1, y1 = sc.area_m
     qs = planners.free_queries(paper, (x0, y0), (x1, y1), planners.QUERIES, planners.QUERY_SEED)
     ratios = []

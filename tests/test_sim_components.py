@@ -40,7 +40,7 @@ def test_every_avoider_spec_builds_from_config_and_seed(name: str):
 @pytest.mark.parametrize("name", PLANNERS.names())
 def test_every_planner_spec_builds_over_the_obstacles_and_margin(name: str):
     sq = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
-    p = PLANNERS.make(name, PlanningConfig(algorithm=name), 0, obstacles={"o": sq}, margin=1.5)
+    p = PLANNERS.make(name, PlanningConfig(algorithm=name), 0, obstacles={"o": sq}, margin_m=1.5)
     r = p.plan((-5.0, 5.0), (15.0, 5.0))
     assert r.ok
     ys = [y for _, y in r.path]

@@ -60,7 +60,7 @@ class TimingOutPlanner:
 
     def __init__(self, sc: Scenario, fail: int) -> None:
         self.inner = IntersectionPlanner(
-            {o.id: o.shape() for o in sc.obstacles}, margin=sc.margin_m
+            {o.id: o.shape() for o in sc.obstacles}, margin_m=sc.margin_m
         )
         self.obstacle_map = self.inner.obstacle_map
         self.fail = fail
@@ -171,7 +171,7 @@ def test_margin_breaches_are_counted_like_an_oracle_counts_them(planned_margin: 
     # the planner keeps ``planned_margin`` while the scenario asks for 3 m
     wall = Obstacle("wall", ((10, -10), (14, -10), (14, 8), (10, 8)))
     sc = scenario(margin_m=3.0, obstacles=(wall,), tasks=(Task("t1", (30, 0)),))
-    planner = IntersectionPlanner({"wall": wall.shape()}, margin=planned_margin)
+    planner = IntersectionPlanner({"wall": wall.shape()}, margin_m=planned_margin)
     tr = api.simulate(sc, planner=planner, avoider=Pursuit())
     s = tr.summary
     assert s["tasks_completed"] == 1
@@ -225,7 +225,7 @@ def test_report_and_map_show_the_margin_breaches():
 
     wall = Obstacle("wall", ((10, -10), (14, -10), (14, 8), (10, 8)))
     sc = scenario(margin_m=3.0, obstacles=(wall,), tasks=(Task("t1", (30, 0)),))
-    planner = IntersectionPlanner({"wall": wall.shape()}, margin=0.4)
+    planner = IntersectionPlanner({"wall": wall.shape()}, margin_m=0.4)
     tr = api.simulate(sc, planner=planner, avoider=Pursuit())
     n = tr.summary["margin_breaches"]
     assert n >= 1

@@ -3,7 +3,7 @@
 Each entry is a :class:`Spec` (as Gymnasium's ``EnvSpec``): a name, the implementation's
 factory, and a ``make(config, seed, **context)`` that builds it from the scenario's
 configuration block of its layer and the run's seed, so both reach every algorithm.
-``context`` carries what a layer needs besides (a planner's obstacles and margin).
+``context`` carries what a layer needs besides (a planner's obstacles and margin_m).
 """
 
 from __future__ import annotations

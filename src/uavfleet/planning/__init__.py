@@ -1,14 +1,14 @@
 """Path planning among polygon obstacles (paper §4).
 
 >>> from uavfleet.planning import make_planner
->>> p = make_planner("intersection", [[(0, 0), (10, 0), (10, 10), (0, 10)]], margin=0.0)
+>>> p = make_planner("intersection", [[(0, 0), (10, 0), (10, 10), (0, 10)]], margin_m=0.0)
 >>> r = p.plan((-5, 5), (15, 5))
 >>> r.status.value, round(r.length, 3), len(r.path)
 ('exact', 24.142, 4)
 """
 
 from uavfleet.geometry import DEFAULT_MARGIN_M
-from uavfleet.planning._common import ObstaclesLike
+from uavfleet.planning._common import ObstaclesLike, margin_keyword
 from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
 from uavfleet.planning.intersection import IntersectionPlanner
 from uavfleet.planning.paper import PaperPlanner
@@ -16,11 +16,17 @@ from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 
 
 def make_planner(
-    name: str, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M
+    name: str,
+    obstacles: ObstaclesLike = (),
+    margin_m: float = DEFAULT_MARGIN_M,
+    *,
+    margin: float | None = None,
 ) -> Planner:
-    """The registered planner ``name`` over ``obstacles`` inflated by ``margin`` (m);
-    :class:`~uavfleet.errors.InputError` naming the known planners if ``name`` is unknown."""
-    return PLANNERS.get(name)(obstacles, margin=margin)
+    """The registered planner ``name`` over ``obstacles`` inflated by ``margin_m`` (m)
+    (``margin``: its old name, deprecated); :class:`~uavfleet.errors.InputError` naming
+    the known planners if ``name`` is unknown."""
+    margin_m = margin_keyword(margin_m, margin, "make_planner")
+    return PLANNERS.get(name)(obstacles, margin_m=margin_m)
 
 
 __all__ = [

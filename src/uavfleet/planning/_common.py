@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -88,20 +89,34 @@ def checked_polygon(p: object, where: str) -> Polygon:
     return poly
 
 
-def as_obstacle_map(obstacles: ObstaclesLike, margin: float) -> ObstacleMap:
+def margin_keyword(margin_m: float, margin: float | None, owner: str) -> float:
+    """The margin (m) a planner was given: ``margin_m``, or the deprecated keyword
+    ``margin`` (a :class:`FutureWarning`; it is removed in the next release)."""
+    if margin is None:
+        return margin_m
+    warnings.warn(
+        f"{owner}: the keyword 'margin' is deprecated, use 'margin_m' (m)",
+        FutureWarning,
+        stacklevel=3,
+    )
+    return margin
+
+
+def as_obstacle_map(obstacles: ObstaclesLike, margin_m: float) -> ObstacleMap:
     """An :class:`ObstacleMap` from polygons ([(x, y), ...] or shapely), a mapping
-    id → polygon, or an existing map (used as is: its own margin applies)."""
+    id → polygon, inflated by ``margin_m`` (m), or an existing map (used as is: its own
+    margin applies)."""
     if isinstance(obstacles, ObstacleMap):
         return obstacles
-    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
-        raise InputError(f"margin: must be a finite number >= 0 (m), got {margin!r}")
+    if not (isinstance(margin_m, int | float) and math.isfinite(margin_m) and margin_m >= 0):
+        raise InputError(f"margin_m: must be a finite number >= 0 (m), got {margin_m!r}")
     if isinstance(obstacles, Polygon):
         obstacles = [obstacles]
     if isinstance(obstacles, Mapping):
         items = {str(k): checked_polygon(v, f"obstacles[{k!r}]") for k, v in obstacles.items()}
-        return ObstacleMap(items, margin=float(margin))
+        return ObstacleMap(items, margin=float(margin_m))
     polys = [checked_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles)]
-    return ObstacleMap(polys, margin=float(margin))
+    return ObstacleMap(polys, margin=float(margin_m))
 
 
 def world_path(m: ObstacleMap, path: Sequence[Point], s: Point, g: Point) -> tuple[Point, ...]:

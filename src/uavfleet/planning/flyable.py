@@ -88,7 +88,13 @@ from shapely.geometry import Point as ShPoint
 from uavfleet.errors import InputError
 from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleMap
 from uavfleet.geometry.obstacle_map import PolygonLike
-from uavfleet.planning._common import ObstaclesLike, as_obstacle_map, as_point, checked_polygon
+from uavfleet.planning._common import (
+    ObstaclesLike,
+    as_obstacle_map,
+    as_point,
+    checked_polygon,
+    margin_keyword,
+)
 from uavfleet.planning.base import PlanStatus
 from uavfleet.planning.dubins import (
     TINY,
@@ -371,7 +377,8 @@ def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> Fly
 
 class FlyablePlanner:
     """Flyable paths (lines and arcs of radius >= ``turn_radius_m``) among ``obstacles``
-    keeping ``margin`` (m) from every raw obstacle (see the module doc).
+    keeping ``margin_m`` (m) from every raw obstacle (see the module doc; ``margin``: its
+    old name, deprecated).
 
     ``obstacles``: as for :class:`~uavfleet.planning.IntersectionPlanner` (polygons, a
     mapping id → polygon, or an :class:`~uavfleet.geometry.ObstacleMap`, whose raw polygons
@@ -385,18 +392,20 @@ class FlyablePlanner:
     def __init__(
         self,
         obstacles: ObstaclesLike = (),
-        margin: float = DEFAULT_MARGIN_M,
+        margin_m: float = DEFAULT_MARGIN_M,
         turn_radius_m: float = 20.0,
         *,
         extras: Sequence[float] = DEFAULT_EXTRAS,
         check_error_m: float | None = None,
         exhaustive: bool = True,
+        margin: float | None = None,
     ) -> None:
+        margin_m = margin_keyword(margin_m, margin, type(self).__name__)
         if not (isinstance(turn_radius_m, int | float) and math.isfinite(turn_radius_m)):
             raise InputError(f"turn_radius_m: must be a finite number (m), got {turn_radius_m!r}")
         if turn_radius_m <= 0.0:
             raise InputError(f"turn_radius_m: must be positive (m), got {turn_radius_m}")
-        base = as_obstacle_map(obstacles, margin)
+        base = as_obstacle_map(obstacles, margin_m)
         self.margin = base.margin
         self.radius = float(turn_radius_m)
         if not extras or any(not (math.isfinite(e) and e >= 0.0) for e in extras):
@@ -423,7 +432,7 @@ class FlyablePlanner:
     def _planner(self, extra: float) -> IntersectionPlanner:
         p = self._planners.get(extra)
         if p is None:
-            p = IntersectionPlanner(dict(self._raw), margin=self.margin + extra * self.radius)
+            p = IntersectionPlanner(dict(self._raw), margin_m=self.margin + extra * self.radius)
             self._planners[extra] = p
         return p
 

@@ -79,6 +79,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.errors import InputError
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning import _lazy
 from uavfleet.planning._common import (
     EditableMap,
@@ -88,6 +89,7 @@ from uavfleet.planning._common import (
     as_obstacle_map,
     as_point,
     dedup_path,
+    margin_keyword,
     polyline_length,
     screen,
     world_path,
@@ -111,7 +113,8 @@ GRAPH_MIN_PAIRS = 256
 
 class IntersectionPlanner(EditableMap):
     """Exact, lazy, intersection-driven shortest paths (m) among ``obstacles`` inflated by
-    ``margin`` (m), with cheap map changes (see the module doc).
+    ``margin_m`` (m), with cheap map changes (see the module doc; ``margin``: its old
+    name, deprecated).
 
     ``obstacles``: polygons as ``[(x, y), ...]`` or shapely Polygons, a mapping id → polygon,
     or an :class:`~uavfleet.geometry.ObstacleMap` (used as is, with its own margin).
@@ -124,13 +127,15 @@ class IntersectionPlanner(EditableMap):
     def __init__(
         self,
         obstacles: ObstaclesLike = (),
-        margin: float = 2.0,
+        margin_m: float = DEFAULT_MARGIN_M,
         lookahead: int = 8,
         *,
         graph_max_vertices: int = GRAPH_MAX_VERTICES,
         graph_min_pairs: int = GRAPH_MIN_PAIRS,
+        margin: float | None = None,
     ) -> None:
-        self.obstacle_map = as_obstacle_map(obstacles, margin)
+        margin_m = margin_keyword(margin_m, margin, type(self).__name__)
+        self.obstacle_map = as_obstacle_map(obstacles, margin_m)
         self.lookahead = max(1, int(lookahead))
         self.graph_max_vertices = int(graph_max_vertices)
         self.graph_min_pairs = int(graph_min_pairs)

@@ -85,6 +85,7 @@ from uavfleet.planning._common import (
     as_obstacle_map,
     as_point,
     dedup_path,
+    margin_keyword,
     polyline_length,
     screen,
     world_path,
@@ -137,8 +138,15 @@ class PaperPlanner(EditableMap):
     name = "paper"
     shortest = False  # the contract tests compare its lengths with the exact planner's
 
-    def __init__(self, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M) -> None:
-        self.obstacle_map = as_obstacle_map(obstacles, margin)
+    def __init__(
+        self,
+        obstacles: ObstaclesLike = (),
+        margin_m: float = DEFAULT_MARGIN_M,
+        *,
+        margin: float | None = None,
+    ) -> None:
+        margin_m = margin_keyword(margin_m, margin, type(self).__name__)
+        self.obstacle_map = as_obstacle_map(obstacles, margin_m)
         self._blocker = Blocker(self.obstacle_map.tol)  # keeps eroded polygons across changes
         self.fallbacks = 0
         self._exact: IntersectionPlanner | None = None

@@ -37,6 +37,7 @@ from uavfleet.planning._common import (
     concat,
     convex_vertices,
     dedup_path,
+    margin_keyword,
     polyline_length,
     tangent_at,
     unit,
@@ -84,7 +85,8 @@ def bitangent_pairs(vs: VertexSet) -> tuple[IntArray, IntArray]:
 
 
 class VisibilityGraphPlanner(EditableMap):
-    """Exact shortest paths (m) among ``obstacles`` inflated by ``margin`` (m).
+    """Exact shortest paths (m) among ``obstacles`` inflated by ``margin_m`` (m)
+    (``margin``: its old name, deprecated).
 
     ``obstacles``: polygons as ``[(x, y), ...]`` or shapely Polygons, a mapping id → polygon,
     or an :class:`~uavfleet.geometry.ObstacleMap` (used as is, with its own margin).
@@ -92,8 +94,15 @@ class VisibilityGraphPlanner(EditableMap):
 
     name = "visibility_graph"
 
-    def __init__(self, obstacles: ObstaclesLike = (), margin: float = DEFAULT_MARGIN_M) -> None:
-        self.obstacle_map = as_obstacle_map(obstacles, margin)
+    def __init__(
+        self,
+        obstacles: ObstaclesLike = (),
+        margin_m: float = DEFAULT_MARGIN_M,
+        *,
+        margin: float | None = None,
+    ) -> None:
+        margin_m = margin_keyword(margin_m, margin, type(self).__name__)
+        self.obstacle_map = as_obstacle_map(obstacles, margin_m)
         self._version = -1
         self._build()
 

@@ -93,7 +93,7 @@ def gap_row(
     queries: Sequence[tuple[Point, Point]],
 ) -> GapRow:
     """Run ``queries`` through both planners over ``obstacles`` (see :class:`GapRow`)."""
-    paper = PaperPlanner(obstacles, margin=margin)
+    paper = PaperPlanner(obstacles, margin_m=margin)
     exact = IntersectionPlanner(paper.obstacle_map)
     ratios: list[float] = []
     pms: list[float] = []
@@ -132,7 +132,7 @@ def compare_planners(scenario: Scenario, out: Path | None) -> PlannerComparison:
     obs = {o.id: o.shape() for o in scenario.obstacles}
     margin = scenario.margin_m
     x0, y0, x1, y1 = scenario.area_m if scenario.area_m is not None else (0, 0, 120, 120)
-    probe = PaperPlanner(obs, margin=margin)
+    probe = PaperPlanner(obs, margin_m=margin)
     rows = [
         gap_row(
             f"{scenario.name} (the paper's simulation)",
@@ -145,7 +145,7 @@ def compare_planners(scenario: Scenario, out: Path | None) -> PlannerComparison:
         rng = np.random.default_rng(seed)
         ring = random_obstacles(n, rng)
         side = map_side(n)
-        p = PaperPlanner(ring, margin=margin)
+        p = PaperPlanner(ring, margin_m=margin)
         rows.append(
             gap_row(
                 f"random, seed {seed}",

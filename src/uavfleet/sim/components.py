@@ -118,7 +118,7 @@ def make_planner(scenario: Scenario, seed: int, algorithm: str | None = None) ->
         scenario.planning,
         seed,
         obstacles=geometry_of(scenario).planner_map(),
-        margin=scenario.margin_m,
+        margin_m=scenario.margin_m,
     )
 
 

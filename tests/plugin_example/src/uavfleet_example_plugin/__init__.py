@@ -3,7 +3,7 @@
 Each entry point names a class. uavfleet builds it for a run with the class's
 ``from_config(config, seed, **context)`` when it has one (``config``: the scenario's section
 of that layer, e.g. ``AssignmentConfig``; ``seed``: the run's seed; ``context``: what the
-layer needs, such as a planner's ``obstacles`` and ``margin``), otherwise as
+layer needs, such as a planner's ``obstacles`` and ``margin_m``), otherwise as
 ``cls(**context)``.
 """
 

@@ -192,7 +192,7 @@ def _simulation_md(run: ScenarioRun, root: Path) -> tuple[str, list[str]]:
             ),
             [
                 [
-                    f"assignment {e.assignment}" if e.assignment is not None else "replan",
+                    f"negotiation {e.assignment}" if e.assignment is not None else "replan",
                     f"{e.t_s:g}",
                     e.trigger or "—",
                     "—" if e.assignment_ms is None else f"{e.assignment_ms:.2f}",

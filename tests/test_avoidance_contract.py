@@ -82,7 +82,10 @@ def test_commands_are_finite_within_limits_and_repeatable(name: str, sit: Situat
 def test_an_open_sky_steers_toward_the_waypoint(name: str, side: float):
     spec = UAVSpec("me", (0.0, 0.0), heading_rad=0.0, speed_mps=10.0)
     sit = Situation(
-        state=UAVState("me", 0.0, (0.0, 0.0), 0.0, 10.0), spec=spec, waypoint=(50.0, side * 50.0)
+        state=UAVState("me", 0.0, (0.0, 0.0), 0.0, 10.0),
+        spec=spec,
+        waypoint=(50.0, side * 50.0),
+        margin_m=2.0,
     )
     c = _make(name).command(sit)
     assert c.turn_rate_rad_s * side > 0  # turns toward the side the waypoint is on

@@ -16,7 +16,7 @@ STATE = UAVState("u1", 0.0, (0.0, 0.0), 0.0, 15.0)
 
 
 def test_plain_guidance_needs_no_detour():
-    cmd = PotentialFieldAvoider().command(Situation(STATE, SPEC, (500.0, 0.0)))
+    cmd = PotentialFieldAvoider().command(Situation(STATE, SPEC, (500.0, 0.0), margin_m=2.0))
     assert avoidance_target(SPEC, STATE, cmd, (500.0, 0.0), 100.0) is None
     # a departing command with no preview cannot be turned into a point either
     assert avoidance_target(SPEC, STATE, Command(0.3, 15.0), (500.0, 0.0), 100.0) is None
@@ -27,7 +27,7 @@ def test_plain_guidance_needs_no_detour():
 
 def test_head_on_traffic_sends_the_autopilot_beyond_the_avoiders_path():
     other = Neighbour("u2", (60.0, 0.0), (-15.0, 0.0))
-    sit = Situation(STATE, SPEC, (500.0, 0.0), neighbours=(other,), separation_m=10.0)
+    sit = Situation(STATE, SPEC, (500.0, 0.0), neighbours=(other,), separation_m=10.0, margin_m=2.0)
     cmd = PotentialFieldAvoider().command(sit)
     p = avoidance_target(SPEC, STATE, cmd, (500.0, 0.0), 100.0)
     assert p is not None

@@ -305,7 +305,7 @@ class _TimingOut:
     def __init__(self, n_timeouts: int) -> None:
         from uavfleet.geometry import ObstacleMap
 
-        self.obstacle_map = ObstacleMap()
+        self.obstacle_map = ObstacleMap(margin=0.0)
         self.left = n_timeouts
         self.calls = 0
 

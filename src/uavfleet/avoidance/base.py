@@ -40,7 +40,11 @@ class ObstacleView:
 
 @dataclass(frozen=True)
 class Situation:
-    """What the avoider sees this tick."""
+    """What the avoider sees this tick.
+
+    ``margin_m``: the run's safety margin (m) (the simulator adds its navigation allowance
+    under noise); keyword-only and required, so that no caller flies an avoider at a
+    default margin other than its run's."""
 
     state: UAVState
     spec: UAVSpec
@@ -48,7 +52,7 @@ class Situation:
     obstacles: tuple[ObstacleView, ...] = ()
     neighbours: tuple[Neighbour, ...] = ()
     dt_s: float = 0.1
-    margin_m: float = 0.0
+    margin_m: float = field(kw_only=True)
     separation_m: float = 2.0
     config: AvoidanceConfig = field(default_factory=AvoidanceConfig)
     nominal: Command | None = None

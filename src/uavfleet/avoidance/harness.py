@@ -25,6 +25,7 @@ from shapely.affinity import translate
 from shapely.geometry import LineString, Polygon
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.vehicles.guidance import PathFollower, heading_command
 from uavfleet.vehicles.kinematics import initial_state, loiter_command, step, sweep, velocity
 from uavfleet.world import AvoidanceConfig, Command, Point, UAVSpec, UAVState, VehicleKind
@@ -89,7 +90,7 @@ def run(
     dt_s: float = 0.1,
     t_max_s: float = 120.0,
     separation_m: float = 2.0,
-    margin_m: float = 1.0,
+    margin_m: float = DEFAULT_MARGIN_M,
     goal_radius_m: float = 2.0,
     config: AvoidanceConfig | None = None,
     sensor_range_m: float = math.inf,

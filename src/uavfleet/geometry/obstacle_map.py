@@ -58,12 +58,16 @@ class Component:
 
 
 class ObstacleMap:
-    """Named obstacles inflated by ``margin`` (m), merged where margins overlap."""
+    """Named obstacles inflated by ``margin`` (m), merged where margins overlap.
+
+    ``margin`` is keyword-only and required (no default: a run's maps all take the run's
+    margin, :mod:`uavfleet.geometry.margin`)."""
 
     def __init__(
         self,
         obstacles: Mapping[str, PolygonLike] | Iterable[PolygonLike] = (),
-        margin: float = 0.0,
+        *,
+        margin: float,
         quad_segs: int = DEFAULT_QUAD_SEGS,
         tol: float = DEFAULT_TOL,
     ) -> None:

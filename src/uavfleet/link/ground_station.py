@@ -40,6 +40,13 @@ the vehicle is sent to the end of the avoider's chosen candidate path, pushed ``
 further along its last heading (:func:`avoidance_target`), re-sent when that point moves
 by more than a quarter of ``lead_m``; once the avoider agrees with plain guidance again,
 the path vertex is commanded anew.
+
+Why one module (about 520 lines, a fifth of them this description): it is one class, the
+:class:`GroundStation` loop, whose connection, heartbeats, link monitoring (lost and
+rejoined vehicles) and run share one state (the drivers, the link table, the simulator and
+its clock); the helpers beside it (system ids, the tracking allowance and its planner) are
+a few lines each and only it uses them. The MAVLink driver and the guidance above live in
+:mod:`uavfleet.link.driver`.
 """
 
 from __future__ import annotations

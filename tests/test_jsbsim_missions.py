@@ -3,8 +3,9 @@ aircraft (a small sweep here; ``benchmarks/flyable.py --jsbsim-seeds N`` runs th
 one), the shipped scenario, and determinism.
 
 Checked per mission: every task done, zero intrusions into known obstacles, and the flown
-clearance at least ``margin_m`` minus the tracking allowance (:data:`ALLOWANCE_R` turn
-radii, the cross-track bound the JSBSim tracking test holds a c172x to).
+clearance at least ``margin_m`` itself, with no margin breach: each aircraft's plans keep
+its tracking bound beyond the margin (``tracking_r`` turn radii, the cross-track bound the
+JSBSim tracking tests hold each aircraft to), so its wander stays outside the margin.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from uavfleet.vehicles.jsbsim_model import JSBSimDriver
 from uavfleet.world import Dynamics, Scenario
 
 ROOT = Path(__file__).parent.parent
-ALLOWANCE_R = 0.05
 
 
 def _fly(sc: Scenario) -> Trace:
@@ -36,11 +36,11 @@ def _fly(sc: Scenario) -> Trace:
 
 def _check(sc: Scenario, tr: Trace) -> None:
     s = tr.summary
-    radius = max(u.min_turn_radius_m for u in sc.uavs)
     assert s["mission_completed"] is True, s
     assert s["tasks_completed"] == len(sc.tasks) and s["tasks_open"] == []
     assert s["obstacle_intrusions"] == 0
-    assert s["min_obstacle_clearance_m"] >= sc.margin_m - ALLOWANCE_R * radius, s
+    assert s["margin_breaches"] == 0, s
+    assert s["min_obstacle_clearance_m"] >= sc.margin_m, s
 
 
 def test_generated_maps_are_scaled_to_the_aircraft_and_seeded() -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import random
 
 import numpy as np
 import pytest
@@ -65,21 +66,23 @@ def test_turn_radius_comes_from_speed_and_bank_limit() -> None:
     assert r == pytest.approx(SPEED**2 / (9.80665 * math.tan(math.radians(30.0))))
     spec = ac.spec
     assert spec.min_turn_radius_m == pytest.approx(r)
-    # commanding more than the limit: the bank is clipped at 30° and the flown circle is
-    # close to the level-turn radius (within 10 %: roll-in, speed and altitude wander)
+    # commanding more than the limit: the bank is clipped at the autopilot's authority
+    # (40°: 10° beyond the plans' 30° to correct with) and the flown circle is close to
+    # that bank's level-turn radius (within 10 %: roll-in, speed and altitude wander)
+    r_auth = SPEED**2 / (9.80665 * math.tan(math.radians(40.0)))
     pts = []
     for i in range(90):
         s = ac.step(Command(1.0, SPEED), 1.0)  # 1 rad/s left: far beyond the limit
         if i >= 15:
             pts.append(s.position)
-            assert abs(math.degrees(ac.bank_rad)) <= 31.0
+            assert abs(math.degrees(ac.bank_rad)) <= 41.0
     xs, ys = zip(*pts, strict=True)
     # fit a circle through the samples (algebraic least squares)
     a = np.column_stack([xs, ys, np.ones(len(xs))])
     b = -(np.array(xs) ** 2 + np.array(ys) ** 2)
     cx, cy, c = np.linalg.lstsq(a, b, rcond=None)[0]
     radius = math.sqrt(cx * cx / 4 + cy * cy / 4 - c)
-    assert radius == pytest.approx(r, rel=0.1)
+    assert radius == pytest.approx(r_auth, rel=0.1)
     assert ac.bank_rad < 0.0  # a left turn banks left (JSBSim: right wing up)
 
 
@@ -181,3 +184,55 @@ def test_driver_looks_like_the_simulated_vehicle() -> None:
     assert math.dist(s0.position, s1.position) == pytest.approx(
         math.dist(s0.position, k1.position), rel=0.02
     )
+
+
+def _tracking_flight(aircraft: str, speed: float, seed: int) -> tuple[float, float, float]:
+    """Fly a planned path of arcs at the aircraft's own turn radius R (the radius the
+    simulator plans it with) with the simulator's follower (its lead, lookahead and bank
+    authority) at 5 Hz: the largest cross-track error (m) on arcs, on lines, and R."""
+    from uavfleet.planning.dubins import Arc
+    from uavfleet.sim.flyable import ArcFollower
+
+    rng = random.Random(seed)
+    ac = JSBSimAircraft("a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0)
+    r = ac.turn_radius_m
+    blocks = []
+    for i in range(4):
+        cx, cy = (i + 1) * 5 * r, rng.uniform(-2, 2) * r
+        blocks.append([(cx - r, cy - r), (cx + r, cy - r), (cx + r, cy + r), (cx - r, cy + r)])
+    spec = ac.spec
+    st = ac.state
+    res = FlyablePlanner(blocks, margin=r / 3, turn_radius_m=r).plan(
+        st.position, st.heading_rad, (25 * r, rng.uniform(-3, 3) * r)
+    )
+    assert res.ok, res.reason
+    f = ArcFollower.start(res.path, spec)
+    worst = {True: 0.0, False: 0.0}
+    for _ in range(int(1.5 * res.path.length / (speed * 0.2)) + 100):
+        pr = f.tracker.locate(st.position)
+        i, _ = res.path.locate(pr.s)
+        on_arc = isinstance(res.path.segments[i], Arc)
+        worst[on_arc] = max(worst[on_arc], abs(pr.cross_track_m))
+        f, cmd, _ = f.command(spec, st, 0.2)
+        if f.done:
+            break
+        st = ac.step(cmd, 0.2)
+    assert f.done
+    return worst[True], worst[False], r
+
+
+@pytest.mark.parametrize(
+    ("aircraft", "speed", "seed"), [("c172x", 45.0, 1), ("c172p", 47.5, 6), ("J3Cub", 30.0, 6)]
+)
+def test_each_aircraft_keeps_its_tracking_bound_on_plans_at_its_turn_radius(
+    aircraft: str, speed: float, seed: int
+) -> None:
+    """The bound its plans are kept beyond the margin by (``tracking_r`` turn radii) holds
+    on arcs and on lines, the start turn from wings level included (the worst case)."""
+    from uavfleet.vehicles.aircraft import AIRCRAFT
+
+    arc, line, r = _tracking_flight(aircraft, speed, seed)
+    bound = AIRCRAFT[aircraft].tracking_r * r
+    print(f"{aircraft}: cross-track on arcs {arc / r:.3f} R, on lines {line / r:.3f} R")
+    assert arc <= bound and line <= bound
+    assert arc > 0.2 * bound  # the measurement sees the roll-in: the bound is not vacuous

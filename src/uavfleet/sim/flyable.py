@@ -30,6 +30,14 @@ the coming tick, so the only error left is a tick that straddles a line/arc junc
 ``margin_m`` minus that allowance wherever the avoider did not have to intervene (the sweep
 in ``tests/test_sim_flyable.py`` checks it on dense maps).
 
+A JSBSim aircraft (``dynamics: jsbsim``) must roll into each bank and wanders in speed and
+height: it is tracked with the lead, lookahead and bank authority of
+:mod:`uavfleet.vehicles.aircraft` (the tracker may command up to the
+``BANK_AUTHORITY_DEG`` turn rate, while plans use the ``MAX_BANK_DEG`` radius), keeps
+within its aircraft's measured tracking bound of the plan, and its plans keep that bound
+beyond the margin (:func:`planning_reserve_m`: a planner at ``margin_m + reserve``; the
+holding circles likewise), so its flown clearance is at least ``margin_m`` itself.
+
 Holding (no task, or waiting for a plan): a fixed-wing with flyable plans circles on a
 verified circle tangent to its pose (:meth:`FlyablePlans.hold`: 1.5, 1.25 or 1 turn radii,
 left or right, the first that keeps the margin), flown by the tracker like a plan; where
@@ -44,24 +52,24 @@ polyline planner from the nearest free point, as every UAV did before (the ``Pat
 event's ``flyable`` holds the flyable status), and tries a flyable plan again every
 ``R / v`` seconds (:data:`~uavfleet.sim.tasking.FLYABLE_RETRIES` times in all).
 
-The assignment's cost oracle stays the polyline planner's lengths: a lower bound of the
-flyable length (the planner's benchmark puts the overhead at a few per cent on the
-benchmark maps), cheap enough for the cost matrices of every negotiation.
+The assignment's costs for fixed-wings with flyable plans come from
+:mod:`uavfleet.sim.flyable_costs` (the UAV-to-task leg from the UAV's pose and heading).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
+from uavfleet.vehicles import aircraft as _aircraft
 from uavfleet.vehicles.arc_guidance import ArcTracker
-from uavfleet.world import Command, Point, Scenario, UAVSpec, UAVState, VehicleKind
+from uavfleet.world import Command, Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
 CHORD_FRACTION = 0.005
 """Chords of the plan's polyline (events, blocking checks) stay within this fraction of the
@@ -87,6 +95,26 @@ def tracking_allowance_m(spec: UAVSpec, dt_s: float) -> float:
     return (spec.speed_mps * dt_s) ** 2 / (2.0 * r) + 0.01
 
 
+def planning_reserve_m(spec: UAVSpec) -> float:
+    """How far (m) beyond the margin ``spec``'s flyable plans keep from obstacles: a JSBSim
+    aircraft's tracking bound (:func:`uavfleet.vehicles.aircraft.planning_reserve_m`), 0
+    for the kinematic model (whose allowance, :func:`tracking_allowance_m`, is
+    centimetres)."""
+    if spec.dynamics is not Dynamics.JSBSIM:
+        return 0.0
+    return _aircraft.planning_reserve_m(spec.aircraft, spec.min_turn_radius_m)
+
+
+def tracking_spec(spec: UAVSpec) -> UAVSpec:
+    """The spec the arc tracker steers ``spec`` with: a JSBSim aircraft may turn at the
+    rate of the autopilot's bank authority (``BANK_AUTHORITY_DEG``) to close an error;
+    any other vehicle as is."""
+    if spec.dynamics is not Dynamics.JSBSIM or spec.speed_mps <= 0.0:
+        return spec
+    rate = _aircraft.turn_rate_rad_s(spec.speed_mps, _aircraft.BANK_AUTHORITY_DEG)
+    return replace(spec, max_turn_rate_rad_s=max(rate, spec.max_turn_rate_rad_s))
+
+
 class FlyablePlans:
     """One :class:`FlyablePlanner` per turn radius (m) over the run's known obstacles
     (``obstacles``: id -> raw polygon, m) with ``margin_m`` (m); pop-ups join every planner
@@ -98,7 +126,7 @@ class FlyablePlans:
         self.enabled = bool(enabled)
         self.margin_m = float(margin_m)
         self._obstacles: dict[str, Polygon] = dict(obstacles)
-        self._planners: dict[float, FlyablePlanner] = {}
+        self._planners: dict[tuple[float, float], FlyablePlanner] = {}
 
     @classmethod
     def of(cls, scenario: Scenario) -> FlyablePlans:
@@ -119,12 +147,14 @@ class FlyablePlans:
             and flies_commands(driver)
         )
 
-    def planner(self, radius_m: float) -> FlyablePlanner:
-        """The planner for turn radius ``radius_m`` (m), built on first use."""
-        p = self._planners.get(radius_m)
+    def planner(self, radius_m: float, reserve_m: float = 0.0) -> FlyablePlanner:
+        """The planner for turn radius ``radius_m`` (m) at the margin plus ``reserve_m``
+        (m), built on first use."""
+        key = (radius_m, reserve_m)
+        p = self._planners.get(key)
         if p is None:
-            p = FlyablePlanner(dict(self._obstacles), self.margin_m, radius_m)
-            self._planners[radius_m] = p
+            p = FlyablePlanner(dict(self._obstacles), self.margin_m + reserve_m, radius_m)
+            self._planners[key] = p
         return p
 
     def add_obstacle(self, oid: str, polygon: Polygon) -> None:
@@ -136,10 +166,10 @@ class FlyablePlans:
     def hold(self, spec: UAVSpec, position: Point, heading_rad: float) -> FlyablePath | None:
         """A holding circle for ``spec`` from the pose (m, rad): the first of the circles
         tangent to it (radius ``HOLD_RADII`` turn radii, to the left, then to the right)
-        that keeps the margin from every known obstacle (checked like the planner's arcs),
-        as one full turn; None when none does."""
+        that keeps the margin (plus :func:`planning_reserve_m`) from every known obstacle
+        (checked like the planner's arcs), as one full turn; None when none does."""
         r0 = spec.min_turn_radius_m
-        v = self.planner(r0).verifier
+        v = self.planner(r0, planning_reserve_m(spec)).verifier
         for k in HOLD_RADII:
             r = k * r0
             for side in (1.0, -1.0):
@@ -154,8 +184,10 @@ class FlyablePlans:
     def plan(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point
     ) -> FlyableResult:
-        """A flyable path for ``spec`` from the pose (m, rad) to ``goal`` (m)."""
-        return self.planner(spec.min_turn_radius_m).plan(position, heading_rad, goal)
+        """A flyable path for ``spec`` from the pose (m, rad) to ``goal`` (m), keeping the
+        margin plus :func:`planning_reserve_m`."""
+        planner = self.planner(spec.min_turn_radius_m, planning_reserve_m(spec))
+        return planner.plan(position, heading_rad, goal)
 
 
 def densify(path: FlyablePath, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -190,9 +222,21 @@ class ArcFollower:
 
     @classmethod
     def start(cls, path: FlyablePath, spec: UAVSpec) -> ArcFollower:
+        """Fly ``path`` from its start; a JSBSim aircraft with the lead and lookahead of
+        :mod:`uavfleet.vehicles.aircraft` (see the module doc)."""
         radius = spec.min_turn_radius_m
         pts, ss = densify(path, radius)
-        return cls(ArcTracker.start(path, spec, radius), pts, ss)
+        if spec.dynamics is Dynamics.JSBSIM:
+            tracker = ArcTracker.start(
+                path,
+                spec,
+                radius,
+                lookahead_radii=_aircraft.TRACKER_LOOKAHEAD_R,
+                lead_s=_aircraft.TRACKER_LEAD_S,
+            )
+        else:
+            tracker = ArcTracker.start(path, spec, radius)
+        return cls(tracker, pts, ss)
 
     @property
     def path(self) -> FlyablePath:
@@ -238,7 +282,7 @@ class ArcFollower:
         """The follower after the vehicle reached ``state``, the tracker's command for the
         next tick of ``dt_s`` (s), and how far (m) the vehicle is from the plan's point at
         the new progress (its cross-track error, without a second projection)."""
-        tr, cmd = self.tracker.command(spec, state, dt_s)
+        tr, cmd = self.tracker.command(tracking_spec(spec), state, dt_s)
         x, y, _ = tr.path.pose_at(tr.s)
         off = math.hypot(state.position[0] - x, state.position[1] - y)
         return ArcFollower(tr, self.points, self.s_of_points), cmd, off

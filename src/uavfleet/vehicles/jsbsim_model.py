@@ -12,7 +12,10 @@ Loops (all ours; the aircraft's own autopilot, if it has one, is not used), run 
 controls are held between autopilot updates):
 
 * *turn → bank*: a commanded turn rate ``w`` (rad/s, > 0 left) becomes the bank of a
-  coordinated level turn, ``φ = atan(w V / g)``, clipped to ``±max_bank_deg``;
+  coordinated level turn, ``φ = atan(w V / g)``, clipped to ``±bank_authority_deg``
+  (default 40°: the turn radius is the ``max_bank_deg`` one, 30°, and the 10° beyond are
+  the arc tracker's authority to close a cross-track error; see
+  :mod:`uavfleet.vehicles.aircraft`);
 * *bank hold*: aileron ``= k_φ (φ_c − φ) − k_p p`` plus the trim aileron;
 * *altitude hold*: pitch ``θ_c = θ_trim + k_h (h_c − h) − k_ḣ ḣ`` (clipped to ±15°)
   plus the extra pitch a banked turn needs, then elevator ``= −(k_θ (θ_c − θ) − k_q q)``
@@ -40,8 +43,8 @@ from typing import Any
 
 from uavfleet.errors import InputError, require
 from uavfleet.vehicles.aircraft import AIRCRAFT as _CATALOGUE
-from uavfleet.vehicles.aircraft import MAX_BANK_DEG
-from uavfleet.world import Command, Point, UAVSpec, UAVState, VehicleKind
+from uavfleet.vehicles.aircraft import BANK_AUTHORITY_DEG, MAX_BANK_DEG, planning_reserve_m
+from uavfleet.world import Command, Dynamics, Point, UAVSpec, UAVState, VehicleKind
 
 G = 9.80665  # m/s^2
 FT = 0.3048  # m per foot
@@ -89,7 +92,8 @@ class JSBSimAircraft:
 
     ``origin_lat_deg``/``origin_lon_deg``: where the local frame's (0, 0) lies on the earth
     (the start point is placed at ``position`` from it). ``max_bank_deg``: the bank limit
-    of the turn loop, which sets the turn radius. Raises :class:`~uavfleet.errors.InputError`
+    of the turn loop, which sets the turn radius; ``bank_authority_deg`` (≥ it): the bank
+    the loop may use to follow a commanded turn rate beyond that. Raises :class:`~uavfleet.errors.InputError`
     for an unknown aircraft or a trim that fails.
     """
 
@@ -103,6 +107,7 @@ class JSBSimAircraft:
         altitude_m: float = 1000.0,
         *,
         max_bank_deg: float = MAX_BANK_DEG,
+        bank_authority_deg: float = BANK_AUTHORITY_DEG,
         fdm_hz: float = 120.0,
         autopilot_hz: float = 30.0,
         origin_lat_deg: float = 47.0,
@@ -111,6 +116,10 @@ class JSBSimAircraft:
     ) -> None:
         if not (0.0 < max_bank_deg < 60.0):
             raise InputError(f"max_bank_deg: must be in (0, 60), got {max_bank_deg}")
+        if not (max_bank_deg <= bank_authority_deg < 60.0):
+            raise InputError(
+                f"bank_authority_deg: must be in [max_bank_deg, 60), got {bank_authority_deg}"
+            )
         if fdm_hz <= 0.0 or autopilot_hz <= 0.0 or fdm_hz % autopilot_hz > 1e-9:
             raise InputError(f"autopilot_hz: must divide fdm_hz, got {autopilot_hz} and {fdm_hz}")
         if airspeed_mps <= 0.0:
@@ -120,6 +129,7 @@ class JSBSimAircraft:
         self.aircraft = aircraft
         self.gains = gains or Gains()
         self.max_bank_rad = math.radians(max_bank_deg)
+        self.bank_authority_rad = math.radians(bank_authority_deg)
         self.fdm_dt = 1.0 / fdm_hz
         self.ap_every = round(fdm_hz / autopilot_hz)
         fdm = jsbsim.FGFDMExec(None)
@@ -192,6 +202,8 @@ class JSBSimAircraft:
             self.airspeed_cmd_mps,
             VehicleKind.FIXED_WING,
             max_turn_rate_rad_s=G * math.tan(self.max_bank_rad) / self.airspeed_cmd_mps,
+            dynamics=Dynamics.JSBSIM,
+            aircraft=self.aircraft,
         )
 
     # -- state ------------------------------------------------------------------------------
@@ -238,7 +250,7 @@ class JSBSimAircraft:
         f, k = self._fdm, self.gains
         v = max(1.0, self.airspeed_mps)
         phi_c = -math.atan(turn_rate * v / G)  # left turn = negative JSBSim bank
-        phi_c = max(-self.max_bank_rad, min(self.max_bank_rad, phi_c))
+        phi_c = max(-self.bank_authority_rad, min(self.bank_authority_rad, phi_c))
         phi = float(f["attitude/phi-rad"])
         ail = self._trim["fcs/aileron-cmd-norm"] + k.bank * (phi_c - phi)
         ail -= k.roll_rate * float(f["velocities/p-rad_sec"])
@@ -290,9 +302,6 @@ class JSBSimDriver:
     target waypoint is not needed (the guidance already turned it into the command)."""
 
     follows_turn_rate = True  # it flies the commanded turn rate: plans may be arcs
-    TRACKING_ALLOWANCE_R = 0.05
-    """Cross-track error (in turn radii) the aircraft keeps to on a flyable plan flown by
-    the arc tracker (tested on a kilometre-scale plan): its share of the margin budget."""
 
     def __init__(self, aircraft: JSBSimAircraft, spec: UAVSpec | None = None) -> None:
         """``spec``: the scenario's UAV this aircraft flies (default: the aircraft's own
@@ -302,10 +311,12 @@ class JSBSimDriver:
 
     @property
     def tracking_allowance_m(self) -> float:
-        """How far (m) the aircraft may stray from a flyable plan it tracks:
-        :attr:`TRACKING_ALLOWANCE_R` of the UAV's turn radius (roll-in, speed and altitude
-        wander: far more than the kinematic model's exact arcs)."""
-        return self.TRACKING_ALLOWANCE_R * self.spec.min_turn_radius_m
+        """How far (m) the aircraft may stray from a flyable plan it tracks: its
+        aircraft's tracking bound (``AircraftType.tracking_r`` turn radii: roll-in, speed
+        and altitude wander, far more than the kinematic model's exact arcs), which its
+        plans keep beyond the margin
+        (:func:`~uavfleet.vehicles.aircraft.planning_reserve_m`)."""
+        return planning_reserve_m(self.aircraft.aircraft, self.spec.min_turn_radius_m)
 
     def state(self) -> UAVState:
         return self.aircraft.state

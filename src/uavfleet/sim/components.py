@@ -155,11 +155,19 @@ def make_assigner(scenario: Scenario, seed: int) -> Assigner:
 
 
 def make_costs(scenario: Scenario, planner: Planner) -> CostOracle:
-    """The cost oracle ``assignment.cost`` asks for, over ``planner``."""
+    """The cost oracle ``assignment.cost`` asks for, over ``planner``; with flyable plans
+    and a fixed-wing in the fleet, its UAV-to-task legs from the fixed-wings' poses
+    (:class:`~uavfleet.sim.flyable_costs.FlyableCosts`)."""
     from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
 
     if scenario.assignment.cost == "planner":
-        return PlannerCosts(planner)
+        costs: CostOracle = PlannerCosts(planner)
+        if scenario.planning.flyable and any(u.min_turn_radius_m > 0 for u in scenario.uavs):
+            from uavfleet.sim.flyable import FlyablePlans
+            from uavfleet.sim.flyable_costs import FlyableCosts
+
+            costs = FlyableCosts(costs, FlyablePlans.of(scenario))
+        return costs
     return EuclideanCosts()
 
 

@@ -179,6 +179,14 @@ class Tasking:
             )
             for u in alive
         )
+        observe = getattr(self.costs, "observe_poses", None)
+        if observe is not None:  # fixed-wings' legs from their pose (sim/flyable_costs.py)
+            fw = [
+                (a, u)
+                for a, u in zip(agents, alive, strict=True)
+                if self.flyable.applies(u.spec, u.driver)
+            ]
+            observe({a.position: (u.spec, u.nav_state().heading_rad) for a, u in fw})
         tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
         problem = AssignmentProblem(
             agents=agents,

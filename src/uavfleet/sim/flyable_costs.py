@@ -1,0 +1,152 @@
+"""Travel costs for fixed-wings with flyable plans: the UAV-to-task leg from the pose.
+
+Frame and units: local east-north plane, metres, radians (CCW from east).
+
+A fixed-wing cannot turn on a point, so the polyline length from its position to a task
+(the run's :class:`~uavfleet.assignment.costs.PlannerCosts`) undercuts the plan it will
+fly most where it matters: a task behind it or beside it, within a few turn radii. Each
+event, the simulator tells :class:`FlyableCosts` the pose (position, heading) of every
+fixed-wing that gets flyable plans (:meth:`FlyableCosts.observe_poses`); from such an
+origin the leg costs
+
+    max(polyline length, shortest curvature-bounded length to the point)
+
+where the second is the shortest path of turn radius ``R`` from the pose to the task with
+any arrival heading in the open plane (:func:`dubins_to_point`: a turn onto the tangent
+line through the task, the shorter side; taken as 0 when the task lies inside a turning
+circle, where that path would be turn-turn). Both terms are lower bounds of any flyable
+plan's length, so the cost stays admissible: the polyline's by its own optimality (the
+shortest path at the margin), the turn's because obstacles only lengthen the way.
+
+Exact where it says so: :meth:`FlyableCosts.leg` also reports whether the value is the
+flyable planner's plan length: when the straight segment to the task keeps the margin and
+the turn-and-line path itself verifies (the planner's own verifier, its margin plus the
+UAV's planning reserve), the planner's shortest candidate is that path (no curvature-bounded
+path to the point is shorter). Elsewhere (an obstacle in the way) it is a lower bound.
+
+Not exact: the task-to-task legs of a route (origins without a pose) stay polyline lengths
+(a lower bound: the arrival heading at a task is not known when the route is priced), and
+turning an obstacle's corners costs nothing extra here. Planning every UAV x task pair
+with :class:`~uavfleet.planning.flyable.FlyablePlanner` would be exact but costs tens of
+milliseconds per pair (seconds per event at 20 UAVs x 200 tasks, thousands of ticks); the
+closed-form correction costs microseconds per pair on top of the polyline matrix
+(``benchmarks/flyable.py --costs``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from uavfleet.assignment.base import CostOracle
+from uavfleet.planning.dubins import Line, path_from, start_turn
+from uavfleet.sim.flyable import FlyablePlans, planning_reserve_m
+from uavfleet.world import Point, UAVSpec
+
+FloatMatrix = npt.NDArray[np.float64]
+Pose = tuple[UAVSpec, float]
+"""A fixed-wing's spec (its turn radius, m) and heading (rad) at the position it is keyed by."""
+
+
+def dubins_to_point(
+    position: Point, heading_rad: float, radius_m: float, goals: FloatMatrix
+) -> FloatMatrix:
+    """Length (m) of the shortest turn-then-line path of radius ``radius_m`` (m) from the
+    pose (``position`` m, ``heading_rad`` rad) to each of ``goals`` (``(n, 2)``, m), the
+    shorter of the left and the right turn; 0 where a goal lies inside a turning circle
+    (no tangent line on that side, and the other side's path is not the shortest there).
+
+    The same arcs as :func:`uavfleet.planning.dubins.start_turn`, vectorised."""
+    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+    r = float(radius_m)
+    best = np.full(len(g), math.inf)
+    inside = np.zeros(len(g), dtype=bool)
+    for direction in (1.0, -1.0):
+        cx = position[0] - direction * r * math.sin(heading_rad)
+        cy = position[1] + direction * r * math.cos(heading_rad)
+        dx, dy = g[:, 0] - cx, g[:, 1] - cy
+        d = np.hypot(dx, dy)
+        ok = d >= r * (1.0 + 1e-12)
+        inside |= ~ok
+        t = np.sqrt(np.maximum(0.0, d * d - r * r))
+        phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
+        phi0 = math.atan2(position[1] - cy, position[0] - cx)
+        sweep = np.mod(direction * (phi - phi0), 2.0 * math.pi)
+        sweep = np.where(sweep > 2.0 * math.pi - 1e-9, 0.0, sweep)
+        best = np.where(ok, np.minimum(best, r * sweep + t), best)
+    return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
+
+
+class FlyableCosts:
+    """``base``'s travel costs (m), with the UAV-to-task legs of the fixed-wings whose
+    poses were observed raised to :func:`dubins_to_point` where that is longer (see the
+    module doc). ``plans``: the run's flyable plans (for :meth:`leg`'s verification).
+    Any other attribute is ``base``'s (``path``, ``queries``, ...)."""
+
+    def __init__(self, base: CostOracle, plans: FlyablePlans) -> None:
+        self.base = base
+        self.plans = plans
+        self._poses: dict[Point, Pose] = {}
+
+    def observe_poses(self, poses: Mapping[Point, Pose]) -> None:
+        """The fixed-wings' poses at this event, keyed by the position the assigner will
+        ask from (m); replaces the previous event's."""
+        self._poses = {(float(p[0]), float(p[1])): v for p, v in poses.items()}
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("base", "plans", "_poses"):
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+    def costs(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix:
+        out = np.array(self.base.costs(origins, destinations), dtype=np.float64, copy=True)
+        if not self._poses or out.size == 0:
+            return out
+        dest = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        for i, o in enumerate(origins):
+            pose = self._poses.get((float(o[0]), float(o[1])))
+            if pose is None:
+                continue
+            spec, heading = pose
+            turn = dubins_to_point(
+                (float(o[0]), float(o[1])), heading, spec.min_turn_radius_m, dest
+            )
+            row = out[i]
+            finite = np.isfinite(row)
+            out[i] = np.where(finite, np.maximum(row, turn), row)
+        return out
+
+    def leg(
+        self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point
+    ) -> tuple[float, bool]:
+        """The cost (m) of the leg from the pose to ``goal`` (as :meth:`costs` gives it
+        from an observed pose) and whether it is exact: the flyable planner's plan length
+        (the straight segment keeps the margin and the turn-and-line path verifies)."""
+        saved = self._poses
+        try:
+            self._poses = {(float(position[0]), float(position[1])): (spec, heading_rad)}
+            value = float(self.costs([position], [goal])[0, 0])
+        finally:
+            self._poses = saved
+        r = spec.min_turn_radius_m
+        planner = self.plans.planner(r, planning_reserve_m(spec))
+        verifier = planner.verifier
+        if min(verifier.point_clearance(position), verifier.point_clearance(goal)) < planner.margin:
+            return value, False  # the planner refuses the start or the goal
+        if not verifier.segment_clear(Line(position, goal)):
+            return value, False
+        best: float | None = None
+        for direction in (1.0, -1.0):
+            turn = start_turn(position, heading_rad, r, direction, goal)
+            if turn is None:
+                return value, False  # inside a turning circle: a turn-turn path may be shorter
+            arc, leave = turn
+            path = path_from([arc, Line(leave, goal)])
+            if verifier.first_blocked(path) is None and (best is None or path.length < best):
+                best = path.length
+        exact = best is not None and math.isclose(best, value, rel_tol=1e-9, abs_tol=1e-6)
+        return value, exact

@@ -332,12 +332,22 @@ def print_missions(seeds: int) -> None:
             )
 
 
-def bench_jsbsim_missions(seeds: int) -> list[dict[str, Any]] | None:
-    """Generated c172x missions (scenario.generate_aircraft: 3 aircraft, 6 tasks, 12
-    zones, maps scaled to the turn radius), each flown with the kinematic model and with
-    JSBSim: tasks, intrusions, clearance against margin minus 0.05 R, and JSBSim's
-    real-time factor in the mission (simulated aircraft-seconds per wall second, the whole
-    mission loop included)."""
+JSBSIM_AIRCRAFT = (("c172x", 45.0), ("c172p", 47.5), ("J3Cub", 30.0))
+"""The sweep's aircraft (each seed flies one, in turn) and airspeeds (m/s)."""
+
+
+def bench_jsbsim_missions(
+    seeds: int, uavs: int = 4, tasks: int = 6, obstacles: int = 12, modes: str = "all"
+) -> list[dict[str, Any]] | None:
+    """Generated aircraft missions (scenario.generate_aircraft: ``uavs`` aircraft of one
+    type per seed, c172x / c172p / J3Cub in turn, ``tasks`` check points, ``obstacles``
+    zones, maps scaled to the turn radius, margin R/3), each flown with the kinematic model
+    on polylines and on flyable plans, and with JSBSim on flyable plans. Per run: tasks,
+    intrusions, least clearance against its floor (the margin less the kinematic tracking
+    allowance; JSBSim: the margin itself, its plans keep the aircraft's tracking bound
+    beyond it), breaches, the flyable plans' length over their polyline lower bound, plan
+    ms, and JSBSim's real-time factor in the mission (simulated aircraft-seconds per wall
+    second, the whole mission loop included)."""
     try:
         import jsbsim  # noqa: F401
     except ImportError:
@@ -346,40 +356,208 @@ def bench_jsbsim_missions(seeds: int) -> list[dict[str, Any]] | None:
 
     from uavfleet import api
     from uavfleet.scenario.generate_aircraft import generate_aircraft_scenario
+    from uavfleet.sim.flyable import tracking_allowance_m
     from uavfleet.world import Dynamics
 
     rows: list[dict[str, Any]] = []
     for seed in range(seeds):
-        sc = generate_aircraft_scenario(seed)
-        r = max(u.min_turn_radius_m for u in sc.uavs)
+        name, v = JSBSIM_AIRCRAFT[seed % len(JSBSIM_AIRCRAFT)]
+        sc = generate_aircraft_scenario(
+            seed, uavs=uavs, tasks=tasks, obstacles=obstacles, aircraft=name, speed_mps=v
+        )
         kin = dataclasses.replace(
             sc,
             uavs=tuple(
                 dataclasses.replace(u, dynamics=Dynamics.KINEMATIC, aircraft=None) for u in sc.uavs
             ),
         )
-        for mode, scen in (("kinematic", kin), ("jsbsim", sc)):
+        poly = dataclasses.replace(kin, planning=dataclasses.replace(kin.planning, flyable=False))
+        allowance = tracking_allowance_m(kin.uavs[0], sc.sim.dt_s)
+        runs = (
+            ("kinematic polyline", poly, allowance),
+            ("kinematic flyable", kin, allowance),
+            ("jsbsim flyable", sc, 0.0),
+        )
+        for mode, scen, allow in runs:
+            if modes != "all" and modes not in mode:
+                continue
             t = time.perf_counter()
             tr = api.simulate(scen)
             wall = time.perf_counter() - t
             s = tr.summary
+            over, ms = [], []
+            for e in tr.events_of("PathPlanned"):
+                d = e.data
+                ms.append(float(d["compute_ms"]))
+                if d.get("lower_bound_m") and d.get("length_m"):
+                    over.append(d["length_m"] / d["lower_bound_m"] - 1.0)
             rows.append(
                 {
                     "seed": seed,
+                    "aircraft": name,
                     "mode": mode,
-                    "done": s["tasks_completed"] == len(sc.tasks),
+                    "done": s["tasks_completed"] == len(sc.tasks) and s["mission_completed"],
                     "intrusions": s["obstacle_intrusions"],
                     "clear": s["min_obstacle_clearance_m"],
-                    "floor": sc.margin_m - 0.05 * r,
+                    "floor": sc.margin_m - allow,
                     "margin": sc.margin_m,
                     "breaches": s["margin_breaches"],
                     "makespan": s["makespan_s"],
+                    "over": over,
+                    "ms": ms,
                     "rtf": tr.times[-1] * len(sc.uavs) / wall,
                     "wall": wall,
                 }
             )
-            print(f"  seed {seed} {mode}: {wall:.1f} s wall", file=sys.stderr, flush=True)
+            print(
+                f"  seed {seed} {name} {mode}: {wall:.1f} s wall, clearance - margin "
+                f"{s['min_obstacle_clearance_m'] - sc.margin_m:+.1f} m, "
+                f"{s['tasks_completed']}/{len(sc.tasks)} tasks",
+                file=sys.stderr,
+                flush=True,
+            )
     return rows
+
+
+def print_jsbsim_missions(rows: list[dict[str, Any]], label: str) -> None:
+    print(f"\n{label}")
+    print(
+        "| aircraft | run | missions passing | tasks all done | intrusions | margin breaches "
+        "| least clearance - margin (m) | floor - margin (m) | length over lower bound "
+        "median / p95 | plan ms median / p95 | real-time factor median |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, _ in (*JSBSIM_AIRCRAFT, ("all", 0.0)):
+        for mode in ("kinematic polyline", "kinematic flyable", "jsbsim flyable"):
+            rs = [r for r in rows if r["mode"] == mode and name in ("all", r["aircraft"])]
+            if not rs:
+                continue
+            ok = sum(r["done"] and r["intrusions"] == 0 and r["clear"] >= r["floor"] for r in rs)
+            over = [x for r in rs for x in r["over"]]
+            ms = [x for r in rs for x in r["ms"]]
+            rtf = f"{np.median([r['rtf'] for r in rs]):.0f}x" if mode.startswith("jsbsim") else "-"
+            ov = f"{100 * _q(over, 50):.1f} % / {100 * _q(over, 95):.1f} %" if over else "-"
+            print(
+                f"| {name} | {mode} | {ok}/{len(rs)} | {sum(r['done'] for r in rs)}/{len(rs)} "
+                f"| {sum(r['intrusions'] for r in rs)} | {sum(r['breaches'] for r in rs)} "
+                f"| {min(r['clear'] - r['margin'] for r in rs):+.1f} "
+                f"| {max(r['floor'] - r['margin'] for r in rs):+.2f} | {ov} "
+                f"| {_q(ms, 50):.1f} / {_q(ms, 95):.1f} | {rtf} |"
+            )
+
+
+def tracking_flight(aircraft: str, speed: float, seed: int, dt_s: float = 0.2) -> dict[str, float]:
+    """One JSBSim flight of a planned path whose arcs are the aircraft's own turn radius R
+    (the radius the simulator plans it with; four blocks of 2 R, margin R/3, a random start
+    heading), followed as in the simulator (:class:`~uavfleet.sim.flyable.ArcFollower`: its
+    lead, lookahead and bank authority) at ``dt_s``: the largest cross-track error on arcs
+    (the first arc, the start turn from wings level, apart) and on lines, in turn radii."""
+    import random
+
+    from uavfleet.planning.dubins import Arc
+    from uavfleet.sim.flyable import ArcFollower
+    from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
+
+    rng = random.Random(seed)
+    ac = JSBSimAircraft("a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0)
+    r = ac.turn_radius_m
+    blocks = []
+    for i in range(4):
+        cx, cy = (i + 1) * 5 * r, rng.uniform(-2, 2) * r
+        blocks.append([(cx - r, cy - r), (cx + r, cy - r), (cx + r, cy + r), (cx - r, cy + r)])
+    spec, st = ac.spec, ac.state
+    res = FlyablePlanner(blocks, margin=r / 3, turn_radius_m=r).plan(
+        st.position, st.heading_rad, (25 * r, rng.uniform(-3, 3) * r)
+    )
+    out = {"start": 0.0, "arc": 0.0, "line": 0.0}
+    if res.path is None:
+        return out
+    f = ArcFollower.start(res.path, spec)
+    for _ in range(int(1.5 * res.path.length / (speed * dt_s)) + 100):
+        pr = f.tracker.locate(st.position)
+        i, _ = res.path.locate(pr.s)
+        kind = ("start" if i == 0 else "arc") if isinstance(res.path.segments[i], Arc) else "line"
+        out[kind] = max(out[kind], abs(pr.cross_track_m) / r)
+        f, cmd, _ = f.command(spec, st, dt_s)
+        if f.done:
+            break
+        st = ac.step(cmd, dt_s)
+    return out
+
+
+def print_tracking(seeds: int = 8) -> None:
+    from uavfleet.vehicles.aircraft import AIRCRAFT
+
+    print(
+        f"\nJSBSim cross-track error on plans at the aircraft's turn radius ({seeds} flights "
+        "each, 5 Hz guidance, bank authority 40 deg), largest, in turn radii"
+    )
+    print("| aircraft | speed (m/s) | start turn | other arcs | lines | tracking_r (reserve) |")
+    print("|---|---|---|---|---|---|")
+    for name, v in JSBSIM_AIRCRAFT:
+        rs = [tracking_flight(name, v, k) for k in range(seeds)]
+        print(
+            f"| {name} | {v:g} | {max(r['start'] for r in rs):.3f} "
+            f"| {max(r['arc'] for r in rs):.3f} | {max(r['line'] for r in rs):.3f} "
+            f"| {AIRCRAFT[name].tracking_r:g} |"
+        )
+
+
+def bench_costs(uavs: int = 20, tasks: int = 200, obstacles: int = 40, reps: int = 5) -> None:
+    """The assignment event with the fixed-wings' flyable costs against plain polyline
+    costs, in the same run: a generated map of ``uavs`` fixed-wings and ``tasks`` tasks,
+    the cost matrix (polyline rows cached, as at every event after the first on an
+    unchanged map) and a whole negotiation, median of ``reps`` (ms); and what planning
+    every UAV x task leg with the flyable planner would cost (ms per leg, 20 legs)."""
+    from uavfleet import api
+    from uavfleet.assignment.base import Agent, AssignmentProblem
+    from uavfleet.assignment.costs import PlannerCosts
+    from uavfleet.assignment.negotiation import NegotiationAssigner
+    from uavfleet.scenario.generate import generate_scenario
+    from uavfleet.sim.flyable import FlyablePlans
+    from uavfleet.sim.flyable_costs import FlyableCosts
+
+    sc = generate_scenario(uavs, tasks, obstacles, 0, 3, margin=2.0)
+    planner = api.make_planner(sc)
+    plain = PlannerCosts(planner)
+    fly = FlyableCosts(PlannerCosts(planner), FlyablePlans.of(sc))
+    fly.observe_poses({u.position: (u, u.heading_rad) for u in sc.uavs})
+    agents = tuple(Agent(u.id, u.position, speed_mps=u.speed_mps) for u in sc.uavs)
+    problem = AssignmentProblem(agents, sc.tasks, sc.assignment)
+    orig, dest = [a.position for a in agents], [t.position for t in sc.tasks]
+    plain.costs(orig, dest), fly.costs(orig, dest)  # warm the polyline caches
+    out: dict[str, list[float]] = {}
+    for name, oracle in (("polyline", plain), ("flyable", fly)):
+        for what, fn in (
+            ("matrix", lambda o=oracle: o.costs(orig, dest)),
+            ("event", lambda o=oracle: NegotiationAssigner().assign(problem, o)),
+        ):
+            ts = []
+            for _ in range(reps):
+                t = time.perf_counter()
+                fn()
+                ts.append((time.perf_counter() - t) * 1e3)
+            out[f"{name} {what}"] = ts
+    plans = FlyablePlans.of(sc)
+    u = sc.uavs[0]
+    t = time.perf_counter()
+    for tk in sc.tasks[:20]:
+        plans.plan(u, u.position, u.heading_rad, tk.position)
+    per_leg = (time.perf_counter() - t) / 20 * 1e3
+    print(
+        f"\nAssignment costs at {uavs} fixed-wings x {tasks} tasks ({obstacles} obstacles), "
+        f"ms, median of {reps} (polyline rows cached)"
+    )
+    print("| oracle | cost matrix | negotiation event |")
+    print("|---|---|---|")
+    for name in ("polyline", "flyable"):
+        print(
+            f"| {name} | {_q(out[name + ' matrix'], 50):.2f} | {_q(out[name + ' event'], 50):.1f} |"
+        )
+    print(
+        f"| every leg planned flyable (estimate) | {per_leg * uavs * tasks:.0f} "
+        f"({per_leg:.1f} ms a leg) | - |"
+    )
 
 
 def main() -> None:
@@ -396,9 +574,37 @@ def main() -> None:
     ap.add_argument(
         "--jsbsim-seeds", type=int, default=4, help="generated JSBSim missions (0: none)"
     )
+    ap.add_argument("--jsbsim-uavs", type=int, default=4)
+    ap.add_argument("--jsbsim-tasks", type=int, default=6)
+    ap.add_argument("--jsbsim-obstacles", type=int, default=12)
+    ap.add_argument(
+        "--jsbsim-modes", default="all", help="all, or a part of a run's name (kinematic, jsbsim)"
+    )
+    ap.add_argument("--costs", action="store_true", help="only the assignment-cost table")
+    ap.add_argument(
+        "--tracking", action="store_true", help="only the per-aircraft cross-track table"
+    )
     args = ap.parse_args()
+    if args.costs:
+        bench_costs()
+        return
+    if args.tracking:
+        print_tracking()
+        return
     if args.missions > 0:
         print_missions(args.missions)
+    if not args.no_jsbsim and args.jsbsim_seeds > 0:
+        ms = bench_jsbsim_missions(
+            args.jsbsim_seeds, args.jsbsim_uavs, args.jsbsim_tasks, args.jsbsim_obstacles,
+            args.jsbsim_modes,
+        )  # fmt: skip
+        if ms is not None:
+            print_jsbsim_missions(
+                ms,
+                f"Generated aircraft missions ({args.jsbsim_seeds} seeds, {args.jsbsim_uavs} "
+                f"aircraft, {args.jsbsim_tasks} tasks, {args.jsbsim_obstacles} zones, margin "
+                "R/3; c172x 45 m/s R 358 m, c172p 47.5 m/s R 399 m, J3Cub 30 m/s R 159 m in turn)",
+            )
     if args.no_planner:
         return
     rows = [
@@ -464,31 +670,6 @@ def main() -> None:
                 f"{j['rtf_guided']:.0f}x | "
                 f"{j['xtrack']:.1f} |"
             )
-
-    if not args.no_jsbsim and args.jsbsim_seeds > 0:
-        ms = bench_jsbsim_missions(args.jsbsim_seeds)
-        if ms is not None:
-            print(
-                f"\nGenerated c172x missions ({args.jsbsim_seeds} seeds: 3 aircraft at 45 m/s, "
-                "R 358 m, margin R/3, 6 tasks, 12 zones), kinematic model vs JSBSim"
-            )
-            print(
-                "| dynamics | all tasks done | intrusions | min clearance - margin (m) "
-                "| runs below margin - 0.05 R | margin breaches | makespan mean (s) "
-                "| real-time factor in the mission loop, median |"
-            )
-            print("|---|---|---|---|---|---|---|---|")
-            for mode in ("kinematic", "jsbsim"):
-                rs = [r for r in ms if r["mode"] == mode]
-                print(
-                    f"| {mode} | {sum(r['done'] for r in rs)}/{len(rs)} "
-                    f"| {sum(r['intrusions'] for r in rs)} "
-                    f"| {min(r['clear'] - r['margin'] for r in rs):+.1f} "
-                    f"| {sum(r['clear'] < r['floor'] for r in rs)} "
-                    f"| {sum(r['breaches'] for r in rs)} "
-                    f"| {np.mean([r['makespan'] for r in rs]):.0f} "
-                    f"| {np.median([r['rtf'] for r in rs]):.0f}x |"
-                )
 
 
 if __name__ == "__main__":

@@ -503,7 +503,7 @@ def print_tracking(seeds: int = 8) -> None:
         )
 
 
-def bench_costs(uavs: int = 20, tasks: int = 200, obstacles: int = 40, reps: int = 5) -> None:
+def bench_costs(uavs: int = 20, tasks: int = 200, obstacles: int = 40, reps: int = 21) -> None:
     """The assignment event with the fixed-wings' flyable costs against plain polyline
     costs, in the same run: a generated map of ``uavs`` fixed-wings and ``tasks`` tasks,
     the cost matrix (polyline rows cached, as at every event after the first on an

@@ -254,3 +254,31 @@ def test_polyline_plans_fail_the_same_check_on_a_dense_map() -> None:
     flown clearance drops below the margin less the allowance (the issue's report)."""
     ok, why = flown_ok(dense(2, flyable=False))
     assert not ok, why
+
+
+@pytest.mark.parametrize(
+    ("seed", "aircraft"), [(0, "c172x"), (1, "c172p"), (2, "J3Cub"), (3, "c172x")]
+)
+def test_kilometre_scale_aircraft_maps_flown_kinematically_keep_the_margin(
+    seed: int, aircraft: str
+) -> None:
+    """The benchmark sweep's maps (scaled to each aircraft's turn radius, 4 aircraft),
+    flown by the kinematic model on flyable plans: the same check (JSBSim flies them in
+    tests/test_jsbsim_missions.py)."""
+    from uavfleet.scenario.generate_aircraft import generate_aircraft_scenario
+    from uavfleet.vehicles.aircraft import AIRCRAFT
+    from uavfleet.world import Dynamics
+
+    t = AIRCRAFT[aircraft]
+    sc = generate_aircraft_scenario(
+        seed,
+        uavs=4,
+        tasks=5,
+        aircraft=aircraft,
+        speed_mps=0.5 * (t.min_speed_mps + t.max_speed_mps),
+    )
+    kin = replace(
+        sc, uavs=tuple(replace(u, dynamics=Dynamics.KINEMATIC, aircraft=None) for u in sc.uavs)
+    )
+    ok, why = flown_ok(kin)
+    assert ok, why

@@ -60,23 +60,36 @@ def dubins_to_point(
     shorter of the left and the right turn; 0 where a goal lies inside a turning circle
     (no tangent line on that side, and the other side's path is not the shortest there).
 
-    The same arcs as :func:`uavfleet.planning.dubins.start_turn`, vectorised."""
-    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
-    r = float(radius_m)
-    best = np.full(len(g), math.inf)
-    inside = np.zeros(len(g), dtype=bool)
+    The same arcs as :func:`uavfleet.planning.dubins.start_turn`, vectorised (see
+    :func:`dubins_to_points` for many poses at once)."""
+    p = np.array([position], dtype=np.float64)
+    return dubins_to_points(p, np.array([heading_rad]), np.array([radius_m]), goals)[0]
+
+
+def dubins_to_points(
+    positions: FloatMatrix, headings_rad: FloatMatrix, radii_m: FloatMatrix, goals: FloatMatrix
+) -> FloatMatrix:
+    """:func:`dubins_to_point` for ``k`` poses (``(k, 2)`` m, ``(k,)`` rad, radii ``(k,)``
+    m) and ``n`` goals (``(n, 2)`` m) at once: ``(k, n)`` (m)."""
+    g = np.asarray(goals, dtype=np.float64).reshape(1, -1, 2)
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 1, 2)
+    h = np.asarray(headings_rad, dtype=np.float64).reshape(-1, 1)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1, 1)
+    best = np.full((p.shape[0], g.shape[1]), math.inf)
+    inside = np.zeros(best.shape, dtype=bool)
+    two_pi = 2.0 * math.pi
     for direction in (1.0, -1.0):
-        cx = position[0] - direction * r * math.sin(heading_rad)
-        cy = position[1] + direction * r * math.cos(heading_rad)
-        dx, dy = g[:, 0] - cx, g[:, 1] - cy
-        d = np.hypot(dx, dy)
-        ok = d >= r * (1.0 + 1e-12)
+        cx = p[..., 0] - direction * r * np.sin(h)
+        cy = p[..., 1] + direction * r * np.cos(h)
+        dx, dy = g[..., 0] - cx, g[..., 1] - cy
+        d2 = dx * dx + dy * dy
+        ok = d2 >= (r * (1.0 + 1e-12)) ** 2
         inside |= ~ok
-        t = np.sqrt(np.maximum(0.0, d * d - r * r))
+        t = np.sqrt(np.maximum(0.0, d2 - r * r))
         phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
-        phi0 = math.atan2(position[1] - cy, position[0] - cx)
-        sweep = np.mod(direction * (phi - phi0), 2.0 * math.pi)
-        sweep = np.where(sweep > 2.0 * math.pi - 1e-9, 0.0, sweep)
+        phi0 = np.arctan2(p[..., 1] - cy, p[..., 0] - cx)
+        sweep = np.mod(direction * (phi - phi0), two_pi)
+        sweep = np.where(sweep > two_pi - 1e-9, 0.0, sweep)
         best = np.where(ok, np.minimum(best, r * sweep + t), best)
     return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
 
@@ -106,18 +119,18 @@ class FlyableCosts:
         out = np.array(self.base.costs(origins, destinations), dtype=np.float64, copy=True)
         if not self._poses or out.size == 0:
             return out
-        dest = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        rows, poses = [], []
         for i, o in enumerate(origins):
             pose = self._poses.get((float(o[0]), float(o[1])))
-            if pose is None:
-                continue
-            spec, heading = pose
-            turn = dubins_to_point(
-                (float(o[0]), float(o[1])), heading, spec.min_turn_radius_m, dest
-            )
-            row = out[i]
-            finite = np.isfinite(row)
-            out[i] = np.where(finite, np.maximum(row, turn), row)
+            if pose is not None:
+                rows.append(i)
+                poses.append((float(o[0]), float(o[1]), pose[1], pose[0].min_turn_radius_m))
+        if not rows:
+            return out
+        arr = np.array(poses, dtype=np.float64)
+        turn = dubins_to_points(arr[:, :2], arr[:, 2], arr[:, 3], np.asarray(destinations))
+        sub = out[rows]
+        out[rows] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
         return out
 
     def leg(

@@ -63,7 +63,8 @@ def dubins_to_point(
     The same arcs as :func:`uavfleet.planning.dubins.start_turn`, vectorised (see
     :func:`dubins_to_points` for many poses at once)."""
     p = np.array([position], dtype=np.float64)
-    return dubins_to_points(p, np.array([heading_rad]), np.array([radius_m]), goals)[0]
+    out = dubins_to_points(p, np.array([heading_rad]), np.array([radius_m]), goals)
+    return np.asarray(out[0], dtype=np.float64)
 
 
 def dubins_to_points(

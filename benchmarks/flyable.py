@@ -30,12 +30,16 @@ tasks, flyable over polyline; the flyable plans' length over their polyline lowe
 (median / p95); planning ms per plan (median / p95; flyable plans include the start turn
 and the verification); wall time per mission.
 
-JSBSim missions (``--jsbsim-seeds N``, default 4): generated kilometre-scale c172x
-missions, each flown with the kinematic model and with JSBSim, in the same run.
+JSBSim missions (``--jsbsim-seeds N``, default 4): generated kilometre-scale missions of
+4 aircraft (c172x, c172p and J3Cub in turn by seed), each flown with the kinematic model on
+polylines and on flyable plans and with JSBSim on flyable plans, in the same run.
+``--tracking``: each aircraft's cross-track error on plans at its own turn radius (the
+planning reserve's measurement). ``--costs``: the assignment event with and without the
+fixed-wings' flyable costs at 20 UAVs x 200 tasks.
 
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
         [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]
-        [--jsbsim-seeds 4]
+        [--jsbsim-seeds 4] [--jsbsim-uavs 4] [--jsbsim-tasks 6] [--tracking] [--costs]
 """
 
 from __future__ import annotations

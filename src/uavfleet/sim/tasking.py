@@ -11,6 +11,11 @@ the simulator (it appends the events it decided to the log and changes the recor
 task, route, follower and loiter fields), and a :data:`ScheduleFn` through which it asks
 the loop for later work (a negotiation, a plan retry). It never imports or calls the
 simulator, so the loop, its heap and its priorities stay in :mod:`~uavfleet.sim.engine`.
+
+Why one module (about 500 lines): assignment and planning share the task state they
+change within one event (an award sets a task, its plan may find it unreachable, which
+frees it for the next assignment), in the order the golden runs pin; the flyable
+planning of fixed-wings lives in :mod:`~uavfleet.sim.flyable` and is only called here.
 """
 
 from __future__ import annotations

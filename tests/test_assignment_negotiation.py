@@ -145,4 +145,4 @@ def test_assigner_respects_capabilities_and_is_registered():
     a2 = NegotiationAssigner().assign(p2, EuclideanCosts())
     assert dict(a2.tasks) == {"u1": "t1", "u2": None}
     assert a2.costs["u1"] == pytest.approx(1.0 + 100.0)
-    assert isinstance(NegotiationAssigner(), NegotiationAssigner)
+    assert ASSIGNERS.get("negotiation") is NegotiationAssigner  # the registered one

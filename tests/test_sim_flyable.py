@@ -14,6 +14,7 @@ import pytest
 from shapely.geometry import LineString, Polygon
 
 from uavfleet import api
+from uavfleet.environment import EnvironmentConfig, NavigationConfig
 from uavfleet.planning.dubins import Arc
 from uavfleet.planning.flyable import FlyablePlanner
 from uavfleet.scenario.generate import generate_scenario
@@ -168,8 +169,12 @@ def test_flyable_off_and_multirotors_keep_polylines() -> None:
 
 
 def test_same_seed_same_flyable_run() -> None:
-    a, b = api.simulate(scenario(), seed=4), api.simulate(scenario(), seed=4)
+    # navigation noise draws from the run's seed, so the seed is not inert here
+    env = EnvironmentConfig(navigation=NavigationConfig(position_sigma_m=0.3, correlation_s=2.0))
+    sc = scenario(environment=env)
+    a, b = api.simulate(sc, seed=4), api.simulate(sc, seed=4)
     assert a.fingerprint() == b.fingerprint()
+    assert api.simulate(sc, seed=5).fingerprint() != a.fingerprint()
 
 
 def test_a_popup_on_the_plan_is_replanned_from_the_pose_and_heading() -> None:

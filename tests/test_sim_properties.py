@@ -91,3 +91,7 @@ def test_every_reachable_task_done_and_lost_task_taken_over(run):  # type: ignor
 def test_same_seed_same_trace(run):  # type: ignore[no-untyped-def]
     s, tr = run
     assert api.simulate(s).fingerprint() == tr.fingerprint()
+    # nothing here draws from the run's seed (a perfect world, the negotiation): another
+    # seed must fly the same mission, or the seed leaks into what should not depend on it
+    assert s.environment == type(s.environment)() and s.assignment.algorithm == "negotiation"
+    assert api.simulate(s, seed=s.sim.seed + 1).fingerprint() == tr.fingerprint()

@@ -101,3 +101,14 @@ def test_parse_origin() -> None:
     for bad in ("47.1", "a,b", "1,2,3,4"):
         with pytest.raises(UAVFleetError, match="origin"):
             GeoOrigin.parse(bad)
+
+
+def test_one_origin_type_the_geodetic_view_is_a_scenario_origin():
+    from uavfleet.world import Origin
+
+    o = Origin(47.4, 8.5, 410.0)
+    g = GeoOrigin.of(o)
+    assert isinstance(g, Origin) and (g.lat_deg, g.lon_deg, g.alt_m) == (47.4, 8.5, 410.0)
+    assert GeoOrigin.of(g) is g
+    with pytest.raises(InputError, match=r"origin\.lat_deg"):
+        GeoOrigin.of(Origin(91.0, 0.0))  # the scenario's origin gets the geodetic checks

@@ -60,7 +60,7 @@ def export_geo(
     geo = GeoOrigin.parse(origin) if origin else None
     sc = trace.scenario
     if geo is None and sc is not None and sc.origin is not None:
-        geo = GeoOrigin(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.alt_m)
+        geo = GeoOrigin.of(sc.origin)
     if geo is None:
         raise InputError(
             "the run's scenario has no origin: give --origin LAT,LON (the point of the local "

@@ -230,7 +230,7 @@ def sim_vehicle(
         if spec is None:
             ids = ", ".join(u.id for u in sc.uavs)
             raise InputError(f"--id: no UAV {uav_id!r} in {scenario_file.name} (it has {ids})")
-        o = GeoOrigin(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.alt_m)
+        o = GeoOrigin.of(sc.origin)
         s_lat, s_lon = o.point_to_geodetic(*spec.position)
         lat = s_lat if lat is None else lat
         lon = s_lon if lon is None else lon

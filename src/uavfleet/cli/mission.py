@@ -70,7 +70,7 @@ def _fmt(v: object) -> str:
     return str(v)
 
 
-def run_mission(
+def simulate_and_write(
     scenario_path: Path,
     out: Path,
     seed: int | None,
@@ -193,7 +193,7 @@ def run(
     """Simulate SCENARIO's whole mission and write OUT/trajectory.csv, events.jsonl,
     summary.json, scenario.yaml and mission.png (and animation.gif with --animate).
     With --web, watch it live in a browser while it flies at --speed."""
-    summary = run_mission(scenario, out, seed, quiet, not no_picture, animate, web, speed)
+    summary = simulate_and_write(scenario, out, seed, quiet, not no_picture, animate, web, speed)
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:
@@ -217,13 +217,13 @@ def demo(out: Path, quiet: bool) -> None:
     import importlib.util
 
     path = find_shipped("paper_simulation.yaml")
-    summary = run_mission(path, out / "paper_simulation", None, quiet, True)
+    summary = simulate_and_write(path, out / "paper_simulation", None, quiet, True)
     click.echo(f"paper simulation ({path.name}) -> {out / 'paper_simulation'}/")
     click.echo(format_summary(summary))
     if importlib.util.find_spec("jsbsim") is None:
         click.echo("(the JSBSim mission needs the jsbsim extra: pip install 'uavfleet[jsbsim]')")
         return
     path = find_shipped("jsbsim_fixed_wing.yaml")
-    summary = run_mission(path, out / "jsbsim_fixed_wing", None, quiet, True)
+    summary = simulate_and_write(path, out / "jsbsim_fixed_wing", None, quiet, True)
     click.echo(f"JSBSim fixed-wing mission ({path.name}) -> {out / 'jsbsim_fixed_wing'}/")
     click.echo(format_summary(summary))

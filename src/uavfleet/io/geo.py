@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavfleet.errors import InputError, require
+from uavfleet.world import Origin
 
 FloatArray = NDArray[np.float64]
 
@@ -34,16 +35,20 @@ def _pymap3d() -> Any:
 
 
 @dataclass(frozen=True)
-class GeoOrigin:
-    """The geodetic point at which the local frame's (0, 0, 0) sits.
+class GeoOrigin(Origin):
+    """The geodetic point at which the local frame's (0, 0, 0) sits: the scenario's
+    :class:`~uavfleet.world.Origin` (one origin type), checked and with the conversions.
 
     ``lat_deg`` / ``lon_deg``: WGS-84 latitude and longitude (degrees, north and east
     positive); ``alt_m``: ellipsoidal height (m). Local x is east, y is north, z is up.
     """
 
-    lat_deg: float
-    lon_deg: float
-    alt_m: float = 0.0
+    @classmethod
+    def of(cls, origin: Origin) -> GeoOrigin:
+        """The checked geodetic view of a scenario's ``origin``."""
+        return (
+            origin if isinstance(origin, cls) else cls(origin.lat_deg, origin.lon_deg, origin.alt_m)
+        )
 
     def __post_init__(self) -> None:
         problems = []

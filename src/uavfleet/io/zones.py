@@ -469,7 +469,7 @@ def merge_into_scenario(
     raw, _, _ = read_data(path)
     source = path.name
     if base.origin is not None:
-        here = GeoOrigin(base.origin.lat_deg, base.origin.lon_deg, base.origin.alt_m)
+        here = GeoOrigin.of(base.origin)
         if origin is not None and (origin.lat_deg, origin.lon_deg) != (
             here.lat_deg,
             here.lon_deg,

@@ -131,7 +131,7 @@ def origin_for(trace: Trace, override: GeoOrigin | None) -> GeoOrigin:
         return override
     sc = trace.scenario
     if sc is not None and sc.origin is not None:
-        return GeoOrigin(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.alt_m)
+        return GeoOrigin.of(sc.origin)
     raise InputError(
         "the run's scenario has no origin: give --origin LAT,LON (the point of the local "
         "frame's (0, 0)) to place the plans on the earth"

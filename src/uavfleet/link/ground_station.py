@@ -219,9 +219,7 @@ class GroundStation:
         self.slow_hook = slow_hook
         self.observer = observer  # e.g. a live map's feed: (t_s, states, new events) per tick
         self.ground_clock: GroundClock | None = None
-        self.origin = GeoOrigin(
-            scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
-        )
+        self.origin = GeoOrigin.of(scenario.origin)
         self.rate = rate
         self.clock = ScaledClock(rate)
         self.lost_after_s = lost_after_s

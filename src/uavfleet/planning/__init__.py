@@ -13,6 +13,7 @@ from uavfleet.planning.base import PLANNERS, Planner, PlanResult, PlanStatus
 from uavfleet.planning.intersection import IntersectionPlanner
 from uavfleet.planning.paper import PaperPlanner
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
+from uavfleet.world import PlanningConfig
 
 
 def make_planner(
@@ -23,10 +24,14 @@ def make_planner(
     margin: float | None = None,
 ) -> Planner:
     """The registered planner ``name`` over ``obstacles`` inflated by ``margin_m`` (m)
-    (``margin``: its old name, deprecated); :class:`~uavfleet.errors.InputError` naming
-    the known planners if ``name`` is unknown."""
+    (``margin``: its old name, deprecated), with the default planning configuration and
+    seed 0; :class:`~uavfleet.errors.InputError` naming the known planners if ``name`` is
+    unknown. Built through the registry's spec, as a run builds its planner from a
+    scenario (:func:`uavfleet.sim.components.make_planner`)."""
     margin_m = margin_keyword(margin_m, margin, "make_planner")
-    return PLANNERS.get(name)(obstacles, margin_m=margin_m)
+    return PLANNERS.make(
+        name, PlanningConfig(algorithm=name), 0, obstacles=obstacles, margin_m=margin_m
+    )
 
 
 __all__ = [

@@ -463,7 +463,9 @@ def tracking_flight(aircraft: str, speed: float, seed: int, dt_s: float = 0.2) -
     from uavfleet.vehicles.jsbsim_model import JSBSimAircraft
 
     rng = random.Random(seed)
-    ac = JSBSimAircraft("a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0)
+    ac = JSBSimAircraft(
+        "a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0, bank_authority_deg=40.0
+    )
     r = ac.turn_radius_m
     blocks = []
     for i in range(4):

@@ -61,7 +61,7 @@ def test_trimmed_level_flight_holds_altitude_speed_and_heading() -> None:
 
 
 def test_turn_radius_comes_from_speed_and_bank_limit() -> None:
-    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0, bank_authority_deg=40.0)
     r = ac.turn_radius_m
     assert r == pytest.approx(SPEED**2 / (9.80665 * math.tan(math.radians(30.0))))
     spec = ac.spec
@@ -147,6 +147,16 @@ def test_bad_arguments_are_input_errors() -> None:
         JSBSimAircraft(aircraft="no_such_aircraft")
     with pytest.raises(InputError, match="autopilot_hz"):
         JSBSimAircraft(fdm_hz=120.0, autopilot_hz=50.0)
+    with pytest.raises(InputError, match="bank_authority_deg"):
+        JSBSimAircraft(bank_authority_deg=20.0)
+
+
+def test_without_authority_the_bank_stays_at_the_turn_radius_limit() -> None:
+    """The default (the MAVLink vehicle's): commanding more than the limit banks 30°."""
+    ac = JSBSimAircraft("a", "c172x", (0.0, 0.0), 0.0, SPEED, 1000.0)
+    for _ in range(15):
+        ac.step(Command(1.0, SPEED), 1.0)
+    assert 28.0 <= abs(math.degrees(ac.bank_rad)) <= 31.0
 
 
 @pytest.mark.parametrize(("aircraft", "speed"), [("J3Cub", 30.0), ("c172p", 50.0)])
@@ -194,7 +204,9 @@ def _tracking_flight(aircraft: str, speed: float, seed: int) -> tuple[float, flo
     from uavfleet.sim.flyable import ArcFollower
 
     rng = random.Random(seed)
-    ac = JSBSimAircraft("a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0)
+    ac = JSBSimAircraft(
+        "a", aircraft, (0.0, 0.0), rng.uniform(-3, 3), speed, 1000.0, bank_authority_deg=40.0
+    )
     r = ac.turn_radius_m
     blocks = []
     for i in range(4):

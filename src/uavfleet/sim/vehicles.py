@@ -57,7 +57,7 @@ def make_driver(spec: UAVSpec, origin: Origin | None = None) -> VehicleDriver:
     scenario's ``origin`` (or at 47° N 8° E when it has none)."""
     if spec.dynamics is not Dynamics.JSBSIM:
         return SimulatedVehicle(spec)
-    from uavfleet.vehicles.aircraft import CRUISE_ALTITUDE_M
+    from uavfleet.vehicles.aircraft import BANK_AUTHORITY_DEG, CRUISE_ALTITUDE_M
     from uavfleet.vehicles.jsbsim_model import JSBSimAircraft, JSBSimDriver
 
     lat, lon = (47.0, 8.0) if origin is None else (origin.lat_deg, origin.lon_deg)
@@ -68,6 +68,7 @@ def make_driver(spec: UAVSpec, origin: Origin | None = None) -> VehicleDriver:
         spec.heading_rad,
         spec.speed_mps,
         CRUISE_ALTITUDE_M,
+        bank_authority_deg=BANK_AUTHORITY_DEG,  # the arc tracker's room to correct
         origin_lat_deg=lat,
         origin_lon_deg=lon,
     )

@@ -13,9 +13,10 @@ controls are held between autopilot updates):
 
 * *turn → bank*: a commanded turn rate ``w`` (rad/s, > 0 left) becomes the bank of a
   coordinated level turn, ``φ = atan(w V / g)``, clipped to ``±bank_authority_deg``
-  (default 40°: the turn radius is the ``max_bank_deg`` one, 30°, and the 10° beyond are
-  the arc tracker's authority to close a cross-track error; see
-  :mod:`uavfleet.vehicles.aircraft`);
+  (default: ``max_bank_deg``, 30°; the simulator's aircraft get
+  :data:`~uavfleet.vehicles.aircraft.BANK_AUTHORITY_DEG`, 40°: the turn radius stays the
+  30° one and the 10° beyond are the arc tracker's authority to close a cross-track error;
+  the MAVLink vehicle, steering for go-to points, keeps 30°);
 * *bank hold*: aileron ``= k_φ (φ_c − φ) − k_p p`` plus the trim aileron;
 * *altitude hold*: pitch ``θ_c = θ_trim + k_h (h_c − h) − k_ḣ ḣ`` (clipped to ±15°)
   plus the extra pitch a banked turn needs, then elevator ``= −(k_θ (θ_c − θ) − k_q q)``
@@ -43,7 +44,7 @@ from typing import Any
 
 from uavfleet.errors import InputError, require
 from uavfleet.vehicles.aircraft import AIRCRAFT as _CATALOGUE
-from uavfleet.vehicles.aircraft import BANK_AUTHORITY_DEG, MAX_BANK_DEG, planning_reserve_m
+from uavfleet.vehicles.aircraft import MAX_BANK_DEG, planning_reserve_m
 from uavfleet.world import Command, Dynamics, Point, UAVSpec, UAVState, VehicleKind
 
 G = 9.80665  # m/s^2
@@ -92,8 +93,9 @@ class JSBSimAircraft:
 
     ``origin_lat_deg``/``origin_lon_deg``: where the local frame's (0, 0) lies on the earth
     (the start point is placed at ``position`` from it). ``max_bank_deg``: the bank limit
-    of the turn loop, which sets the turn radius; ``bank_authority_deg`` (≥ it): the bank
-    the loop may use to follow a commanded turn rate beyond that. Raises :class:`~uavfleet.errors.InputError`
+    of the turn loop, which sets the turn radius; ``bank_authority_deg`` (≥ it, default
+    it): the bank the loop may use to follow a commanded turn rate beyond that (the
+    simulator gives :data:`~uavfleet.vehicles.aircraft.BANK_AUTHORITY_DEG`). Raises :class:`~uavfleet.errors.InputError`
     for an unknown aircraft or a trim that fails.
     """
 
@@ -107,7 +109,7 @@ class JSBSimAircraft:
         altitude_m: float = 1000.0,
         *,
         max_bank_deg: float = MAX_BANK_DEG,
-        bank_authority_deg: float = BANK_AUTHORITY_DEG,
+        bank_authority_deg: float | None = None,
         fdm_hz: float = 120.0,
         autopilot_hz: float = 30.0,
         origin_lat_deg: float = 47.0,
@@ -116,6 +118,8 @@ class JSBSimAircraft:
     ) -> None:
         if not (0.0 < max_bank_deg < 60.0):
             raise InputError(f"max_bank_deg: must be in (0, 60), got {max_bank_deg}")
+        if bank_authority_deg is None:
+            bank_authority_deg = max_bank_deg
         if not (max_bank_deg <= bank_authority_deg < 60.0):
             raise InputError(
                 f"bank_authority_deg: must be in [max_bank_deg, 60), got {bank_authority_deg}"

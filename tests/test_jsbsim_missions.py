@@ -59,6 +59,15 @@ def test_jsbsim_missions_keep_the_margin_and_finish(seed: int) -> None:
     _check(sc, _fly(sc))
 
 
+@pytest.mark.parametrize(("seed", "aircraft", "speed"), [(2, "J3Cub", 30.0)])
+def test_four_aircraft_of_another_type_keep_the_margin(
+    seed: int, aircraft: str, speed: float
+) -> None:
+    """A case of the benchmark sweep (4 aircraft, 5 tasks): its own tracking bound."""
+    sc = generate_aircraft_scenario(seed, uavs=4, tasks=5, aircraft=aircraft, speed_mps=speed)
+    _check(sc, _fly(sc))
+
+
 def test_shipped_jsbsim_scenario_flies() -> None:
     sc = api.load_scenario(ROOT / "scenarios" / "jsbsim_fixed_wing.yaml")
     assert {u.aircraft for u in sc.uavs} == {"c172x", "J3Cub"}

@@ -40,6 +40,9 @@ fixed-wings' flyable costs at 20 UAVs x 200 tasks.
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
         [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]
         [--jsbsim-seeds 4] [--jsbsim-uavs 4] [--jsbsim-tasks 6] [--tracking] [--costs]
+
+Why one script: every table is about the same flyable plans (planner, missions, JSBSim,
+costs) and its figures are only comparable within one run on this loaded machine.
 """
 
 from __future__ import annotations
@@ -472,7 +475,7 @@ def tracking_flight(aircraft: str, speed: float, seed: int, dt_s: float = 0.2) -
         cx, cy = (i + 1) * 5 * r, rng.uniform(-2, 2) * r
         blocks.append([(cx - r, cy - r), (cx + r, cy - r), (cx + r, cy + r), (cx - r, cy + r)])
     spec, st = ac.spec, ac.state
-    res = FlyablePlanner(blocks, margin=r / 3, turn_radius_m=r).plan(
+    res = FlyablePlanner(blocks, margin_m=r / 3, turn_radius_m=r).plan(
         st.position, st.heading_rad, (25 * r, rng.uniform(-3, 3) * r)
     )
     out = {"start": 0.0, "arc": 0.0, "line": 0.0}

@@ -214,7 +214,7 @@ def _tracking_flight(aircraft: str, speed: float, seed: int) -> tuple[float, flo
         blocks.append([(cx - r, cy - r), (cx + r, cy - r), (cx + r, cy + r), (cx - r, cy + r)])
     spec = ac.spec
     st = ac.state
-    res = FlyablePlanner(blocks, margin=r / 3, turn_radius_m=r).plan(
+    res = FlyablePlanner(blocks, margin_m=r / 3, turn_radius_m=r).plan(
         st.position, st.heading_rad, (25 * r, rng.uniform(-3, 3) * r)
     )
     assert res.ok, res.reason

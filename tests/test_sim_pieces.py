@@ -353,7 +353,7 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
     """The loitering UAV's 'anyone close?' test, screened with numpy over the fleet, says what
     the loop over its neighbours says, also for UAVs exactly at the influence distance."""
     from uavfleet.avoidance.base import Neighbour
-    from uavfleet.sim.engine import Simulator
+    from uavfleet.sim.flight import Flight
     from uavfleet.sim.state import dist
 
     rng = np.random.default_rng(seed)
@@ -370,6 +370,6 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
         xy = np.array([s.position for s in seen])
         for i in range(n):
             want = any(dist(o.position, seen[i].position) < r for j, o in enumerate(seen) if j != i)
-            assert Simulator._anyone_within(i, seen, xy, r) == want
+            assert Flight._anyone_within(i, seen, xy, r) == want
             hits += want
     assert hits > 100

@@ -1,0 +1,460 @@
+"""One tick of flight for the whole fleet: sensing, the avoider's view, commands, vehicle
+steps and the tick's safety measurements.
+
+The :class:`~uavfleet.sim.engine.Simulator` owns the heap, the loop and the dispatch; at
+each tick entry it calls :meth:`Flight.tick`. A :class:`Flight` is given the run's pieces
+(the vehicle records, the knowledge of pop-ups, the tasking, the disturbances, the safety
+monitor, the avoider and the shared event log) and one callback, ``on_detection``, by
+which the engine hears of each pop-up a UAV sensed (what follows a detection, replans and
+unreachable tasks, is the engine's dispatch). Within a tick, the order of work is fixed
+(the golden runs pin it): winds, beliefs, sensing (each detection acted on before the next
+is looked for), the obstacles near each UAV, each UAV's order in id order, one avoider
+batch, the vehicle steps, navigation, distances, safety, task completion, the stall watch.
+
+The tick works on the whole fleet at once where a layer allows it: one spatial query for
+the obstacles near every UAV, one avoider call for every situation (when the avoider has
+``command_many``), one vectorised step for the plain kinematic vehicles, one safety
+measurement of all swept segments. Each gives exactly what the per-UAV calls gave (the
+decisions of a tick only read the states at its start), so the golden runs are unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import Point
+
+from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
+from uavfleet.geometry import MarginGeometry
+from uavfleet.sim.disturbances import Disturbances, lookahead_m
+from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
+from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
+from uavfleet.sim.safety import SafetyMonitor
+from uavfleet.sim.state import UAVRecord, alive_records, dist
+from uavfleet.sim.tasking import Tasking, start_loiter
+from uavfleet.sim.trace import TraceEvent
+from uavfleet.sim.vehicles import SimulatedVehicle
+from uavfleet.vehicles.kinematics import step_many
+from uavfleet.world import Command, Scenario, UAVState
+
+XY = tuple[float, float]
+
+
+class Flight:
+    """The tick of one run (see the module doc). ``events`` is the run's event log (this
+    piece appends the tick's safety events to it); ``on_detection`` is called with each
+    detection, in order, while the tick senses."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        uavs: Mapping[str, UAVRecord],
+        *,
+        avoider: Avoider,
+        geometry: MarginGeometry,
+        safety: SafetyMonitor,
+        knowledge: Knowledge,
+        disturbances: Disturbances,
+        tasking: Tasking,
+        events: list[TraceEvent],
+        on_detection: Callable[[Detection], None],
+    ) -> None:
+        self.scenario = scenario
+        self.cfg = scenario.sim
+        self.uavs = uavs
+        self.avoider = avoider
+        self.safety = safety
+        self.knowledge = knowledge
+        self.disturbances = disturbances
+        self.tasking = tasking
+        self.events = events
+        self._on_detection = on_detection
+        self._static_views = [
+            ObstacleView(id=oid, polygon=poly, known=True) for oid, poly in geometry.raw.items()
+        ]
+        self._static_tree = geometry.raw_tree
+        self._near_cache: dict[str, tuple[tuple[int, ...], tuple[ObstacleView, ...]]] = {}
+        # this tick's fleet as the avoider sees it (set by tick; read by the closeness test)
+        self._seen: list[Neighbour] = []
+        self._seen_xy = np.zeros((0, 2))
+        self._seen_at: dict[str, int] = {}
+        self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
+
+    def update_beliefs(self) -> None:
+        """Each live UAV's navigation solution from its true state (navigation noise on)."""
+        d = self.disturbances
+        if d.navigation is None:
+            return
+        for u in self.uavs.values():
+            u.believed = d.believed(u.driver.state()) if u.alive else None
+
+    def tick(self, t: float, dt: float) -> None:
+        """One tick for every live UAV: sense, decide (every avoider situation of the tick
+        in one batch call when the avoider has one), step, measure. The decisions only read
+        the states at the start of the tick, so deciding them together is deciding them
+        one after the other."""
+        alive = alive_records(self.uavs)
+        if not alive:
+            return
+        d = self.disturbances
+        truth = {u.id: u.driver.state() for u in alive}
+        d.set_winds(dt, {u.id: u.driver for u in alive})
+        # decisions use what each UAV believes of itself, the measurements the truth
+        states = {u.id: u.nav_state() for u in alive}
+        self._sense(t, alive, truth)
+        views = self.knowledge.views(t)
+        # every UAV as the others see it, built once per tick; with position reports lost
+        # or late (comms), each UAV has its own view of the others (``heard``)
+        heard = None if d.positions is None else d.neighbours(t, states)
+        self._heard = heard
+        seen = [
+            Neighbour(
+                id=o.id,
+                position=(st := states[o.id]).position,
+                velocity=(
+                    st.speed_mps * math.cos(st.heading_rad),
+                    st.speed_mps * math.sin(st.heading_rad),
+                ),
+            )
+            for o in alive
+        ]
+        near_all = self._near_all(alive, states, views)
+        xy = np.array([n.position for n in seen], dtype=np.float64)
+        self._seen, self._seen_xy = seen, xy
+        self._seen_at = {u.id: i for i, u in enumerate(alive)}
+        targets: list[XY | None] = []
+        cmds: list[Command | None] = []
+        sits: list[Situation] = []
+        own: list[int] = []
+        for i, u in enumerate(alive):
+            s = states[u.id]
+            near = near_all[i]
+            neighbours = (*seen[:i], *seen[i + 1 :]) if heard is None else heard(i, u.id)
+            order: Command | Situation
+            if u.task is not None and isinstance(u.follower, ArcFollower):
+                order, target = self._fly_arcs(t, u, s, near, neighbours, dt)
+            elif (u.task is None or u.follower is None) and u.hold is not None:
+                order, target = self._fly_hold(u, s, near, neighbours, dt)
+            else:
+                order, target = self._fly_vertices(u, s, near, neighbours, dt)
+            targets.append(target)
+            if isinstance(order, Situation):  # decided below, with the tick's others
+                cmds.append(None)
+                sits.append(order)
+                own.append(i)
+            else:
+                cmds.append(order)
+        if sits:
+            crowd = (
+                Crowd(
+                    np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                    np.array(own, dtype=np.int64),
+                )
+                if heard is None
+                else None  # the tuples differ per UAV: the avoider reads them
+            )
+            decided = iter(commands(self.avoider, sits, crowd))
+            cmds = [c if c is not None else next(decided) for c in cmds]
+        new_states = self._apply(alive, cmds, targets, t, dt)
+        t1 = t + dt
+        d.advance_navigation(dt)
+        self.update_beliefs()
+        believed = {u.id: u.nav_state() for u in alive}
+        for u in alive:
+            a, b = truth[u.id].position, new_states[u.id].position
+            if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
+                u.loiter_distance_m += dist(a, b)
+            else:
+                u.distance_m += dist(a, b)
+        self.events += self.safety.flown_many(
+            t1,
+            [u.id for u in alive],
+            [truth[u.id].position for u in alive],
+            [new_states[u.id].position for u in alive],
+            self.knowledge.shapes(t1),
+        )
+        self._check_separation(t1, alive, new_states)
+        self.tasking.check_tasks(t1, alive, states, believed)
+        self.tasking.check_progress(t1, alive, believed)
+
+    def _fly_vertices(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command | Situation, XY | None]:
+        """One tick of a UAV on a polyline (or holding): the avoider's situation steering
+        for the follower's vertex (or a loiter)."""
+        target = self._target(u, s)
+        if (u.task is None or u.follower is None) and u.loiter_center is not None:
+            return self._loiter(u, s, near, neighbours, dt), target
+        return self._situation(u, s, target, near, neighbours, dt), target
+
+    def _fly_arcs(
+        self,
+        t: float,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command | Situation, XY | None]:
+        """One tick of a fixed-wing on a flyable plan (see :mod:`uavfleet.sim.flyable`): the
+        arc tracker's command, through the avoider (as its nominal command, a point of the
+        plan ahead as the waypoint) when another UAV is within ``influence_m``, an obstacle
+        the planner does not know is near, or the aircraft is off its plan by more than the
+        tracking allowance. Off the plan with nothing to avoid (after a detour), or at the
+        plan's end short of the task, it is replanned from its pose first."""
+        busy = self._busy(u, near)
+        f = u.follower
+        assert isinstance(f, ArcFollower)
+        f, nominal, off_m = f.command(u.spec, s, dt)
+        off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
+        if (off and not busy) or f.done:
+            self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
+            if not (u.task is not None and isinstance(u.follower, ArcFollower)):
+                if (u.task is None or u.follower is None) and u.hold is not None:
+                    return self._fly_hold(u, s, near, neighbours, dt)
+                return self._fly_vertices(u, s, near, neighbours, dt)  # a polyline, or held
+            f, nominal, off_m = u.follower.command(u.spec, s, dt)
+            off = False
+        u.follower = f
+        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+
+    def _fly_hold(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command | Situation, XY | None]:
+        """One tick of a fixed-wing on its holding circle, like a plan (:meth:`_fly_arcs`):
+        the circle starts over after each turn; off it with nothing to avoid, the UAV takes
+        a new holding circle from its pose (or loiters as before if none is clear)."""
+        busy = self._busy(u, near)
+        f = u.hold
+        assert f is not None
+        f, nominal, off_m = f.command(u.spec, s, dt)
+        off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
+        if off and not busy:
+            start_loiter(u, self.tasking.flyable)
+            if u.hold is None:
+                return self._fly_vertices(u, s, near, neighbours, dt)
+            f, nominal, off_m = u.hold.command(u.spec, s, dt)
+            off = False
+        elif f.done:
+            f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
+        u.hold = f
+        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+
+    def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
+        """Something a flyable plan does not account for is near: another UAV within
+        ``influence_m``, or an obstacle the planner does not know."""
+        return any(not v.known for v in near) or self._crowded(
+            u, self.scenario.avoidance.influence_m
+        )
+
+    def _through_avoider(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        f: ArcFollower,
+        nominal: Command,
+        ask: bool,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> tuple[Command | Situation, XY | None]:
+        """The tracker's ``nominal`` command, or (``ask``) the avoider's with it as the
+        nominal and the plan's point ahead as the waypoint."""
+        carrot = f.carrot(s.speed_mps, max(self.scenario.avoidance.horizon_s, 2.0))
+        if not ask:
+            return nominal, carrot
+        return self._situation(u, s, carrot, near, neighbours, dt, nominal=nominal), carrot
+
+    def _loiter(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+    ) -> Command | Situation:
+        """A UAV loitering about its centre: plain loiter guidance, or the avoider's
+        situation when an obstacle or another UAV (within ``influence_m``) is near."""
+        from uavfleet.vehicles.kinematics import loiter_command
+
+        assert u.loiter_center is not None
+        if not near and not self._crowded(u, self.scenario.avoidance.influence_m):
+            return loiter_command(u.spec, s, u.loiter_center)
+        return self._situation(u, s, u.loiter_center, near, neighbours, dt)
+
+    def _crowded(self, u: UAVRecord, r: float) -> bool:
+        """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
+        i = self._seen_at[u.id]
+        if self._heard is not None:  # what it has heard of the others
+            p = self._seen[i].position
+            return any(dist(n.position, p) < r for n in self._heard(i, u.id))
+        return self._anyone_within(i, self._seen, self._seen_xy, r)
+
+    @staticmethod
+    def _anyone_within(i: int, seen: Sequence[Neighbour], xy: np.ndarray, r: float) -> bool:
+        """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
+        :func:`~uavfleet.sim.state.dist` says: numpy screens the fleet, only the UAVs near
+        ``r`` are measured again."""
+        p = seen[i].position
+        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        d[i] = math.inf
+        cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9)
+        return any(dist(seen[j].position, p) < r for j in cand.tolist())
+
+    @staticmethod
+    def _apply(
+        alive: Sequence[UAVRecord],
+        cmds: Sequence[Command | None],
+        targets: Sequence[XY | None],
+        t: float,
+        dt: float,
+    ) -> dict[str, UAVState]:
+        """Every driver acts on its order. The plain kinematic vehicles (exactly
+        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
+        of its state) are stepped together by
+        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
+        other driver gets its own ``apply`` call."""
+        orders = [c for c in cmds if c is not None]
+        assert len(orders) == len(alive)
+        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
+        stepped: dict[int, UAVState] = {}
+        if len(plain) > 1:
+            got = step_many(
+                [alive[i].driver.spec for i in plain],
+                [alive[i].driver.state() for i in plain],
+                [orders[i] for i in plain],
+                dt,
+            )
+            for i, st in zip(plain, got, strict=True):
+                drv = alive[i].driver
+                assert isinstance(drv, SimulatedVehicle)
+                drv._state = st  # what its apply would have set
+                stepped[i] = st
+        out: dict[str, UAVState] = {}
+        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
+            st_i = stepped.get(i)
+            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
+        return out
+
+    def _situation(
+        self,
+        u: UAVRecord,
+        s: UAVState,
+        waypoint: XY | None,
+        near: tuple[ObstacleView, ...],
+        neighbours: tuple[Neighbour, ...],
+        dt: float,
+        nominal: Command | None = None,
+    ) -> Situation:
+        """What the avoider sees this tick: the one place a :class:`Situation` is built
+        (``nominal``: plain guidance's command, when it is not steering for ``waypoint``)."""
+        return Situation(
+            state=s,
+            spec=self.disturbances.guidance_spec(u.spec, s),
+            waypoint=waypoint,
+            obstacles=near,
+            neighbours=neighbours,
+            dt_s=dt,
+            margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
+            separation_m=self.cfg.separation_m,
+            config=self.scenario.avoidance,
+            nominal=nominal,
+        )
+
+    def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
+        """The path vertex to steer for (the follower skips vertices reached or passed);
+        pushed about by wind or navigation noise, the point of the leg a lookahead ahead."""
+        if u.follower is None or u.task is None:
+            return u.loiter_center
+        if isinstance(u.follower, ArcFollower):  # not reached: _fly_arcs handles those
+            return u.follower.goal
+        u.follower = u.follower.update(s.position)
+        if not self.disturbances.steers_legs:
+            return u.follower.target
+        return u.follower.carrot(s.position, lookahead_m(u.spec, self.cfg.task_radius_m))
+
+    def _sense(self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]) -> None:
+        """Sensing at the UAVs' true positions, with the detection probability."""
+        dist_ = self.disturbances
+        draw = dist_.detects if dist_.detectors is not None else None
+        for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}, draw):
+            self._on_detection(d)
+
+    def _near_all(
+        self,
+        alive: Sequence[UAVRecord],
+        states: Mapping[str, UAVState],
+        views: Sequence[tuple[PopUpTrack, ObstacleView]],
+    ) -> list[tuple[ObstacleView, ...]]:
+        """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
+        over the horizon plus the influence distance and the margin (the avoider filters
+        finer); static ones in index order (one spatial query for the whole tick), then the
+        pop-ups it knows. A UAV seeing the same static obstacles as at its last tick gets
+        the same tuple back (the avoider caches its tables by identity)."""
+        av = self.scenario.avoidance
+        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
+        reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
+        static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
+        if self._static_views:
+            pts = shapely.points([states[u.id].position for u in alive])
+            hit = self._static_tree.query(pts, predicate="dwithin", distance=np.array(reach))
+            by_uav: list[list[int]] = [[] for _ in alive]
+            for i, j in zip(hit[0].tolist(), hit[1].tolist(), strict=True):
+                by_uav[i].append(j)
+            for i, u in enumerate(alive):
+                idx = tuple(sorted(by_uav[i]))
+                last = self._near_cache.get(u.id)
+                if last is not None and last[0] == idx:
+                    static[i] = last[1]
+                else:
+                    static[i] = tuple(self._static_views[j] for j in idx)
+                    self._near_cache[u.id] = (idx, static[i])
+        if not views:
+            return static
+        out = []
+        for i, u in enumerate(alive):
+            known = [v for tr, v in views if self.knowledge.knows(u.id, tr)]
+            if not known:
+                out.append(static[i])
+                continue
+            p = Point(states[u.id].position)
+            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
+        return out
+
+    # -- measurements -----------------------------------------------------------------------
+    def check_start(self, t: float) -> None:
+        """The measurements of a tick, on the states at mission start (a UAV starting too
+        close to another or to an obstacle counts like one flying there)."""
+        alive = alive_records(self.uavs)
+        states = {u.id: u.driver.state() for u in alive}
+        for u in alive:
+            p = states[u.id].position
+            self._check_safety(t, u, p, p)
+        self._check_separation(t, alive, states)
+
+    def _check_safety(self, t: float, u: UAVRecord, a: XY, b: XY) -> None:
+        self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
+
+    def _check_separation(
+        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
+    ) -> None:
+        self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
+
+
+def _driver_allowance(u: UAVRecord) -> float:
+    """How far (m) the UAV's vehicle may stray from a flyable plan by its own account (a
+    JSBSim aircraft: roll-in, speed and altitude wander), 0 when it does not say."""
+    return float(getattr(u.driver, "tracking_allowance_m", 0.0))

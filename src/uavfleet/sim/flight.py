@@ -82,6 +82,7 @@ class Flight:
         self._seen_xy = np.zeros((0, 2))
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
+        self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -125,6 +126,7 @@ class Flight:
         xy = np.array([n.position for n in seen], dtype=np.float64)
         self._seen, self._seen_xy = seen, xy
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
+        self._nb = [None] * len(alive)
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -132,14 +134,13 @@ class Flight:
         for i, u in enumerate(alive):
             s = states[u.id]
             near = near_all[i]
-            neighbours = (*seen[:i], *seen[i + 1 :]) if heard is None else heard(i, u.id)
             order: Command | Situation
             if u.task is not None and isinstance(u.follower, ArcFollower):
-                order, target = self._fly_arcs(t, u, s, near, neighbours, dt)
+                order, target = self._fly_arcs(t, u, s, near, dt)
             elif (u.task is None or u.follower is None) and u.hold is not None:
-                order, target = self._fly_hold(u, s, near, neighbours, dt)
+                order, target = self._fly_hold(u, s, near, dt)
             else:
-                order, target = self._fly_vertices(u, s, near, neighbours, dt)
+                order, target = self._fly_vertices(u, s, near, dt)
             targets.append(target)
             if isinstance(order, Situation):  # decided below, with the tick's others
                 cmds.append(None)
@@ -185,15 +186,14 @@ class Flight:
         u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
     ) -> tuple[Command | Situation, XY | None]:
         """One tick of a UAV on a polyline (or holding): the avoider's situation steering
         for the follower's vertex (or a loiter)."""
         target = self._target(u, s)
         if (u.task is None or u.follower is None) and u.loiter_center is not None:
-            return self._loiter(u, s, near, neighbours, dt), target
-        return self._situation(u, s, target, near, neighbours, dt), target
+            return self._loiter(u, s, near, dt), target
+        return self._situation(u, s, target, near, dt), target
 
     def _fly_arcs(
         self,
@@ -201,7 +201,6 @@ class Flight:
         u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
     ) -> tuple[Command | Situation, XY | None]:
         """One tick of a fixed-wing on a flyable plan (see :mod:`uavfleet.sim.flyable`): the
@@ -219,19 +218,18 @@ class Flight:
             self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
             if not (u.task is not None and isinstance(u.follower, ArcFollower)):
                 if (u.task is None or u.follower is None) and u.hold is not None:
-                    return self._fly_hold(u, s, near, neighbours, dt)
-                return self._fly_vertices(u, s, near, neighbours, dt)  # a polyline, or held
+                    return self._fly_hold(u, s, near, dt)
+                return self._fly_vertices(u, s, near, dt)  # a polyline, or held
             f, nominal, off_m = u.follower.command(u.spec, s, dt)
             off = False
         u.follower = f
-        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+        return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
     def _fly_hold(
         self,
         u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
     ) -> tuple[Command | Situation, XY | None]:
         """One tick of a fixed-wing on its holding circle, like a plan (:meth:`_fly_arcs`):
@@ -245,13 +243,13 @@ class Flight:
         if off and not busy:
             start_loiter(u, self.tasking.flyable)
             if u.hold is None:
-                return self._fly_vertices(u, s, near, neighbours, dt)
+                return self._fly_vertices(u, s, near, dt)
             f, nominal, off_m = u.hold.command(u.spec, s, dt)
             off = False
         elif f.done:
             f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
         u.hold = f
-        return self._through_avoider(u, s, f, nominal, busy or off, near, neighbours, dt)
+        return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
         """Something a flyable plan does not account for is near: another UAV within
@@ -268,7 +266,6 @@ class Flight:
         nominal: Command,
         ask: bool,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
     ) -> tuple[Command | Situation, XY | None]:
         """The tracker's ``nominal`` command, or (``ask``) the avoider's with it as the
@@ -276,14 +273,13 @@ class Flight:
         carrot = f.carrot(s.speed_mps, max(self.scenario.avoidance.horizon_s, 2.0))
         if not ask:
             return nominal, carrot
-        return self._situation(u, s, carrot, near, neighbours, dt, nominal=nominal), carrot
+        return self._situation(u, s, carrot, near, dt, nominal=nominal), carrot
 
     def _loiter(
         self,
         u: UAVRecord,
         s: UAVState,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
     ) -> Command | Situation:
         """A UAV loitering about its centre: plain loiter guidance, or the avoider's
@@ -293,14 +289,26 @@ class Flight:
         assert u.loiter_center is not None
         if not near and not self._crowded(u, self.scenario.avoidance.influence_m):
             return loiter_command(u.spec, s, u.loiter_center)
-        return self._situation(u, s, u.loiter_center, near, neighbours, dt)
+        return self._situation(u, s, u.loiter_center, near, dt)
+
+    def _neighbours(self, i: int) -> tuple[Neighbour, ...]:
+        """The other UAVs of this tick as UAV ``i`` (its index in the tick's fleet) sees
+        them: every other one, or with a lossy position link what it heard. Built on first
+        use, at most once per UAV per tick, and only for the UAVs that ask (an avoider
+        situation, a closeness test over what was heard)."""
+        nb = self._nb[i]
+        if nb is None:
+            seen, heard = self._seen, self._heard
+            nb = (*seen[:i], *seen[i + 1 :]) if heard is None else heard(i, seen[i].id)
+            self._nb[i] = nb
+        return nb
 
     def _crowded(self, u: UAVRecord, r: float) -> bool:
         """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
         i = self._seen_at[u.id]
         if self._heard is not None:  # what it has heard of the others
             p = self._seen[i].position
-            return any(dist(n.position, p) < r for n in self._heard(i, u.id))
+            return any(dist(n.position, p) < r for n in self._neighbours(i))
         return self._anyone_within(i, self._seen, self._seen_xy, r)
 
     @staticmethod
@@ -355,7 +363,6 @@ class Flight:
         s: UAVState,
         waypoint: XY | None,
         near: tuple[ObstacleView, ...],
-        neighbours: tuple[Neighbour, ...],
         dt: float,
         nominal: Command | None = None,
     ) -> Situation:
@@ -366,7 +373,7 @@ class Flight:
             spec=self.disturbances.guidance_spec(u.spec, s),
             waypoint=waypoint,
             obstacles=near,
-            neighbours=neighbours,
+            neighbours=self._neighbours(self._seen_at[u.id]),
             dt_s=dt,
             margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
             separation_m=self.cfg.separation_m,

@@ -155,11 +155,12 @@ def _random_obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
     return out
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
+@pytest.mark.parametrize(("seed", "step_m"), [(s, 3.0) for s in range(6)] + [(6, 0.4), (7, 0.4)])
+def test_flown_many_decides_like_one_flown_call_per_uav(seed: int, step_m: float):
     """The vectorised tick measurement (nearest obstacle, entering segments, obstacles in
-    the margin, all UAVs at once) gives the per-UAV calls' events in their order, and the
-    same counters, over random walks that enter, graze and leave obstacles and margins."""
+    the margin, all UAVs at once; UAVs whose clearance bound decides are not measured)
+    gives the per-UAV calls' events in their order, and the same counters, over random
+    walks that enter, graze and leave obstacles and margins."""
     rng = np.random.default_rng(seed)
     obstacles = _random_obstacles(rng, int(rng.integers(10, 25)))
     pops = _random_obstacles(rng, 2)
@@ -174,8 +175,9 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
     ids = [f"u{i}" for i in range(n)]
     pos = rng.uniform(0, 100, (n, 2))
     kinds: set[str] = set()
-    for k in range(60):
-        new = pos + rng.normal(0, 3.0, (n, 2))
+    ticks = 60 if step_m >= 1.0 else 400
+    for k in range(ticks):
+        new = pos + rng.normal(0, step_m, (n, 2))
         if k % 7 == 0:
             new[0] = pos[0]  # a UAV holding still: a point, not a segment
         t = 0.1 * (k + 1)
@@ -193,6 +195,7 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
         assert getattr(many, attr) == getattr(one, attr), attr
     assert many._breaching == one._breaching and many._intruding == one._intruding
     assert ev.OBSTACLE_INTRUSION in kinds and (margin == 0 or ev.MARGIN_BREACHED in kinds)
+    assert 0 < many.measured < n * ticks  # the bounds skipped some UAV-ticks, not all
 
 
 @pytest.mark.parametrize("seed", range(6))

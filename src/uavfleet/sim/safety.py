@@ -8,9 +8,11 @@ intrusion, a breach or a separation loss count once per episode; it is given pos
 and pop-up shapes as values and returns the events it decided, never calling back into
 the simulator.
 
-Cost: :meth:`SafetyMonitor.flown_many` measures every UAV of a tick with a handful of
+Cost: :meth:`SafetyMonitor.flown_many` measures the UAVs of a tick with a handful of
 vectorised spatial-index queries (nearest obstacle, segments entering one, obstacles
-within the margin) instead of several shapely calls per UAV, and :meth:`separation`
+within the margin) instead of several shapely calls per UAV, and only the UAVs that a
+lower bound of their clearance (the last one measured, less the distance flown since)
+does not already decide; :meth:`separation`
 screens all pairs with numpy; both decide exactly as the per-UAV forms (the pairs and
 points near a threshold are measured again the per-UAV way).
 """
@@ -37,6 +39,9 @@ BREACH_TOL_M = 1e-6
 
 _PAIRS_BY_LOOP = 8
 """Up to this many UAVs, :meth:`SafetyMonitor.separation` loops over the pairs directly."""
+_LIPSCHITZ_SLACK_M = 1e-6
+"""Lower bounds of a clearance from a measured one are taken this much (m) lower, far above
+shapely's rounding of a distance."""
 _SCREEN_REL, _SCREEN_ABS = 1e-9, 1e-9
 """numpy's and math's hypot differ by an ulp at most: pairs within these of a threshold
 are measured again."""
@@ -55,6 +60,13 @@ class SafetyMonitor:
         self._ids = list(geometry.raw)
         self._polys = list(geometry.raw_polygons)
         self._tree = geometry.raw_tree
+        self._poly_array = np.asarray(self._polys, dtype=object)
+        self.measured = 0
+        """UAV-ticks :meth:`flown_many` measured against the static obstacles (the others
+        its clearance bounds decided)."""
+        self._anchors: dict[str, tuple[float, float, float]] = {}
+        """Per UAV, a point (m) where :meth:`flown_many` measured its clearance (m) to the
+        static obstacles: a lower bound of it nearby (see there)."""
         self.min_separation_m = math.inf
         self.min_clearance_m = math.inf
         self.intrusions = 0
@@ -117,27 +129,52 @@ class SafetyMonitor:
                 bi = (float(pb[i, 0]), float(pb[i, 1]))
                 out += self.flown(t, uid, ai, bi, popups)
             return out
-        pts = shapely.points(pb)
-        # clearance: the nearest raw obstacle's distance (any of equally near ones)
-        near = self._tree.query_nearest(pts, all_matches=False)
-        clear = np.full(n, math.inf)
-        clear[near[0]] = shapely.distance(
-            np.asarray(self._polys, dtype=object)[near[1]], pts[near[0]]
-        )
-        self.min_clearance_m = min(self.min_clearance_m, float(clear.min()))
-        # intrusions: only segments the index finds not free can enter an obstacle
-        blocked = np.flatnonzero(~self._raw.segments_free(pa, pb))
-        # margins: every (UAV, obstacle) pair within the limit, nearest first per UAV
+        # Distance to the nearest raw obstacle is 1-Lipschitz: from the clearance measured
+        # at an anchor, ``c0 - |p - anchor|`` bounds it from below anywhere. Only the UAVs
+        # whose bounds do not already decide are measured (and anchored again); the outcome
+        # is the same as measuring all: a UAV skipped could not lower the minimum, be within
+        # the margin or enter an obstacle on its segment.
+        limit = self.margin_m - BREACH_TOL_M
+        floor = max(self.min_clearance_m, limit)
+        anchors = self._anchors
+        need: list[int] = []
+        pal, pbl = pa.tolist(), pb.tolist()
+        for i, uid in enumerate(uids):
+            anc = anchors.get(uid)
+            if anc is None:
+                need.append(i)
+                continue
+            (ax, ay), (bx, by), (x0, y0, c0) = pal[i], pbl[i], anc
+            c0 -= _LIPSCHITZ_SLACK_M
+            if c0 - math.hypot(bx - x0, by - y0) <= floor or c0 - math.hypot(
+                ax - x0, ay - y0
+            ) <= math.hypot(bx - ax, by - ay):
+                need.append(i)
         close: list[dict[str, float]] = [{} for _ in range(n)]
-        if self.margin_m > 0:
-            limit = self.margin_m - BREACH_TOL_M
-            hit = self._tree.query(pts, predicate="dwithin", distance=limit)
-            if hit.shape[1]:
-                order = np.lexsort((hit[1], hit[0]))
-                ui, oi = hit[0][order], hit[1][order]
-                dd = shapely.distance(np.asarray(self._polys, dtype=object)[oi], pts[ui])
-                for u, o, d in zip(ui.tolist(), oi.tolist(), dd.tolist(), strict=True):
-                    close[u][self._ids[o]] = d
+        blocked = np.zeros(0, dtype=np.int64)
+        self.measured += len(need)
+        if need:
+            sel = np.array(need, dtype=np.int64)
+            polys = self._poly_array
+            pts = shapely.points(pb[sel])
+            # clearance: the nearest raw obstacle's distance (any of equally near ones)
+            near = self._tree.query_nearest(pts, all_matches=False)
+            clear = np.full(len(sel), math.inf)
+            clear[near[0]] = shapely.distance(polys[near[1]], pts[near[0]])
+            self.min_clearance_m = min(self.min_clearance_m, float(clear.min()))
+            for k, c in zip(need, clear.tolist(), strict=True):
+                anchors[uids[k]] = (pbl[k][0], pbl[k][1], c)
+            # intrusions: only segments the index finds not free can enter an obstacle
+            blocked = sel[~self._raw.segments_free(pa[sel], pb[sel])]
+            # margins: every (UAV, obstacle) pair within the limit, nearest first per UAV
+            if self.margin_m > 0:
+                hit = self._tree.query(pts, predicate="dwithin", distance=limit)
+                if hit.shape[1]:
+                    order = np.lexsort((hit[1], hit[0]))
+                    ui, oi = hit[0][order], hit[1][order]
+                    dd = shapely.distance(polys[oi], pts[ui])
+                    for u, o, d in zip(sel[ui].tolist(), oi.tolist(), dd.tolist(), strict=True):
+                        close[u][self._ids[o]] = d
         out = []
         blocked_set = set(blocked.tolist())
         for i, uid in enumerate(uids):

@@ -312,3 +312,49 @@ def test_step_many_is_step_bit_for_bit(seed: int) -> None:
         got = step_many(specs, states, cmds, dt)
         want = [step(sp, s, c, dt) for sp, s, c in zip(specs, states, cmds, strict=True)]
         assert got == want
+
+
+def _displacement_both_forms(heading, v0, a, w, s):  # type: ignore[no-untyped-def]
+    """The displacement evaluating both forms for every element (the oracle of the
+    skipping one)."""
+    heading, v0, a, w, s = np.broadcast_arrays(
+        *(np.asarray(x, dtype=np.float64) for x in (heading, v0, a, w, s))
+    )
+    ws = w * s
+    small = np.abs(ws) < 1e-3
+    w_safe = np.where(small, 1.0, w)
+    e = np.exp(1j * ws)
+    closed = ((v0 + a * s) * e - v0) / (1j * w_safe) + a * (e - 1.0) / (w_safe * w_safe)
+    series = (
+        v0 * s
+        + 0.5 * a * s**2
+        + 1j * w * (0.5 * v0 * s**2 + a * s**3 / 3.0)
+        - 0.5 * w**2 * (v0 * s**3 / 3.0 + 0.25 * a * s**4)
+    )
+    d = np.exp(1j * heading) * np.where(small, series, closed)
+    return d.real, d.imag
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_displacement_skipping_an_unneeded_form_is_bit_for_bit(seed: int) -> None:
+    """Turns all tiny (series only), all large (closed form only) or mixed, scalars and
+    arrays: the same bits as evaluating both forms everywhere."""
+    from uavfleet.vehicles.kinematics import displacement
+
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        n = int(rng.integers(1, 20))
+        mix = rng.choice(["small", "large", "mixed"])
+        w = rng.normal(0, 1, n)
+        if mix == "small":
+            w = rng.uniform(-5e-3, 5e-3, n)
+        elif mix == "mixed":
+            w[rng.random(n) < 0.5] = rng.uniform(-5e-3, 5e-3)
+        args = (rng.uniform(-4, 4, n), rng.uniform(0, 30, n), rng.normal(0, 2, n), w)
+        s = rng.choice([0.05, 0.1, 0.25])
+        got = displacement(*args, np.full(n, s))
+        want = _displacement_both_forms(*args, np.full(n, s))
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        one = displacement(*(x[0] for x in args), s)
+        want1 = _displacement_both_forms(*(x[0] for x in args), s)
+        assert float(one[0]) == float(want1[0]) and float(one[1]) == float(want1[1])

@@ -18,6 +18,7 @@ continuous (every line tangent to the arcs it meets), so the curvature is piecew
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -232,15 +233,23 @@ class FlyablePath:
             object.__setattr__(self, "_offsets", off)  # a cache, not a field
         return off
 
+    def offset_list(self) -> list[float]:
+        """:meth:`offsets` as a list of floats (computed once per path; do not change it):
+        a scalar query's Python reads it without numpy's per-call cost."""
+        off: list[float] | None = self.__dict__.get("_offset_list")
+        if off is None:
+            off = [float(x) for x in self.offsets()]
+            object.__setattr__(self, "_offset_list", off)  # a cache, not a field
+        return off
+
     def locate(self, s: float) -> tuple[int, float]:
         """The segment holding arc length ``s`` (m, clipped to the path) and the arc length
         within it."""
-        off = self.offsets()
-        total = float(off[-1])
-        s = min(max(s, 0.0), total)
-        i = int(np.searchsorted(off, s, side="right")) - 1
+        off = self.offset_list()
+        s = min(max(s, 0.0), off[-1])
+        i = bisect.bisect_right(off, s) - 1  # numpy's searchsorted(side="right") - 1
         i = min(max(i, 0), len(self.segments) - 1)
-        return i, s - float(off[i])
+        return i, s - off[i]
 
     def pose_at(self, s: float) -> tuple[float, float, float]:
         """``(x, y, heading)`` (m, m, rad) at arc length ``s`` (m, clipped to the path)."""

@@ -42,6 +42,10 @@ from uavfleet.world import Command, Scenario, UAVState
 
 XY = tuple[float, float]
 
+_LOOP_UP_TO = 8
+"""Up to this many UAVs, the closeness test loops over the fleet instead of screening it
+with numpy."""
+
 
 class Flight:
     """The tick of one run (see the module doc). ``events`` is the run's event log (this
@@ -83,6 +87,7 @@ class Flight:
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
+        self._pair_d: np.ndarray | None = None  # this tick's UAV-UAV distances, on demand
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -127,6 +132,7 @@ class Flight:
         self._seen, self._seen_xy = seen, xy
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
+        self._pair_d = None
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -309,18 +315,33 @@ class Flight:
         if self._heard is not None:  # what it has heard of the others
             p = self._seen[i].position
             return any(dist(n.position, p) < r for n in self._neighbours(i))
-        return self._anyone_within(i, self._seen, self._seen_xy, r)
+        if len(self._seen) > _LOOP_UP_TO and self._pair_d is None:
+            xy = self._seen_xy  # every pair once per tick, not a fleet's row per UAV
+            self._pair_d = np.hypot(
+                xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1]
+            )
+        row = None if self._pair_d is None else self._pair_d[i]
+        return self._anyone_within(i, self._seen, self._seen_xy, r, row)
 
     @staticmethod
-    def _anyone_within(i: int, seen: Sequence[Neighbour], xy: np.ndarray, r: float) -> bool:
+    def _anyone_within(
+        i: int,
+        seen: Sequence[Neighbour],
+        xy: np.ndarray,
+        r: float,
+        d: np.ndarray | None = None,
+    ) -> bool:
         """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
-        :func:`~uavfleet.sim.state.dist` says: numpy screens the fleet, only the UAVs near
-        ``r`` are measured again."""
+        :func:`~uavfleet.sim.state.dist` says: up to a few UAVs by the loop, else numpy
+        screens the fleet (``d``: the distances from ``seen[i]`` to every UAV of ``xy``, if
+        known) and only the UAVs near ``r`` are measured again."""
         p = seen[i].position
-        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
-        d[i] = math.inf
+        if len(seen) <= _LOOP_UP_TO:
+            return any(dist(o.position, p) < r for j, o in enumerate(seen) if j != i)
+        if d is None:
+            d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
         cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9)
-        return any(dist(seen[j].position, p) < r for j in cand.tolist())
+        return any(dist(seen[j].position, p) < r for j in cand.tolist() if j != i)
 
     @staticmethod
     def _apply(

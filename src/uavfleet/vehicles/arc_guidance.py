@@ -43,7 +43,7 @@ class Projection:
 
 def project(path: FlyablePath, p: Point, s_min: float, s_max: float) -> Projection:
     """The point of ``path`` nearest ``p`` (m) with arc length in ``[s_min, s_max]`` (m)."""
-    off = path.offsets().tolist()
+    off = path.offset_list()
     total = off[-1]
     s_min, s_max = max(0.0, s_min), min(total, s_max)
     best: tuple[float, float] | None = None  # (distance, s)
@@ -84,7 +84,7 @@ def _arc_local(arc: Arc, p: Point) -> float:
 def heading_change(path: FlyablePath, s0: float, s1: float) -> float:
     """Total heading change (rad, signed, unwrapped) of ``path`` between arc lengths
     ``s0 <= s1`` (m): the integral of the curvature (0 past the end)."""
-    off = path.offsets().tolist()
+    off = path.offset_list()
     out = 0.0
     for i, g in enumerate(path.segments):
         a, b = off[i], off[i + 1]

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -76,16 +77,29 @@ def displacement(
     )
     ws = w * s
     small = np.abs(ws) < _SMALL_TURN
-    w_safe = np.where(small, 1.0, w)
-    e = np.exp(1j * ws)
-    closed = ((v0 + a * s) * e - v0) / (1j * w_safe) + a * (e - 1.0) / (w_safe * w_safe)
-    series = (
-        v0 * s
-        + 0.5 * a * s**2
-        + 1j * w * (0.5 * v0 * s**2 + a * s**3 / 3.0)
-        - 0.5 * w**2 * (v0 * s**3 / 3.0 + 0.25 * a * s**4)
-    )
-    d = np.exp(1j * heading) * np.where(small, series, closed)
+    # each element gets the same expression either way; a form no element needs is skipped
+    n_small = int(np.count_nonzero(small))
+    closed: Any = None
+    series: Any = None
+    if n_small < small.size:
+        w_safe = np.where(small, 1.0, w)
+        e = np.exp(1j * ws)
+        closed = ((v0 + a * s) * e - v0) / (1j * w_safe) + a * (e - 1.0) / (w_safe * w_safe)
+    if n_small:
+        series = (
+            v0 * s
+            + 0.5 * a * s**2
+            + 1j * w * (0.5 * v0 * s**2 + a * s**3 / 3.0)
+            - 0.5 * w**2 * (v0 * s**3 / 3.0 + 0.25 * a * s**4)
+        )
+    # an array as np.where returns (numpy multiplies scalars another way than arrays)
+    if closed is None:
+        picked = np.asarray(series)
+    elif series is None:
+        picked = np.asarray(closed)
+    else:
+        picked = np.where(small, series, closed)
+    d = np.exp(1j * heading) * picked
     return np.asarray(d.real, dtype=np.float64), np.asarray(d.imag, dtype=np.float64)
 
 

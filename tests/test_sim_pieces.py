@@ -378,3 +378,72 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
             assert Flight._anyone_within(i, seen, xy, r, d[i]) == want
             hits += want
     assert hits > 100
+
+
+def _sense_one_by_one(k: Knowledge, t: float, positions, detects):  # type: ignore[no-untyped-def]
+    """The sensing oracle: one shapely distance per UAV and pop-up."""
+    if not k.cfg.sensing:
+        return
+    for tr in k.tracks.values():
+        if not tr.appeared:
+            continue
+        shape = tr.popup.shape_at(t)
+        for uid, pos in positions.items():
+            if tr.known and (k.cfg.share_detections or uid in tr.seen_by):
+                continue
+            if shape.distance(Point(pos)) <= k.cfg.sensor_range_m and (
+                detects is None or detects(uid)
+            ):
+                yield k._learn(t, tr, uid)
+
+
+@pytest.mark.parametrize(("seed", "share"), [(s, s % 2 == 0) for s in range(6)])
+def test_sensing_in_one_call_per_popup_detects_like_one_call_per_uav(seed: int, share: bool):
+    """Sensing measures every UAV against a pop-up in one vectorised call: the same
+    detections in the same order, the same draws of the detection probability, as the
+    UAV-by-UAV loop, over random walks past static and moving pop-ups."""
+    rng = np.random.default_rng(seed)
+    pops = [
+        PopUp(
+            f"p{j}",
+            tuple(
+                (float(cx + dx), float(cy + dy)) for dx, dy in ((-3, -3), (3, -3), (3, 3), (-3, 3))
+            ),
+            appears_s=float(rng.uniform(0, 5)),
+            velocity_mps=(float(rng.choice([0.0, 1.0])), 0.0),
+        )
+        for j, (cx, cy) in enumerate(rng.uniform(10, 90, (4, 2)))
+    ]
+    cfg = SimConfig(sensor_range_m=8.0, share_detections=share)
+    fast, slow = Knowledge(pops, cfg), Knowledge(pops, cfg)
+    n = int(rng.integers(10, 40))
+    pos = rng.uniform(0, 100, (n, 2))
+    draws = np.random.default_rng(seed + 100).random(100000).tolist()
+    got_draws: list[str] = []
+    want_draws: list[str] = []
+    found = 0
+    for k in range(100):
+        t = 0.1 * k
+        for p in pops:
+            if p.appears_s <= t and not fast.tracks[p.id].appeared:
+                fast.appear(t, p.id)
+                slow.appear(t, p.id)
+        pos = pos + rng.normal(0, 1.0, (n, 2))
+        positions = {f"u{i}": (float(x), float(y)) for i, (x, y) in enumerate(pos)}
+
+        def draw(log: list[str]):  # type: ignore[no-untyped-def]
+            return lambda uid: (log.append(uid), draws[len(log)] < 0.7)[1]
+
+        got = list(fast.sense(t, positions, draw(got_draws)))
+        want = list(_sense_one_by_one(slow, t, positions, draw(want_draws)))
+        assert [(d.t_s, d.track.popup.id, d.uav, d.first) for d in got] == [
+            (d.t_s, d.track.popup.id, d.uav, d.first) for d in want
+        ]
+        found += len(want)
+    assert got_draws == want_draws and found > 0
+    # exactly at the sensor range counts as in range
+    edge = PopUp("e", ((20.0, -1.0), (22.0, -1.0), (22.0, 1.0), (20.0, 1.0)), appears_s=0.0)
+    k = Knowledge([edge], cfg)
+    k.appear(0.0, "e")
+    at_range = {"a": (12.0, 0.0), "b": (11.0, 0.0)}
+    assert [d.uav for d in k.sense(0.0, at_range)] == ["a"]

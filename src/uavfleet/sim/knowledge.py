@@ -15,7 +15,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from shapely.geometry import Point, Polygon
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
 
 from uavfleet.avoidance.base import ObstacleView
 from uavfleet.sim import events as ev
@@ -96,17 +98,24 @@ class Knowledge:
         one at a time: the caller acts on each before the next is looked for. A UAV in
         range of a pop-up it does not know detects it when ``detects(uav)`` says so (one
         draw per UAV per pop-up in range per tick; None: always)."""
-        if not self.cfg.sensing:
+        if not self.cfg.sensing or not positions:
             return
         rng = self.cfg.sensor_range_m
+        share = self.cfg.share_detections
+        ids = list(positions)
+        pts = None  # every UAV as a point, made once per call when a pop-up needs them
         for tr in self.tracks.values():
-            if not tr.appeared:
-                continue
+            if not tr.appeared or (tr.known and (share or tr.seen_by.issuperset(ids))):
+                continue  # nobody left to learn it
             shape = tr.popup.shape_at(t)
-            for uid, pos in positions.items():
-                if tr.known and (self.cfg.share_detections or uid in tr.seen_by):
+            if pts is None:
+                pts = shapely.points(np.array([positions[u] for u in ids], dtype=np.float64))
+            # the same GEOS distances as one shape.distance(Point(p)) per UAV, in one call
+            gaps = shapely.distance(shape, pts).tolist()
+            for uid, gap in zip(ids, gaps, strict=True):
+                if tr.known and (share or uid in tr.seen_by):
                     continue
-                if shape.distance(Point(pos)) <= rng and (detects is None or detects(uid)):
+                if gap <= rng and (detects is None or detects(uid)):
                     yield self._learn(t, tr, uid)
 
     def knows(self, uid: str, tr: PopUpTrack) -> bool:

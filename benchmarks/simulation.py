@@ -129,6 +129,7 @@ def measure(s: Scenario) -> dict[str, float]:
         "event_cpu_med_ms": 1e3 * statistics.median(assign.cpu) if assign.cpu else float("nan"),
         "event_cpu_max_ms": 1e3 * max(assign.cpu) if assign.cpu else float("nan"),
         "tick_cpu_ms": 1e3 * (cpu - sum(assign.cpu) - sum(plan.cpu)) / ticks,
+        "tick_cpu_us_per_uav": 1e6 * (cpu - sum(assign.cpu) - sum(plan.cpu)) / ticks / len(s.uavs),
         "events": len(neg),
         "dt_ms": 1e3 * s.sim.dt_s,
         "done": tr.summary["tasks_completed"],
@@ -144,18 +145,20 @@ def main(argv: Sequence[str] = ()) -> int:
         pr.enable()
         measure(case(name))
         pr.disable()
-        pstats.Stats(pr).sort_stats("cumulative").print_stats(40)
+        st = pstats.Stats(pr).sort_stats("cumulative")
+        st.print_stats(40)
+        st.print_callees(r"flight.py.*\(tick\)")  # the tick alone, without the events
         return 0
     names = ["paper"] + ["x".join(map(str, c)) for c in CASES]
     if "--quick" in args:
         names = names[:3]
     api.simulate(case("3x10x10x2"), seed=1)  # load the compiled kernels first
     print("x real: simulated s per s of wall clock / of process CPU time; tick: all but the")
-    print("assigner's and planner's calls, per tick; event: assignment compute per event,")
-    print("wall (from the trace) and CPU, median/max ms, against the tick dt (ms)")
+    print("assigner's and planner's calls, per tick (wall, CPU, CPU per UAV); event: assignment")
+    print("compute per event, wall (from the trace) and CPU, median/max ms, against dt (ms)")
     print(
         f"{'case':<15} {'sim s':>6} {'wall s':>7} {'x wall':>7} {'x CPU':>7} "
-        f"{'tick ms':>8} {'tick CPU':>8} {'avoid %':>8} {'plan %':>7} {'assign %':>9} "
+        f"{'tick ms':>8} {'tick CPU':>8} {'µs/UAV':>7} {'avoid %':>8} {'plan %':>7} {'assign %':>9} "
         f"{'event wall':>13} {'event CPU':>13} {'dt':>4} {'done':>8}"
     )
     for name in names:
@@ -164,6 +167,7 @@ def main(argv: Sequence[str] = ()) -> int:
         print(
             f"{label:<15} {m['sim_s']:>6.1f} {m['wall_s']:>7.2f} {m['speed_wall']:>7.1f} "
             f"{m['speed_cpu']:>7.1f} {m['tick_ms']:>8.2f} {m['tick_cpu_ms']:>8.2f} "
+            f"{m['tick_cpu_us_per_uav']:>7.0f} "
             f"{m['avoid_pct']:>8.1f} {m['plan_pct']:>7.1f} {m['assign_pct']:>9.1f} "
             f"{m['event_med_ms']:>6.1f}/{m['event_max_ms']:<6.1f} "
             f"{m['event_cpu_med_ms']:>6.1f}/{m['event_cpu_max_ms']:<6.1f} {m['dt_ms']:>4.0f} "

@@ -371,11 +371,11 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
             Neighbour(f"u{j}", (float(x), float(y)), (0.0, 0.0)) for j, (x, y) in enumerate(pts)
         ]
         xy = np.array([s.position for s in seen])
+        close = Flight._close_pairs(xy, r)
         for i in range(n):
             want = any(dist(o.position, seen[i].position) < r for j, o in enumerate(seen) if j != i)
             assert Flight._anyone_within(i, seen, xy, r) == want
-            d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
-            assert Flight._anyone_within(i, seen, xy, r, d[i]) == want
+            assert Flight._anyone_within(i, seen, xy, r, close[i]) == want
             hits += want
     assert hits > 100
 

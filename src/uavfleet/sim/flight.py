@@ -87,7 +87,7 @@ class Flight:
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
-        self._pair_d: np.ndarray | None = None  # this tick's UAV-UAV distances, on demand
+        self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -132,7 +132,7 @@ class Flight:
         self._seen, self._seen_xy = seen, xy
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
-        self._pair_d = None
+        self._close = {}
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -315,13 +315,25 @@ class Flight:
         if self._heard is not None:  # what it has heard of the others
             p = self._seen[i].position
             return any(dist(n.position, p) < r for n in self._neighbours(i))
-        if len(self._seen) > _LOOP_UP_TO and self._pair_d is None:
-            xy = self._seen_xy  # every pair once per tick, not a fleet's row per UAV
-            self._pair_d = np.hypot(
-                xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1]
-            )
-        row = None if self._pair_d is None else self._pair_d[i]
-        return self._anyone_within(i, self._seen, self._seen_xy, r, row)
+        cand = None
+        if len(self._seen) > _LOOP_UP_TO:
+            close = self._close.get(r)
+            if close is None:  # every pair once per tick, not a fleet's row per UAV
+                close = self._close[r] = self._close_pairs(self._seen_xy, r)
+            cand = close[i]
+        return self._anyone_within(i, self._seen, self._seen_xy, r, cand)
+
+    @staticmethod
+    def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
+        """Per UAV (row of ``xy``, m), the other UAVs that numpy finds within ``r`` (m) or
+        about it: the candidates :meth:`_anyone_within` measures again."""
+        d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
+        ri, rj = np.nonzero(d < r * (1.0 + 1e-9) + 1e-9)
+        out: list[list[int]] = [[] for _ in range(len(xy))]
+        for a, b in zip(ri.tolist(), rj.tolist(), strict=True):
+            if a != b:
+                out[a].append(b)
+        return out
 
     @staticmethod
     def _anyone_within(
@@ -329,19 +341,19 @@ class Flight:
         seen: Sequence[Neighbour],
         xy: np.ndarray,
         r: float,
-        d: np.ndarray | None = None,
+        cand: Sequence[int] | None = None,
     ) -> bool:
         """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
         :func:`~uavfleet.sim.state.dist` says: up to a few UAVs by the loop, else numpy
-        screens the fleet (``d``: the distances from ``seen[i]`` to every UAV of ``xy``, if
-        known) and only the UAVs near ``r`` are measured again."""
+        screens the fleet (``cand``: its candidates from :meth:`_close_pairs`, if known) and
+        only the UAVs near ``r`` are measured again."""
         p = seen[i].position
         if len(seen) <= _LOOP_UP_TO:
             return any(dist(o.position, p) < r for j, o in enumerate(seen) if j != i)
-        if d is None:
+        if cand is None:
             d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
-        cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9)
-        return any(dist(seen[j].position, p) < r for j in cand.tolist() if j != i)
+            cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
+        return any(dist(seen[j].position, p) < r for j in cand if j != i)
 
     @staticmethod
     def _apply(

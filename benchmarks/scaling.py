@@ -50,10 +50,11 @@ def main(argv: Sequence[str] = ()) -> int:
     sweeps = QUICK if "--quick" in args else SWEEPS
     api.simulate(generate_scenario(3, 10, 10, 2, seed=1), seed=1)  # compiled kernels loaded
     rows: dict[str, list[dict[str, float]]] = {}
-    print("tick: ms per tick without the assignment events and plans (wall, CPU);")
+    print("tick: ms per tick without the assignment events and plans (wall, CPU, CPU per UAV);")
     print("event: assignment compute per event, median/max ms (wall, CPU); dt = 100 ms")
     print(
         f"{'sweep':<10} {'UAVs':>5} {'tasks':>5} {'obst':>5} {'tick wall':>9} {'tick CPU':>8} "
+        f"{'µs/UAV':>7} "
         f"{'event wall':>13} {'event CPU':>13} {'events':>6} {'x wall':>7} {'x CPU':>7}"
     )
     for axis, values in sweeps.items():
@@ -70,6 +71,7 @@ def main(argv: Sequence[str] = ()) -> int:
             rows[axis].append(m)
             print(
                 f"{axis:<10} {u:>5} {t:>5} {o:>5} {m['tick_ms']:>9.2f} {m['tick_cpu_ms']:>8.2f} "
+                f"{m['tick_cpu_us_per_uav']:>7.0f} "
                 f"{m['event_med_ms']:>6.1f}/{m['event_max_ms']:<6.1f} "
                 f"{m['event_cpu_med_ms']:>6.1f}/{m['event_cpu_max_ms']:<6.1f} "
                 f"{int(m['events']):>6} {m['speed_wall']:>7.1f} {m['speed_cpu']:>7.1f}"

@@ -31,6 +31,24 @@ avoider itself is about 6 µs of a decision). Measured after (CPU, same run): a 
 85 % of the run is now in the assignment events: ``planner.lengths`` about 70 % of an
 event, the Eq. 1 character costs and the negotiation's Python most of the rest.
 
+Profiled again (cProfile on a host at load 20 on 2 cores: shares only). The paper's run:
+the tick is about 80 % of the run, its events (assignments, plans) the rest; of the tick,
+the fixed-wings' arc tracker (``sim/flyable.py``, ``vehicles/arc_guidance.py``,
+``planning/dubins.py``: Python per UAV) 32 %, the vehicle step (``step_many``, some 30
+numpy calls on three elements) 23 %, the safety monitor 12 %, the obstacles near each UAV
+(one spatial query) 9 %, the task and progress checks 14 %. At 50 UAVs x 200 tasks x 80
+obstacles the assignment events are about 77 % of the run (``planner.lengths`` 45 %, the
+flyable plans at task changes 17 %); of the tick, the arc tracker 33 %, the closeness test
+12 %, the task and progress checks 16 %. At 200 UAVs the events are about 90 % of the run
+and the arc tracker 60 % of the tick. Cut since (each with the same runs, bit for bit):
+the others' tuple built for every UAV every tick (O(n^2)) and a lossy link read twice, now
+on demand once; the safety monitor measures only the UAVs its clearance bounds (the last
+measured clearance less the distance flown) do not decide; sensing is one GEOS call per
+pop-up; the closeness test screens the fleet once per tick; the flyable path's pose lookup
+bisects a list instead of calling numpy; the vehicle step skips the form of the
+displacement no vehicle needs. What is left is the assignment events (not the tick) from
+10 UAVs up, and the arc tracker's Python per UAV in the tick.
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
 """

@@ -155,11 +155,12 @@ def _random_obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
     return out
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
+@pytest.mark.parametrize(("seed", "step_m"), [(s, 3.0) for s in range(6)] + [(6, 0.4), (7, 0.4)])
+def test_flown_many_decides_like_one_flown_call_per_uav(seed: int, step_m: float):
     """The vectorised tick measurement (nearest obstacle, entering segments, obstacles in
-    the margin, all UAVs at once) gives the per-UAV calls' events in their order, and the
-    same counters, over random walks that enter, graze and leave obstacles and margins."""
+    the margin, all UAVs at once; UAVs whose clearance bound decides are not measured)
+    gives the per-UAV calls' events in their order, and the same counters, over random
+    walks that enter, graze and leave obstacles and margins."""
     rng = np.random.default_rng(seed)
     obstacles = _random_obstacles(rng, int(rng.integers(10, 25)))
     pops = _random_obstacles(rng, 2)
@@ -174,8 +175,9 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
     ids = [f"u{i}" for i in range(n)]
     pos = rng.uniform(0, 100, (n, 2))
     kinds: set[str] = set()
-    for k in range(60):
-        new = pos + rng.normal(0, 3.0, (n, 2))
+    ticks = 60 if step_m >= 1.0 else 400
+    for k in range(ticks):
+        new = pos + rng.normal(0, step_m, (n, 2))
         if k % 7 == 0:
             new[0] = pos[0]  # a UAV holding still: a point, not a segment
         t = 0.1 * (k + 1)
@@ -193,6 +195,7 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int):
         assert getattr(many, attr) == getattr(one, attr), attr
     assert many._breaching == one._breaching and many._intruding == one._intruding
     assert ev.OBSTACLE_INTRUSION in kinds and (margin == 0 or ev.MARGIN_BREACHED in kinds)
+    assert 0 < many.measured < n * ticks  # the bounds skipped some UAV-ticks, not all
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -353,7 +356,7 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
     """The loitering UAV's 'anyone close?' test, screened with numpy over the fleet, says what
     the loop over its neighbours says, also for UAVs exactly at the influence distance."""
     from uavfleet.avoidance.base import Neighbour
-    from uavfleet.sim.engine import Simulator
+    from uavfleet.sim.flight import Flight
     from uavfleet.sim.state import dist
 
     rng = np.random.default_rng(seed)
@@ -368,8 +371,79 @@ def test_anyone_within_screens_like_the_loop_over_neighbours(seed: int):
             Neighbour(f"u{j}", (float(x), float(y)), (0.0, 0.0)) for j, (x, y) in enumerate(pts)
         ]
         xy = np.array([s.position for s in seen])
+        close = Flight._close_pairs(xy, r)
         for i in range(n):
             want = any(dist(o.position, seen[i].position) < r for j, o in enumerate(seen) if j != i)
-            assert Simulator._anyone_within(i, seen, xy, r) == want
+            assert Flight._anyone_within(i, seen, xy, r) == want
+            assert Flight._anyone_within(i, seen, xy, r, close[i]) == want
             hits += want
     assert hits > 100
+
+
+def _sense_one_by_one(k: Knowledge, t: float, positions, detects):  # type: ignore[no-untyped-def]
+    """The sensing oracle: one shapely distance per UAV and pop-up."""
+    if not k.cfg.sensing:
+        return
+    for tr in k.tracks.values():
+        if not tr.appeared:
+            continue
+        shape = tr.popup.shape_at(t)
+        for uid, pos in positions.items():
+            if tr.known and (k.cfg.share_detections or uid in tr.seen_by):
+                continue
+            if shape.distance(Point(pos)) <= k.cfg.sensor_range_m and (
+                detects is None or detects(uid)
+            ):
+                yield k._learn(t, tr, uid)
+
+
+@pytest.mark.parametrize(("seed", "share"), [(s, s % 2 == 0) for s in range(6)])
+def test_sensing_in_one_call_per_popup_detects_like_one_call_per_uav(seed: int, share: bool):
+    """Sensing measures every UAV against a pop-up in one vectorised call: the same
+    detections in the same order, the same draws of the detection probability, as the
+    UAV-by-UAV loop, over random walks past static and moving pop-ups."""
+    rng = np.random.default_rng(seed)
+    pops = [
+        PopUp(
+            f"p{j}",
+            tuple(
+                (float(cx + dx), float(cy + dy)) for dx, dy in ((-3, -3), (3, -3), (3, 3), (-3, 3))
+            ),
+            appears_s=float(rng.uniform(0, 5)),
+            velocity_mps=(float(rng.choice([0.0, 1.0])), 0.0),
+        )
+        for j, (cx, cy) in enumerate(rng.uniform(10, 90, (4, 2)))
+    ]
+    cfg = SimConfig(sensor_range_m=8.0, share_detections=share)
+    fast, slow = Knowledge(pops, cfg), Knowledge(pops, cfg)
+    n = int(rng.integers(10, 40))
+    pos = rng.uniform(0, 100, (n, 2))
+    draws = np.random.default_rng(seed + 100).random(100000).tolist()
+    got_draws: list[str] = []
+    want_draws: list[str] = []
+    found = 0
+    for k in range(100):
+        t = 0.1 * k
+        for p in pops:
+            if p.appears_s <= t and not fast.tracks[p.id].appeared:
+                fast.appear(t, p.id)
+                slow.appear(t, p.id)
+        pos = pos + rng.normal(0, 1.0, (n, 2))
+        positions = {f"u{i}": (float(x), float(y)) for i, (x, y) in enumerate(pos)}
+
+        def draw(log: list[str]):  # type: ignore[no-untyped-def]
+            return lambda uid: (log.append(uid), draws[len(log)] < 0.7)[1]
+
+        got = list(fast.sense(t, positions, draw(got_draws)))
+        want = list(_sense_one_by_one(slow, t, positions, draw(want_draws)))
+        assert [(d.t_s, d.track.popup.id, d.uav, d.first) for d in got] == [
+            (d.t_s, d.track.popup.id, d.uav, d.first) for d in want
+        ]
+        found += len(want)
+    assert got_draws == want_draws and found > 0
+    # exactly at the sensor range counts as in range
+    edge = PopUp("e", ((20.0, -1.0), (22.0, -1.0), (22.0, 1.0), (20.0, 1.0)), appears_s=0.0)
+    k = Knowledge([edge], cfg)
+    k.appear(0.0, "e")
+    at_range = {"a": (12.0, 0.0), "b": (11.0, 0.0)}
+    assert [d.uav for d in k.sense(0.0, at_range)] == ["a"]

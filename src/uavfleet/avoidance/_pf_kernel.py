@@ -698,19 +698,22 @@ def edge_rows(r):
 
 
 @njit(cache=True)
-def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CODES, OUT):
+def decide_many(
+    S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, OIDX, CODES, TS, PX, PY
+):
     """:func:`decide` for every situation of a tick in one call (same inputs, same decision).
 
-    Per situation ``a``: ``S[a, :X_HEAD]`` the head of its ``X``; its neighbours are the
-    rows ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of
-    ``NB`` but ``OWN[a]`` (in order; ``-1``: none left out); its profile is number
-    ``PIDX[a]``: ``W`` ``WP[PIDX[a]]`` (one buffer per profile, padded, reused like a single
-    call reuses it) and candidate tables ``TALL[PIDX[a]]`` (padded to the largest
-    profile's); its edges ``E[EOFF[a]:EOFF[a + 1]]`` and obstacle rows
-    ``OB[OBOFF[a]:OBOFF[a + 1]]`` (edge indices relative to its own edges). Writes the
-    candidate codes into ``CODES`` and each decision's output area (preview, turn rate,
-    speed: ``W[W_OUT : W_OUT + 2 * (K + 1) + 2]``) into ``OUT[a]``; the cost terms of the
-    last situation of each profile stay in its ``W``."""
+    Per situation ``a``: ``S[a]`` the head of its ``X``; its neighbours are the rows
+    ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of ``NB``
+    but ``OWN[a]`` (in order; ``-1``: none left out); its profile is number ``PIDX[a]``:
+    ``W`` ``WP[PIDX[a]]`` (one buffer per profile, padded, reused like a single call reuses
+    it) and candidate tables ``TALL[PIDX[a]]`` (padded to the largest profile's); its
+    obstacles are table number ``t = OIDX[a]`` (``-1``: none): edges ``E[EOFF[t]:EOFF[t +
+    1]]`` and obstacle rows ``OB[OBOFF[t]:OBOFF[t + 1]]`` (edge indices relative to the
+    table's own edges), so situations sharing a table share its rows. Writes the candidate
+    codes into ``CODES``, the chosen turn rate and speed into ``TS[a]`` and the preview's
+    ``x`` and ``y`` (K+1 points) into ``PX[a]``, ``PY[a]``; the cost terms of the last
+    situation of each profile stay in its ``W``."""
     N = S.shape[0]
     if crowd:
         width = NB.shape[0]
@@ -719,6 +722,8 @@ def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CO
         for a in range(N):
             width = max(width, NBOFF[a + 1] - NBOFF[a])
     X = np.empty(X_HEAD + 4 * width)
+    e_none = E[0:0]
+    ob_none = OB[0:0]
     for a in range(N):
         for q in range(X_HEAD):
             X[q] = S[a, q]
@@ -743,13 +748,20 @@ def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CO
                 cnt += 1
         X[X_NB] = cnt
         W = WP[PIDX[a]]
-        CODES[a] = decide(
-            X,
-            W,
-            TALL[PIDX[a]],
-            E[EOFF[a] : EOFF[a + 1]],
-            OB[OBOFF[a] : OBOFF[a + 1]],
-        )
-        m = 2 * (int(W[W_K]) + 1) + 2
-        for q in range(m):
-            OUT[a, q] = W[W_OUT + q]
+        t = OIDX[a]
+        if t < 0:
+            CODES[a] = decide(X, W, TALL[PIDX[a]], e_none, ob_none)
+        else:
+            CODES[a] = decide(
+                X,
+                W,
+                TALL[PIDX[a]],
+                E[EOFF[t] : EOFF[t + 1]],
+                OB[OBOFF[t] : OBOFF[t + 1]],
+            )
+        k = int(W[W_K])
+        for i in range(k + 1):
+            PX[a, i] = W[W_OUT + 2 * i]
+            PY[a, i] = W[W_OUT + 2 * i + 1]
+        TS[a, 0] = W[W_OUT + 2 * (k + 1)]
+        TS[a, 1] = W[W_OUT + 2 * (k + 1) + 1]

@@ -84,6 +84,8 @@ from uavfleet.world import AvoidanceConfig, Command, UAVSpec, VehicleKind
 _CACHE_SIZE = 4096
 _NO_EDGES = np.zeros((0, 6))
 _NO_OBSTACLES = np.zeros((0, 9))
+_NO_OFFSETS = np.zeros(1, dtype=np.int64)
+_ZERO_OFFSET = np.zeros(1, dtype=np.int64)
 _warm = False
 
 
@@ -208,6 +210,9 @@ class PotentialFieldAvoider:
         self._last: tuple[FloatArray, int, int] | None = None
         self._stacks: dict[
             tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
+        ] = {}
+        self._by_spec: dict[
+            int, tuple[UAVSpec, AvoidanceConfig, float, float, float, _Profile]
         ] = {}
         warm_up()
 
@@ -369,6 +374,32 @@ class PotentialFieldAvoider:
             hit = self._stacks[key] = (tuple(uniq), wp, tall)
         return hit[1], hit[2], {id(p): i for i, p in enumerate(uniq)}
 
+    def _profiles_of(self, situations: Sequence[Situation]) -> list[_Profile]:
+        """Each situation's profile (:meth:`_profile`), looked up by the identity of its
+        spec first: a tick's vehicles each keep their spec, so this is one dict lookup and
+        a few comparisons per vehicle."""
+        by_spec = self._by_spec
+        out: list[_Profile] = []
+        for sit in situations:
+            spec = sit.spec
+            hit = by_spec.get(id(spec))
+            if (
+                hit is None
+                or hit[0] is not spec
+                or hit[1] is not sit.config
+                or hit[2] != sit.dt_s
+                or hit[3] != sit.margin_m
+                or hit[4] != sit.separation_m
+            ):
+                p = self._profile(sit)
+                if len(by_spec) >= _CACHE_SIZE:
+                    by_spec.pop(next(iter(by_spec)))
+                by_spec[id(spec)] = (spec, sit.config, sit.dt_s, sit.margin_m, sit.separation_m, p)
+                out.append(p)
+            else:
+                out.append(hit[5])
+        return out
+
     def command_many(
         self, situations: Sequence[Situation], crowd: Crowd | None = None
     ) -> list[Command]:
@@ -379,72 +410,109 @@ class PotentialFieldAvoider:
         n = len(situations)
         if n == 0:
             return []
-        heads: list[list[Any]] = []
-        nominals: list[Command] = []
-        profiles: list[_Profile] = []
+        if crowd is not None and len(crowd.own) != n:
+            raise ValueError(f"crowd.own: {len(crowd.own)} rows for {n} situations")
+        heads: list[float] = []
+        nominals: list[Command | None] = []
         es: list[FloatArray] = []
         obs: list[FloatArray] = []
+        o_idx: list[int] = []
         nb_rows: list[float] = []
-        nb_off = np.zeros(n + 1, dtype=np.int64)
-        for a, sit in enumerate(situations):
-            head, nominal = self._head(sit)
-            heads.append(head)
+        nb_counts: list[int] = []
+        table_of = self._obstacle_table
+        seen_tables: dict[int, int] = {}  # the tables are cached: equal views, same arrays
+        for sit in situations:
+            st = sit.state
+            wp = sit.waypoint
+            nominal = sit.nominal if sit.nominal is not None else self._nominal(sit)
+            px, py = st.position
+            if wp is None:
+                heads += (px, py, st.heading_rad, st.speed_mps, 0.0, 0.0, 0.0)
+            else:
+                heads += (px, py, st.heading_rad, st.speed_mps, wp[0], wp[1], 1.0)
+            heads += (nominal.turn_rate_rad_s, nominal.speed_mps, 0.0)
             nominals.append(nominal)
-            profiles.append(self._profile(sit))
-            e, ob = self._obstacle_table(sit.obstacles)
-            es.append(e)
-            obs.append(ob)
+            if sit.obstacles:
+                e, ob = table_of(sit.obstacles)
+                t = seen_tables.get(id(e))
+                if t is None:
+                    t = seen_tables[id(e)] = len(es)
+                    es.append(e)
+                    obs.append(ob)
+                o_idx.append(t)
+            else:
+                o_idx.append(-1)
             if crowd is None:
-                for nb in sit.neighbours:
+                nbs = sit.neighbours
+                for nb in nbs:
                     nb_rows += nb.position
                     nb_rows += nb.velocity
-                nb_off[a + 1] = nb_off[a] + len(sit.neighbours)
+                nb_counts.append(len(nbs))
+        profiles = self._profiles_of(situations)
         if crowd is None:
             table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
             own = np.full(n, -1, dtype=np.int64)
+            nb_off = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum(nb_counts, out=nb_off[1:])
         else:
             table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
             own = np.ascontiguousarray(crowd.own, dtype=np.int64)
-            if len(own) != n:
-                raise ValueError(f"crowd.own: {len(own)} rows for {n} situations")
-        wp, tall, index = self._stacked(profiles)
+            nb_off = _NO_OFFSETS
+        wp_, tall, index = self._stacked(profiles)
         pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
-        e_off = np.zeros(n + 1, dtype=np.int64)
-        e_off[1:] = np.cumsum([len(e) for e in es])
-        o_off = np.zeros(n + 1, dtype=np.int64)
-        o_off[1:] = np.cumsum([len(o) for o in obs])
-        e_all = np.concatenate(es) if e_off[-1] else _NO_EDGES
-        o_all = np.concatenate(obs) if o_off[-1] else _NO_OBSTACLES
+        # obstacle tables: each distinct one once; situation a reads number o_idx[a]
+        if es:
+            e_off = np.zeros(len(es) + 1, dtype=np.int64)
+            np.cumsum([len(e) for e in es], out=e_off[1:])
+            o_off = np.zeros(len(obs) + 1, dtype=np.int64)
+            np.cumsum([len(o) for o in obs], out=o_off[1:])
+            e_all = np.concatenate(es)
+            o_all = np.concatenate(obs)
+        else:
+            e_off = o_off = _ZERO_OFFSET
+            e_all, o_all = _NO_EDGES, _NO_OBSTACLES
+        k_max = max(p.k for p in profiles)
         codes = np.empty(n, dtype=np.int64)
-        out = np.empty((n, max(2 * p.k + 4 for p in profiles)))
+        ts = np.empty((n, 2))
+        px_ = np.empty((n, k_max + 1))
+        py_ = np.empty((n, k_max + 1))
         kern.decide_many(
-            np.array(heads, dtype=np.float64),
+            np.array(heads, dtype=np.float64).reshape(n, kern.X_HEAD),
             table,
             nb_off,
             own,
             crowd is not None,
-            wp,
+            wp_,
             tall,
             pidx,
             e_all,
             e_off,
             o_all,
             o_off,
+            np.array(o_idx, dtype=np.int64),
             codes,
-            out,
+            ts,
+            px_,
+            py_,
         )
-        got = []
-        for p, code, nominal, vals in zip(
-            profiles, codes.tolist(), nominals, out.tolist(), strict=True
-        ):
-            m = 2 * p.k + 2  # preview (x, y interleaved), turn, speed
-            preview = tuple(zip(vals[0:m:2], vals[1:m:2], strict=True))
+        got: list[Command] = []
+        xs, ys, tsl = px_.tolist(), py_.tolist(), ts.tolist()
+        same_k = all(p.k == k_max for p in profiles)
+        for a, code in enumerate(codes.tolist()):
+            if same_k:
+                preview = tuple(zip(xs[a], ys[a], strict=True))
+            else:
+                m = profiles[a].k + 1
+                preview = tuple(zip(xs[a][:m], ys[a][:m], strict=True))
             if code < 0:
+                nominal = nominals[a]
+                assert nominal is not None
                 got.append(Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview))
             else:
-                got.append(Command(vals[m], vals[m + 1], preview))
+                turn, speed = tsl[a]
+                got.append(Command(turn, speed, preview))
         p, code = profiles[-1], int(codes[-1])
-        self._last = None if code == -1 else (wp[int(pidx[-1])], p.o_turn + 2, p.c)
+        self._last = None if code == -1 else (wp_[int(pidx[-1])], p.o_turn + 2, p.c)
         return got
 
 

@@ -413,7 +413,7 @@ class PotentialFieldAvoider:
         if crowd is not None and len(crowd.own) != n:
             raise ValueError(f"crowd.own: {len(crowd.own)} rows for {n} situations")
         heads: list[float] = []
-        nominals: list[Command | None] = []
+        nominals: list[Command] = []
         es: list[FloatArray] = []
         obs: list[FloatArray] = []
         o_idx: list[int] = []
@@ -505,9 +505,8 @@ class PotentialFieldAvoider:
                 m = profiles[a].k + 1
                 preview = tuple(zip(xs[a][:m], ys[a][:m], strict=True))
             if code < 0:
-                nominal = nominals[a]
-                assert nominal is not None
-                got.append(Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview))
+                nom = nominals[a]
+                got.append(Command(nom.turn_rate_rad_s, nom.speed_mps, preview))
             else:
                 turn, speed = tsl[a]
                 got.append(Command(turn, speed, preview))

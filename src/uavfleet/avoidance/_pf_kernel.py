@@ -23,8 +23,9 @@ Array layouts (float64, C order, m, s, rad, m/s):
   sin) and in row 4 column 0 the turn rates; multirotor: the heading offset reached at each
   sample (rad), its cos and sin, in row 3 column 0 the turn-rate command of each offset and
   in row 4 columns 0-2 the three speed levels.
-* ``E`` ``(edges, 6)``: edge starts ``ax, ay``, directions ``dx, dy``, ``1 / |d|^2``,
-  ``dx / dy`` of all obstacles of the situation, obstacle after obstacle.
+* ``E`` ``(edges, 6)``: the edge tables (:mod:`uavfleet.geometry.clearance`) of all
+  obstacles of the situation, obstacle after obstacle; clearances and nearest boundary
+  points are that module's compiled primitives.
 * ``OB`` ``(obstacles, 9)``: first and end edge row, bounding box ``x0, y0, x1, y1``,
   velocity ``vx, vy``, known (1.0) or not (0.0).
 
@@ -38,6 +39,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from uavfleet.geometry.clearance import nearest_vector, signed_clearance
 
 # X: per call
 X_PX, X_PY, X_H0, X_V0, X_WX, X_WY, X_HAS_WP, X_NOM_TURN, X_NOM_SPEED, X_NB = range(10)
@@ -101,63 +104,6 @@ def _first_at_most(v, n, thr):
         if v[i] <= thr:
             return i
     return 0
-
-
-@njit(cache=True)
-def _clearance(E, e0, e1, x, y, ox, oy):
-    """Signed distance (m, negative inside, even-odd) from ``(x, y)`` to the boundary of the
-    obstacle with edge rows ``e0:e1``, its edges shifted by ``(ox, oy)``."""
-    best = math.inf
-    odd = False
-    for e in range(e0, e1):
-        ax = E[e, 0] + ox
-        ay = E[e, 1] + oy
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - ax
-        qay = y - ay
-        u = (qax * dx + qay * dy) * E[e, 4]
-        if u < 0.0:
-            u = 0.0
-        elif u > 1.0:
-            u = 1.0
-        ex = u * dx - qax
-        ey = u * dy - qay
-        d2 = ex * ex + ey * ey
-        if d2 < best:
-            best = d2
-        if ((qay < 0.0) != (qay < dy)) and (qax < qay * E[e, 5]):
-            odd = not odd
-    sd = math.sqrt(best)
-    return -sd if odd else sd
-
-
-@njit(cache=True)
-def _nearest(E, e0, e1, x, y, tie):
-    """Vector (m) from ``(x, y)`` to the nearest boundary point of edges ``e0:e1`` (ties: the
-    first edge within the tolerance)."""
-    m = math.inf
-    for e in range(e0, e1):
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
-        m = min(m, ex * ex + ey * ey)
-    thr = m + tie * max(1.0, m)
-    for e in range(e0, e1):  # the same values again: the first edge within the tolerance
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
-        if ex * ex + ey * ey <= thr:
-            return ex, ey
-    return 0.0, 0.0
 
 
 @njit(cache=True)
@@ -348,7 +294,7 @@ def decide(X, W, T, E, OB):
                 e1 = int(OB[o, 1])
                 for i in range(1, k + 1):
                     tk = i * dt
-                    sd = _clearance(E, e0, e1, x[0, i], y[0, i], tk * OB[o, 6], tk * OB[o, 7])
+                    sd = signed_clearance(E, e0, e1, x[0, i], y[0, i], tk * OB[o, 6], tk * OB[o, 7])
                     if sd < margin:
                         free = False
                         break
@@ -530,7 +476,7 @@ def decide(X, W, T, E, OB):
                 ovy = OB[o, 7]
                 for i in range(k):
                     tk = (i + 1) * dt
-                    sd = _clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
+                    sd = signed_clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
                     sdu[i] = sd
                     vi = max(margin - sd, 0.0)
                     if vi > viol[i]:
@@ -539,7 +485,7 @@ def decide(X, W, T, E, OB):
                     ks = _first_min_row(sdu, k, tie)
                     d_at = sdu[ks]
                     tk = (ks + 1) * dt
-                    nx, ny = _nearest(
+                    nx, ny = nearest_vector(
                         E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
                     )
                     rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
@@ -666,35 +612,6 @@ def _hard_row(v, k, scale, hp):
         total += v[i]
     hit = 1.0 if first < k else 0.0
     return hp * (hit * (1.0 + (k - first) / k) + (total / k) / scale)
-
-
-@njit(cache=True)
-def edge_rows(r):
-    """Edge rows ``(n, 6)`` (the ``E`` layout) of one closed ring ``r`` ``(n + 1, 2)`` (m) and
-    its bounding box ``x0, y0, x1, y1``: the values the reference's edge arrays hold."""
-    n = r.shape[0] - 1
-    rows = np.empty((n, 6))
-    box = np.empty(4)
-    box[0] = r[0, 0]
-    box[1] = r[0, 1]
-    box[2] = r[0, 0]
-    box[3] = r[0, 1]
-    for i in range(n):
-        ax = r[i, 0]
-        ay = r[i, 1]
-        dx = r[i + 1, 0] - ax
-        dy = r[i + 1, 1] - ay
-        rows[i, 0] = ax
-        rows[i, 1] = ay
-        rows[i, 2] = dx
-        rows[i, 3] = dy
-        rows[i, 4] = 1.0 / max(dx * dx + dy * dy, 1e-300)
-        rows[i, 5] = dx / dy if dy != 0.0 else 0.0
-        box[0] = min(box[0], r[i + 1, 0])
-        box[1] = min(box[1], r[i + 1, 1])
-        box[2] = max(box[2], r[i + 1, 0])
-        box[3] = max(box[3], r[i + 1, 1])
-    return rows, box
 
 
 @njit(cache=True)

@@ -27,7 +27,9 @@ Python objects:
   buffer;
 * per set of obstacle views (cached by identity): the edges of all polygons as one flat
   table with per-obstacle bounding boxes, velocities and known flags (a polygon's edges
-  are extracted once, by a compiled pass: pop-ups are new polygons every tick);
+  are extracted once, by :func:`uavfleet.geometry.clearance.polygon_edges`: pop-ups are
+  new polygons every tick); the kernel's clearances and nearest boundary points are that
+  module's compiled primitives too;
 * per call: the nominal command (the same guidance call as the reference), one flat
   vector with the pose, waypoint and neighbours, the kernel call, and the preview tuple.
 
@@ -60,7 +62,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -77,6 +78,7 @@ from uavfleet.avoidance.potential_field_reference import (
     Scores,
     _Edges,
 )
+from uavfleet.geometry.clearance import polygon_edges
 from uavfleet.vehicles.guidance import heading_command
 from uavfleet.vehicles.kinematics import arc_samples
 from uavfleet.world import AvoidanceConfig, Command, UAVSpec, VehicleKind
@@ -261,14 +263,12 @@ class PotentialFieldAvoider:
         hit = self._edges.get(id(poly))
         if hit is not None and hit[0] is poly:
             return hit[1], hit[2]
-        if poly.is_empty or shapely.get_num_interior_rings(poly) > 0:
+        if poly.is_empty:  # no boundary: the reference's stand-in edge, far away
             e = _Edges.of(poly)
             rows = np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope])
             bounds = e.bounds
-        else:  # the reference's _Edges.of (same values), for one ring, compiled
-            rows, box = kern.edge_rows(shapely.get_coordinates(poly))
-            x0, y0, x1, y1 = box.tolist()
-            bounds = (x0, y0, x1, y1)
+        else:  # the reference's _Edges.of values, compiled (geometry's one clearance engine)
+            rows, bounds = polygon_edges(poly)
         if len(self._edges) >= _CACHE_SIZE:
             self._edges.pop(next(iter(self._edges)))
         self._edges[id(poly)] = (poly, rows, bounds)

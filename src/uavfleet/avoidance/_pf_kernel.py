@@ -270,7 +270,15 @@ def decide(X, W, T, E, OB):
     J = 0
     for j in range(n_all):
         b = X_HEAD + 4 * j
-        d = math.hypot(X[b] - px, X[b + 1] - py)
+        ddx = X[b] - px
+        ddy = X[b + 1] - py
+        # |v| <= |vx| + |vy|: a neighbour beyond this looser reach is out for certain (its
+        # squared distance compared with a relative slack far above rounding); the exact
+        # test runs only for the others
+        loose = reach + (abs(X[b + 2]) + abs(X[b + 3])) * horizon + r_inf + sep
+        if ddx * ddx + ddy * ddy > loose * loose * (1.0 + 1e-9):
+            continue
+        d = math.hypot(ddx, ddy)
         if d <= reach + math.hypot(X[b + 2], X[b + 3]) * horizon + r_inf + sep:
             nb_idx[J] = j
             J += 1
@@ -508,6 +516,7 @@ def decide(X, W, T, E, OB):
         # at every sample is such a pair for every candidate and is skipped altogether.
         far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
         far2 = far * far
+        sepb2 = sepb * sepb * (1.0 + 1e-9)
         ring2 = np.empty(k)
         for i in range(k):
             m = 0.0
@@ -569,6 +578,9 @@ def decide(X, W, T, E, OB):
                 total += (0.5 * cs + 0.5 + c_obs) * g
             uav[c] = w_uav * total
             for i in range(k):
+                if dmin[i] > sepb2:  # sqrt(dmin) > sepb for certain: no violation
+                    viol[i] = 0.0
+                    continue
                 vi = max(sepb - math.sqrt(dmin[i]), 0.0)
                 viol[i] = vi
                 if vi > 0.0:

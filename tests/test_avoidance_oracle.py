@@ -523,3 +523,112 @@ def test_closed_loop_batched_flies_the_same_tracks(make) -> None:
     np.testing.assert_array_equal(one.tracks, many.tracks)
     assert one.commands == many.commands
     assert len(many.step_compute_s) == len(one.step_compute_s)
+
+
+# -- boundaries and coincidences -----------------------------------------------------------
+
+
+def _boundary_distances(spec: UAVSpec, cfg: AvoidanceConfig, sit_margin: float, sep: float):
+    """The distances (m) at which the avoider's tests switch: the screening limits of a
+    neighbour and of an obstacle, the influence distance beyond the separation, the
+    separation and its buffer, the margin, and 0."""
+    from uavfleet.avoidance.potential_field import horizon
+    from uavfleet.avoidance.potential_field_reference import SEPARATION_BUFFER
+
+    dt, k = horizon(spec, cfg, 0.1, sit_margin)
+    reach = spec.speed_mps * dt * k
+    r = cfg.influence_m
+    return [
+        reach + r + sep,
+        reach + r + sit_margin,
+        reach + sit_margin,
+        r + sep,
+        sep * (1.0 + SEPARATION_BUFFER),
+        sep,
+        sit_margin,
+        0.0,
+    ]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    kind=st.sampled_from([VehicleKind.MULTIROTOR, VehicleKind.FIXED_WING]),
+    which=st.integers(0, 7),
+    nudge=st.sampled_from([0.0, 0.0, 1e-12, -1e-12, 1e-9, -1e-9]),
+    bearing_deg=st.sampled_from([0, 90, 180, -90, 45]),
+    heading_deg=st.sampled_from([0, 90, 180, 30]),
+    moving=st.booleans(),
+    obstacle=st.booleans(),
+    known=st.booleans(),
+    cfg=st.sampled_from(CONFIGS),
+)
+def test_objects_exactly_at_the_switching_distances(
+    kind, which, nudge, bearing_deg, heading_deg, moving, obstacle, known, cfg
+) -> None:
+    """A neighbour (still or flying at us) or an obstacle's near side exactly at, or a hair
+    either side of, each distance where a test of the avoider switches (screening,
+    influence, separation and its buffer, margin): the same decisions and terms."""
+    spec = spec_of(kind, 5.0, 90.0)
+    margin, sep = 1.0, 2.0
+    d = _boundary_distances(spec, cfg, margin, sep)[which] + nudge
+    b = math.radians(bearing_deg)
+    h = math.radians(heading_deg)
+    ux, uy = math.cos(b), math.sin(b)
+    state = UAVState("me", 0.0, (0.0, 0.0), h, 5.0 if kind is VehicleKind.FIXED_WING else 2.5)
+    goal = (60.0 * math.cos(h), 60.0 * math.sin(h))
+    nbs: tuple[Neighbour, ...] = ()
+    obs: tuple[ObstacleView, ...] = ()
+    if obstacle:
+        # a square whose near side is at distance d along the bearing
+        c = (ux * (d + 5.0), uy * (d + 5.0))
+        obs = (ObstacleView("o", box(c[0], c[1], 10.0, 10.0), known=known),)
+    else:
+        vel = (-3.0 * ux, -3.0 * uy) if moving else (0.0, 0.0)
+        nbs = (Neighbour("n", (d * ux, d * uy), vel),)
+    sit = Situation(
+        state=state,
+        spec=spec,
+        waypoint=goal,
+        obstacles=obs,
+        neighbours=nbs,
+        margin_m=margin,
+        separation_m=sep,
+        config=cfg,
+    )
+    assert_same(sit)
+    assert_same(sit, full=True)
+    (got,) = PotentialFieldAvoider().command_many([sit])
+    _identical(got, FAST.command(sit))
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    kind=st.sampled_from([VehicleKind.MULTIROTOR, VehicleKind.FIXED_WING]),
+    copies=st.integers(1, 4),
+    same_velocity=st.booleans(),
+    speed=st.sampled_from([0.0, 2.5, 5.0]),
+    heading_deg=st.sampled_from([0, 90, 180, -45]),
+    extra=st.lists(st.tuples(st.integers(-6, 6), st.integers(-6, 6)), max_size=3),
+)
+def test_coincident_agents(kind, copies, same_velocity, speed, heading_deg, extra) -> None:
+    """Neighbours exactly on the UAV (one or several copies, with its own velocity or
+    still) and neighbours on top of each other: same decisions, in one call each, in a
+    batch, and read from a crowd table."""
+    spec = spec_of(kind, 5.0, 90.0)
+    h = math.radians(heading_deg)
+    v0 = 5.0 if kind is VehicleKind.FIXED_WING else speed
+    state = UAVState("me", 0.0, (3.0, -2.0), h, v0)
+    own_v = (v0 * math.cos(h), v0 * math.sin(h))
+    vel = own_v if same_velocity else (0.0, 0.0)
+    nbs = [Neighbour(f"c{i}", state.position, vel) for i in range(copies)]
+    for i, (x, y) in enumerate(extra):  # pairs on top of each other
+        p = (3.0 + float(x), -2.0 + float(y))
+        nbs += [Neighbour(f"p{i}a", p, (1.0, 0.0)), Neighbour(f"p{i}b", p, (1.0, 0.0))]
+    sit = Situation(state, spec, (40.0, 10.0), neighbours=tuple(nbs), margin_m=1.0)
+    cmd = assert_same(sit)
+    assert_same(sit, full=True)
+    assert all(math.isfinite(v) for v in (cmd.turn_rate_rad_s, cmd.speed_mps))
+    # the crowd: this UAV at row 0, the neighbours after it, in order
+    table = np.array([[*state.position, *own_v]] + [[*n.position, *n.velocity] for n in nbs])
+    (got,) = PotentialFieldAvoider().command_many([sit], Crowd(table, np.array([0])))
+    _identical(got, cmd)

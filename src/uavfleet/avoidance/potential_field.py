@@ -9,6 +9,11 @@ tested on many random situations), in one compiled call
 
 Frame and units: local east-north plane, metres, seconds, m/s, radians (CCW from east).
 
+One module: the avoider is the Python half of one compiled decision; its caches (profiles,
+obstacle tables, stacked buffers) and the single and batched calls all fill the same
+buffer layout of :mod:`uavfleet.avoidance._pf_kernel`, so split they would have to share
+private layouts across files.
+
 Where the time went (cProfile, ring of 24 multirotors over 40 s, 9600 decisions, and a
 50-UAV mission of :func:`uavfleet.api.simulate` on a generated scenario): in the reference,
 building the candidate paths took about half of a decision in a crowd (``_candidates``:

@@ -24,8 +24,13 @@ down. ORCA runs plain and with the usual deterministic symmetry-breaking perturb
 preferred velocity (0.05 m/s in a fixed direction per agent, drawn from a seeded
 generator), since exactly symmetric rings deadlock it.
 
+Integrated figure: a generated mission of 50 UAVs, 200 tasks, 80 obstacles and 10 pop-ups
+flown by the simulator for ``INTEGRATED_S`` simulated seconds; the avoider's batched calls are
+timed (process CPU) and set against the CPU of the whole run less planning and assignment
+(the tick): per agent-step median and max, and the avoidance share of a tick.
+
 Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
-(``--quick``: rings of 8 and 16 and the crossings only).
+(``--quick``: rings of 8 and 16 and the crossings only, and no integrated run).
 """
 
 from __future__ import annotations
@@ -282,6 +287,92 @@ def run_orca(
     return row(label, name, arrival, min_sep, intr, timing(compute))
 
 
+INTEGRATED_S = 15.0
+"""Simulated seconds of the integrated 50-UAV run."""
+
+
+class TimedBatch:
+    """Wraps the simulator's avoider: process CPU of each call and its situation count."""
+
+    def __init__(self, inner: PotentialFieldAvoider) -> None:
+        self.inner = inner
+        self.calls: list[tuple[float, int]] = []
+
+    def command(self, situation: Situation) -> Command:
+        t0 = CLOCK()
+        cmd = self.inner.command(situation)
+        self.calls.append((CLOCK() - t0, 1))
+        return cmd
+
+    def command_many(
+        self, situations: Sequence[Situation], crowd: Crowd | None = None
+    ) -> list[Command]:
+        t0 = CLOCK()
+        cmds = self.inner.command_many(situations, crowd)
+        self.calls.append((CLOCK() - t0, len(situations)))
+        return cmds
+
+
+class TimedCPU:
+    """Wraps a component and adds up the process CPU of some of its methods."""
+
+    def __init__(self, inner: object, method: str) -> None:
+        self.inner, self.method, self.total = inner, method, 0.0
+
+    def __getattr__(self, name: str) -> object:
+        attr = getattr(self.inner, name)
+        if name != self.method:
+            return attr
+
+        def timed(*a: object, **k: object) -> object:
+            t0 = CLOCK()
+            try:
+                return attr(*a, **k)  # type: ignore[operator]
+            finally:
+                self.total += CLOCK() - t0
+
+        return timed
+
+
+def integrated() -> dict[str, float]:
+    """The 50-UAV mission (module doc): avoidance per agent-step and its share of a tick."""
+    import dataclasses
+
+    from uavfleet import api
+    from uavfleet.scenario.generate import generate_scenario
+    from uavfleet.sim import components
+
+    s = generate_scenario(50, 200, 80, 10, seed=1)
+    s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=INTEGRATED_S))
+    parts = components.build(s, seed=1)
+    assert isinstance(parts.avoider, PotentialFieldAvoider)
+    avoid = TimedBatch(parts.avoider)
+    plan = TimedCPU(parts.planner, "plan")
+    assign = TimedCPU(parts.assigner, "assign")
+    sim = api.simulator(
+        s,
+        seed=1,
+        components=parts.replace(planner=plan, assigner=assign, avoider=avoid),  # type: ignore[arg-type]
+    )
+    c0 = CLOCK()
+    tr = sim.run()
+    cpu = CLOCK() - c0
+    ticks = max(1, len(tr.times) - 1)
+    per = [t / n for t, n in avoid.calls if n]
+    steps = sum(n for _, n in avoid.calls)
+    tick_cpu = (cpu - plan.total - assign.total) / ticks
+    avoid_cpu = sum(t for t, _ in avoid.calls) / ticks
+    return {
+        "ticks": ticks,
+        "steps": steps,
+        "us_med": 1e6 * statistics.median(per) if per else math.nan,
+        "us_max": 1e6 * max(per) if per else math.nan,
+        "tick_ms": 1e3 * tick_cpu,
+        "avoid_ms": 1e3 * avoid_cpu,
+        "share": 100.0 * avoid_cpu / tick_cpu,
+    }
+
+
 def main(argv: Sequence[str] = ()) -> int:
     quick = "--quick" in argv
     try:
@@ -315,6 +406,21 @@ def main(argv: Sequence[str] = ()) -> int:
         print(
             f"{m:<30} {n:<11} {sep:>9.2f} {med:>12.1f} {mx:>12.1f} {dl:>9d} {intr:>10d} "
             f"{t50:>8.1f} {t90:>8.1f} {tmax:>8.0f}  {note}"
+        )
+    if not quick:
+        m = integrated()
+        print(
+            f"\nintegrated: 50 UAVs x 200 tasks x 80 obstacles x 10 pop-ups, {INTEGRATED_S:.0f} s "
+            f"simulated ({m['ticks']:.0f} ticks, {m['steps']:.0f} agent-steps decided by the "
+            "avoider; process CPU)"
+        )
+        print(
+            f"avoider per agent-step: median {m['us_med']:.1f} µs, max {m['us_max']:.1f} µs "
+            "(each batched call's equal share)"
+        )
+        print(
+            f"tick (all but planning and assignment): {m['tick_ms']:.2f} ms, of which "
+            f"avoidance {m['avoid_ms']:.2f} ms ({m['share']:.0f} %)"
         )
     return 0
 

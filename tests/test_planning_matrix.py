@@ -240,3 +240,29 @@ def test_vectorised_segment_test_equals_shapely_per_segment(seed: int) -> None:
     ]
     assert fast.tolist() == slow
     assert 0 < int(fast.sum()) < len(fast)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_tree_minimum_equals_its_definition(seed: int) -> None:
+    """The compiled lazy minimum over the trees (each row tests only its best candidates)
+    gives exactly the minimum over every vertex the point sees (all segment-tested with
+    shapely), for points anywhere, rows in any order and repeated, trees with inf."""
+    rng = np.random.default_rng(1200 + seed)
+    n = int(rng.integers(8, 30))
+    obs = random_obstacles(n, rng, spacing=40.0)
+    ip = IntersectionPlanner(obs, margin=2.0, graph_min_pairs=1)
+    side = map_side(n, 40.0)
+    pts = random_points(60, rng, side)
+    ip.lengths(pts[:5], pts[5:])  # completes the graph
+    g = ip._graph
+    dests = [p for p in pts[20:] if ip._corners.blocker.point_free(p)]
+    trees = g.trees_for(dests)
+    trees[:, rng.random(trees.shape[1]) < 0.1] = np.inf  # unreachable vertices too
+    origins = [np.asarray(p) for p in pts[:20] if ip._corners.blocker.point_free(p)]
+    rows = [rng.integers(0, len(dests), int(rng.integers(0, 2 * len(dests)))) for _ in origins]
+    fast = g.via_trees_many(origins, trees, rows)
+    slow = g.via_trees_reference(origins, trees, rows)
+    assert len(fast) == len(slow) == len(origins)
+    for f, s in zip(fast, slow, strict=True):
+        assert f.tolist() == s.tolist()  # bit for bit: the same sums, the same minimum
+    assert any(np.isfinite(f).any() for f in fast)

@@ -569,3 +569,118 @@ def search(
             gcost[w] = gcost[u] + math.sqrt((X[w] - ux) ** 2 + (Y[w] - uy) ** 2)
             parent[w] = u
             todo_x, todo_k = w, -1
+
+
+@njit(cache=True)
+def seen_many(px, py, X, Y, UPX, UPY, UNX, UNY, alive, eps):
+    """:func:`candidates` of many free points at once (``x = -2``: a corner at the point
+    itself kept, no turn or ``f`` filter): the corner ids each point ``k`` sees along a
+    segment tangent at the corner, point ``k``'s at ``ids[at[k]:at[k + 1]]``."""
+    n = len(X)
+    m = len(px)
+    at = np.zeros(m + 1, dtype=np.int64)
+    ids = np.empty(max(16, n), dtype=np.int64)
+    q = 0
+    for k in range(m):
+        ids = _grow_i(ids, q + n)
+        for c in range(n):
+            if alive[c] and _tangent_from_point(
+                px[k], py[k], X[c], Y[c], UPX[c], UPY[c], UNX[c], UNY[c], eps
+            ):
+                ids[q] = c
+                q += 1
+        at[k + 1] = q
+    return ids[:q], at
+
+
+@njit(cache=True)
+def _tangent_from_point(px, py, cx, cy, upx, upy, unx, uny, eps):
+    """Whether the segment from the point ``p`` to the corner ``c`` is tangent at ``c``
+    (the test :func:`candidates` applies for ``x = -2``)."""
+    dx = cx - px
+    dy = cy - py
+    thr = eps * math.sqrt(dx * dx + dy * dy)
+    return not _separates(dx, dy, thr, upx, upy, unx, uny)
+
+
+@njit(cache=True)
+def via_trees(
+    px,
+    py,
+    at,
+    cand,
+    dc,
+    cx,
+    cy,
+    trees,
+    rat,
+    rows,
+    ax,
+    ay,
+    bx,
+    by,
+    x0,
+    y0,
+    inv,
+    nx,
+    ny,
+    start,
+    items,
+    stamp,
+    tick,
+):
+    """For each free point ``k`` (at ``px[k], py[k]``) and each of its tree rows ``r`` in
+    ``rows[rat[k]:rat[k + 1]]``: ``min over the candidates c that the point sees of
+    trees[r, cand[c]] + dc[c]`` (m; its candidates ``cand[at[k]:at[k + 1]]`` with their
+    distances ``dc``, at ``cx, cy``), ``inf`` if none is finite.
+
+    Lazy and exact: a row takes its best candidate not known to be blocked and
+    segment-tests it (once per point and candidate, remembered for its other rows), until
+    the best is free; so only the few segments near each optimum are tested. Returns the
+    answers (flat like ``rows``) and the last segment-test tick used."""
+    out = np.full(len(rows), np.inf)
+    for k in range(len(px)):
+        c0, c1 = at[k], at[k + 1]
+        kc = c1 - c0
+        if kc == 0:
+            continue
+        state = np.zeros(kc, dtype=np.int8)  # 0 untested, 1 free, -1 blocked
+        for q in range(rat[k], rat[k + 1]):
+            r = rows[q]
+            while True:
+                best = -1
+                bv = math.inf
+                for c in range(kc):
+                    if state[c] >= 0:
+                        v = trees[r, cand[c0 + c]] + dc[c0 + c]
+                        if v < bv:
+                            bv = v
+                            best = c
+                if best < 0:
+                    break
+                if state[best] == 0:
+                    tick += 1
+                    hit = seg_blocked(
+                        px[k],
+                        py[k],
+                        cx[c0 + best],
+                        cy[c0 + best],
+                        ax,
+                        ay,
+                        bx,
+                        by,
+                        x0,
+                        y0,
+                        inv,
+                        nx,
+                        ny,
+                        start,
+                        items,
+                        stamp,
+                        tick,
+                    )
+                    state[best] = -1 if hit else 1
+                if state[best] == 1:
+                    out[q] = bv
+                    break
+    return out, tick

@@ -14,21 +14,19 @@ until the map changes.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import Polygon
 
+from uavfleet.planning import _kernel as kern
 from uavfleet.planning._common import ANGLE_EPS, BoolArray, FloatArray, IntArray
 from uavfleet.planning._corners import Corners
 from uavfleet.world import Point
 
 _PAIR_BLOCK = 2_000_000  # vertex pairs per numpy block when completing the graph
-_TOPK = 8  # candidates segment-tested per open row and round in via_trees_many
 
 
 def _separates(
@@ -67,18 +65,6 @@ def _crossing_xy(geoms: list[object], a: FloatArray, c: FloatArray) -> BoolArray
         hit = tree.query(lines, predicate="intersects")[0]
         out[k[hit]] = True
     return out
-
-
-@dataclass
-class _TreeJob:
-    """One point's lazy minimum over its visible vertices (``via_trees_many``)."""
-
-    p: FloatArray
-    cand: IntArray  # the vertices p sees (tangent test passed)
-    val: FloatArray  # rows x candidates: |p - v| + tree[row, v]; inf once v is blocked
-    state: npt.NDArray[np.int8]  # per candidate: 0 untested, 1 free, -1 blocked
-    rows: IntArray  # rows still open
-    out: FloatArray  # the answer per row
 
 
 class CompletedGraph:
@@ -278,58 +264,92 @@ class CompletedGraph:
                 self._trees[p] = np.ascontiguousarray(dist[k, :n])
         return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
 
+    def seen_many(self, points: Sequence[FloatArray]) -> tuple[IntArray, IntArray]:
+        """:meth:`Corners.seen_from_point` of every point in one compiled call: point
+        ``k``'s tangent corners at ``ids[at[k]:at[k + 1]]``."""
+        X, Y, upx, upy, unx, uny = self.c.cols
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        ids, at = kern.seen_many(
+            np.ascontiguousarray(pts[:, 0]),
+            np.ascontiguousarray(pts[:, 1]),
+            X,
+            Y,
+            upx,
+            upy,
+            unx,
+            uny,
+            self.c.alive,
+            ANGLE_EPS,
+        )
+        return np.asarray(ids, dtype=np.int64), np.asarray(at, dtype=np.int64)
+
     def via_trees_many(
         self, points: Sequence[FloatArray], trees: FloatArray, rows: Sequence[IntArray]
     ) -> list[FloatArray]:
         """For each free point ``p`` and its rows ``r`` of ``trees``: ``min over the
-        vertices v that p sees of |p - v| + trees[r[k], v]`` for every k (m), gathering
-        only the columns of the vertices p sees. Lazy: each round takes every
-        row's best candidate not known to be blocked and segment-tests the untested ones,
-        those of all the points together in one call; a row is done when its best candidate
-        is visible (every better one was tested blocked), so only a few segments near the
-        optimum are ever tested."""
-        outs = [np.full(len(r), np.inf) for r in rows]
-        jobs: list[_TreeJob] = []
-        for p, r, out in zip(points, rows, outs, strict=True):
+        vertices v that p sees of |p - v| + trees[r[k], v]`` for every k (m), ``inf`` if
+        none is finite. One compiled call for all the points
+        (:func:`uavfleet.planning._kernel.via_trees`): each row takes its best candidate
+        not known to be blocked and segment-tests it (once per point and vertex), until
+        its best is free, so only a few segments near each optimum are ever tested.
+        :meth:`via_trees_reference` is the plain definition it must equal."""
+        if not len(points):
+            return []
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        ids, at = self.seen_many(pts)
+        owner = np.repeat(np.arange(len(pts)), np.diff(at))
+        cxy = self.c.xy[ids]
+        dc = np.hypot(*(cxy - pts[owner]).T)  # as |p - v| in the reference: same floats
+        rat = np.zeros(len(rows) + 1, dtype=np.int64)
+        rat[1:] = np.cumsum([len(r) for r in rows])
+        flat = (
+            np.concatenate([np.asarray(r, dtype=np.int64) for r in rows])
+            if rat[-1]
+            else np.zeros(0, dtype=np.int64)
+        )
+        g = self.c.grid
+        out, tick = kern.via_trees(
+            np.ascontiguousarray(pts[:, 0]),
+            np.ascontiguousarray(pts[:, 1]),
+            at,
+            ids,
+            np.ascontiguousarray(dc),
+            np.ascontiguousarray(cxy[:, 0]),
+            np.ascontiguousarray(cxy[:, 1]),
+            np.ascontiguousarray(trees, dtype=np.float64),
+            rat,
+            flat,
+            g.ax,
+            g.ay,
+            g.bx,
+            g.by,
+            g.x0,
+            g.y0,
+            g.inv,
+            g.nx,
+            g.ny,
+            g.start,
+            g.items,
+            g.stamp,
+            g.tick,
+        )
+        g.tick = int(tick) + 1
+        return [np.asarray(out[rat[k] : rat[k + 1]]) for k in range(len(rows))]
+
+    def via_trees_reference(
+        self, points: Sequence[FloatArray], trees: FloatArray, rows: Sequence[IntArray]
+    ) -> list[FloatArray]:
+        """:meth:`via_trees_many` by its definition, for tests: every tangent vertex of
+        each point segment-tested with shapely (the Blocker's predicate), then the
+        minimum of ``|p - v| + trees[r, v]`` over the free ones."""
+        outs: list[FloatArray] = []
+        for p, r in zip(points, rows, strict=True):
             cand = self.c.seen_from_point(p)
-            if len(cand) == 0 or len(r) == 0:
+            free = self.c.blocker.segments_free(np.broadcast_to(p, (len(cand), 2)), self.c.xy[cand])
+            vis = cand[free]
+            if len(vis) == 0 or len(r) == 0:
+                outs.append(np.full(len(r), np.inf))
                 continue
-            val = trees[np.ix_(r, cand)] + np.hypot(*(self.c.xy[cand] - p).T)[None, :]
-            state = np.zeros(len(cand), dtype=np.int8)
-            jobs.append(_TreeJob(p, cand, val, state, np.arange(len(r)), out))
-        while jobs:
-            batch: list[tuple[_TreeJob, IntArray]] = []
-            for job in jobs:
-                sub = job.val if len(job.rows) == len(job.val) else job.val[job.rows]
-                best = np.argmin(sub, axis=1)
-                bval = sub[np.arange(len(job.rows)), best]
-                fin = np.isfinite(bval)
-                rows, best, bval = job.rows[fin], best[fin], bval[fin]
-                done = job.state[best] == 1
-                job.out[rows[done]] = bval[done]
-                job.rows = rows[~done]
-                if not len(job.rows):
-                    continue
-                # each open row's TOPK best candidates (its best among them, untested)
-                rem = sub[fin][~done]
-                if rem.shape[1] > _TOPK:
-                    top = np.argpartition(rem, _TOPK - 1, axis=1)[:, :_TOPK]
-                    picks = top[np.isfinite(np.take_along_axis(rem, top, axis=1))]
-                else:
-                    picks = np.nonzero(np.isfinite(rem).any(axis=0))[0]
-                test = np.unique(picks)
-                batch.append((job, test[job.state[test] == 0]))
-            if not batch:
-                break
-            free = self.c.grid.free(
-                np.concatenate([np.broadcast_to(job.p, (len(test), 2)) for job, test in batch]),
-                np.concatenate([self.c.xy[job.cand[test]] for job, test in batch]),
-            )
-            at = 0
-            for job, test in batch:
-                f = free[at : at + len(test)]
-                at += len(test)
-                job.state[test] = np.where(f, 1, -1)
-                job.val[:, test[~f]] = np.inf
-            jobs = [job for job, _ in batch]
+            val = trees[np.ix_(r, vis)] + np.hypot(*(self.c.xy[vis] - p).T)[None, :]
+            outs.append(val.min(axis=1))
         return outs

@@ -79,3 +79,37 @@ def test_planner_costs_ask_only_for_what_is_missing():
     assert oracle.queries == 2
     oracle.costs(o[::-1], [(12.0, 5.0), d[0]])
     assert oracle.queries == 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.frozensets(st.sampled_from(["cam", "lidar", "drop"]), max_size=2),
+            st.frozensets(st.sampled_from(["t0", "t1", "t2", "t3", "zz"]), max_size=3),
+        ),
+        max_size=5,
+    ),
+    st.lists(st.sampled_from([None, "cam", "lidar", "drop", "gas"]), max_size=6),
+    st.booleans(),
+)
+def test_character_costs_equal_the_per_pair_rule(agent_specs, task_types, duplicate):
+    """The block-wise ``J_character`` equals ``capable`` and the configured extra pair
+    by pair: typed and untyped tasks, unlisted types, excluded tasks (also ids that are
+    not open), a task id listed twice."""
+    from uavfleet.assignment.costs import capable, character_costs
+
+    agents = tuple(
+        Agent(f"u{k}", (0.0, 0.0), caps, excluded_tasks=ex)
+        for k, (caps, ex) in enumerate(agent_specs)
+    )
+    tasks = [Task(f"t{k}", (float(k), 0.0), ty) for k, ty in enumerate(task_types)]
+    if duplicate and tasks:
+        tasks.append(Task(tasks[0].id, (9.0, 9.0), "cam"))
+    cfg = AssignmentConfig(character_costs={"cam": 3.5, "lidar": 0.0, "drop": 12.0})
+    got = character_costs(agents, tasks, cfg)
+    assert got.shape == (len(agents), len(tasks))
+    for i, a in enumerate(agents):
+        for j, t in enumerate(tasks):
+            extra = cfg.character_costs.get(t.type, 0.0) if t.type is not None else 0.0
+            assert got[i, j] == (extra if capable(a, t) else math.inf)

@@ -266,3 +266,36 @@ def test_compiled_tree_minimum_equals_its_definition(seed: int) -> None:
     for f, s in zip(fast, slow, strict=True):
         assert f.tolist() == s.tolist()  # bit for bit: the same sums, the same minimum
     assert any(np.isfinite(f).any() for f in fast)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_vectorised_point_checks_equal_the_per_point_ones(seed: int) -> None:
+    """``Blocker.points_free`` and ``Regions.locate_many`` (one query for all of a
+    matrix's endpoints) equal the per-point checks, pockets and nested walls included,
+    points on boundaries too."""
+    from uavfleet.planning._common import Regions
+
+    rng = np.random.default_rng(1300 + seed)
+    walls = [
+        *_walls(),
+        box(8, 8, 22, 10),
+        box(8, 20, 22, 22),
+        box(8, 10, 10, 20),
+        box(20, 10, 22, 20),
+    ]
+    obs = [*walls, *random_obstacles(6, rng, spacing=30.0)]
+    ip = IntersectionPlanner(obs, margin=0.5)
+    polys = list(ip.obstacle_map.local_polygons)
+    regions = Regions.of(polys)
+    assert regions.holes  # pockets exist
+    pts = np.concatenate(
+        [
+            rng.uniform(-60, 60, (300, 2)),
+            np.asarray([(15.0, 15.0), (5.0, 15.0), (-0.5, 15.0), (0.0, 0.0)]),
+        ]
+    )
+    blk = ip._corners.blocker
+    assert blk.points_free(pts).tolist() == [blk.point_free(tuple(p)) for p in pts.tolist()]
+    assert regions.locate_many(pts).tolist() == [regions.locate(tuple(p)) for p in pts.tolist()]
+    assert len(set(regions.locate_many(pts).tolist())) >= 3
+    assert blk.points_free(pts[:0]).shape == (0,) and regions.locate_many(pts[:0]).shape == (0,)

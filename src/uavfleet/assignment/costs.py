@@ -160,11 +160,25 @@ def character_costs(
 ) -> FloatMatrix:
     """``J_character`` (m-equivalent) per UAV x task: ``config.character_costs[task.type]``
     (0 for an untyped task or an unlisted type), ``inf`` where the UAV lacks the task's type."""
-    out = np.zeros((len(agents), len(tasks)), dtype=np.float64)
+    extra = [
+        float(config.character_costs.get(t.type, 0.0)) if t.type is not None else 0.0 for t in tasks
+    ]
+    out = np.tile(np.asarray(extra, dtype=np.float64).reshape(1, -1), (len(agents), 1))
+    # whole blocks at a time (the rule of :func:`capable`): a typed task's column is inf
+    # for the UAVs lacking its type, and a UAV's row for the tasks it excluded
+    cols_of: dict[str, list[int]] = {}
+    by_type: dict[str, list[int]] = {}
     for j, t in enumerate(tasks):
-        extra = float(config.character_costs.get(t.type, 0.0)) if t.type is not None else 0.0
-        for i, a in enumerate(agents):
-            out[i, j] = extra if capable(a, t) else math.inf
+        cols_of.setdefault(t.id, []).append(j)
+        if t.type is not None:
+            by_type.setdefault(t.type, []).append(j)
+    for ty, cols in by_type.items():
+        lacking = [i for i, a in enumerate(agents) if ty not in a.capabilities]
+        if lacking:
+            out[np.ix_(lacking, cols)] = math.inf
+    for i, a in enumerate(agents):
+        for tid in a.excluded_tasks:
+            out[i, cols_of.get(tid, [])] = math.inf
     return out
 
 

@@ -38,7 +38,6 @@ matching that takes the cheapest remaining feasible ``(cost, uav id, task id)`` 
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -81,7 +80,7 @@ class NegotiationAgent:
         self.row = [float(c) for c in row]
         arr = np.asarray(self.row, dtype=np.float64)
         order = np.argsort(arr, kind="stable")
-        self._order = [int(j) for j in order if math.isfinite(arr[j])]
+        self._order = order[np.isfinite(arr[order])].tolist()
         self._ptr = 0
         self._claims: dict[int, tuple[float, int]] = {}
         self._pending: int | None = None

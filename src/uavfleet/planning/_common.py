@@ -356,6 +356,13 @@ class Blocker:
             return True
         return len(self._tree.query(ShPoint(p), predicate="intersects")) == 0
 
+    def points_free(self, pts: FloatArray) -> BoolArray:
+        """Vectorised :meth:`point_free` over an ``(n, 2)`` array."""
+        free = np.ones(len(pts), dtype=bool)
+        if len(pts) and self._tree is not None:
+            free[self._tree.query(shapely.points(pts), predicate="intersects")[0]] = False
+        return free
+
     def segment_free(self, a: Point, b: Point) -> bool:
         if self._tree is None:
             return True
@@ -426,6 +433,21 @@ class Regions:
         if len(hits) == 0:
             return -1
         return int(min(hits, key=lambda i: (self.holes[int(i)].area, int(i))))
+
+    def locate_many(self, pts: FloatArray) -> IntArray:
+        """Vectorised :meth:`locate` over an ``(n, 2)`` array."""
+        out = np.full(len(pts), -1, dtype=np.int64)
+        if self.tree is None or not len(pts):
+            return out
+        pi, hi = self.tree.query(shapely.points(pts), predicate="intersects")
+        if len(pi):
+            area = np.array([h.area for h in self.holes])[hi]
+            order = np.lexsort((hi, area, pi))  # per point: smallest hole, then lowest id
+            pi, hi = pi[order], hi[order]
+            first = np.ones(len(pi), dtype=bool)
+            first[1:] = pi[1:] != pi[:-1]
+            out[pi[first]] = hi[first]
+        return out
 
 
 def screen(

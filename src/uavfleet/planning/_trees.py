@@ -264,9 +264,10 @@ class CompletedGraph:
                 self._trees[p] = np.ascontiguousarray(dist[k, :n])
         return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
 
-    def seen_many(self, points: Sequence[FloatArray]) -> tuple[IntArray, IntArray]:
+    def seen_many(self, points: FloatArray) -> tuple[IntArray, IntArray]:
         """:meth:`Corners.seen_from_point` of every point in one compiled call: point
-        ``k``'s tangent corners at ``ids[at[k]:at[k + 1]]``."""
+        ``k``'s (row ``k`` of the ``(n, 2)`` array) tangent corners at
+        ``ids[at[k]:at[k + 1]]``."""
         X, Y, upx, upy, unx, uny = self.c.cols
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         ids, at = kern.seen_many(

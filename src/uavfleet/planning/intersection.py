@@ -252,20 +252,20 @@ class IntersectionPlanner(EditableMap):
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:
             return out
-        d_ok = np.array([self._corners.blocker.point_free(d) for d in ds], dtype=bool)
-        d_reg = np.array([self._regions.locate(d) for d in ds])
         dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        o_reg = self._regions.locate_many(oxy)
         # the straight lines of every origin, in one segment test
         wants: list[tuple[int, IntArray]] = []
-        for i, o in enumerate(os_):
-            if not self._corners.blocker.point_free(o):
-                continue
-            want = np.nonzero(d_ok & (d_reg == self._regions.locate(o)))[0]
+        for i in np.flatnonzero(o_ok).tolist():
+            want = np.nonzero(d_ok & (d_reg == o_reg[i]))[0]
             if len(want):
                 wants.append((i, want))
         if not wants:
             return out
-        oxy = np.asarray(os_, dtype=float)
         starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
         ends = np.concatenate([dxy[w] for _, w in wants])
         free_all = self._corners.grid.free(starts, ends)  # free endpoints

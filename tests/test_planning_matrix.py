@@ -299,3 +299,33 @@ def test_vectorised_point_checks_equal_the_per_point_ones(seed: int) -> None:
     assert regions.locate_many(pts).tolist() == [regions.locate(tuple(p)) for p in pts.tolist()]
     assert len(set(regions.locate_many(pts).tolist())) >= 3
     assert blk.points_free(pts[:0]).shape == (0,) and regions.locate_many(pts[:0]).shape == (0,)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_trees_equal_scipy_bit_for_bit(seed: int) -> None:
+    """The compiled Dijkstra per destination equals scipy's multi-source Dijkstra over
+    the same graph exactly (the same sums, so equal floats), on seeded maps, after an
+    obstacle is added (edges blocked, vertices dead and new) and after one is removed,
+    with unreachable vertices (a closed pocket) and coincident destinations."""
+    rng = np.random.default_rng(1400 + seed)
+    n = int(rng.integers(10, 25))
+    obs = {f"o{k}": p for k, p in enumerate(random_obstacles(n, rng, spacing=40.0))}
+    obs.update({f"w{k}": w for k, w in enumerate(_walls())})
+    ip = IntersectionPlanner(obs, margin=1.0, graph_min_pairs=1)
+    side = map_side(n, 40.0)
+    pts = random_points(50, rng, side)
+    o, d = pts[:6], [*pts[6:], pts[7], (15.0, 15.0)]
+    g = ip._graph
+    for step in range(3):
+        ip.lengths(o, d)
+        free = [p for p in d if ip._corners.blocker.point_free(ip.obstacle_map.to_local(p, "p"))]
+        loc = [ip.obstacle_map.to_local(p, "p") for p in free]
+        fast = g.trees_for(loc)
+        slow = g.trees_reference(loc)
+        assert fast.shape == slow.shape
+        assert np.array_equal(fast, slow)
+        assert np.isinf(fast).any() and np.isfinite(fast).any()
+        if step == 0:
+            ip.add_obstacle("pop", box(side * 0.3, side * 0.3, side * 0.6, side * 0.4))
+        else:
+            ip.remove_obstacle(f"o{step}")

@@ -684,3 +684,117 @@ def via_trees(
                     out[q] = bv
                     break
     return out, tick
+
+
+@njit(cache=True)
+def _heap_push(hk, hv, size, key, v):
+    """Push ``(key, v)`` on the binary min-heap ``hk, hv`` of ``size`` entries."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 1
+        if hk[parent] <= key:
+            break
+        hk[i] = hk[parent]
+        hv[i] = hv[parent]
+        i = parent
+    hk[i] = key
+    hv[i] = v
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(hk, hv, size):
+    """Remove the least entry of the heap; returns it and the new size."""
+    key, v = hk[0], hv[0]
+    size -= 1
+    lk, lv = hk[size], hv[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and hk[c + 1] < hk[c]:
+            c += 1
+        if hk[c] >= lk:
+            break
+        hk[i] = hk[c]
+        hv[i] = hv[c]
+        i = c
+    if size > 0:
+        hk[i] = lk
+        hv[i] = lv
+    return key, v, size
+
+
+@njit(cache=True)
+def point_trees(indptr, indices, weights, n, at, ids, dist0):
+    """Dijkstra from each point ``k`` over the graph on ``n`` vertices (CSR ``indptr,
+    indices, weights``, m) that the point joins by edges to ``ids[at[k]:at[k + 1]]`` of
+    lengths ``dist0``: row ``k`` of the answer is the shortest length (m) from every
+    vertex to point ``k``, inf if unreachable (a binary heap in arrays, lazy deletion).
+    Each vertex's value is the least ``value[u] + w(u, v)`` over its neighbours, the same
+    sums in the same floats as any exact Dijkstra, so rows equal scipy's bit for bit."""
+    m = len(at) - 1
+    out = np.full((m, n), np.inf)
+    cap = len(indices) + len(ids) + 1
+    hk = np.empty(cap, dtype=np.float64)
+    hv = np.empty(cap, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    for k in range(m):
+        d = out[k]
+        done[:] = False
+        size = 0
+        for q in range(at[k], at[k + 1]):
+            v = ids[q]
+            if dist0[q] < d[v]:
+                d[v] = dist0[q]
+                size = _heap_push(hk, hv, size, dist0[q], v)
+        while size > 0:
+            key, v, size = _heap_pop(hk, hv, size)
+            if done[v] or key > d[v]:
+                continue
+            done[v] = True
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                if done[u]:
+                    continue
+                nd = key + weights[e]
+                if nd < d[u]:
+                    d[u] = nd
+                    size = _heap_push(hk, hv, size, nd, u)
+    return out
+
+
+def warm_up() -> None:
+    """Load (or compile, once per machine) the kernels of the many-query mechanism, so
+    the first assignment event does not pay for it."""
+    z = np.zeros(1)
+    zi = np.zeros(1, dtype=np.int64)
+    at = np.array([0, 1], dtype=np.int64)
+    seen_many(z, z, z, z, z, z, z, z, np.ones(1, dtype=np.bool_), 1e-9)
+    point_trees(np.zeros(2, dtype=np.int64), zi[:0], z[:0], 1, at, zi, np.ones(1))
+    via_trees(
+        z,
+        z,
+        at,
+        zi,
+        z,
+        z,
+        z,
+        np.zeros((1, 1)),
+        at,
+        zi,
+        z[:0],
+        z[:0],
+        z[:0],
+        z[:0],
+        0.0,
+        0.0,
+        1.0,
+        1,
+        1,
+        np.zeros(2, dtype=np.int64),
+        zi[:0],
+        zi[:0],
+        0,
+    )

@@ -82,6 +82,10 @@ class CompletedGraph:
         self._trees: dict[Point, FloatArray] = {}
         # per destination point: its tangent candidates (corner ids) and which it sees
         self._pvis: dict[Point, tuple[IntArray, BoolArray]] = {}
+        # the free edges as CSR (indptr, indices, lengths) over ``n`` vertices, until the
+        # graph changes
+        self._csr: tuple[int, IntArray, IntArray, FloatArray] | None = None
+        kern.warm_up()
 
     def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
         """Which segments ``xy[u]-xy[w]`` intersect any of ``geoms``."""
@@ -109,6 +113,7 @@ class CompletedGraph:
             free[k] = self.c.grid.free(self.c.xy[hi[k]], self.c.xy[lo[k]])
         self._g_hi, self._g_lo, self._g_free = hi, lo, free
         self._trees.clear()
+        self._csr = None
 
     def complete(self) -> None:
         """Add every bitangent pair of the live vertices not covered yet (ids >= ``_g_n``)
@@ -157,6 +162,7 @@ class CompletedGraph:
         self._g_free = np.concatenate([self._g_free, fresh])
         self._g_n = n_all
         self._trees.clear()
+        self._csr = None
 
     def _graph_edges(self) -> tuple[IntArray, IntArray, FloatArray]:
         """Free edges of the completed graph, both directions, with lengths (m)."""
@@ -239,30 +245,86 @@ class CompletedGraph:
             wanted = set(keep)
             self._pvis = {k: v for k, v in self._pvis.items() if k in wanted}
 
+    def _csr_graph(self) -> tuple[int, IntArray, IntArray, FloatArray]:
+        """The free edges of the completed graph, both directions, as CSR over every
+        vertex id (kept until the graph changes)."""
+        n = len(self.c.xy)
+        if self._csr is None or self._csr[0] != n:
+            r, c, w = self._graph_edges()
+            order = np.argsort(r, kind="stable")
+            indptr = np.searchsorted(r[order], np.arange(n + 1)).astype(np.int64)
+            self._csr = (
+                n,
+                indptr,
+                np.ascontiguousarray(c[order], dtype=np.int64),
+                np.ascontiguousarray(w[order]),
+            )
+        return self._csr
+
+    def _visible_many(self, points: list[Point]) -> None:
+        """Fill the per-point visible sets (see :meth:`_visible_vertices`) of the points
+        not cached yet: their tangent corners in one compiled call, their segments in one
+        segment test."""
+        new = [p for p in points if p not in self._pvis]
+        if not new:
+            return
+        pts = np.asarray(new, dtype=np.float64).reshape(-1, 2)
+        ids, at = self.seen_many(pts)
+        owner = np.repeat(np.arange(len(new)), np.diff(at))
+        free = self.c.grid.free(pts[owner], self.c.xy[ids])
+        for k, p in enumerate(new):
+            self._pvis[p] = (ids[at[k] : at[k + 1]], free[at[k] : at[k + 1]])
+
+    def _point_edges(self, points: list[Point]) -> tuple[IntArray, IntArray, FloatArray]:
+        """Each point's edges to the vertices it sees, flat (point ``k``'s at
+        ``ids[at[k]:at[k + 1]]``) with their lengths (m, at least 1e-300)."""
+        self._visible_many(points)
+        at = np.zeros(len(points) + 1, dtype=np.int64)
+        parts, dists = [], []
+        for k, p in enumerate(points):
+            ids, dist = self._visible_vertices(np.asarray(p, dtype=float))
+            parts.append(ids)
+            dists.append(np.maximum(dist, 1e-300))
+            at[k + 1] = at[k] + len(ids)
+        if not points:
+            return at, np.zeros(0, dtype=np.int64), np.zeros(0)
+        return at, np.concatenate(parts).astype(np.int64), np.concatenate(dists)
+
     def trees_for(self, points: list[Point]) -> FloatArray:
         """Rows ``[k, v]``: shortest length (m) from vertex ``v`` to ``points[k]`` over the
-        completed graph (inf if unreachable). Computed by one multi-source Dijkstra for
-        the points without a cached tree; cached until the map changes."""
-        n = len(self.c.xy)
+        completed graph (inf if unreachable). Computed by the compiled Dijkstra
+        (:func:`uavfleet.planning._kernel.point_trees`, one per point without a cached
+        tree) over the graph's CSR kept between calls; cached until the map changes.
+        :meth:`trees_reference` is scipy's answer it must equal."""
         missing = [p for p in dict.fromkeys(points) if p not in self._trees]
         if missing:
-            r0, c0, w0 = self._graph_edges()
-            rows, cols, ws = [r0], [c0], [w0]
+            n, indptr, indices, weights = self._csr_graph()
+            at, ids, dist0 = self._point_edges(missing)
+            rows = kern.point_trees(indptr, indices, weights, n, at, ids, dist0)
             for k, p in enumerate(missing):
-                ids, dist = self._visible_vertices(np.asarray(p, dtype=float))
-                rows.append(np.full(len(ids), n + k, dtype=np.int64))
-                cols.append(ids)
-                ws.append(np.maximum(dist, 1e-300))
-            m = n + len(missing)
-            graph = coo_matrix(
-                (np.concatenate(ws), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m)
-            ).tocsr()
-            # directed: edges leave a destination node but never enter one, so no tree
-            # runs through another destination
-            dist = np.atleast_2d(dijkstra(graph, directed=True, indices=np.arange(n, m)))
-            for k, p in enumerate(missing):
-                self._trees[p] = np.ascontiguousarray(dist[k, :n])
+                self._trees[p] = rows[k]
+        n = len(self.c.xy)
         return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def trees_reference(self, points: list[Point]) -> FloatArray:
+        """:meth:`trees_for` by scipy (one multi-source Dijkstra over the graph with the
+        points as extra nodes whose edges only leave them), uncached, for tests."""
+        n = len(self.c.xy)
+        r0, c0, w0 = self._graph_edges()
+        rows, cols, ws = [r0], [c0], [w0]
+        for k, p in enumerate(points):
+            ids, dist = self._visible_vertices(np.asarray(p, dtype=float))
+            rows.append(np.full(len(ids), n + k, dtype=np.int64))
+            cols.append(ids)
+            ws.append(np.maximum(dist, 1e-300))
+        m = n + len(points)
+        graph = coo_matrix(
+            (np.concatenate(ws), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m)
+        ).tocsr()
+        # directed: edges leave a point's node but never enter one, so no tree runs
+        # through another point
+        dist = np.atleast_2d(dijkstra(graph, directed=True, indices=np.arange(n, m)))
+        return np.asarray(dist[:, :n]).reshape(len(points), n)
 
     def seen_many(self, points: FloatArray) -> tuple[IntArray, IntArray]:
         """:meth:`Corners.seen_from_point` of every point in one compiled call: point

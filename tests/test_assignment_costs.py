@@ -113,3 +113,25 @@ def test_character_costs_equal_the_per_pair_rule(agent_specs, task_types, duplic
         for j, t in enumerate(tasks):
             extra = cfg.character_costs.get(t.type, 0.0) if t.type is not None else 0.0
             assert got[i, j] == (extra if capable(a, t) else math.inf)
+
+
+def test_a_popup_on_a_cached_task_to_task_path_changes_its_cost():
+    """Task-to-task costs are cached across events; a pop-up that blocks the cached
+    shortest path (straight, or around a wall through the graph) changes them to the
+    new shortest length, and a pop-up elsewhere changes nothing."""
+    walls = {"wall": WALL, "far": [(40.0, 40.0), (42.0, 40.0), (42.0, 42.0), (40.0, 42.0)]}
+    planner = planning.IntersectionPlanner(walls, margin=1.0, graph_min_pairs=1)
+    oracle = PlannerCosts(planner)
+    tasks = [(0.0, 5.0), (10.0, 5.0), (0.0, 20.0), (10.0, 20.0), (0.0, -20.0)]
+    before = oracle.costs(tasks, tasks)
+    assert before[2, 3] == pytest.approx(10.0)  # straight, above the wall
+    assert before[0, 1] > 10.0  # around the wall, over its top end (the nearer)
+    planner.add_obstacle("far2", [(60.0, 60.0), (62.0, 60.0), (62.0, 62.0), (60.0, 62.0)])
+    assert np.array_equal(oracle.costs(tasks, tasks), before)
+    # a pop-up across the top end of the wall: the way around it over the top is gone
+    planner.add_obstacle("pop", [(3.0, 10.0), (7.0, 10.0), (7.0, 25.0), (3.0, 25.0)])
+    after = oracle.costs(tasks, tasks)
+    ref = planning.VisibilityGraphPlanner(planner.obstacle_map).lengths(tasks, tasks)
+    np.testing.assert_allclose(after, ref, rtol=1e-9)
+    assert after[2, 3] > before[2, 3] + 1.0 and after[0, 1] > before[0, 1]
+    assert after[0, 1] == pytest.approx(planner.plan(tasks[0], tasks[1]).length, rel=1e-9)

@@ -329,3 +329,49 @@ def test_compiled_trees_equal_scipy_bit_for_bit(seed: int) -> None:
             ip.add_obstacle("pop", box(side * 0.3, side * 0.3, side * 0.6, side * 0.4))
         else:
             ip.remove_obstacle(f"o{step}")
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_trees_repaired_after_popups_equal_fresh_ones(seed: int) -> None:
+    """Pop-ups (alone, merging with a building, two between uses) keep the trees and
+    repair them: every tree equals scipy's fresh one over the new graph, the matrix equals
+    the oracle's; so after a removal (trees dropped if it frees a segment)."""
+    rng = np.random.default_rng(1500 + seed)
+    n = int(rng.integers(12, 25))
+    obs = random_obstacles(n, rng, spacing=40.0)
+    ip = IntersectionPlanner({f"o{k}": p for k, p in enumerate(obs)}, margin=2.0, graph_min_pairs=1)
+    side = map_side(n, 40.0)
+    pts = random_points(60, rng, side)
+    o, d = pts[:10], pts[10:]
+    g = ip._graph
+    ip.lengths(o, d)
+    pops = random_obstacles(6, rng, spacing=side / 3)
+    near = obs[int(rng.integers(0, n))]
+    cx, cy = np.asarray(near, dtype=float).reshape(-1, 2).mean(axis=0)  # overlaps it: a merge
+    merged = box(cx - 3, cy - 3, cx + 12, cy + 12)
+    steps: list[list[tuple[str, object]]] = [
+        [("p0", pops[0])],
+        [("m", merged)],
+        [("p1", pops[1]), ("p2", pops[2])],
+        [("p3", pops[3])],
+    ]
+    repaired = 0
+    for adds in steps:
+        for oid, poly in adds:
+            ip.add_obstacle(oid, poly)
+        o = [(x + float(rng.normal()) * 4, y + float(rng.normal()) * 4) for x, y in o]
+        stale = g._stale
+        _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+        repaired += stale
+        loc = list(g._trees)
+        fast = g.trees_for(loc)
+        slow = g.trees_reference(loc)
+        assert np.array_equal(np.isinf(fast), np.isinf(slow))
+        fin = np.isfinite(slow)
+        np.testing.assert_allclose(fast[fin], slow[fin], rtol=1e-12, atol=0)
+    assert repaired == len(steps)  # the trees were kept and repaired every time
+    # a removal: dropped when it frees a segment, else repaired like an add
+    ip.remove_obstacle("p0")
+    _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
+    loc = list(g._trees)
+    np.testing.assert_allclose(g.trees_for(loc), g.trees_reference(loc), rtol=1e-12, atol=0)

@@ -727,28 +727,55 @@ def _heap_pop(hk, hv, size):
 
 
 @njit(cache=True)
-def point_trees(indptr, indices, weights, n, at, ids, dist0):
-    """Dijkstra from each point ``k`` over the graph on ``n`` vertices (CSR ``indptr,
+def point_trees(indptr, indices, weights, n, at, ids, dist0, out, pred, keep, new):
+    """Dijkstra to each point ``k`` over the graph on ``n`` vertices (CSR ``indptr,
     indices, weights``, m) that the point joins by edges to ``ids[at[k]:at[k + 1]]`` of
-    lengths ``dist0``: row ``k`` of the answer is the shortest length (m) from every
-    vertex to point ``k``, inf if unreachable (a binary heap in arrays, lazy deletion).
-    Each vertex's value is the least ``value[u] + w(u, v)`` over its neighbours, the same
-    sums in the same floats as any exact Dijkstra, so rows equal scipy's bit for bit."""
+    lengths ``dist0``: row ``k`` of ``out`` becomes the shortest length (m) from every
+    vertex to point ``k`` (inf if unreachable) and of ``pred`` each vertex's next vertex
+    on it (-1: the point itself, -2: none), in place. A binary heap in arrays, lazy
+    deletion.
+
+    Repair after a map change: vertices with ``keep[k, v]`` are exact for the graph
+    without the ``new`` vertices (their row values stay; the other old ones start
+    unknown). First the unknown old vertices are searched from the kept ones (settled
+    from the start) with the new vertices left out; then the new vertices' edges are
+    inserted: each new vertex takes its best value through its neighbours, and every
+    improvement spreads in increasing order (a vertex of the reduced graph can get
+    shorter through a new corner even when free space only shrank). Each value is the
+    least ``value[u] + w(u, v)`` over the neighbours, the same sums in the same floats
+    as any exact Dijkstra, so with nothing kept and nothing new the rows equal scipy's
+    bit for bit."""
     m = len(at) - 1
-    out = np.full((m, n), np.inf)
     cap = len(indices) + len(ids) + 1
     hk = np.empty(cap, dtype=np.float64)
     hv = np.empty(cap, dtype=np.int64)
     done = np.zeros(n, dtype=np.bool_)
     for k in range(m):
         d = out[k]
-        done[:] = False
+        pr = pred[k]
         size = 0
+        for v in range(n):
+            done[v] = keep[k, v] or new[v]
+            if not keep[k, v]:
+                d[v] = np.inf
+                pr[v] = -2
         for q in range(at[k], at[k + 1]):
             v = ids[q]
-            if dist0[q] < d[v]:
+            if not done[v] and dist0[q] < d[v]:
                 d[v] = dist0[q]
+                pr[v] = -1
                 size = _heap_push(hk, hv, size, dist0[q], v)
+        for v in range(n):
+            if done[v] and d[v] < np.inf:
+                for e in range(indptr[v], indptr[v + 1]):
+                    u = indices[e]
+                    if done[u]:
+                        continue
+                    nd = d[v] + weights[e]
+                    if nd < d[u]:
+                        d[u] = nd
+                        pr[u] = v
+                        size = _heap_push(hk, hv, size, nd, u)
         while size > 0:
             key, v, size = _heap_pop(hk, hv, size)
             if done[v] or key > d[v]:
@@ -761,7 +788,68 @@ def point_trees(indptr, indices, weights, n, at, ids, dist0):
                 nd = key + weights[e]
                 if nd < d[u]:
                     d[u] = nd
+                    pr[u] = v
                     size = _heap_push(hk, hv, size, nd, u)
+        # the new vertices' edges: their values, then every improvement they bring
+        for q in range(at[k], at[k + 1]):
+            v = ids[q]
+            if dist0[q] < d[v]:  # a new vertex, or an old one the point sees anew
+                d[v] = dist0[q]
+                pr[v] = -1
+                if not new[v]:
+                    size = _heap_push(hk, hv, size, d[v], v)
+        for x in range(n):
+            if not new[x]:
+                continue
+            for e in range(indptr[x], indptr[x + 1]):
+                u = indices[e]
+                if not new[u] and d[u] + weights[e] < d[x]:
+                    d[x] = d[u] + weights[e]
+                    pr[x] = u
+            if d[x] < np.inf:
+                size = _heap_push(hk, hv, size, d[x], x)
+        while size > 0:
+            key, v, size = _heap_pop(hk, hv, size)
+            if key > d[v]:
+                continue
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                nd = key + weights[e]
+                if nd < d[u]:
+                    d[u] = nd
+                    pr[u] = v
+                    size = _heap_push(hk, hv, size, nd, u)
+
+
+@njit(cache=True)
+def tree_affected(pred, bad):
+    """``[k, v]``: whether vertex ``v``'s path in tree ``k`` (``pred``, as left by
+    :func:`point_trees`) meets a ``bad`` vertex (``v`` itself or one further along)."""
+    t, n = pred.shape
+    out = np.zeros((t, n), dtype=np.bool_)
+    state = np.zeros(n, dtype=np.int8)  # 0 unknown, 1 intact, 2 affected
+    chain = np.empty(n, dtype=np.int64)
+    for k in range(t):
+        state[:] = 0
+        for v in range(n):
+            s = 0
+            x = v
+            while state[x] == 0:
+                if bad[k, x]:
+                    state[x] = 2
+                    break
+                p = pred[k, x]
+                if p < 0:
+                    state[x] = 1
+                    break
+                chain[s] = x
+                s += 1
+                x = p
+            r = state[x]
+            for i in range(s):
+                state[chain[i]] = r
+        for v in range(n):
+            out[k, v] = state[v] == 2
     return out
 
 
@@ -772,7 +860,20 @@ def warm_up() -> None:
     zi = np.zeros(1, dtype=np.int64)
     at = np.array([0, 1], dtype=np.int64)
     seen_many(z, z, z, z, z, z, z, z, np.ones(1, dtype=np.bool_), 1e-9)
-    point_trees(np.zeros(2, dtype=np.int64), zi[:0], z[:0], 1, at, zi, np.ones(1))
+    point_trees(
+        np.zeros(2, dtype=np.int64),
+        zi[:0],
+        z[:0],
+        1,
+        at,
+        zi,
+        np.ones(1),
+        np.zeros((1, 1)),
+        np.zeros((1, 1), dtype=np.int64),
+        np.zeros((1, 1), dtype=np.bool_),
+        np.zeros(1, dtype=np.bool_),
+    )
+    tree_affected(np.full((1, 1), -1, dtype=np.int64), np.zeros((1, 1), dtype=np.bool_))
     via_trees(
         z,
         z,

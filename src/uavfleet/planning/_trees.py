@@ -27,6 +27,7 @@ from uavfleet.planning._corners import Corners
 from uavfleet.world import Point
 
 _PAIR_BLOCK = 2_000_000  # vertex pairs per numpy block when completing the graph
+_KEY = 1 << 31  # a pair hi > lo of vertex ids as the key hi * _KEY + lo
 
 
 def _separates(
@@ -80,6 +81,12 @@ class CompletedGraph:
         self._g_lo: IntArray = np.zeros(0, dtype=np.int64)
         self._g_free: BoolArray = np.zeros(0, dtype=bool)
         self._trees: dict[Point, FloatArray] = {}
+        # per tree: each vertex's next vertex towards the point (-1 the point, -2 none)
+        self._pred: dict[Point, IntArray] = {}
+        # after map changes that only took free space away: the trees are kept and
+        # repaired on the next use (``_refresh``); the pairs that went free -> blocked
+        self._stale = False
+        self._cut: list[IntArray] = []
         # per destination point: its tangent candidates (corner ids) and which it sees
         self._pvis: dict[Point, tuple[IntArray, BoolArray]] = {}
         # the free edges as CSR (indptr, indices, lengths) over ``n`` vertices, until the
@@ -92,28 +99,51 @@ class CompletedGraph:
         return _crossing_xy(geoms, self.c.xy[u], self.c.xy[w])
 
     def repair(self, removed: list[Polygon], added: list[object], first_new: int) -> None:
-        """Follow a map change (module doc); ``added`` are the eroded new polygons."""
-        self._repair_point_vis(removed, added, first_new)
-        if self.active:
-            self._repair_graph(removed, added)
+        """Follow a map change (module doc); ``added`` are the eroded new polygons.
 
-    def _repair_graph(self, removed: list[Polygon], added: list[object]) -> None:
+        When no segment between old vertices (or from a cached point) went from
+        blocked to free, as when a pop-up joins the map, merged with others or not, every
+        old edge left was an edge before: the trees are kept and repaired on their next
+        use (:meth:`_refresh`); otherwise (a removal) they are dropped."""
+        freed = self._repair_point_vis(removed, added, first_new)
+        if self.active:
+            freed |= self._repair_graph(removed, added)
+        if freed:
+            self._drop_trees()
+        elif self._trees:
+            self._stale = True
+        else:
+            self._cut.clear()
+
+    def _drop_trees(self) -> None:
+        self._trees.clear()
+        self._pred.clear()
+        self._stale = False
+        self._cut.clear()
+
+    def _repair_graph(self, removed: list[Polygon], added: list[object]) -> bool:
         """Keep the completed graph exact after a map change: pairs with a dead end go,
-        free pairs crossing an added polygon become blocked, blocked pairs crossing a
-        removed one are tested again. Pairs of the new vertices wait for the next
-        :meth:`complete`. The trees are dropped (distances changed)."""
+        free pairs crossing an added polygon become blocked (recorded for the trees'
+        repair), blocked pairs crossing a removed one are tested again. Pairs of the new
+        vertices wait for the next :meth:`complete`. Returns whether a pair went from
+        blocked to free."""
         alive = self.c.alive
         live = alive[self._g_hi] & alive[self._g_lo]
         hi, lo, free = self._g_hi[live], self._g_lo[live], self._g_free[live]
         fr = np.nonzero(free)[0]
-        free[fr[self._crossing(added, hi[fr], lo[fr])]] = False
+        cut = fr[self._crossing(added, hi[fr], lo[fr])]
+        free[cut] = False
+        self._cut.append(hi[cut] * _KEY + lo[cut])
         bl = np.nonzero(~free)[0]
         k = bl[self._crossing(list(removed), hi[bl], lo[bl])]
+        freed = False
         if len(k):
-            free[k] = self.c.grid.free(self.c.xy[hi[k]], self.c.xy[lo[k]])
+            again = self.c.grid.free(self.c.xy[hi[k]], self.c.xy[lo[k]])
+            free[k] = again
+            freed = bool(again.any())
         self._g_hi, self._g_lo, self._g_free = hi, lo, free
-        self._trees.clear()
         self._csr = None
+        return freed
 
     def complete(self) -> None:
         """Add every bitangent pair of the live vertices not covered yet (ids >= ``_g_n``)
@@ -161,8 +191,9 @@ class CompletedGraph:
         self._g_hi, self._g_lo = hi, lo
         self._g_free = np.concatenate([self._g_free, fresh])
         self._g_n = n_all
-        self._trees.clear()
         self._csr = None
+        if self._trees:
+            self._stale = True  # new vertices: the trees learn their values on next use
 
     def _graph_edges(self) -> tuple[IntArray, IntArray, FloatArray]:
         """Free edges of the completed graph, both directions, with lengths (m)."""
@@ -186,13 +217,14 @@ class CompletedGraph:
 
     def _repair_point_vis(
         self, removed: list[Polygon], added: list[object], first_new: int
-    ) -> None:
+    ) -> bool:
         """Keep the per-point visible sets exact after a map change, all points together:
         dead candidates go, free segments crossing an added polygon become blocked, blocked
         ones crossing a removed polygon are tested again, and the new vertices tangent from
-        the point are tested and appended."""
+        the point are tested and appended. Returns whether a segment went from blocked
+        to free."""
         if not self._pvis:
-            return
+            return False
         keys = list(self._pvis)
         alive = self.c.alive
         cands, frees, owner = [], [], []
@@ -211,8 +243,11 @@ class CompletedGraph:
         free[fr[_crossing_xy(added, a[fr], c[fr])]] = False
         bl = np.nonzero(~free)[0]
         k2 = bl[_crossing_xy(list(removed), a[bl], c[bl])]
+        freed = False
         if len(k2):
-            free[k2] = self.c.grid.free(a[k2], c[k2])
+            again = self.c.grid.free(a[k2], c[k2])
+            free[k2] = again
+            freed = bool(again.any())
         # the new vertices each point sees along a tangent segment
         new = np.arange(first_new, len(self.c.xy), dtype=np.int64)
         new = new[alive[new]]
@@ -237,6 +272,7 @@ class CompletedGraph:
             key: (cand[cuts[k] : cuts[k + 1]], free[cuts[k] : cuts[k + 1]])
             for k, key in enumerate(keys)
         }
+        return freed
 
     def trim_point_vis(self, keep: list[Point]) -> None:
         """Bound the per-point cache: once it holds far more points than the last call
@@ -296,15 +332,75 @@ class CompletedGraph:
         (:func:`uavfleet.planning._kernel.point_trees`, one per point without a cached
         tree) over the graph's CSR kept between calls; cached until the map changes.
         :meth:`trees_reference` is scipy's answer it must equal."""
+        if self._stale:
+            self._refresh()
         missing = [p for p in dict.fromkeys(points) if p not in self._trees]
-        if missing:
-            n, indptr, indices, weights = self._csr_graph()
-            at, ids, dist0 = self._point_edges(missing)
-            rows = kern.point_trees(indptr, indices, weights, n, at, ids, dist0)
-            for k, p in enumerate(missing):
-                self._trees[p] = rows[k]
         n = len(self.c.xy)
+        if missing:
+            out = np.full((len(missing), n), np.inf)
+            pred = np.full((len(missing), n), -2, dtype=np.int64)
+            self._search(missing, out, pred, np.zeros(out.shape, dtype=np.bool_))
+            for k, p in enumerate(missing):
+                self._trees[p] = out[k]
+                self._pred[p] = pred[k]
         return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def _search(
+        self,
+        points: list[Point],
+        out: FloatArray,
+        pred: IntArray,
+        keep: BoolArray,
+        new: BoolArray | None = None,
+    ) -> None:
+        """:func:`uavfleet.planning._kernel.point_trees` for ``points`` (rows of ``out``
+        and ``pred``, in place; ``keep``: the values already exact without the ``new``
+        vertices)."""
+        n, indptr, indices, weights = self._csr_graph()
+        at, ids, dist0 = self._point_edges(points)
+        if new is None:
+            new = np.zeros(n, dtype=np.bool_)
+        kern.point_trees(indptr, indices, weights, n, at, ids, dist0, out, pred, keep, new)
+
+    def _refresh(self) -> None:
+        """Repair the cached trees after map changes that freed no segment (see
+        :meth:`repair`): every old edge left was an edge before, so without the new
+        vertices a vertex whose path to the point is still intact (every vertex alive,
+        every segment free) keeps its value, and only
+        the other old ones are searched again, from the intact ones; then the new
+        vertices join (:func:`uavfleet.planning._kernel.point_trees`)."""
+        self._stale = False
+        pts = list(self._trees)
+        cut = np.unique(np.concatenate(self._cut)) if self._cut else np.zeros(0, np.int64)
+        self._cut.clear()
+        if not pts:
+            return
+        n = len(self.c.xy)
+        t = len(pts)
+        out = np.full((t, n), np.inf)
+        pred = np.full((t, n), -2, dtype=np.int64)
+        known = np.zeros((t, n), dtype=np.bool_)
+        vis = np.zeros((t, n), dtype=np.bool_)
+        for k, p in enumerate(pts):
+            row = self._trees[p]
+            out[k, : len(row)] = row
+            pred[k, : len(row)] = self._pred[p]
+            known[k, : len(row)] = True
+            vis[k, self._visible_vertices(np.asarray(p, dtype=float))[0]] = True
+        v = np.arange(n, dtype=np.int64)[None, :]
+        has = pred >= 0
+        keys = np.where(has, np.maximum(v, pred) * _KEY + np.minimum(v, pred), -1)
+        bad = ~known | ~self.c.alive[None, :]
+        bad |= has & np.isin(keys, cut)
+        bad |= (pred == -1) & ~vis
+        keep = ~kern.tree_affected(pred, bad)
+        first_new = min(len(r) for r in self._trees.values())
+        new = np.zeros(n, dtype=np.bool_)
+        new[first_new:] = self.c.alive[first_new:]
+        self._search(pts, out, pred, keep, new)
+        for k, p in enumerate(pts):
+            self._trees[p] = out[k]
+            self._pred[p] = pred[k]
 
     def trees_reference(self, points: list[Point]) -> FloatArray:
         """:meth:`trees_for` by scipy (one multi-source Dijkstra over the graph with the

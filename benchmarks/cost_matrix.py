@@ -3,12 +3,18 @@ UAV positions, destinations = task positions)`` on generated missions
 (``generate_scenario(uavs, tasks, obstacles, 10, seed)``), the intersection planner against
 the visibility graph, in the same run.
 
-Columns: build (s, constructing the planner), first (s, the first matrix), next (s, the
-same tasks with every origin moved a few metres, as at the next negotiation), pop-up (s,
-one obstacle added, then the matrix with moved origins), and the largest relative
-difference from the visibility graph's matrix over all three (inf patterns must match).
+Columns: build (s, constructing the planner), first (ms, the first matrix), next (ms,
+median of ``--repeats`` calls with the same tasks and every origin moved a few metres, as
+at the next assignment event), pop-up (ms, median of ``--repeats`` rounds of one of the
+scenario's pop-ups added, then the matrix with moved origins), and the largest relative
+difference from the visibility graph's matrix over all of them (inf patterns must match).
+Times are process CPU (the host is shared; waiting for a core is not work). The peer is
+:class:`~uavfleet.planning.VisibilityGraphPlanner` (the reduced visibility graph, scipy's
+Dijkstra from every origin, rebuilt on a map change), the oracle of the tests.
 
-    python benchmarks/cost_matrix.py [--obstacles 30,80,200] [--sizes 10x40,50x200]
+MEASURED
+
+    python benchmarks/cost_matrix.py [--obstacles 30,80,200] [--sizes 10x40,50x200] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -38,33 +44,36 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a[fin] - b[fin]) / np.maximum(np.abs(a[fin]), 1e-12)))
 
 
-def run(n_obs: int, n_uav: int, n_task: int) -> list[list[str]]:
-    sc = generate_scenario(n_uav, n_task, n_obs, 10, seed=1)
+def run(n_obs: int, n_uav: int, n_task: int, repeats: int = 5) -> list[list[str]]:
+    sc = generate_scenario(n_uav, n_task, n_obs, max(10, repeats), seed=1)
     obs = {o.id: o.shape() for o in sc.obstacles}
-    popup: Polygon = sc.popups[0].shape_at(0.0)
+    popups: list[Polygon] = [p.shape_at(0.0) for p in sc.popups[:repeats]]
     o: Pts = [u.position for u in sc.uavs]
     d: Pts = [t.position for t in sc.tasks]
     rng = np.random.default_rng(0)
-    o2, o3 = _moved(o, rng), _moved(o, rng)
+    moved = [_moved(o, rng) for _ in range(2 * repeats)]
     rows: list[list[str]] = []
     mats: dict[str, list[np.ndarray]] = {}
     for cls in (IntersectionPlanner, VisibilityGraphPlanner):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         p = cls(dict(obs), margin=sc.margin_m)
-        tb = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        m1 = p.lengths(o, d)
-        t1 = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        m2 = p.lengths(o2, d)
-        t2 = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        p.add_obstacle("popup", popup)
-        m3 = p.lengths(o3, d)
-        t3 = time.perf_counter() - t0
-        mats[p.name] = [m1, m2, m3]
-        rows.append([p.name, str(n_obs), f"{n_uav}x{n_task}", f"{tb:.3f}", f"{t1:.3f}"])
-        rows[-1] += [f"{t2:.3f}", f"{t3:.3f}"]
+        tb = time.process_time() - t0
+        t0 = time.process_time()
+        got = [p.lengths(o, d)]
+        t1 = time.process_time() - t0
+        nexts, pops = [], []
+        for k in range(repeats):
+            t0 = time.process_time()
+            got.append(p.lengths(moved[k], d))
+            nexts.append(time.process_time() - t0)
+        for k, poly in enumerate(popups):
+            t0 = time.process_time()
+            p.add_obstacle(f"popup{k}", poly)
+            got.append(p.lengths(moved[repeats + k], d))
+            pops.append(time.process_time() - t0)
+        mats[p.name] = got
+        rows.append([p.name, str(n_obs), f"{n_uav}x{n_task}", f"{tb:.3f}", f"{1e3 * t1:.1f}"])
+        rows[-1] += [f"{1e3 * np.median(nexts):.1f}", f"{1e3 * np.median(pops):.1f}"]
     ref = mats["visibility_graph"]
     for row in rows:
         err = max(_rel(r, m) for r, m in zip(ref, mats[row[0]], strict=True))
@@ -76,13 +85,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--obstacles", default="30,80,200")
     ap.add_argument("--sizes", default="10x40,50x200")
+    ap.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args()
-    head = ["planner", "obstacles", "matrix", "build s", "first s", "next s", "pop-up s", "rel err"]
+    head = ["planner", "obstacles", "matrix", "build s", "first ms", "next ms", "pop-up ms"]
+    head.append("rel err")
     rows = [head]
     for n_obs in [int(x) for x in a.obstacles.split(",")]:
         for size in a.sizes.split(","):
             nu, nt = (int(x) for x in size.split("x"))
-            rows += run(n_obs, nu, nt)
+            rows += run(n_obs, nu, nt, a.repeats)
     widths = [max(len(r[k]) for r in rows) for k in range(len(head))]
     for k, r in enumerate(rows):
         print(" | ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))

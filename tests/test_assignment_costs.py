@@ -135,3 +135,33 @@ def test_a_popup_on_a_cached_task_to_task_path_changes_its_cost():
     np.testing.assert_allclose(after, ref, rtol=1e-9)
     assert after[2, 3] > before[2, 3] + 1.0 and after[0, 1] > before[0, 1]
     assert after[0, 1] == pytest.approx(planner.plan(tasks[0], tasks[1]).length, rel=1e-9)
+
+
+def test_prepared_costs_equal_unprepared_ones():
+    """``prepare`` builds the graph and the task trees ahead; the costs asked afterwards
+    are bit for bit those of an oracle that was not prepared (and a small problem, where
+    the per-pair search is used, is left alone)."""
+    from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
+
+    rng = np.random.default_rng(77)
+    obs = random_obstacles(20, rng, spacing=40.0)
+    pts = random_points(90, rng, map_side(20, 40.0))
+    uavs, tasks = pts[:12], pts[12:]
+    cold = PlannerCosts(planning.IntersectionPlanner(obs, 2.0))
+    warm_planner = planning.IntersectionPlanner(obs, 2.0)
+    warm = PlannerCosts(warm_planner)
+    warm.prepare(tasks, len(uavs))
+    assert warm_planner._graph.built and warm_planner._graph._trees
+    assert not warm_planner._graph.active  # lengths decides, as without prepare
+    # a pop-up between prepare and the first query: the built graph is repaired too
+    pop = [(60.0, 60.0), (75.0, 60.0), (75.0, 75.0), (60.0, 75.0)]
+    for p in (warm_planner, cold.planner):
+        p.add_obstacle("pop", pop)  # type: ignore[attr-defined]
+    for k in range(3):
+        moved = [(x + k, y - k) for x, y in uavs]
+        assert np.array_equal(warm.costs(moved, tasks), cold.costs(moved, tasks))
+    ref = planning.VisibilityGraphPlanner(warm_planner.obstacle_map).lengths(uavs, tasks)
+    np.testing.assert_allclose(warm.costs(uavs, tasks), ref, rtol=1e-9)
+    small = planning.IntersectionPlanner(obs, 2.0)
+    PlannerCosts(small).prepare(tasks[:3], 2)
+    assert not small._graph.built

@@ -138,6 +138,15 @@ class PlannerCosts:
             self._rows.popitem(last=False)
         return out
 
+    def prepare(self, destinations: Sequence[Point], origins: int) -> None:
+        """Let the planner build ahead what queries from about ``origins`` points to
+        ``destinations`` need (``planner.prepare`` when it has one; the answers do not
+        change), e.g. before a mission starts, so the first assignment event does not
+        pay for it."""
+        prep = getattr(self.planner, "prepare", None)
+        if prep is not None:
+            prep([(float(x), float(y)) for x, y in destinations], int(origins))
+
     def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
         plan = getattr(self.planner, "plan", None)
         if plan is None:

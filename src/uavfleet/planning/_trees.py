@@ -8,7 +8,15 @@ segment test (the reduced visibility graph); corner ids are append-only (see
 visible sets are repaired, not rebuilt: dead pairs dropped, free pairs crossing an added
 polygon blocked, blocked pairs crossing a removed one re-tested, the new corners' pairs
 added on the next :meth:`CompletedGraph.complete`. Trees are cached per destination point
-until the map changes.
+and survive map changes that free no segment (a pop-up joining the map): a vertex whose
+tree path is intact keeps its value, the others are searched again from the intact ones,
+and the new corners' edges are inserted with their improvements spread (see
+:meth:`CompletedGraph._refresh`); a change that frees a segment drops them.
+
+One module of ~500 lines on purpose: the graph, the per-point visible sets, the trees and
+their repair share one set of caches keyed by corner id, and every map change must repair
+all of them consistently in one place; the compiled loops they call are in
+:mod:`uavfleet.planning._kernel`.
 """
 
 from __future__ import annotations
@@ -74,7 +82,8 @@ class CompletedGraph:
 
     def __init__(self, corners: Corners) -> None:
         self.c = corners
-        self.active = False  # completed at least once (then kept and repaired)
+        self.active = False  # used by ``lengths`` (then kept and used from then on)
+        self.built = False  # completed at least once (then kept and repaired)
         # bitangent pairs hi > lo among the corner ids below ``_g_n``, whether each is free
         self._g_n = 0
         self._g_hi: IntArray = np.zeros(0, dtype=np.int64)
@@ -106,7 +115,7 @@ class CompletedGraph:
         old edge left was an edge before: the trees are kept and repaired on their next
         use (:meth:`_refresh`); otherwise (a removal) they are dropped."""
         freed = self._repair_point_vis(removed, added, first_new)
-        if self.active:
+        if self.built:
             freed |= self._repair_graph(removed, added)
         if freed:
             self._drop_trees()
@@ -145,11 +154,14 @@ class CompletedGraph:
         self._csr = None
         return freed
 
-    def complete(self) -> None:
+    def complete(self, activate: bool = True) -> None:
         """Add every bitangent pair of the live vertices not covered yet (ids >= ``_g_n``)
         with its segment test, vectorised; the graph then holds all visibility edges
-        that can lie on a shortest path (the reduced visibility graph)."""
-        self.active = True
+        that can lie on a shortest path (the reduced visibility graph). ``activate``:
+        ``lengths`` uses it from now on (else it is only built ahead, see
+        :meth:`IntersectionPlanner.prepare`)."""
+        self.active = self.active or activate
+        self.built = True
         n_all = len(self.c.xy)
         if self._g_n == n_all:
             return

@@ -219,6 +219,25 @@ class IntersectionPlanner(EditableMap):
             return done(PlanStatus.NO_PATH, n=n)
         return done(PlanStatus.EXACT, self._path(s, g, last), n)
 
+    def prepare(self, destinations: Sequence[Point], origins: int) -> None:
+        """Build ahead what :meth:`lengths` from about ``origins`` points to
+        ``destinations`` may use, when it could use trees for so many pairs (see
+        :meth:`lengths`): the completed graph and the destinations' trees, kept and
+        repaired like the rest. Whether ``lengths`` uses them stays its own decision (the
+        same as without ``prepare``), so its answers are the same."""
+        m = self.obstacle_map
+        self._sync()
+        ds = [
+            m.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+            for k, p in enumerate(destinations)
+        ]
+        if not ds or not self._use_graph(len(ds) * int(origins)):
+            return
+        dxy = np.asarray(ds, dtype=float)
+        free = self._corners.blocker.points_free(dxy)
+        self._graph.complete(activate=False)
+        self._graph.trees_for([d for d, ok in zip(ds, free.tolist(), strict=True) if ok])
+
     def lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> npt.NDArray[np.float64]:

@@ -115,6 +115,11 @@ class Tasking:
         self.plan_timeouts = 0
         self.makespan = 0.0  # mission time (s) of the last task completed
         self._flyable_tries: dict[tuple[str, str], int] = {}  # (uav, task) -> holds so far
+        # the cost oracle builds what the task costs need before the clock starts (the
+        # planner's graph and task trees), not in the first assignment event
+        prepare = getattr(costs, "prepare", None)
+        if prepare is not None:
+            prepare([t.position for t in scenario.tasks], len(uavs))
 
     def _emit(self, t_s: float, type_: str, **data: Any) -> None:
         self.events.append(TraceEvent(t_s, type_, data))

@@ -31,6 +31,22 @@ avoider itself is about 6 µs of a decision). Measured after (CPU, same run): a 
 85 % of the run is now in the assignment events: ``planner.lengths`` about 70 % of an
 event, the Eq. 1 character costs and the negotiation's Python most of the rest.
 
+An assignment event at 20 UAVs x 200 tasks x 40 obstacles (cProfile of the assigner's
+calls over a 60 s run): ``lengths`` 76 % of it; inside, the lazy minimum over the
+destination trees in numpy rounds (``argpartition`` per round and open row) 36 %, the
+endpoint checks (one shapely query per origin and per destination, every event) 26 %;
+outside, ``J_character`` filled pair by pair 8 % and the negotiation agents' bid order
+(a Python loop over numpy scalars) 9 %. The trees themselves (scipy Dijkstra) only
+mattered in the first event (graph completion and 200 trees) and after each pop-up (all
+200 trees again). Now: the tree minimum and the tangent scans are compiled (one call per
+event), the endpoint checks are one query, the trees are a compiled Dijkstra repaired
+after a pop-up (only the vertices whose tree path it cut, plus the new corners) and
+built with the graph when the mission is set up. Same run, process CPU per event,
+median / max, before -> after: 20x200x40 38.5 / 211 -> 10.5 / 215 ms without the set-up
+(its max is the first event, which built the graph and 200 trees), 50x200x80 98 / 848
+-> 28 / 67 ms with it; the wall-clock figures on this shared host were 3-10x the CPU
+ones (waiting for a core).
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
 """

@@ -56,7 +56,7 @@ def run(n_obs: int, n_uav: int, n_task: int, repeats: int = 5) -> list[list[str]
     mats: dict[str, list[np.ndarray]] = {}
     for cls in (IntersectionPlanner, VisibilityGraphPlanner):
         t0 = time.process_time()
-        p = cls(dict(obs), margin=sc.margin_m)
+        p = cls(dict(obs), margin_m=sc.margin_m)
         tb = time.process_time() - t0
         t0 = time.process_time()
         got = [p.lengths(o, d)]

@@ -2,7 +2,7 @@
 
 It owns the task state of the mission (every task, the open ones, who completed which,
 the unreachable ones), the negotiation requests waiting for their turn, and the counters
-and compute times of negotiations and plans. On an event it runs the assignment layer,
+and compute times of assignments and plans. On an event it runs the assignment layer,
 sets the UAVs' tasks and plans their paths (paper Fig. 4); after each tick it decides
 which tasks were completed and which UAVs stalled.
 
@@ -11,6 +11,11 @@ the simulator (it appends the events it decided to the log and changes the recor
 task, route, follower and loiter fields), and a :data:`ScheduleFn` through which it asks
 the loop for later work (a negotiation, a plan retry). It never imports or calls the
 simulator, so the loop, its heap and its priorities stay in :mod:`~uavfleet.sim.engine`.
+
+Why one module (about 500 lines): assignment and planning share the task state they
+change within one event (an award sets a task, its plan may find it unreachable, which
+frees it for the next assignment), in the order the golden runs pin; the flyable
+planning of fixed-wings lives in :mod:`~uavfleet.sim.flyable` and is only called here.
 """
 
 from __future__ import annotations
@@ -109,7 +114,7 @@ class Tasking:
         self.unreachable: set[str] = set()
         self._negotiation_at: float | None = None
         self._pending_triggers: list[str] = []
-        self.negotiations = 0
+        self.assignments = 0
         self.neg_ms: list[float] = []
         self.plan_ms: list[float] = []
         self.plan_timeouts = 0
@@ -171,8 +176,8 @@ class Tasking:
             for u in alive:
                 self.set_task(t, u, None, 0)
             return
-        self.negotiations += 1
-        k = self.negotiations
+        self.assignments += 1
+        k = self.assignments
         agents = tuple(
             Agent(
                 id=u.id,
@@ -184,6 +189,14 @@ class Tasking:
             )
             for u in alive
         )
+        observe = getattr(self.costs, "observe_poses", None)
+        if observe is not None:  # fixed-wings' legs from their pose (sim/flyable_costs.py)
+            fw = [
+                (a, u)
+                for a, u in zip(agents, alive, strict=True)
+                if self.flyable.applies(u.spec, u.driver)
+            ]
+            observe({a.position: (u.spec, u.nav_state().heading_rad) for a, u in fw})
         tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
         problem = AssignmentProblem(
             agents=agents,
@@ -201,7 +214,7 @@ class Tasking:
         self.neg_ms.append(ms)
         self._emit(
             t,
-            ev.NEGOTIATION_HELD,
+            ev.ASSIGNMENT_HELD,
             k=k,
             trigger=triggers[0],
             triggers=triggers,
@@ -251,7 +264,7 @@ class Tasking:
         self._emit(t, ev.TASK_UNREACHABLE, task=tid, uav=uid, reason=reason)
         for u in self._alive():
             if u.task == tid:
-                self.set_task(t, u, None, self.negotiations)
+                self.set_task(t, u, None, self.assignments)
 
     def mark_swallowed(self, t: float, popup_id: str) -> None:
         """Open tasks whose position the planner's map no longer leaves free (a static
@@ -279,7 +292,7 @@ class Tasking:
                 ev.TASK_ASSIGNED,
                 uav=u.id,
                 task=tid,
-                negotiation=k,
+                assignment=k,
                 cost_m=None if cost is None or not math.isfinite(cost) else round(cost, 6),
             )
             u.best_remaining, u.best_t = math.inf, t

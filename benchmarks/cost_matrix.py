@@ -12,7 +12,14 @@ Times are process CPU (the host is shared; waiting for a core is not work). The 
 :class:`~uavfleet.planning.VisibilityGraphPlanner` (the reduced visibility graph, scipy's
 Dijkstra from every origin, rebuilt on a map change), the oracle of the tests.
 
-MEASURED
+Measured (``--obstacles 40,80 --sizes 20x200,50x200 --repeats 3``; shared 2-core host
+under heavy load, CPU ms per call, both planners in the same run; every matrix equal):
+
+    obstacles  matrix   first ms (ours / peer)   next ms       pop-up ms
+           40  20x200        188 / 233            9.3 / 300     48 / 518
+           40  50x200        182 / 319             28 / 350     64 / 523
+           80  20x200        433 / 401             15 / 400    136 / 1008
+           80  50x200        476 / 663             31 / 583    102 / 1204
 
     python benchmarks/cost_matrix.py [--obstacles 30,80,200] [--sizes 10x40,50x200] [--repeats 5]
 """

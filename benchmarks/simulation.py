@@ -42,10 +42,12 @@ mattered in the first event (graph completion and 200 trees) and after each pop-
 event), the endpoint checks are one query, the trees are a compiled Dijkstra repaired
 after a pop-up (only the vertices whose tree path it cut, plus the new corners) and
 built with the graph when the mission is set up. Same run, process CPU per event,
-median / max, before -> after: 20x200x40 38.5 / 211 -> 10.5 / 215 ms without the set-up
-(its max is the first event, which built the graph and 200 trees), 50x200x80 98 / 848
--> 28 / 67 ms with it; the wall-clock figures on this shared host were 3-10x the CPU
-ones (waiting for a core).
+median / max, before -> after: 20x200x40 35 / 246 -> 12 / 120 ms, 50x200x80 98 / 848
+-> 28 / 67 ms (without the set-up step the first event of 20x200x40 still cost 215 ms:
+the graph and 200 trees). The largest event left at 20x200x40 (~90 ms CPU) is the
+planner catching up with a pop-up (corner table, segment grid and repairs, done in the
+next query). The wall-clock figures on this shared host were 3-10x the CPU ones
+(waiting for a core).
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).

@@ -49,6 +49,24 @@ bisects a list instead of calling numpy; the vehicle step skips the form of the
 displacement no vehicle needs. What is left is the assignment events (not the tick) from
 10 UAVs up, and the arc tracker's Python per UAV in the tick.
 
+An assignment event at 20 UAVs x 200 tasks x 40 obstacles (cProfile of the assigner's
+calls over a 60 s run): ``lengths`` 76 % of it; inside, the lazy minimum over the
+destination trees in numpy rounds (``argpartition`` per round and open row) 36 %, the
+endpoint checks (one shapely query per origin and per destination, every event) 26 %;
+outside, ``J_character`` filled pair by pair 8 % and the negotiation agents' bid order
+(a Python loop over numpy scalars) 9 %. The trees themselves (scipy Dijkstra) only
+mattered in the first event (graph completion and 200 trees) and after each pop-up (all
+200 trees again). Now: the tree minimum and the tangent scans are compiled (one call per
+event), the endpoint checks are one query, the trees are a compiled Dijkstra repaired
+after a pop-up (only the vertices whose tree path it cut, plus the new corners) and
+built with the graph when the mission is set up. Same run, process CPU per event,
+median / max, before -> after: 20x200x40 35 / 246 -> 12 / 120 ms, 50x200x80 98 / 848
+-> 28 / 67 ms (without the set-up step the first event of 20x200x40 still cost 215 ms:
+the graph and 200 trees). The largest event left at 20x200x40 (~90 ms CPU) is the
+planner catching up with a pop-up (corner table, segment grid and repairs, done in the
+next query). The wall-clock figures on this shared host were 3-10x the CPU ones
+(waiting for a core).
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
 """

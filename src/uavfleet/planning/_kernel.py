@@ -569,3 +569,333 @@ def search(
             gcost[w] = gcost[u] + math.sqrt((X[w] - ux) ** 2 + (Y[w] - uy) ** 2)
             parent[w] = u
             todo_x, todo_k = w, -1
+
+
+@njit(cache=True)
+def seen_many(px, py, X, Y, UPX, UPY, UNX, UNY, alive, eps):
+    """:func:`candidates` of many free points at once (``x = -2``: a corner at the point
+    itself kept, no turn or ``f`` filter): the corner ids each point ``k`` sees along a
+    segment tangent at the corner, point ``k``'s at ``ids[at[k]:at[k + 1]]``."""
+    n = len(X)
+    m = len(px)
+    at = np.zeros(m + 1, dtype=np.int64)
+    ids = np.empty(max(16, n), dtype=np.int64)
+    q = 0
+    for k in range(m):
+        ids = _grow_i(ids, q + n)
+        for c in range(n):
+            if alive[c] and _tangent_from_point(
+                px[k], py[k], X[c], Y[c], UPX[c], UPY[c], UNX[c], UNY[c], eps
+            ):
+                ids[q] = c
+                q += 1
+        at[k + 1] = q
+    return ids[:q], at
+
+
+@njit(cache=True)
+def _tangent_from_point(px, py, cx, cy, upx, upy, unx, uny, eps):
+    """Whether the segment from the point ``p`` to the corner ``c`` is tangent at ``c``
+    (the test :func:`candidates` applies for ``x = -2``)."""
+    dx = cx - px
+    dy = cy - py
+    thr = eps * math.sqrt(dx * dx + dy * dy)
+    return not _separates(dx, dy, thr, upx, upy, unx, uny)
+
+
+@njit(cache=True)
+def via_trees(
+    px,
+    py,
+    at,
+    cand,
+    dc,
+    cx,
+    cy,
+    trees,
+    rat,
+    rows,
+    ax,
+    ay,
+    bx,
+    by,
+    x0,
+    y0,
+    inv,
+    nx,
+    ny,
+    start,
+    items,
+    stamp,
+    tick,
+):
+    """For each free point ``k`` (at ``px[k], py[k]``) and each of its tree rows ``r`` in
+    ``rows[rat[k]:rat[k + 1]]``: ``min over the candidates c that the point sees of
+    trees[r, cand[c]] + dc[c]`` (m; its candidates ``cand[at[k]:at[k + 1]]`` with their
+    distances ``dc``, at ``cx, cy``), ``inf`` if none is finite.
+
+    Lazy and exact: a row takes its best candidate not known to be blocked and
+    segment-tests it (once per point and candidate, remembered for its other rows), until
+    the best is free; so only the few segments near each optimum are tested. Returns the
+    answers (flat like ``rows``) and the last segment-test tick used."""
+    out = np.full(len(rows), np.inf)
+    for k in range(len(px)):
+        c0, c1 = at[k], at[k + 1]
+        kc = c1 - c0
+        if kc == 0:
+            continue
+        state = np.zeros(kc, dtype=np.int8)  # 0 untested, 1 free, -1 blocked
+        for q in range(rat[k], rat[k + 1]):
+            r = rows[q]
+            while True:
+                best = -1
+                bv = math.inf
+                for c in range(kc):
+                    if state[c] >= 0:
+                        v = trees[r, cand[c0 + c]] + dc[c0 + c]
+                        if v < bv:
+                            bv = v
+                            best = c
+                if best < 0:
+                    break
+                if state[best] == 0:
+                    tick += 1
+                    hit = seg_blocked(
+                        px[k],
+                        py[k],
+                        cx[c0 + best],
+                        cy[c0 + best],
+                        ax,
+                        ay,
+                        bx,
+                        by,
+                        x0,
+                        y0,
+                        inv,
+                        nx,
+                        ny,
+                        start,
+                        items,
+                        stamp,
+                        tick,
+                    )
+                    state[best] = -1 if hit else 1
+                if state[best] == 1:
+                    out[q] = bv
+                    break
+    return out, tick
+
+
+@njit(cache=True)
+def _heap_push(hk, hv, size, key, v):
+    """Push ``(key, v)`` on the binary min-heap ``hk, hv`` of ``size`` entries."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 1
+        if hk[parent] <= key:
+            break
+        hk[i] = hk[parent]
+        hv[i] = hv[parent]
+        i = parent
+    hk[i] = key
+    hv[i] = v
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(hk, hv, size):
+    """Remove the least entry of the heap; returns it and the new size."""
+    key, v = hk[0], hv[0]
+    size -= 1
+    lk, lv = hk[size], hv[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and hk[c + 1] < hk[c]:
+            c += 1
+        if hk[c] >= lk:
+            break
+        hk[i] = hk[c]
+        hv[i] = hv[c]
+        i = c
+    if size > 0:
+        hk[i] = lk
+        hv[i] = lv
+    return key, v, size
+
+
+@njit(cache=True)
+def point_trees(indptr, indices, weights, n, at, ids, dist0, out, pred, keep, new):
+    """Dijkstra to each point ``k`` over the graph on ``n`` vertices (CSR ``indptr,
+    indices, weights``, m) that the point joins by edges to ``ids[at[k]:at[k + 1]]`` of
+    lengths ``dist0``: row ``k`` of ``out`` becomes the shortest length (m) from every
+    vertex to point ``k`` (inf if unreachable) and of ``pred`` each vertex's next vertex
+    on it (-1: the point itself, -2: none), in place. A binary heap in arrays, lazy
+    deletion.
+
+    Repair after a map change: vertices with ``keep[k, v]`` are exact for the graph
+    without the ``new`` vertices (their row values stay; the other old ones start
+    unknown). First the unknown old vertices are searched from the kept ones (settled
+    from the start) with the new vertices left out; then the new vertices' edges are
+    inserted: each new vertex takes its best value through its neighbours, and every
+    improvement spreads in increasing order (a vertex of the reduced graph can get
+    shorter through a new corner even when free space only shrank). Each value is the
+    least ``value[u] + w(u, v)`` over the neighbours, the same sums in the same floats
+    as any exact Dijkstra, so with nothing kept and nothing new the rows equal scipy's
+    bit for bit."""
+    m = len(at) - 1
+    cap = len(indices) + len(ids) + 1
+    hk = np.empty(cap, dtype=np.float64)
+    hv = np.empty(cap, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    for k in range(m):
+        d = out[k]
+        pr = pred[k]
+        size = 0
+        for v in range(n):
+            done[v] = keep[k, v] or new[v]
+            if not keep[k, v]:
+                d[v] = np.inf
+                pr[v] = -2
+        for q in range(at[k], at[k + 1]):
+            v = ids[q]
+            if not done[v] and dist0[q] < d[v]:
+                d[v] = dist0[q]
+                pr[v] = -1
+                size = _heap_push(hk, hv, size, dist0[q], v)
+        for v in range(n):
+            if done[v] and d[v] < np.inf:
+                for e in range(indptr[v], indptr[v + 1]):
+                    u = indices[e]
+                    if done[u]:
+                        continue
+                    nd = d[v] + weights[e]
+                    if nd < d[u]:
+                        d[u] = nd
+                        pr[u] = v
+                        size = _heap_push(hk, hv, size, nd, u)
+        while size > 0:
+            key, v, size = _heap_pop(hk, hv, size)
+            if done[v] or key > d[v]:
+                continue
+            done[v] = True
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                if done[u]:
+                    continue
+                nd = key + weights[e]
+                if nd < d[u]:
+                    d[u] = nd
+                    pr[u] = v
+                    size = _heap_push(hk, hv, size, nd, u)
+        # the new vertices' edges: their values, then every improvement they bring
+        for q in range(at[k], at[k + 1]):
+            v = ids[q]
+            if dist0[q] < d[v]:  # a new vertex, or an old one the point sees anew
+                d[v] = dist0[q]
+                pr[v] = -1
+                if not new[v]:
+                    size = _heap_push(hk, hv, size, d[v], v)
+        for x in range(n):
+            if not new[x]:
+                continue
+            for e in range(indptr[x], indptr[x + 1]):
+                u = indices[e]
+                if not new[u] and d[u] + weights[e] < d[x]:
+                    d[x] = d[u] + weights[e]
+                    pr[x] = u
+            if d[x] < np.inf:
+                size = _heap_push(hk, hv, size, d[x], x)
+        while size > 0:
+            key, v, size = _heap_pop(hk, hv, size)
+            if key > d[v]:
+                continue
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                nd = key + weights[e]
+                if nd < d[u]:
+                    d[u] = nd
+                    pr[u] = v
+                    size = _heap_push(hk, hv, size, nd, u)
+
+
+@njit(cache=True)
+def tree_affected(pred, bad):
+    """``[k, v]``: whether vertex ``v``'s path in tree ``k`` (``pred``, as left by
+    :func:`point_trees`) meets a ``bad`` vertex (``v`` itself or one further along)."""
+    t, n = pred.shape
+    out = np.zeros((t, n), dtype=np.bool_)
+    state = np.zeros(n, dtype=np.int8)  # 0 unknown, 1 intact, 2 affected
+    chain = np.empty(n, dtype=np.int64)
+    for k in range(t):
+        state[:] = 0
+        for v in range(n):
+            s = 0
+            x = v
+            while state[x] == 0:
+                if bad[k, x]:
+                    state[x] = 2
+                    break
+                p = pred[k, x]
+                if p < 0:
+                    state[x] = 1
+                    break
+                chain[s] = x
+                s += 1
+                x = p
+            r = state[x]
+            for i in range(s):
+                state[chain[i]] = r
+        for v in range(n):
+            out[k, v] = state[v] == 2
+    return out
+
+
+def warm_up() -> None:
+    """Load (or compile, once per machine) the kernels of the many-query mechanism, so
+    the first assignment event does not pay for it."""
+    z = np.zeros(1)
+    zi = np.zeros(1, dtype=np.int64)
+    at = np.array([0, 1], dtype=np.int64)
+    seen_many(z, z, z, z, z, z, z, z, np.ones(1, dtype=np.bool_), 1e-9)
+    point_trees(
+        np.zeros(2, dtype=np.int64),
+        zi[:0],
+        z[:0],
+        1,
+        at,
+        zi,
+        np.ones(1),
+        np.zeros((1, 1)),
+        np.zeros((1, 1), dtype=np.int64),
+        np.zeros((1, 1), dtype=np.bool_),
+        np.zeros(1, dtype=np.bool_),
+    )
+    tree_affected(np.full((1, 1), -1, dtype=np.int64), np.zeros((1, 1), dtype=np.bool_))
+    via_trees(
+        z,
+        z,
+        at,
+        zi,
+        z,
+        z,
+        z,
+        np.zeros((1, 1)),
+        at,
+        zi,
+        z[:0],
+        z[:0],
+        z[:0],
+        z[:0],
+        0.0,
+        0.0,
+        1.0,
+        1,
+        1,
+        np.zeros(2, dtype=np.int64),
+        zi[:0],
+        zi[:0],
+        0,
+    )

@@ -224,6 +224,25 @@ class IntersectionPlanner(EditableMap):
             return done(PlanStatus.NO_PATH, n=n)
         return done(PlanStatus.EXACT, self._path(s, g, last), n)
 
+    def prepare(self, destinations: Sequence[Point], origins: int) -> None:
+        """Build ahead what :meth:`lengths` from about ``origins`` points to
+        ``destinations`` may use, when it could use trees for so many pairs (see
+        :meth:`lengths`): the completed graph and the destinations' trees, kept and
+        repaired like the rest. Whether ``lengths`` uses them stays its own decision (the
+        same as without ``prepare``), so its answers are the same."""
+        m = self.obstacle_map
+        self._sync()
+        ds = [
+            m.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+            for k, p in enumerate(destinations)
+        ]
+        if not ds or not self._use_graph(len(ds) * int(origins)):
+            return
+        dxy = np.asarray(ds, dtype=float)
+        free = self._corners.blocker.points_free(dxy)
+        self._graph.complete(activate=False)
+        self._graph.trees_for([d for d, ok in zip(ds, free.tolist(), strict=True) if ok])
+
     def lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> npt.NDArray[np.float64]:
@@ -257,20 +276,20 @@ class IntersectionPlanner(EditableMap):
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:
             return out
-        d_ok = np.array([self._corners.blocker.point_free(d) for d in ds], dtype=bool)
-        d_reg = np.array([self._regions.locate(d) for d in ds])
         dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        o_reg = self._regions.locate_many(oxy)
         # the straight lines of every origin, in one segment test
         wants: list[tuple[int, IntArray]] = []
-        for i, o in enumerate(os_):
-            if not self._corners.blocker.point_free(o):
-                continue
-            want = np.nonzero(d_ok & (d_reg == self._regions.locate(o)))[0]
+        for i in np.flatnonzero(o_ok).tolist():
+            want = np.nonzero(d_ok & (d_reg == o_reg[i]))[0]
             if len(want):
                 wants.append((i, want))
         if not wants:
             return out
-        oxy = np.asarray(os_, dtype=float)
         starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
         ends = np.concatenate([dxy[w] for _, w in wants])
         free_all = self._corners.grid.free(starts, ends)  # free endpoints

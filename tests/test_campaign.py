@@ -86,8 +86,21 @@ def deterministic(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def test_campaign_on_cluster_matches_in_process_runs_and_records_failures(
-    cluster: Any, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    cluster: Any,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    """A run that fails on its worker is a row, and the campaign carries on. (A missing
+    scenario file is refused before anything runs, see test_campaign_validation.py; here
+    the up-front check is switched off so that the file goes missing "after" it.)"""
+    import uavfleet.campaign as campaign_mod
+
+    monkeypatch.setattr(
+        campaign_mod,
+        "check_campaign",
+        lambda spec, source=None: dataclasses.replace(spec, checked=True),
+    )
     (tmp_path / "scen").mkdir()
     (tmp_path / "scen" / "popups.yaml").write_text(POPUPS.read_text(encoding="utf-8"))
     spec = write_spec(

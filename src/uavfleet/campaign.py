@@ -36,12 +36,14 @@ is already apart (viz).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib
 import io
 import json
 import logging
 import math
 import os
+import re
 import statistics
 import time
 import warnings
@@ -58,6 +60,7 @@ from pydantic import (
     Strict,
     Tag,
     ValidationError,
+    field_validator,
     model_validator,
 )
 
@@ -78,6 +81,7 @@ __all__ = [
     "CampaignResult",
     "CampaignSpec",
     "RunSpec",
+    "check_campaign",
     "execute_run",
     "load_campaign",
     "parse_campaign",
@@ -113,6 +117,8 @@ CSV_HEADER = (
 
 MAX_RUNS = 100_000
 """Most runs a campaign expands to (entries x seeds x algorithms)."""
+MAX_OVERRIDES = 1000
+"""Most override keys of one entry."""
 
 ProgressFn = Callable[[int, int, Mapping[str, Any]], None]
 """Called as ``progress(done, total, row)`` after each run completes (in any order)."""
@@ -185,6 +191,9 @@ _Seeds = Annotated[
 _SEEDS_TAGS = ("list", "range")
 
 
+_OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*){0,15}")
+
+
 class _EntryModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
     id: str | None = Field(None, min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
@@ -192,13 +201,29 @@ class _EntryModel(BaseModel):
     generate: _GenerateModel | None = None
     seeds: _Seeds = Field(default_factory=lambda: [0])
     algorithms: list[str] | None = Field(None, min_length=1)
-    overrides: dict[str, Any] = Field(default_factory=dict)
+    overrides: dict[str, Any] = Field(default_factory=dict, max_length=MAX_OVERRIDES)
 
     @model_validator(mode="after")
     def _one_source(self) -> _EntryModel:
         if (self.scenario is None) == (self.generate is None):
             raise ValueError("give exactly one of 'scenario' (a file) or 'generate'")
         return self
+
+    @field_validator("overrides")
+    @classmethod
+    def _override_keys(cls, v: dict[str, Any]) -> dict[str, Any]:
+        for key in v:
+            if not _OVERRIDE_KEY.fullmatch(key):
+                raise ValueError(
+                    f"key {key!r}: expected dotted field names (sim.t_max_s, environment.wind)"
+                )
+        for key in v:  # 'environment' and 'environment.wind': which one wins?
+            parts = key.split(".")
+            for k in range(1, len(parts)):
+                outer = ".".join(parts[:k])
+                if outer in v:
+                    raise ValueError(f"key {key!r} lies inside key {outer!r}: give one of them")
+        return v
 
     def seed_list(self) -> list[int]:
         return self.seeds.seeds() if isinstance(self.seeds, _SeedRangeModel) else self.seeds
@@ -226,6 +251,10 @@ class RunSpec:
     generate: Mapping[str, Any] | None = None
     overrides: Mapping[str, Any] = field(default_factory=dict)
     label: str = ""
+    entry: int = 0
+    """Index of the campaign file's ``runs`` entry the run comes from (for messages)."""
+    algorithm_index: int | None = None
+    """Index of the run's assigner in its entry's ``algorithms`` (None: not from there)."""
 
     @property
     def algorithm(self) -> str | None:
@@ -238,6 +267,8 @@ class CampaignSpec:
     name: str
     runs: tuple[RunSpec, ...]
     pictures: bool = False
+    checked: bool = False
+    """True once :func:`check_campaign` built and validated every scenario of the runs."""
 
 
 def _loc(loc: Sequence[int | str]) -> str:
@@ -259,7 +290,8 @@ def parse_campaign(
 ) -> CampaignSpec:
     """Validate a campaign mapping; scenario paths are resolved against ``base_dir``.
 
-    Scenario files are not opened here: a missing one fails its runs only."""
+    Scenario files are not opened here: :func:`check_campaign` builds the runs'
+    scenarios (:func:`load_campaign` and :func:`run_campaign` call it)."""
     if not isinstance(data, Mapping):
         got = type(data).__name__
         raise ScenarioError([Problem("", f"expected a mapping of keys, got a {got}")], source)
@@ -321,12 +353,14 @@ def parse_campaign(
             stem = e.id or f"gen-u{g.uavs}-t{g.tasks}-o{g.obstacles}-p{g.popups}-g{g.seed}"
         for seed in e.seed_list():
             algs: list[str | None] = list(e.algorithms) if e.algorithms else [None]
-            for alg in algs:
+            for j, alg in enumerate(algs):
                 ov = dict(e.overrides)
                 if alg is not None:
                     ov["assignment.algorithm"] = alg
                 rid = f"{stem}-s{seed}" + (f"-{alg}" if alg is not None else "")
-                runs.append(RunSpec(rid, seed, scen, gen, ov, label=e.scenario or stem))
+                label = e.scenario or stem
+                aj = None if alg is None else j
+                runs.append(RunSpec(rid, seed, scen, gen, ov, label, entry=i, algorithm_index=aj))
     if len(runs) > MAX_RUNS:
         problems.append(Problem("runs", f"too many: {len(runs)} runs, at most {MAX_RUNS}"))
     seen: dict[str, int] = {}
@@ -340,47 +374,56 @@ def parse_campaign(
     return CampaignSpec(model.name, tuple(runs), model.pictures)
 
 
-def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
-    """Read and validate a campaign file (YAML or JSON)."""
+def load_campaign(path: str | os.PathLike[str], *, check: bool = True) -> CampaignSpec:
+    """Read and validate a campaign file (YAML or JSON); with ``check``, every scenario
+    its runs fly too (:func:`check_campaign`), so that a bad override fails here, before
+    any run, rather than in each of its runs."""
     from uavfleet.scenario.read import read_data
 
     data, _text, _json = read_data(path)
-    return parse_campaign(data, base_dir=Path(path).resolve().parent, source=str(path))
+    spec = parse_campaign(data, base_dir=Path(path).resolve().parent, source=str(path))
+    return check_campaign(spec, str(path)) if check else spec
 
 
 # -- one run (executed on a worker) -----------------------------------------------------
 
 
-def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+def _apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``data`` with the dotted ``overrides`` set (the mappings on each key's
+    path are copied, never changed in place: ``data`` may be a cached file's)."""
+    out = dict(data)
     for key, value in overrides.items():
         parts = key.split(".")
-        node = data
+        node = out
         for p in parts[:-1]:
             nxt = node.get(p)
-            if not isinstance(nxt, dict):
-                nxt = {}
-                node[p] = nxt
+            nxt = dict(nxt) if isinstance(nxt, Mapping) else {}
+            node[p] = nxt
             node = nxt
         node[parts[-1]] = value
-    return data
+    return out
 
 
-def build_scenario(run: RunSpec) -> Any:
-    """The run's :class:`~uavfleet.world.Scenario` (file or generator, then overrides)."""
-    from uavfleet.scenario import parse_scenario, scenario_to_dict
+def build_scenario(run: RunSpec, *, data: Any = None, fair: bool = True) -> Any:
+    """The run's :class:`~uavfleet.world.Scenario` (file or generator, then overrides),
+    validated with its algorithm names. ``data``: the scenario file's contents when already
+    read; ``fair=False`` leaves a generated scenario's pop-up times as drawn (settling them
+    by :func:`~uavfleet.sim.fairness.fair_popups` simulates the mission, and changes no
+    field that validation looks at)."""
+    from uavfleet.api import parse_scenario
+    from uavfleet.scenario import scenario_to_dict
     from uavfleet.scenario.read import read_data
 
     if run.scenario is not None:
-        data, _text, _json = read_data(run.scenario)
-        if not isinstance(data, Mapping):
+        if data is None:
+            data, _text, _json = read_data(run.scenario)
+        if not isinstance(data, Mapping) or not run.overrides:
             return parse_scenario(data, source=run.scenario)
-        if not run.overrides:
-            return parse_scenario(data, source=run.scenario)
-        return parse_scenario(_apply_overrides(dict(data), run.overrides), source=run.scenario)
+        return parse_scenario(_apply_overrides(data, run.overrides), source=run.scenario)
     from uavfleet.scenario.generate import generate_scenario
 
     g = dict(run.generate or {})
-    fair = bool(g.pop("fair", True))
+    fair = bool(g.pop("fair", True)) and fair
     s = generate_scenario(
         g.pop("uavs"), g.pop("tasks"), g.pop("obstacles"), g.pop("popups"), g.pop("seed"), **g
     )
@@ -391,6 +434,80 @@ def build_scenario(run: RunSpec) -> Any:
     if not run.overrides:
         return s
     return parse_scenario(_apply_overrides(scenario_to_dict(s), run.overrides), source=run.id)
+
+
+def _override_key_of(path: str, overrides: Mapping[str, Any]) -> str | None:
+    """The override key that set the field at ``path`` (or a mapping above it), if any."""
+    for key in overrides:
+        if path == key or path.startswith((key + ".", key + "[")):
+            return key
+    return None
+
+
+def _located(run: RunSpec, exc: ScenarioError) -> list[Problem]:
+    """``exc``'s problems as fields of the campaign file: ``runs[i].overrides.<field>``
+    for a field an override set, ``runs[i].algorithms[j]`` for the assigner, else the
+    entry's scenario (``runs[i].scenario: <file>: <field>: ...``) or ``runs[i].generate``."""
+    i = run.entry
+    out: list[Problem] = []
+    for p in exc.problems or (Problem("", str(exc)),):
+        key = _override_key_of(p.path, run.overrides) if p.path else None
+        shown = p.where or p.path
+        if key == "assignment.algorithm" and run.algorithm_index is not None:
+            out.append(Problem(f"runs[{i}].algorithms[{run.algorithm_index}]", p.message))
+        elif key is not None:
+            out.append(Problem(f"runs[{i}].overrides.{shown}", p.message))
+        elif run.scenario is not None:
+            out.append(Problem(f"runs[{i}].scenario", f"{run.label}: {p}"))
+        else:
+            out.append(Problem(f"runs[{i}].generate", str(p)))
+    return out
+
+
+def check_campaign(spec: CampaignSpec, source: str | None = None) -> CampaignSpec:
+    """Build and validate every distinct scenario the campaign flies (each entry's source
+    with its overrides, for each assigner) before any run starts; a
+    :class:`~uavfleet.errors.ScenarioError` lists every problem as a field of the campaign
+    file (see :func:`_located`). Each scenario file is read once. Returns ``spec`` marked
+    checked (:func:`run_campaign` then does not check it again).
+
+    Cost: one scenario build per entry and assigner (tens of milliseconds for the paper's
+    scenarios), far less than a run; a generated scenario's pop-up times are not settled
+    here (see :func:`build_scenario`)."""
+    from uavfleet.scenario.read import read_data
+
+    files: dict[str, Any] = {}
+    seen: set[str] = set()
+    problems: list[Problem] = []
+    shown: set[str] = set()
+    for run in spec.runs:
+        key = json.dumps(
+            [run.entry, run.scenario, run.generate, run.overrides], sort_keys=True, default=repr
+        )
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            data = None
+            if run.scenario is not None:
+                if run.scenario not in files:
+                    try:
+                        files[run.scenario] = read_data(run.scenario)[0]
+                    except ScenarioError as exc:
+                        files[run.scenario] = exc
+                data = files[run.scenario]
+                if isinstance(data, ScenarioError):
+                    raise data
+            build_scenario(run, data=data, fair=False)
+        except (ScenarioError, InputError, ValueError) as exc:
+            err = exc if isinstance(exc, ScenarioError) else ScenarioError([Problem("", str(exc))])
+            for p in _located(run, err):
+                if str(p) not in shown:
+                    shown.add(str(p))
+                    problems.append(p)
+    if problems:
+        raise ScenarioError(problems, source)
+    return dataclasses.replace(spec, checked=True)
 
 
 def disturbances(scenario: Any) -> dict[str, float]:
@@ -595,6 +712,7 @@ def run_campaign(
     workers: int = 2,
     progress: ProgressFn | None = None,
     batch: int | None = None,
+    check: bool = True,
 ) -> CampaignResult:
     """Run every run of ``spec`` on a dask.distributed cluster and write
     ``out_dir/campaign.csv`` and ``out_dir/campaign.json`` (rows in spec order).
@@ -607,9 +725,13 @@ def run_campaign(
     ``scheduler``: None for a new LocalCluster of ``workers`` processes (one thread each,
     no dashboard, shut down afterwards), a scheduler address (``tcp://host:port``; the
     workers must see ``out_dir`` and the scenario files at the same paths) or a
-    ``distributed.Client``."""
+    ``distributed.Client``. ``check``: build and validate every scenario of the runs first
+    (:func:`check_campaign`; a :class:`~uavfleet.errors.ScenarioError` before any run and
+    before ``out_dir`` is made), unless ``spec`` was checked already."""
     if batch is not None and batch < 1:
         raise InputError(f"batch: must be at least 1, got {batch}")
+    if check and not spec.checked:
+        spec = check_campaign(spec)
     out = Path(out_dir).resolve()
     client, cluster = _client(scheduler, workers)
     as_completed: Any = importlib.import_module("distributed").as_completed

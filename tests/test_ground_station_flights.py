@@ -37,7 +37,10 @@ GUARD_S = 300.0
 class Vehicles:
     """One simulated aircraft per scenario UAV, each sending to its own port."""
 
-    def __init__(self, scenario_path: Path) -> None:
+    def __init__(
+        self, scenario_path: Path, starts: dict[str, tuple[float, float]] | None = None
+    ) -> None:
+        """``starts``: where some vehicles really are (east-north m), not the scenario's."""
         self.scenario = load_scenario(scenario_path)
         o = self.scenario.origin
         assert o is not None
@@ -45,7 +48,7 @@ class Vehicles:
         self.ports = {u.id: free_udp_port() for u in self.scenario.uavs}
         self.sims: dict[str, SimVehicle] = {}
         for u in self.scenario.uavs:
-            lat, lon = origin.point_to_geodetic(*u.position)
+            lat, lon = origin.point_to_geodetic(*(starts or {}).get(u.id, u.position))
             cfg = SimVehicleConfig(
                 id=u.id, lat_deg=lat, lon_deg=lon, heading_deg=compass_deg(u.heading_rad),
                 speed_mps=u.speed_mps, turn_rate_dps=math.degrees(u.max_turn_rate_rad_s),
@@ -240,3 +243,60 @@ def test_one_endpoint_for_the_whole_fleet_behind_a_router() -> None:
     assert next(iter(shared.values()))["vehicles"] == ["uav1", "uav2", "uav3"]
     for v in sims:
         assert v.stats.commands_accepted, v.config.id  # each obeyed its own commands
+
+
+# -- vehicles that start where the scenario does not expect them --------------------------
+
+
+def _fly(v: Vehicles, out: Path, *extra: str) -> tuple[int, str]:
+    argv = ["ground-station", str(NOFLY), "--rate", str(RATE), "--out", str(out), "--quiet"]
+    argv += ["--no-picture", "--connect-timeout", str(GUARD_S), "--lost-after", "60", *extra]
+    for uid, url in v.urls().items():
+        argv += ["--link", f"{uid}={url}"]
+    return cli(argv), ""
+
+
+def test_a_vehicle_starting_outside_the_area_grows_it_and_the_run_reads_back(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """uav1 on a "runway" 60 m west of and 30 m below area_m [0, 0, 800, 800]: the flight
+    goes on, the area flown and written takes the start in (with a warning), and
+    read_run (which validates scenario.yaml) reads the run directory back."""
+    v = Vehicles(NOFLY, starts={"uav1": (-60.0, -30.0)})
+    out = tmp_path / "run"
+    try:
+        code, _ = _fly(v, out, "--t-max", "5")
+    finally:
+        v.close()
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "uav1 started outside area_m [0, 0, 800, 800]" in err, err
+    tr = read_run(out)  # refused before: "uavs[0].position: ... is outside area_m"
+    assert tr.scenario is not None
+    x0, y0, x1, y1 = tr.scenario.area_m
+    ux, uy = tr.scenario.uavs[0].position
+    assert (x1, y1) == (800, 800) and (x0, y0) == (min(0, ux), min(0, uy))
+    assert ux < 0 or uy < 0  # it was outside area_m when the mission started
+    # the start written is where the vehicle was (it flies on while the others connect)
+    assert (ux, uy) == pytest.approx(tuple(tr.states[0, 0, :2]), abs=1e-3)  # csv: mm
+
+
+def test_a_vehicle_starting_inside_an_obstacle_is_refused_before_any_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A start the validator refuses even in a grown area (inside no-fly zone
+    nofly_west): exit status 2 naming the vehicle's field, nothing written, and no
+    vehicle was sent a command."""
+    v = Vehicles(NOFLY, starts={"uav2": (150.0, 400.0)})
+    out = tmp_path / "run"
+    try:
+        code, _ = _fly(v, out)
+        accepted = {u: list(s.stats.commands_accepted) for u, s in v.sims.items()}
+    finally:
+        v.close()
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "uavs[1]" in err and "inside obstacle 'nofly_west'" in err, err
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert accepted == {"uav1": [], "uav2": [], "uav3": []}

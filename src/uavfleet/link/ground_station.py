@@ -63,7 +63,7 @@ from uavfleet.link.vehicle_link import LinkError, VehicleLink
 from uavfleet.planning.base import Planner
 from uavfleet.sim.engine import ObserverFn
 from uavfleet.sim.trace import Trace
-from uavfleet.world import Scenario, UAVState
+from uavfleet.world import Scenario, SimConfig, UAVSpec, UAVState
 
 __all__ = (
     "MAX_SKIPPED_TICKS",
@@ -333,7 +333,7 @@ class GroundStation:
         sim_cfg = self.scenario.sim
         if self.t_max_s is not None:
             sim_cfg = dataclasses.replace(sim_cfg, t_max_s=self.t_max_s)
-        scenario = dataclasses.replace(self.scenario, uavs=specs, sim=sim_cfg)
+        scenario = flown_scenario(self.scenario, specs, sim_cfg, warn=self.warn)
         for spec in specs:
             self.drivers[spec.id] = MavlinkVehicle(
                 spec, self.links[spec.id], alt_m=self.alt_m, lead_m=self.lead_m
@@ -485,6 +485,49 @@ class GroundStation:
 TRACKING_ALLOWANCE_R = 0.1
 """A fixed-wing's tracking allowance for go-to flight, in turn radii: see
 :func:`tracking_allowance`."""
+
+
+def flown_scenario(
+    scenario: Scenario,
+    specs: Sequence[UAVSpec],
+    sim_cfg: SimConfig,
+    warn: Callable[[str], None] | None = None,
+) -> Scenario:
+    """The scenario the ground station flies (and writes as the run's ``scenario.yaml``):
+    the UAVs where the vehicles really are. A vehicle outside ``area_m`` (on a runway
+    beside the mission area, say) grows the area to take it in, with a warning; a start
+    the scenario validator still refuses (inside an obstacle or its margin, in an
+    enclosed pocket) is an :class:`~uavfleet.errors.InputError` before anything is
+    commanded, so the written run always reads back (:func:`uavfleet.sim.trace.read_run`)."""
+    from uavfleet.scenario.validate import check_scenario, fmt
+
+    area = scenario.area_m
+    if area is not None:
+        xs = [u.position[0] for u in specs]
+        ys = [u.position[1] for u in specs]
+        grown = (min(area[0], *xs), min(area[1], *ys), max(area[2], *xs), max(area[3], *ys))
+        if grown != tuple(area):
+            outside = [
+                u.id
+                for u in specs
+                if not (area[0] <= u.position[0] <= area[2] and area[1] <= u.position[1] <= area[3])
+            ]
+            if warn is not None:
+                warn(
+                    f"ground station: {', '.join(outside)} started outside area_m "
+                    f"[{', '.join(fmt(v) for v in area)}]: the area flown (and written in "
+                    f"scenario.yaml) is [{', '.join(fmt(v) for v in grown)}]"
+                )
+            area = grown
+    flown = dataclasses.replace(scenario, uavs=tuple(specs), sim=sim_cfg, area_m=area)
+    problems = check_scenario(flown)
+    if problems:
+        raise InputError(
+            "the vehicles' start does not make a valid mission: "
+            + "; ".join(str(p) for p in problems)
+            + " (move the vehicle, or fix the scenario, before flying)"
+        )
+    return flown
 
 
 def tracking_allowance(scenario: Scenario) -> float:

@@ -4,6 +4,7 @@ each of its conditions, worst runs first, and the page in a real headless browse
 from __future__ import annotations
 
 import csv
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -105,13 +106,18 @@ def _write_campaign(out: Path, rows: list[dict[str, Any]]) -> None:
 def test_cli_writes_the_report_and_refuses_a_non_campaign_dir(tmp_path: Path) -> None:
     rows = [_row(i) for i in range(5)] + [_row(9, algorithm="sequence", makespan_s=40.0)]
     _write_campaign(tmp_path / "c", rows)
-    (tmp_path / "c" / "run9").mkdir()
+    for i in (0, 1, 2, 9):  # run3 and run4 left no directory
+        (tmp_path / "c" / f"run{i}").mkdir()
     (tmp_path / "c" / "run9" / "report.html").write_text("<html></html>")
     assert run(["campaign-report", str(tmp_path / "c")]) == 0
     page = (tmp_path / "c" / "report.html").read_text()
     for key in ("groups", "distributions", "worst", "cdf-makespan_s", "cdf-min_clearance_m"):
         assert f"id='{key}'" in page
     assert "href='run9/report.html'" in page and "href='run0/'" in page
+    assert "href='run3/'" not in page and "run3 <small>(no run directory)</small>" in page
+    run0 = os.path.join(str(tmp_path / "c"), "run0")
+    for cmd in ("report", "animate", "watch"):
+        assert f"<code>uavfleet {cmd} {run0}</code>" in page
     assert "http://" not in page and "https://" not in page
     assert len(read_rows(tmp_path / "c")) == 6
     assert run(["campaign-report", str(tmp_path / "nothing")]) == 2
@@ -208,3 +214,68 @@ def test_robustness_picture_of_a_campaign_where_every_run_succeeded() -> None:
         for k in range(25)
     ]
     robustness_figure(rows)
+
+
+# -- in a real browser, on a real campaign's output ---------------------------------------
+
+
+def test_report_in_a_browser_links_the_worst_runs_to_their_run_directories(
+    browser: Any, tmp_path: Path
+) -> None:
+    """A small real campaign's directory (runs flown here, one that failed before writing
+    anything, one run with its own report.html): in chromium (selenium), the success
+    table shows each group's rate and Wilson interval, the three CDFs are decoded images,
+    and every worst-run link opens that run's directory (or its report); the failed run is
+    named, not linked."""
+    from selenium.webdriver.common.by import By
+
+    from uavfleet.campaign import RunSpec, execute_run
+
+    out = tmp_path / "c"
+    gen = {"uavs": 2, "tasks": 2, "obstacles": 1, "popups": 0, "seed": 2}
+    runs = [
+        RunSpec(f"gen-s{k}", k, generate=gen, overrides={"sim.t_max_s": 60}, label="gen")
+        for k in range(4)
+    ]
+    runs.append(RunSpec("gone-s0", 0, scenario=str(tmp_path / "gone.yaml"), label="gone"))
+    rows = [execute_run(r, str(out)) for r in runs]
+    assert [r["status"] for r in rows] == ["ok"] * 4 + ["failed"]
+    _write_campaign(out, rows)
+    assert run(["report", str(out / "gen-s1"), "--no-animation", "--quiet"]) == 0
+    path = write_campaign_report(out)
+
+    browser.get(path.resolve().as_uri())
+    table = browser.find_element(By.ID, "groups")
+    cells = [
+        [td.text for td in tr.find_elements(By.TAG_NAME, "td")]
+        for tr in table.find_elements(By.CSS_SELECTOR, "tbody tr")
+    ]
+    expect = {}
+    for label in ("gen", "gone"):
+        rs = [r for r in rows if r["scenario"] == label]
+        k = sum(run_succeeded(r) for r in rs)
+        lo, hi = wilson_interval(k, len(rs))
+        expect[label] = (str(len(rs)), f"{k / len(rs):.1%}", f"{lo:.1%} – {hi:.1%}")
+    assert {c[0]: (c[2], c[4], c[5]) for c in cells} == expect
+    for key in ("makespan_s", "min_separation_m", "min_clearance_m"):
+        img = browser.find_element(By.ID, f"cdf-{key}")
+        assert browser.execute_script(
+            "return arguments[0].complete && arguments[0].naturalWidth > 100", img
+        ), key
+    worst = browser.find_element(By.ID, "worst")
+    links = {a.text: a.get_attribute("href") for a in worst.find_elements(By.CSS_SELECTOR, "td a")}
+    assert set(links) == {f"gen-s{k}" for k in range(4)}  # all 4 are among the worst 5
+    assert "gone-s0 (no run directory)" in worst.text
+    assert links["gen-s1"].endswith("/gen-s1/report.html")
+    for rid, href in links.items():
+        browser.get(href)
+        if rid == "gen-s1":  # the run's own report: its mission map is a decoded image
+            assert browser.current_url.endswith("/gen-s1/report.html")
+            imgs = browser.find_elements(By.TAG_NAME, "img")
+            assert imgs and browser.execute_script(
+                "return arguments[0].naturalWidth > 100", imgs[0]
+            )
+        else:  # chromium's listing of the run directory
+            assert "trajectory.csv" in browser.page_source and "summary.json" in (
+                browser.page_source
+            ), rid

@@ -5,7 +5,9 @@ Per scenario × assigner (a *group*): runs, failed runs, the success rate with a
 Wilson score interval, and medians; the distributions of makespan, minimum separation and
 minimum obstacle clearance as empirical CDFs (one curve per group); and each group's worst
 runs (failures first, then the smallest clearance, then the smallest separation) linked to
-their run directories, with the commands that replay them.
+their run directories (their ``report.html`` when one was written), with the commands that
+replay them (``uavfleet report``, ``animate``, ``watch``); a run that left no directory (it
+failed before writing one) is named, not linked.
 
 A run *succeeds* when it ran, every task was completed, no UAV entered a known obstacle,
 and no two UAVs came closer than the scenario's required separation (``success`` column
@@ -239,14 +241,26 @@ def render_campaign_report(
                 else "not a success"
             )
             report = out_dir is not None and (out_dir / rid / "report.html").is_file()
-            link = f"<a href='{esc(rid)}/{'report.html' if report else ''}'>{esc(rid)}</a>"
+            has_dir = out_dir is None or (out_dir / rid).is_dir()
+            link = (
+                f"<a href='{esc(rid)}/{'report.html' if report else ''}'>{esc(rid)}</a>"
+                if has_dir
+                else f"{esc(rid)} <small>(no run directory)</small>"
+            )
+            at = esc(os.path.join(os.fspath(out_dir), rid) if out_dir is not None else rid)
+            replay = (
+                f"<code>uavfleet report {at}</code> · <code>uavfleet animate {at}</code> · "
+                f"<code>uavfleet watch {at}</code>"
+                if has_dir
+                else "–"
+            )
             parts.append(
                 f"<tr><td>{link}</td><td class='{'good' if ok else 'bad'}'>{esc(str(what))}</td>"
                 f"<td class='num'>{esc(str(r.get('tasks_completed') or '–'))}/{esc(str(r.get('tasks_total') or '–'))}</td>"
                 f"<td class='num'>{_f(_float(r.get('min_clearance_m')), '.2f')}</td>"
                 f"<td class='num'>{_f(_float(r.get('min_separation_m')), '.2f')}</td>"
                 f"<td class='num'>{_f(_float(r.get('makespan_s')), '.1f')}</td>"
-                f"<td><code>uavfleet report {esc(rid)}</code> · <code>uavfleet watch {esc(rid)}</code></td></tr>"
+                f"<td class='replay'>{replay}</td></tr>"
             )
         parts.append("</tbody></table>")
     parts.append("</section></main></body></html>\n")

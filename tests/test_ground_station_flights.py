@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ pytest.importorskip("pymap3d")
 from uavfleet.cli.app import run as cli
 from uavfleet.io.geo import GeoOrigin
 from uavfleet.link._mav import free_udp_port
+from uavfleet.link.clock import MAX_SKIPPED_TICKS
 from uavfleet.link.ground_station import GroundStation, ScaledClock
 from uavfleet.link.sim_vehicle import SimVehicle, SimVehicleConfig, compass_deg
 from uavfleet.scenario import load_scenario
@@ -78,31 +80,46 @@ def nofly() -> Iterator[Vehicles]:
 
 def test_slow_ticks_are_skipped_not_stretched(nofly: Vehicles) -> None:
     """Every tick's work made to take 4 ticks' worth of time: the loop warns once, skips
-    the late ticks' work, and its mission time stays the vehicles' time (lagging by about
-    one slow tick), where a stretched clock would end 30 s of mission about 90 s behind."""
+    the late ticks' work, and its mission time stays the vehicles' time, where a stretched
+    clock would end 30 s of mission about 90 s behind.
+
+    Judged by what the ground station's clock recorded at each tick whose work ran (its lag
+    behind the vehicles' time, read in the tick's own hook), not by a wall-clock bound: on
+    a loaded machine a tick may take any time, but a tick is only worked when it is at
+    most one tick late (or after MAX_SKIPPED_TICKS skips in a row, the safety net), so
+    the lag never accumulates; a stretched clock's lag grows by 3 ticks at every tick."""
     sc = nofly.scenario
     dt = sc.sim.dt_s
     warnings: list[str] = []
-    slow_ticks = [0]
+    worked: list[tuple[float, float, int]] = []  # (t, lag, ticks skipped before it)
+    holder: dict[str, GroundStation] = {}
 
-    def slow(_t: float) -> None:
-        slow_ticks[0] += 1
+    def slow(t: float) -> None:
+        gc = holder["gs"].ground_clock
+        assert gc is not None
+        worked.append((t, gc.lag_s, gc.skipped_ticks))
         threading.Event().wait(4 * dt / RATE)  # 4 ticks of wall time per tick
 
     with GroundStation(
         sc, nofly.urls(), rate=RATE, t_max_s=30.0, connect_timeout_s=GUARD_S,
         warn=warnings.append, slow_hook=slow, lost_after_s=60.0,
     ) as gs:  # fmt: skip
+        holder["gs"] = gs
         tr = gs.run()
     clock = tr.summary["ground_station"]["clock"]
     assert len(warnings) == 1 and "behind the vehicles" in warnings[0]
     assert clock["worst_lag_s"] > dt and clock["late_ticks"] >= 1
     # most ticks' work was skipped: only those not yet a tick late ran
     assert clock["skipped_ticks"] > 0.5 * len(tr.times)
-    assert slow_ticks[0] + clock["skipped_ticks"] >= len(tr.times) - 2
-    # mission time = the vehicles' time: the end is where the clock says, within a few
-    # slow ticks (each 0.4 mission s), not stretched by a factor of 4
-    assert clock["final_lag_s"] < 10 * 4 * dt
+    assert len(worked) + clock["skipped_ticks"] >= len(tr.times) - 2
+    # mission time = the vehicles' time: every tick whose work ran was at most a tick
+    # behind them, unless the safety net forced it after a full run of skips
+    assert len(worked) >= 10
+    skipped_before = 0
+    for t, lag, skipped in worked:
+        forced = skipped - skipped_before >= MAX_SKIPPED_TICKS
+        assert lag <= dt + 1e-9 or forced, (t, lag, skipped - skipped_before)
+        skipped_before = skipped
     assert tr.times[-1] == pytest.approx(30.0, abs=dt)
     # the trace is still a track: positions keep moving at the vehicles' speed
     xy = tr.states[:, 0, :2]
@@ -129,21 +146,38 @@ def test_the_clock_does_not_warn_when_on_time(nofly: Vehicles) -> None:
 def test_popup_flight_over_mavlink_end_to_end(tmp_path: Path) -> None:
     """scenarios/paper_flight_popups.yaml flown with sim-vehicles: the pop-ups are sensed
     (they reach the avoider), the avoider's detours are sent to the autopilots as go-to
-    commands and acknowledged, and the mission ends with every check point visited."""
+    commands and acknowledged, and the mission ends with every check point visited.
+
+    Load: a vehicle is only declared lost after 60 mission s of silence (6 wall s at 10x:
+    with the default 5 s, a loaded machine starving a vehicle's thread for half a second
+    lost it), and the commands are counted once the vehicles have handled what the ground
+    station says it sent (waiting on that, the guard only catches a hang), not at an
+    instant when the last ones may still be in flight."""
     v = Vehicles(POPUPS)
     out = tmp_path / "popups"
     try:
         argv = ["ground-station", str(POPUPS), "--rate", str(RATE), "--out", str(out)]
         argv += ["--quiet", "--no-picture", "--connect-timeout", str(GUARD_S)]
+        argv += ["--lost-after", "60"]
         for uid, url in v.urls().items():
             argv += ["--link", f"{uid}={url}"]
         assert cli(argv) == 0
+        sent = {
+            uid: lk["commands_sent"]
+            for uid, lk in read_run(out).summary["ground_station"]["links"].items()
+        }
+        deadline = time.monotonic() + GUARD_S
+        while time.monotonic() < deadline and any(
+            len(v.sims[u].stats.commands_accepted) < n for u, n in sent.items()
+        ):
+            threading.Event().wait(0.05)
         accepted = {u: list(s.stats.commands_accepted) for u, s in v.sims.items()}
     finally:
         v.close()
     tr = read_run(out)
     s = tr.summary
     assert s["mission_completed"] is True and s["tasks_open"] == []
+    assert s["uavs_lost"] == []
     detected = {e.data.get("obstacle") for e in tr.events_of(ev.OBSTACLE_DETECTED)}
     assert detected & {"threat1", "threat2", "threat3", "threat4"}, detected
     links = s["ground_station"]["links"]

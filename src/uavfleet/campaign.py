@@ -27,10 +27,17 @@ distributions per group. Each row carries the disturbances in effect (the scenar
 ``environment:``): ``wind_mps``, ``gust_mps``, ``position_sigma_m``, ``comms_loss``, and the
 assignment messages the run sent and lost (``messages``, ``messages_lost``).
 
-Why one module (about 700 lines): the campaign file's schema, its expansion into runs,
-the batches, one run's execution on a worker and the result table are one pipeline over the
-same :class:`RunSpec` rows and row layout (:data:`CSV_HEADER`); the drawing of the report
-is already apart (viz).
+Before anything runs, :func:`check_campaign` (called by :func:`load_campaign` and
+:func:`run_campaign`) builds and validates every distinct scenario x overrides x assigner,
+and names a problem by the campaign file's field (``runs[1].overrides.environment.wind.
+speed_mps: ...``): a bad campaign starts no cluster and writes nothing.
+
+Why one module (about 850 lines): the campaign file's schema, its check, its expansion
+into runs, the batches, one run's execution on a worker and the result table are one
+pipeline over the same :class:`RunSpec` rows and row layout (:data:`CSV_HEADER`); the check
+builds scenarios exactly as the workers do (:func:`build_scenario`), and the drawing of
+the report is already apart (viz). A split at the spec / execution seam is the next step
+if it grows.
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def spec(runs: int) -> object:
     )
 
 
-NOISY = {"negotiation_ms_max", "wall_s"}
+NOISY = {"assignment_ms_max", "wall_s"}
 
 
 def same_rows(a: Any, b: Any) -> str:

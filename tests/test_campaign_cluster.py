@@ -32,7 +32,7 @@ ROOT = Path(__file__).parent.parent
 SRC = str(ROOT / "src")
 GUARD_S = 600.0
 CLI = [sys.executable, "-c", "from uavfleet.cli import main; main()"]
-NOISY = {"negotiation_ms_max", "wall_s"}  # wall-clock figures: not part of the result
+NOISY = {"assignment_ms_max", "wall_s"}  # wall-clock figures: not part of the result
 SPEC = {
     "name": "external",
     "runs": [

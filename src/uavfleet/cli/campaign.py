@@ -65,7 +65,9 @@ def campaign(
     scenario.yaml); OUT/campaign.csv and OUT/campaign.json hold one row per run. A failing
     run is recorded as failed with its error (status column, and listed on stderr) and the
     others carry on; the exit status is 0 when every run ran, 1 when some failed (0 with
-    --allow-failures), 2 for a bad SPEC. OUT/report.html shows, per scenario and assigner,
+    --allow-failures), 2 for a bad SPEC: every scenario it flies (each entry's file or
+    generator with its overrides, for each assigner) is validated before anything runs,
+    and a problem is named by SPEC's field, nothing written. OUT/report.html shows, per scenario and assigner,
     the success rate with a 95 % interval, distributions and the worst runs. With
     --scheduler the workers must see OUT and the scenario files at the same paths.
     """

@@ -155,12 +155,22 @@ def make_assigner(scenario: Scenario, seed: int) -> Assigner:
 
 
 def make_costs(scenario: Scenario, planner: Planner) -> CostOracle:
-    """The cost oracle ``assignment.cost`` asks for, over ``planner``; with flyable plans
-    and a fixed-wing in the fleet, its UAV-to-task legs from the fixed-wings' poses
-    (:class:`~uavfleet.sim.flyable_costs.FlyableCosts`)."""
+    """The cost oracle ``assignment.cost`` asks for, over ``planner``.
+
+    In a steady wind: least flight times around the planner's obstacles, in still-air
+    metres (:mod:`uavfleet.assignment.wind_costs`). Otherwise the planner's lengths; with
+    flyable plans and a fixed-wing in the fleet, its UAV-to-task legs from the
+    fixed-wings' poses (:class:`~uavfleet.sim.flyable_costs.FlyableCosts`). The two are not
+    stacked: the turn correction is a ground length, the wind costs are times, and in a
+    wind the time term is the larger difference."""
     from uavfleet.assignment.costs import EuclideanCosts, PlannerCosts
 
     if scenario.assignment.cost == "planner":
+        from uavfleet.assignment.wind_costs import wind_costs
+
+        timed = wind_costs(scenario, planner.obstacle_map)
+        if timed is not None:
+            return timed
         costs: CostOracle = PlannerCosts(planner)
         if scenario.planning.flyable and any(u.min_turn_radius_m > 0 for u in scenario.uavs):
             from uavfleet.sim.flyable import FlyablePlans

@@ -38,6 +38,15 @@ within its aircraft's measured tracking bound of the plan, and its plans keep th
 beyond the margin (:func:`planning_reserve_m`: a planner at ``margin_m + reserve``; the
 holding circles likewise), so its flown clearance is at least ``margin_m`` itself.
 
+In wind (:class:`~uavfleet.sim.vehicles.WindVehicle`, which flies the commanded course
+rate over the ground with its nose crabbed into the wind it estimates), the plans are
+ground paths: each kinematic fixed-wing is planned with the radius it can hold over the
+ground, ``R_g = (V + W_max)^2 / (V w_max)`` (:func:`~uavfleet.planning.wind.
+ground_turn_radius_m`: its spec in the run carries it, see
+:func:`~uavfleet.sim.disturbances.planning_scenario`), and the vehicle states its own
+allowance (:func:`~uavfleet.sim.disturbances.wind_tracking_allowance_m`: gusts), which the
+planners keep beyond the margin.
+
 Holding (no task, or waiting for a plan): a fixed-wing with flyable plans circles on a
 verified circle tangent to its pose (:meth:`FlyablePlans.hold`: 1.5, 1.25 or 1 turn radii,
 left or right, the first that keeps the margin), flown by the tracker like a plan; where

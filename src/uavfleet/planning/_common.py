@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -88,20 +89,34 @@ def checked_polygon(p: object, where: str) -> Polygon:
     return poly
 
 
-def as_obstacle_map(obstacles: ObstaclesLike, margin: float) -> ObstacleMap:
+def margin_keyword(margin_m: float, margin: float | None, owner: str) -> float:
+    """The margin (m) a planner was given: ``margin_m``, or the deprecated keyword
+    ``margin`` (a :class:`FutureWarning`; it is removed in the next release)."""
+    if margin is None:
+        return margin_m
+    warnings.warn(
+        f"{owner}: the keyword 'margin' is deprecated, use 'margin_m' (m)",
+        FutureWarning,
+        stacklevel=3,
+    )
+    return margin
+
+
+def as_obstacle_map(obstacles: ObstaclesLike, margin_m: float) -> ObstacleMap:
     """An :class:`ObstacleMap` from polygons ([(x, y), ...] or shapely), a mapping
-    id → polygon, or an existing map (used as is: its own margin applies)."""
+    id → polygon, inflated by ``margin_m`` (m), or an existing map (used as is: its own
+    margin applies)."""
     if isinstance(obstacles, ObstacleMap):
         return obstacles
-    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
-        raise InputError(f"margin: must be a finite number >= 0 (m), got {margin!r}")
+    if not (isinstance(margin_m, int | float) and math.isfinite(margin_m) and margin_m >= 0):
+        raise InputError(f"margin_m: must be a finite number >= 0 (m), got {margin_m!r}")
     if isinstance(obstacles, Polygon):
         obstacles = [obstacles]
     if isinstance(obstacles, Mapping):
         items = {str(k): checked_polygon(v, f"obstacles[{k!r}]") for k, v in obstacles.items()}
-        return ObstacleMap(items, margin=float(margin))
+        return ObstacleMap(items, margin=float(margin_m))
     polys = [checked_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles)]
-    return ObstacleMap(polys, margin=float(margin))
+    return ObstacleMap(polys, margin=float(margin_m))
 
 
 def world_path(m: ObstacleMap, path: Sequence[Point], s: Point, g: Point) -> tuple[Point, ...]:
@@ -356,6 +371,13 @@ class Blocker:
             return True
         return len(self._tree.query(ShPoint(p), predicate="intersects")) == 0
 
+    def points_free(self, pts: FloatArray) -> BoolArray:
+        """Vectorised :meth:`point_free` over an ``(n, 2)`` array."""
+        free = np.ones(len(pts), dtype=bool)
+        if len(pts) and self._tree is not None:
+            free[self._tree.query(shapely.points(pts), predicate="intersects")[0]] = False
+        return free
+
     def segment_free(self, a: Point, b: Point) -> bool:
         if self._tree is None:
             return True
@@ -426,6 +448,21 @@ class Regions:
         if len(hits) == 0:
             return -1
         return int(min(hits, key=lambda i: (self.holes[int(i)].area, int(i))))
+
+    def locate_many(self, pts: FloatArray) -> IntArray:
+        """Vectorised :meth:`locate` over an ``(n, 2)`` array."""
+        out = np.full(len(pts), -1, dtype=np.int64)
+        if self.tree is None or not len(pts):
+            return out
+        pi, hi = self.tree.query(shapely.points(pts), predicate="intersects")
+        if len(pi):
+            area = np.array([h.area for h in self.holes])[hi]
+            order = np.lexsort((hi, area, pi))  # per point: smallest hole, then lowest id
+            pi, hi = pi[order], hi[order]
+            first = np.ones(len(pi), dtype=bool)
+            first[1:] = pi[1:] != pi[:-1]
+            out[pi[first]] = hi[first]
+        return out
 
 
 def screen(

@@ -79,6 +79,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.errors import InputError
+from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning import _lazy
 from uavfleet.planning._common import (
     EditableMap,
@@ -88,6 +89,7 @@ from uavfleet.planning._common import (
     as_obstacle_map,
     as_point,
     dedup_path,
+    margin_keyword,
     polyline_length,
     screen,
     world_path,
@@ -111,7 +113,8 @@ GRAPH_MIN_PAIRS = 256
 
 class IntersectionPlanner(EditableMap):
     """Exact, lazy, intersection-driven shortest paths (m) among ``obstacles`` inflated by
-    ``margin`` (m), with cheap map changes (see the module doc).
+    ``margin_m`` (m), with cheap map changes (see the module doc; ``margin``: its old
+    name, deprecated).
 
     ``obstacles``: polygons as ``[(x, y), ...]`` or shapely Polygons, a mapping id → polygon,
     or an :class:`~uavfleet.geometry.ObstacleMap` (used as is, with its own margin).
@@ -124,13 +127,15 @@ class IntersectionPlanner(EditableMap):
     def __init__(
         self,
         obstacles: ObstaclesLike = (),
-        margin: float = 2.0,
+        margin_m: float = DEFAULT_MARGIN_M,
         lookahead: int = 8,
         *,
         graph_max_vertices: int = GRAPH_MAX_VERTICES,
         graph_min_pairs: int = GRAPH_MIN_PAIRS,
+        margin: float | None = None,
     ) -> None:
-        self.obstacle_map = as_obstacle_map(obstacles, margin)
+        margin_m = margin_keyword(margin_m, margin, type(self).__name__)
+        self.obstacle_map = as_obstacle_map(obstacles, margin_m)
         self.lookahead = max(1, int(lookahead))
         self.graph_max_vertices = int(graph_max_vertices)
         self.graph_min_pairs = int(graph_min_pairs)
@@ -219,6 +224,25 @@ class IntersectionPlanner(EditableMap):
             return done(PlanStatus.NO_PATH, n=n)
         return done(PlanStatus.EXACT, self._path(s, g, last), n)
 
+    def prepare(self, destinations: Sequence[Point], origins: int) -> None:
+        """Build ahead what :meth:`lengths` from about ``origins`` points to
+        ``destinations`` may use, when it could use trees for so many pairs (see
+        :meth:`lengths`): the completed graph and the destinations' trees, kept and
+        repaired like the rest. Whether ``lengths`` uses them stays its own decision (the
+        same as without ``prepare``), so its answers are the same."""
+        m = self.obstacle_map
+        self._sync()
+        ds = [
+            m.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+            for k, p in enumerate(destinations)
+        ]
+        if not ds or not self._use_graph(len(ds) * int(origins)):
+            return
+        dxy = np.asarray(ds, dtype=float)
+        free = self._corners.blocker.points_free(dxy)
+        self._graph.complete(activate=False)
+        self._graph.trees_for([d for d, ok in zip(ds, free.tolist(), strict=True) if ok])
+
     def lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> npt.NDArray[np.float64]:
@@ -252,20 +276,20 @@ class IntersectionPlanner(EditableMap):
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:
             return out
-        d_ok = np.array([self._corners.blocker.point_free(d) for d in ds], dtype=bool)
-        d_reg = np.array([self._regions.locate(d) for d in ds])
         dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        o_reg = self._regions.locate_many(oxy)
         # the straight lines of every origin, in one segment test
         wants: list[tuple[int, IntArray]] = []
-        for i, o in enumerate(os_):
-            if not self._corners.blocker.point_free(o):
-                continue
-            want = np.nonzero(d_ok & (d_reg == self._regions.locate(o)))[0]
+        for i in np.flatnonzero(o_ok).tolist():
+            want = np.nonzero(d_ok & (d_reg == o_reg[i]))[0]
             if len(want):
                 wants.append((i, want))
         if not wants:
             return out
-        oxy = np.asarray(os_, dtype=float)
         starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
         ends = np.concatenate([dxy[w] for _, w in wants])
         free_all = self._corners.grid.free(starts, ends)  # free endpoints

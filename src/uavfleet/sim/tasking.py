@@ -11,6 +11,11 @@ the simulator (it appends the events it decided to the log and changes the recor
 task, route, follower and loiter fields), and a :data:`ScheduleFn` through which it asks
 the loop for later work (a negotiation, a plan retry). It never imports or calls the
 simulator, so the loop, its heap and its priorities stay in :mod:`~uavfleet.sim.engine`.
+
+Why one module (about 500 lines): assignment and planning share the task state they
+change within one event (an award sets a task, its plan may find it unreachable, which
+frees it for the next assignment), in the order the golden runs pin; the flyable
+planning of fixed-wings lives in :mod:`~uavfleet.sim.flyable` and is only called here.
 """
 
 from __future__ import annotations
@@ -115,6 +120,11 @@ class Tasking:
         self.plan_timeouts = 0
         self.makespan = 0.0  # mission time (s) of the last task completed
         self._flyable_tries: dict[tuple[str, str], int] = {}  # (uav, task) -> holds so far
+        # the cost oracle builds what the task costs need before the clock starts (the
+        # planner's graph and task trees), not in the first assignment event
+        prepare = getattr(costs, "prepare", None)
+        if prepare is not None:
+            prepare([t.position for t in scenario.tasks], len(uavs))
 
     def _emit(self, t_s: float, type_: str, **data: Any) -> None:
         self.events.append(TraceEvent(t_s, type_, data))
@@ -179,6 +189,14 @@ class Tasking:
             )
             for u in alive
         )
+        observe = getattr(self.costs, "observe_poses", None)
+        if observe is not None:  # fixed-wings' legs from their pose (sim/flyable_costs.py)
+            fw = [
+                (a, u)
+                for a, u in zip(agents, alive, strict=True)
+                if self.flyable.applies(u.spec, u.driver)
+            ]
+            observe({a.position: (u.spec, u.nav_state().heading_rad) for a, u in fw})
         tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
         problem = AssignmentProblem(
             agents=agents,

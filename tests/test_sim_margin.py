@@ -18,7 +18,7 @@ from uavfleet.environment import EnvironmentConfig, NavigationConfig
 from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleMap
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.sim import events as ev
-from uavfleet.sim.disturbances import ALLOWANCE_SIGMAS
+from uavfleet.sim.disturbances import ALLOWANCE_SIGMAS, planning_allowance_m
 from uavfleet.sim.engine import Simulator
 from uavfleet.sim.trace import Trace
 from uavfleet.world import Command, Scenario
@@ -88,7 +88,10 @@ def test_under_navigation_noise_the_avoider_adds_the_allowance_to_the_runs_margi
     f = _fly(1.5, 4, env)
     want = 1.5 + ALLOWANCE_SIGMAS * sigma
     assert want > 1.5 and f.spy.margins == pytest.approx([want] * len(f.spy.margins))
-    assert f.sim.planner.obstacle_map.margin == 1.5
+    # the planners keep the disturbances' planning allowance beyond it; safety the margin
+    assert f.sim.planner.obstacle_map.margin == pytest.approx(1.5 + planning_allowance_m(env))
+    assert planning_allowance_m(env) > 0.0
+    assert f.sim.safety.margin_m == 1.5
     assert f.trace.summary["margin_m"] == 1.5
 
 

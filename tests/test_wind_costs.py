@@ -21,6 +21,7 @@ from uavfleet.planning.random_maps import random_obstacles
 from uavfleet.planning.visibility_graph import VisibilityGraphPlanner
 from uavfleet.planning.wind import WindTimePlanner, path_time_s, travel_times
 from uavfleet.sim.components import build
+from uavfleet.sim.flyable_costs import FlyableCosts
 from uavfleet.world import Scenario, Task, UAVSpec
 
 
@@ -136,10 +137,11 @@ def _scenario(env: EnvironmentConfig) -> Scenario:
 
 
 def test_the_simulator_prices_time_in_a_steady_wind_and_lengths_otherwise():
+    # without a steady wind: the planner's lengths (under the fixed-wings' turn correction)
     calm = build(_scenario(EnvironmentConfig()), seed=1).costs
-    assert type(calm) is PlannerCosts
+    assert isinstance(calm, FlyableCosts) and type(calm.base) is PlannerCosts
     gusts = build(_scenario(EnvironmentConfig(wind=WindConfig(gust_mps=1.0))), seed=1).costs
-    assert type(gusts) is PlannerCosts
+    assert isinstance(gusts, FlyableCosts) and type(gusts.base) is PlannerCosts
     env = EnvironmentConfig(wind=WindConfig(speed_mps=4.0, from_deg=270.0))  # toward +x
     s = _scenario(env)
     c = build(s, seed=1).costs

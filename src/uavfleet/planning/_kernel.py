@@ -5,10 +5,12 @@ Lengths in metres, the planner's local frame. Written as plain loops over flat a
 numba compiles them (``cache=True``: compiled once per machine, then loaded; compiling
 from scratch takes tens of seconds, once).
 
-One module of ~560 lines on purpose: these are the planner's only compiled loops, they
+One module of ~900 lines on purpose: these are the planner's only compiled loops, they
 share one grid layout (``grid_count``/``grid_fill``, read by ``seg_blocked`` and
-``candidates_band``) and ``search`` calls the others, so each is read beside the code it
-must agree with; the Python around them lives in ``_corners`` and ``_lazy``.
+``candidates_band``), ``search`` and ``via_trees`` call the segment test, and the tree
+kernels (``seen_many``, ``via_trees``, ``point_trees``, ``tree_affected``) must agree with
+the single-query ones on tangency and visibility, so each is read beside the code it must
+agree with; the Python around them lives in ``_corners``, ``_lazy`` and ``_trees``.
 
 Segment test (``seg_blocked`` / ``segs_blocked``). The edges are those of the *eroded*
 polygons of :class:`uavfleet.planning._common.Blocker` (every ring, holes included). A

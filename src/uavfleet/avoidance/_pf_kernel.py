@@ -23,8 +23,9 @@ Array layouts (float64, C order, m, s, rad, m/s):
   sin) and in row 4 column 0 the turn rates; multirotor: the heading offset reached at each
   sample (rad), its cos and sin, in row 3 column 0 the turn-rate command of each offset and
   in row 4 columns 0-2 the three speed levels.
-* ``E`` ``(edges, 6)``: edge starts ``ax, ay``, directions ``dx, dy``, ``1 / |d|^2``,
-  ``dx / dy`` of all obstacles of the situation, obstacle after obstacle.
+* ``E`` ``(edges, 6)``: the edge tables (:mod:`uavfleet.geometry.clearance`) of all
+  obstacles of the situation, obstacle after obstacle; clearances and nearest boundary
+  points are that module's compiled primitives.
 * ``OB`` ``(obstacles, 9)``: first and end edge row, bounding box ``x0, y0, x1, y1``,
   velocity ``vx, vy``, known (1.0) or not (0.0).
 
@@ -38,6 +39,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from uavfleet.geometry.clearance import nearest_vector, signed_clearance
 
 # X: per call
 X_PX, X_PY, X_H0, X_V0, X_WX, X_WY, X_HAS_WP, X_NOM_TURN, X_NOM_SPEED, X_NB = range(10)
@@ -101,63 +104,6 @@ def _first_at_most(v, n, thr):
         if v[i] <= thr:
             return i
     return 0
-
-
-@njit(cache=True)
-def _clearance(E, e0, e1, x, y, ox, oy):
-    """Signed distance (m, negative inside, even-odd) from ``(x, y)`` to the boundary of the
-    obstacle with edge rows ``e0:e1``, its edges shifted by ``(ox, oy)``."""
-    best = math.inf
-    odd = False
-    for e in range(e0, e1):
-        ax = E[e, 0] + ox
-        ay = E[e, 1] + oy
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - ax
-        qay = y - ay
-        u = (qax * dx + qay * dy) * E[e, 4]
-        if u < 0.0:
-            u = 0.0
-        elif u > 1.0:
-            u = 1.0
-        ex = u * dx - qax
-        ey = u * dy - qay
-        d2 = ex * ex + ey * ey
-        if d2 < best:
-            best = d2
-        if ((qay < 0.0) != (qay < dy)) and (qax < qay * E[e, 5]):
-            odd = not odd
-    sd = math.sqrt(best)
-    return -sd if odd else sd
-
-
-@njit(cache=True)
-def _nearest(E, e0, e1, x, y, tie):
-    """Vector (m) from ``(x, y)`` to the nearest boundary point of edges ``e0:e1`` (ties: the
-    first edge within the tolerance)."""
-    m = math.inf
-    for e in range(e0, e1):
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
-        m = min(m, ex * ex + ey * ey)
-    thr = m + tie * max(1.0, m)
-    for e in range(e0, e1):  # the same values again: the first edge within the tolerance
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
-        if ex * ex + ey * ey <= thr:
-            return ex, ey
-    return 0.0, 0.0
 
 
 @njit(cache=True)
@@ -324,7 +270,15 @@ def decide(X, W, T, E, OB):
     J = 0
     for j in range(n_all):
         b = X_HEAD + 4 * j
-        d = math.hypot(X[b] - px, X[b + 1] - py)
+        ddx = X[b] - px
+        ddy = X[b + 1] - py
+        # |v| <= |vx| + |vy|: a neighbour beyond this looser reach is out for certain (its
+        # squared distance compared with a relative slack far above rounding); the exact
+        # test runs only for the others
+        loose = reach + (abs(X[b + 2]) + abs(X[b + 3])) * horizon + r_inf + sep
+        if ddx * ddx + ddy * ddy > loose * loose * (1.0 + 1e-9):
+            continue
+        d = math.hypot(ddx, ddy)
         if d <= reach + math.hypot(X[b + 2], X[b + 3]) * horizon + r_inf + sep:
             nb_idx[J] = j
             J += 1
@@ -348,7 +302,7 @@ def decide(X, W, T, E, OB):
                 e1 = int(OB[o, 1])
                 for i in range(1, k + 1):
                     tk = i * dt
-                    sd = _clearance(E, e0, e1, x[0, i], y[0, i], tk * OB[o, 6], tk * OB[o, 7])
+                    sd = signed_clearance(E, e0, e1, x[0, i], y[0, i], tk * OB[o, 6], tk * OB[o, 7])
                     if sd < margin:
                         free = False
                         break
@@ -530,7 +484,7 @@ def decide(X, W, T, E, OB):
                 ovy = OB[o, 7]
                 for i in range(k):
                     tk = (i + 1) * dt
-                    sd = _clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
+                    sd = signed_clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
                     sdu[i] = sd
                     vi = max(margin - sd, 0.0)
                     if vi > viol[i]:
@@ -539,7 +493,7 @@ def decide(X, W, T, E, OB):
                     ks = _first_min_row(sdu, k, tie)
                     d_at = sdu[ks]
                     tk = (ks + 1) * dt
-                    nx, ny = _nearest(
+                    nx, ny = nearest_vector(
                         E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
                     )
                     rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
@@ -562,6 +516,7 @@ def decide(X, W, T, E, OB):
         # at every sample is such a pair for every candidate and is skipped altogether.
         far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
         far2 = far * far
+        sepb2 = sepb * sepb * (1.0 + 1e-9)
         ring2 = np.empty(k)
         for i in range(k):
             m = 0.0
@@ -623,6 +578,9 @@ def decide(X, W, T, E, OB):
                 total += (0.5 * cs + 0.5 + c_obs) * g
             uav[c] = w_uav * total
             for i in range(k):
+                if dmin[i] > sepb2:  # sqrt(dmin) > sepb for certain: no violation
+                    viol[i] = 0.0
+                    continue
                 vi = max(sepb - math.sqrt(dmin[i]), 0.0)
                 viol[i] = vi
                 if vi > 0.0:
@@ -669,48 +627,22 @@ def _hard_row(v, k, scale, hp):
 
 
 @njit(cache=True)
-def edge_rows(r):
-    """Edge rows ``(n, 6)`` (the ``E`` layout) of one closed ring ``r`` ``(n + 1, 2)`` (m) and
-    its bounding box ``x0, y0, x1, y1``: the values the reference's edge arrays hold."""
-    n = r.shape[0] - 1
-    rows = np.empty((n, 6))
-    box = np.empty(4)
-    box[0] = r[0, 0]
-    box[1] = r[0, 1]
-    box[2] = r[0, 0]
-    box[3] = r[0, 1]
-    for i in range(n):
-        ax = r[i, 0]
-        ay = r[i, 1]
-        dx = r[i + 1, 0] - ax
-        dy = r[i + 1, 1] - ay
-        rows[i, 0] = ax
-        rows[i, 1] = ay
-        rows[i, 2] = dx
-        rows[i, 3] = dy
-        rows[i, 4] = 1.0 / max(dx * dx + dy * dy, 1e-300)
-        rows[i, 5] = dx / dy if dy != 0.0 else 0.0
-        box[0] = min(box[0], r[i + 1, 0])
-        box[1] = min(box[1], r[i + 1, 1])
-        box[2] = max(box[2], r[i + 1, 0])
-        box[3] = max(box[3], r[i + 1, 1])
-    return rows, box
-
-
-@njit(cache=True)
-def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CODES, OUT):
+def decide_many(
+    S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, OIDX, CODES, TS, PX, PY
+):
     """:func:`decide` for every situation of a tick in one call (same inputs, same decision).
 
-    Per situation ``a``: ``S[a, :X_HEAD]`` the head of its ``X``; its neighbours are the
-    rows ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of
-    ``NB`` but ``OWN[a]`` (in order; ``-1``: none left out); its profile is number
-    ``PIDX[a]``: ``W`` ``WP[PIDX[a]]`` (one buffer per profile, padded, reused like a single
-    call reuses it) and candidate tables ``TALL[PIDX[a]]`` (padded to the largest
-    profile's); its edges ``E[EOFF[a]:EOFF[a + 1]]`` and obstacle rows
-    ``OB[OBOFF[a]:OBOFF[a + 1]]`` (edge indices relative to its own edges). Writes the
-    candidate codes into ``CODES`` and each decision's output area (preview, turn rate,
-    speed: ``W[W_OUT : W_OUT + 2 * (K + 1) + 2]``) into ``OUT[a]``; the cost terms of the
-    last situation of each profile stay in its ``W``."""
+    Per situation ``a``: ``S[a]`` the head of its ``X``; its neighbours are the rows
+    ``NBOFF[a]:NBOFF[a + 1]`` of ``NB`` ``(rows, 4)``, or with ``crowd`` every row of ``NB``
+    but ``OWN[a]`` (in order; ``-1``: none left out); its profile is number ``PIDX[a]``:
+    ``W`` ``WP[PIDX[a]]`` (one buffer per profile, padded, reused like a single call reuses
+    it) and candidate tables ``TALL[PIDX[a]]`` (padded to the largest profile's); its
+    obstacles are table number ``t = OIDX[a]`` (``-1``: none): edges ``E[EOFF[t]:EOFF[t +
+    1]]`` and obstacle rows ``OB[OBOFF[t]:OBOFF[t + 1]]`` (edge indices relative to the
+    table's own edges), so situations sharing a table share its rows. Writes the candidate
+    codes into ``CODES``, the chosen turn rate and speed into ``TS[a]`` and the preview's
+    ``x`` and ``y`` (K+1 points) into ``PX[a]``, ``PY[a]``; the cost terms of the last
+    situation of each profile stay in its ``W``."""
     N = S.shape[0]
     if crowd:
         width = NB.shape[0]
@@ -719,6 +651,8 @@ def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CO
         for a in range(N):
             width = max(width, NBOFF[a + 1] - NBOFF[a])
     X = np.empty(X_HEAD + 4 * width)
+    e_none = E[0:0]
+    ob_none = OB[0:0]
     for a in range(N):
         for q in range(X_HEAD):
             X[q] = S[a, q]
@@ -743,13 +677,20 @@ def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, CO
                 cnt += 1
         X[X_NB] = cnt
         W = WP[PIDX[a]]
-        CODES[a] = decide(
-            X,
-            W,
-            TALL[PIDX[a]],
-            E[EOFF[a] : EOFF[a + 1]],
-            OB[OBOFF[a] : OBOFF[a + 1]],
-        )
-        m = 2 * (int(W[W_K]) + 1) + 2
-        for q in range(m):
-            OUT[a, q] = W[W_OUT + q]
+        t = OIDX[a]
+        if t < 0:
+            CODES[a] = decide(X, W, TALL[PIDX[a]], e_none, ob_none)
+        else:
+            CODES[a] = decide(
+                X,
+                W,
+                TALL[PIDX[a]],
+                E[EOFF[t] : EOFF[t + 1]],
+                OB[OBOFF[t] : OBOFF[t + 1]],
+            )
+        k = int(W[W_K])
+        for i in range(k + 1):
+            PX[a, i] = W[W_OUT + 2 * i]
+            PY[a, i] = W[W_OUT + 2 * i + 1]
+        TS[a, 0] = W[W_OUT + 2 * (k + 1)]
+        TS[a, 1] = W[W_OUT + 2 * (k + 1) + 1]

@@ -18,11 +18,9 @@ import uavfleet
 SRC = Path(uavfleet.__file__).resolve().parent
 LIMIT = 500
 MIN_WORDS = 20
-_MARKER = re.compile(r"\bone module\b", re.IGNORECASE)
+_MARKER = re.compile(r"\bone\s+module\b", re.IGNORECASE)  # across a line break too
 
-PENDING: dict[str, str] = {
-    "avoidance/potential_field_reference.py": "being reworked with the potential field",
-}
+PENDING: dict[str, str] = {}
 """Modules over the limit without their reason yet, each with why it is waiting. The test
 fails once one of them is under the limit or has its reason: then drop it from here."""
 

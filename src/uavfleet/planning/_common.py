@@ -68,6 +68,21 @@ def as_point(p: object, name: str) -> Point:
     return (x, y)
 
 
+def local_endpoints(
+    om: ObstacleMap, origins: Sequence[object], destinations: Sequence[object]
+) -> tuple[list[Point], list[Point]]:
+    """``origins`` and ``destinations`` of a cost matrix checked (:func:`as_point`, named
+    ``origins[k]`` / ``destinations[k]``) and in ``om``'s local frame (m)."""
+    os_ = [
+        om.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]") for k, p in enumerate(origins)
+    ]
+    ds = [
+        om.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
+        for k, p in enumerate(destinations)
+    ]
+    return os_, ds
+
+
 def checked_polygon(p: object, where: str) -> Polygon:
     if isinstance(p, Polygon):
         poly = p

@@ -89,6 +89,7 @@ from uavfleet.planning._common import (
     as_obstacle_map,
     as_point,
     dedup_path,
+    local_endpoints,
     margin_keyword,
     polyline_length,
     screen,
@@ -265,13 +266,7 @@ class IntersectionPlanner(EditableMap):
           lazy A* of :meth:`plan`; it tests only candidates inside the pair's ellipse
           ``f <= L*``."""
         m = self.obstacle_map
-        os_ = [
-            m.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]") for k, p in enumerate(origins)
-        ]
-        ds = [
-            m.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
-            for k, p in enumerate(destinations)
-        ]
+        os_, ds = local_endpoints(m, origins, destinations)
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:

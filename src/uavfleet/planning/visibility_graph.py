@@ -37,6 +37,7 @@ from uavfleet.planning._common import (
     concat,
     convex_vertices,
     dedup_path,
+    local_endpoints,
     margin_keyword,
     polyline_length,
     tangent_at,
@@ -200,14 +201,7 @@ class VisibilityGraphPlanner(EditableMap):
         """Matrix ``[i, j]`` of shortest lengths (m); inf where no path or an endpoint is
         not free. One graph holding every endpoint, one multi-source Dijkstra."""
         om = self.obstacle_map
-        os_ = [
-            om.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]")
-            for k, p in enumerate(origins)
-        ]
-        ds = [
-            om.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
-            for k, p in enumerate(destinations)
-        ]
+        os_, ds = local_endpoints(om, origins, destinations)
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:

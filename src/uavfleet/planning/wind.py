@@ -56,6 +56,7 @@ from uavfleet.planning._common import (
     ObstaclesLike,
     as_point,
     dedup_path,
+    local_endpoints,
     polyline_length,
     world_path,
 )
@@ -204,14 +205,7 @@ class WindTimePlanner(VisibilityGraphPlanner):
         """Matrix ``[i, j]`` of least flight times (s) origin i -> destination j; inf where
         no path or an endpoint is not free (as :meth:`lengths` for metres)."""
         om = self.obstacle_map
-        os_ = [
-            om.to_local(as_point(p, f"origins[{k}]"), f"origins[{k}]")
-            for k, p in enumerate(origins)
-        ]
-        ds = [
-            om.to_local(as_point(p, f"destinations[{k}]"), f"destinations[{k}]")
-            for k, p in enumerate(destinations)
-        ]
+        os_, ds = local_endpoints(om, origins, destinations)
         self._sync()
         out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:

@@ -119,29 +119,28 @@ def signed_clearance(E, e0, e1, x, y, ox, oy):
 
 
 @njit(cache=True)
+def _edge_vector(E, e, x, y):
+    """Vector (m) from ``(x, y)`` to the nearest point of edge row ``e``."""
+    dx = E[e, 2]
+    dy = E[e, 3]
+    qax = x - E[e, 0]
+    qay = y - E[e, 1]
+    u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
+    return u * dx - qax, u * dy - qay
+
+
+@njit(cache=True)
 def nearest_vector(E, e0, e1, x, y, tie):
     """Vector (m) from ``(x, y)`` to the nearest boundary point of edge rows ``e0:e1``
     (ties: the first edge whose squared distance is within ``tie * max(1, min)`` of the
     minimum)."""
     m = math.inf
     for e in range(e0, e1):
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
+        ex, ey = _edge_vector(E, e, x, y)
         m = min(m, ex * ex + ey * ey)
     thr = m + tie * max(1.0, m)
     for e in range(e0, e1):  # the same values again: the first edge within the tolerance
-        dx = E[e, 2]
-        dy = E[e, 3]
-        qax = x - E[e, 0]
-        qay = y - E[e, 1]
-        u = min(max((qax * dx + qay * dy) * E[e, 4], 0.0), 1.0)
-        ex = u * dx - qax
-        ey = u * dy - qay
+        ex, ey = _edge_vector(E, e, x, y)
         if ex * ex + ey * ey <= thr:
             return ex, ey
     return 0.0, 0.0

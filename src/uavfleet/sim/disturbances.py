@@ -198,6 +198,19 @@ class Disturbances:
             return 0.0
         return ALLOWANCE_SIGMAS * self.config.navigation.position_sigma_m
 
+    @property
+    def separation_allowance_m(self) -> float:
+        """How much further than ``separation_m`` the avoider keeps a UAV's *believed*
+        position from the others as it hears them (m): ``ALLOWANCE_SIGMAS`` standard
+        deviations of the error of their difference (each position is off by its own
+        navigation error, independent: ``sqrt(2)`` sigma), so that two UAVs come closer
+        than ``separation_m`` in truth only when that error exceeds the allowance. Without
+        it, two UAVs the avoider kept 2.2 m apart as they believed flew side by side
+        0.4-1 m apart in truth (the paper's simulation, 1 m noise)."""
+        if self.navigation is None:
+            return 0.0
+        return ALLOWANCE_SIGMAS * math.sqrt(2.0) * self.config.navigation.position_sigma_m
+
     def set_winds(self, dt_s: float, drivers: Mapping[str, VehicleDriver]) -> None:
         """Advance the turbulence and tell each wind-carried vehicle its wind for the
         coming tick (its airspeed sets how fast its turbulence decorrelates)."""

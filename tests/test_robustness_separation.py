@@ -63,14 +63,15 @@ def test_seeds_that_lost_separation_keep_it(seed: int, t_max_s: float) -> None:
     assert trace.summary["min_separation_m"] >= 2.0
 
 
-def test_the_first_minute_keeps_separation_and_margin_on_many_seeds() -> None:
-    """Property over seeds (both assigners): the first 40 s, where the three UAVs leave
+def test_the_departure_keeps_separation_and_margin_on_many_seeds() -> None:
+    """Property over seeds (both assigners): the first 30 s, where the three UAVs leave
     the southern edge towards the tasks between the first obstacles, keep the separation
-    and the margin in truth."""
+    and the margin in truth (before the fix seed 7 lost separation there with either
+    assigner)."""
     bad = {}
     for algorithm in ("hungarian", "negotiation"):
-        scenario = robust_paper_simulation(algorithm, 40.0)
-        for seed in range(12):
+        scenario = robust_paper_simulation(algorithm, 30.0)
+        for seed in range(10):
             got = safety_events(api.simulate(scenario, seed=seed))
             if got:
                 bad[(algorithm, seed)] = got

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 import numpy as np
 import shapely
@@ -43,8 +44,21 @@ from uavfleet.world import Command, Scenario, UAVState
 XY = tuple[float, float]
 
 _LOOP_UP_TO = 8
+_NEAR_WINDOW = 0.5
+"""How far beyond its reach (a share of it) a UAV's query for the static obstacles near it
+looks, to know how far it may fly before the answer can change."""
+_REUSE_TOL_M = 1e-6
+"""The slack (m) a reused answer keeps from any obstacle's crossing of a UAV's reach: far
+above the rounding of GEOS' distances."""
 """Up to this many UAVs, the closeness test loops over the fleet instead of screening it
 with numpy."""
+
+
+class _Placed(Protocol):
+    """Anything with a position (m): a :class:`Neighbour`, a :class:`UAVState`."""
+
+    @property
+    def position(self) -> XY: ...
 
 
 class Flight:
@@ -80,10 +94,17 @@ class Flight:
             ObstacleView(id=oid, polygon=poly, known=True) for oid, poly in geometry.raw.items()
         ]
         self._static_tree = geometry.raw_tree
-        self._near_cache: dict[str, tuple[tuple[int, ...], tuple[ObstacleView, ...]]] = {}
-        # this tick's fleet as the avoider sees it (set by tick; read by the closeness test)
-        self._seen: list[Neighbour] = []
-        self._seen_xy = np.zeros((0, 2))
+        self._static_polys = np.asarray(self._static_tree.geometries, dtype=object)
+        self._near_cache: dict[
+            str, tuple[float, float, float, float, tuple[int, ...], tuple[ObstacleView, ...]]
+        ] = {}
+        """Per UAV, its last query for the static obstacles near it: position (m), reach
+        (m), slack (m), the obstacles' indices and their views (see :meth:`_near_all`)."""
+        # this tick's fleet (set by tick; read by the closeness test and the situations):
+        # its states, and as the avoider sees it (built on first use, see ``_seen``)
+        self._fleet: list[UAVState] = []
+        self._seen_list: list[Neighbour] | None = None
+        self._xy: np.ndarray | None = None
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
@@ -107,29 +128,20 @@ class Flight:
             return
         d = self.disturbances
         truth = {u.id: u.driver.state() for u in alive}
-        d.set_winds(dt, {u.id: u.driver for u in alive})
-        # decisions use what each UAV believes of itself, the measurements the truth
-        states = {u.id: u.nav_state() for u in alive}
+        if d.wind is not None:
+            d.set_winds(dt, {u.id: u.driver for u in alive})
+        # decisions use what each UAV believes of itself, the measurements the truth (the
+        # same states without navigation noise)
+        states = truth if d.navigation is None else {u.id: u.nav_state() for u in alive}
         self._sense(t, alive, truth)
         views = self.knowledge.views(t)
-        # every UAV as the others see it, built once per tick; with position reports lost
-        # or late (comms), each UAV has its own view of the others (``heard``)
+        # every UAV as the others see it, built on first use in the tick; with position
+        # reports lost or late (comms), each UAV has its own view of the others (``heard``)
         heard = None if d.positions is None else d.neighbours(t, states)
         self._heard = heard
-        seen = [
-            Neighbour(
-                id=o.id,
-                position=(st := states[o.id]).position,
-                velocity=(
-                    st.speed_mps * math.cos(st.heading_rad),
-                    st.speed_mps * math.sin(st.heading_rad),
-                ),
-            )
-            for o in alive
-        ]
         near_all = self._near_all(alive, states, views)
-        xy = np.array([n.position for n in seen], dtype=np.float64)
-        self._seen, self._seen_xy = seen, xy
+        self._fleet = [states[u.id] for u in alive]
+        self._seen_list, self._xy = None, None
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
         self._close = {}
@@ -157,7 +169,7 @@ class Flight:
         if sits:
             crowd = (
                 Crowd(
-                    np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                    np.array([[*n.position, *n.velocity] for n in self._seen], dtype=np.float64),
                     np.array(own, dtype=np.int64),
                 )
                 if heard is None
@@ -297,6 +309,33 @@ class Flight:
             return loiter_command(u.spec, s, u.loiter_center)
         return self._situation(u, s, u.loiter_center, near, dt)
 
+    @property
+    def _seen(self) -> list[Neighbour]:
+        """This tick's fleet as the others see it (with a perfect link), in visiting order:
+        built on first use, once per tick."""
+        seen = self._seen_list
+        if seen is None:
+            seen = self._seen_list = [
+                Neighbour(
+                    id=uid,
+                    position=st.position,
+                    velocity=(
+                        st.speed_mps * math.cos(st.heading_rad),
+                        st.speed_mps * math.sin(st.heading_rad),
+                    ),
+                )
+                for uid, st in zip(self._seen_at, self._fleet, strict=True)
+            ]
+        return seen
+
+    @property
+    def _seen_xy(self) -> np.ndarray:
+        """This tick's fleet's positions as an ``(n, 2)`` array (m), built on first use."""
+        xy = self._xy
+        if xy is None:
+            xy = self._xy = np.array([st.position for st in self._fleet], dtype=np.float64)
+        return xy
+
     def _neighbours(self, i: int) -> tuple[Neighbour, ...]:
         """The other UAVs of this tick as UAV ``i`` (its index in the tick's fleet) sees
         them: every other one, or with a lossy position link what it heard. Built on first
@@ -312,16 +351,17 @@ class Flight:
     def _crowded(self, u: UAVRecord, r: float) -> bool:
         """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
         i = self._seen_at[u.id]
+        fleet = self._fleet
         if self._heard is not None:  # what it has heard of the others
-            p = self._seen[i].position
+            p = fleet[i].position
             return any(dist(n.position, p) < r for n in self._neighbours(i))
-        cand = None
-        if len(self._seen) > _LOOP_UP_TO:
-            close = self._close.get(r)
-            if close is None:  # every pair once per tick, not a fleet's row per UAV
-                close = self._close[r] = self._close_pairs(self._seen_xy, r)
-            cand = close[i]
-        return self._anyone_within(i, self._seen, self._seen_xy, r, cand)
+        if len(fleet) <= _LOOP_UP_TO:
+            p = fleet[i].position
+            return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
+        close = self._close.get(r)
+        if close is None:  # every pair once per tick, not a fleet's row per UAV
+            close = self._close[r] = self._close_pairs(self._seen_xy, r)
+        return self._anyone_within(i, fleet, self._seen_xy, r, close[i])
 
     @staticmethod
     def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
@@ -338,7 +378,7 @@ class Flight:
     @staticmethod
     def _anyone_within(
         i: int,
-        seen: Sequence[Neighbour],
+        seen: Sequence[_Placed],
         xy: np.ndarray,
         r: float,
         cand: Sequence[int] | None = None,
@@ -441,27 +481,38 @@ class Flight:
     ) -> list[tuple[ObstacleView, ...]]:
         """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
         over the horizon plus the influence distance and the margin (the avoider filters
-        finer); static ones in index order (one spatial query for the whole tick), then the
-        pop-ups it knows. A UAV seeing the same static obstacles as at its last tick gets
-        the same tuple back (the avoider caches its tables by identity)."""
+        finer); static ones in index order, then the pop-ups it knows. A UAV seeing the
+        same static obstacles as at its last tick gets the same tuple back (the avoider
+        caches its tables by identity).
+
+        The static ones are decided by one spatial query for the UAVs that need it, and
+        for the others from their last query: the distance to a polygon is 1-Lipschitz, so
+        from a query at ``p0`` with reach ``r0`` that found every obstacle at least
+        ``slack`` (m) away from the reach's edge (either side), no obstacle can cross the
+        edge while the UAV is less than ``slack - |r - r0|`` from ``p0``: the same set,
+        exactly (``_REUSE_TOL_M`` below any disagreement of GEOS' distance and its
+        ``dwithin`` predicate)."""
         av = self.scenario.avoidance
         pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
+        pos = [states[u.id].position for u in alive]
         reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
         static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
         if self._static_views:
-            pts = shapely.points([states[u.id].position for u in alive])
-            hit = self._static_tree.query(pts, predicate="dwithin", distance=np.array(reach))
-            by_uav: list[list[int]] = [[] for _ in alive]
-            for i, j in zip(hit[0].tolist(), hit[1].tolist(), strict=True):
-                by_uav[i].append(j)
+            cache = self._near_cache
+            need: list[int] = []
             for i, u in enumerate(alive):
-                idx = tuple(sorted(by_uav[i]))
-                last = self._near_cache.get(u.id)
-                if last is not None and last[0] == idx:
-                    static[i] = last[1]
+                last = cache.get(u.id)
+                if last is None:
+                    need.append(i)
+                    continue
+                x0, y0, r0, slack, _, tup = last
+                p = pos[i]
+                if math.hypot(p[0] - x0, p[1] - y0) + abs(reach[i] - r0) < slack:
+                    static[i] = tup
                 else:
-                    static[i] = tuple(self._static_views[j] for j in idx)
-                    self._near_cache[u.id] = (idx, static[i])
+                    need.append(i)
+            if need:
+                self._near_query(alive, need, pos, reach, static)
         if not views:
             return static
         out = []
@@ -473,6 +524,42 @@ class Flight:
             p = Point(states[u.id].position)
             out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
         return out
+
+    def _near_query(
+        self,
+        alive: Sequence[UAVRecord],
+        need: Sequence[int],
+        pos: Sequence[XY],
+        reach: Sequence[float],
+        static: list[tuple[ObstacleView, ...]],
+    ) -> None:
+        """The static obstacles within ``reach[i]`` of ``pos[i]`` for each UAV ``i`` in
+        ``need`` (into ``static``), and each one's slack for :meth:`_near_all`: one query
+        for the obstacles within the reach and a window beyond, and their distances."""
+        r = np.array([reach[i] for i in need], dtype=np.float64)
+        window = _NEAR_WINDOW * r
+        pts = shapely.points([pos[i] for i in need])
+        hit = self._static_tree.query(pts, predicate="dwithin", distance=r + window)
+        gaps = shapely.distance(self._static_polys[hit[1]], pts[hit[0]])
+        by_uav: list[list[tuple[int, float]]] = [[] for _ in need]
+        for k, j, d in zip(hit[0].tolist(), hit[1].tolist(), gaps.tolist(), strict=True):
+            by_uav[k].append((j, d))
+        for k, i in enumerate(need):
+            ri, wi = float(r[k]), float(window[k])
+            slack = min([wi, *(abs(d - ri) for _, d in by_uav[k])]) - _REUSE_TOL_M
+            if slack > 0.0:
+                idx = tuple(sorted(j for j, d in by_uav[k] if d <= ri))
+            else:  # an obstacle on the edge: the predicate decides, as it always did
+                got = self._static_tree.query(Point(pos[i]), predicate="dwithin", distance=ri)
+                idx = tuple(sorted(got.tolist()))
+            uid = alive[i].id
+            last = self._near_cache.get(uid)
+            if last is not None and last[4] == idx:
+                tup = last[5]
+            else:
+                tup = tuple(self._static_views[j] for j in idx)
+            self._near_cache[uid] = (pos[i][0], pos[i][1], ri, slack, idx, tup)
+            static[i] = tup
 
     # -- measurements -----------------------------------------------------------------------
     def check_start(self, t: float) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -117,12 +118,12 @@ class SafetyMonitor:
         """:meth:`flown` for every UAV of a tick at once: ``uids[i]`` flew from ``a[i]`` to
         ``b[i]`` (``(n, 2)`` arrays, m). The same counters and events, in the same order,
         as one :meth:`flown` call per UAV in ``uids`` order."""
-        pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-        pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
         n = len(uids)
         if n == 0:
             return []
         if not self._polys or self._raw.origin != (0.0, 0.0):
+            pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+            pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
             out: list[TraceEvent] = []
             for i, uid in enumerate(uids):
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
@@ -138,7 +139,7 @@ class SafetyMonitor:
         floor = max(self.min_clearance_m, limit)
         anchors = self._anchors
         need: list[int] = []
-        pal, pbl = pa.tolist(), pb.tolist()
+        pal, pbl = _pairs(a), _pairs(b)
         for i, uid in enumerate(uids):
             anc = anchors.get(uid)
             if anc is None:
@@ -150,6 +151,10 @@ class SafetyMonitor:
                 ax - x0, ay - y0
             ) <= math.hypot(bx - ax, by - ay):
                 need.append(i)
+        if not need and not popups and not (self.margin_m > 0 and self._breaching):
+            return []  # the bounds decided every UAV: nothing to measure or report
+        pa = np.array(pal, dtype=np.float64).reshape(-1, 2)
+        pb = np.array(pbl, dtype=np.float64).reshape(-1, 2)
         close: list[dict[str, float]] = [{} for _ in range(n)]
         blocked = np.zeros(0, dtype=np.int64)
         self.measured += len(need)
@@ -298,3 +303,11 @@ class SafetyMonitor:
         else:
             self._sep_lost.discard(key)
         return []
+
+
+def _pairs(points: npt.ArrayLike) -> list[list[float]]:
+    """``(n, 2)`` points (an array or a sequence of pairs, m) as lists of Python floats."""
+    if isinstance(points, np.ndarray) or not isinstance(points, Sequence):
+        got: list[list[float]] = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
+        return got
+    return [[float(x), float(y)] for x, y in cast(Sequence[Sequence[float]], points)]

@@ -99,3 +99,59 @@ def test_the_others_tuple_is_built_only_for_the_uavs_that_ask(monkeypatch: Any) 
     tr = api.simulate(_mission(lossy=False), seed=2)
     assert built and max(built.values()) == 1
     assert len(built) < ticks["n"] * len(tr.uav_ids)
+
+
+@pytest.mark.parametrize(
+    "name,seed",
+    [("paper", 1), ("fixed_wing", 3), ("multirotor", 4), ("fixed_wing_noisy", 5)],
+)
+def test_reused_nearby_obstacles_are_what_a_fresh_query_finds(
+    name: str, seed: int, monkeypatch: Any
+) -> None:
+    """The static obstacles near each UAV, reused from an earlier tick's query while the UAV
+    cannot have crossed any obstacle's reach edge, are at every tick exactly the ones a
+    fresh spatial query finds (the oracle: the query every tick made before), and most
+    UAV-ticks are answered without one."""
+    from shapely.geometry import Point
+
+    from uavfleet.environment import NavigationConfig, WindConfig
+
+    if name == "paper":
+        s = _paper(lossy=False)
+    else:
+        kind = "multirotor" if name == "multirotor" else "fixed_wing"
+        s = generate_scenario(6, 12, 25, 3, seed=seed, kind=kind)
+        if name.endswith("noisy"):
+            env = EnvironmentConfig(
+                wind=WindConfig(speed_mps=2.0, gust_mps=1.0),
+                navigation=NavigationConfig(position_sigma_m=0.5, correlation_s=2.0),
+            )
+            s = dataclasses.replace(s, environment=env)
+        s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=40.0))
+    seen = Counter[str]()
+
+    class Checking(flight.Flight):
+        def _near_all(self, alive: Any, states: Any, views: Any) -> Any:
+            got = super()._near_all(alive, states, views)
+            av = self.scenario.avoidance
+            pad = max(av.horizon_s, 2.0)
+            mine = {id(v) for v in self._static_views}
+            for i, u in enumerate(alive):
+                st = states[u.id]
+                reach = st.speed_mps * pad + av.influence_m + self.scenario.margin_m
+                fresh = self._static_tree.query(
+                    Point(st.position), predicate="dwithin", distance=reach
+                )
+                want = [self._static_views[j].id for j in sorted(fresh.tolist())]
+                assert [v.id for v in got[i] if id(v) in mine] == want
+                seen["uav_ticks"] += 1
+            return got
+
+        def _near_query(self, alive: Any, need: Any, *a: Any) -> None:
+            seen["queried"] += len(need)
+            super()._near_query(alive, need, *a)
+
+    monkeypatch.setattr(engine, "Flight", Checking)
+    tr = api.simulate(s, seed=seed)
+    assert seen["uav_ticks"] > 100 and len(tr.times) > 100
+    assert seen["queried"] < seen["uav_ticks"] / 2

@@ -447,3 +447,24 @@ def test_sensing_in_one_call_per_popup_detects_like_one_call_per_uav(seed: int, 
     k.appear(0.0, "e")
     at_range = {"a": (12.0, 0.0), "b": (11.0, 0.0)}
     assert [d.uav for d in k.sense(0.0, at_range)] == ["a"]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_clearance_screen_is_geos_distance(seed: int):
+    """The compiled clearance that screens the UAVs for the safety monitor equals GEOS'
+    distance to the nearest obstacle (0 inside; a hole is outside) far within the
+    tolerance it is taken lower by, at random points in, near and far from obstacles."""
+    from uavfleet.sim import safety
+
+    rng = np.random.default_rng(seed)
+    polys = [o.shape() for o in _random_obstacles(rng, int(rng.integers(3, 12)))]
+    ring = Point(50, 50).buffer(20).difference(Point(50, 50).buffer(8))
+    polys.append(ring)  # an obstacle with a hole
+    mon = SafetyMonitor(MarginGeometry({f"o{i}": p for i, p in enumerate(polys)}, 2.0), 2.0)
+    assert mon._edges is not None
+    xy = np.concatenate([rng.uniform(-10, 110, (400, 2)), [[50.0, 50.0], [50.0, 31.0]]])
+    got = np.empty(len(xy))
+    safety._clearances(mon._edges, mon._starts, xy, got)
+    want = np.array([min(p.distance(Point(x, y)) for p in polys) for x, y in xy])
+    assert np.max(np.abs(got - want)) < 1e-3 * safety._KERNEL_TOL_M
+    assert (want == 0).any() and (want > 0).any()

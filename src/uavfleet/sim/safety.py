@@ -26,10 +26,12 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 import shapely
+from numba import njit
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from uavfleet.geometry import MarginGeometry
+from uavfleet.geometry.clearance import polygon_edges, signed_clearance
 from uavfleet.sim import events as ev
 from uavfleet.sim.trace import TraceEvent
 
@@ -43,6 +45,9 @@ _PAIRS_BY_LOOP = 8
 _LIPSCHITZ_SLACK_M = 1e-6
 """Lower bounds of a clearance from a measured one are taken this much (m) lower, far above
 shapely's rounding of a distance."""
+_KERNEL_TOL_M = 1e-6
+"""Clearances from the compiled edge tables are taken this much (m) lower before they
+decide anything: far above the difference of their rounding and GEOS'."""
 _SCREEN_REL, _SCREEN_ABS = 1e-9, 1e-9
 """numpy's and math's hypot differ by an ulp at most: pairs within these of a threshold
 are measured again."""
@@ -62,6 +67,14 @@ class SafetyMonitor:
         self._polys = list(geometry.raw_polygons)
         self._tree = geometry.raw_tree
         self._poly_array = np.asarray(self._polys, dtype=object)
+        # every raw polygon's edge table, stacked (rows starts[j]:starts[j + 1]): the
+        # compiled screen of the UAVs the anchors leave undecided (see flown_many)
+        tables = [polygon_edges(p)[0] for p in self._polys if not p.is_empty]
+        self._edges: npt.NDArray[np.float64] | None = None
+        self._starts = np.zeros(1, dtype=np.int64)
+        if tables and len(tables) == len(self._polys):
+            self._edges = np.ascontiguousarray(np.concatenate(tables))
+            self._starts = np.cumsum([0, *(len(t) for t in tables)]).astype(np.int64)
         self.measured = 0
         """UAV-ticks :meth:`flown_many` measured against the static obstacles (the others
         its clearance bounds decided)."""
@@ -151,6 +164,8 @@ class SafetyMonitor:
                 ax - x0, ay - y0
             ) <= math.hypot(bx - ax, by - ay):
                 need.append(i)
+        if need and self._edges is not None:
+            need = self._screen(need, uids, pal, pbl, floor)
         if not need and not popups and not (self.margin_m > 0 and self._breaching):
             return []  # the bounds decided every UAV: nothing to measure or report
         pa = np.array(pal, dtype=np.float64).reshape(-1, 2)
@@ -200,6 +215,34 @@ class SafetyMonitor:
             if self.margin_m > 0 and (close[i] or self._breaching):
                 out += self._margin_events(t, uid, bi, close[i])
         return out
+
+    def _screen(
+        self,
+        need: list[int],
+        uids: Sequence[str],
+        pal: Sequence[Sequence[float]],
+        pbl: Sequence[Sequence[float]],
+        floor: float,
+    ) -> list[int]:
+        """Of the UAVs ``need`` (indices) that the anchors did not decide, those still to be
+        measured with GEOS: the compiled clearance at the segment's end (less
+        ``_KERNEL_TOL_M``) decides the others as an anchor would, and anchors them (it is a
+        lower bound of the clearance there): above ``floor`` (m) and above the segment's
+        length, the UAV cannot lower the minimum, be within the margin or have entered an
+        obstacle on its way."""
+        assert self._edges is not None
+        xy = np.array([pbl[i] for i in need], dtype=np.float64).reshape(-1, 2)
+        low = np.empty(len(need))
+        _clearances(self._edges, self._starts, xy, low)
+        keep: list[int] = []
+        for i, c in zip(need, low.tolist(), strict=True):
+            c -= _KERNEL_TOL_M
+            (ax, ay), (bx, by) = pal[i], pbl[i]
+            if c > floor and c > math.hypot(bx - ax, by - ay):
+                self._anchors[uids[i]] = (bx, by, c)
+            else:
+                keep.append(i)
+        return keep
 
     def _margin(self, t: float, uid: str, p: XY, popups: Mapping[str, Polygon]) -> list[TraceEvent]:
         """A margin breach: flown clearance to a (raw) obstacle below ``margin_m``. Counted
@@ -311,3 +354,15 @@ def _pairs(points: npt.ArrayLike) -> list[list[float]]:
         got: list[list[float]] = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
         return got
     return [[float(x), float(y)] for x, y in cast(Sequence[Sequence[float]], points)]
+
+
+@njit(cache=True)
+def _clearances(E, starts, xy, out):  # type: ignore[no-untyped-def]
+    """Per point of ``xy`` (m), its distance to the nearest polygon of the stacked edge
+    table ``E`` (polygon ``j``: rows ``starts[j]:starts[j + 1]``), 0 inside one."""
+    for i in range(xy.shape[0]):
+        best = math.inf
+        for j in range(starts.shape[0] - 1):
+            d = signed_clearance(E, starts[j], starts[j + 1], xy[i, 0], xy[i, 1], 0.0, 0.0)
+            best = min(best, max(d, 0.0))
+        out[i] = best

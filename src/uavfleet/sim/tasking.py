@@ -38,6 +38,10 @@ from uavfleet.sim.trace import TraceEvent
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import Scenario, Task, UAVState, VehicleKind
 
+_FAR_TOL_M = 1e-6
+"""A swept segment is left out of the task-completion measurement only when its end is
+this much (m) beyond what its length and the task radius allow (far above rounding)."""
+
 PLAN_RETRY_S = 1.0
 """A plan that ran out of its budget is retried this much mission time later (s): a
 timeout says nothing about whether a path exists, so the task stays the UAV's."""
@@ -468,15 +472,28 @@ class Tasking:
         count: the assignment, the exported plans and Table 2 stay consistent."""
         r = self.cfg.task_radius_m
         done_any = False
-        # every swept segment's distance to its UAV's task in one vectorised call
-        holding = [u for u in alive if u.task is not None and u.task in self.open]
+        # every swept segment's distance to its UAV's task in one vectorised call, but for
+        # the segments whose end is farther from the task than the segment is long plus
+        # the radius (they cannot pass within it: gap set above the radius)
         gap: dict[str, float] = {}
+        holding = []
+        for u in alive:
+            if u.task is not None and u.task in self.open:
+                a, b, goal = (
+                    before[u.id].position,
+                    after[u.id].position,
+                    self.tasks[u.task].position,
+                )
+                if dist(b, goal) - dist(a, b) > r + _FAR_TOL_M:
+                    gap[u.id] = math.inf
+                else:
+                    holding.append(u)
         if holding:
             segs = shapely.linestrings(
                 [[before[u.id].position, after[u.id].position] for u in holding]
             )
             goals = shapely.points([self.tasks[str(u.task)].position for u in holding])
-            gap = dict(
+            gap.update(
                 zip([u.id for u in holding], shapely.distance(segs, goals).tolist(), strict=True)
             )
         for u in alive:

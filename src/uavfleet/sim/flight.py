@@ -534,22 +534,34 @@ class Flight:
         static: list[tuple[ObstacleView, ...]],
     ) -> None:
         """The static obstacles within ``reach[i]`` of ``pos[i]`` for each UAV ``i`` in
-        ``need`` (into ``static``), and each one's slack for :meth:`_near_all`: one query
-        for the obstacles within the reach and a window beyond, and their distances."""
+        ``need`` (into ``static``), and each one's slack for :meth:`_near_all`: from every
+        obstacle's distance (one compiled call over the safety monitor's edge tables), or
+        without those tables from one query for the obstacles within the reach and a
+        window beyond, and their distances."""
         r = np.array([reach[i] for i in need], dtype=np.float64)
-        window = _NEAR_WINDOW * r
-        pts = shapely.points([pos[i] for i in need])
-        hit = self._static_tree.query(pts, predicate="dwithin", distance=r + window)
-        gaps = shapely.distance(self._static_polys[hit[1]], pts[hit[0]])
-        by_uav: list[list[tuple[int, float]]] = [[] for _ in need]
-        for k, j, d in zip(hit[0].tolist(), hit[1].tolist(), gaps.tolist(), strict=True):
-            by_uav[k].append((j, d))
+        table = self.safety.raw_clearances([pos[i] for i in need])
+        found: list[tuple[int, ...]]
+        if table is not None and table.shape[1] == len(self._static_views):
+            # every obstacle's distance, compiled: the slack is the nearest edge crossing
+            slacks = (np.abs(table - r[:, None]).min(axis=1) - _REUSE_TOL_M).tolist()
+            found = [tuple(np.flatnonzero(table[k] <= r[k]).tolist()) for k in range(len(need))]
+        else:  # the obstacles within the reach and a window beyond, from the index
+            window = _NEAR_WINDOW * r
+            pts = shapely.points([pos[i] for i in need])
+            hit = self._static_tree.query(pts, predicate="dwithin", distance=r + window)
+            gaps = shapely.distance(self._static_polys[hit[1]], pts[hit[0]])
+            by_uav: list[list[tuple[int, float]]] = [[] for _ in need]
+            for k, j, d in zip(hit[0].tolist(), hit[1].tolist(), gaps.tolist(), strict=True):
+                by_uav[k].append((j, d))
+            slacks, found = [], []
+            for k, near in enumerate(by_uav):
+                rk = float(r[k])
+                slacks.append(min([float(window[k]), *(abs(d - rk) for _, d in near)]))
+                slacks[-1] -= _REUSE_TOL_M
+                found.append(tuple(sorted(j for j, d in near if d <= rk)))
         for k, i in enumerate(need):
-            ri, wi = float(r[k]), float(window[k])
-            slack = min([wi, *(abs(d - ri) for _, d in by_uav[k])]) - _REUSE_TOL_M
-            if slack > 0.0:
-                idx = tuple(sorted(j for j, d in by_uav[k] if d <= ri))
-            else:  # an obstacle on the edge: the predicate decides, as it always did
+            ri, slack, idx = float(r[k]), slacks[k], found[k]
+            if slack <= 0.0:  # an obstacle on the edge: the predicate decides, as it did
                 got = self._static_tree.query(Point(pos[i]), predicate="dwithin", distance=ri)
                 idx = tuple(sorted(got.tolist()))
             uid = alive[i].id

@@ -216,6 +216,17 @@ class SafetyMonitor:
                 out += self._margin_events(t, uid, bi, close[i])
         return out
 
+    def raw_clearances(self, xy: npt.ArrayLike) -> npt.NDArray[np.float64] | None:
+        """Each point's (``(n, 2)``, m) distance (m, 0 inside) to each raw obstacle, in the
+        geometry's order, from the compiled edge tables (within rounding of GEOS'); None
+        without them."""
+        if self._edges is None:
+            return None
+        pts = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+        out = np.empty((len(pts), len(self._starts) - 1))
+        _clearance_table(self._edges, self._starts, pts, out)
+        return out
+
     def _screen(
         self,
         need: list[int],
@@ -366,3 +377,13 @@ def _clearances(E, starts, xy, out):  # type: ignore[no-untyped-def]
             d = signed_clearance(E, starts[j], starts[j + 1], xy[i, 0], xy[i, 1], 0.0, 0.0)
             best = min(best, max(d, 0.0))
         out[i] = best
+
+
+@njit(cache=True)
+def _clearance_table(E, starts, xy, out):  # type: ignore[no-untyped-def]
+    """``out[i, j]``: the distance (m) of point ``xy[i]`` to polygon ``j`` of the stacked
+    edge table ``E`` (rows ``starts[j]:starts[j + 1]``), 0 inside it."""
+    for i in range(xy.shape[0]):
+        for j in range(starts.shape[0] - 1):
+            d = signed_clearance(E, starts[j], starts[j + 1], xy[i, 0], xy[i, 1], 0.0, 0.0)
+            out[i, j] = max(d, 0.0)

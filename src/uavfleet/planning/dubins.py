@@ -242,6 +242,28 @@ class FlyablePath:
             object.__setattr__(self, "_offset_list", off)  # a cache, not a field
         return off
 
+    def packed(self) -> tuple[FloatArray, FloatArray]:
+        """The path as a table for compiled code (computed once per path; read-only): one
+        row per segment (see :mod:`uavfleet.vehicles._arc_kernel`: ``kind``, a line's
+        ends or an arc's centre, radius, start angle and sweep, then its ``length``,
+        ``curvature`` and a line's heading or an arc's direction, each as the Python
+        properties give it), and :meth:`offsets`."""
+        got = self.__dict__.get("_packed")
+        if got is None:
+            rows = []
+            for g in self.segments:
+                if isinstance(g, Arc):
+                    c = g.center
+                    row = (1.0, *c, g.radius, g.start_angle, g.sweep, g.length, g.curvature)
+                    rows.append((*row, g.direction))
+                else:
+                    rows.append((0.0, *g.a, *g.b, 0.0, g.length, g.curvature, g.heading))
+            tab = np.array(rows, dtype=np.float64).reshape(len(rows), 9)
+            tab.setflags(write=False)
+            got = (tab, self.offsets())
+            object.__setattr__(self, "_packed", got)  # a cache, not a field
+        return got
+
     def locate(self, s: float) -> tuple[int, float]:
         """The segment holding arc length ``s`` (m, clipped to the path) and the arc length
         within it."""

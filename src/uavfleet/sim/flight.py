@@ -30,14 +30,13 @@ from shapely.geometry import Point
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
+from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle
-from uavfleet.vehicles.kinematics import step_many
+from uavfleet.sim.vehicles import apply_orders
 from uavfleet.world import Command, Scenario, UAVState
 
 XY = tuple[float, float]
@@ -51,6 +50,11 @@ class Flight:
     """The tick of one run (see the module doc). ``events`` is the run's event log (this
     piece appends the tick's safety events to it); ``on_detection`` is called with each
     detection, in order, while the tick senses."""
+
+    batch_tracker = True
+    """The arc tracker of every UAV on a flyable plan (or holding circle) in one compiled
+    call at the start of the tick (:func:`~uavfleet.sim.flyable.command_many`); False: one
+    Python call per UAV (the reference it is tested against; the same results)."""
 
     def __init__(
         self,
@@ -88,6 +92,7 @@ class Flight:
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
         self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
+        self._tracked = FirstCommands()  # this tick's tracker commands, computed together
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -133,6 +138,9 @@ class Flight:
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
         self._close = {}
+        self._tracked = (
+            self._track_all(alive, states, dt) if self.batch_tracker else FirstCommands()
+        )
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -165,7 +173,8 @@ class Flight:
             )
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
-        new_states = self._apply(alive, cmds, targets, t, dt)
+        moved = apply_orders([u.driver for u in alive], cmds, targets, t, dt)
+        new_states = {u.id: st for u, st in zip(alive, moved, strict=True)}
         t1 = t + dt
         d.advance_navigation(dt)
         self.update_beliefs()
@@ -218,7 +227,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.follower
         assert isinstance(f, ArcFollower)
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if (off and not busy) or f.done:
             self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
@@ -244,7 +253,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.hold
         assert f is not None
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if off and not busy:
             start_loiter(u, self.tasking.flyable)
@@ -256,6 +265,20 @@ class Flight:
             f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
+
+    def _track_all(
+        self, alive: Sequence[UAVRecord], states: Mapping[str, UAVState], dt: float
+    ) -> FirstCommands:
+        """The tracker's first command of the tick for every UAV that :meth:`_fly_arcs` or
+        :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
+        follower, the spec and the state alone, so computing them first changes nothing."""
+        todo = []
+        for u in alive:
+            if u.task is not None and isinstance(u.follower, ArcFollower):
+                todo.append((u.follower, u.spec, states[u.id]))
+            elif (u.task is None or u.follower is None) and u.hold is not None:
+                todo.append((u.hold, u.spec, states[u.id]))
+        return FirstCommands(todo, dt, max(self.scenario.avoidance.horizon_s, 2.0))
 
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
         """Something a flyable plan does not account for is near: another UAV within
@@ -354,41 +377,6 @@ class Flight:
             d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
             cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
         return any(dist(seen[j].position, p) < r for j in cand if j != i)
-
-    @staticmethod
-    def _apply(
-        alive: Sequence[UAVRecord],
-        cmds: Sequence[Command | None],
-        targets: Sequence[XY | None],
-        t: float,
-        dt: float,
-    ) -> dict[str, UAVState]:
-        """Every driver acts on its order. The plain kinematic vehicles (exactly
-        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
-        of its state) are stepped together by
-        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
-        other driver gets its own ``apply`` call."""
-        orders = [c for c in cmds if c is not None]
-        assert len(orders) == len(alive)
-        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
-        stepped: dict[int, UAVState] = {}
-        if len(plain) > 1:
-            got = step_many(
-                [alive[i].driver.spec for i in plain],
-                [alive[i].driver.state() for i in plain],
-                [orders[i] for i in plain],
-                dt,
-            )
-            for i, st in zip(plain, got, strict=True):
-                drv = alive[i].driver
-                assert isinstance(drv, SimulatedVehicle)
-                drv._state = st  # what its apply would have set
-                stepped[i] = st
-        out: dict[str, UAVState] = {}
-        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
-            st_i = stepped.get(i)
-            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
-        return out
 
     def _situation(
         self,

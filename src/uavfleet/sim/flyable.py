@@ -68,7 +68,7 @@ The assignment's costs for fixed-wings with flyable plans come from
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -76,6 +76,7 @@ from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
+from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
 from uavfleet.vehicles.arc_guidance import ArcTracker
 from uavfleet.world import Command, Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
@@ -281,7 +282,11 @@ class ArcFollower:
 
     def carrot(self, speed_mps: float, horizon_s: float) -> Point:
         """The plan's point ``speed * horizon`` (m) beyond the progress (its end at most):
-        the waypoint the avoider scores its candidates against."""
+        the waypoint the avoider scores its candidates against (already known when this
+        follower came from :func:`command_many` with the same speed and horizon)."""
+        known = self.__dict__.get("_carrot")
+        if known is not None and known[0] == speed_mps and known[1] == horizon_s:
+            return known[2]  # type: ignore[no-any-return]
         x, y, _ = self.path.pose_at(self.tracker.s + speed_mps * max(horizon_s, 1e-3))
         return (x, y)
 
@@ -295,3 +300,97 @@ class ArcFollower:
         x, y, _ = tr.path.pose_at(tr.s)
         off = math.hypot(state.position[0] - x, state.position[1] - y)
         return ArcFollower(tr, self.points, self.s_of_points), cmd, off
+
+
+class FirstCommands:
+    """The tracker's commands of one tick computed together: ``todo`` lists ``(follower,
+    spec, state)``; :meth:`command` answers ``follower.command(spec, state, dt_s)`` from the
+    batch (:func:`command_many`) when it holds those very objects, else by the Python."""
+
+    def __init__(
+        self,
+        todo: Sequence[tuple[ArcFollower, UAVSpec, UAVState]] = (),
+        dt_s: float = 0.0,
+        horizon_s: float = 0.0,
+    ) -> None:
+        fs, specs, states = [t[0] for t in todo], [t[1] for t in todo], [t[2] for t in todo]
+        got = command_many(fs, specs, states, dt_s, horizon_s) if todo else []
+        self._got = {id(f): (f, sp, st, r) for (f, sp, st), r in zip(todo, got, strict=True)}
+
+    def __contains__(self, f: object) -> bool:
+        return id(f) in self._got
+
+    def command(
+        self, f: ArcFollower, spec: UAVSpec, state: UAVState, dt_s: float
+    ) -> tuple[ArcFollower, Command, float]:
+        hit = self._got.get(id(f))
+        if hit is not None and hit[0] is f and hit[1] is spec and hit[2] is state:
+            return hit[3]
+        return f.command(spec, state, dt_s)
+
+
+def command_many(
+    followers: Sequence[ArcFollower],
+    specs: Sequence[UAVSpec],
+    states: Sequence[UAVState],
+    dt_s: float,
+    horizon_s: float,
+) -> list[tuple[ArcFollower, Command, float]]:
+    """``[f.command(spec, state, dt_s) ...]`` for many followers in one compiled call
+    (:func:`uavfleet.vehicles._arc_kernel.track_many`: the same floats bit for bit,
+    tested against the per-follower Python on random plans); each new follower also
+    knows its :meth:`ArcFollower.carrot` for ``(state.speed_mps, horizon_s)``."""
+    n = len(followers)
+    out: list[tuple[ArcFollower, Command, float] | None] = [None] * n
+    todo = [k for k, f in enumerate(followers) if f.tracker.path.segments]
+    for k in range(n):
+        if not followers[k].tracker.path.segments:  # no table for an empty path
+            out[k] = followers[k].command(specs[k], states[k], dt_s)
+    if todo:
+        tabs = [followers[k].tracker.path.packed() for k in todo]
+        seg0 = np.zeros(len(todo) + 1, dtype=np.int64)
+        np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
+        off0 = seg0 + np.arange(len(todo) + 1)
+        trk = np.array(
+            [
+                (tr.s, tr.lookahead_m, tr.heading_gain_per_s, tr.back_m, tr.window_m, tr.lead_s)
+                for tr in (followers[k].tracker for k in todo)
+            ],
+            dtype=np.float64,
+        )
+        tspecs = [tracking_spec(specs[k]) for k in todo]
+        veh = np.array(
+            [
+                (*st.position, st.heading_rad, st.speed_mps, sp.speed_mps, sp.max_turn_rate_rad_s)
+                for st, sp in zip((states[k] for k in todo), tspecs, strict=True)
+            ],
+            dtype=np.float64,
+        )
+        got = np.empty((len(todo), 5))
+        horizon = max(horizon_s, 1e-3)
+        _kernel.track_many(
+            np.concatenate([t[0] for t in tabs]),
+            np.concatenate([t[1] for t in tabs]),
+            seg0,
+            off0,
+            trk,
+            veh,
+            float(dt_s),
+            horizon,
+            got,
+        )
+        for k, sp, (s1, w, off, cx, cy) in zip(todo, tspecs, got.tolist(), strict=True):
+            f, tr = followers[k], followers[k].tracker
+            nxt = ArcTracker(
+                tr.path,
+                s1,
+                tr.lookahead_m,
+                tr.heading_gain_per_s,
+                tr.back_m,
+                tr.window_m,
+                tr.lead_s,
+            )
+            f1 = ArcFollower(nxt, f.points, f.s_of_points)
+            object.__setattr__(f1, "_carrot", (states[k].speed_mps, horizon_s, (cx, cy)))
+            out[k] = (f1, Command(w, sp.speed_mps), off)
+    return out  # type: ignore[return-value]

@@ -8,6 +8,7 @@ command with the kinematics; a MAVLink vehicle forwards the waypoint to its auto
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Protocol
 
 from uavfleet.world import Command, Dynamics, Origin, Point, UAVSpec, UAVState, VehicleKind
@@ -154,3 +155,41 @@ class WindVehicle:
         ax, ay = self._actual
         self._estimate = (est[0] + a * (ax - est[0]), est[1] + a * (ay - est[1]))
         return self._state
+
+
+def apply_orders(
+    drivers: Sequence[VehicleDriver],
+    commands: Sequence[Command | None],
+    targets: Sequence[Point | None],
+    t_s: float,
+    dt_s: float,
+) -> list[UAVState]:
+    """Every driver acts on its order (``commands`` with its ``None`` dropped: one per
+    driver) and its new state, in order. The plain kinematic vehicles
+    (exactly :class:`SimulatedVehicle`, whose ``apply`` is
+    :func:`~uavfleet.vehicles.kinematics.step` of its state) are stepped together by
+    :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
+    other driver gets its own ``apply`` call."""
+    from uavfleet.vehicles.kinematics import step_many
+
+    orders = [c for c in commands if c is not None]
+    assert len(orders) == len(drivers)
+    plain = [i for i, d in enumerate(drivers) if type(d) is SimulatedVehicle]
+    stepped: dict[int, UAVState] = {}
+    if len(plain) > 1:
+        got = step_many(
+            [drivers[i].spec for i in plain],
+            [drivers[i].state() for i in plain],
+            [orders[i] for i in plain],
+            dt_s,
+        )
+        for i, st in zip(plain, got, strict=True):
+            drv = drivers[i]
+            assert isinstance(drv, SimulatedVehicle)
+            drv._state = st  # what its apply would have set
+            stepped[i] = st
+    out: list[UAVState] = []
+    for i, (d, cmd, target) in enumerate(zip(drivers, orders, targets, strict=True)):
+        st_i = stepped.get(i)
+        out.append(st_i if st_i is not None else d.apply(cmd, target, t_s, dt_s))
+    return out

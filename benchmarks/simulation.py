@@ -68,7 +68,9 @@ next query). The wall-clock figures on this shared host were 3-10x the CPU ones
 (waiting for a core).
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
-rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
+rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
+with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of
+one row).
 """
 
 from __future__ import annotations
@@ -84,7 +86,7 @@ from pathlib import Path
 
 from uavfleet import api
 from uavfleet.scenario.generate import generate_scenario
-from uavfleet.sim import components
+from uavfleet.sim import components, flight
 from uavfleet.sim import events as ev
 from uavfleet.world import Scenario
 
@@ -188,20 +190,27 @@ def main(argv: Sequence[str] = ()) -> int:
     names = ["paper"] + ["x".join(map(str, c)) for c in CASES]
     if "--quick" in args:
         names = names[:3]
+    if "--only" in args:
+        names = args[args.index("--only") + 1].split(",")
+    # --compare: each row with the per-UAV arc tracker (the reference), then the batched one
+    trackers = [False, True] if "--compare" in args else [True]
     api.simulate(case("3x10x10x2"), seed=1)  # load the compiled kernels first
     print("x real: simulated s per s of wall clock / of process CPU time; tick: all but the")
     print("assigner's and planner's calls, per tick (wall, CPU, CPU per UAV); event: assignment")
     print("compute per event, wall (from the trace) and CPU, median/max ms, against dt (ms)")
     print(
-        f"{'case':<15} {'sim s':>6} {'wall s':>7} {'x wall':>7} {'x CPU':>7} "
+        f"{'case':<23} {'sim s':>6} {'wall s':>7} {'x wall':>7} {'x CPU':>7} "
         f"{'tick ms':>8} {'tick CPU':>8} {'µs/UAV':>7} {'avoid %':>8} {'plan %':>7} {'assign %':>9} "
         f"{'event wall':>13} {'event CPU':>13} {'dt':>4} {'done':>8}"
     )
-    for name in names:
+    for name, batch in ((n, b) for n in names for b in trackers):
+        flight.Flight.batch_tracker = batch
         m = measure(case(name))
         label = "paper (3x10x10)" if name == "paper" else name
+        if len(trackers) > 1:
+            label += " batch" if batch else " per-UAV"
         print(
-            f"{label:<15} {m['sim_s']:>6.1f} {m['wall_s']:>7.2f} {m['speed_wall']:>7.1f} "
+            f"{label:<23} {m['sim_s']:>6.1f} {m['wall_s']:>7.2f} {m['speed_wall']:>7.1f} "
             f"{m['speed_cpu']:>7.1f} {m['tick_ms']:>8.2f} {m['tick_cpu_ms']:>8.2f} "
             f"{m['tick_cpu_us_per_uav']:>7.0f} "
             f"{m['avoid_pct']:>8.1f} {m['plan_pct']:>7.1f} {m['assign_pct']:>9.1f} "

@@ -100,6 +100,8 @@ def test_batch_equals_per_uav(fleet: list, dt: float) -> None:
         assert _same(goff, off)
         # the carrot the batch knew, and the one the Python computes from the new tracker
         assert _same(g1.carrot(s.speed_mps, HORIZON), f1.carrot(s.speed_mps, HORIZON))
+        q = (s.position[0] + 3.0, s.position[1] - 7.0)
+        assert _same(g1.remaining_m(q), f1.remaining_m(q))
 
 
 def test_batch_carrot_only_for_its_speed_and_horizon() -> None:

@@ -200,8 +200,12 @@ class FlyablePath:
 
     @property
     def length(self) -> float:
-        """Total length (m)."""
-        return float(sum(g.length for g in self.segments))
+        """Total length (m) (computed once per path)."""
+        n = self.__dict__.get("_length")
+        if n is None:
+            n = float(sum(g.length for g in self.segments))
+            object.__setattr__(self, "_length", n)  # a cache, not a field
+        return n  # type: ignore[no-any-return]
 
     @property
     def start(self) -> Point:

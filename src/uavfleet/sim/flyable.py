@@ -273,7 +273,8 @@ class ArcFollower:
 
     def remaining_m(self, position: Point) -> float:
         """Distance (m) left: from ``position`` back to the plan, then along it."""
-        x, y, _ = self.path.pose_at(self.tracker.s)
+        at = self.__dict__.get("_at_s")  # the plan's point at the progress, if known
+        x, y = at if at is not None else self.path.pose_at(self.tracker.s)[:2]
         return math.hypot(position[0] - x, position[1] - y) + self.path.length - self.tracker.s
 
     def off_track_m(self, position: Point) -> float:
@@ -339,7 +340,8 @@ def command_many(
     """``[f.command(spec, state, dt_s) ...]`` for many followers in one compiled call
     (:func:`uavfleet.vehicles._arc_kernel.track_many`: the same floats bit for bit,
     tested against the per-follower Python on random plans); each new follower also
-    knows its :meth:`ArcFollower.carrot` for ``(state.speed_mps, horizon_s)``."""
+    knows its :meth:`ArcFollower.carrot` for ``(state.speed_mps, horizon_s)`` and the
+    plan's point at its progress (for :meth:`ArcFollower.remaining_m`)."""
     n = len(followers)
     out: list[tuple[ArcFollower, Command, float] | None] = [None] * n
     todo = [k for k, f in enumerate(followers) if f.tracker.path.segments]
@@ -366,7 +368,7 @@ def command_many(
             ],
             dtype=np.float64,
         )
-        got = np.empty((len(todo), 5))
+        got = np.empty((len(todo), _kernel.OUT_COLUMNS))
         horizon = max(horizon_s, 1e-3)
         _kernel.track_many(
             np.concatenate([t[0] for t in tabs]),
@@ -379,7 +381,7 @@ def command_many(
             horizon,
             got,
         )
-        for k, sp, (s1, w, off, cx, cy) in zip(todo, tspecs, got.tolist(), strict=True):
+        for k, sp, (s1, w, off, cx, cy, x, y) in zip(todo, tspecs, got.tolist(), strict=True):
             f, tr = followers[k], followers[k].tracker
             nxt = ArcTracker(
                 tr.path,
@@ -392,5 +394,6 @@ def command_many(
             )
             f1 = ArcFollower(nxt, f.points, f.s_of_points)
             object.__setattr__(f1, "_carrot", (states[k].speed_mps, horizon_s, (cx, cy)))
+            object.__setattr__(f1, "_at_s", (x, y))
             out[k] = (f1, Command(w, sp.speed_mps), off)
     return out  # type: ignore[return-value]

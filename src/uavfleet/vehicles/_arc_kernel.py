@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 SEG_COLUMNS = 9
@@ -199,8 +198,9 @@ def track_many(segs, offs, seg0, off0, trk, veh, dt, horizon, out):
     back_m, window_m, lead_s``) on path ``k`` and the vehicle row ``veh[k]`` (``x, y,
     heading, speed, spec speed, turn-rate limit``) give ``out[k]``: the new progress, the
     turn-rate command, the distance (m) from the vehicle to the plan's point at the new
-    progress, and the point ``speed * horizon`` beyond it (x, y) (what
-    ``ArcFollower.command`` then ``ArcFollower.carrot`` return)."""
+    progress, the point ``speed * horizon`` beyond it (x, y) (what
+    ``ArcFollower.command`` then ``ArcFollower.carrot`` return) and the plan's point at
+    the new progress (x, y)."""
     for k in range(trk.shape[0]):
         segs_k = segs[seg0[k] : seg0[k + 1]]
         off_k = offs[off0[k] : off0[k + 1]]
@@ -225,7 +225,9 @@ def track_many(segs, offs, seg0, off0, trk, veh, dt, horizon, out):
         cx, cy, _ = _pose_at(segs_k, off_k, s1 + speed * horizon)
         out[k, 3] = cx
         out[k, 4] = cy
+        out[k, 5] = x
+        out[k, 6] = y
 
 
-def empty_out(n: int) -> np.ndarray:
-    return np.empty((n, 5))
+OUT_COLUMNS = 7
+"""Columns of :func:`track_many`'s ``out``."""

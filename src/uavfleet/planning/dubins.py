@@ -205,7 +205,7 @@ class FlyablePath:
         if n is None:
             n = float(sum(g.length for g in self.segments))
             object.__setattr__(self, "_length", n)  # a cache, not a field
-        return n  # type: ignore[no-any-return]
+        return n
 
     @property
     def start(self) -> Point:

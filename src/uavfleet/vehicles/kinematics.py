@@ -128,6 +128,29 @@ def step(spec: UAVSpec, state: UAVState, command: Command, dt_s: float) -> UAVSt
     )
 
 
+_SPEC_COLUMNS: list[tuple[tuple[UAVSpec, ...], tuple[FloatArray, ...]]] = []
+"""The last fleet's spec columns (a fleet keeps its specs from tick to tick)."""
+
+
+def _spec_columns(specs: Sequence[UAVSpec]) -> tuple[FloatArray, ...]:
+    """Per spec: fixed-wing or not, top speed, turn-rate limit, acceleration limit, as
+    arrays (the last fleet's reused when it is the very same specs)."""
+    if _SPEC_COLUMNS:
+        last, cols = _SPEC_COLUMNS[0]
+        if len(last) == len(specs) and all(a is b for a, b in zip(last, specs, strict=True)):
+            return cols
+    cols = (
+        np.array([sp.kind is VehicleKind.FIXED_WING for sp in specs], dtype=bool),
+        np.array([sp.speed_mps for sp in specs], dtype=np.float64),
+        np.array([sp.max_turn_rate_rad_s for sp in specs], dtype=np.float64),
+        np.array([sp.max_accel_mps2 for sp in specs], dtype=np.float64),
+    )
+    for c in cols:
+        c.setflags(write=False)
+    _SPEC_COLUMNS[:] = [(tuple(specs), cols)]
+    return cols
+
+
 def step_many(
     specs: Sequence[UAVSpec], states: Sequence[UAVState], commands: Sequence[Command], dt_s: float
 ) -> list[UAVState]:
@@ -140,19 +163,22 @@ def step_many(
     n = len(states)
     if n == 0:
         return []
-    fixed = np.array([sp.kind is VehicleKind.FIXED_WING for sp in specs], dtype=bool)
-    top = np.array([sp.speed_mps for sp in specs], dtype=np.float64)
-    lim = np.array([sp.max_turn_rate_rad_s for sp in specs], dtype=np.float64)
-    acc = np.array([sp.max_accel_mps2 for sp in specs], dtype=np.float64)
-    v0 = np.where(fixed, top, np.array([s.speed_mps for s in states], dtype=np.float64))
-    turn = np.array([c.turn_rate_rad_s for c in commands], dtype=np.float64)
-    speed = np.array([c.speed_mps for c in commands], dtype=np.float64)
+    fixed, top, lim, acc = _spec_columns(specs)
+    cols = np.array(
+        [
+            (s.speed_mps, s.heading_rad, c.turn_rate_rad_s, c.speed_mps)
+            for s, c in zip(states, commands, strict=True)
+        ],
+        dtype=np.float64,
+    ).reshape(n, 4)
+    cols = cols.T.copy()  # each column contiguous, as the arrays built one by one were
+    v0 = np.where(fixed, top, cols[0])
+    turn, speed = cols[2], cols[3]
     w = np.clip(turn, -lim, lim)
     with np.errstate(invalid="ignore", divide="ignore"):
         target = np.clip(speed, 0.0, top)
         a = np.where(fixed, 0.0, np.clip((target - v0) / dt_s, -acc, acc))
-    head = np.array([s.heading_rad for s in states], dtype=np.float64)
-    dx, dy = displacement(head, v0, a, w, np.full(n, dt_s))
+    dx, dy = displacement(cols[1], v0, a, w, np.full(n, dt_s))
     v1 = v0 + a * dt_s
     out = []
     for i, (s, ddx, ddy, wi, vi) in enumerate(

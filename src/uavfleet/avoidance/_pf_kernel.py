@@ -30,7 +30,10 @@ Array layouts (float64, C order, m, s, rad, m/s):
   velocity ``vx, vy``, known (1.0) or not (0.0).
 
 Return value: -1 the quiet short cut (nominal command, no scores), -2 full scoring that
-left the nominal command (nothing active), otherwise the chosen candidate.
+left the nominal command (nothing active), -3 the same outcome as -2 proved before any
+candidate is built (no obstacle in range and no neighbour able to come within reach of any
+candidate, :func:`_all_far`; with the short cut only; the scores are not written),
+otherwise the chosen candidate.
 """
 
 from __future__ import annotations
@@ -224,6 +227,41 @@ def _write_preview(W, x, y, c, k):
 
 
 @njit(cache=True)
+def _all_far(X, W, nb_idx, J):
+    """True when none of the neighbours ``nb_idx[:J]`` passes the neighbour screening of
+    :func:`decide` (the ring test before the pair loop) for any candidate: there the ring
+    at sample ``i`` is ``far`` plus the largest distance a candidate's sample lies from the
+    UAV's position; here that distance is bounded without building the candidates, by the
+    top speed (a multirotor's current speed when above it) times the sample's time. The
+    bound is an upper bound of the exact distance (the closed forms never leave the arc's
+    length; slack far above rounding), so "all far" here implies "none close" there."""
+    k = int(W[W_K])
+    dt = W[W_DT]
+    sep = W[W_SEP]
+    sepb = W[W_SEP_BUF]
+    r_inf = W[W_R_INF]
+    vmax = W[W_SPEED]
+    if W[W_KIND] != 0.0:
+        vmax = max(vmax, X[X_V0])
+    far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
+    px = X[X_PX]
+    py = X[X_PY]
+    for jj in range(J):
+        b = X_HEAD + 4 * nb_idx[jj]
+        for i in range(k):
+            tk = (i + 1) * dt
+            reach = vmax * tk * (1.0 + 1e-6) + 1e-6
+            rr = far + reach * (1.0 + 1e-9) + 1e-9
+            ax = X[b] + tk * X[b + 2]
+            ay = X[b + 1] + tk * X[b + 3]
+            ddx = ax - px
+            ddy = ay - py
+            if ddx * ddx + ddy * ddy < rr * rr * (1.0 + 1e-9):
+                return False
+    return True
+
+
+@njit(cache=True)
 def decide(X, W, T, E, OB):
     """The avoider's decision for one situation (module doc): writes the preview, command
     and cost terms into ``W``'s output area and returns the candidate code."""
@@ -311,6 +349,14 @@ def decide(X, W, T, E, OB):
             W[o_turn] = X[X_NOM_TURN]
             W[o_turn + 1] = X[X_NOM_SPEED]
             return -1
+
+    if W[W_SHORTCUT] != 0.0 and n_known + n_unknown == 0 and _all_far(X, W, nb_idx, J):
+        # no candidate can come near any neighbour: full scoring would leave the nominal
+        # command (-2) with every term but the attraction 0; its scores are left unwritten
+        _write_preview(W, x, y, 0, k)
+        W[o_turn] = X[X_NOM_TURN]
+        W[o_turn + 1] = X[X_NOM_SPEED]
+        return -3
 
     # -- candidates ----------------------------------------------------------------------
     if has_wp:

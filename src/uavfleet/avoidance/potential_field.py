@@ -214,7 +214,7 @@ class PotentialFieldAvoider:
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
-        self._last: tuple[FloatArray, int, int] | None = None
+        self._last: tuple[FloatArray, int, int] | Situation | None = None
         self._stacks: dict[
             tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
         ] = {}
@@ -227,9 +227,16 @@ class PotentialFieldAvoider:
     def last_scores(self) -> Scores | None:
         """Per-candidate cost terms of the most recent call, ``None`` after the quiet short
         cut (copies; built when asked for)."""
-        if self._last is None:
+        last = self._last
+        if last is None:
             return None
-        w, start, c = self._last
+        if isinstance(last, Situation):  # screened quiet (code -3): score it in full now
+            x, _, p, e, ob = self._inputs(last)
+            w = p.W.copy()
+            w[kern.W_SHORTCUT] = 0.0
+            kern.decide(x, w, p.T, e, ob)
+            self._last = last = (w, p.o_turn + 2, p.c)
+        w, start, c = last
         terms = [w[start + i * c : start + (i + 1) * c].copy() for i in range(6)]
         return Scores(*terms)
 
@@ -342,8 +349,11 @@ class PotentialFieldAvoider:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
         return Command(turn, speed, preview)
 
-    def command(self, situation: Situation) -> Command:
-        sit = situation
+    def _inputs(
+        self, sit: Situation
+    ) -> tuple[FloatArray, Command, _Profile, FloatArray, FloatArray]:
+        """The kernel's inputs for ``sit``: ``X``, the nominal command, the profile and the
+        obstacle tables."""
         flat, nominal = self._head(sit)
         p = self._profile(sit)
         nbs = sit.neighbours
@@ -352,9 +362,23 @@ class PotentialFieldAvoider:
             flat += nb.position
             flat += nb.velocity
         e, ob = self._obstacle_table(sit.obstacles)
+        return np.array(flat, dtype=np.float64), nominal, p, e, ob
+
+    def _remember(self, sit: Situation, code: int, w: FloatArray, p: _Profile) -> None:
+        """What ``last_scores`` reads: nothing after the quiet short cut (-1), the situation
+        itself when the screening proved it quiet (-3, scored when asked), else ``w``."""
+        if code == -1:
+            self._last = None
+        elif code == -3:
+            self._last = sit
+        else:
+            self._last = (w, p.o_turn + 2, p.c)
+
+    def command(self, situation: Situation) -> Command:
+        x, nominal, p, e, ob = self._inputs(situation)
         w = p.W
-        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
-        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        code = kern.decide(x, w, p.T, e, ob)
+        self._remember(situation, code, w, p)
         return self._result(w, p, code, nominal)
 
     def _stacked(
@@ -515,8 +539,7 @@ class PotentialFieldAvoider:
             else:
                 turn, speed = tsl[a]
                 got.append(Command(turn, speed, preview))
-        p, code = profiles[-1], int(codes[-1])
-        self._last = None if code == -1 else (wp_[int(pidx[-1])], p.o_turn + 2, p.c)
+        self._remember(situations[-1], int(codes[-1]), wp_[int(pidx[-1])], profiles[-1])
         return got
 
 

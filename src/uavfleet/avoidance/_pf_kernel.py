@@ -415,10 +415,25 @@ def decide(X, W, T, E, OB):
         s2 = W[W_DT2]
         s3 = W[W_DT3]
         s4 = W[W_DT4]
+        # the closed form's factors that depend on the speed level and the tick only (the
+        # same operations in the same order as written out per candidate: same values)
+        p1 = np.empty((3, k))
+        p2 = np.empty((3, k))
+        p3 = np.empty((3, k))
+        for lv in range(3):
+            for j in range(k):
+                va = vl[lv, j]
+                a = al[lv, j]
+                p1[lv, j] = va * s1 + 0.5 * a * s2
+                p2[lv, j] = va * s3 / 3.0 + 0.25 * a * s4
+                p3[lv, j] = 0.5 * va * s2 + a * s3 / 3.0
         hc = np.empty(k + 1)
         hs = np.empty(k + 1)
         ww = np.empty(k)
+        hw2 = np.empty(k)
         iw = np.empty(k)
+        dcs = np.empty(k)
+        dss = np.empty(k)
         small = np.empty(k, np.bool_)
         for i in range(n):
             for kk in range(k + 1):
@@ -428,9 +443,13 @@ def decide(X, W, T, E, OB):
                 hs[kk] = s0 * ca + c0 * sa
             for j in range(k):
                 wdt = (h0 + T[0, i, j + 1]) - (h0 + T[0, i, j])
-                ww[j] = wdt / dt
+                w = wdt / dt
+                ww[j] = w
+                hw2[j] = 0.5 * (w * w)
                 small[j] = abs(wdt) < _SMALL_TURN
-                iw[j] = 1.0 / ww[j] if not small[j] else 0.0
+                iw[j] = 1.0 / w if not small[j] else 0.0
+                dcs[j] = hc[j + 1] - hc[j]
+                dss[j] = hs[j + 1] - hs[j]
             for lv in range(3):
                 c = 1 + 3 * i + lv
                 turn[c] = T[3, i, 0]
@@ -446,24 +465,18 @@ def decide(X, W, T, E, OB):
                 for j in range(k):
                     cc0 = hc[j]
                     ss0 = hs[j]
-                    cc1 = hc[j + 1]
-                    ss1 = hs[j + 1]
-                    va = vl[lv, j]
-                    vb = vl[lv, j + 1]
-                    a = al[lv, j]
                     if small[j]:
-                        w = ww[j]
-                        re = (
-                            va * s1 + 0.5 * a * s2 - 0.5 * (w * w) * (va * s3 / 3.0 + 0.25 * a * s4)
-                        )
-                        im = w * (0.5 * va * s2 + a * s3 / 3.0)
+                        re = p1[lv, j] - hw2[j] * p2[lv, j]
+                        im = ww[j] * p3[lv, j]
                         dx = cc0 * re - ss0 * im
                         dy = ss0 * re + cc0 * im
                     else:
+                        va = vl[lv, j]
+                        vb = vl[lv, j + 1]
                         inv = iw[j]
-                        aw2 = a * inv * inv
-                        dx = (vb * ss1 - va * ss0) * inv + aw2 * (cc1 - cc0)
-                        dy = (va * cc0 - vb * cc1) * inv + aw2 * (ss1 - ss0)
+                        aw2 = al[lv, j] * inv * inv
+                        dx = (vb * hs[j + 1] - va * ss0) * inv + aw2 * dcs[j]
+                        dy = (va * cc0 - vb * hc[j + 1]) * inv + aw2 * dss[j]
                     accx += dx
                     accy += dy
                     x[c, j + 1] = accx + px
@@ -594,14 +607,42 @@ def decide(X, W, T, E, OB):
             if close:
                 near[JN] = b
                 JN += 1
+        # bounding boxes of the neighbours' predicted samples: a pair whose boxes lie
+        # ``far`` apart has every squared distance at least ``far2`` (rounding is monotone),
+        # so it is skipped exactly as the test ``m >= far2`` below would skip it (its
+        # distances, all above ``sepb``, cannot make a violation either)
+        nbox = np.empty((JN, 4))
+        for jj in range(JN):
+            x0 = x1 = qx[jj, 0]
+            y0 = y1 = qy[jj, 0]
+            for i in range(1, k):
+                x0 = min(x0, qx[jj, i])
+                x1 = max(x1, qx[jj, i])
+                y0 = min(y0, qy[jj, i])
+                y1 = max(y1, qy[jj, i])
+            nbox[jj, 0] = x0
+            nbox[jj, 1] = x1
+            nbox[jj, 2] = y0
+            nbox[jj, 3] = y1
         dmin = np.empty(k)
         d2 = np.empty(k)
         viol = np.empty(k)
         for c in range(C):
             for i in range(k):
                 dmin[i] = math.inf
+            cx0 = cx1 = x[c, 1]
+            cy0 = cy1 = y[c, 1]
+            for i in range(2, k + 1):
+                cx0 = min(cx0, x[c, i])
+                cx1 = max(cx1, x[c, i])
+                cy0 = min(cy0, y[c, i])
+                cy1 = max(cy1, y[c, i])
             total = 0.0
             for jj in range(JN):
+                gx = max(nbox[jj, 0] - cx1, cx0 - nbox[jj, 1], 0.0)
+                gy = max(nbox[jj, 2] - cy1, cy0 - nbox[jj, 3], 0.0)
+                if gx * gx + gy * gy >= far2:
+                    continue
                 m = math.inf
                 for i in range(k):
                     rx = qx[jj, i] - x[c, i + 1]

@@ -67,6 +67,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -216,7 +217,11 @@ class PotentialFieldAvoider:
         ] = {}
         self._last: tuple[FloatArray, int, int] | Situation | None = None
         self._stacks: dict[
-            tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
+            tuple[int, ...],
+            tuple[
+                tuple[_Profile, ...],
+                tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool],
+            ],
         ] = {}
         self._by_spec: dict[
             int, tuple[UAVSpec, AvoidanceConfig, float, float, float, _Profile]
@@ -383,50 +388,30 @@ class PotentialFieldAvoider:
 
     def _stacked(
         self, profiles: Sequence[_Profile]
-    ) -> tuple[FloatArray, FloatArray, dict[int, int]]:
+    ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool]:
         """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
-        array padded to the largest (cached by the profiles' identity), and each profile's
-        index in them."""
-        uniq = list({id(p): p for p in profiles}.values())
-        key = tuple(map(id, uniq))
+        array padded to the largest, each situation's profile index in them, the largest
+        sample count and whether every profile has it (cached by the profiles' identity:
+        a tick's fleet is usually the last tick's)."""
+        key = tuple(map(id, profiles))
         hit = self._stacks.get(key)
-        if hit is None or not all(a is b for a, b in zip(hit[0], uniq, strict=True)):
-            shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
-            tall = np.zeros((len(uniq), *shape))
-            wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
-            for i, p in enumerate(uniq):
-                a, b, c = p.T.shape
-                tall[i, :a, :b, :c] = p.T
-                wp[i, : len(p.W)] = p.W
-            if len(self._stacks) >= 64:
-                self._stacks.pop(next(iter(self._stacks)))
-            hit = self._stacks[key] = (tuple(uniq), wp, tall)
-        return hit[1], hit[2], {id(p): i for i, p in enumerate(uniq)}
-
-    def _profiles_of(self, situations: Sequence[Situation]) -> list[_Profile]:
-        """Each situation's profile (:meth:`_profile`), looked up by the identity of its
-        spec first: a tick's vehicles each keep their spec, so this is one dict lookup and
-        a few comparisons per vehicle."""
-        by_spec = self._by_spec
-        out: list[_Profile] = []
-        for sit in situations:
-            spec = sit.spec
-            hit = by_spec.get(id(spec))
-            if (
-                hit is None
-                or hit[0] is not spec
-                or hit[1] is not sit.config
-                or hit[2] != sit.dt_s
-                or hit[3] != sit.margin_m
-                or hit[4] != sit.separation_m
-            ):
-                p = self._profile(sit)
-                if len(by_spec) >= _CACHE_SIZE:
-                    by_spec.pop(next(iter(by_spec)))
-                by_spec[id(spec)] = (spec, sit.config, sit.dt_s, sit.margin_m, sit.separation_m, p)
-                out.append(p)
-            else:
-                out.append(hit[5])
+        if hit is not None and all(a is b for a, b in zip(hit[0], profiles, strict=True)):
+            return hit[1]
+        uniq = list({id(p): p for p in profiles}.values())
+        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+        tall = np.zeros((len(uniq), *shape))
+        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
+        for i, p in enumerate(uniq):
+            a, b, c = p.T.shape
+            tall[i, :a, :b, :c] = p.T
+            wp[i, : len(p.W)] = p.W
+        index = {id(p): i for i, p in enumerate(uniq)}
+        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        k_max = max(p.k for p in uniq)
+        out = (wp, tall, pidx, k_max, all(p.k == k_max for p in uniq))
+        if len(self._stacks) >= 64:
+            self._stacks.pop(next(iter(self._stacks)))
+        self._stacks[key] = (tuple(profiles), out)
         return out
 
     def command_many(
@@ -441,19 +426,24 @@ class PotentialFieldAvoider:
             return []
         if crowd is not None and len(crowd.own) != n:
             raise ValueError(f"crowd.own: {len(crowd.own)} rows for {n} situations")
+        # one pass over the situations: head row, nominal command, profile, obstacle table
         heads: list[float] = []
         nominals: list[Command] = []
+        profiles: list[_Profile] = []
         es: list[FloatArray] = []
         obs: list[FloatArray] = []
         o_idx: list[int] = []
         nb_rows: list[float] = []
         nb_counts: list[int] = []
         table_of = self._obstacle_table
+        by_spec = self._by_spec
         seen_tables: dict[int, int] = {}  # the tables are cached: equal views, same arrays
         for sit in situations:
             st = sit.state
             wp = sit.waypoint
-            nominal = sit.nominal if sit.nominal is not None else self._nominal(sit)
+            nominal = sit.nominal
+            if nominal is None:
+                nominal = self._nominal(sit)
             px, py = st.position
             if wp is None:
                 heads += (px, py, st.heading_rad, st.speed_mps, 0.0, 0.0, 0.0)
@@ -461,6 +451,23 @@ class PotentialFieldAvoider:
                 heads += (px, py, st.heading_rad, st.speed_mps, wp[0], wp[1], 1.0)
             heads += (nominal.turn_rate_rad_s, nominal.speed_mps, 0.0)
             nominals.append(nominal)
+            spec = sit.spec
+            hit = by_spec.get(id(spec))
+            if (
+                hit is None
+                or hit[0] is not spec
+                or hit[1] is not sit.config
+                or hit[2] != sit.dt_s
+                or hit[3] != sit.margin_m
+                or hit[4] != sit.separation_m
+            ):
+                p = self._profile(sit)
+                if len(by_spec) >= _CACHE_SIZE:
+                    by_spec.pop(next(iter(by_spec)))
+                by_spec[id(spec)] = (spec, sit.config, sit.dt_s, sit.margin_m, sit.separation_m, p)
+                profiles.append(p)
+            else:
+                profiles.append(hit[5])
             if sit.obstacles:
                 e, ob = table_of(sit.obstacles)
                 t = seen_tables.get(id(e))
@@ -477,7 +484,6 @@ class PotentialFieldAvoider:
                     nb_rows += nb.position
                     nb_rows += nb.velocity
                 nb_counts.append(len(nbs))
-        profiles = self._profiles_of(situations)
         if crowd is None:
             table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
             own = np.full(n, -1, dtype=np.int64)
@@ -487,10 +493,13 @@ class PotentialFieldAvoider:
             table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
             own = np.ascontiguousarray(crowd.own, dtype=np.int64)
             nb_off = _NO_OFFSETS
-        wp_, tall, index = self._stacked(profiles)
-        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        wp_, tall, pidx, k_max, same_k = self._stacked(profiles)
         # obstacle tables: each distinct one once; situation a reads number o_idx[a]
-        if es:
+        if len(es) == 1:
+            e_all, o_all = es[0], obs[0]
+            e_off = np.array([0, len(e_all)], dtype=np.int64)
+            o_off = np.array([0, len(o_all)], dtype=np.int64)
+        elif es:
             e_off = np.zeros(len(es) + 1, dtype=np.int64)
             np.cumsum([len(e) for e in es], out=e_off[1:])
             o_off = np.zeros(len(obs) + 1, dtype=np.int64)
@@ -500,7 +509,6 @@ class PotentialFieldAvoider:
         else:
             e_off = o_off = _ZERO_OFFSET
             e_all, o_all = _NO_EDGES, _NO_OBSTACLES
-        k_max = max(p.k for p in profiles)
         codes = np.empty(n, dtype=np.int64)
         ts = np.empty((n, 2))
         px_ = np.empty((n, k_max + 1))
@@ -524,20 +532,21 @@ class PotentialFieldAvoider:
             px_,
             py_,
         )
+        if same_k:
+            previews = list(map(tuple, map(zip, px_.tolist(), py_.tolist())))
+        else:
+            xs, ys = px_.tolist(), py_.tolist()
+            previews = [
+                tuple(zip(xs[a][: p.k + 1], ys[a][: p.k + 1], strict=True))
+                for a, p in enumerate(profiles)
+            ]
         got: list[Command] = []
-        xs, ys, tsl = px_.tolist(), py_.tolist(), ts.tolist()
-        same_k = all(p.k == k_max for p in profiles)
-        for a, code in enumerate(codes.tolist()):
-            if same_k:
-                preview = tuple(zip(xs[a], ys[a], strict=True))
-            else:
-                m = profiles[a].k + 1
-                preview = tuple(zip(xs[a][:m], ys[a][:m], strict=True))
+        for code, (turn, speed), nom, preview in zip(
+            codes.tolist(), ts.tolist(), nominals, previews, strict=True
+        ):
             if code < 0:
-                nom = nominals[a]
                 got.append(Command(nom.turn_rate_rad_s, nom.speed_mps, preview))
             else:
-                turn, speed = tsl[a]
                 got.append(Command(turn, speed, preview))
         self._remember(situations[-1], int(codes[-1]), wp_[int(pidx[-1])], profiles[-1])
         return got

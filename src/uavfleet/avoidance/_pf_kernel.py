@@ -80,7 +80,8 @@ X_HEAD = 10
     W_DT2,  # dt**2, dt**3, dt**4 (as Python's pow gives them, like the reference's series)
     W_DT3,
     W_DT4,
-) = range(30)
+    W_PARTIAL,  # output: 1.0 when the last full decision left some candidates unscored
+) = range(31)
 W_OUT = 32
 
 _SMALL_TURN = 1e-3
@@ -524,58 +525,29 @@ def decide(X, W, T, E, OB):
         hard[c] = 0.0
 
     hp = W[W_HARD]
-    # -- obstacles and threats -----------------------------------------------------------
-    if n_known + n_unknown > 0:
-        scale = max(margin, 1.0)
-        w_obs = W[W_W_OBS]
-        c_obs = W[W_C_OBS]
-        viol = np.empty(k)
-        sdu = np.empty(k)
-        for c in range(C):
-            for i in range(k):
-                viol[i] = 0.0
-            for o in range(nobs):
-                if kind[o] == 0:
-                    continue
-                e0 = int(OB[o, 0])
-                e1 = int(OB[o, 1])
-                ovx = OB[o, 6]
-                ovy = OB[o, 7]
-                for i in range(k):
-                    tk = (i + 1) * dt
-                    sd = signed_clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
-                    sdu[i] = sd
-                    vi = max(margin - sd, 0.0)
-                    if vi > viol[i]:
-                        viol[i] = vi
-                if kind[o] == 2:
-                    ks = _first_min_row(sdu, k, tie)
-                    d_at = sdu[ks]
-                    tk = (ks + 1) * dt
-                    nx, ny = nearest_vector(
-                        E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
-                    )
-                    rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
-                    rvy = spd[c, ks + 1] * sh[c, ks + 1] - ovy
-                    cs = _cos(nx, ny, rvx, rvy)
-                    g = _decay(max(d_at - margin, 0.0), r_inf, lam, floor)
-                    obstacle[c] += w_obs * (0.5 * cs + 0.5 + c_obs) * g
-            hard[c] += _hard_row(viol, k, scale, hp)
+    has_obs = n_known + n_unknown > 0
+    scale_o = max(margin, 1.0)
+    w_obs = W[W_W_OBS]
+    c_obs = W[W_C_OBS]
+    viol_o = np.empty(k)
+    sdu = np.empty(k)
 
-    # -- other UAVs, predicted at constant velocity ----------------------------------------
-    conflict = False
+    # -- other UAVs, predicted at constant velocity: what all candidates share -----------
+    sepb = W[W_SEP_BUF]
+    scale_u = max(sepb, 1.0)
+    w_uav = W[W_W_UAV]
+    # Exact pruning (the terms are unchanged): a pair whose samples all stay at least
+    # ``far`` apart has g = 0 and no separation violation. A neighbour whose predicted
+    # positions are farther than ``far + max_c |x_c(t_i) - p0|`` from the UAV's position
+    # at every sample is such a pair for every candidate and is skipped altogether.
+    far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
+    far2 = far * far
+    sepb2 = sepb * sepb * (1.0 + 1e-9)
+    qx = np.empty((J, k))
+    qy = np.empty((J, k))
+    near = np.empty(J, np.int64)
+    JN = 0
     if J > 0:
-        sepb = W[W_SEP_BUF]
-        scale = max(sepb, 1.0)
-        w_uav = W[W_W_UAV]
-        c_obs = W[W_C_OBS]
-        # Exact pruning (the terms are unchanged): a pair whose samples all stay at least
-        # ``far`` apart has g = 0 and no separation violation. A neighbour whose predicted
-        # positions are farther than ``far + max_c |x_c(t_i) - p0|`` from the UAV's position
-        # at every sample is such a pair for every candidate and is skipped altogether.
-        far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
-        far2 = far * far
-        sepb2 = sepb * sepb * (1.0 + 1e-9)
         ring2 = np.empty(k)
         for i in range(k):
             m = 0.0
@@ -587,10 +559,6 @@ def decide(X, W, T, E, OB):
                     m = q
             rr = far + math.sqrt(m) * (1.0 + 1e-9) + 1e-9
             ring2[i] = rr * rr
-        qx = np.empty((J, k))
-        qy = np.empty((J, k))
-        near = np.empty(J, np.int64)
-        JN = 0
         for jj in range(J):
             b = X_HEAD + 4 * nb_idx[jj]
             close = False
@@ -607,27 +575,89 @@ def decide(X, W, T, E, OB):
             if close:
                 near[JN] = b
                 JN += 1
-        # bounding boxes of the neighbours' predicted samples: a pair whose boxes lie
-        # ``far`` apart has every squared distance at least ``far2`` (rounding is monotone),
-        # so it is skipped exactly as the test ``m >= far2`` below would skip it (its
-        # distances, all above ``sepb``, cannot make a violation either)
-        nbox = np.empty((JN, 4))
-        for jj in range(JN):
-            x0 = x1 = qx[jj, 0]
-            y0 = y1 = qy[jj, 0]
-            for i in range(1, k):
-                x0 = min(x0, qx[jj, i])
-                x1 = max(x1, qx[jj, i])
-                y0 = min(y0, qy[jj, i])
-                y1 = max(y1, qy[jj, i])
-            nbox[jj, 0] = x0
-            nbox[jj, 1] = x1
-            nbox[jj, 2] = y0
-            nbox[jj, 3] = y1
-        dmin = np.empty(k)
-        d2 = np.empty(k)
-        viol = np.empty(k)
-        for c in range(C):
+    # bounding boxes of the neighbours' predicted samples: a pair whose boxes lie ``far``
+    # apart has every squared distance at least ``far2`` (rounding is monotone), so it is
+    # skipped exactly as the test ``m >= far2`` would skip it (its distances, all above
+    # ``sepb``, cannot make a violation either)
+    nbox = np.empty((JN, 4))
+    for jj in range(JN):
+        x0 = x1 = qx[jj, 0]
+        y0 = y1 = qy[jj, 0]
+        for i in range(1, k):
+            x0 = min(x0, qx[jj, i])
+            x1 = max(x1, qx[jj, i])
+            y0 = min(y0, qy[jj, i])
+            y1 = max(y1, qy[jj, i])
+        nbox[jj, 0] = x0
+        nbox[jj, 1] = x1
+        nbox[jj, 2] = y0
+        nbox[jj, 3] = y1
+    dmin = np.empty(k)
+    d2 = np.empty(k)
+    viol_u = np.empty(k)
+
+    # -- the candidates in the order of a lower bound of their totals ---------------------
+    # Every term but the attraction, the progress and the bias is >= 0, and rounding is
+    # monotone, so with the bias of an active situation ``lb[c] = (attraction + progress)
+    # + bias`` never exceeds the total the choice compares. Once a candidate showed the
+    # situation active, a candidate whose bound lies above the tie threshold of the best
+    # total so far can neither be the minimum nor within its tie tolerance: it and the
+    # rest (sorted) are not scored (with the short cut only; ``W[W_PARTIAL]`` then says
+    # that the scores of those candidates were left 0).
+    prune = W[W_SHORTCUT] != 0.0
+    ba = np.empty(C)
+    lb = np.empty(C)
+    for c in range(C):
+        ba[c] = W[W_BIAS] * lean[c]
+        lb[c] = attraction[c] + progress[c] + ba[c]
+    order = np.argsort(lb)
+    tot = np.empty(C)
+    done = np.zeros(C, np.bool_)
+    conflict = False
+    threat = False
+    best_t = math.inf
+    n_done = 0
+    for idx in range(C):
+        c = order[idx]
+        if prune and (conflict or threat):
+            thr = best_t + tie * max(1.0, abs(best_t))
+            if lb[c] > thr + 1e-9 * (1.0 + abs(thr)):
+                break
+        # obstacles and threats
+        if has_obs:
+            for i in range(k):
+                viol_o[i] = 0.0
+            for o in range(nobs):
+                if kind[o] == 0:
+                    continue
+                e0 = int(OB[o, 0])
+                e1 = int(OB[o, 1])
+                ovx = OB[o, 6]
+                ovy = OB[o, 7]
+                for i in range(k):
+                    tk = (i + 1) * dt
+                    sd = signed_clearance(E, e0, e1, x[c, i + 1], y[c, i + 1], tk * ovx, tk * ovy)
+                    sdu[i] = sd
+                    vi = max(margin - sd, 0.0)
+                    if vi > viol_o[i]:
+                        viol_o[i] = vi
+                if kind[o] == 2:
+                    ks = _first_min_row(sdu, k, tie)
+                    d_at = sdu[ks]
+                    tk = (ks + 1) * dt
+                    nx, ny = nearest_vector(
+                        E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
+                    )
+                    rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
+                    rvy = spd[c, ks + 1] * sh[c, ks + 1] - ovy
+                    cs = _cos(nx, ny, rvx, rvy)
+                    g = _decay(max(d_at - margin, 0.0), r_inf, lam, floor)
+                    obstacle[c] += w_obs * (0.5 * cs + 0.5 + c_obs) * g
+            hard[c] += _hard_row(viol_o, k, scale_o, hp)
+            if obstacle[c] > 0.0:
+                threat = True
+        # other UAVs
+        if J > 0:
             for i in range(k):
                 dmin[i] = math.inf
             cx0 = cx1 = x[c, 1]
@@ -666,22 +696,41 @@ def decide(X, W, T, E, OB):
             uav[c] = w_uav * total
             for i in range(k):
                 if dmin[i] > sepb2:  # sqrt(dmin) > sepb for certain: no violation
-                    viol[i] = 0.0
+                    viol_u[i] = 0.0
                     continue
                 vi = max(sepb - math.sqrt(dmin[i]), 0.0)
-                viol[i] = vi
+                viol_u[i] = vi
                 if vi > 0.0:
                     conflict = True
-            hard[c] += _hard_row(viol, k, scale, hp)
+            hard[c] += _hard_row(viol_u, k, scale_u, hp)
+        tot[c] = attraction[c] + progress[c] + obstacle[c] + uav[c] + hard[c] + ba[c]
+        best_t = min(best_t, tot[c])
+        done[c] = True
+        n_done += 1
 
-    threat = False
-    for c in range(C):
-        if obstacle[c] > 0.0:
-            threat = True
+    W[W_PARTIAL] = 0.0 if n_done == C else 1.0
+    if n_done < C:  # active for certain (above): the bias applies; the first minimum
+        for c in range(C):
+            bias[c] = ba[c]
+        m = math.inf
+        for c in range(C):
+            if done[c] and tot[c] < m:
+                m = tot[c]
+        thr = m + tie * max(1.0, abs(m))
+        best = 0
+        for c in range(C):
+            if done[c] and tot[c] <= thr:
+                best = c
+                break
+        _write_preview(W, x, y, best, k)
+        W[o_turn] = turn[best]
+        W[o_turn + 1] = cspeed[best]
+        return best
+
     active = conflict or threat
     for c in range(C):
         if active:
-            bias[c] = W[W_BIAS] * lean[c]
+            bias[c] = ba[c]
         else:
             bias[c] = 0.0
             progress[c] = 0.0
@@ -690,7 +739,6 @@ def decide(X, W, T, E, OB):
         W[o_turn] = X[X_NOM_TURN]
         W[o_turn + 1] = X[X_NOM_SPEED]
         return -2
-    tot = np.empty(C)
     for c in range(C):
         tot[c] = attraction[c] + progress[c] + obstacle[c] + uav[c] + hard[c] + bias[c]
     best = _first_min_row(tot, C, tie)

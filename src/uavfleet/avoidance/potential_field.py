@@ -40,7 +40,12 @@ Python objects:
 
 Inside the kernel, neighbours that cannot come within the influence distance of any
 candidate's samples are skipped exactly (their terms are 0), so the cost grows with the
-neighbours that matter, not with the crowd. What remains per decision (process CPU time,
+neighbours that matter, not with the crowd. Two more exact short cuts (with ``shortcut``
+only): a tick with no obstacle in range whose neighbours cannot reach any candidate is
+decided nominal before any candidate is built, and the candidates are scored in the order
+of a lower bound of their totals (attraction, progress and bias: the other terms are >= 0),
+stopping once the bound is beyond the best total's tie threshold. Both leave some scores
+unwritten; ``last_scores`` then scores that situation in full when asked. What remains per decision (process CPU time,
 medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host): about
 35 µs in the kernel and 40 µs in Python (the situation's neighbours to one float vector:
 about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
@@ -371,10 +376,11 @@ class PotentialFieldAvoider:
 
     def _remember(self, sit: Situation, code: int, w: FloatArray, p: _Profile) -> None:
         """What ``last_scores`` reads: nothing after the quiet short cut (-1), the situation
-        itself when the screening proved it quiet (-3, scored when asked), else ``w``."""
+        itself when the screening proved it quiet (-3) or some candidates were left
+        unscored (``W_PARTIAL``; scored in full when asked), else ``w``."""
         if code == -1:
             self._last = None
-        elif code == -3:
+        elif code == -3 or (code >= 0 and w[kern.W_PARTIAL] != 0.0):
             self._last = sit
         else:
             self._last = (w, p.o_turn + 2, p.c)

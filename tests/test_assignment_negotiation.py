@@ -18,6 +18,7 @@ from uavfleet.assignment import (
     negotiate,
     negotiate_detailed,
 )
+from uavfleet.assignment.negotiation import negotiate_counts
 from uavfleet.errors import InputError, UAVFleetError
 from uavfleet.world import AssignmentConfig, Task
 
@@ -128,6 +129,58 @@ def test_negotiation_equals_greedy_cheapest_pair_first_even_with_ties(rows):
             assert all(not math.isfinite(mat[u, j]) or j in taken for j in range(mat.shape[1]))
     assert res.messages == sum(len(e.bids) for e in res.log)
     assert negotiate_detailed(mat) == res
+
+
+big_costs_st = st.integers(1, 30).flatmap(
+    lambda n: st.integers(0, 40).flatmap(
+        lambda m: st.lists(
+            st.lists(
+                st.one_of(st.integers(0, 8).map(float), st.just(math.inf)),
+                min_size=m,
+                max_size=m,
+            ),
+            min_size=n,
+            max_size=n,
+        )
+    )
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(costs_st, big_costs_st))
+def test_counting_driver_equals_the_agents_exchange_for_exchange(rows):
+    """The assigner's driver (one shared claim map) against the agents' own exchange: the
+    same assignment, costs and counts, ties and infeasible pairs included."""
+    mat = np.array(rows, dtype=float).reshape(len(rows), -1)
+    slow = negotiate_detailed(mat)
+    fast = negotiate_counts(mat)
+    assert dict(fast.assignment) == dict(slow.assignment)
+    assert dict(fast.costs) == dict(slow.costs)
+    assert (fast.rounds, fast.exchanges, fast.messages, fast.deliveries) == (
+        slow.rounds,
+        slow.exchanges,
+        slow.messages,
+        slow.deliveries,
+    )
+
+
+def test_counting_driver_on_random_real_costs_and_labels():
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        n, m = int(rng.integers(1, 60)), int(rng.integers(1, 120))
+        mat = rng.uniform(0.0, 100.0, (n, m)).round(int(rng.integers(0, 3)))
+        mat[rng.random((n, m)) < 0.1] = math.inf
+        uavs = [f"u{k}" for k in rng.permutation(n)]
+        tasks = [int(k) if trial % 2 else f"t{k}" for k in rng.permutation(m)]
+        slow = negotiate_detailed(mat, uavs=uavs, tasks=tasks)
+        fast = negotiate_counts(mat, uavs=uavs, tasks=tasks)
+        assert dict(fast.assignment) == dict(slow.assignment)
+        assert dict(fast.costs) == dict(slow.costs)
+        assert (fast.rounds, fast.messages, fast.deliveries) == (
+            slow.rounds,
+            slow.messages,
+            slow.deliveries,
+        )
 
 
 def test_assigner_respects_capabilities_and_is_registered():

@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import box
 
+from uavfleet.assignment.costs import PlannerCosts
 from uavfleet.planning import IntersectionPlanner, VisibilityGraphPlanner
 from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
 
@@ -379,3 +382,38 @@ def test_trees_repaired_after_popups_equal_fresh_ones(seed: int) -> None:
     _same(VisibilityGraphPlanner(ip.obstacle_map).lengths(o, d), ip.lengths(o, d))
     loc = list(g._trees)
     np.testing.assert_allclose(g.trees_for(loc), g.trees_reference(loc), rtol=1e-12, atol=0)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(6, 20),
+    pops=st.lists(st.integers(0, 3), min_size=1, max_size=4),
+)
+def test_warm_cost_rows_after_popups_equal_a_fresh_computation(
+    seed: int, n: int, pops: list[int]
+) -> None:
+    """Events as a mission asks them: one warm planner (completed graph, kept and repaired
+    trees) behind the assigner's cached cost rows, origins moving between events and
+    pop-ups (0 to 3 before each event) joining the map; every matrix equals a fresh
+    planner's over the same map, pair by pair (the lazy A*), inf pattern included."""
+    rng = np.random.default_rng(seed)
+    obs = random_obstacles(n, rng, spacing=45.0)
+    ip = IntersectionPlanner(
+        {f"o{k}": p for k, p in enumerate(obs)}, margin_m=2.0, graph_min_pairs=1
+    )
+    costs = PlannerCosts(ip)
+    side = map_side(n, 45.0)
+    pts = random_points(45, rng, side)
+    o, d = pts[:10], pts[10:]
+    costs.prepare(d, len(o))
+    extra = iter(random_obstacles(sum(pops) + 1, rng, spacing=side / 3))
+    for event, k in enumerate(pops):
+        for q in range(k):
+            ip.add_obstacle(f"pop{event}_{q}", next(extra))
+        got = costs.costs(o, d)
+        fresh = IntersectionPlanner(ip.obstacle_map, graph_max_vertices=0).lengths(o, d)
+        _same(fresh, got)
+        assert np.array_equal(got, ip.lengths(o, d))  # the cache answers as the planner
+        o = [(x + float(rng.normal()) * 4, y + float(rng.normal()) * 4) for x, y in o]
+    assert ip._graph.active

@@ -466,11 +466,6 @@ class CompletedGraph:
         :meth:`via_trees_reference` is the plain definition it must equal."""
         if not len(points):
             return []
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        ids, at = self.seen_many(pts)
-        owner = np.repeat(np.arange(len(pts)), np.diff(at))
-        cxy = self.c.xy[ids]
-        dc = np.hypot(*(cxy - pts[owner]).T)  # as |p - v| in the reference: same floats
         rat = np.zeros(len(rows) + 1, dtype=np.int64)
         rat[1:] = np.cumsum([len(r) for r in rows])
         flat = (
@@ -478,6 +473,22 @@ class CompletedGraph:
             if rat[-1]
             else np.zeros(0, dtype=np.int64)
         )
+        out = self.via_trees_flat(np.asarray(points, dtype=np.float64), trees, rat, flat)
+        return [np.asarray(out[rat[k] : rat[k + 1]]) for k in range(len(rows))]
+
+    def via_trees_flat(
+        self, points: FloatArray, trees: FloatArray, rat: IntArray, flat: IntArray
+    ) -> FloatArray:
+        """:meth:`via_trees_many` with the rows flat: point ``k``'s (row ``k`` of the
+        ``(n, 2)`` array) rows of ``trees`` are ``flat[rat[k]:rat[k + 1]]``; the answers
+        come back flat in the same order (m)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if not len(pts):
+            return np.zeros(0)
+        ids, at = self.seen_many(pts)
+        owner = np.repeat(np.arange(len(pts)), np.diff(at))
+        cxy = self.c.xy[ids]
+        dc = np.hypot(*(cxy - pts[owner]).T)  # as |p - v| in the reference: same floats
         g = self.c.grid
         out, tick = kern.via_trees(
             np.ascontiguousarray(pts[:, 0]),
@@ -488,8 +499,8 @@ class CompletedGraph:
             np.ascontiguousarray(cxy[:, 0]),
             np.ascontiguousarray(cxy[:, 1]),
             np.ascontiguousarray(trees, dtype=np.float64),
-            rat,
-            flat,
+            np.ascontiguousarray(rat, dtype=np.int64),
+            np.ascontiguousarray(flat, dtype=np.int64),
             g.ax,
             g.ay,
             g.bx,
@@ -505,7 +516,7 @@ class CompletedGraph:
             g.tick,
         )
         g.tick = int(tick) + 1
-        return [np.asarray(out[rat[k] : rat[k + 1]]) for k in range(len(rows))]
+        return np.asarray(out)
 
     def via_trees_reference(
         self, points: Sequence[FloatArray], trees: FloatArray, rows: Sequence[IntArray]

@@ -83,7 +83,6 @@ from uavfleet.geometry import DEFAULT_MARGIN_M
 from uavfleet.planning import _lazy
 from uavfleet.planning._common import (
     EditableMap,
-    IntArray,
     ObstaclesLike,
     Regions,
     as_obstacle_map,
@@ -277,45 +276,33 @@ class IntersectionPlanner(EditableMap):
         d_reg = self._regions.locate_many(dxy)
         o_ok = self._corners.blocker.points_free(oxy)
         o_reg = self._regions.locate_many(oxy)
-        # the straight lines of every origin, in one segment test
-        wants: list[tuple[int, IntArray]] = []
-        for i in np.flatnonzero(o_ok).tolist():
-            want = np.nonzero(d_ok & (d_reg == o_reg[i]))[0]
-            if len(want):
-                wants.append((i, want))
-        if not wants:
+        # the straight lines of every origin to the destinations in its region, in one
+        # segment test (pairs row by row, as the per-origin loops took them)
+        ii, jj = np.nonzero(o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :]))
+        if not len(ii):
             return out
-        starts = np.concatenate([np.broadcast_to(oxy[i], (len(w), 2)) for i, w in wants])
-        ends = np.concatenate([dxy[w] for _, w in wants])
-        free_all = self._corners.grid.free(starts, ends)  # free endpoints
-        todo: list[tuple[int, IntArray]] = []
-        at = 0
-        for i, want in wants:
-            direct = free_all[at : at + len(want)]
-            at += len(want)
-            out[i, want[direct]] = np.hypot(*(dxy[want[direct]] - oxy[i]).T)
-            rest = want[~direct]
-            if len(rest):
-                todo.append((i, rest))
-        if not todo:
+        direct = self._corners.grid.free(oxy[ii], dxy[jj])  # free endpoints
+        di, dj = ii[direct], jj[direct]
+        out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
+        ti, tj = ii[~direct], jj[~direct]
+        if not len(ti):
             return out
-        if self._use_graph(sum(len(r) for _, r in todo)):
+        if self._use_graph(len(ti)):
             self._graph.complete()
-            cols = sorted({int(j) for _, r in todo for j in r.tolist()})
-            trees = self._graph.trees_for([ds[j] for j in cols])
-            self._graph.trim_point_vis([ds[j] for j in cols])
+            cols = np.unique(tj)
+            col_pts = [ds[j] for j in cols.tolist()]
+            trees = self._graph.trees_for(col_pts)
+            self._graph.trim_point_vis(col_pts)
             row_of = np.full(len(ds), -1, dtype=np.int64)
             row_of[cols] = np.arange(len(cols))
-            got = self._graph.via_trees_many(
-                [oxy[i] for i, _ in todo], trees, [row_of[rest] for _, rest in todo]
-            )
-            for (i, rest), row in zip(todo, got, strict=True):
-                out[i, rest] = row
+            # each origin's blocked pairs: ti[at[k]:at[k + 1]] (ti ascending)
+            firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+            at = np.append(firsts, len(ti)).astype(np.int64)
+            out[ti, tj] = self._graph.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
             return out
-        self._lazy_pairs += sum(len(r) for _, r in todo)
-        for i, rest in todo:
-            for j in rest.tolist():
-                out[i, j] = self._search(os_[i], ds[j], float("inf"))[0]
+        self._lazy_pairs += len(ti)
+        for i, j in zip(ti.tolist(), tj.tolist(), strict=True):
+            out[i, j] = self._search(os_[i], ds[j], float("inf"))[0]
         return out
 
 

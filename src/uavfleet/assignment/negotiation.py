@@ -237,72 +237,30 @@ def negotiate_counts(
     same rule, so every agent's view of the standing claims is the one shared map kept
     here, and an agent's state is its pointer into its own cost order and its task. A
     claim's holder always holds its task, so the agents outbid in an exchange are exactly
-    the previous holders of the claims that changed. Tested equal to
-    :func:`negotiate_detailed` (ties and infeasible pairs included)."""
+    the previous holders of the claims that changed. Compiled
+    (:mod:`uavfleet.assignment._exchange`); tested equal to :func:`negotiate_detailed`
+    (ties and infeasible pairs included)."""
+    from uavfleet.assignment import _exchange
+
     mat, u_labels, t_labels = _normalise(costs, uavs, tasks)
     n = len(u_labels)
-    rows = mat.tolist()
-    order_all = np.argsort(mat, axis=1, kind="stable") if mat.size else mat.astype(np.int64)
-    finite = np.isfinite(mat)
-    orders = [o[finite[i, o]].tolist() for i, o in enumerate(order_all)]
-    ptr = [0] * n
-    task: list[int | None] = [None] * n
-    claims: dict[int, tuple[float, int]] = {}
-    free = list(range(n))  # agents without a task, in rank order
-    messages = deliveries = rounds = exchanges = 0
-    while True:
-        bids: list[tuple[int, int, float]] = []
-        for i in free:
-            order, row, k = orders[i], rows[i], ptr[i]
-            while k < len(order):
-                j = order[k]
-                c = row[j]
-                held = claims.get(j)
-                if held is None or (c, i) < held:
-                    bids.append((i, j, c))
-                    break
-                k += 1  # claims only get cheaper: this task is lost for good
-            ptr[i] = k
-        if not bids:
-            break
-        exchanges += 1
-        messages += len(bids)
-        deliveries += len(bids) * (n - 1)
-        parties: dict[int, int] = {}
-        for _, j, _ in bids:
-            parties[j] = parties.get(j, 1 if j in claims else 0) + 1
-        rounds += any(p > 1 for p in parties.values())
-        outbid: list[int] = []
-        for i, j, c in bids:
-            held = claims.get(j)
-            if held is None or (c, i) < held:
-                if held is not None and task[held[1]] == j:
-                    outbid.append(held[1])
-                claims[j] = (c, i)
-        for i, j, _ in bids:
-            if claims[j][1] == i:
-                task[i] = j
-            else:
-                ptr[i] += 1
-        for u in outbid:  # a standing holder that was outbid drops its task for good
-            tu = task[u]
-            if tu is not None and claims[tu][1] != u:
-                task[u] = None
-                ptr[u] += 1
-        free = [i for i in range(n) if task[i] is None]
+    mat = np.ascontiguousarray(mat, dtype=np.float64).reshape(n, len(t_labels))
+    order = np.ascontiguousarray(np.argsort(mat, axis=1, kind="stable"), dtype=np.int64)
+    cnt = np.isfinite(mat).sum(axis=1).astype(np.int64)  # inf sorts last: finite first
+    task, rounds, exchanges, messages = _exchange.exchanges(mat, order, cnt)
+    deliveries = int(messages) * (n - 1)
     assignment: dict[Label, Label | None] = {}
     won: dict[Label, float] = {}
-    for i in range(n):
-        ti = task[i]
-        assignment[u_labels[i]] = None if ti is None else t_labels[ti]
-        if ti is not None:
-            won[u_labels[i]] = rows[i][ti]
+    for i, ti in enumerate(task.tolist()):
+        assignment[u_labels[i]] = None if ti < 0 else t_labels[ti]
+        if ti >= 0:
+            won[u_labels[i]] = float(mat[i, ti])
     return NegotiationResult(
         assignment=assignment,
         costs=won,
-        rounds=rounds,
-        exchanges=exchanges,
-        messages=messages,
+        rounds=int(rounds),
+        exchanges=int(exchanges),
+        messages=int(messages),
         deliveries=deliveries,
     )
 

@@ -224,6 +224,47 @@ def negotiate_detailed(
     )
 
 
+def negotiate_counts(
+    costs: CostsInput,
+    uavs: Sequence[Label] | None = None,
+    tasks: Sequence[Label] | None = None,
+) -> NegotiationResult:
+    """:func:`negotiate_detailed`'s outcome and counts (assignment, costs, rounds,
+    exchanges, messages, deliveries) without its per-exchange log, in time linear in the
+    bids rather than in agents x bids.
+
+    The same exchanges, run once for everybody: every agent hears every bid and applies the
+    same rule, so every agent's view of the standing claims is the one shared map kept
+    here, and an agent's state is its pointer into its own cost order and its task. A
+    claim's holder always holds its task, so the agents outbid in an exchange are exactly
+    the previous holders of the claims that changed. Compiled
+    (:mod:`uavfleet.assignment._exchange`); tested equal to :func:`negotiate_detailed`
+    (ties and infeasible pairs included)."""
+    from uavfleet.assignment import _exchange
+
+    mat, u_labels, t_labels = _normalise(costs, uavs, tasks)
+    n = len(u_labels)
+    mat = np.ascontiguousarray(mat, dtype=np.float64).reshape(n, len(t_labels))
+    order = np.ascontiguousarray(np.argsort(mat, axis=1, kind="stable"), dtype=np.int64)
+    cnt = np.isfinite(mat).sum(axis=1).astype(np.int64)  # inf sorts last: finite first
+    task, rounds, exchanges, messages = _exchange.exchanges(mat, order, cnt)
+    deliveries = int(messages) * (n - 1)
+    assignment: dict[Label, Label | None] = {}
+    won: dict[Label, float] = {}
+    for i, ti in enumerate(task.tolist()):
+        assignment[u_labels[i]] = None if ti < 0 else t_labels[ti]
+        if ti >= 0:
+            won[u_labels[i]] = float(mat[i, ti])
+    return NegotiationResult(
+        assignment=assignment,
+        costs=won,
+        rounds=int(rounds),
+        exchanges=int(exchanges),
+        messages=int(messages),
+        deliveries=deliveries,
+    )
+
+
 def negotiate(
     costs: CostsInput,
     uavs: Sequence[Label] | None = None,
@@ -291,7 +332,7 @@ class NegotiationAssigner:
                     "complete": lossy.complete,
                 },
             )
-        res = negotiate_detailed(j, uavs=uavs, tasks=tasks)
+        res = negotiate_counts(j, uavs=uavs, tasks=tasks)
         return Assignment(
             tasks={str(u): (None if t is None else str(t)) for u, t in res.assignment.items()},
             costs={str(u): c for u, c in res.costs.items()},

@@ -271,9 +271,10 @@ class Flight:
         fly towards each other over the avoider's horizon (the fleet's top ground speed,
         wind included, twice; for a fixed-wing the horizon the avoider itself rolls out, a
         turn and the margin). Asked only within ``influence_m``, two fixed-wings closing
-        at twice their speed met the avoider a second or two before they collided, too
-        late for aircraft that cannot stop (the paper's 2 m/s aircraft in wind lost
-        separation down to centimetres). The same for the whole run, computed once."""
+        at twice their speed met the avoider a second or two before they met each other,
+        too late for aircraft that cannot stop (two of the paper's 2 m/s aircraft crossing
+        in wind, first asked 1.5 s before, passed 1.9 m apart of 2 m). The same for the
+        whole run, computed once."""
         if self._watch is None:
             av = self.scenario.avoidance
             margin = self.scenario.margin_m + self.disturbances.navigation_allowance_m

@@ -177,3 +177,15 @@ def test_batched_tracker_flies_like_the_per_uav_one(
     want = api.simulate(s, seed=seed)
     assert got.fingerprint() == want.fingerprint()
     assert got.summary["tasks_completed"] == want.summary["tasks_completed"]
+
+
+def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 20.0)
+    a = FlyablePath((Line((0.0, 0.0), (100.0, 0.0)),))
+    b = FlyablePath((Line((0.0, 0.0), (0.0, 100.0)),))
+    st_ = UAVState("u", 0.0, (10.0, 3.0), 0.2, 20.0)
+    for path in (a, b, a, a, b):
+        f = ArcFollower.start(path, spec)
+        ((g, cmd, off),) = command_many([f], [spec], [st_], 0.1, HORIZON)
+        f1, cmd1, off1 = f.command(spec, st_, 0.1)
+        assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)

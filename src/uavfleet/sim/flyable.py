@@ -330,6 +330,27 @@ class FirstCommands:
         return f.command(spec, state, dt_s)
 
 
+_TABLES: list[tuple[tuple[FlyablePath, ...], tuple[np.ndarray, ...]]] = []
+"""The last fleet's stacked path tables (plans change at replans, not every tick)."""
+
+
+def _tables(paths: Sequence[FlyablePath]) -> tuple[np.ndarray, ...]:
+    """``paths``' tables (``FlyablePath.packed``) stacked, with the row ranges of each
+    (see :mod:`uavfleet.vehicles._arc_kernel`); the last ones again for the very same
+    paths."""
+    if _TABLES:
+        last, got = _TABLES[0]
+        if len(last) == len(paths) and all(a is b for a, b in zip(last, paths, strict=True)):
+            return got
+    tabs = [p.packed() for p in paths]
+    seg0 = np.zeros(len(tabs) + 1, dtype=np.int64)
+    np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
+    off0 = seg0 + np.arange(len(tabs) + 1)
+    got = (np.concatenate([t[0] for t in tabs]), np.concatenate([t[1] for t in tabs]), seg0, off0)
+    _TABLES[:] = [(tuple(paths), got)]
+    return got
+
+
 def command_many(
     followers: Sequence[ArcFollower],
     specs: Sequence[UAVSpec],
@@ -349,10 +370,7 @@ def command_many(
         if not followers[k].tracker.path.segments:  # no table for an empty path
             out[k] = followers[k].command(specs[k], states[k], dt_s)
     if todo:
-        tabs = [followers[k].tracker.path.packed() for k in todo]
-        seg0 = np.zeros(len(todo) + 1, dtype=np.int64)
-        np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
-        off0 = seg0 + np.arange(len(todo) + 1)
+        segs, offs, seg0, off0 = _tables([followers[k].tracker.path for k in todo])
         trk = np.array(
             [
                 (tr.s, tr.lookahead_m, tr.heading_gain_per_s, tr.back_m, tr.window_m, tr.lead_s)
@@ -371,8 +389,8 @@ def command_many(
         got = np.empty((len(todo), _kernel.OUT_COLUMNS))
         horizon = max(horizon_s, 1e-3)
         _kernel.track_many(
-            np.concatenate([t[0] for t in tabs]),
-            np.concatenate([t[1] for t in tabs]),
+            segs,
+            offs,
             seg0,
             off0,
             trk,

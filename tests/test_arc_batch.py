@@ -95,6 +95,8 @@ def test_batch_equals_per_uav(fleet: list, dt: float) -> None:
     for (f, sp, s), (g1, gcmd, goff) in zip(fleet, got, strict=True):
         f1, cmd, off = f.command(sp, s, dt)
         assert _same(g1.tracker, f1.tracker)
+        assert vars(g1.tracker) == vars(f1.tracker) and g1 == f1  # the same fields, no others
+        assert hash(g1.tracker) == hash(f1.tracker)
         assert g1.points is f1.points and g1.s_of_points is f1.s_of_points
         assert _same(gcmd, cmd)
         assert _same(goff, off)

@@ -248,6 +248,24 @@ class ArcFollower:
             tracker = ArcTracker.start(path, spec, radius)
         return cls(tracker, pts, ss)
 
+    @staticmethod
+    def _moved(
+        f: ArcFollower, tracker: ArcTracker, carrot: tuple[float, float, Point], at_s: Point
+    ) -> ArcFollower:
+        """``ArcFollower(tracker, f.points, f.s_of_points)`` that knows its carrot
+        ``(speed, horizon, point)`` and the plan's point at its progress: built without the
+        frozen dataclass's per-field ``__init__`` (the fields are plain values; no
+        ``__post_init__``), which cost more than the batch's arithmetic."""
+        new = object.__new__(ArcFollower)
+        new.__dict__.update(
+            tracker=tracker,
+            points=f.points,
+            s_of_points=f.s_of_points,
+            _carrot=carrot,
+            _at_s=at_s,
+        )
+        return new
+
     @property
     def path(self) -> FlyablePath:
         return self.tracker.path
@@ -401,17 +419,8 @@ def command_many(
         )
         for k, sp, (s1, w, off, cx, cy, x, y) in zip(todo, tspecs, got.tolist(), strict=True):
             f, tr = followers[k], followers[k].tracker
-            nxt = ArcTracker(
-                tr.path,
-                s1,
-                tr.lookahead_m,
-                tr.heading_gain_per_s,
-                tr.back_m,
-                tr.window_m,
-                tr.lead_s,
+            f1 = ArcFollower._moved(
+                f, tr.advanced(s1), (states[k].speed_mps, horizon_s, (cx, cy)), (x, y)
             )
-            f1 = ArcFollower(nxt, f.points, f.s_of_points)
-            object.__setattr__(f1, "_carrot", (states[k].speed_mps, horizon_s, (cx, cy)))
-            object.__setattr__(f1, "_at_s", (x, y))
             out[k] = (f1, Command(w, sp.speed_mps), off)
     return out  # type: ignore[return-value]

@@ -128,6 +128,15 @@ class ArcTracker:
         look = max(lookahead_radii * r, 1e-6)
         return cls(path, 0.0, look, 2.0 * v / look, 0.05 * r, 4.0 * r + 4.0 * v, lead_s)
 
+    def advanced(self, s: float) -> ArcTracker:
+        """This tracker with progress ``s`` (m): what the constructor with the same gains
+        gives, without the frozen dataclass's per-field ``__init__`` (its fields are plain
+        values, no ``__post_init__``)."""
+        new = object.__new__(ArcTracker)
+        new.__dict__.update(self.__dict__)
+        new.__dict__["s"] = s
+        return new
+
     @property
     def done(self) -> bool:
         """True once the progress reached the end of the path (within 1e-6 m)."""

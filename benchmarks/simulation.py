@@ -67,6 +67,27 @@ planner catching up with a pop-up (corner table, segment grid and repairs, done 
 next query). The wall-clock figures on this shared host were 3-10x the CPU ones
 (waiting for a core).
 
+The fleet tick, profiled again at 50 UAVs x 200 tasks x 80 obstacles (process CPU of
+each section, wrappers rather than cProfile, which inflates Python calls about threefold;
+host at load ~30 on 2 cores). The simulator's ``Flight.tick`` cost 11.7 ms per tick with
+the per-UAV arc tracker: the tracker 2.5 ms (21 %; ``ArcFollower.command``: projection,
+pose lookups, feed-forward in Python per UAV, some 50 us each), the safety monitor
+1.5 ms, the vehicle step 0.8 ms, the task checks 0.7 ms, the obstacles near each UAV
+0.7 ms, the closeness tests 0.6 ms, the progress checks 0.4 ms, sensing, separation
+and the avoider about 0.35 ms each, the rest the tick's own bookkeeping. Outside
+``Flight.tick`` but inside this table's tick column: the flyable replans after each
+assignment event (423 plans in 60 s, 5.3 ms per tick on average). Now the tracker of
+every UAV on a flyable plan or holding circle is one compiled call per tick
+(``vehicles/_arc_kernel.track_many``, the Python's operations in its order, the same
+floats: tested): 1.1 ms per tick in the run, with ``Flight.tick`` at 10.3 ms (on 50
+unchanging plans in isolation 0.3 ms against 1.8 ms for the per-UAV Python; the kernel
+itself 25 us, the rest packing its arrays and building the new followers), and the
+progress checks read the plan point the batch already found (0.2 ms). What is left is
+others' layers (safety 1.7 ms, task checks 0.8, obstacles near 0.7, closeness 0.6,
+sensing 0.45), the replans after the events (6 ms per tick), the vehicle step
+(``step_many``: numpy over the fleet, then one state object per UAV; 0.8 ms) and the
+tick's own bookkeeping (about 2.5 ms).
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

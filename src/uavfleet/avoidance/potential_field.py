@@ -40,7 +40,12 @@ Python objects:
 
 Inside the kernel, neighbours that cannot come within the influence distance of any
 candidate's samples are skipped exactly (their terms are 0), so the cost grows with the
-neighbours that matter, not with the crowd. What remains per decision (process CPU time,
+neighbours that matter, not with the crowd. Two more exact short cuts (with ``shortcut``
+only): a tick with no obstacle in range whose neighbours cannot reach any candidate is
+decided nominal before any candidate is built, and the candidates are scored in the order
+of a lower bound of their totals (attraction, progress and bias: the other terms are >= 0),
+stopping once the bound is beyond the best total's tie threshold. Both leave some scores
+unwritten; ``last_scores`` then scores that situation in full when asked. What remains per decision (process CPU time,
 medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host): about
 35 µs in the kernel and 40 µs in Python (the situation's neighbours to one float vector:
 about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
@@ -67,6 +72,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -214,9 +220,13 @@ class PotentialFieldAvoider:
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
-        self._last: tuple[FloatArray, int, int] | None = None
+        self._last: tuple[FloatArray, int, int] | Situation | None = None
         self._stacks: dict[
-            tuple[int, ...], tuple[tuple[_Profile, ...], FloatArray, FloatArray]
+            tuple[int, ...],
+            tuple[
+                tuple[_Profile, ...],
+                tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool],
+            ],
         ] = {}
         self._by_spec: dict[
             int, tuple[UAVSpec, AvoidanceConfig, float, float, float, _Profile]
@@ -227,9 +237,16 @@ class PotentialFieldAvoider:
     def last_scores(self) -> Scores | None:
         """Per-candidate cost terms of the most recent call, ``None`` after the quiet short
         cut (copies; built when asked for)."""
-        if self._last is None:
+        last = self._last
+        if last is None:
             return None
-        w, start, c = self._last
+        if isinstance(last, Situation):  # screened quiet (code -3): score it in full now
+            x, _, p, e, ob = self._inputs(last)
+            w = p.W.copy()
+            w[kern.W_SHORTCUT] = 0.0
+            kern.decide(x, w, p.T, e, ob)
+            self._last = last = (w, p.o_turn + 2, p.c)
+        w, start, c = last
         terms = [w[start + i * c : start + (i + 1) * c].copy() for i in range(6)]
         return Scores(*terms)
 
@@ -342,8 +359,11 @@ class PotentialFieldAvoider:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
         return Command(turn, speed, preview)
 
-    def command(self, situation: Situation) -> Command:
-        sit = situation
+    def _inputs(
+        self, sit: Situation
+    ) -> tuple[FloatArray, Command, _Profile, FloatArray, FloatArray]:
+        """The kernel's inputs for ``sit``: ``X``, the nominal command, the profile and the
+        obstacle tables."""
         flat, nominal = self._head(sit)
         p = self._profile(sit)
         nbs = sit.neighbours
@@ -352,57 +372,52 @@ class PotentialFieldAvoider:
             flat += nb.position
             flat += nb.velocity
         e, ob = self._obstacle_table(sit.obstacles)
+        return np.array(flat, dtype=np.float64), nominal, p, e, ob
+
+    def _remember(self, sit: Situation, code: int, w: FloatArray, p: _Profile) -> None:
+        """What ``last_scores`` reads: nothing after the quiet short cut (-1), the situation
+        itself when the screening proved it quiet (-3) or some candidates were left
+        unscored (``W_PARTIAL``; scored in full when asked), else ``w``."""
+        if code == -1:
+            self._last = None
+        elif code == -3 or (code >= 0 and w[kern.W_PARTIAL] != 0.0):
+            self._last = sit
+        else:
+            self._last = (w, p.o_turn + 2, p.c)
+
+    def command(self, situation: Situation) -> Command:
+        x, nominal, p, e, ob = self._inputs(situation)
         w = p.W
-        code = kern.decide(np.array(flat, dtype=np.float64), w, p.T, e, ob)
-        self._last = None if code == -1 else (w, p.o_turn + 2, p.c)
+        code = kern.decide(x, w, p.T, e, ob)
+        self._remember(situation, code, w, p)
         return self._result(w, p, code, nominal)
 
     def _stacked(
         self, profiles: Sequence[_Profile]
-    ) -> tuple[FloatArray, FloatArray, dict[int, int]]:
+    ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool]:
         """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
-        array padded to the largest (cached by the profiles' identity), and each profile's
-        index in them."""
-        uniq = list({id(p): p for p in profiles}.values())
-        key = tuple(map(id, uniq))
+        array padded to the largest, each situation's profile index in them, the largest
+        sample count and whether every profile has it (cached by the profiles' identity:
+        a tick's fleet is usually the last tick's)."""
+        key = tuple(map(id, profiles))
         hit = self._stacks.get(key)
-        if hit is None or not all(a is b for a, b in zip(hit[0], uniq, strict=True)):
-            shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
-            tall = np.zeros((len(uniq), *shape))
-            wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
-            for i, p in enumerate(uniq):
-                a, b, c = p.T.shape
-                tall[i, :a, :b, :c] = p.T
-                wp[i, : len(p.W)] = p.W
-            if len(self._stacks) >= 64:
-                self._stacks.pop(next(iter(self._stacks)))
-            hit = self._stacks[key] = (tuple(uniq), wp, tall)
-        return hit[1], hit[2], {id(p): i for i, p in enumerate(uniq)}
-
-    def _profiles_of(self, situations: Sequence[Situation]) -> list[_Profile]:
-        """Each situation's profile (:meth:`_profile`), looked up by the identity of its
-        spec first: a tick's vehicles each keep their spec, so this is one dict lookup and
-        a few comparisons per vehicle."""
-        by_spec = self._by_spec
-        out: list[_Profile] = []
-        for sit in situations:
-            spec = sit.spec
-            hit = by_spec.get(id(spec))
-            if (
-                hit is None
-                or hit[0] is not spec
-                or hit[1] is not sit.config
-                or hit[2] != sit.dt_s
-                or hit[3] != sit.margin_m
-                or hit[4] != sit.separation_m
-            ):
-                p = self._profile(sit)
-                if len(by_spec) >= _CACHE_SIZE:
-                    by_spec.pop(next(iter(by_spec)))
-                by_spec[id(spec)] = (spec, sit.config, sit.dt_s, sit.margin_m, sit.separation_m, p)
-                out.append(p)
-            else:
-                out.append(hit[5])
+        if hit is not None and all(a is b for a, b in zip(hit[0], profiles, strict=True)):
+            return hit[1]
+        uniq = list({id(p): p for p in profiles}.values())
+        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+        tall = np.zeros((len(uniq), *shape))
+        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
+        for i, p in enumerate(uniq):
+            a, b, c = p.T.shape
+            tall[i, :a, :b, :c] = p.T
+            wp[i, : len(p.W)] = p.W
+        index = {id(p): i for i, p in enumerate(uniq)}
+        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        k_max = max(p.k for p in uniq)
+        out = (wp, tall, pidx, k_max, all(p.k == k_max for p in uniq))
+        if len(self._stacks) >= 64:
+            self._stacks.pop(next(iter(self._stacks)))
+        self._stacks[key] = (tuple(profiles), out)
         return out
 
     def command_many(
@@ -417,19 +432,24 @@ class PotentialFieldAvoider:
             return []
         if crowd is not None and len(crowd.own) != n:
             raise ValueError(f"crowd.own: {len(crowd.own)} rows for {n} situations")
+        # one pass over the situations: head row, nominal command, profile, obstacle table
         heads: list[float] = []
         nominals: list[Command] = []
+        profiles: list[_Profile] = []
         es: list[FloatArray] = []
         obs: list[FloatArray] = []
         o_idx: list[int] = []
         nb_rows: list[float] = []
         nb_counts: list[int] = []
         table_of = self._obstacle_table
+        by_spec = self._by_spec
         seen_tables: dict[int, int] = {}  # the tables are cached: equal views, same arrays
         for sit in situations:
             st = sit.state
             wp = sit.waypoint
-            nominal = sit.nominal if sit.nominal is not None else self._nominal(sit)
+            nominal = sit.nominal
+            if nominal is None:
+                nominal = self._nominal(sit)
             px, py = st.position
             if wp is None:
                 heads += (px, py, st.heading_rad, st.speed_mps, 0.0, 0.0, 0.0)
@@ -437,6 +457,23 @@ class PotentialFieldAvoider:
                 heads += (px, py, st.heading_rad, st.speed_mps, wp[0], wp[1], 1.0)
             heads += (nominal.turn_rate_rad_s, nominal.speed_mps, 0.0)
             nominals.append(nominal)
+            spec = sit.spec
+            hit = by_spec.get(id(spec))
+            if (
+                hit is None
+                or hit[0] is not spec
+                or hit[1] is not sit.config
+                or hit[2] != sit.dt_s
+                or hit[3] != sit.margin_m
+                or hit[4] != sit.separation_m
+            ):
+                p = self._profile(sit)
+                if len(by_spec) >= _CACHE_SIZE:
+                    by_spec.pop(next(iter(by_spec)))
+                by_spec[id(spec)] = (spec, sit.config, sit.dt_s, sit.margin_m, sit.separation_m, p)
+                profiles.append(p)
+            else:
+                profiles.append(hit[5])
             if sit.obstacles:
                 e, ob = table_of(sit.obstacles)
                 t = seen_tables.get(id(e))
@@ -453,7 +490,6 @@ class PotentialFieldAvoider:
                     nb_rows += nb.position
                     nb_rows += nb.velocity
                 nb_counts.append(len(nbs))
-        profiles = self._profiles_of(situations)
         if crowd is None:
             table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
             own = np.full(n, -1, dtype=np.int64)
@@ -463,10 +499,13 @@ class PotentialFieldAvoider:
             table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
             own = np.ascontiguousarray(crowd.own, dtype=np.int64)
             nb_off = _NO_OFFSETS
-        wp_, tall, index = self._stacked(profiles)
-        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        wp_, tall, pidx, k_max, same_k = self._stacked(profiles)
         # obstacle tables: each distinct one once; situation a reads number o_idx[a]
-        if es:
+        if len(es) == 1:
+            e_all, o_all = es[0], obs[0]
+            e_off = np.array([0, len(e_all)], dtype=np.int64)
+            o_off = np.array([0, len(o_all)], dtype=np.int64)
+        elif es:
             e_off = np.zeros(len(es) + 1, dtype=np.int64)
             np.cumsum([len(e) for e in es], out=e_off[1:])
             o_off = np.zeros(len(obs) + 1, dtype=np.int64)
@@ -476,7 +515,6 @@ class PotentialFieldAvoider:
         else:
             e_off = o_off = _ZERO_OFFSET
             e_all, o_all = _NO_EDGES, _NO_OBSTACLES
-        k_max = max(p.k for p in profiles)
         codes = np.empty(n, dtype=np.int64)
         ts = np.empty((n, 2))
         px_ = np.empty((n, k_max + 1))
@@ -500,23 +538,23 @@ class PotentialFieldAvoider:
             px_,
             py_,
         )
+        if same_k:
+            previews = list(map(tuple, map(zip, px_.tolist(), py_.tolist())))
+        else:
+            xs, ys = px_.tolist(), py_.tolist()
+            previews = [
+                tuple(zip(xs[a][: p.k + 1], ys[a][: p.k + 1], strict=True))
+                for a, p in enumerate(profiles)
+            ]
         got: list[Command] = []
-        xs, ys, tsl = px_.tolist(), py_.tolist(), ts.tolist()
-        same_k = all(p.k == k_max for p in profiles)
-        for a, code in enumerate(codes.tolist()):
-            if same_k:
-                preview = tuple(zip(xs[a], ys[a], strict=True))
-            else:
-                m = profiles[a].k + 1
-                preview = tuple(zip(xs[a][:m], ys[a][:m], strict=True))
+        for code, (turn, speed), nom, preview in zip(
+            codes.tolist(), ts.tolist(), nominals, previews, strict=True
+        ):
             if code < 0:
-                nom = nominals[a]
                 got.append(Command(nom.turn_rate_rad_s, nom.speed_mps, preview))
             else:
-                turn, speed = tsl[a]
                 got.append(Command(turn, speed, preview))
-        p, code = profiles[-1], int(codes[-1])
-        self._last = None if code == -1 else (wp_[int(pidx[-1])], p.o_turn + 2, p.c)
+        self._remember(situations[-1], int(codes[-1]), wp_[int(pidx[-1])], profiles[-1])
         return got
 
 

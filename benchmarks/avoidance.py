@@ -13,7 +13,10 @@ agents at once, each of its steps counts as that many agent-steps of a equal sha
 time rather than wall time because the host is shared: waiting for a core is not compute.
 
 The compiled avoider flies every run twice: one call per agent, and one batched call per
-tick for all agents (``command_many``, the simulator's way; it flies the same tracks). The
+tick for all agents (``command_many``, the simulator's way; it flies the same tracks).
+The batched run's ticks are then replayed both ways (``replayed``: each call the least of
+three repeats, the garbage collector paused), which measures the avoider's own compute
+apart from the collector's pauses and the host's noise. The
 reference is timed on every ``REF_EVERY``-th of
 the same situations (it is ~50x slower) and its command is compared with the compiled one
 (``mismatch``: decisions that differ; they are tested equal, so its flying outcome is the
@@ -28,6 +31,24 @@ Integrated figure: a generated mission of 50 UAVs, 200 tasks, 80 obstacles and 1
 flown by the simulator for ``INTEGRATED_S`` simulated seconds; the avoider's batched calls are
 timed (process CPU) and set against the CPU of the whole run less planning and assignment
 (the tick): per agent-step median and max, and the avoidance share of a tick.
+
+Where an agent-step's time goes (ring of 24 multirotors, every situation of a run replayed,
+process CPU, means, on the shared 2-core host at load average 20-30, so about twice a
+quiet machine's figures). Before the kernel's short cuts: one call 36 µs, of which the
+kernel 15 µs and Python 20 µs (the neighbour tuples flattened to one float vector, the
+preview back to tuples, the :class:`Command`, the numba dispatch); the batched call 29 µs,
+kernel 15 µs and Python 14 µs (the head row, profile and obstacle-table look-ups, the
+preview and the :class:`Command` of each situation). Inside the kernel, for a decision
+that scores its candidates: screening and the nominal path 2.7 µs, building the 34
+multirotor candidates 5.3 µs, the attraction and progress terms 2.8 µs, the neighbour
+prefilter 4 µs, the candidate x neighbour x sample loop the rest (10-14 µs); a tick that
+scoring would leave on the nominal command (28 % of the ring's) still cost 10 µs. Now such
+ticks are proved quiet before any candidate is built (2 µs), and candidates are scored in
+the order of a lower bound of their total, stopping once the bound is beyond the best
+total's tie threshold: a scoring decision's kernel time drops from 16 to 11 µs in the
+ring (fixed-wings, 12 candidates, gain little). What is left per agent-step is about half
+Python (the situation objects in, the preview tuples and :class:`Command` out) and half
+the candidates' construction and attraction, which every decision needs.
 
 Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
 (``--quick``: rings of 8 and 16 and the crossings only, and no integrated run).
@@ -175,9 +196,14 @@ class Paired:
 class PairedBatch(Paired):
     """Flies the compiled avoider one batched call per tick (the agent-step's time is an
     equal share of the call) and checks every ``every``-th situation against the
-    reference."""
+    reference; keeps each tick's situations for :func:`replayed`."""
+
+    def __init__(self, every: int) -> None:
+        super().__init__(every)
+        self.ticks: list[tuple[list[Situation], Crowd | None]] = []
 
     def command_many(self, situations: Sequence[Situation], crowd: Crowd | None) -> list[Command]:
+        self.ticks.append((list(situations), crowd))
         t0 = CLOCK()
         cmds = self.fast.command_many(situations, crowd)
         share = (CLOCK() - t0) / len(situations)
@@ -188,6 +214,45 @@ class PairedBatch(Paired):
                 self.t_ref.append(0.0)
             self.calls += 1
         return cmds
+
+
+REPLAYS = 3
+
+
+def replayed(
+    ticks: Sequence[tuple[list[Situation], Crowd | None]],
+) -> tuple[list[float], list[float]]:
+    """The avoider's own CPU per agent-step on the recorded ticks, one call per agent and
+    one batched call per tick: each the least of ``REPLAYS`` repeats, with the garbage
+    collector paused (in the closed loop its pauses, set off by the objects the calls
+    create but paid for the run's whole heap, land in whichever call crosses its
+    threshold: the batched call, which creates a tick's objects at once, about every
+    tick)."""
+    import gc
+
+    av = PotentialFieldAvoider()
+    single: list[float] = []
+    batch: list[float] = []
+    gc.collect()
+    gc.disable()
+    try:
+        for sits, crowd in ticks:
+            for sit in sits:
+                best = math.inf
+                for _ in range(REPLAYS):
+                    t0 = CLOCK()
+                    av.command(sit)
+                    best = min(best, CLOCK() - t0)
+                single.append(best)
+            best = math.inf
+            for _ in range(REPLAYS):
+                t0 = CLOCK()
+                av.command_many(sits, crowd)
+                best = min(best, CLOCK() - t0)
+            batch += [best / len(sits)] * len(sits)
+    finally:
+        gc.enable()
+    return single, batch
 
 
 def run_pf(
@@ -207,6 +272,7 @@ def run_pf(
     rb = run(agents, batch, batch=True, **kw)  # type: ignore[arg-type]
     out = (r.arrival_s, r.min_separation_m, r.intrusions)
     outb = (rb.arrival_s, rb.min_separation_m, rb.intrusions)
+    rs, rbt = replayed(batch.ticks)
     return [
         row(f"potential field ({kind})", name, *out, timing(pair.t_fast)),
         row(
@@ -216,6 +282,8 @@ def run_pf(
             timing(batch.t_fast),
             f"{batch.mismatch}/{len(batch.t_ref)} differ",
         ),
+        row("  replayed, one call each", name, *outb, timing(rs), "least of 3, no GC"),
+        row("  replayed, batched", name, *outb, timing(rbt), "least of 3, no GC"),
         row(
             f"  reference ({kind})",
             name,

@@ -12,6 +12,7 @@ are replanned), so nothing here calls back into the loop.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -25,6 +26,10 @@ from uavfleet.sim.trace import TraceEvent
 from uavfleet.world import PopUp, SimConfig
 
 XY = tuple[float, float]
+
+_FAR_TOL_M = 1e-6
+"""A UAV is left out of a pop-up's sensing only when its distance bound is this much (m)
+beyond the range (far above GEOS' rounding)."""
 
 
 @dataclass
@@ -67,6 +72,9 @@ class Knowledge:
     def __init__(self, popups: Sequence[PopUp], cfg: SimConfig) -> None:
         self.cfg = cfg
         self.tracks = {p.id: PopUpTrack(p) for p in sorted(popups, key=lambda p: p.id)}
+        self._far: dict[tuple[str, str], tuple[float, float, float, float]] = {}
+        """Per (pop-up, UAV), when and where (s, m) sensing last measured their distance,
+        and that distance (m): a lower bound of it later (see :meth:`sense`)."""
 
     def appear(self, t: float, pid: str) -> tuple[TraceEvent, Detection | None]:
         """Pop-up ``pid`` appears at ``t``: its event, and a detection when sensing is off."""
@@ -103,19 +111,40 @@ class Knowledge:
         rng = self.cfg.sensor_range_m
         share = self.cfg.share_detections
         ids = list(positions)
-        pts = None  # every UAV as a point, made once per call when a pop-up needs them
+        far = self._far
         for tr in self.tracks.values():
             if not tr.appeared or (tr.known and (share or tr.seen_by.issuperset(ids))):
                 continue  # nobody left to learn it
-            shape = tr.popup.shape_at(t)
-            if pts is None:
-                pts = shapely.points(np.array([positions[u] for u in ids], dtype=np.float64))
-            # the same GEOS distances as one shape.distance(Point(p)) per UAV, in one call
-            gaps = shapely.distance(shape, pts).tolist()
-            for uid, gap in zip(ids, gaps, strict=True):
+            p = tr.popup
+            drift = math.hypot(*p.velocity_mps)
+            # a UAV whose distance to the pop-up, measured earlier, less what both moved
+            # since (distances are 1-Lipschitz), is still beyond the range cannot sense it
+            # now: it is not measured (and draws nothing, as before)
+            ask: list[str] = []
+            for uid in ids:
                 if tr.known and (share or uid in tr.seen_by):
                     continue
-                if gap <= rng and (detects is None or detects(uid)):
+                anc = far.get((p.id, uid))
+                if anc is not None:
+                    t0, x0, y0, gap0 = anc
+                    x, y = positions[uid]
+                    low = gap0 - math.hypot(x - x0, y - y0) - drift * (t - t0) - _FAR_TOL_M
+                    if low > rng:
+                        continue
+                ask.append(uid)
+            if not ask:
+                continue
+            shape = p.shape_at(t)
+            pts = shapely.points(np.array([positions[u] for u in ask], dtype=np.float64))
+            # the same GEOS distances as one shape.distance(Point(p)) per UAV, in one call
+            gaps = dict(zip(ask, shapely.distance(shape, pts).tolist(), strict=True))
+            for uid in ask:
+                x, y = positions[uid]
+                far[(p.id, uid)] = (t, x, y, gaps[uid])
+            for uid in ask:
+                if tr.known and (share or uid in tr.seen_by):
+                    continue
+                if gaps[uid] <= rng and (detects is None or detects(uid)):
                     yield self._learn(t, tr, uid)
 
     def knows(self, uid: str, tr: PopUpTrack) -> bool:

@@ -200,16 +200,16 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int, step_m: float
 
 @pytest.mark.parametrize("seed", range(6))
 def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
-    """Above a few UAVs the pairs are screened with numpy and only those that can decide
-    something are measured the loop's way: the same losses in the same order, the same
-    minimum, bit for bit, including pairs exactly at the limit."""
+    """Above a few UAVs the pairs are screened with numpy, below by a lean loop, and only
+    those that can decide something are measured the loop's way: the same losses in the
+    same order, the same minimum, bit for bit, including pairs exactly at the limit."""
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(9, 60))
+    n = int(rng.integers(9, 60)) if seed % 2 else int(rng.integers(3, 17))
     ids = [f"u{i}" for i in range(n)]
     fast = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
     slow = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
-    pos = rng.uniform(0, 12, (n, 2))
-    lost = 0
+    pos = rng.uniform(0, 12 if seed % 2 else 6 * n, (n, 2))  # small fleets: sparse, too
+    lost, above = 0, False
     for k in range(80):
         pos = pos + rng.normal(0, 0.4, (n, 2))
         if k % 5 == 0:  # a pair exactly at the limit
@@ -222,7 +222,8 @@ def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
         assert fast.min_separation_m == slow.min_separation_m
         assert fast._sep_lost == slow._sep_lost
         lost += len(want)
-    assert lost > 10
+        above |= slow.min_separation_m > 2.0
+    assert lost > 10 if seed % 2 else (lost > 0 and above)  # losses, a minimum above limit
 
 
 def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None, flyable=True):  # type: ignore[no-untyped-def]

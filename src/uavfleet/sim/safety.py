@@ -40,7 +40,7 @@ XY = tuple[float, float]
 BREACH_TOL_M = 1e-6
 """Flown clearance below ``margin_m - BREACH_TOL_M`` (m) counts as a margin breach."""
 
-_PAIRS_BY_LOOP = 8
+_PAIRS_BY_LOOP = 16
 """Up to this many UAVs, :meth:`SafetyMonitor.separation` loops over the pairs directly."""
 _LIPSCHITZ_SLACK_M = 1e-6
 """Lower bounds of a clearance from a measured one are taken this much (m) lower, far above
@@ -312,7 +312,7 @@ class SafetyMonitor:
         returns the separation losses that began."""
         ids = list(positions)
         if len(ids) <= _PAIRS_BY_LOOP:
-            return self._separation_loop(t, ids, positions)
+            return self._separation_lean(t, ids, positions)
         # numpy screens every pair; the pairs that can decide something (the closest, those
         # near or below the limit, those in a loss) are measured again with math.hypot, so
         # the outcome is exactly the loop's
@@ -334,6 +334,24 @@ class SafetyMonitor:
         for k in np.flatnonzero(check).tolist():
             a, b = ids[ia[k]], ids[ib[k]]
             out += self._pair(t, a, b, positions[a], positions[b])
+        return out
+
+    def _separation_lean(
+        self, t: float, ids: Sequence[str], positions: Mapping[str, XY]
+    ) -> list[TraceEvent]:
+        """:meth:`_separation_loop` measuring every pair the same way but handing on only
+        the pairs that can decide something (below the limit or the minimum so far, or in
+        a loss): the same events and counters, bit for bit."""
+        out: list[TraceEvent] = []
+        lim, lost = self.separation_m, self._sep_lost
+        pts = [positions[u] for u in ids]
+        for i, a in enumerate(ids):
+            ax, ay = pts[i]
+            for j in range(i + 1, len(ids)):
+                bx, by = pts[j]
+                d = math.hypot(ax - bx, ay - by)
+                if d < lim or d < self.min_separation_m or (lost and (a, ids[j]) in lost):
+                    out += self._pair(t, a, ids[j], pts[i], pts[j])
         return out
 
     def _separation_loop(

@@ -67,8 +67,42 @@ planner catching up with a pop-up (corner table, segment grid and repairs, done 
 next query). The wall-clock figures on this shared host were 3-10x the CPU ones
 (waiting for a core).
 
+Where the tick's time goes now (``--where CASE``: each piece's process CPU per tick,
+inclusive, from wrappers around its calls, median of several runs; a shared host at load
+about 30 on 2 cores, so the shares are the figures to read; both trees in the same run).
+Before -> after the cuts of the fixed per-tick cost (nearby obstacles reused while no
+obstacle can cross the UAV's reach and measured by one compiled call; the safety
+monitor's compiled screen ahead of GEOS; task completion, sensing and separation skipping
+what a distance bound already decides; the fleet's neighbour tuples on first use), same
+results bit for bit:
+
+| piece (paper, 3x10x10; 665 ticks)          | µs/tick before | after | share after |
+|---|---|---|---|
+| arc tracker (``_fly_arcs``, incl. replans)   | 171 | 147 | 19 % |
+| holding circle (``_fly_hold``)               | 16  | 14  | 2 % |
+| vehicle steps (``_apply``)                   | 204 | 173 | 23 % |
+| avoider batch                                | 13  | 12  | 2 % |
+| nearby obstacles (``_near_all``)             | 81  | 35  | 5 % |
+| safety (``flown_many``)                      | 93  | 50  | 7 % |
+| separation                                   | 14  | 12  | 2 % |
+| task completion (``check_tasks``)            | 74  | 23  | 3 % |
+| progress watch (``check_progress``)          | 36  | 29  | 4 % |
+| sensing, recording                           | 17  | 16  | 2 % |
+| the tick in all                              | 794 | 552 | 72 % |
+| assignment events (negotiation and plans)    | 181 | 182 | 24 % |
+| the run, per tick                            | 998 | 763 | 100 % |
+
+At 10 UAVs x 40 tasks x 30 obstacles x 5 pop-ups (541 ticks), before -> after, µs per
+tick: tick 2161 -> 1769, separation 155 -> 30, sensing 125 -> 54, safety 285 -> 198,
+nearby obstacles 145 -> 114, task completion 159 -> 100; the assignment events are 29 ->
+32 % of the run, the arc tracker and holding circles 23 -> 25 %, the vehicle steps 10 ->
+11 %. What is left of the paper's tick is the arc tracker and the vehicle steps (over
+40 % of the run together), and the events (a quarter): the fixed cost around them is now
+about a fifth of the run.
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
-rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``).
+rows; ``--profile CASE``: a cProfile of one row, ``paper`` or ``UxTxO``; ``--where CASE``:
+the table above for one row).
 """
 
 from __future__ import annotations
@@ -173,8 +207,80 @@ def measure(s: Scenario) -> dict[str, float]:
     }
 
 
+WHERE = [
+    ("Flight", "tick", "tick"),
+    ("Flight", "_fly_arcs", "  arc tracker (incl. replans)"),
+    ("Flight", "_fly_hold", "  holding circle"),
+    ("Flight", "_fly_vertices", "  polyline / loiter"),
+    ("flight", "commands", "  avoider batch"),
+    ("Flight", "_apply", "  vehicle steps"),
+    ("Flight", "_near_all", "  nearby obstacles"),
+    ("Flight", "_sense", "  sensing"),
+    ("SafetyMonitor", "flown_many", "  safety"),
+    ("Flight", "_check_separation", "  separation"),
+    ("Tasking", "check_tasks", "  task completion"),
+    ("Tasking", "check_progress", "  progress watch"),
+    ("Simulator", "_record", "recording"),
+    ("Tasking", "negotiate", "assignment events (incl. plans)"),
+]
+"""The pieces ``--where`` times: (class or module, attribute, label)."""
+
+
+def where(name: str, reps: int = 5) -> None:
+    """Each piece's process CPU per tick (inclusive) over ``reps`` runs of one row, from
+    wrappers around its calls, and its share of the run (``run`` itself timed alike)."""
+    from uavfleet.sim import engine, flight, safety, tasking
+
+    owners = {
+        "Flight": flight.Flight,
+        "flight": flight,
+        "SafetyMonitor": safety.SafetyMonitor,
+        "Tasking": tasking.Tasking,
+        "Simulator": engine.Simulator,
+    }
+    spent: dict[str, int] = {}
+    real: list[tuple[object, str, object]] = []
+
+    def wrap(owner: object, attr: str, label: str) -> None:
+        f = getattr(owner, attr)
+        real.append((owner, attr, owner.__dict__[attr] if isinstance(owner, type) else f))
+
+        def timed(*a: object, **k: object) -> object:
+            c0 = time.thread_time_ns()
+            try:
+                return f(*a, **k)
+            finally:
+                spent[label] = spent.get(label, 0) + time.thread_time_ns() - c0
+
+        static = isinstance(owner, type) and isinstance(owner.__dict__[attr], staticmethod)
+        setattr(owner, attr, staticmethod(timed) if static else timed)
+
+    for owner, attr, label in [*WHERE, ("Simulator", "run", "run")]:
+        wrap(owners[owner], attr, label)
+    try:
+        s = case(name)
+        runs: list[dict[str, int]] = []
+        for _ in range(reps):
+            spent.clear()
+            tr = api.simulate(s, seed=1)
+            runs.append(dict(spent))
+    finally:
+        for owner_, attr, f in reversed(real):
+            setattr(owner_, attr, f)
+    ticks = max(1, len(tr.times) - 1)
+    run = statistics.median(r.get("run", 0) for r in runs)
+    print(f"{name}: {ticks} ticks, process CPU per tick (µs, median of {reps}), share of run")
+    for _, _, label in [*WHERE, ("", "", "run")]:
+        m = statistics.median(r.get(label, 0) for r in runs)
+        print(f"{label:<36} {m / 1e3 / ticks:9.1f} {100 * m / run:6.1f} %")
+
+
 def main(argv: Sequence[str] = ()) -> int:
     args = list(argv)
+    if "--where" in args:
+        api.simulate(case("3x10x10x2"), seed=1)  # load the compiled kernels first
+        where(args[args.index("--where") + 1])
+        return 0
     if "--profile" in args:
         name = args[args.index("--profile") + 1]
         pr = cProfile.Profile()

@@ -30,16 +30,16 @@ from shapely.geometry import Point
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
+from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
+from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle
-from uavfleet.vehicles.kinematics import step_many
-from uavfleet.world import Command, Scenario, UAVState
+from uavfleet.sim.vehicles import apply_orders
+from uavfleet.world import Command, Scenario, UAVState, VehicleKind
 
 XY = tuple[float, float]
 
@@ -65,6 +65,11 @@ class Flight:
     """The tick of one run (see the module doc). ``events`` is the run's event log (this
     piece appends the tick's safety events to it); ``on_detection`` is called with each
     detection, in order, while the tick senses."""
+
+    batch_tracker = True
+    """The arc tracker of every UAV on a flyable plan (or holding circle) in one compiled
+    call at the start of the tick (:func:`~uavfleet.sim.flyable.command_many`); False: one
+    Python call per UAV (the reference it is tested against; the same results)."""
 
     def __init__(
         self,
@@ -109,6 +114,8 @@ class Flight:
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
         self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
+        self._watch: float | None = None  # see _watch_m
+        self._tracked = FirstCommands()  # this tick's tracker commands, computed together
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -145,6 +152,9 @@ class Flight:
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
         self._close = {}
+        self._tracked = (
+            self._track_all(alive, states, dt) if self.batch_tracker else FirstCommands()
+        )
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -177,7 +187,8 @@ class Flight:
             )
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
-        new_states = self._apply(alive, cmds, targets, t, dt)
+        moved = apply_orders([u.driver for u in alive], cmds, targets, t, dt)
+        new_states = {u.id: st for u, st in zip(alive, moved, strict=True)}
         t1 = t + dt
         d.advance_navigation(dt)
         self.update_beliefs()
@@ -230,7 +241,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.follower
         assert isinstance(f, ArcFollower)
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if (off and not busy) or f.done:
             self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
@@ -256,7 +267,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.hold
         assert f is not None
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if off and not busy:
             start_loiter(u, self.tasking.flyable)
@@ -269,12 +280,49 @@ class Flight:
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
+    def _track_all(
+        self, alive: Sequence[UAVRecord], states: Mapping[str, UAVState], dt: float
+    ) -> FirstCommands:
+        """The tracker's first command of the tick for every UAV that :meth:`_fly_arcs` or
+        :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
+        follower, the spec and the state alone, so computing them first changes nothing."""
+        todo = []
+        for u in alive:
+            if u.task is not None and isinstance(u.follower, ArcFollower):
+                todo.append((u.follower, u.spec, states[u.id]))
+            elif (u.task is None or u.follower is None) and u.hold is not None:
+                todo.append((u.hold, u.spec, states[u.id]))
+        return FirstCommands(todo, dt, max(self.scenario.avoidance.horizon_s, 2.0))
+
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
-        """Something a flyable plan does not account for is near: another UAV within
-        ``influence_m``, or an obstacle the planner does not know."""
-        return any(not v.known for v in near) or self._crowded(
-            u, self.scenario.avoidance.influence_m
-        )
+        """Something a flyable plan does not account for is near: another UAV that may
+        come within ``influence_m`` over the avoider's horizon (:meth:`_watch_m`), or an
+        obstacle the planner does not know."""
+        return any(not v.known for v in near) or self._crowded(u, self._watch_m())
+
+    def _watch_m(self) -> float:
+        """How close (m) another UAV must be for a UAV on a flyable plan or a holding
+        circle to ask the avoider: ``influence_m`` plus the separation plus what both can
+        fly towards each other over the avoider's horizon (the fleet's top ground speed,
+        wind included, twice; for a fixed-wing the horizon the avoider itself rolls out, a
+        turn and the margin). Asked only within ``influence_m``, two fixed-wings closing
+        at twice their speed met the avoider a second or two before they collided, too
+        late for aircraft that cannot stop (the paper's 2 m/s aircraft in wind lost
+        separation down to centimetres). The same for the whole run, computed once."""
+        if self._watch is None:
+            av = self.scenario.avoidance
+            margin = self.scenario.margin_m + self.disturbances.navigation_allowance_m
+            d = self.disturbances
+            w = wind_bound_mps(d.config.wind) if d.wind is not None else 0.0
+            v_top, t_top = 0.0, max(av.horizon_s, 2.0)
+            for r in self.uavs.values():
+                sp = r.spec
+                v_top = max(v_top, sp.speed_mps + w)
+                if sp.kind is VehicleKind.FIXED_WING and sp.speed_mps > 0.0:
+                    t_top = max(t_top, 1.25 / sp.max_turn_rate_rad_s + margin / sp.speed_mps)
+            sep = self.cfg.separation_m + d.separation_allowance_m
+            self._watch = av.influence_m + sep + 2.0 * v_top * t_top
+        return self._watch
 
     def _through_avoider(
         self,
@@ -395,41 +443,6 @@ class Flight:
             cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
         return any(dist(seen[j].position, p) < r for j in cand if j != i)
 
-    @staticmethod
-    def _apply(
-        alive: Sequence[UAVRecord],
-        cmds: Sequence[Command | None],
-        targets: Sequence[XY | None],
-        t: float,
-        dt: float,
-    ) -> dict[str, UAVState]:
-        """Every driver acts on its order. The plain kinematic vehicles (exactly
-        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
-        of its state) are stepped together by
-        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
-        other driver gets its own ``apply`` call."""
-        orders = [c for c in cmds if c is not None]
-        assert len(orders) == len(alive)
-        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
-        stepped: dict[int, UAVState] = {}
-        if len(plain) > 1:
-            got = step_many(
-                [alive[i].driver.spec for i in plain],
-                [alive[i].driver.state() for i in plain],
-                [orders[i] for i in plain],
-                dt,
-            )
-            for i, st in zip(plain, got, strict=True):
-                drv = alive[i].driver
-                assert isinstance(drv, SimulatedVehicle)
-                drv._state = st  # what its apply would have set
-                stepped[i] = st
-        out: dict[str, UAVState] = {}
-        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
-            st_i = stepped.get(i)
-            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
-        return out
-
     def _situation(
         self,
         u: UAVRecord,
@@ -449,7 +462,7 @@ class Flight:
             neighbours=self._neighbours(self._seen_at[u.id]),
             dt_s=dt,
             margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
-            separation_m=self.cfg.separation_m,
+            separation_m=self.cfg.separation_m + self.disturbances.separation_allowance_m,
             config=self.scenario.avoidance,
             nominal=nominal,
         )

@@ -82,7 +82,7 @@ results bit for bit:
 | holding circle (``_fly_hold``)               | 16  | 14  | 2 % |
 | vehicle steps (``_apply``)                   | 204 | 173 | 23 % |
 | avoider batch                                | 13  | 12  | 2 % |
-| nearby obstacles (``_near_all``)             | 81  | 35  | 5 % |
+| nearby obstacles (``Nearby.near``)          | 81  | 35  | 5 % |
 | safety (``flown_many``)                      | 93  | 50  | 7 % |
 | separation                                   | 14  | 12  | 2 % |
 | task completion (``check_tasks``)            | 74  | 23  | 3 % |
@@ -215,7 +215,7 @@ WHERE = [
     ("Flight", "_fly_vertices", "  polyline / loiter"),
     ("flight", "commands", "  avoider batch"),
     ("Flight", "_apply", "  vehicle steps"),
-    ("Flight", "_near_all", "  nearby obstacles"),
+    ("Nearby", "near", "  nearby obstacles"),
     ("Flight", "_sense", "  sensing"),
     ("SafetyMonitor", "flown_many", "  safety"),
     ("Flight", "_check_separation", "  separation"),
@@ -230,10 +230,11 @@ WHERE = [
 def where(name: str, reps: int = 5) -> None:
     """Each piece's process CPU per tick (inclusive) over ``reps`` runs of one row, from
     wrappers around its calls, and its share of the run (``run`` itself timed alike)."""
-    from uavfleet.sim import engine, flight, safety, tasking
+    from uavfleet.sim import engine, flight, nearby, safety, tasking
 
     owners = {
         "Flight": flight.Flight,
+        "Nearby": nearby.Nearby,
         "flight": flight,
         "SafetyMonitor": safety.SafetyMonitor,
         "Tasking": tasking.Tasking,

@@ -16,7 +16,7 @@ from uavfleet.avoidance.base import Neighbour
 from uavfleet.environment import CommsConfig, EnvironmentConfig
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.sim import disturbances as dist_mod
-from uavfleet.sim import engine, flight
+from uavfleet.sim import engine, flight, nearby
 from uavfleet.world import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,28 +130,28 @@ def test_reused_nearby_obstacles_are_what_a_fresh_query_finds(
         s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, t_max_s=40.0))
     seen = Counter[str]()
 
-    class Checking(flight.Flight):
-        def _near_all(self, alive: Any, states: Any, views: Any) -> Any:
-            got = super()._near_all(alive, states, views)
+    class Checking(nearby.Nearby):
+        def near(self, alive: Any, states: Any, views: Any) -> Any:
+            got = super().near(alive, states, views)
             av = self.scenario.avoidance
             pad = max(av.horizon_s, 2.0)
-            mine = {id(v) for v in self._static_views}
+            mine = {id(v) for v in self.static_views}
             for i, u in enumerate(alive):
                 st = states[u.id]
                 reach = st.speed_mps * pad + av.influence_m + self.scenario.margin_m
-                fresh = self._static_tree.query(
+                fresh = self.static_tree.query(
                     Point(st.position), predicate="dwithin", distance=reach
                 )
-                want = [self._static_views[j].id for j in sorted(fresh.tolist())]
+                want = [self.static_views[j].id for j in sorted(fresh.tolist())]
                 assert [v.id for v in got[i] if id(v) in mine] == want
                 seen["uav_ticks"] += 1
             return got
 
-        def _near_query(self, alive: Any, need: Any, *a: Any) -> None:
+        def _query(self, alive: Any, need: Any, *a: Any) -> None:
             seen["queried"] += len(need)
-            super()._near_query(alive, need, *a)
+            super()._query(alive, need, *a)
 
-    monkeypatch.setattr(engine, "Flight", Checking)
+    monkeypatch.setattr(flight, "Nearby", Checking)
     tr = api.simulate(s, seed=seed)
     assert seen["uav_ticks"] > 100 and len(tr.times) > 100
     assert seen["queried"] < seen["uav_ticks"] / 2

@@ -25,15 +25,14 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
-import shapely
-from shapely.geometry import Point
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
 from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m
-from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
+from uavfleet.sim.knowledge import Detection, Knowledge
+from uavfleet.sim.nearby import Nearby
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.tasking import Tasking, start_loiter
@@ -44,12 +43,6 @@ from uavfleet.world import Command, Scenario, UAVState, VehicleKind
 XY = tuple[float, float]
 
 _LOOP_UP_TO = 8
-_NEAR_WINDOW = 0.5
-"""How far beyond its reach (a share of it) a UAV's query for the static obstacles near it
-looks, to know how far it may fly before the answer can change."""
-_REUSE_TOL_M = 1e-6
-"""The slack (m) a reused answer keeps from any obstacle's crossing of a UAV's reach: far
-above the rounding of GEOS' distances."""
 """Up to this many UAVs, the closeness test loops over the fleet instead of screening it
 with numpy."""
 
@@ -95,16 +88,7 @@ class Flight:
         self.tasking = tasking
         self.events = events
         self._on_detection = on_detection
-        self._static_views = [
-            ObstacleView(id=oid, polygon=poly, known=True) for oid, poly in geometry.raw.items()
-        ]
-        self._static_tree = geometry.raw_tree
-        self._static_polys = np.asarray(self._static_tree.geometries, dtype=object)
-        self._near_cache: dict[
-            str, tuple[float, float, float, float, tuple[int, ...], tuple[ObstacleView, ...]]
-        ] = {}
-        """Per UAV, its last query for the static obstacles near it: position (m), reach
-        (m), slack (m), the obstacles' indices and their views (see :meth:`_near_all`)."""
+        self.nearby = Nearby(scenario, geometry, safety, knowledge)
         # this tick's fleet (set by tick; read by the closeness test and the situations):
         # its states, and as the avoider sees it (built on first use, see ``_seen``)
         self._fleet: list[UAVState] = []
@@ -146,7 +130,7 @@ class Flight:
         # reports lost or late (comms), each UAV has its own view of the others (``heard``)
         heard = None if d.positions is None else d.neighbours(t, states)
         self._heard = heard
-        near_all = self._near_all(alive, states, views)
+        near_all = self.nearby.near(alive, states, views)
         self._fleet = [states[u.id] for u in alive]
         self._seen_list, self._xy = None, None
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
@@ -485,106 +469,6 @@ class Flight:
         draw = dist_.detects if dist_.detectors is not None else None
         for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}, draw):
             self._on_detection(d)
-
-    def _near_all(
-        self,
-        alive: Sequence[UAVRecord],
-        states: Mapping[str, UAVState],
-        views: Sequence[tuple[PopUpTrack, ObstacleView]],
-    ) -> list[tuple[ObstacleView, ...]]:
-        """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
-        over the horizon plus the influence distance and the margin (the avoider filters
-        finer); static ones in index order, then the pop-ups it knows. A UAV seeing the
-        same static obstacles as at its last tick gets the same tuple back (the avoider
-        caches its tables by identity).
-
-        The static ones are decided by one spatial query for the UAVs that need it, and
-        for the others from their last query: the distance to a polygon is 1-Lipschitz, so
-        from a query at ``p0`` with reach ``r0`` that found every obstacle at least
-        ``slack`` (m) away from the reach's edge (either side), no obstacle can cross the
-        edge while the UAV is less than ``slack - |r - r0|`` from ``p0``: the same set,
-        exactly (``_REUSE_TOL_M`` below any disagreement of GEOS' distance and its
-        ``dwithin`` predicate)."""
-        av = self.scenario.avoidance
-        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
-        pos = [states[u.id].position for u in alive]
-        reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
-        static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
-        if self._static_views:
-            cache = self._near_cache
-            need: list[int] = []
-            for i, u in enumerate(alive):
-                last = cache.get(u.id)
-                if last is None:
-                    need.append(i)
-                    continue
-                x0, y0, r0, slack, _, tup = last
-                p = pos[i]
-                if math.hypot(p[0] - x0, p[1] - y0) + abs(reach[i] - r0) < slack:
-                    static[i] = tup
-                else:
-                    need.append(i)
-            if need:
-                self._near_query(alive, need, pos, reach, static)
-        if not views:
-            return static
-        out = []
-        for i, u in enumerate(alive):
-            known = [v for tr, v in views if self.knowledge.knows(u.id, tr)]
-            if not known:
-                out.append(static[i])
-                continue
-            p = Point(states[u.id].position)
-            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
-        return out
-
-    def _near_query(
-        self,
-        alive: Sequence[UAVRecord],
-        need: Sequence[int],
-        pos: Sequence[XY],
-        reach: Sequence[float],
-        static: list[tuple[ObstacleView, ...]],
-    ) -> None:
-        """The static obstacles within ``reach[i]`` of ``pos[i]`` for each UAV ``i`` in
-        ``need`` (into ``static``), and each one's slack for :meth:`_near_all`: from every
-        obstacle's distance (one compiled call over the safety monitor's edge tables), or
-        without those tables from one query for the obstacles within the reach and a
-        window beyond, and their distances."""
-        r = np.array([reach[i] for i in need], dtype=np.float64)
-        table = self.safety.raw_clearances([pos[i] for i in need])
-        found: list[tuple[int, ...]]
-        if table is not None and table.shape[1] == len(self._static_views):
-            # every obstacle's distance, compiled: the slack is the nearest edge crossing
-            slacks = (np.abs(table - r[:, None]).min(axis=1) - _REUSE_TOL_M).tolist()
-            found = [tuple(np.flatnonzero(table[k] <= r[k]).tolist()) for k in range(len(need))]
-        else:  # the obstacles within the reach and a window beyond, from the index
-            window = _NEAR_WINDOW * r
-            pts = shapely.points([pos[i] for i in need])
-            hit = self._static_tree.query(pts, predicate="dwithin", distance=r + window)
-            gaps = shapely.distance(self._static_polys[hit[1]], pts[hit[0]])
-            by_uav: list[list[tuple[int, float]]] = [[] for _ in need]
-            for k, j, d in zip(hit[0].tolist(), hit[1].tolist(), gaps.tolist(), strict=True):
-                by_uav[k].append((j, d))
-            slacks, found = [], []
-            for k, near in enumerate(by_uav):
-                rk = float(r[k])
-                slacks.append(min([float(window[k]), *(abs(d - rk) for _, d in near)]))
-                slacks[-1] -= _REUSE_TOL_M
-                found.append(tuple(sorted(j for j, d in near if d <= rk)))
-        for k, i in enumerate(need):
-            ri, slack, idx = float(r[k]), slacks[k], found[k]
-            if slack <= 0.0:  # an obstacle on the edge: the predicate decides, as it did
-                got = self._static_tree.query(Point(pos[i]), predicate="dwithin", distance=ri)
-                idx = tuple(sorted(got.tolist()))
-            uid = alive[i].id
-            last = self._near_cache.get(uid)
-            if last is not None and last[4] == idx:
-                tup = last[5]
-            else:
-                tup = tuple(self._static_views[j] for j in idx)
-            self._near_cache[uid] = (pos[i][0], pos[i][1], ri, slack, idx, tup)
-            static[i] = tup
 
     # -- measurements -----------------------------------------------------------------------
     def check_start(self, t: float) -> None:

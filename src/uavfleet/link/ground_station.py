@@ -24,7 +24,8 @@ Time: mission seconds run ``rate`` times faster than wall seconds (``rate`` must
 the simulated vehicles' ``--rate``; 1 for real aircraft). Link silence is measured in
 mission seconds too. When the loop falls behind (a loaded machine), mission time does
 not stretch: the late ticks' work is skipped (:class:`~uavfleet.link.clock.GroundClock`),
-the first lag over a tick is warned about and the worst one is in the summary.
+though never their reading of the links, the first lag over a tick is warned about and
+the worst one is in the summary.
 
 Guidance: an ArduPilot-like autopilot in GUIDED mode flies to the point and then circles
 it (at its loiter radius), never passing over it. So a vertex farther than ``lead_m`` is
@@ -438,11 +439,11 @@ class GroundStation:
                 lk.send_heartbeat()
 
     def _monitor(self, t_s: float) -> list[tuple[str, str]]:
-        """The simulator's monitor: poll every link, report losses and rejoins. A tick that
-        is skipped (the loop is late) skips this too: the next tick that runs polls."""
-        gclock = self.ground_clock
-        if gclock is not None and gclock.behind() and self._stop is None:
-            return []
+        """The simulator's monitor: poll every link, report losses and rejoins. It runs at
+        every tick, a late one whose work is skipped included: a link left unread fills
+        its socket, whose newest datagrams (the positions) the kernel then drops, and the
+        vehicle looks silent; reading is what a skipped tick must still do (it costs what
+        parsing the messages costs, which happens once either way)."""
         self._heartbeats()
         news: list[tuple[str, str]] = []
         for uid, lk in sorted(self.links.items()):

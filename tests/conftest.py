@@ -37,10 +37,22 @@ def mavsdk_mission_raw() -> Any:
         gcs.destroy()
 
 
+BROWSER_GUARD_S = 600.0
+"""How long a browser step may take before it counts as hung: a guard only, never a
+speed limit (on a loaded 2-core machine chromium's renderer can be starved of the CPU for
+minutes; every test waits on the page's own readiness)."""
+
+
 @pytest.fixture()
 def browser() -> Iterator[Any]:
     """Debian's headless chromium driven through its WebDriver (selenium), for pages as a
-    person sees them; skips when chromium or chromedriver is not installed."""
+    person sees them; skips when chromium or chromedriver is not installed.
+
+    Navigation returns once the document is parsed and its scripts have run (the *eager*
+    page-load strategy), not at the load event: a page that streams (the live map's
+    Server-Sent Events) or a starved renderer must not hold ``get`` up, and each test then
+    waits for what it needs (a page's images: ``document.readyState == "complete"``).
+    """
     chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
     if not (chromium and driver):
         pytest.skip("chromium and chromedriver absent: apt-get install chromium chromium-driver")
@@ -59,10 +71,19 @@ def browser() -> Iterator[Any]:
         "--disable-sync",
         "--no-first-run",
         "--window-size=1400,900",
+        # a headless page is never a background tab: no timer throttling, no lowered
+        # renderer priority while the machine is busy
+        "--disable-renderer-backgrounding",
+        "--disable-background-timer-throttling",
+        "--disable-backgrounding-occluded-windows",
+        "--disable-extensions",
+        "--mute-audio",
     ):
         opts.add_argument(flag)
+    opts.page_load_strategy = "eager"
     drv = webdriver.Chrome(service=Service(executable_path=driver), options=opts)
-    drv.set_page_load_timeout(120)
+    drv.set_page_load_timeout(BROWSER_GUARD_S)
+    drv.set_script_timeout(BROWSER_GUARD_S)
     try:
         yield drv
     finally:

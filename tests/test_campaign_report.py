@@ -245,6 +245,7 @@ def test_report_in_a_browser_links_the_worst_runs_to_their_run_directories(
     path = write_campaign_report(out)
 
     browser.get(path.resolve().as_uri())
+    _wait_loaded(browser)
     table = browser.find_element(By.ID, "groups")
     cells = [
         [td.text for td in tr.find_elements(By.TAG_NAME, "td")]
@@ -269,6 +270,7 @@ def test_report_in_a_browser_links_the_worst_runs_to_their_run_directories(
     assert links["gen-s1"].endswith("/gen-s1/report.html")
     for rid, href in links.items():
         browser.get(href)
+        _wait_loaded(browser)
         if rid == "gen-s1":  # the run's own report: its mission map is a decoded image
             assert browser.current_url.endswith("/gen-s1/report.html")
             imgs = browser.find_elements(By.TAG_NAME, "img")
@@ -279,3 +281,13 @@ def test_report_in_a_browser_links_the_worst_runs_to_their_run_directories(
             assert "trajectory.csv" in browser.page_source and "summary.json" in (
                 browser.page_source
             ), rid
+
+
+def _wait_loaded(drv: Any) -> None:
+    """Wait until the page and its images have loaded (the browser fixture's navigation
+    returns once the document is parsed); the 10 min are a guard against a hang only."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(drv, 600, poll_frequency=0.05).until(
+        lambda d: d.execute_script("return document.readyState") == "complete", "page load"
+    )

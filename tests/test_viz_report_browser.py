@@ -31,6 +31,7 @@ def test_table_headers_do_not_cover_the_first_row(tmp_path: Path, browser) -> No
     drv = browser
     url = (tmp_path / "report.html").resolve().as_uri()
     drv.get(url)
+    _wait_loaded(drv)  # the images' sizes set where the tables are
     rect = "return arguments[0].getBoundingClientRect()"
     checked = 0
     for sid in ("assignments", "events"):
@@ -47,3 +48,13 @@ def test_table_headers_do_not_cover_the_first_row(tmp_path: Path, browser) -> No
             assert head["bottom"] <= first["top"] + 0.5, (sid, head, first)
             checked += 1
     assert checked >= 2
+
+
+def _wait_loaded(drv) -> None:  # type: ignore[no-untyped-def]
+    """Wait until the page and its images have loaded (the browser fixture's navigation
+    returns once the document is parsed); the 10 min are a guard against a hang only."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(drv, 600, poll_frequency=0.05).until(
+        lambda d: d.execute_script("return document.readyState") == "complete", "page load"
+    )

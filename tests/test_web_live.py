@@ -185,8 +185,8 @@ def test_bad_web_address_is_a_clear_error() -> None:
 def _wait(drv, cond, what: str):  # type: ignore[no-untyped-def]
     from selenium.webdriver.support.ui import WebDriverWait
 
-    # a guard against a hang only: the page is ready when the condition holds
-    return WebDriverWait(drv, 120, poll_frequency=0.05).until(cond, message=what)
+    # a guard against a hang only (10 min): the page is ready when the condition holds
+    return WebDriverWait(drv, 600, poll_frequency=0.05).until(cond, message=what)
 
 
 def test_browser_page_loads_marker_moves_and_lost_link_shows(served, browser, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -147,6 +147,14 @@ class PlannerCosts:
         if prep is not None:
             prep([(float(x), float(y)) for x, y in destinations], int(origins))
 
+    def refresh(self) -> None:
+        """After a map change: let the planner catch up now (``planner.refresh`` when it
+        has one: for the intersection planner, its graph and kept trees), so that the
+        next event's query does not pay for it; the answers do not change."""
+        ref = getattr(self.planner, "refresh", None)
+        if ref is not None:
+            ref()
+
     def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
         plan = getattr(self.planner, "plan", None)
         if plan is None:

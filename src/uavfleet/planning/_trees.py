@@ -374,6 +374,12 @@ class CompletedGraph:
             new = np.zeros(n, dtype=np.bool_)
         kern.point_trees(indptr, indices, weights, n, at, ids, dist0, out, pred, keep, new)
 
+    def refresh(self) -> None:
+        """Repair the kept trees now if map changes left them stale (:meth:`_refresh`),
+        rather than in the next :meth:`trees_for`."""
+        if self._stale:
+            self._refresh()
+
     def _refresh(self) -> None:
         """Repair the cached trees after map changes that freed no segment (see
         :meth:`repair`): every old edge left was an edge before, so without the new

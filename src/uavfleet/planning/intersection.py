@@ -224,6 +224,16 @@ class IntersectionPlanner(EditableMap):
             return done(PlanStatus.NO_PATH, n=n)
         return done(PlanStatus.EXACT, self._path(s, g, last), n)
 
+    def refresh(self) -> None:
+        """Catch up with the map now (after a pop-up, say) instead of inside the next
+        ``lengths``: the caches synced, the graph completed over the new corners and the
+        kept destination trees repaired (what that query would do first when it uses the
+        trees). The answers do not change; only when the work is done."""
+        self._sync()
+        if self._graph.active and self._use_graph(0):
+            self._graph.complete()
+            self._graph.refresh()
+
     def prepare(self, destinations: Sequence[Point], origins: int) -> None:
         """Build ahead what :meth:`lengths` from about ``origins`` points to
         ``destinations`` may use, when it could use trees for so many pairs (see

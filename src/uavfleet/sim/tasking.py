@@ -149,9 +149,14 @@ class Tasking:
 
     def add_obstacle(self, oid: str, polygon: Polygon) -> None:
         """A static pop-up joins the planners' maps (the polyline planner's and the
-        flyable ones')."""
+        flyable ones'), and the cost oracle catches up with it (``costs.refresh``)."""
         self.planner.add_obstacle(oid, polygon)
         self.flyable.add_obstacle(oid, polygon)
+        # the cost oracle's planner repairs its kept trees now, in this step, not inside
+        # the next assignment event's query (the answers are the same)
+        refresh = getattr(self.costs, "refresh", None)
+        if refresh is not None:
+            refresh()
 
     def anchor(self, p: XY) -> XY:
         """A free point to plan from: ``p`` itself, or the nearest boundary point of the

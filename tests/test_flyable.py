@@ -8,11 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
 from uavfleet.errors import InputError
+from uavfleet.geometry.inflate import inflation_radius
 from uavfleet.planning.dubins import Arc, FlyablePath, Line, corner_arc, start_turn, wrap
 from uavfleet.planning.flyable import FlyablePlanner, FlyableStatus, round_polyline
 from uavfleet.planning.intersection import IntersectionPlanner
@@ -143,6 +144,7 @@ def _random_case(seed: int):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000))
+@example(seed=508)
 def test_random_maps_paths_respect_radius_margin_and_continuity(seed: int) -> None:
     obs, radius, queries = _random_case(seed)
     raw = [Polygon(o) for o in obs]
@@ -161,9 +163,11 @@ def test_random_maps_paths_respect_radius_margin_and_continuity(seed: int) -> No
             assert r.status is FlyableStatus.CANNOT_ROUND and r.reason
             continue
         _check_path(r.path, s, h, g, radius, raw, MARGIN)
-        # the lower bound hugs the margin's polygonal corner fans (circumscribed about the
-        # exact margin), which a verified arc may cut inside by micrometres
-        assert r.length >= r.lower_bound * (1 - 1e-6)
+        # the lower bound hugs the margin's polygonal corner fans, circumscribed about the
+        # exact margin with vertices up to inflation_radius(m) / m out (1.9 %), so a verified
+        # arc may be shorter than it by up to that ratio (seed 508: 8.8e-6 shorter, its
+        # least clearance 2.017 m of 2 m)
+        assert r.length >= r.lower_bound * MARGIN / inflation_radius(MARGIN)
 
 
 def test_most_random_queries_are_found() -> None:

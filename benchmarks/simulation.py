@@ -67,6 +67,17 @@ planner catching up with a pop-up (corner table, segment grid and repairs, done 
 next query). The wall-clock figures on this shared host were 3-10x the CPU ones
 (waiting for a core).
 
+Profiled at 200 UAVs x 400 tasks x 80 obstacles (cProfile, process CPU): the negotiation's
+driver was about three quarters of an event (every agent applying every bid: 200 x 200
+dictionary updates per exchange); ``lengths`` most of the rest (the compiled tree minimum
+and segment tests, then Python per origin). Now the driver keeps one shared claim map
+(compiled), the cost rows are built as whole arrays and a pop-up's tree repair runs at
+the pop-up (``costs.refresh``). Same run, CPU per event median / max, before -> after:
+20x200x40 8.5 / 32 -> 6.3 / 39 ms, 50x200x80 25 / 483 -> 14 / 71, 200x400x80 172 / 524 ->
+92 / 204 (load about 30 on 2 cores). What is left at 200 UAVs is ``lengths`` (the tree
+minimum over about 200 x 300 blocked pairs) and, now and then, a gen-2 garbage
+collection of the whole process (100-230 ms) that falls inside an event.
+
 The fleet tick, profiled again at 50 UAVs x 200 tasks x 80 obstacles (process CPU of
 each section, wrappers rather than cProfile, which inflates Python calls about threefold;
 host at load ~30 on 2 cores). The simulator's ``Flight.tick`` cost 11.7 ms per tick with

@@ -45,11 +45,14 @@ only): a tick with no obstacle in range whose neighbours cannot reach any candid
 decided nominal before any candidate is built, and the candidates are scored in the order
 of a lower bound of their totals (attraction, progress and bias: the other terms are >= 0),
 stopping once the bound is beyond the best total's tie threshold. Both leave some scores
-unwritten; ``last_scores`` then scores that situation in full when asked. What remains per decision (process CPU time,
-medians over a ring of 24 multirotors on the shared, heavily loaded 2-core host): about
-35 µs in the kernel and 40 µs in Python (the situation's neighbours to one float vector:
-about 40 ns per float here, the preview back to tuples, the :class:`Command`), against
-1.3 ms for the reference; ``benchmarks/avoidance.py`` prints both and ORCA's.
+unwritten; ``last_scores`` then scores that situation in full when asked.
+
+What remains per decision (process CPU time, means over the replayed ticks of a ring of 24
+multirotors on the shared 2-core host at a load average of about 30): about 10 µs in the
+kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and in
+Python 15-20 µs for one call (the situation's neighbours to one float vector, the preview
+back to tuples, the :class:`Command`) or about 10 µs in a batched call; the reference takes
+1.4 ms. ``benchmarks/avoidance.py`` prints these and ORCA's.
 
 A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
 (the simulator's way): one compiled loop (:func:`uavfleet.avoidance._pf_kernel.decide_many`)

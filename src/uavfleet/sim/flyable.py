@@ -248,6 +248,24 @@ class ArcFollower:
             tracker = ArcTracker.start(path, spec, radius)
         return cls(tracker, pts, ss)
 
+    @staticmethod
+    def _moved(
+        f: ArcFollower, tracker: ArcTracker, carrot: tuple[float, float, Point], at_s: Point
+    ) -> ArcFollower:
+        """``ArcFollower(tracker, f.points, f.s_of_points)`` that knows its carrot
+        ``(speed, horizon, point)`` and the plan's point at its progress: built without the
+        frozen dataclass's per-field ``__init__`` (the fields are plain values; no
+        ``__post_init__``), which cost more than the batch's arithmetic."""
+        new = object.__new__(ArcFollower)
+        new.__dict__.update(
+            tracker=tracker,
+            points=f.points,
+            s_of_points=f.s_of_points,
+            _carrot=carrot,
+            _at_s=at_s,
+        )
+        return new
+
     @property
     def path(self) -> FlyablePath:
         return self.tracker.path
@@ -330,6 +348,27 @@ class FirstCommands:
         return f.command(spec, state, dt_s)
 
 
+_TABLES: list[tuple[tuple[FlyablePath, ...], tuple[np.ndarray, ...]]] = []
+"""The last fleet's stacked path tables (plans change at replans, not every tick)."""
+
+
+def _tables(paths: Sequence[FlyablePath]) -> tuple[np.ndarray, ...]:
+    """``paths``' tables (``FlyablePath.packed``) stacked, with the row ranges of each
+    (see :mod:`uavfleet.vehicles._arc_kernel`); the last ones again for the very same
+    paths."""
+    if _TABLES:
+        last, got = _TABLES[0]
+        if len(last) == len(paths) and all(a is b for a, b in zip(last, paths, strict=True)):
+            return got
+    tabs = [p.packed() for p in paths]
+    seg0 = np.zeros(len(tabs) + 1, dtype=np.int64)
+    np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
+    off0 = seg0 + np.arange(len(tabs) + 1)
+    got = (np.concatenate([t[0] for t in tabs]), np.concatenate([t[1] for t in tabs]), seg0, off0)
+    _TABLES[:] = [(tuple(paths), got)]
+    return got
+
+
 def command_many(
     followers: Sequence[ArcFollower],
     specs: Sequence[UAVSpec],
@@ -349,10 +388,7 @@ def command_many(
         if not followers[k].tracker.path.segments:  # no table for an empty path
             out[k] = followers[k].command(specs[k], states[k], dt_s)
     if todo:
-        tabs = [followers[k].tracker.path.packed() for k in todo]
-        seg0 = np.zeros(len(todo) + 1, dtype=np.int64)
-        np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
-        off0 = seg0 + np.arange(len(todo) + 1)
+        segs, offs, seg0, off0 = _tables([followers[k].tracker.path for k in todo])
         trk = np.array(
             [
                 (tr.s, tr.lookahead_m, tr.heading_gain_per_s, tr.back_m, tr.window_m, tr.lead_s)
@@ -371,8 +407,8 @@ def command_many(
         got = np.empty((len(todo), _kernel.OUT_COLUMNS))
         horizon = max(horizon_s, 1e-3)
         _kernel.track_many(
-            np.concatenate([t[0] for t in tabs]),
-            np.concatenate([t[1] for t in tabs]),
+            segs,
+            offs,
             seg0,
             off0,
             trk,
@@ -383,17 +419,8 @@ def command_many(
         )
         for k, sp, (s1, w, off, cx, cy, x, y) in zip(todo, tspecs, got.tolist(), strict=True):
             f, tr = followers[k], followers[k].tracker
-            nxt = ArcTracker(
-                tr.path,
-                s1,
-                tr.lookahead_m,
-                tr.heading_gain_per_s,
-                tr.back_m,
-                tr.window_m,
-                tr.lead_s,
+            f1 = ArcFollower._moved(
+                f, tr.advanced(s1), (states[k].speed_mps, horizon_s, (cx, cy)), (x, y)
             )
-            f1 = ArcFollower(nxt, f.points, f.s_of_points)
-            object.__setattr__(f1, "_carrot", (states[k].speed_mps, horizon_s, (cx, cy)))
-            object.__setattr__(f1, "_at_s", (x, y))
             out[k] = (f1, Command(w, sp.speed_mps), off)
     return out  # type: ignore[return-value]

@@ -33,8 +33,8 @@ timed (process CPU) and set against the CPU of the whole run less planning and a
 (the tick): per agent-step median and max, and the avoidance share of a tick.
 
 Where an agent-step's time goes (ring of 24 multirotors, every situation of a run replayed,
-process CPU, means, on the shared 2-core host at load average 20-30, so about twice a
-quiet machine's figures). Before the kernel's short cuts: one call 36 µs, of which the
+process CPU, means, on the shared 2-core host at load average 20-30, which inflates
+them; not measured on a quiet machine). Before the kernel's short cuts: one call 36 µs, of which the
 kernel 15 µs and Python 20 µs (the neighbour tuples flattened to one float vector, the
 preview back to tuples, the :class:`Command`, the numba dispatch); the batched call 29 µs,
 kernel 15 µs and Python 14 µs (the head row, profile and obstacle-table look-ups, the

@@ -598,7 +598,7 @@ def decide(X, W, T, E, OB):
 
     # -- the candidates in the order of a lower bound of their totals ---------------------
     # Every term but the attraction, the progress and the bias is >= 0, and rounding is
-    # monotone, so with the bias of an active situation ``lb[c] = (attraction + progress)
+    # monotone, so with the bias of an active situation ``lbc[c] = (attraction + progress)
     # + bias`` never exceeds the total the choice compares. Once a candidate showed the
     # situation active, a candidate whose bound lies above the tie threshold of the best
     # total so far can neither be the minimum nor within its tie tolerance: it and the
@@ -606,11 +606,11 @@ def decide(X, W, T, E, OB):
     # that the scores of those candidates were left 0).
     prune = W[W_SHORTCUT] != 0.0
     ba = np.empty(C)
-    lb = np.empty(C)
+    lbc = np.empty(C)
     for c in range(C):
         ba[c] = W[W_BIAS] * lean[c]
-        lb[c] = attraction[c] + progress[c] + ba[c]
-    order = np.argsort(lb)
+        lbc[c] = attraction[c] + progress[c] + ba[c]
+    order = np.argsort(lbc)
     tot = np.empty(C)
     done = np.zeros(C, np.bool_)
     conflict = False
@@ -621,7 +621,7 @@ def decide(X, W, T, E, OB):
         c = order[idx]
         if prune and (conflict or threat):
             thr = best_t + tie * max(1.0, abs(best_t))
-            if lb[c] > thr + 1e-9 * (1.0 + abs(thr)):
+            if lbc[c] > thr + 1e-9 * (1.0 + abs(thr)):
                 break
         # obstacles and threats
         if has_obs:

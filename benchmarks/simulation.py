@@ -214,7 +214,8 @@ WHERE = [
     ("Flight", "_fly_hold", "  holding circle"),
     ("Flight", "_fly_vertices", "  polyline / loiter"),
     ("flight", "commands", "  avoider batch"),
-    ("Flight", "_apply", "  vehicle steps"),
+    ("Flight", "_track_all", "  arc tracker, the fleet's batch"),
+    ("flight", "apply_orders", "  vehicle steps"),
     ("Nearby", "near", "  nearby obstacles"),
     ("Flight", "_sense", "  sensing"),
     ("SafetyMonitor", "flown_many", "  safety"),
@@ -244,7 +245,9 @@ def where(name: str, reps: int = 5) -> None:
     real: list[tuple[object, str, object]] = []
 
     def wrap(owner: object, attr: str, label: str) -> None:
-        f = getattr(owner, attr)
+        f = getattr(owner, attr, None)
+        if f is None:  # a piece this tree does not have
+            return
         real.append((owner, attr, owner.__dict__[attr] if isinstance(owner, type) else f))
 
         def timed(*a: object, **k: object) -> object:

@@ -95,6 +95,8 @@ def test_batch_equals_per_uav(fleet: list, dt: float) -> None:
     for (f, sp, s), (g1, gcmd, goff) in zip(fleet, got, strict=True):
         f1, cmd, off = f.command(sp, s, dt)
         assert _same(g1.tracker, f1.tracker)
+        assert vars(g1.tracker) == vars(f1.tracker) and g1 == f1  # the same fields, no others
+        assert hash(g1.tracker) == hash(f1.tracker)
         assert g1.points is f1.points and g1.s_of_points is f1.s_of_points
         assert _same(gcmd, cmd)
         assert _same(goff, off)
@@ -177,3 +179,15 @@ def test_batched_tracker_flies_like_the_per_uav_one(
     want = api.simulate(s, seed=seed)
     assert got.fingerprint() == want.fingerprint()
     assert got.summary["tasks_completed"] == want.summary["tasks_completed"]
+
+
+def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 20.0)
+    a = FlyablePath((Line((0.0, 0.0), (100.0, 0.0)),))
+    b = FlyablePath((Line((0.0, 0.0), (0.0, 100.0)),))
+    st_ = UAVState("u", 0.0, (10.0, 3.0), 0.2, 20.0)
+    for path in (a, b, a, a, b):
+        f = ArcFollower.start(path, spec)
+        ((g, cmd, off),) = command_many([f], [spec], [st_], 0.1, HORIZON)
+        f1, cmd1, off1 = f.command(spec, st_, 0.1)
+        assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)

@@ -15,7 +15,7 @@ Seeds that lost separation before the fix, both within the first minutes of the 
 The fix: the avoider keeps the separation plus a navigation allowance between believed
 positions (:attr:`~uavfleet.sim.disturbances.Disturbances.separation_allowance_m`), and a
 UAV on a flyable plan or a holding circle asks it as soon as another UAV may come within
-``influence_m`` over its horizon (:meth:`~uavfleet.sim.flight.Flight._watch_m`).
+``influence_m`` over its horizon (:func:`~uavfleet.sim.flyable.watch_m`).
 """
 
 from __future__ import annotations

@@ -29,9 +29,8 @@ from shapely.geometry import Point
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
-from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
+from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
@@ -39,7 +38,7 @@ from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
 from uavfleet.sim.vehicles import SimulatedVehicle
 from uavfleet.vehicles.kinematics import step_many
-from uavfleet.world import Command, Scenario, UAVState, VehicleKind
+from uavfleet.world import Command, Scenario, UAVState
 
 XY = tuple[float, float]
 
@@ -89,7 +88,7 @@ class Flight:
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
         self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
-        self._watch: float | None = None  # see _watch_m
+        self._watch = watch_m(scenario, [u.spec for u in uavs.values()], disturbances)
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -260,35 +259,9 @@ class Flight:
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
-        """Something a flyable plan does not account for is near: another UAV that may
-        come within ``influence_m`` over the avoider's horizon (:meth:`_watch_m`), or an
-        obstacle the planner does not know."""
-        return any(not v.known for v in near) or self._crowded(u, self._watch_m())
-
-    def _watch_m(self) -> float:
-        """How close (m) another UAV must be for a UAV on a flyable plan or a holding
-        circle to ask the avoider: ``influence_m`` plus the separation plus what both can
-        fly towards each other over the avoider's horizon (the fleet's top ground speed,
-        wind included, twice; for a fixed-wing the horizon the avoider itself rolls out, a
-        turn and the margin). Asked only within ``influence_m``, two fixed-wings closing
-        at twice their speed met the avoider a second or two before they met each other,
-        too late for aircraft that cannot stop (two of the paper's 2 m/s aircraft crossing
-        in wind, first asked 1.5 s before, passed 1.9 m apart of 2 m). The same for the
-        whole run, computed once."""
-        if self._watch is None:
-            av = self.scenario.avoidance
-            margin = self.scenario.margin_m + self.disturbances.navigation_allowance_m
-            d = self.disturbances
-            w = wind_bound_mps(d.config.wind) if d.wind is not None else 0.0
-            v_top, t_top = 0.0, max(av.horizon_s, 2.0)
-            for r in self.uavs.values():
-                sp = r.spec
-                v_top = max(v_top, sp.speed_mps + w)
-                if sp.kind is VehicleKind.FIXED_WING and sp.speed_mps > 0.0:
-                    t_top = max(t_top, 1.25 / sp.max_turn_rate_rad_s + margin / sp.speed_mps)
-            sep = self.cfg.separation_m + d.separation_allowance_m
-            self._watch = av.influence_m + sep + 2.0 * v_top * t_top
-        return self._watch
+        """Something a flyable plan does not account for is near: another UAV within
+        :func:`~uavfleet.sim.flyable.watch_m`, or an obstacle the planner does not know."""
+        return any(not v.known for v in near) or self._crowded(u, self._watch)
 
     def _through_avoider(
         self,

@@ -15,7 +15,8 @@ The avoidance layer still gets its turn: each tick the tracker's command is the 
 command of the avoider's :class:`~uavfleet.avoidance.base.Situation` and the waypoint is a
 point of the plan ahead (``carrot``), so the potential field scores its candidates against
 staying on the plan. The avoider is consulted when something the plan does not account
-for is near (another UAV within ``influence_m``, an obstacle the planner does not know) or
+for is near (another UAV that may come within ``influence_m`` over the avoider's horizon,
+:func:`watch_m`; an obstacle the planner does not know) or
 the aircraft is off its plan by more than the tracking allowance; otherwise the tracker's
 command is flown as is (the plan was verified against the known obstacles with the margin,
 and the potential field's constant-turn-rate roll-out of the nominal command would only
@@ -68,17 +69,22 @@ The assignment's costs for fixed-wings with flyable plans come from
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
+from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.vehicles import aircraft as _aircraft
 from uavfleet.vehicles.arc_guidance import ArcTracker
 from uavfleet.world import Command, Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
+
+if TYPE_CHECKING:
+    from uavfleet.sim.disturbances import Disturbances
 
 CHORD_FRACTION = 0.005
 """Chords of the plan's polyline (events, blocking checks) stay within this fraction of the
@@ -102,6 +108,28 @@ def tracking_allowance_m(spec: UAVSpec, dt_s: float) -> float:
     ``(v dt)^2 / (2 R) + 0.01`` (see the module doc)."""
     r = max(spec.min_turn_radius_m, 1e-6)
     return (spec.speed_mps * dt_s) ** 2 / (2.0 * r) + 0.01
+
+
+def watch_m(scenario: Scenario, specs: Sequence[UAVSpec], disturbances: Disturbances) -> float:
+    """How close (m) another UAV must be for a UAV on a flyable plan or a holding circle
+    to ask the avoider: ``influence_m`` plus the separation (and its navigation allowance)
+    plus what two UAVs can fly towards each other over the avoider's horizon (twice the
+    fleet's top ground speed, airspeed plus the wind bound; for a fixed-wing the horizon
+    the avoider rolls out, ``1.25 / w_max + margin / v``). Asked only within
+    ``influence_m``, two of the paper's 2 m/s aircraft crossing in wind met the avoider
+    1.5 s before they met each other and passed 1.9 m apart of 2 m: too late for aircraft
+    that cannot stop."""
+    d = disturbances
+    wind_mps = wind_bound_mps(d.config.wind) if d.wind is not None else 0.0
+    separation_m = scenario.sim.separation_m + d.separation_allowance_m
+    margin_m = scenario.margin_m + d.navigation_allowance_m
+    av = scenario.avoidance
+    v_top, t_top = 0.0, max(av.horizon_s, 2.0)
+    for sp in specs:
+        v_top = max(v_top, sp.speed_mps + wind_mps)
+        if sp.kind is VehicleKind.FIXED_WING and sp.speed_mps > 0.0:
+            t_top = max(t_top, 1.25 / sp.max_turn_rate_rad_s + margin_m / sp.speed_mps)
+    return av.influence_m + separation_m + 2.0 * v_top * t_top
 
 
 def planning_reserve_m(spec: UAVSpec) -> float:

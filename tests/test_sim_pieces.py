@@ -200,16 +200,16 @@ def test_flown_many_decides_like_one_flown_call_per_uav(seed: int, step_m: float
 
 @pytest.mark.parametrize("seed", range(6))
 def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
-    """Above a few UAVs the pairs are screened with numpy and only those that can decide
-    something are measured the loop's way: the same losses in the same order, the same
-    minimum, bit for bit, including pairs exactly at the limit."""
+    """Above a few UAVs the pairs are screened with numpy, below by a lean loop, and only
+    those that can decide something are measured the loop's way: the same losses in the
+    same order, the same minimum, bit for bit, including pairs exactly at the limit."""
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(9, 60))
+    n = int(rng.integers(9, 60)) if seed % 2 else int(rng.integers(3, 17))
     ids = [f"u{i}" for i in range(n)]
     fast = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
     slow = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
-    pos = rng.uniform(0, 12, (n, 2))
-    lost = 0
+    pos = rng.uniform(0, 12 if seed % 2 else 6 * n, (n, 2))  # small fleets: sparse, too
+    lost, above = 0, False
     for k in range(80):
         pos = pos + rng.normal(0, 0.4, (n, 2))
         if k % 5 == 0:  # a pair exactly at the limit
@@ -222,7 +222,8 @@ def test_separation_screened_by_numpy_decides_like_the_pair_loop(seed: int):
         assert fast.min_separation_m == slow.min_separation_m
         assert fast._sep_lost == slow._sep_lost
         lost += len(want)
-    assert lost > 10
+        above |= slow.min_separation_m > 2.0
+    assert lost > 10 if seed % 2 else (lost > 0 and above)  # losses, a minimum above limit
 
 
 def _tasking(path: str = "scenarios/paper_simulation.yaml", planner=None, flyable=True):  # type: ignore[no-untyped-def]
@@ -447,3 +448,24 @@ def test_sensing_in_one_call_per_popup_detects_like_one_call_per_uav(seed: int, 
     k.appear(0.0, "e")
     at_range = {"a": (12.0, 0.0), "b": (11.0, 0.0)}
     assert [d.uav for d in k.sense(0.0, at_range)] == ["a"]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_clearance_screen_is_geos_distance(seed: int):
+    """The compiled clearance that screens the UAVs for the safety monitor equals GEOS'
+    distance to the nearest obstacle (0 inside; a hole is outside) far within the
+    tolerance it is taken lower by, at random points in, near and far from obstacles."""
+    from uavfleet.sim import safety
+
+    rng = np.random.default_rng(seed)
+    polys = [o.shape() for o in _random_obstacles(rng, int(rng.integers(3, 12)))]
+    ring = Point(50, 50).buffer(20).difference(Point(50, 50).buffer(8))
+    polys.append(ring)  # an obstacle with a hole
+    mon = SafetyMonitor(MarginGeometry({f"o{i}": p for i, p in enumerate(polys)}, 2.0), 2.0)
+    assert mon._edges is not None
+    xy = np.concatenate([rng.uniform(-10, 110, (400, 2)), [[50.0, 50.0], [50.0, 31.0]]])
+    got = np.empty(len(xy))
+    safety._clearances(mon._edges, mon._starts, xy, got)
+    want = np.array([min(p.distance(Point(x, y)) for p in polys) for x, y in xy])
+    assert np.max(np.abs(got - want)) < 1e-3 * safety._KERNEL_TOL_M
+    assert (want == 0).any() and (want > 0).any()

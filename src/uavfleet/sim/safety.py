@@ -21,14 +21,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
 import shapely
+from numba import njit
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from uavfleet.geometry import MarginGeometry
+from uavfleet.geometry.clearance import polygon_edges, signed_clearance
 from uavfleet.sim import events as ev
 from uavfleet.sim.trace import TraceEvent
 
@@ -37,11 +40,14 @@ XY = tuple[float, float]
 BREACH_TOL_M = 1e-6
 """Flown clearance below ``margin_m - BREACH_TOL_M`` (m) counts as a margin breach."""
 
-_PAIRS_BY_LOOP = 8
+_PAIRS_BY_LOOP = 16
 """Up to this many UAVs, :meth:`SafetyMonitor.separation` loops over the pairs directly."""
 _LIPSCHITZ_SLACK_M = 1e-6
 """Lower bounds of a clearance from a measured one are taken this much (m) lower, far above
 shapely's rounding of a distance."""
+_KERNEL_TOL_M = 1e-6
+"""Clearances from the compiled edge tables are taken this much (m) lower before they
+decide anything: far above the difference of their rounding and GEOS'."""
 _SCREEN_REL, _SCREEN_ABS = 1e-9, 1e-9
 """numpy's and math's hypot differ by an ulp at most: pairs within these of a threshold
 are measured again."""
@@ -61,6 +67,14 @@ class SafetyMonitor:
         self._polys = list(geometry.raw_polygons)
         self._tree = geometry.raw_tree
         self._poly_array = np.asarray(self._polys, dtype=object)
+        # every raw polygon's edge table, stacked (rows starts[j]:starts[j + 1]): the
+        # compiled screen of the UAVs the anchors leave undecided (see flown_many)
+        tables = [polygon_edges(p)[0] for p in self._polys if not p.is_empty]
+        self._edges: npt.NDArray[np.float64] | None = None
+        self._starts = np.zeros(1, dtype=np.int64)
+        if tables and len(tables) == len(self._polys):
+            self._edges = np.ascontiguousarray(np.concatenate(tables))
+            self._starts = np.cumsum([0, *(len(t) for t in tables)]).astype(np.int64)
         self.measured = 0
         """UAV-ticks :meth:`flown_many` measured against the static obstacles (the others
         its clearance bounds decided)."""
@@ -117,12 +131,12 @@ class SafetyMonitor:
         """:meth:`flown` for every UAV of a tick at once: ``uids[i]`` flew from ``a[i]`` to
         ``b[i]`` (``(n, 2)`` arrays, m). The same counters and events, in the same order,
         as one :meth:`flown` call per UAV in ``uids`` order."""
-        pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-        pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
         n = len(uids)
         if n == 0:
             return []
         if not self._polys or self._raw.origin != (0.0, 0.0):
+            pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+            pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
             out: list[TraceEvent] = []
             for i, uid in enumerate(uids):
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
@@ -138,7 +152,7 @@ class SafetyMonitor:
         floor = max(self.min_clearance_m, limit)
         anchors = self._anchors
         need: list[int] = []
-        pal, pbl = pa.tolist(), pb.tolist()
+        pal, pbl = _pairs(a), _pairs(b)
         for i, uid in enumerate(uids):
             anc = anchors.get(uid)
             if anc is None:
@@ -150,6 +164,12 @@ class SafetyMonitor:
                 ax - x0, ay - y0
             ) <= math.hypot(bx - ax, by - ay):
                 need.append(i)
+        if need and self._edges is not None:
+            need = self._screen(need, uids, pal, pbl, floor)
+        if not need and not popups and not (self.margin_m > 0 and self._breaching):
+            return []  # the bounds decided every UAV: nothing to measure or report
+        pa = np.array(pal, dtype=np.float64).reshape(-1, 2)
+        pb = np.array(pbl, dtype=np.float64).reshape(-1, 2)
         close: list[dict[str, float]] = [{} for _ in range(n)]
         blocked = np.zeros(0, dtype=np.int64)
         self.measured += len(need)
@@ -195,6 +215,45 @@ class SafetyMonitor:
             if self.margin_m > 0 and (close[i] or self._breaching):
                 out += self._margin_events(t, uid, bi, close[i])
         return out
+
+    def raw_clearances(self, xy: npt.ArrayLike) -> npt.NDArray[np.float64] | None:
+        """Each point's (``(n, 2)``, m) distance (m, 0 inside) to each raw obstacle, in the
+        geometry's order, from the compiled edge tables (within rounding of GEOS'); None
+        without them."""
+        if self._edges is None:
+            return None
+        pts = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+        out = np.empty((len(pts), len(self._starts) - 1))
+        _clearance_table(self._edges, self._starts, pts, out)
+        return out
+
+    def _screen(
+        self,
+        need: list[int],
+        uids: Sequence[str],
+        pal: Sequence[Sequence[float]],
+        pbl: Sequence[Sequence[float]],
+        floor: float,
+    ) -> list[int]:
+        """Of the UAVs ``need`` (indices) that the anchors did not decide, those still to be
+        measured with GEOS: the compiled clearance at the segment's end (less
+        ``_KERNEL_TOL_M``) decides the others as an anchor would, and anchors them (it is a
+        lower bound of the clearance there): above ``floor`` (m) and above the segment's
+        length, the UAV cannot lower the minimum, be within the margin or have entered an
+        obstacle on its way."""
+        assert self._edges is not None
+        xy = np.array([pbl[i] for i in need], dtype=np.float64).reshape(-1, 2)
+        low = np.empty(len(need))
+        _clearances(self._edges, self._starts, xy, low)
+        keep: list[int] = []
+        for i, c in zip(need, low.tolist(), strict=True):
+            c -= _KERNEL_TOL_M
+            (ax, ay), (bx, by) = pal[i], pbl[i]
+            if c > floor and c > math.hypot(bx - ax, by - ay):
+                self._anchors[uids[i]] = (bx, by, c)
+            else:
+                keep.append(i)
+        return keep
 
     def _margin(self, t: float, uid: str, p: XY, popups: Mapping[str, Polygon]) -> list[TraceEvent]:
         """A margin breach: flown clearance to a (raw) obstacle below ``margin_m``. Counted
@@ -253,7 +312,7 @@ class SafetyMonitor:
         returns the separation losses that began."""
         ids = list(positions)
         if len(ids) <= _PAIRS_BY_LOOP:
-            return self._separation_loop(t, ids, positions)
+            return self._separation_lean(t, ids, positions)
         # numpy screens every pair; the pairs that can decide something (the closest, those
         # near or below the limit, those in a loss) are measured again with math.hypot, so
         # the outcome is exactly the loop's
@@ -277,6 +336,24 @@ class SafetyMonitor:
             out += self._pair(t, a, b, positions[a], positions[b])
         return out
 
+    def _separation_lean(
+        self, t: float, ids: Sequence[str], positions: Mapping[str, XY]
+    ) -> list[TraceEvent]:
+        """:meth:`_separation_loop` measuring every pair the same way but handing on only
+        the pairs that can decide something (below the limit or the minimum so far, or in
+        a loss): the same events and counters, bit for bit."""
+        out: list[TraceEvent] = []
+        lim, lost = self.separation_m, self._sep_lost
+        pts = [positions[u] for u in ids]
+        for i, a in enumerate(ids):
+            ax, ay = pts[i]
+            for j in range(i + 1, len(ids)):
+                bx, by = pts[j]
+                d = math.hypot(ax - bx, ay - by)
+                if d < lim or d < self.min_separation_m or (lost and (a, ids[j]) in lost):
+                    out += self._pair(t, a, ids[j], pts[i], pts[j])
+        return out
+
     def _separation_loop(
         self, t: float, ids: Sequence[str], positions: Mapping[str, XY]
     ) -> list[TraceEvent]:
@@ -298,3 +375,33 @@ class SafetyMonitor:
         else:
             self._sep_lost.discard(key)
         return []
+
+
+def _pairs(points: npt.ArrayLike) -> list[list[float]]:
+    """``(n, 2)`` points (an array or a sequence of pairs, m) as lists of Python floats."""
+    if isinstance(points, np.ndarray) or not isinstance(points, Sequence):
+        got: list[list[float]] = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
+        return got
+    return [[float(x), float(y)] for x, y in cast(Sequence[Sequence[float]], points)]
+
+
+@njit(cache=True)
+def _clearances(E, starts, xy, out):  # type: ignore[no-untyped-def]
+    """Per point of ``xy`` (m), its distance to the nearest polygon of the stacked edge
+    table ``E`` (polygon ``j``: rows ``starts[j]:starts[j + 1]``), 0 inside one."""
+    for i in range(xy.shape[0]):
+        best = math.inf
+        for j in range(starts.shape[0] - 1):
+            d = signed_clearance(E, starts[j], starts[j + 1], xy[i, 0], xy[i, 1], 0.0, 0.0)
+            best = min(best, max(d, 0.0))
+        out[i] = best
+
+
+@njit(cache=True)
+def _clearance_table(E, starts, xy, out):  # type: ignore[no-untyped-def]
+    """``out[i, j]``: the distance (m) of point ``xy[i]`` to polygon ``j`` of the stacked
+    edge table ``E`` (rows ``starts[j]:starts[j + 1]``), 0 inside it."""
+    for i in range(xy.shape[0]):
+        for j in range(starts.shape[0] - 1):
+            d = signed_clearance(E, starts[j], starts[j + 1], xy[i, 0], xy[i, 1], 0.0, 0.0)
+            out[i, j] = max(d, 0.0)

@@ -426,6 +426,71 @@ def test_views_agree_under_random_stops_in_threads(seed: int) -> None:
         assert r0.log == ref.log and r0.messages == ref.messages
 
 
+class _SlowWakeBus(_ThreadBus):
+    """Like :class:`_ThreadBus`, but stopped for ``stop_s`` in its first wait for a message
+    (where a node spends its time), after which the backlog arrives gradually, one message
+    every ``trickle_s`` (a transport's threads deliver what the socket buffered after the
+    process has woken, not all at once)."""
+
+    def __init__(self, router: _Router, uav: str, stop_s: float, trickle_s: float) -> None:
+        super().__init__(router, uav, None, stop_s)
+        router.queues[uav] = queue.Queue()
+        self.trickle_s = trickle_s
+        self.woke_at: float | None = None
+        self.since_wake = 0
+
+    def receive(self, timeout: float) -> Message | None:
+        if self.woke_at is None:
+            time.sleep(self.stop_s)  # stopped: nothing runs, the queue fills
+            self.woke_at = time.monotonic()
+        due = self.woke_at + self.trickle_s * (self.since_wake + 1)
+        wait = due - time.monotonic()
+        if wait > timeout:
+            time.sleep(max(0.0, timeout))
+            return None
+        time.sleep(max(0.0, wait))
+        self.since_wake += 1
+        return super().receive(timeout)
+
+
+def test_a_node_woken_past_its_budget_still_reads_the_decision() -> None:
+    # stopped right after its hello for longer than its whole budget (start-up + decision
+    # timeouts) while the others decided without it: woken, it must get the time to read
+    # what its peers said meanwhile, which arrives gradually, not give up at once
+    router = _Router()
+    nodes = {}
+    for u in FIG1:
+        cfg = NodeConfig(
+            uav=u,
+            costs=FIG1[u],
+            peers={p: "tcp/127.0.0.1:1" for p in FIG1 if p != u},
+            listen="tcp/127.0.0.1:1",
+            round_timeout_s=0.3,
+            startup_timeout_s=1.0,
+            resend_s=0.05,
+            linger_s=0.2,
+            decision_timeout_s=2.0,
+        )
+        if u == "UAV1":
+            bus: _ThreadBus = _SlowWakeBus(router, u, stop_s=4.0, trickle_s=0.005)
+        else:
+            bus = router.bus(u, None, 0.0)
+        nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]
+    results: dict[str, Any] = {}
+    threads = [
+        threading.Thread(target=lambda u=u: results.__setitem__(u, nodes[u].run())) for u in FIG1
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert set(results) == set(FIG1)
+    assert all(r.decided for r in results.values()), results["UAV1"]
+    assert {r.view for r in results.values()} == {("UAV2", "UAV3")}
+    assert results["UAV1"].excluded and results["UAV1"].task is None
+    assert len({tuple(sorted(r.assignment.items())) for r in results.values()}) == 1
+
+
 class _LossyThreadBus(_ThreadBus):
     """Like :class:`_ThreadBus`, but each delivery to another node is lost with probability
     ``loss`` (seeded): the node must live on its resends and view changes."""

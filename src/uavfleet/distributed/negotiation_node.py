@@ -21,7 +21,8 @@ Messages (JSON objects, every one tagged with its sender, ``"t"`` its type and `
   disjoint groups can never both decide; a node left without a quorum is *out*: it never
   takes a task, adopts the group's decision when it comes, and proposes the peers it hears
   from anew for the next epoch once they are a quorum (a late node rejoins this way);
-  after ``startup_timeout_s + decision_timeout_s`` in all it gives up, undecided.
+  after ``startup_timeout_s + decision_timeout_s`` of its own running time in all (time it
+  was stopped does not count) it gives up, undecided.
 - ``round`` ``{"view", "round", "bid"}``: exchange k of the in-process driver among the
   view's members (``bid`` ``[task, cost]`` or null). It ends after the first round in
   which nobody bids; every member saw the same bids, so all hold the same *value*: the
@@ -270,6 +271,7 @@ class _Node:
         self.heard_at: dict[str, float] = {}  # when each peer was last heard from
         self.top: dict[str, int] = {}  # the latest epoch each peer was seen in
         self.told: dict[str, float] = {}  # when each peer was last answered with the decision
+        self.stalled_s = 0.0  # wall time this process was not running (stopped, starved)
         self.broadcasts = 0
         self.resends = 0
 
@@ -360,6 +362,7 @@ class _Node:
             overrun = time.monotonic() - wake
             if overrun > _STALL_S:
                 deadline += overrun
+                self.stalled_s += overrun
             if msg is not None:
                 self._handle(msg)
 
@@ -558,6 +561,8 @@ class _Node:
     # -- the whole negotiation ----------------------------------------------------------
     def run(self) -> NodeResult:
         epoch, prop = 0, set(self.fleet)
+        # the budget runs while this process runs: a node stopped past it must still get
+        # the time to read what its peers said meanwhile (the decision) when it wakes
         give_up = time.monotonic() + self.cfg.startup_timeout_s + self.cfg.decision_timeout_s
         try:
             while True:
@@ -589,8 +594,11 @@ class _Node:
         def fresh() -> set[str]:
             return {s for s, t in self.heard_at.items() if t >= since} | {self.me}
 
-        # the last message is still resent: a decided peer answers it with the decision
-        if not self._wait(lambda: len(fresh()) >= self.quorum, give_up, _nothing):
+        # the last message is still resent: a decided peer answers it with the decision.
+        # The time this node was stopped or starved moves the budget on (see _wait), so
+        # a node woken past it still reads what its peers sent meanwhile.
+        deadline = give_up + self.stalled_s
+        if not self._wait(lambda: len(fresh()) >= self.quorum, deadline, _nothing):
             return None
         return fresh()
 

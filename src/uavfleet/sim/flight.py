@@ -22,23 +22,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 import numpy as np
-import shapely
-from shapely.geometry import Point
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
+from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m
-from uavfleet.sim.knowledge import Detection, Knowledge, PopUpTrack
+from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m
+from uavfleet.sim.knowledge import Detection, Knowledge
+from uavfleet.sim.nearby import Nearby
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
-from uavfleet.sim.vehicles import SimulatedVehicle
-from uavfleet.vehicles.kinematics import step_many
-from uavfleet.world import Command, Scenario, UAVState
+from uavfleet.sim.vehicles import apply_orders
+from uavfleet.world import Command, Scenario, UAVState, VehicleKind
 
 XY = tuple[float, float]
 
@@ -47,10 +47,22 @@ _LOOP_UP_TO = 8
 with numpy."""
 
 
+class _Placed(Protocol):
+    """Anything with a position (m): a :class:`Neighbour`, a :class:`UAVState`."""
+
+    @property
+    def position(self) -> XY: ...
+
+
 class Flight:
     """The tick of one run (see the module doc). ``events`` is the run's event log (this
     piece appends the tick's safety events to it); ``on_detection`` is called with each
     detection, in order, while the tick senses."""
+
+    batch_tracker = True
+    """The arc tracker of every UAV on a flyable plan (or holding circle) in one compiled
+    call at the start of the tick (:func:`~uavfleet.sim.flyable.command_many`); False: one
+    Python call per UAV (the reference it is tested against; the same results)."""
 
     def __init__(
         self,
@@ -76,18 +88,18 @@ class Flight:
         self.tasking = tasking
         self.events = events
         self._on_detection = on_detection
-        self._static_views = [
-            ObstacleView(id=oid, polygon=poly, known=True) for oid, poly in geometry.raw.items()
-        ]
-        self._static_tree = geometry.raw_tree
-        self._near_cache: dict[str, tuple[tuple[int, ...], tuple[ObstacleView, ...]]] = {}
-        # this tick's fleet as the avoider sees it (set by tick; read by the closeness test)
-        self._seen: list[Neighbour] = []
-        self._seen_xy = np.zeros((0, 2))
+        self.nearby = Nearby(scenario, geometry, safety, knowledge)
+        # this tick's fleet (set by tick; read by the closeness test and the situations):
+        # its states, and as the avoider sees it (built on first use, see ``_seen``)
+        self._fleet: list[UAVState] = []
+        self._seen_list: list[Neighbour] | None = None
+        self._xy: np.ndarray | None = None
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
         self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
+        self._watch: float | None = None  # see _watch_m
+        self._tracked = FirstCommands()  # this tick's tracker commands, computed together
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -107,32 +119,26 @@ class Flight:
             return
         d = self.disturbances
         truth = {u.id: u.driver.state() for u in alive}
-        d.set_winds(dt, {u.id: u.driver for u in alive})
-        # decisions use what each UAV believes of itself, the measurements the truth
-        states = {u.id: u.nav_state() for u in alive}
+        if d.wind is not None:
+            d.set_winds(dt, {u.id: u.driver for u in alive})
+        # decisions use what each UAV believes of itself, the measurements the truth (the
+        # same states without navigation noise)
+        states = truth if d.navigation is None else {u.id: u.nav_state() for u in alive}
         self._sense(t, alive, truth)
         views = self.knowledge.views(t)
-        # every UAV as the others see it, built once per tick; with position reports lost
-        # or late (comms), each UAV has its own view of the others (``heard``)
+        # every UAV as the others see it, built on first use in the tick; with position
+        # reports lost or late (comms), each UAV has its own view of the others (``heard``)
         heard = None if d.positions is None else d.neighbours(t, states)
         self._heard = heard
-        seen = [
-            Neighbour(
-                id=o.id,
-                position=(st := states[o.id]).position,
-                velocity=(
-                    st.speed_mps * math.cos(st.heading_rad),
-                    st.speed_mps * math.sin(st.heading_rad),
-                ),
-            )
-            for o in alive
-        ]
-        near_all = self._near_all(alive, states, views)
-        xy = np.array([n.position for n in seen], dtype=np.float64)
-        self._seen, self._seen_xy = seen, xy
+        near_all = self.nearby.near(alive, states, views)
+        self._fleet = [states[u.id] for u in alive]
+        self._seen_list, self._xy = None, None
         self._seen_at = {u.id: i for i, u in enumerate(alive)}
         self._nb = [None] * len(alive)
         self._close = {}
+        self._tracked = (
+            self._track_all(alive, states, dt) if self.batch_tracker else FirstCommands()
+        )
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
@@ -157,7 +163,7 @@ class Flight:
         if sits:
             crowd = (
                 Crowd(
-                    np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64),
+                    np.array([[*n.position, *n.velocity] for n in self._seen], dtype=np.float64),
                     np.array(own, dtype=np.int64),
                 )
                 if heard is None
@@ -165,7 +171,8 @@ class Flight:
             )
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
-        new_states = self._apply(alive, cmds, targets, t, dt)
+        moved = apply_orders([u.driver for u in alive], cmds, targets, t, dt)
+        new_states = {u.id: st for u, st in zip(alive, moved, strict=True)}
         t1 = t + dt
         d.advance_navigation(dt)
         self.update_beliefs()
@@ -218,7 +225,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.follower
         assert isinstance(f, ArcFollower)
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if (off and not busy) or f.done:
             self.tasking.plan(t, u, reason="off_track" if off else "plan_end")
@@ -244,7 +251,7 @@ class Flight:
         busy = self._busy(u, near)
         f = u.hold
         assert f is not None
-        f, nominal, off_m = f.command(u.spec, s, dt)
+        f, nominal, off_m = self._tracked.command(f, u.spec, s, dt)
         off = off_m > max(tracking_allowance_m(u.spec, dt), _driver_allowance(u))
         if off and not busy:
             start_loiter(u, self.tasking.flyable)
@@ -257,12 +264,50 @@ class Flight:
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
+    def _track_all(
+        self, alive: Sequence[UAVRecord], states: Mapping[str, UAVState], dt: float
+    ) -> FirstCommands:
+        """The tracker's first command of the tick for every UAV that :meth:`_fly_arcs` or
+        :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
+        follower, the spec and the state alone, so computing them first changes nothing."""
+        todo = []
+        for u in alive:
+            if u.task is not None and isinstance(u.follower, ArcFollower):
+                todo.append((u.follower, u.spec, states[u.id]))
+            elif (u.task is None or u.follower is None) and u.hold is not None:
+                todo.append((u.hold, u.spec, states[u.id]))
+        return FirstCommands(todo, dt, max(self.scenario.avoidance.horizon_s, 2.0))
+
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
-        """Something a flyable plan does not account for is near: another UAV within
-        ``influence_m``, or an obstacle the planner does not know."""
-        return any(not v.known for v in near) or self._crowded(
-            u, self.scenario.avoidance.influence_m
-        )
+        """Something a flyable plan does not account for is near: another UAV that may
+        come within ``influence_m`` over the avoider's horizon (:meth:`_watch_m`), or an
+        obstacle the planner does not know."""
+        return any(not v.known for v in near) or self._crowded(u, self._watch_m())
+
+    def _watch_m(self) -> float:
+        """How close (m) another UAV must be for a UAV on a flyable plan or a holding
+        circle to ask the avoider: ``influence_m`` plus the separation plus what both can
+        fly towards each other over the avoider's horizon (the fleet's top ground speed,
+        wind included, twice; for a fixed-wing the horizon the avoider itself rolls out, a
+        turn and the margin). Asked only within ``influence_m``, two fixed-wings closing
+        at twice their speed met the avoider a second or two before they met each other,
+        too late for aircraft that cannot stop (two of the paper's 2 m/s aircraft crossing
+        in wind, first asked 1.5 s before, passed 1.9 m apart of 2 m). The same for the
+        whole run, computed once."""
+        if self._watch is None:
+            av = self.scenario.avoidance
+            margin = self.scenario.margin_m + self.disturbances.navigation_allowance_m
+            d = self.disturbances
+            w = wind_bound_mps(d.config.wind) if d.wind is not None else 0.0
+            v_top, t_top = 0.0, max(av.horizon_s, 2.0)
+            for r in self.uavs.values():
+                sp = r.spec
+                v_top = max(v_top, sp.speed_mps + w)
+                if sp.kind is VehicleKind.FIXED_WING and sp.speed_mps > 0.0:
+                    t_top = max(t_top, 1.25 / sp.max_turn_rate_rad_s + margin / sp.speed_mps)
+            sep = self.cfg.separation_m + d.separation_allowance_m
+            self._watch = av.influence_m + sep + 2.0 * v_top * t_top
+        return self._watch
 
     def _through_avoider(
         self,
@@ -297,6 +342,33 @@ class Flight:
             return loiter_command(u.spec, s, u.loiter_center)
         return self._situation(u, s, u.loiter_center, near, dt)
 
+    @property
+    def _seen(self) -> list[Neighbour]:
+        """This tick's fleet as the others see it (with a perfect link), in visiting order:
+        built on first use, once per tick."""
+        seen = self._seen_list
+        if seen is None:
+            seen = self._seen_list = [
+                Neighbour(
+                    id=uid,
+                    position=st.position,
+                    velocity=(
+                        st.speed_mps * math.cos(st.heading_rad),
+                        st.speed_mps * math.sin(st.heading_rad),
+                    ),
+                )
+                for uid, st in zip(self._seen_at, self._fleet, strict=True)
+            ]
+        return seen
+
+    @property
+    def _seen_xy(self) -> np.ndarray:
+        """This tick's fleet's positions as an ``(n, 2)`` array (m), built on first use."""
+        xy = self._xy
+        if xy is None:
+            xy = self._xy = np.array([st.position for st in self._fleet], dtype=np.float64)
+        return xy
+
     def _neighbours(self, i: int) -> tuple[Neighbour, ...]:
         """The other UAVs of this tick as UAV ``i`` (its index in the tick's fleet) sees
         them: every other one, or with a lossy position link what it heard. Built on first
@@ -312,16 +384,17 @@ class Flight:
     def _crowded(self, u: UAVRecord, r: float) -> bool:
         """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
         i = self._seen_at[u.id]
+        fleet = self._fleet
         if self._heard is not None:  # what it has heard of the others
-            p = self._seen[i].position
+            p = fleet[i].position
             return any(dist(n.position, p) < r for n in self._neighbours(i))
-        cand = None
-        if len(self._seen) > _LOOP_UP_TO:
-            close = self._close.get(r)
-            if close is None:  # every pair once per tick, not a fleet's row per UAV
-                close = self._close[r] = self._close_pairs(self._seen_xy, r)
-            cand = close[i]
-        return self._anyone_within(i, self._seen, self._seen_xy, r, cand)
+        if len(fleet) <= _LOOP_UP_TO:
+            p = fleet[i].position
+            return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
+        close = self._close.get(r)
+        if close is None:  # every pair once per tick, not a fleet's row per UAV
+            close = self._close[r] = self._close_pairs(self._seen_xy, r)
+        return self._anyone_within(i, fleet, self._seen_xy, r, close[i])
 
     @staticmethod
     def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
@@ -338,7 +411,7 @@ class Flight:
     @staticmethod
     def _anyone_within(
         i: int,
-        seen: Sequence[Neighbour],
+        seen: Sequence[_Placed],
         xy: np.ndarray,
         r: float,
         cand: Sequence[int] | None = None,
@@ -354,41 +427,6 @@ class Flight:
             d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
             cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
         return any(dist(seen[j].position, p) < r for j in cand if j != i)
-
-    @staticmethod
-    def _apply(
-        alive: Sequence[UAVRecord],
-        cmds: Sequence[Command | None],
-        targets: Sequence[XY | None],
-        t: float,
-        dt: float,
-    ) -> dict[str, UAVState]:
-        """Every driver acts on its order. The plain kinematic vehicles (exactly
-        :class:`SimulatedVehicle`, whose ``apply`` is :func:`~uavfleet.vehicles.kinematics.step`
-        of its state) are stepped together by
-        :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
-        other driver gets its own ``apply`` call."""
-        orders = [c for c in cmds if c is not None]
-        assert len(orders) == len(alive)
-        plain = [i for i, u in enumerate(alive) if type(u.driver) is SimulatedVehicle]
-        stepped: dict[int, UAVState] = {}
-        if len(plain) > 1:
-            got = step_many(
-                [alive[i].driver.spec for i in plain],
-                [alive[i].driver.state() for i in plain],
-                [orders[i] for i in plain],
-                dt,
-            )
-            for i, st in zip(plain, got, strict=True):
-                drv = alive[i].driver
-                assert isinstance(drv, SimulatedVehicle)
-                drv._state = st  # what its apply would have set
-                stepped[i] = st
-        out: dict[str, UAVState] = {}
-        for i, (u, cmd, target) in enumerate(zip(alive, orders, targets, strict=True)):
-            st_i = stepped.get(i)
-            out[u.id] = st_i if st_i is not None else u.driver.apply(cmd, target, t, dt)
-        return out
 
     def _situation(
         self,
@@ -409,7 +447,7 @@ class Flight:
             neighbours=self._neighbours(self._seen_at[u.id]),
             dt_s=dt,
             margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
-            separation_m=self.cfg.separation_m,
+            separation_m=self.cfg.separation_m + self.disturbances.separation_allowance_m,
             config=self.scenario.avoidance,
             nominal=nominal,
         )
@@ -432,47 +470,6 @@ class Flight:
         draw = dist_.detects if dist_.detectors is not None else None
         for d in self.knowledge.sense(t, {u.id: states[u.id].position for u in alive}, draw):
             self._on_detection(d)
-
-    def _near_all(
-        self,
-        alive: Sequence[UAVRecord],
-        states: Mapping[str, UAVState],
-        views: Sequence[tuple[PopUpTrack, ObstacleView]],
-    ) -> list[tuple[ObstacleView, ...]]:
-        """Per UAV, the obstacles its avoider should see: within what the vehicle can cover
-        over the horizon plus the influence distance and the margin (the avoider filters
-        finer); static ones in index order (one spatial query for the whole tick), then the
-        pop-ups it knows. A UAV seeing the same static obstacles as at its last tick gets
-        the same tuple back (the avoider caches its tables by identity)."""
-        av = self.scenario.avoidance
-        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
-        reach = [states[u.id].speed_mps * pad + inf_m + margin for u in alive]
-        static: list[tuple[ObstacleView, ...]] = [()] * len(alive)
-        if self._static_views:
-            pts = shapely.points([states[u.id].position for u in alive])
-            hit = self._static_tree.query(pts, predicate="dwithin", distance=np.array(reach))
-            by_uav: list[list[int]] = [[] for _ in alive]
-            for i, j in zip(hit[0].tolist(), hit[1].tolist(), strict=True):
-                by_uav[i].append(j)
-            for i, u in enumerate(alive):
-                idx = tuple(sorted(by_uav[i]))
-                last = self._near_cache.get(u.id)
-                if last is not None and last[0] == idx:
-                    static[i] = last[1]
-                else:
-                    static[i] = tuple(self._static_views[j] for j in idx)
-                    self._near_cache[u.id] = (idx, static[i])
-        if not views:
-            return static
-        out = []
-        for i, u in enumerate(alive):
-            known = [v for tr, v in views if self.knowledge.knows(u.id, tr)]
-            if not known:
-                out.append(static[i])
-                continue
-            p = Point(states[u.id].position)
-            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
-        return out
 
     # -- measurements -----------------------------------------------------------------------
     def check_start(self, t: float) -> None:

@@ -7,10 +7,11 @@ are generous and only catch a hang.
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -119,12 +120,28 @@ def _slow_ticks(nofly: Vehicles, rate: float) -> None:
         worked.append((t, gc.lag_s, gc.skipped_ticks))
         threading.Event().wait(4 * dt / rate)  # 4 ticks of wall time per tick
 
+    # every tick reads every link, a skipped one too: (t, skipped so far, reads per link)
+    reads = {u: 0 for u in nofly.urls()}
+    ticks: list[tuple[float, int, dict[str, int]]] = []
+
+    def observe(t: float, states: dict[str, Any], events: object) -> None:
+        gc = holder["gs"].ground_clock
+        if states and gc is not None:  # a tick (not the mission's last facts after them)
+            ticks.append((t, gc.skipped_ticks, dict(reads)))
+
     with GroundStation(
         sc, nofly.urls(), rate=rate, t_max_s=30.0, connect_timeout_s=GUARD_S,
-        warn=warnings.append, slow_hook=slow, lost_after_s=60.0,
+        warn=warnings.append, slow_hook=slow, lost_after_s=60.0, observer=observe,
     ) as gs:  # fmt: skip
         holder["gs"] = gs
+        for uid, link in gs.links.items():
+            link.poll = _counting(link.poll, reads, uid)  # type: ignore[method-assign]
         tr = gs.run()
+    assert ticks[-1][1] > 0  # ticks were skipped ...
+    for (t0, _, before), (t1, _, after) in itertools.pairwise(ticks):
+        # ... and each of them read its links all the same
+        if t1 > t0:
+            assert all(after[u] > before[u] for u in reads), (t0, t1, before, after)
     clock = tr.summary["ground_station"]["clock"]
     assert len(warnings) == 1 and "behind the vehicles" in warnings[0]
     assert clock["worst_lag_s"] > dt and clock["late_ticks"] >= 1
@@ -146,6 +163,16 @@ def _slow_ticks(nofly: Vehicles, rate: float) -> None:
     # aircraft circling for 30 s can end 60 m from where it started (seen at load 20)
     xy = tr.states[:, 0, :2]
     assert float(np.hypot(*np.diff(xy, axis=0).T).sum()) > 100.0
+
+
+def _counting(poll: Callable[..., int], reads: dict[str, int], uid: str) -> Callable[..., int]:
+    """The link's own poll, counting its calls in ``reads[uid]``."""
+
+    def counted(*args: Any, **kwargs: Any) -> int:
+        reads[uid] += 1
+        return poll(*args, **kwargs)
+
+    return counted
 
 
 def test_the_clock_does_not_warn_when_on_time(nofly: Vehicles) -> None:

@@ -212,7 +212,7 @@ def test_a_bad_campaign_is_refused_before_anything_runs(
 
 
 def test_a_good_campaign_passes_the_check_and_names_nothing(tmp_path: Path) -> None:
-    """The shipped campaigns pass (they are run by the lead and in the README), and the
+    """The shipped campaigns pass (the README runs them), and the
     checked spec is the parsed one, marked checked."""
     for name in ("example.yaml", "robustness.yaml", "uncertain_world.yaml"):
         path = ROOT / "scenarios" / "campaigns" / name

@@ -41,6 +41,9 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+import shapely
+
 from uavfleet.avoidance.base import Neighbour
 from uavfleet.environment import (
     CommsConfig,
@@ -51,6 +54,7 @@ from uavfleet.environment import (
     WindConfig,
     WindField,
 )
+from uavfleet.geometry.inflate import inflation_radius
 from uavfleet.planning.wind import ground_turn_radius_m, wind_bound_mps
 from uavfleet.sim.vehicles import SimulatedVehicle, VehicleDriver, WindVehicle
 from uavfleet.world import Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
@@ -335,12 +339,19 @@ def planning_scenario(scenario: Scenario, config: EnvironmentConfig | None = Non
     (:func:`~uavfleet.planning.wind.ground_turn_radius_m` with
     :func:`~uavfleet.planning.wind.wind_bound_mps`), so that its flyable plans are arcs
     it flies. A perfect world returns ``scenario`` itself (the runs of before, bit for
-    bit)."""
+    bit).
+
+    The allowance gives way to the tasks: it is never wider than the room the nearest task
+    leaves beyond the margin (:func:`task_room_m`), so a task the margin itself allows is
+    never made unreachable by it (a task 7.6 m from a wall, margin 5 m, allowance 5.3 m, was
+    declared unreachable at the start). The avoider keeps its own navigation allowance."""
     env = scenario.environment if config is None else config
     extra = planning_allowance_m(env)
     w_max = wind_bound_mps(env.wind)
     if extra <= 0.0 and w_max <= 0.0:
         return scenario
+    if extra > 0.0:
+        extra = min(extra, max(0.0, task_room_m(scenario)))
     uavs = tuple(
         dataclasses.replace(
             u,
@@ -354,6 +365,21 @@ def planning_scenario(scenario: Scenario, config: EnvironmentConfig | None = Non
         for u in scenario.uavs
     )
     return dataclasses.replace(scenario, margin_m=scenario.margin_m + extra, uavs=uavs)
+
+
+def task_room_m(scenario: Scenario) -> float:
+    """How much the planning margin may grow beyond ``margin_m`` (m) with every task still
+    outside it: the least distance from a task to a known obstacle, less the margin
+    inflated as the planners inflate it (its corner fans lie up to
+    :func:`~uavfleet.geometry.inflate.inflation_radius` out) and 1 cm; inf without tasks
+    or obstacles."""
+    if not scenario.tasks or not scenario.obstacles:
+        return math.inf
+    polys = [shapely.Polygon(o.polygon, o.holes) for o in scenario.obstacles]
+    points = shapely.points([t.position for t in scenario.tasks])
+    d = float(np.min(shapely.distance(points[:, None], np.asarray(polys)[None, :])))
+    scale = scenario.margin_m / inflation_radius(scenario.margin_m) if scenario.margin_m else 1.0
+    return d * scale - scenario.margin_m - 0.01
 
 
 def lookahead_m(spec: UAVSpec, task_radius_m: float) -> float:

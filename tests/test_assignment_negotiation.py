@@ -97,19 +97,25 @@ def test_label_count_mismatch_names_the_field():
         negotiate([[1.0, 2.0]], tasks=["a"])
 
 
-costs_st = st.integers(1, 6).flatmap(
-    lambda n: st.integers(1, 7).flatmap(
-        lambda m: st.lists(
-            st.lists(
-                st.one_of(st.integers(0, 5).map(float), st.just(math.inf)),
-                min_size=m,
-                max_size=m,
-            ),
-            min_size=n,
-            max_size=n,
+def _cost_rows(max_uavs: int, min_tasks: int, max_tasks: int, max_cost: int):  # type: ignore[no-untyped-def]
+    """Cost matrices (rows of UAVs, columns of tasks) of whole costs up to ``max_cost``,
+    ties likely, some pairs infeasible (inf)."""
+    return st.integers(1, max_uavs).flatmap(
+        lambda n: st.integers(min_tasks, max_tasks).flatmap(
+            lambda m: st.lists(
+                st.lists(
+                    st.one_of(st.integers(0, max_cost).map(float), st.just(math.inf)),
+                    min_size=m,
+                    max_size=m,
+                ),
+                min_size=n,
+                max_size=n,
+            )
         )
     )
-)
+
+
+costs_st = _cost_rows(6, 1, 7, 5)
 
 
 @settings(max_examples=200, deadline=None)
@@ -131,19 +137,7 @@ def test_negotiation_equals_greedy_cheapest_pair_first_even_with_ties(rows):
     assert negotiate_detailed(mat) == res
 
 
-big_costs_st = st.integers(1, 30).flatmap(
-    lambda n: st.integers(0, 40).flatmap(
-        lambda m: st.lists(
-            st.lists(
-                st.one_of(st.integers(0, 8).map(float), st.just(math.inf)),
-                min_size=m,
-                max_size=m,
-            ),
-            min_size=n,
-            max_size=n,
-        )
-    )
-)
+big_costs_st = _cost_rows(30, 0, 40, 8)
 
 
 @settings(max_examples=300, deadline=None)

@@ -341,6 +341,30 @@ def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
     assert status == 2
 
 
+def _bus_config(
+    u: str,
+    rows: dict[str, dict[str, float]],
+    *,
+    round_s: float,
+    startup_s: float,
+    linger_s: float,
+    decision_s: float,
+) -> NodeConfig:
+    """UAV ``u``'s node on the in-memory bus (its addresses are never dialled), every other
+    UAV of ``rows`` its peer, resending every 50 ms, with these timeouts."""
+    return NodeConfig(
+        uav=u,
+        costs=rows[u],
+        peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
+        listen="tcp/127.0.0.1:1",
+        round_timeout_s=round_s,
+        startup_timeout_s=startup_s,
+        resend_s=0.05,
+        linger_s=linger_s,
+        decision_timeout_s=decision_s,
+    )
+
+
 class _Router:
     """An in-memory bus shared by node threads: every publication is queued for every node
     (reliable, in order per sender, like zenoh over TCP); a node may be 'stopped' for a
@@ -386,17 +410,7 @@ def test_views_agree_under_random_stops_in_threads(seed: int) -> None:
     stopped = {str(u) for u in rng.choice(sorted(rows), size=int(rng.integers(1, 3)))}
     nodes = {}
     for u in rows:
-        cfg = NodeConfig(
-            uav=u,
-            costs=rows[u],
-            peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
-            listen="tcp/127.0.0.1:1",
-            round_timeout_s=0.3,
-            startup_timeout_s=2.0,
-            resend_s=0.05,
-            linger_s=0.5,
-            decision_timeout_s=3.0,
-        )
+        cfg = _bus_config(u, rows, round_s=0.3, startup_s=2.0, linger_s=0.5, decision_s=3.0)
         stop_at = int(rng.integers(1, 12)) if u in stopped else None
         bus = router.bus(u, stop_at, float(rng.uniform(0.2, 1.5)))
         nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]
@@ -460,17 +474,7 @@ def test_a_node_woken_past_its_budget_still_reads_the_decision() -> None:
     router = _Router()
     nodes = {}
     for u in FIG1:
-        cfg = NodeConfig(
-            uav=u,
-            costs=FIG1[u],
-            peers={p: "tcp/127.0.0.1:1" for p in FIG1 if p != u},
-            listen="tcp/127.0.0.1:1",
-            round_timeout_s=0.3,
-            startup_timeout_s=1.0,
-            resend_s=0.05,
-            linger_s=0.2,
-            decision_timeout_s=2.0,
-        )
+        cfg = _bus_config(u, FIG1, round_s=0.3, startup_s=1.0, linger_s=0.2, decision_s=2.0)
         if u == "UAV1":
             bus: _ThreadBus = _SlowWakeBus(router, u, stop_s=4.0, trickle_s=0.005)
         else:
@@ -520,17 +524,7 @@ def test_lost_messages_never_split_the_decision_nor_double_a_task(seed: int, los
     router = _Router()
     nodes = {}
     for k, u in enumerate(rows):
-        cfg = NodeConfig(
-            uav=u,
-            costs=rows[u],
-            peers={p: "tcp/127.0.0.1:1" for p in rows if p != u},
-            listen="tcp/127.0.0.1:1",
-            round_timeout_s=0.5,
-            startup_timeout_s=3.0,
-            resend_s=0.05,
-            linger_s=1.0,
-            decision_timeout_s=10.0,
-        )
+        cfg = _bus_config(u, rows, round_s=0.5, startup_s=3.0, linger_s=1.0, decision_s=10.0)
         router.queues[u] = queue.Queue()
         bus = _LossyThreadBus(router, u, loss, np.random.default_rng([seed, k]))
         nodes[u] = _Node(cfg, bus)  # type: ignore[arg-type]

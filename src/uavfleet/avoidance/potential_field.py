@@ -446,7 +446,9 @@ class PotentialFieldAvoider:
         nb_counts: list[int] = []
         table_of = self._obstacle_table
         by_spec = self._by_spec
-        seen_tables: dict[int, int] = {}  # the tables are cached: equal views, same arrays
+        # each distinct table once, known by its obstacle rows (a table of one polygon
+        # shares that polygon's edge array with the tables of other velocities or flags)
+        seen_tables: dict[int, int] = {}
         for sit in situations:
             st = sit.state
             wp = sit.waypoint
@@ -479,9 +481,9 @@ class PotentialFieldAvoider:
                 profiles.append(hit[5])
             if sit.obstacles:
                 e, ob = table_of(sit.obstacles)
-                t = seen_tables.get(id(e))
+                t = seen_tables.get(id(ob))
                 if t is None:
-                    t = seen_tables[id(e)] = len(es)
+                    t = seen_tables[id(ob)] = len(es)
                     es.append(e)
                     obs.append(ob)
                 o_idx.append(t)

@@ -1,8 +1,10 @@
-"""The potential-field avoider's caches never change a decision: a long-lived avoider
-decides every situation exactly as a fresh avoider does, including when views say almost
-the same (same polygon but another velocity or known flag, a hole, a vertex moved by one
-ulp, a zero's sign), one call each and batched (where situations seeing the same polygon
-with other velocities or flags must not share one obstacle table)."""
+"""The potential-field avoider's caches never change a decision: a long-lived avoider,
+whose obstacle tables are found by the views' identity or by what they hold (a pop-up is a
+new polygon every tick, usually with the same coordinates), decides every situation
+exactly as a fresh avoider does, including when views say almost the same (same polygon
+but another velocity or known flag, a hole, a vertex moved by one ulp, a zero's sign), one
+call each and batched (where situations seeing the same polygon with other velocities or
+flags must not share one obstacle table)."""
 
 from __future__ import annotations
 
@@ -96,3 +98,21 @@ def test_a_long_lived_avoider_decides_as_a_fresh_one(seed: int, kind: VehicleKin
     # and all of them in one batch, against the fresh decisions
     for sit, got in zip(sits, many.command_many(sits), strict=True):
         _identical(got, PotentialFieldAvoider().command(sit))
+
+
+def test_views_saying_the_same_share_one_table_and_others_do_not() -> None:
+    av = PotentialFieldAvoider()
+    square = [(5.0, -2.0), (9.0, -2.0), (9.0, 2.0), (5.0, 2.0)]
+
+    def table(poly: Polygon, v: tuple[float, float] = (0.0, 0.0), known: bool = False):
+        return av._obstacle_table((ObstacleView("p", poly, v, known),))
+
+    e, ob = table(Polygon(square))
+    e2, ob2 = table(Polygon(square))  # a new polygon, same coordinates: the same arrays
+    assert e2 is e and ob2 is ob
+    e3, ob3 = table(Polygon(square), (1.0, 0.0))  # same edges, another velocity
+    assert e3 is e and ob3 is not ob and ob3[0, 6] == 1.0
+    _, ob4 = table(Polygon(square), known=True)
+    assert ob4 is not ob and ob4[0, 8] == 1.0
+    e5, _ = table(Polygon([(x + 1.0, y) for x, y in square]))  # moved: new edges
+    assert e5 is not e and e5[0, 0] == e[0, 0] + 1.0

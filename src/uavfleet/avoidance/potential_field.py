@@ -75,7 +75,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
+import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -115,6 +115,16 @@ def horizon(spec: UAVSpec, cfg: AvoidanceConfig, dt_s: float, margin_m: float) -
     if steps > MAX_SAMPLES:
         steps = MAX_SAMPLES
     return t / steps, steps
+
+
+class _Poly:
+    """One polygon's edge rows ``(E, 6)`` for the kernel and its bounding box ``(x0, y0,
+    x1, y1)``; hashed by identity (a key of the obstacle-table cache, which holds it)."""
+
+    __slots__ = ("bounds", "rows")
+
+    def __init__(self, rows: FloatArray, bounds: tuple[float, float, float, float]) -> None:
+        self.rows, self.bounds = rows, bounds
 
 
 class _Profile:
@@ -219,18 +229,16 @@ class PotentialFieldAvoider:
             tuple[int, int, float, float, float], tuple[UAVSpec, AvoidanceConfig, _Profile]
         ] = {}
         self._shared: dict[tuple[Any, ...], _Profile] = {}
-        self._edges: dict[int, tuple[Polygon, FloatArray, tuple[float, float, float, float]]] = {}
+        self._edges: dict[int, tuple[Polygon, _Poly]] = {}
+        self._by_coords: dict[bytes, _Poly] = {}
+        self._by_content: dict[
+            tuple[tuple[_Poly, float, float, bool], ...], tuple[FloatArray, FloatArray]
+        ] = {}
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
         self._last: tuple[FloatArray, int, int] | Situation | None = None
-        self._stacks: dict[
-            tuple[int, ...],
-            tuple[
-                tuple[_Profile, ...],
-                tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool],
-            ],
-        ] = {}
+        self._stacks: dict[tuple[_Profile, ...], _Batch] = {}
         self._by_spec: dict[
             int, tuple[UAVSpec, AvoidanceConfig, float, float, float, _Profile]
         ] = {}
@@ -285,37 +293,70 @@ class PotentialFieldAvoider:
 
     def _edges_of(self, poly: Polygon) -> tuple[FloatArray, tuple[float, float, float, float]]:
         """``poly``'s edge rows ``(E, 6)`` for the kernel and its bounding box (cached)."""
+        entry = self._entry_of(poly)
+        return entry.rows, entry.bounds
+
+    def _entry_of(self, poly: Polygon) -> _Poly:
+        """``poly``'s edge rows ``(E, 6)`` for the kernel and its bounding box, cached by
+        the polygon's identity and, for a polygon without holes, by its coordinates: a
+        pop-up's view is a new polygon every tick, usually at the same place."""
         hit = self._edges.get(id(poly))
         if hit is not None and hit[0] is poly:
-            return hit[1], hit[2]
+            return hit[1]
         if poly.is_empty:  # no boundary: the reference's stand-in edge, far away
             e = _Edges.of(poly)
             rows = np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope])
-            bounds = e.bounds
+            entry = _Poly(rows, e.bounds)
+        elif shapely.get_num_interior_rings(poly) == 0:
+            # the edge rows are a function of the coordinates alone (polygon_edges reads
+            # exactly these): equal bytes, equal rows
+            coords = shapely.get_coordinates(poly)
+            key = coords.tobytes()
+            entry = self._by_coords.get(key)  # type: ignore[assignment]
+            if entry is None:
+                rows, bounds = polygon_edges(poly)
+                entry = _Poly(rows, bounds)
+                if len(self._by_coords) >= _CACHE_SIZE:
+                    self._by_coords.pop(next(iter(self._by_coords)))
+                self._by_coords[key] = entry
         else:  # the reference's _Edges.of values, compiled (geometry's one clearance engine)
-            rows, bounds = polygon_edges(poly)
+            entry = _Poly(*polygon_edges(poly))
         if len(self._edges) >= _CACHE_SIZE:
             self._edges.pop(next(iter(self._edges)))
-        self._edges[id(poly)] = (poly, rows, bounds)
-        return rows, bounds
+        self._edges[id(poly)] = (poly, entry)
+        return entry
 
     def _obstacle_table(self, views: Sequence[ObstacleView]) -> tuple[FloatArray, FloatArray]:
-        """The kernel's edge and obstacle tables of ``views`` (cached by their identity)."""
+        """The kernel's edge and obstacle tables of ``views``: cached by the views'
+        identity, and by what they hold (each polygon's edge entry, velocity and known
+        flag) when the views are new but say the same (a pop-up's view every tick)."""
         if not views:
             return _NO_EDGES, _NO_OBSTACLES
         key = tuple(map(id, views))
         hit = self._tables.get(key)
         if hit is not None and all(a is b for a, b in zip(hit[0], views, strict=True)):
             return hit[1], hit[2]
-        parts = [self._edges_of(v.polygon) for v in views]
-        table = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])
-        rows = []
-        start = 0
-        for v, (e, bounds) in zip(views, parts, strict=True):
-            end = start + len(e)
-            rows.append((start, end, *bounds, *v.velocity, 1.0 if v.known else 0.0))
-            start = end
-        ob = np.array(rows, dtype=np.float64)
+        parts = [self._entry_of(v.polygon) for v in views]
+        # velocities compare as floats (0.0 == -0.0: the kernel only adds, multiplies and
+        # compares them, where a zero's sign changes no result)
+        what = tuple(
+            (p, v.velocity[0], v.velocity[1], v.known) for p, v in zip(parts, views, strict=True)
+        )
+        same = self._by_content.get(what)
+        if same is not None:
+            table, ob = same
+        else:
+            table = parts[0].rows if len(parts) == 1 else np.concatenate([p.rows for p in parts])
+            rows = []
+            start = 0
+            for v, p in zip(views, parts, strict=True):
+                end = start + len(p.rows)
+                rows.append((start, end, *p.bounds, *v.velocity, 1.0 if v.known else 0.0))
+                start = end
+            ob = np.array(rows, dtype=np.float64)
+            if len(self._by_content) >= _CACHE_SIZE:
+                self._by_content.pop(next(iter(self._by_content)))
+            self._by_content[what] = (table, ob)
         if len(self._tables) >= _CACHE_SIZE:
             self._tables.pop(next(iter(self._tables)))
         self._tables[key] = (tuple(views), table, ob)
@@ -395,32 +436,19 @@ class PotentialFieldAvoider:
         self._remember(situation, code, w, p)
         return self._result(w, p, code, nominal)
 
-    def _stacked(
-        self, profiles: Sequence[_Profile]
-    ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool]:
-        """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
-        array padded to the largest, each situation's profile index in them, the largest
-        sample count and whether every profile has it (cached by the profiles' identity:
-        a tick's fleet is usually the last tick's)."""
-        key = tuple(map(id, profiles))
+    def _batch(self, profiles: list[_Profile]) -> _Batch:
+        """The stacked profiles of a batch and its output buffers (see :class:`_Batch`),
+        cached by the profiles (a tick's fleet is usually the last tick's): the key is the
+        tuple of the profiles themselves, hashed and compared by identity and held, so it
+        cannot be reused."""
+        key = tuple(profiles)
         hit = self._stacks.get(key)
-        if hit is not None and all(a is b for a, b in zip(hit[0], profiles, strict=True)):
-            return hit[1]
-        uniq = list({id(p): p for p in profiles}.values())
-        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
-        tall = np.zeros((len(uniq), *shape))
-        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
-        for i, p in enumerate(uniq):
-            a, b, c = p.T.shape
-            tall[i, :a, :b, :c] = p.T
-            wp[i, : len(p.W)] = p.W
-        index = {id(p): i for i, p in enumerate(uniq)}
-        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
-        k_max = max(p.k for p in uniq)
-        out = (wp, tall, pidx, k_max, all(p.k == k_max for p in uniq))
+        if hit is not None:
+            return hit
+        out = _Batch(profiles)
         if len(self._stacks) >= 64:
             self._stacks.pop(next(iter(self._stacks)))
-        self._stacks[key] = (tuple(profiles), out)
+        self._stacks[key] = out
         return out
 
     def command_many(
@@ -449,6 +477,7 @@ class PotentialFieldAvoider:
         # each distinct table once, known by its obstacle rows (a table of one polygon
         # shares that polygon's edge array with the tables of other velocities or flags)
         seen_tables: dict[int, int] = {}
+        any_obstacles = False
         for sit in situations:
             st = sit.state
             wp = sit.waypoint
@@ -480,6 +509,7 @@ class PotentialFieldAvoider:
             else:
                 profiles.append(hit[5])
             if sit.obstacles:
+                any_obstacles = True
                 e, ob = table_of(sit.obstacles)
                 t = seen_tables.get(id(ob))
                 if t is None:
@@ -495,55 +525,59 @@ class PotentialFieldAvoider:
                     nb_rows += nb.position
                     nb_rows += nb.velocity
                 nb_counts.append(len(nbs))
+        batch = self._batch(profiles)
         if crowd is None:
             table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
-            own = np.full(n, -1, dtype=np.int64)
+            own = batch.no_own
             nb_off = np.zeros(n + 1, dtype=np.int64)
             np.cumsum(nb_counts, out=nb_off[1:])
         else:
-            table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
-            own = np.ascontiguousarray(crowd.own, dtype=np.int64)
+            table = crowd.table
+            if table.dtype != np.float64 or not table.flags.c_contiguous or table.ndim != 2:
+                table = np.ascontiguousarray(table, dtype=np.float64).reshape(-1, 4)
+            own = crowd.own
+            if own.dtype != np.int64 or not own.flags.c_contiguous:
+                own = np.ascontiguousarray(own, dtype=np.int64)
             nb_off = _NO_OFFSETS
-        wp_, tall, pidx, k_max, same_k = self._stacked(profiles)
         # obstacle tables: each distinct one once; situation a reads number o_idx[a]
-        if len(es) == 1:
+        if not any_obstacles:
+            e_off = o_off = _ZERO_OFFSET
+            e_all, o_all = _NO_EDGES, _NO_OBSTACLES
+            oi = batch.no_obstacles
+        elif len(es) == 1:
             e_all, o_all = es[0], obs[0]
             e_off = np.array([0, len(e_all)], dtype=np.int64)
             o_off = np.array([0, len(o_all)], dtype=np.int64)
-        elif es:
+            oi = np.array(o_idx, dtype=np.int64)
+        else:
             e_off = np.zeros(len(es) + 1, dtype=np.int64)
             np.cumsum([len(e) for e in es], out=e_off[1:])
             o_off = np.zeros(len(obs) + 1, dtype=np.int64)
             np.cumsum([len(o) for o in obs], out=o_off[1:])
             e_all = np.concatenate(es)
             o_all = np.concatenate(obs)
-        else:
-            e_off = o_off = _ZERO_OFFSET
-            e_all, o_all = _NO_EDGES, _NO_OBSTACLES
-        codes = np.empty(n, dtype=np.int64)
-        ts = np.empty((n, 2))
-        px_ = np.empty((n, k_max + 1))
-        py_ = np.empty((n, k_max + 1))
+            oi = np.array(o_idx, dtype=np.int64)
+        codes, ts, px_, py_ = batch.codes, batch.ts, batch.px, batch.py
         kern.decide_many(
             np.array(heads, dtype=np.float64).reshape(n, kern.X_HEAD),
             table,
             nb_off,
             own,
             crowd is not None,
-            wp_,
-            tall,
-            pidx,
+            batch.W,
+            batch.T,
+            batch.pidx,
             e_all,
             e_off,
             o_all,
             o_off,
-            np.array(o_idx, dtype=np.int64),
+            oi,
             codes,
             ts,
             px_,
             py_,
         )
-        if same_k:
+        if batch.same_k:
             previews = list(map(tuple, map(zip, px_.tolist(), py_.tolist())))
         else:
             xs, ys = px_.tolist(), py_.tolist()
@@ -551,16 +585,50 @@ class PotentialFieldAvoider:
                 tuple(zip(xs[a][: p.k + 1], ys[a][: p.k + 1], strict=True))
                 for a, p in enumerate(profiles)
             ]
-        got: list[Command] = []
-        for code, (turn, speed), nom, preview in zip(
-            codes.tolist(), ts.tolist(), nominals, previews, strict=True
-        ):
-            if code < 0:
-                got.append(Command(nom.turn_rate_rad_s, nom.speed_mps, preview))
-            else:
-                got.append(Command(turn, speed, preview))
-        self._remember(situations[-1], int(codes[-1]), wp_[int(pidx[-1])], profiles[-1])
+        code_list = codes.tolist()
+        got = [
+            Command(turn, speed, preview)
+            if code >= 0
+            else Command(nom.turn_rate_rad_s, nom.speed_mps, preview)
+            for code, (turn, speed), nom, preview in zip(
+                code_list, ts.tolist(), nominals, previews, strict=True
+            )
+        ]
+        self._remember(situations[-1], code_list[-1], batch.w_last, profiles[-1])
         return got
+
+
+class _Batch:
+    """What stays the same for a batch of situations with the same profiles, in order:
+    the distinct profiles' ``W`` buffers and candidate tables stacked in one array each,
+    padded to the largest (``W``, ``T``), each situation's profile index in them
+    (``pidx``), whether every profile has the largest sample count (``same_k``), the
+    kernel's output buffers (read out before the call returns, so reused) and the
+    constant inputs of a batch without obstacles or without per-situation neighbours."""
+
+    def __init__(self, profiles: Sequence[_Profile]) -> None:
+        self.profiles = tuple(profiles)  # held: the cache is keyed by their identity
+        n = len(profiles)
+        uniq = list({id(p): p for p in profiles}.values())
+        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+        tall = np.zeros((len(uniq), *shape))
+        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
+        for i, p in enumerate(uniq):
+            a, b, c = p.T.shape
+            tall[i, :a, :b, :c] = p.T
+            wp[i, : len(p.W)] = p.W
+        index = {id(p): i for i, p in enumerate(uniq)}
+        self.pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        k_max = max(p.k for p in uniq)
+        self.W, self.T = wp, tall
+        self.same_k = all(p.k == k_max for p in uniq)
+        self.w_last = wp[int(self.pidx[-1])]
+        self.codes = np.empty(n, dtype=np.int64)
+        self.ts = np.empty((n, 2))
+        self.px = np.empty((n, k_max + 1))
+        self.py = np.empty((n, k_max + 1))
+        self.no_obstacles = np.full(n, -1, dtype=np.int64)
+        self.no_own = np.full(n, -1, dtype=np.int64)
 
 
 def warm_up() -> None:

@@ -117,6 +117,7 @@ def run(
     intrusions = 0
     ticks = math.ceil(t_max_s / dt_s - 1e-9)
     end_tick = ticks
+    everyone = math.isinf(sensor_range_m)
     for tick in range(ticks):
         t = tick * dt_s
         live = [o for o in obstacles if o.appears_s <= t + 1e-9]
@@ -124,6 +125,13 @@ def run(
         views = [
             ObstacleView(o.id, sh, o.velocity, o.known) for o, sh in zip(live, shapes, strict=True)
         ]
+        # every agent as the others see it, once per tick (shared by the situations, as
+        # the simulator shares them)
+        seen = (
+            [Neighbour(o.id, o.position, velocity(o)) for o in states]
+            if avoider is not None
+            else []
+        )
         new_states: list[UAVState] = []
         tick_cmds: list[Command | None] = [None] * n
         sits: list[Situation] = []
@@ -151,10 +159,14 @@ def run(
                         for v in views
                         if v.polygon.distance(shapely.Point(s.position)) <= sensor_range_m
                     ),
-                    neighbours=tuple(
-                        Neighbour(o.id, o.position, velocity(o))
-                        for j, o in enumerate(states)
-                        if j != i and math.dist(o.position, s.position) <= sensor_range_m
+                    neighbours=(
+                        (*seen[:i], *seen[i + 1 :])
+                        if everyone
+                        else tuple(
+                            nb
+                            for j, nb in enumerate(seen)
+                            if j != i and math.dist(nb.position, s.position) <= sensor_range_m
+                        )
                     ),
                     dt_s=dt_s,
                     margin_m=margin_m,
@@ -171,9 +183,9 @@ def run(
             tick_cmds[i] = cmd
         if sits:
             crowd = None
-            if math.isinf(sensor_range_m):
+            if everyone:
                 crowd = Crowd(
-                    np.array([[*o.position, *velocity(o)] for o in states]).reshape(-1, 4),
+                    np.array([[*nb.position, *nb.velocity] for nb in seen]).reshape(-1, 4),
                     np.arange(n, dtype=np.int64),
                 )
             t0 = clock()

@@ -116,3 +116,25 @@ def test_views_saying_the_same_share_one_table_and_others_do_not() -> None:
     assert ob4 is not ob and ob4[0, 8] == 1.0
     e5, _ = table(Polygon([(x + 1.0, y) for x, y in square]))  # moved: new edges
     assert e5 is not e and e5[0, 0] == e[0, 0] + 1.0
+
+
+def test_an_empty_polygon_is_no_obstacle_like_in_the_reference() -> None:
+    from uavfleet.avoidance.potential_field_reference import ReferencePotentialFieldAvoider
+
+    spec = _spec(VehicleKind.MULTIROTOR)
+    av = PotentialFieldAvoider()
+    for _ in range(2):  # the second time from the caches
+        sit = Situation(
+            state=UAVState("me", 0.0, (0.0, 0.0), 0.0, 5.0),
+            spec=spec,
+            waypoint=(40.0, 0.0),
+            obstacles=(ObstacleView("gone", Polygon()),),
+            neighbours=(Neighbour("n", (6.0, 0.5), (-5.0, 0.0)),),
+            margin_m=1.0,
+        )
+        ref = ReferencePotentialFieldAvoider().command(sit)
+        got = av.command(sit)
+        (batched,) = av.command_many([sit])
+        _identical(got, batched)
+        assert math.isclose(got.turn_rate_rad_s, ref.turn_rate_rad_s, rel_tol=1e-9)
+        assert np.allclose(got.preview, ref.preview, rtol=1e-9, atol=1e-9)

@@ -303,22 +303,22 @@ class PotentialFieldAvoider:
         hit = self._edges.get(id(poly))
         if hit is not None and hit[0] is poly:
             return hit[1]
-        if poly.is_empty:  # no boundary: the reference's stand-in edge, far away
+        coords = shapely.get_coordinates(poly)
+        if len(coords) == 0:  # empty, no boundary: the reference's stand-in edge, far away
             e = _Edges.of(poly)
             rows = np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope])
             entry = _Poly(rows, e.bounds)
         elif shapely.get_num_interior_rings(poly) == 0:
             # the edge rows are a function of the coordinates alone (polygon_edges reads
             # exactly these): equal bytes, equal rows
-            coords = shapely.get_coordinates(poly)
             key = coords.tobytes()
-            entry = self._by_coords.get(key)  # type: ignore[assignment]
-            if entry is None:
-                rows, bounds = polygon_edges(poly)
-                entry = _Poly(rows, bounds)
+            found = self._by_coords.get(key)
+            if found is None:
+                found = _Poly(*polygon_edges(poly))
                 if len(self._by_coords) >= _CACHE_SIZE:
                     self._by_coords.pop(next(iter(self._by_coords)))
-                self._by_coords[key] = entry
+                self._by_coords[key] = found
+            entry = found
         else:  # the reference's _Edges.of values, compiled (geometry's one clearance engine)
             entry = _Poly(*polygon_edges(poly))
         if len(self._edges) >= _CACHE_SIZE:

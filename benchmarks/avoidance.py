@@ -56,6 +56,7 @@ Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoid
 
 from __future__ import annotations
 
+import gc
 import math
 import statistics
 import sys
@@ -193,21 +194,53 @@ class Paired:
         return cmd
 
 
+class Collector:
+    """Process CPU spent in the garbage collector's passes while ``on`` (a ``gc`` callback:
+    a pass that starts inside a timed call is charged to it)."""
+
+    def __init__(self) -> None:
+        self.on = False
+        self.total = 0.0
+        self._t0 = 0.0
+
+    def __call__(self, phase: str, info: dict[str, int]) -> None:
+        if not self.on:
+            return
+        if phase == "start":
+            self._t0 = CLOCK()
+        else:
+            self.total += CLOCK() - self._t0
+
+
+COLLECTOR = Collector()
+
+
 class PairedBatch(Paired):
     """Flies the compiled avoider one batched call per tick (the agent-step's time is an
     equal share of the call) and checks every ``every``-th situation against the
-    reference; keeps each tick's situations for :func:`replayed`."""
+    reference; keeps each tick's situations for :func:`replayed`. ``t_less_gc``: the same
+    shares less the collector's passes that ran inside the call."""
 
     def __init__(self, every: int) -> None:
         super().__init__(every)
         self.ticks: list[tuple[list[Situation], Crowd | None]] = []
+        self.t_less_gc: list[float] = []
+        self.gc_s = 0.0
+        if COLLECTOR not in gc.callbacks:
+            gc.callbacks.append(COLLECTOR)
 
     def command_many(self, situations: Sequence[Situation], crowd: Crowd | None) -> list[Command]:
         self.ticks.append((list(situations), crowd))
+        COLLECTOR.total = 0.0
+        COLLECTOR.on = True
         t0 = CLOCK()
         cmds = self.fast.command_many(situations, crowd)
-        share = (CLOCK() - t0) / len(situations)
-        self.t_fast += [share] * len(situations)
+        cpu = CLOCK() - t0
+        COLLECTOR.on = False
+        n = len(situations)
+        self.t_fast += [cpu / n] * n
+        self.t_less_gc += [(cpu - COLLECTOR.total) / n] * n
+        self.gc_s += COLLECTOR.total
         for sit, cmd in zip(situations, cmds, strict=True):
             if self.calls % self.every == 0:
                 self.mismatch += not _same(cmd, self.ref.command(sit))
@@ -228,8 +261,6 @@ def replayed(
     create but paid for the run's whole heap, land in whichever call crosses its
     threshold: the batched call, which creates a tick's objects at once, about every
     tick)."""
-    import gc
-
     av = PotentialFieldAvoider()
     single: list[float] = []
     batch: list[float] = []
@@ -281,6 +312,13 @@ def run_pf(
             *outb,
             timing(batch.t_fast),
             f"{batch.mismatch}/{len(batch.t_ref)} differ",
+        ),
+        row(
+            "  batched, less GC passes",
+            name,
+            *outb,
+            timing(batch.t_less_gc),
+            f"collector {100.0 * batch.gc_s / max(sum(batch.t_fast), 1e-12):.0f} % of batched",
         ),
         row("  replayed, one call each", name, *outb, timing(rs), "least of 3, no GC"),
         row("  replayed, batched", name, *outb, timing(rbt), "least of 3, no GC"),

@@ -98,6 +98,12 @@ def test_a_long_lived_avoider_decides_as_a_fresh_one(seed: int, kind: VehicleKin
     # and all of them in one batch, against the fresh decisions
     for sit, got in zip(sits, many.command_many(sits), strict=True):
         _identical(got, PotentialFieldAvoider().command(sit))
+    # batches of a few, overlapping, again and again (the joined tables are cached too)
+    rng = np.random.default_rng(seed)
+    for _ in range(30):
+        part = [sits[int(i)] for i in rng.choice(len(sits), int(rng.integers(2, 6)))]
+        for sit, got in zip(part, many.command_many(part), strict=True):
+            _identical(got, PotentialFieldAvoider().command(sit))
 
 
 def test_views_saying_the_same_share_one_table_and_others_do_not() -> None:

@@ -30,11 +30,13 @@ Python objects:
   heading offsets reached at each sample with their cos and sin: rotated per call instead
   of evaluating trigonometric functions per sample) and the kernel's parameter/output
   buffer;
-* per set of obstacle views (cached by identity): the edges of all polygons as one flat
-  table with per-obstacle bounding boxes, velocities and known flags (a polygon's edges
-  are extracted once, by :func:`uavfleet.geometry.clearance.polygon_edges`: pop-ups are
-  new polygons every tick); the kernel's clearances and nearest boundary points are that
-  module's compiled primitives too;
+* per set of obstacle views (cached by identity, and by what the views hold: each
+  polygon's edges, velocity and known flag): the edges of all polygons as one flat table
+  with per-obstacle bounding boxes, velocities and known flags (a polygon's edges are
+  extracted once, by :func:`uavfleet.geometry.clearance.polygon_edges`, and found again
+  by its coordinates when it comes back as a new object: a pop-up is a new polygon every
+  tick, usually at the same place); the kernel's clearances and nearest boundary points
+  are that module's compiled primitives too;
 * per call: the nominal command (the same guidance call as the reference), one flat
   vector with the pose, waypoint and neighbours, the kernel call, and the preview tuple.
 
@@ -47,12 +49,12 @@ of a lower bound of their totals (attraction, progress and bias: the other terms
 stopping once the bound is beyond the best total's tie threshold. Both leave some scores
 unwritten; ``last_scores`` then scores that situation in full when asked.
 
-What remains per decision (process CPU time, means over the replayed ticks of a ring of 24
-multirotors on the shared 2-core host at a load average of about 30): about 10 µs in the
-kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and in
-Python 15-20 µs for one call (the situation's neighbours to one float vector, the preview
-back to tuples, the :class:`Command`) or about 10 µs in a batched call; the reference takes
-1.4 ms. ``benchmarks/avoidance.py`` prints these and ORCA's.
+What remains per decision (process CPU time, ring of 24 multirotors, ``benchmarks/
+avoidance.py`` on the shared 2-core host at a load average of about 5): about 10-12 µs in
+the kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and
+in Python about 10 µs for one call (the situation's neighbours to one float vector, the
+preview back to tuples, the :class:`Command`) or 2-4 µs in a batched call; the reference
+takes about 0.9 ms. The script prints these and ORCA's.
 
 A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
 (the simulator's way): one compiled loop (:func:`uavfleet.avoidance._pf_kernel.decide_many`)
@@ -60,9 +62,14 @@ over all situations, reading the neighbours from one crowd table of the fleet (e
 vehicle but the decider's own, :class:`~uavfleet.avoidance.base.Crowd`) instead of
 flattening each situation's neighbour tuple, one ``W`` buffer per profile (vehicles with
 equal specs share one), the outputs copied out per decision. The decisions are those of
-one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). In a 50-UAV
-mission the kernel's share is then about 6 µs per decision; what remains per vehicle is
-Python: its nominal command (the guidance call), its head row and its :class:`Command`.
+one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). What a batch
+of the same profiles keeps between ticks (stacked ``W`` buffers and tables, the output
+buffers, constant inputs) is one cached object, found by the tuple of profiles. In a
+50-UAV mission the kernel's share is then about 6 µs per decision; what remains per
+vehicle is Python: its head row, profile and obstacle-table look-ups, its preview tuples
+and its :class:`Command`. The last two are what survives the call: in a closed loop that
+keeps the commands, the garbage collector's young-generation pass (about one a tick) starts
+inside the batched call, 2-3 µs of the median agent-step in the ring of 24.
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.
@@ -75,6 +82,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import Polygon
 
@@ -239,6 +247,13 @@ class PotentialFieldAvoider:
         ] = {}
         self._last: tuple[FloatArray, int, int] | Situation | None = None
         self._stacks: dict[tuple[_Profile, ...], _Batch] = {}
+        self._joins: dict[
+            tuple[int, ...],
+            tuple[
+                tuple[FloatArray, ...],
+                tuple[FloatArray, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.int64]],
+            ],
+        ] = {}
         self._by_spec: dict[
             int, tuple[UAVSpec, AvoidanceConfig, float, float, float, _Profile]
         ] = {}
@@ -451,6 +466,34 @@ class PotentialFieldAvoider:
         self._stacks[key] = out
         return out
 
+    def _joined(
+        self, es: list[FloatArray], obs: list[FloatArray]
+    ) -> tuple[FloatArray, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.int64]]:
+        """A batch's distinct obstacle tables (edge tables ``es`` and their obstacle rows
+        ``obs``) joined: all edges, their offsets, all rows, their offsets. Cached by the
+        identity of the row arrays (held; each comes with one edge table, see
+        :meth:`_obstacle_table`): a tick's tables are usually the last tick's."""
+        key = tuple(map(id, obs))
+        hit = self._joins.get(key)
+        if hit is not None and all(a is b for a, b in zip(hit[0], obs, strict=True)):
+            return hit[1]
+        if len(es) == 1:
+            e_all, o_all = es[0], obs[0]
+            e_off = np.array([0, len(e_all)], dtype=np.int64)
+            o_off = np.array([0, len(o_all)], dtype=np.int64)
+        else:
+            e_off = np.zeros(len(es) + 1, dtype=np.int64)
+            np.cumsum([len(e) for e in es], out=e_off[1:])
+            o_off = np.zeros(len(obs) + 1, dtype=np.int64)
+            np.cumsum([len(o) for o in obs], out=o_off[1:])
+            e_all = np.concatenate(es)
+            o_all = np.concatenate(obs)
+        out = (e_all, e_off, o_all, o_off)
+        if len(self._joins) >= 64:
+            self._joins.pop(next(iter(self._joins)))
+        self._joins[key] = (tuple(obs), out)
+        return out
+
     def command_many(
         self, situations: Sequence[Situation], crowd: Crowd | None = None
     ) -> list[Command]:
@@ -544,18 +587,8 @@ class PotentialFieldAvoider:
             e_off = o_off = _ZERO_OFFSET
             e_all, o_all = _NO_EDGES, _NO_OBSTACLES
             oi = batch.no_obstacles
-        elif len(es) == 1:
-            e_all, o_all = es[0], obs[0]
-            e_off = np.array([0, len(e_all)], dtype=np.int64)
-            o_off = np.array([0, len(o_all)], dtype=np.int64)
-            oi = np.array(o_idx, dtype=np.int64)
         else:
-            e_off = np.zeros(len(es) + 1, dtype=np.int64)
-            np.cumsum([len(e) for e in es], out=e_off[1:])
-            o_off = np.zeros(len(obs) + 1, dtype=np.int64)
-            np.cumsum([len(o) for o in obs], out=o_off[1:])
-            e_all = np.concatenate(es)
-            o_all = np.concatenate(obs)
+            e_all, e_off, o_all, o_off = self._joined(es, obs)
             oi = np.array(o_idx, dtype=np.int64)
         codes, ts, px_, py_ = batch.codes, batch.ts, batch.px, batch.py
         kern.decide_many(

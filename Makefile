@@ -62,6 +62,8 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[$(EXTRAS),bench]'
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements-nodeps.txt
 	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+	@echo "== the sequence planner against PyVRP given 60 CPU s, per task distribution"
+	$(BIN)/python benchmarks/task_assignment.py --dist uniform,clustered,one_base,many_tasks --anchor-s 60 --anchor-clock cpu
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -50,6 +50,27 @@ ring (fixed-wings, 12 candidates, gain little). What is left per agent-step is a
 Python (the situation objects in, the preview tuples and :class:`Command` out) and half
 the candidates' construction and attraction, which every decision needs.
 
+The batched call in the closed loop (ring of 24 multirotors, process CPU, medians per
+agent-step, load average about 5): the pass over the situations 1.4 µs, the input arrays
+0.3 µs, the kernel 12.6 µs, the previews and commands 9.4 µs, most of it the garbage
+collector's young-generation pass, which started inside the call about every tick (the
+call creates what survives a tick: 22 preview tuples and a :class:`Command` per agent;
+the closed loop keeps the commands). The harness also built one ``Neighbour`` per
+ordered pair (552 a tick), the bulk of that young generation; it now builds one per agent
+and tick, and the collector's share of the batched CPU in this ring fell from 48 to 23 %
+(the ``less GC passes`` row gives the batched figure without those passes; its note the
+collector's share, which the rare full passes of a growing heap dominate). The call's
+fixed cost (stacked profiles, output buffers and constant inputs kept as one object per
+batch of profiles; obstacle tables found by content when a pop-up comes back as a new
+polygon; a batch's joined tables kept) fell from 17.5 to 10.9 µs for one agent far from
+anything. Closed loop before and after these changes, interleaved runs of the two trees
+(3 each, medians, load average 3-7): multirotor ring-24 35-52 -> 23-25 µs, random-16
+27-31 -> 22-24 µs, crossing-6 27-36 -> 25-28 µs; fixed-wing ring-24 31 -> 17-20 µs,
+random-16 21-23 -> 16-19 µs. The pop-up rows stay 3-4x the others: one agent pays a
+whole call (inputs, dispatch, outputs: about 11 µs replayed) and, in the closed loop,
+shapely's reads of a polygon that is new every tick and caches cooled by the harness's
+geometry work between calls.
+
 Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
 (``--quick``: rings of 8 and 16 and the crossings only, and no integrated run).
 """

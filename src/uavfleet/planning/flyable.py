@@ -27,11 +27,12 @@ The procedure
    position- and heading-continuous (every line is tangent to the arcs it meets) and its
    curvature is at most ``1/R`` everywhere. The goal is reached by a straight line (free end
    heading).
-4. *Verification.* Every segment is checked against the **raw** obstacles with shapely:
-   a line must stay ``margin`` away (``dwithin``); an arc is checked as a thin polygon that
-   contains it (between its inscribed chords and the circumscribed polyline, chords within
-   ``check_error_m`` of the arc), so the check is conservative. A candidate that fails is
-   discarded, never repaired by hand.
+4. *Verification.* Every segment is checked against the **raw** obstacles
+   (:mod:`uavfleet.planning._verify`): a line must stay ``margin`` away; an arc is checked
+   as a thin polygon that contains it (between its inscribed chords and the circumscribed
+   polyline, chords within ``check_error_m`` of the arc), so the check is conservative.
+   Compiled loops over the polygons' edges decide, with shapely's ``dwithin`` as their
+   reference. A candidate that fails is discarded, never repaired by hand.
 5. *Fallbacks.* All widths ``e`` and both start turns are tried and the shortest verified
    path is returned (or, with ``exhaustive=False``, the first width that gives one). When
    none verifies, the start is extended by a straight run-out (``R, 2 R, 4 R`` ahead, if
@@ -80,10 +81,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
-import shapely
-from shapely import STRtree
-from shapely.geometry import LineString, Polygon
-from shapely.geometry import Point as ShPoint
+from shapely.geometry import Polygon
 
 from uavfleet.errors import InputError
 from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleMap
@@ -95,6 +93,7 @@ from uavfleet.planning._common import (
     checked_polygon,
     margin_keyword,
 )
+from uavfleet.planning._verify import ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanStatus
 from uavfleet.planning.dubins import (
     TINY,
@@ -114,7 +113,6 @@ from uavfleet.world import Point, UAVSpec
 DEFAULT_EXTRAS = (1.1, 0.5, 0.0, 1.5, 2.5)  # extra inflation widths, in turn radii
 RUN_OUTS = (1.0, 2.0, 4.0)  # straight run-outs tried last, in turn radii
 _MAX_ROUNDING_STEPS = 200
-_TOL = 1e-7  # m: what a check may graze (as the polyline planners' tolerance)
 
 
 class FlyableStatus(StrEnum):
@@ -176,83 +174,6 @@ class _Failures:
     def summary(self) -> str:
         items = sorted(self.reasons.items(), key=lambda kv: (-kv[1], kv[0]))
         return "; ".join(f"{k} ({v}x)" for k, v in items)
-
-
-class Verifier:
-    """Checks lines and arcs against raw obstacle polygons: a geometry is clear when it
-    stays at least ``margin`` (m, less ``tol``) from every polygon. Arcs are checked as a
-    polygon containing them (chords within ``chord_error_m`` of the arc)."""
-
-    def __init__(self, polygons: Sequence[Polygon], margin: float, chord_error_m: float) -> None:
-        self.polygons = tuple(polygons)
-        self.margin = float(margin)
-        self.chord_error_m = float(chord_error_m)
-        self._d = self.margin - _TOL
-        if self._d > 0.0:
-            self._geoms: tuple[object, ...] = self.polygons
-        else:  # no margin: only the interiors are forbidden (touching is allowed)
-            self._geoms = tuple(shapely.buffer(np.array(self.polygons, dtype=object), -_TOL))
-        self._tree = STRtree(list(self._geoms))
-
-    def clear(self, g: object) -> bool:
-        """Whether the shapely geometry ``g`` keeps the margin (m)."""
-        if not self._geoms:
-            return True
-        if self._d > 0.0:
-            hits = self._tree.query(g, predicate="dwithin", distance=self._d)
-        else:
-            hits = self._tree.query(g, predicate="intersects")
-        return len(hits) == 0
-
-    def arc_region(self, arc: Arc) -> list[Polygon]:
-        """Polygons (pieces of at most 90°) that contain ``arc``: between its inscribed
-        chords (radius ``r``) and the circumscribed polyline (radius ``r / cos(δ/2)``)."""
-        step = arc.chord_angle(self.chord_error_m)
-        pieces = max(1, math.ceil(abs(arc.sweep) / (0.5 * math.pi)))
-        out: list[Polygon] = []
-        cx, cy = arc.center
-        for k in range(pieces):
-            a0 = arc.start_angle + arc.sweep * k / pieces
-            sw = arc.sweep / pieces
-            n = max(1, math.ceil(abs(sw) / step))
-            ang = a0 + sw * np.linspace(0.0, 1.0, n + 1)
-            r_out = arc.radius / math.cos(0.5 * abs(sw) / n)
-            outer = np.stack([cx + r_out * np.cos(ang), cy + r_out * np.sin(ang)], axis=1)
-            inner = np.stack(
-                [cx + arc.radius * np.cos(ang[::-1]), cy + arc.radius * np.sin(ang[::-1])], axis=1
-            )
-            out.append(Polygon(np.concatenate([outer, inner])))
-        return out
-
-    def segment_clear(self, seg: Segment) -> bool:
-        if isinstance(seg, Line):
-            if seg.length <= TINY:
-                return self.clear(ShPoint(seg.a))
-            return self.clear(LineString([seg.a, seg.b]))
-        return all(self.clear(p) for p in self.arc_region(seg))
-
-    def first_blocked(self, path: FlyablePath) -> int | None:
-        """Index of the first segment that comes closer than the margin, or None."""
-        for i, seg in enumerate(path.segments):
-            if not self.segment_clear(seg):
-                return i
-        return None
-
-    def clearance(self, path: FlyablePath, chord_m: float = 0.01) -> float:
-        """Least distance (m) from ``path`` (arcs as chords within ``chord_m``) to a polygon."""
-        if not self.polygons:
-            return math.inf
-        pts = path.polyline(chord_m)
-        g: object = LineString(pts) if len(pts) > 1 and path.length > TINY else ShPoint(pts[0])
-        near = self._tree.query_nearest(g, all_matches=False)
-        return float(shapely.distance(g, self.polygons[int(near[0])]))
-
-    def point_clearance(self, p: Point) -> float:
-        if not self.polygons:
-            return math.inf
-        g = ShPoint(p)
-        near = self._tree.query_nearest(g, all_matches=False)
-        return float(shapely.distance(g, self.polygons[int(near[0])]))
 
 
 def _densify(path: Sequence[Point], step: float) -> tuple[np.ndarray, list[int]]:
@@ -387,7 +308,12 @@ class FlyablePlanner:
     (default ``0.002 R``, between 1 mm and 10 cm). ``exhaustive``: try every width and keep
     the shortest verified path (default); ``False`` stops at the first width, in the order
     of ``extras``, that gives one (faster, longer paths: see the benchmark).
+
+    ``verifier_type``: the segment checks' class, the compiled :class:`Verifier` (the
+    shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower).
     """
+
+    verifier_type: type[ShapelyVerifier] = Verifier
 
     def __init__(
         self,
@@ -426,8 +352,10 @@ class FlyablePlanner:
         """The map at the margin (the lower bound's)."""
         return self._base.obstacle_map
 
-    def _make_verifier(self) -> Verifier:
-        return Verifier([self._raw[k] for k in sorted(self._raw)], self.margin, self.check_error_m)
+    def _make_verifier(self) -> ShapelyVerifier:
+        return self.verifier_type(
+            [self._raw[k] for k in sorted(self._raw)], self.margin, self.check_error_m
+        )
 
     def _planner(self, extra: float) -> IntersectionPlanner:
         p = self._planners.get(extra)
@@ -437,7 +365,7 @@ class FlyablePlanner:
         return p
 
     @property
-    def verifier(self) -> Verifier:
+    def verifier(self) -> ShapelyVerifier:
         return self._verifier
 
     def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
@@ -471,9 +399,9 @@ class FlyablePlanner:
         def done(status: FlyableStatus, **kw: object) -> FlyableResult:
             return FlyableResult(status, elapsed_s=time.perf_counter() - t0, **kw)  # type: ignore[arg-type]
 
-        if v.point_clearance(s) < self.margin - _TOL:
+        if not v.point_clear(s):
             return done(FlyableStatus.INVALID_START, reason="start closer than the margin")
-        if v.point_clearance(g) < self.margin - _TOL:
+        if not v.point_clear(g):
             return done(FlyableStatus.INVALID_GOAL, reason="goal closer than the margin")
         lb_res = self._base.plan(s, g)
         lower = lb_res.length if lb_res.ok else math.inf

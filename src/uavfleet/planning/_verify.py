@@ -162,3 +162,28 @@ class Verifier(ShapelyVerifier):
             return True  # a distance is never below a negative threshold
         d = _k.point_distance(float(p[0]), float(p[1]), *self._raw_edges)
         return bool(d > self._d + _k.SLIVER)
+
+
+class FreeScreen:
+    """A quick, one-sided test against the inflated polygons of a polyline planner's map
+    (``local``: its merged inflated polygons in the local frame of ``origin``): a point or
+    segment it calls *clearly free* stays more than ``SLIVER`` away from every one of them,
+    so it is free for the map's index and the planner's blocker too (both test the same
+    polygons eroded by the map's tolerance); anything else is left to those."""
+
+    def __init__(self, local: Sequence[Polygon], origin: Point, local_limit_m: float) -> None:
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.limit = float(local_limit_m)
+        self._edges = _k.edges_of([_rings(g) for g in local])
+        self._empty = len(local) == 0
+
+    def clearly_free(self, *pts: Point) -> bool:
+        """Whether the point (one) or the segment (two) is clearly free; False also when
+        a point lies beyond the map's local range (the planner then says why)."""
+        ox, oy = self.origin
+        q = np.array([(float(p[0]) - ox, float(p[1]) - oy) for p in pts], dtype=np.float64)
+        if not np.all(np.abs(q) <= self.limit):
+            return False
+        if self._empty:
+            return True
+        return not _k.blocked(q[:, 0], q[:, 1], False, _k.SLIVER, *self._edges)

@@ -93,7 +93,7 @@ from uavfleet.planning._common import (
     checked_polygon,
     margin_keyword,
 )
-from uavfleet.planning._verify import ShapelyVerifier, Verifier
+from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanStatus
 from uavfleet.planning.dubins import (
     TINY,
@@ -310,10 +310,13 @@ class FlyablePlanner:
     of ``extras``, that gives one (faster, longer paths: see the benchmark).
 
     ``verifier_type``: the segment checks' class, the compiled :class:`Verifier` (the
-    shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower).
+    shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower);
+    ``quick_screen``: answer the routes at the extra widths that are plainly free (free
+    endpoints, a free straight line) without the polyline planners (the same routes).
     """
 
     verifier_type: type[ShapelyVerifier] = Verifier
+    quick_screen: bool = True  # answer plainly free straight routes without the planners
 
     def __init__(
         self,
@@ -343,6 +346,7 @@ class FlyablePlanner:
         )
         self._raw: dict[str, Polygon] = {oid: base.raw(oid) for oid in base.ids}
         self._planners: dict[float, IntersectionPlanner] = {}
+        self._screens: dict[float, FreeScreen] = {}  # per width, rebuilt after map changes
         self._base = IntersectionPlanner(base)
         self._planners[0.0] = self._base
         self._verifier = self._make_verifier()
@@ -364,6 +368,14 @@ class FlyablePlanner:
             self._planners[extra] = p
         return p
 
+    def _screen(self, extra: float) -> FreeScreen:
+        sc = self._screens.get(extra)
+        if sc is None:
+            m = self._planner(extra).obstacle_map
+            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m)
+            self._screens[extra] = sc
+        return sc
+
     @property
     def verifier(self) -> ShapelyVerifier:
         return self._verifier
@@ -374,6 +386,7 @@ class FlyablePlanner:
         self._raw[oid] = poly
         for p in self._planners.values():
             p.add_obstacle(oid, poly)
+        self._screens.clear()
         self._verifier = self._make_verifier()
 
     def remove_obstacle(self, oid: str) -> None:
@@ -383,6 +396,7 @@ class FlyablePlanner:
         del self._raw[oid]
         for p in self._planners.values():
             p.remove_obstacle(oid)
+        self._screens.clear()
         self._verifier = self._make_verifier()
 
     def plan(self, start: Point, heading_rad: float, goal: Point) -> FlyableResult:
@@ -439,20 +453,31 @@ class FlyablePlanner:
             if not base:
                 failures.add(f"no polyline after run-out {run_out:g}R")
                 continue
+            # widths often give the same route (the straight line, say): its candidates and
+            # their checks are then the ones already made, so they are reused (same outcome)
+            rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
             for extra in self.extras:
                 poly = self._polyline(extra, s1, g, base, failures)
                 if poly is None:
                     continue
                 for direction in (1.0, -1.0):
-                    cand, why = round_polyline(s1, h, poly, self.radius, direction)
-                    if cand is None:
+                    hit = rounded.get((poly, direction))
+                    if hit is None:
+                        cand, why = round_polyline(s1, h, poly, self.radius, direction)
+                        if cand is not None and prefix:
+                            cand = path_from([*prefix, *cand.segments])
+                        hit = rounded[(poly, direction)] = (cand, why)
+                    path, why = hit
+                    if path is None:
                         failures.add(why)
                         continue
-                    path = path_from([*prefix, *cand.segments])
                     count += 1
                     if best is not None and path.length >= best.path.length:
                         continue
-                    blocked = v.first_blocked(path)
+                    blocked = verdicts.get(id(path), -1)
+                    if blocked == -1:
+                        blocked = verdicts[id(path)] = v.first_blocked(path)
                     if blocked is not None:
                         kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
                         failures.add(f"an {kind} cuts the margin")
@@ -495,7 +520,16 @@ class FlyablePlanner:
             return base
         planner = self._planner(extra)
         index = planner.obstacle_map.index
-        if index.is_free(s) and index.is_free(g):
+        # what the planner's own tests would say, sooner where the answer is plain: free
+        # endpoints, and a free straight line, which the planner returns as it is
+        screen = self._screen(extra) if self.quick_screen else None
+
+        def point_free(p: Point) -> bool:
+            return (screen is not None and screen.clearly_free(p)) or index.is_free(p)
+
+        if point_free(s) and point_free(g):
+            if screen is not None and screen.clearly_free(s, g):
+                return (s, g)
             r = planner.plan(s, g)
             if r.ok:
                 return r.path

@@ -35,11 +35,14 @@ JSBSim missions (``--jsbsim-seeds N``, default 4): generated kilometre-scale mis
 polylines and on flyable plans and with JSBSim on flyable plans, in the same run.
 ``--tracking``: each aircraft's cross-track error on plans at its own turn radius (the
 planning reserve's measurement). ``--costs``: the assignment event with and without the
-fixed-wings' flyable costs at 20 UAVs x 200 tasks.
+fixed-wings' flyable costs at 20 UAVs x 200 tasks. ``--plan-cost CASE``: the CPU of one
+flyable plan, on the plans a simulated mission asks for (a case of
+``benchmarks/simulation.py``), the planner as shipped against its shapely reference.
 
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
         [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]
         [--jsbsim-seeds 4] [--jsbsim-uavs 4] [--jsbsim-tasks 6] [--tracking] [--costs]
+        [--plan-cost 50x200x80x10]
 
 Why one script: every table is about the same flyable plans (planner, missions, JSBSim,
 costs) and its figures are only comparable within one run on this loaded machine.
@@ -64,7 +67,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _maps import BenchMap, bench_map
 from uavfleet.planning import IntersectionPlanner
+from uavfleet.planning._verify import ShapelyVerifier
 from uavfleet.planning.flyable import FlyablePlanner, FlyableStatus
+from uavfleet.world import Point
 
 
 def _q(xs: list[float], p: float) -> float:
@@ -512,6 +517,84 @@ def print_tracking(seeds: int = 8) -> None:
         )
 
 
+class _ShapelyChecks(FlyablePlanner):
+    """The planner before its quick paths: shapely segment checks, every route asked of
+    the polyline planners (the reference the tests compare it with)."""
+
+    verifier_type = ShapelyVerifier
+    quick_screen = False
+
+
+def record_plans(name: str) -> list[tuple[dict[str, Any], Point, float, Point]]:
+    """The flyable plans of the simulation case ``name`` (``benchmarks/simulation.py``,
+    seed 1), in order: the planner's map (raw obstacles, margin, radius) at each call and
+    its start, heading and goal."""
+    import simulation
+    from uavfleet import api
+
+    calls: list[tuple[dict[str, Any], Point, float, Point]] = []
+    plan = FlyablePlanner.plan
+
+    def recording(self: FlyablePlanner, start: Point, heading: float, goal: Point) -> Any:
+        key = {"raw": dict(self._raw), "margin": self.margin, "radius": self.radius}
+        calls.append((key, tuple(start), float(heading), tuple(goal)))
+        return plan(self, start, heading, goal)
+
+    FlyablePlanner.plan = recording  # type: ignore[method-assign]
+    try:
+        api.simulate(simulation.case(name), seed=1)
+    finally:
+        FlyablePlanner.plan = plan  # type: ignore[method-assign]
+    return calls
+
+
+def bench_plan_cost(name: str, reps: int = 3) -> None:
+    """Per-plan process CPU of the flyable plans of a simulated mission, replayed on
+    planners warmed by one pass: the shapely reference against the planner as shipped,
+    alternating plan by plan in the same run, every result compared."""
+    calls = record_plans(name)
+    kinds = {"shapely checks, every route asked": _ShapelyChecks, "shipped": FlyablePlanner}
+    planners: dict[tuple[str, int], FlyablePlanner] = {}
+    maps: dict[tuple[str, ...], int] = {}
+
+    def planner(kind: str, key: dict[str, Any]) -> FlyablePlanner:
+        ids = tuple(sorted(key["raw"]))
+        m = maps.setdefault(ids, len(maps))
+        p = planners.get((kind, m))
+        if p is None:
+            p = kinds[kind](key["raw"], margin_m=key["margin"], turn_radius_m=key["radius"])
+            planners[(kind, m)] = p
+        return p
+
+    times: dict[str, list[float]] = {k: [] for k in kinds}
+    differ = 0
+    for rep in range(reps + 1):  # the first pass warms the planners
+        for key, s, h, g in calls:
+            out = []
+            for kind in kinds:
+                p = planner(kind, key)
+                t0 = time.process_time()
+                r = p.plan(s, h, g)
+                if rep:
+                    times[kind].append(time.process_time() - t0)
+                out.append((r.status, r.path, r.length, r.lower_bound, r.clearance_m,
+                            r.variant, r.reason, r.candidates))  # fmt: skip
+            differ += rep == 1 and out[0] != out[1]
+    load = os.getloadavg()[0]
+    print(
+        f"\nFlyable plans of the {name} simulation (seed 1): {len(calls)} plans replayed "
+        f"{reps}x, per-plan process CPU, load average {load:.2f}; results that differ: {differ}"
+    )
+    print("| planner | median ms | mean ms | p95 ms | max ms |")
+    print("|---|---|---|---|---|")
+    for kind, ts in times.items():
+        ms = [1e3 * t for t in ts]
+        print(
+            f"| {kind} | {_q(ms, 50):.2f} | {sum(ms) / len(ms):.2f} | {_q(ms, 95):.2f} "
+            f"| {max(ms):.2f} |"
+        )
+
+
 def bench_costs(uavs: int = 20, tasks: int = 200, obstacles: int = 40, reps: int = 21) -> None:
     """The assignment event with the fixed-wings' flyable costs against plain polyline
     costs, in the same run: a generated map of ``uavs`` fixed-wings and ``tasks`` tasks,
@@ -591,9 +674,18 @@ def main() -> None:
     )
     ap.add_argument("--costs", action="store_true", help="only the assignment-cost table")
     ap.add_argument(
+        "--plan-cost",
+        metavar="CASE",
+        default="",
+        help="only the per-plan CPU table, on the plans of a simulation case (50x200x80x10)",
+    )
+    ap.add_argument(
         "--tracking", action="store_true", help="only the per-aircraft cross-track table"
     )
     args = ap.parse_args()
+    if args.plan_cost:
+        bench_plan_cost(args.plan_cost)
+        return
     if args.costs:
         bench_costs()
         return

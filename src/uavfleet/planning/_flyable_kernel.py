@@ -153,6 +153,32 @@ def blocked(
 
 
 @njit(cache=True)
+def line_blocked(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    lim: float,
+    ex0: Arr,
+    ey0: Arr,
+    ex1: Arr,
+    ey1: Arr,
+    off: IntArr,
+    bb: Arr,
+) -> bool:
+    """:func:`blocked` for the segment ``ab`` (a point when ``a == b``) without arrays."""
+    n = 1 if (ax == bx and ay == by) else 2
+    qx = np.empty(n)
+    qy = np.empty(n)
+    qx[0] = ax
+    qy[0] = ay
+    if n == 2:
+        qx[1] = bx
+        qy[1] = by
+    return blocked(qx, qy, False, lim, ex0, ey0, ex1, ey1, off, bb)
+
+
+@njit(cache=True)
 def arc_blocked(
     cx: float,
     cy: float,

@@ -139,11 +139,12 @@ class Verifier(ShapelyVerifier):
         if not self._geoms:
             return True
         if isinstance(seg, Line):
-            if seg.length <= TINY:
-                q = np.array(seg.a, dtype=np.float64).reshape(1, 2)
-            else:
-                q = np.array((seg.a, seg.b), dtype=np.float64)
-            return not _k.blocked(q[:, 0], q[:, 1], False, self._lim, *self._edges)
+            (ax, ay), (bx, by) = seg.a, seg.b
+            if seg.length <= TINY:  # checked as the point, as the reference does
+                bx, by = ax, ay
+            return not _k.line_blocked(
+                float(ax), float(ay), float(bx), float(by), self._lim, *self._edges
+            )
         cx, cy = seg.center
         step = seg.chord_angle(self.chord_error_m)
         return not _k.arc_blocked(
@@ -177,13 +178,14 @@ class FreeScreen:
         self._edges = _k.edges_of([_rings(g) for g in local])
         self._empty = len(local) == 0
 
-    def clearly_free(self, *pts: Point) -> bool:
-        """Whether the point (one) or the segment (two) is clearly free; False also when
+    def clearly_free(self, a: Point, b: Point | None = None) -> bool:
+        """Whether the point ``a`` (or the segment ``ab``) is clearly free; False also when
         a point lies beyond the map's local range (the planner then says why)."""
         ox, oy = self.origin
-        q = np.array([(float(p[0]) - ox, float(p[1]) - oy) for p in pts], dtype=np.float64)
-        if not np.all(np.abs(q) <= self.limit):
+        ax, ay = float(a[0]) - ox, float(a[1]) - oy
+        bx, by = (ax, ay) if b is None else (float(b[0]) - ox, float(b[1]) - oy)
+        if not max(abs(ax), abs(ay), abs(bx), abs(by)) <= self.limit:
             return False
         if self._empty:
             return True
-        return not _k.blocked(q[:, 0], q[:, 1], False, _k.SLIVER, *self._edges)
+        return not _k.line_blocked(ax, ay, bx, by, _k.SLIVER, *self._edges)

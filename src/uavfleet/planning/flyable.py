@@ -92,9 +92,10 @@ from uavfleet.planning._common import (
     as_point,
     checked_polygon,
     margin_keyword,
+    polyline_length,
 )
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
-from uavfleet.planning.base import PlanStatus
+from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
     TINY,
     Arc,
@@ -417,7 +418,7 @@ class FlyablePlanner:
             return done(FlyableStatus.INVALID_START, reason="start closer than the margin")
         if not v.point_clear(g):
             return done(FlyableStatus.INVALID_GOAL, reason="goal closer than the margin")
-        lb_res = self._base.plan(s, g)
+        lb_res = self._base_plan(s, g)
         lower = lb_res.length if lb_res.ok else math.inf
         if lb_res.status is PlanStatus.NO_PATH:
             return done(
@@ -449,7 +450,7 @@ class FlyablePlanner:
                     failures.add(f"run-out {run_out:g}R blocked")
                     continue
                 prefix = [pre]
-            base = lb_res.path if run_out == 0.0 else self._base.plan(s1, g).path
+            base = lb_res.path if run_out == 0.0 else self._base_plan(s1, g).path
             if not base:
                 failures.add(f"no polyline after run-out {run_out:g}R")
                 continue
@@ -507,6 +508,16 @@ class FlyablePlanner:
             variant=best.variant,
             candidates=count,
         )
+
+    def _base_plan(self, s: Point, g: Point) -> PlanResult:
+        """The polyline planner's answer at the margin, without asking it where the
+        straight line is plainly free (what it returns then: the line, its length taken
+        in its local frame)."""
+        if self.quick_screen and self._screen(0.0).clearly_free(s, g):
+            m = self._base.obstacle_map
+            local = (m.to_local(s, "start"), m.to_local(g, "goal"))
+            return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
+        return self._base.plan(s, g)
 
     def _polyline(
         self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures

@@ -93,3 +93,16 @@ def test_screen_is_one_sided(seed: int, grow: float) -> None:
             r = planner.plan(a, b)
             assert r.ok and r.path == (a, b), (a, b)
     assert saw_free or n > 15
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 100_000), chord=st.sampled_from([0.001, 0.01, 0.5]))
+def test_polyline_array_is_the_polyline(seed: int, chord: float) -> None:
+    obs, radius, margin, qs, _ = _case(seed, queries=3)
+    planner = FlyablePlanner(obs, margin_m=margin, turn_radius_m=radius)
+    for s, h, g in qs:
+        r = planner.plan(s, h, g)
+        if r.path is not None:
+            a = np.asarray(r.path.polyline(chord), dtype=np.float64)
+            b = r.path.polyline_array(chord)
+            assert a.shape == b.shape and np.array_equal(a, b)

@@ -92,8 +92,10 @@ class ShapelyVerifier:
         """Least distance (m) from ``path`` (arcs as chords within ``chord_m``) to a polygon."""
         if not self.polygons:
             return math.inf
-        pts = path.polyline(chord_m)
-        g: object = LineString(pts) if len(pts) > 1 and path.length > TINY else ShPoint(pts[0])
+        pts = path.polyline_array(chord_m)
+        g: object = (
+            shapely.linestrings(pts) if len(pts) > 1 and path.length > TINY else ShPoint(pts[0])
+        )
         near = self._tree.query_nearest(g, all_matches=False)
         return float(shapely.distance(g, self.polygons[int(near[0])]))
 

@@ -313,6 +313,18 @@ class FlyablePath:
                 out.append(g.end)
         return tuple(out)
 
+    def polyline_array(self, max_error_m: float = 0.01) -> FloatArray:
+        """:meth:`polyline` as an ``(n, 2)`` array (the same floats), built without the
+        per-point tuples."""
+        parts: list[FloatArray] = [np.asarray([self.start], dtype=np.float64)]
+        for g in self.segments:
+            if isinstance(g, Arc):
+                n = max(1, math.ceil(abs(g.sweep) / g.chord_angle(max_error_m)))
+                parts.append(g.points_at(np.linspace(0.0, g.length, n + 1)[1:]))
+            else:
+                parts.append(np.asarray([g.end], dtype=np.float64))
+        return np.concatenate(parts)
+
     def joints(self) -> list[tuple[float, float]]:
         """At each junction between consecutive segments: the position gap (m) and the
         heading jump (rad, wrapped) (both 0 on a tangent-continuous path)."""

@@ -106,3 +106,29 @@ def test_polyline_array_is_the_polyline(seed: int, chord: float) -> None:
             a = np.asarray(r.path.polyline(chord), dtype=np.float64)
             b = r.path.polyline_array(chord)
             assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def _densify_loop(path, step):
+    """The samples of ``_densify`` one by one (its former loop)."""
+    pts, seg = [path[0]], [0]
+    for k in range(len(path) - 1):
+        a, b = path[k], path[k + 1]
+        n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step))
+        for m in range(1, n + 1):
+            f = m / n
+            pts.append((a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])))
+            seg.append(k if m < n else k + 1)
+    return np.asarray(pts, dtype=np.float64), seg
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    path=st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=2, max_size=8),
+    step=st.sampled_from([0.3, 1.0, 57.0, 1e5]),
+)
+def test_densify_gives_the_loops_samples(path, step) -> None:
+    from uavfleet.planning.flyable import _densify
+
+    a, sa = _densify(path, step)
+    b, sb = _densify_loop(path, step)
+    assert np.array_equal(a, b) and sa == sb

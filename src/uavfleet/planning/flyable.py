@@ -180,16 +180,18 @@ class _Failures:
 def _densify(path: Sequence[Point], step: float) -> tuple[np.ndarray, list[int]]:
     """Points along the polyline ``path`` (m) at most ``step`` (m) apart, vertices
     included, and for each point the index of the polyline segment it lies on."""
-    pts: list[Point] = [path[0]]
+    xs: list[np.ndarray] = [np.array([path[0][0]])]
+    ys: list[np.ndarray] = [np.array([path[0][1]])]
     seg: list[int] = [0]
     for k in range(len(path) - 1):
         a, b = path[k], path[k + 1]
         n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step))
-        for m in range(1, n + 1):
-            f = m / n
-            pts.append((a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])))
-            seg.append(k if m < n else k + 1)
-    return np.asarray(pts, dtype=np.float64), seg
+        f = np.arange(1, n + 1) / n  # m / n, as floats: the same values one by one
+        xs.append(a[0] + f * (b[0] - a[0]))
+        ys.append(a[1] + f * (b[1] - a[1]))
+        seg.extend([k] * (n - 1))
+        seg.append(k + 1)
+    return np.stack([np.concatenate(xs), np.concatenate(ys)], axis=1), seg
 
 
 def round_polyline(

@@ -27,11 +27,12 @@ The procedure
    position- and heading-continuous (every line is tangent to the arcs it meets) and its
    curvature is at most ``1/R`` everywhere. The goal is reached by a straight line (free end
    heading).
-4. *Verification.* Every segment is checked against the **raw** obstacles with shapely:
-   a line must stay ``margin`` away (``dwithin``); an arc is checked as a thin polygon that
-   contains it (between its inscribed chords and the circumscribed polyline, chords within
-   ``check_error_m`` of the arc), so the check is conservative. A candidate that fails is
-   discarded, never repaired by hand.
+4. *Verification.* Every segment is checked against the **raw** obstacles
+   (:mod:`uavfleet.planning._verify`): a line must stay ``margin`` away; an arc is checked
+   as a thin polygon that contains it (between its inscribed chords and the circumscribed
+   polyline, chords within ``check_error_m`` of the arc), so the check is conservative.
+   Compiled loops over the polygons' edges decide, with shapely's ``dwithin`` as their
+   reference. A candidate that fails is discarded, never repaired by hand.
 5. *Fallbacks.* All widths ``e`` and both start turns are tried and the shortest verified
    path is returned (or, with ``exhaustive=False``, the first width that gives one). When
    none verifies, the start is extended by a straight run-out (``R, 2 R, 4 R`` ahead, if
@@ -80,10 +81,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
-import shapely
-from shapely import STRtree
-from shapely.geometry import LineString, Polygon
-from shapely.geometry import Point as ShPoint
+from shapely.geometry import Polygon
 
 from uavfleet.errors import InputError
 from uavfleet.geometry import DEFAULT_MARGIN_M, ObstacleMap
@@ -94,8 +92,10 @@ from uavfleet.planning._common import (
     as_point,
     checked_polygon,
     margin_keyword,
+    polyline_length,
 )
-from uavfleet.planning.base import PlanStatus
+from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
+from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
     TINY,
     Arc,
@@ -114,7 +114,6 @@ from uavfleet.world import Point, UAVSpec
 DEFAULT_EXTRAS = (1.1, 0.5, 0.0, 1.5, 2.5)  # extra inflation widths, in turn radii
 RUN_OUTS = (1.0, 2.0, 4.0)  # straight run-outs tried last, in turn radii
 _MAX_ROUNDING_STEPS = 200
-_TOL = 1e-7  # m: what a check may graze (as the polyline planners' tolerance)
 
 
 class FlyableStatus(StrEnum):
@@ -178,96 +177,21 @@ class _Failures:
         return "; ".join(f"{k} ({v}x)" for k, v in items)
 
 
-class Verifier:
-    """Checks lines and arcs against raw obstacle polygons: a geometry is clear when it
-    stays at least ``margin`` (m, less ``tol``) from every polygon. Arcs are checked as a
-    polygon containing them (chords within ``chord_error_m`` of the arc)."""
-
-    def __init__(self, polygons: Sequence[Polygon], margin: float, chord_error_m: float) -> None:
-        self.polygons = tuple(polygons)
-        self.margin = float(margin)
-        self.chord_error_m = float(chord_error_m)
-        self._d = self.margin - _TOL
-        if self._d > 0.0:
-            self._geoms: tuple[object, ...] = self.polygons
-        else:  # no margin: only the interiors are forbidden (touching is allowed)
-            self._geoms = tuple(shapely.buffer(np.array(self.polygons, dtype=object), -_TOL))
-        self._tree = STRtree(list(self._geoms))
-
-    def clear(self, g: object) -> bool:
-        """Whether the shapely geometry ``g`` keeps the margin (m)."""
-        if not self._geoms:
-            return True
-        if self._d > 0.0:
-            hits = self._tree.query(g, predicate="dwithin", distance=self._d)
-        else:
-            hits = self._tree.query(g, predicate="intersects")
-        return len(hits) == 0
-
-    def arc_region(self, arc: Arc) -> list[Polygon]:
-        """Polygons (pieces of at most 90°) that contain ``arc``: between its inscribed
-        chords (radius ``r``) and the circumscribed polyline (radius ``r / cos(δ/2)``)."""
-        step = arc.chord_angle(self.chord_error_m)
-        pieces = max(1, math.ceil(abs(arc.sweep) / (0.5 * math.pi)))
-        out: list[Polygon] = []
-        cx, cy = arc.center
-        for k in range(pieces):
-            a0 = arc.start_angle + arc.sweep * k / pieces
-            sw = arc.sweep / pieces
-            n = max(1, math.ceil(abs(sw) / step))
-            ang = a0 + sw * np.linspace(0.0, 1.0, n + 1)
-            r_out = arc.radius / math.cos(0.5 * abs(sw) / n)
-            outer = np.stack([cx + r_out * np.cos(ang), cy + r_out * np.sin(ang)], axis=1)
-            inner = np.stack(
-                [cx + arc.radius * np.cos(ang[::-1]), cy + arc.radius * np.sin(ang[::-1])], axis=1
-            )
-            out.append(Polygon(np.concatenate([outer, inner])))
-        return out
-
-    def segment_clear(self, seg: Segment) -> bool:
-        if isinstance(seg, Line):
-            if seg.length <= TINY:
-                return self.clear(ShPoint(seg.a))
-            return self.clear(LineString([seg.a, seg.b]))
-        return all(self.clear(p) for p in self.arc_region(seg))
-
-    def first_blocked(self, path: FlyablePath) -> int | None:
-        """Index of the first segment that comes closer than the margin, or None."""
-        for i, seg in enumerate(path.segments):
-            if not self.segment_clear(seg):
-                return i
-        return None
-
-    def clearance(self, path: FlyablePath, chord_m: float = 0.01) -> float:
-        """Least distance (m) from ``path`` (arcs as chords within ``chord_m``) to a polygon."""
-        if not self.polygons:
-            return math.inf
-        pts = path.polyline(chord_m)
-        g: object = LineString(pts) if len(pts) > 1 and path.length > TINY else ShPoint(pts[0])
-        near = self._tree.query_nearest(g, all_matches=False)
-        return float(shapely.distance(g, self.polygons[int(near[0])]))
-
-    def point_clearance(self, p: Point) -> float:
-        if not self.polygons:
-            return math.inf
-        g = ShPoint(p)
-        near = self._tree.query_nearest(g, all_matches=False)
-        return float(shapely.distance(g, self.polygons[int(near[0])]))
-
-
 def _densify(path: Sequence[Point], step: float) -> tuple[np.ndarray, list[int]]:
     """Points along the polyline ``path`` (m) at most ``step`` (m) apart, vertices
     included, and for each point the index of the polyline segment it lies on."""
-    pts: list[Point] = [path[0]]
+    xs: list[np.ndarray] = [np.array([path[0][0]])]
+    ys: list[np.ndarray] = [np.array([path[0][1]])]
     seg: list[int] = [0]
     for k in range(len(path) - 1):
         a, b = path[k], path[k + 1]
         n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step))
-        for m in range(1, n + 1):
-            f = m / n
-            pts.append((a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])))
-            seg.append(k if m < n else k + 1)
-    return np.asarray(pts, dtype=np.float64), seg
+        f = np.arange(1, n + 1) / n  # m / n, as floats: the same values one by one
+        xs.append(a[0] + f * (b[0] - a[0]))
+        ys.append(a[1] + f * (b[1] - a[1]))
+        seg.extend([k] * (n - 1))
+        seg.append(k + 1)
+    return np.stack([np.concatenate(xs), np.concatenate(ys)], axis=1), seg
 
 
 def round_polyline(
@@ -387,7 +311,15 @@ class FlyablePlanner:
     (default ``0.002 R``, between 1 mm and 10 cm). ``exhaustive``: try every width and keep
     the shortest verified path (default); ``False`` stops at the first width, in the order
     of ``extras``, that gives one (faster, longer paths: see the benchmark).
+
+    ``verifier_type``: the segment checks' class, the compiled :class:`Verifier` (the
+    shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower);
+    ``quick_screen``: answer the routes at the extra widths that are plainly free (free
+    endpoints, a free straight line) without the polyline planners (the same routes).
     """
+
+    verifier_type: type[ShapelyVerifier] = Verifier
+    quick_screen: bool = True  # answer plainly free straight routes without the planners
 
     def __init__(
         self,
@@ -417,6 +349,7 @@ class FlyablePlanner:
         )
         self._raw: dict[str, Polygon] = {oid: base.raw(oid) for oid in base.ids}
         self._planners: dict[float, IntersectionPlanner] = {}
+        self._screens: dict[float, FreeScreen] = {}  # per width, rebuilt after map changes
         self._base = IntersectionPlanner(base)
         self._planners[0.0] = self._base
         self._verifier = self._make_verifier()
@@ -426,8 +359,10 @@ class FlyablePlanner:
         """The map at the margin (the lower bound's)."""
         return self._base.obstacle_map
 
-    def _make_verifier(self) -> Verifier:
-        return Verifier([self._raw[k] for k in sorted(self._raw)], self.margin, self.check_error_m)
+    def _make_verifier(self) -> ShapelyVerifier:
+        return self.verifier_type(
+            [self._raw[k] for k in sorted(self._raw)], self.margin, self.check_error_m
+        )
 
     def _planner(self, extra: float) -> IntersectionPlanner:
         p = self._planners.get(extra)
@@ -436,8 +371,16 @@ class FlyablePlanner:
             self._planners[extra] = p
         return p
 
+    def _screen(self, extra: float) -> FreeScreen:
+        sc = self._screens.get(extra)
+        if sc is None:
+            m = self._planner(extra).obstacle_map
+            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m)
+            self._screens[extra] = sc
+        return sc
+
     @property
-    def verifier(self) -> Verifier:
+    def verifier(self) -> ShapelyVerifier:
         return self._verifier
 
     def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
@@ -446,6 +389,7 @@ class FlyablePlanner:
         self._raw[oid] = poly
         for p in self._planners.values():
             p.add_obstacle(oid, poly)
+        self._screens.clear()
         self._verifier = self._make_verifier()
 
     def remove_obstacle(self, oid: str) -> None:
@@ -455,6 +399,7 @@ class FlyablePlanner:
         del self._raw[oid]
         for p in self._planners.values():
             p.remove_obstacle(oid)
+        self._screens.clear()
         self._verifier = self._make_verifier()
 
     def plan(self, start: Point, heading_rad: float, goal: Point) -> FlyableResult:
@@ -471,11 +416,11 @@ class FlyablePlanner:
         def done(status: FlyableStatus, **kw: object) -> FlyableResult:
             return FlyableResult(status, elapsed_s=time.perf_counter() - t0, **kw)  # type: ignore[arg-type]
 
-        if v.point_clearance(s) < self.margin - _TOL:
+        if not v.point_clear(s):
             return done(FlyableStatus.INVALID_START, reason="start closer than the margin")
-        if v.point_clearance(g) < self.margin - _TOL:
+        if not v.point_clear(g):
             return done(FlyableStatus.INVALID_GOAL, reason="goal closer than the margin")
-        lb_res = self._base.plan(s, g)
+        lb_res = self._base_plan(s, g)
         lower = lb_res.length if lb_res.ok else math.inf
         if lb_res.status is PlanStatus.NO_PATH:
             return done(
@@ -507,24 +452,35 @@ class FlyablePlanner:
                     failures.add(f"run-out {run_out:g}R blocked")
                     continue
                 prefix = [pre]
-            base = lb_res.path if run_out == 0.0 else self._base.plan(s1, g).path
+            base = lb_res.path if run_out == 0.0 else self._base_plan(s1, g).path
             if not base:
                 failures.add(f"no polyline after run-out {run_out:g}R")
                 continue
+            # widths often give the same route (the straight line, say): its candidates and
+            # their checks are then the ones already made, so they are reused (same outcome)
+            rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
             for extra in self.extras:
                 poly = self._polyline(extra, s1, g, base, failures)
                 if poly is None:
                     continue
                 for direction in (1.0, -1.0):
-                    cand, why = round_polyline(s1, h, poly, self.radius, direction)
-                    if cand is None:
+                    hit = rounded.get((poly, direction))
+                    if hit is None:
+                        cand, why = round_polyline(s1, h, poly, self.radius, direction)
+                        if cand is not None and prefix:
+                            cand = path_from([*prefix, *cand.segments])
+                        hit = rounded[(poly, direction)] = (cand, why)
+                    path, why = hit
+                    if path is None:
                         failures.add(why)
                         continue
-                    path = path_from([*prefix, *cand.segments])
                     count += 1
                     if best is not None and path.length >= best.path.length:
                         continue
-                    blocked = v.first_blocked(path)
+                    blocked = verdicts.get(id(path), -1)
+                    if blocked == -1:
+                        blocked = verdicts[id(path)] = v.first_blocked(path)
                     if blocked is not None:
                         kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
                         failures.add(f"an {kind} cuts the margin")
@@ -555,6 +511,16 @@ class FlyablePlanner:
             candidates=count,
         )
 
+    def _base_plan(self, s: Point, g: Point) -> PlanResult:
+        """The polyline planner's answer at the margin, without asking it where the
+        straight line is plainly free (what it returns then: the line, its length taken
+        in its local frame)."""
+        if self.quick_screen and self._screen(0.0).clearly_free(s, g):
+            m = self._base.obstacle_map
+            local = (m.to_local(s, "start"), m.to_local(g, "goal"))
+            return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
+        return self._base.plan(s, g)
+
     def _polyline(
         self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures
     ) -> tuple[Point, ...] | None:
@@ -567,7 +533,16 @@ class FlyablePlanner:
             return base
         planner = self._planner(extra)
         index = planner.obstacle_map.index
-        if index.is_free(s) and index.is_free(g):
+        # what the planner's own tests would say, sooner where the answer is plain: free
+        # endpoints, and a free straight line, which the planner returns as it is
+        screen = self._screen(extra) if self.quick_screen else None
+
+        def point_free(p: Point) -> bool:
+            return (screen is not None and screen.clearly_free(p)) or index.is_free(p)
+
+        if point_free(s) and point_free(g):
+            if screen is not None and screen.clearly_free(s, g):
+                return (s, g)
             r = planner.plan(s, g)
             if r.ok:
                 return r.path

@@ -96,7 +96,7 @@ class Flight:
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
-        self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
+        self._close: dict[float, list[bool]] = {}  # this tick's "anyone closer than r", by r
         self._watch = watch_m(scenario, [u.spec for u in uavs.values()], disturbances)
         self._tracked = FirstCommands()  # this tick's tracker commands, computed together
 
@@ -364,10 +364,28 @@ class Flight:
         if len(fleet) <= _LOOP_UP_TO:
             p = fleet[i].position
             return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
-        close = self._close.get(r)
-        if close is None:  # every pair once per tick, not a fleet's row per UAV
-            close = self._close[r] = self._close_pairs(self._seen_xy, r)
-        return self._anyone_within(i, fleet, self._seen_xy, r, close[i])
+        crowded = self._close.get(r)
+        if crowded is None:  # the whole fleet once per tick and distance
+            crowded = self._close[r] = self._crowded_all(fleet, self._seen_xy, r)
+        return crowded[i]
+
+    @staticmethod
+    def _crowded_all(seen: Sequence[_Placed], xy: np.ndarray, r: float) -> list[bool]:
+        """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
+        :func:`~uavfleet.sim.state.dist` says: numpy's nearest other decides all but the
+        UAVs whose nearest is about ``r`` (numpy's and math's hypot differ by an ulp at
+        most), which are measured again the loop's way."""
+        d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
+        np.fill_diagonal(d, np.inf)
+        lo = d.min(axis=1)
+        above = r * (1.0 + 1e-9) + 1e-9
+        below = r * (1.0 - 1e-9) - 1e-9
+        out: list[bool] = (lo < below).tolist()
+        for i in np.flatnonzero((lo >= below) & (lo < above)).tolist():
+            p = seen[i].position
+            cand = np.flatnonzero(d[i] < above).tolist()
+            out[i] = any(dist(seen[j].position, p) < r for j in cand if j != i)
+        return out
 
     @staticmethod
     def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:

@@ -152,6 +152,10 @@ class Knowledge:
         shared (or sensing is off), else only the UAVs that sensed it themselves."""
         return tr.known and (self.cfg.share_detections or not self.cfg.sensing or uid in tr.seen_by)
 
+    def knows_all(self, tr: PopUpTrack) -> bool:
+        """Whether every UAV knows ``tr`` (:meth:`knows` for any of them)."""
+        return tr.known and (self.cfg.share_detections or not self.cfg.sensing)
+
     def views(self, t: float) -> list[tuple[PopUpTrack, ObstacleView]]:
         """Pop-ups known so far, at their position at ``t``, as the avoider sees them."""
         return [

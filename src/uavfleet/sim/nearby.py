@@ -102,14 +102,40 @@ class Nearby:
                 self._query(alive, need, pos, reach, static)
         if not views:
             return static
+        # each known pop-up's distance to every UAV in one GEOS call (the floats of one
+        # ``polygon.distance(Point(p))`` per UAV), then per UAV the ones it knows within reach
+        pts = shapely.points(np.array(pos, dtype=np.float64).reshape(-1, 2))
+        ids = [u.id for u in alive]
+        cols: list[tuple[ObstacleView, list[bool] | None, list[float]]] = []
+        for tr, v in views:
+            everyone = self.knowledge.knows_all(tr)
+            who = None if everyone else [self.knowledge.knows(uid, tr) for uid in ids]
+            if everyone or any(who or ()):
+                cols.append((v, who, shapely.distance(v.polygon, pts).tolist()))
+        out = []
+        for i in range(len(alive)):
+            ri = reach[i]
+            extra = tuple(v for v, who, d in cols if (who is None or who[i]) and d[i] <= ri)
+            out.append(static[i] + extra if extra else static[i])
+        return out
+
+    def near_one_by_one(
+        self,
+        alive: Sequence[UAVRecord],
+        states: Mapping[str, UAVState],
+        views: Sequence[tuple[PopUpTrack, ObstacleView]],
+    ) -> list[tuple[ObstacleView, ...]]:
+        """:meth:`near`'s pop-ups the obvious way (one distance per UAV and known pop-up),
+        after its static obstacles: the oracle the tests hold :meth:`near` to."""
+        av = self.scenario.avoidance
+        pad, inf_m, margin = max(av.horizon_s, 2.0), av.influence_m, self.scenario.margin_m
+        static = Nearby.near(self, alive, states, ())  # the static ones, as near finds them
         out = []
         for i, u in enumerate(alive):
+            reach = states[u.id].speed_mps * pad + inf_m + margin
             known = [v for tr, v in views if self.knowledge.knows(u.id, tr)]
-            if not known:
-                out.append(static[i])
-                continue
             p = Point(states[u.id].position)
-            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach[i]))
+            out.append(static[i] + tuple(v for v in known if v.polygon.distance(p) <= reach))
         return out
 
     def _query(

@@ -197,24 +197,56 @@ class SafetyMonitor:
                         close[u][self._ids[o]] = d
         out = []
         blocked_set = set(blocked.tolist())
+        gaps, reach = self._popup_gaps(pb, pa, popups)
+        # a UAV with no breach going on and nothing within the limit has no margin event
+        # to begin or end: its (empty or far) distances are not handed on
+        breaching = {k[0] for k in self._breaching} if self._breaching else set()
+        pids = list(popups.items())
         for i, uid in enumerate(uids):
             bi = (float(pb[i, 0]), float(pb[i, 1]))
             if i in blocked_set:
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
                 for j in self._raw.blocking(ai, bi):
                     out += self._intrusion(t, uid, self._ids[j], bi)
-            if popups:
-                ai = (float(pa[i, 0]), float(pa[i, 1]))
-                seg = LineString([ai, bi]) if ai != bi else Point(bi)
-                end = Point(bi)
-                for pid, shape in popups.items():
-                    d = float(shape.distance(end))
-                    self.min_clearance_m = min(self.min_clearance_m, d)
-                    out += self._popup(t, uid, pid, shape, seg, bi)
+            if pids:
+                row, near = gaps[i], reach[i]
+                seg: BaseGeometry | None = None
+                for k, (pid, shape) in enumerate(pids):
+                    d = row[k]
                     close[i][pid] = d
-            if self.margin_m > 0 and (close[i] or self._breaching):
+                    if near[k]:  # the segment may enter it: measured the per-UAV way
+                        if seg is None:
+                            ai = (float(pa[i, 0]), float(pa[i, 1]))
+                            seg = LineString([ai, bi]) if ai != bi else Point(bi)
+                        out += self._popup(t, uid, pid, shape, seg, bi)
+                    elif self._intruding:  # farther than the segment is long: out of it
+                        self._intruding.discard((uid, pid))
+            if self.margin_m > 0 and close[i]:
+                if uid in breaching or min(close[i].values()) < limit:
+                    out += self._margin_events(t, uid, bi, close[i])
+            elif self.margin_m > 0 and uid in breaching:
                 out += self._margin_events(t, uid, bi, close[i])
         return out
+
+    def _popup_gaps(
+        self,
+        pb: npt.NDArray[np.float64],
+        pa: npt.NDArray[np.float64],
+        popups: Mapping[str, Polygon],
+    ) -> tuple[list[list[float]], list[list[bool]]]:
+        """Per UAV and pop-up (in ``popups``' order), the distance (m) of the segment's end
+        ``pb[i]`` to the pop-up (GEOS, one call per pop-up: the per-UAV calls' floats), and
+        whether the swept segment from ``pa[i]`` may reach it (the distance is 1-Lipschitz:
+        an end farther from it than the segment is long, plus ``_LIPSCHITZ_SLACK_M``, keeps
+        the whole segment out). Lowers the minimum clearance by the nearest of them."""
+        if not popups:
+            return [], []
+        pts = shapely.points(pb)
+        cols = np.stack([shapely.distance(shape, pts) for shape in popups.values()], axis=1)
+        length = np.hypot(pb[:, 0] - pa[:, 0], pb[:, 1] - pa[:, 1])
+        reach = cols <= (length + _LIPSCHITZ_SLACK_M)[:, None]
+        self.min_clearance_m = min(self.min_clearance_m, float(cols.min()))
+        return cols.tolist(), reach.tolist()
 
     def raw_clearances(self, xy: npt.ArrayLike) -> npt.NDArray[np.float64] | None:
         """Each point's (``(n, 2)``, m) distance (m, 0 inside) to each raw obstacle, in the

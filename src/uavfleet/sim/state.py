@@ -40,10 +40,12 @@ class UAVRecord:
     loiter_distance_m: float = 0.0  # flown holding (no task, or waiting for a plan)
     completed: list[str] = field(default_factory=list)
     believed: UAVState | None = None  # its navigation solution now (None: it is the truth)
+    id: str = field(init=False, repr=False, compare=False)
+    """The vehicle's id (its spec's), read a thousand times a tick at 50 UAVs: a plain
+    attribute, not a property (the spec of a record does not change)."""
 
-    @property
-    def id(self) -> str:
-        return self.spec.id
+    def __post_init__(self) -> None:
+        self.id = self.spec.id
 
     def nav_state(self) -> UAVState:
         """The state the UAV's own decisions use: what it believes of itself with

@@ -1,4 +1,4 @@
-"""The fleet tick's whole-fleet screens against their per-UAV oracles: the closeness test
+"""The fleet tick's whole-fleet screens and its vehicle step against their per-UAV oracles: the closeness test
 (numpy's nearest other, the band about the distance measured again), the pop-ups near each
 UAV (one GEOS call per pop-up) and the safety monitor's pop-up measurements (a distance
 bound decides the segments that cannot reach a pop-up), on random fleets and in runs."""
@@ -6,6 +6,7 @@ bound decides the segments that cannot reach a pop-up), on random fleets and in 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,8 @@ from uavfleet.sim import flight, nearby
 from uavfleet.sim.flight import Flight
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import dist
+from uavfleet.vehicles.kinematics import step, step_many
+from uavfleet.world import Command, UAVSpec, UAVState, VehicleKind
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -129,3 +132,45 @@ def test_popups_near_each_uav_are_what_one_distance_per_uav_finds(
     monkeypatch.setattr(flight, "Nearby", Checking)
     api.simulate(s, seed=1)
     assert seen["ticks"] > 100 and seen["near"] > 0
+
+
+def _bits(s: UAVState) -> tuple[object, ...]:
+    """A state's fields with each float as its bits (tells -0.0 from 0.0)."""
+    return (
+        s.id,
+        s.t_s.hex(),
+        s.position[0].hex(),
+        s.position[1].hex(),
+        s.heading_rad.hex(),
+        s.speed_mps.hex(),
+        s.alive,
+    )
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_fleet_step_is_each_vehicle_step_to_the_bit(seed: int) -> None:
+    """The fleet's vectorised step (its tail in arrays: positions, wrapped headings, speeds
+    floored at 0) gives each vehicle's own :func:`step` bit for bit, with headings about the
+    wrap at ±pi, speeds stopping at 0 and turns that land on the wrap exactly."""
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        n = int(rng.integers(1, 70))
+        specs, states, cmds = [], [], []
+        for i in range(n):
+            fixed = rng.random() < 0.5
+            kind = VehicleKind.FIXED_WING if fixed else VehicleKind.MULTIROTOR
+            top = float(rng.uniform(1, 30))
+            lim = math.radians(float(rng.choice([40, 90, 180])))
+            specs.append(UAVSpec(f"u{i}", (0.0, 0.0), 0.0, top, kind, lim, 2.0))
+            h = float(rng.choice([math.pi - 1e-12, -math.pi, math.pi, rng.uniform(-4, 4)]))
+            v = float(rng.choice([0.0, top, 1e-3, rng.uniform(0, top)]))
+            pos = tuple(rng.uniform(-1e4, 1e4, 2).tolist())
+            states.append(
+                UAVState(f"u{i}", float(rng.uniform(0, 99)), pos, h, v, rng.random() > 0.03)
+            )
+            w = float(rng.choice([0.0, -0.0, 1e-5, rng.normal(0, 1), 10.0, -10.0]))
+            cmds.append(Command(w, float(rng.choice([0.0, -1.0, top, rng.uniform(-1, 2 * top)]))))
+        dt = float(rng.choice([0.05, 0.1, 0.25]))
+        got = step_many(specs, states, cmds, dt)
+        want = [step(sp, s, c, dt) for sp, s, c in zip(specs, states, cmds, strict=True)]
+        assert [_bits(s) for s in got] == [_bits(s) for s in want]

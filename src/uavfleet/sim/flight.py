@@ -117,7 +117,9 @@ class Flight:
         if not alive:
             return
         d = self.disturbances
-        truth = {u.id: u.driver.state() for u in alive}
+        ids = [u.id for u in alive]
+        truth_list = [u.driver.state() for u in alive]
+        truth = dict(zip(ids, truth_list, strict=True))
         if d.wind is not None:
             d.set_winds(dt, {u.id: u.driver for u in alive})
         # decisions use what each UAV believes of itself, the measurements the truth (the
@@ -171,25 +173,19 @@ class Flight:
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
         moved = apply_orders([u.driver for u in alive], cmds, targets, t, dt)
-        new_states = {u.id: st for u, st in zip(alive, moved, strict=True)}
         t1 = t + dt
         d.advance_navigation(dt)
         self.update_beliefs()
         believed = {u.id: u.nav_state() for u in alive}
-        for u in alive:
-            a, b = truth[u.id].position, new_states[u.id].position
+        before = [st.position for st in truth_list]
+        after = [st.position for st in moved]
+        for u, a, b in zip(alive, before, after, strict=True):
             if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
-                u.loiter_distance_m += dist(a, b)
+                u.loiter_distance_m += math.hypot(a[0] - b[0], a[1] - b[1])  # dist(a, b)
             else:
-                u.distance_m += dist(a, b)
-        self.events += self.safety.flown_many(
-            t1,
-            [u.id for u in alive],
-            [truth[u.id].position for u in alive],
-            [new_states[u.id].position for u in alive],
-            self.knowledge.shapes(t1),
-        )
-        self._check_separation(t1, alive, new_states)
+                u.distance_m += math.hypot(a[0] - b[0], a[1] - b[1])
+        self.events += self.safety.flown_many(t1, ids, before, after, self.knowledge.shapes(t1))
+        self._check_separation(t1, dict(zip(ids, after, strict=True)))
         self.tasking.check_tasks(t1, alive, states, believed)
         self.tasking.check_progress(t1, alive, believed)
 
@@ -471,15 +467,14 @@ class Flight:
         for u in alive:
             p = states[u.id].position
             self._check_safety(t, u, p, p)
-        self._check_separation(t, alive, states)
+        self._check_separation(t, {u.id: states[u.id].position for u in alive})
 
     def _check_safety(self, t: float, u: UAVRecord, a: XY, b: XY) -> None:
         self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
 
-    def _check_separation(
-        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
-    ) -> None:
-        self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
+    def _check_separation(self, t: float, positions: Mapping[str, XY]) -> None:
+        """Every pair of the live UAVs at ``positions`` (id -> m, in visiting order)."""
+        self.events += self.safety.separation(t, positions)
 
 
 def _driver_allowance(u: UAVRecord) -> float:

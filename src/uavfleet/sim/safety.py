@@ -81,6 +81,8 @@ class SafetyMonitor:
         self._anchors: dict[str, tuple[float, float, float]] = {}
         """Per UAV, a point (m) where :meth:`flown_many` measured its clearance (m) to the
         static obstacles: a lower bound of it nearby (see there)."""
+        self._triu: tuple[int, npt.NDArray[np.intp], npt.NDArray[np.intp]] | None = None
+        """The pair indices of the last fleet size :meth:`separation` screened."""
         self.min_separation_m = math.inf
         self.min_clearance_m = math.inf
         self.intrusions = 0
@@ -349,7 +351,10 @@ class SafetyMonitor:
         # near or below the limit, those in a loss) are measured again with math.hypot, so
         # the outcome is exactly the loop's
         pts = np.array([positions[u] for u in ids], dtype=np.float64)
-        ia, ib = np.triu_indices(len(ids), 1)
+        pairs = self._triu
+        if pairs is None or pairs[0] != len(ids):  # the fleet's size changes rarely
+            pairs = self._triu = (len(ids), *np.triu_indices(len(ids), 1))
+        _, ia, ib = pairs
         d = np.hypot(pts[ia, 0] - pts[ib, 0], pts[ia, 1] - pts[ib, 1])
         lo = float(d.min())
         check = (d <= lo * (1.0 + _SCREEN_REL) + _SCREEN_ABS) | (

@@ -166,11 +166,11 @@ def step_many(
     fixed, top, lim, acc = _spec_columns(specs)
     cols = np.array(
         [
-            (s.speed_mps, s.heading_rad, c.turn_rate_rad_s, c.speed_mps)
+            (s.speed_mps, s.heading_rad, c.turn_rate_rad_s, c.speed_mps, *s.position)
             for s, c in zip(states, commands, strict=True)
         ],
         dtype=np.float64,
-    ).reshape(n, 4)
+    ).reshape(n, 6)
     cols = cols.T.copy()  # each column contiguous, as the arrays built one by one were
     v0 = np.where(fixed, top, cols[0])
     turn, speed = cols[2], cols[3]
@@ -180,24 +180,20 @@ def step_many(
         a = np.where(fixed, 0.0, np.clip((target - v0) / dt_s, -acc, acc))
     dx, dy = displacement(cols[1], v0, a, w, np.full(n, dt_s))
     v1 = v0 + a * dt_s
-    out = []
-    for i, (s, ddx, ddy, wi, vi) in enumerate(
-        zip(states, dx.tolist(), dy.tolist(), w.tolist(), v1.tolist(), strict=True)
-    ):
-        if not s.alive:
-            out.append(step(specs[i], s, commands[i], dt_s))
-            continue
-        x, y = s.position
-        out.append(
-            UAVState(
-                id=s.id,
-                t_s=s.t_s + dt_s,
-                position=(x + ddx, y + ddy),
-                heading_rad=wrap_angle(s.heading_rad + wi * dt_s),
-                speed_mps=max(0.0, vi),
-                alive=True,
-            )
-        )
+    # the per-vehicle tail in arrays, element by element the same floating-point operations:
+    # position plus displacement, wrap_angle's (h + pi) % 2 pi - pi (numpy's remainder is
+    # Python's float one), and max(0, v) as "v if v > 0 else 0"
+    x1 = (cols[4] + dx).tolist()
+    y1 = (cols[5] + dy).tolist()
+    h1 = (((cols[1] + w * dt_s) + math.pi) % (2.0 * math.pi) - math.pi).tolist()
+    v1l = np.where(v1 > 0.0, v1, 0.0).tolist()
+    t1 = [s.t_s + dt_s for s in states]
+    out = [
+        UAVState(s.id, t1[i], (x1[i], y1[i]), h1[i], v1l[i], True)
+        if s.alive
+        else step(specs[i], s, commands[i], dt_s)
+        for i, s in enumerate(states)
+    ]
     return out
 
 

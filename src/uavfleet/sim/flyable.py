@@ -77,7 +77,7 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath
-from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
+from uavfleet.planning.flyable import FlyablePlanner, FlyableResult, Verifier
 from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
@@ -153,6 +153,26 @@ def tracking_spec(spec: UAVSpec) -> UAVSpec:
     return replace(spec, max_turn_rate_rad_s=max(rate, spec.max_turn_rate_rad_s))
 
 
+def surely_clear(v: Verifier, arc: Arc) -> bool:
+    """Whether the verifier ``v`` certainly finds ``arc`` clear, from one distance: the
+    polygons it checks an arc as (:meth:`Verifier.arc_region`) lie within
+    ``radius / cos(step / 2)`` of the centre (``step`` the arc's chord angle, at most
+    10 degrees), so with the nearest obstacle farther from the centre than that plus the
+    margin (and a slack far above GEOS' rounding), none comes within the margin. False
+    decides nothing (the verifier is asked)."""
+    if not v.polygons:
+        return True
+    if v.margin <= _SURE_MIN_MARGIN_M:  # below it, the verifier checks shrunk polygons
+        return False
+    bound = arc.radius / math.cos(0.5 * arc.chord_angle(v.chord_error_m))
+    return v.point_clearance(arc.center) > (bound + v.margin) * (1.0 + 1e-9) + 1e-6
+
+
+_SURE_MIN_MARGIN_M = 1e-3
+"""The least margin (m) at which :func:`surely_clear` screens (far above the verifier's
+graze tolerance, below which it checks polygons shrunk by it)."""
+
+
 class FlyablePlans:
     """One :class:`FlyablePlanner` per turn radius (m) over the run's known obstacles
     (``obstacles``: id -> raw polygon, m) with ``margin_m`` (m); pop-ups join every planner
@@ -215,7 +235,7 @@ class FlyablePlans:
                 cy = position[1] + side * r * math.cos(heading_rad)
                 a0 = math.atan2(position[1] - cy, position[0] - cx)
                 arc = Arc((cx, cy), r, a0, side * 2.0 * math.pi)
-                if v.segment_clear(arc):
+                if surely_clear(v, arc) or v.segment_clear(arc):
                     return FlyablePath((arc,))
         return None
 

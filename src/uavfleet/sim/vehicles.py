@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Protocol, cast
 
 from uavfleet.world import Command, Dynamics, Origin, Point, UAVSpec, UAVState, VehicleKind
 
@@ -175,6 +175,12 @@ def apply_orders(
     orders = [c for c in commands if c is not None]
     assert len(orders) == len(drivers)
     plain = [i for i, d in enumerate(drivers) if type(d) is SimulatedVehicle]
+    if len(plain) == len(drivers) > 1:  # a fleet of plain vehicles: one step, no lookups
+        sims = cast(Sequence[SimulatedVehicle], drivers)
+        moved = step_many([sv.spec for sv in sims], [sv._state for sv in sims], orders, dt_s)
+        for sv, st in zip(sims, moved, strict=True):
+            sv._state = st  # what its apply would have set
+        return moved
     stepped: dict[int, UAVState] = {}
     if len(plain) > 1:
         got = step_many(

@@ -132,6 +132,22 @@ nearby obstacles 145 -> 114, task completion 159 -> 100; the assignment events a
 40 % of the run together), and the events (a quarter): the fixed cost around them is now
 about a fifth of the run.
 
+At 50 UAVs x 200 tasks x 80 obstacles x 10 pop-ups (``--where``, 600 ticks, median of 5,
+both trees one after the other at load about 4.8 on 2 cores), µs of CPU per tick before ->
+after the whole-fleet screens (the safety monitor's pop-up tests decided by a distance
+bound from one GEOS call per pop-up, the pop-ups near each UAV likewise, the closeness
+test one numpy nearest-other per tick, holding circles cleared by one distance when no
+obstacle is near the ring, the vehicle step's tail in arrays, the tick's states as lists;
+same runs bit for bit): the tick 6495 -> 4927 (130 -> 99 µs per UAV), safety 886 -> 356,
+separation 264 -> 123, nearby obstacles 372 -> 240, task completion (with its holding
+circles) 377 -> 226, holding circles 715 -> 590, vehicle steps 527 -> 442; untouched
+pieces moved by up to 10 % between the runs (the avoider batch 766 -> 691, the fleet's
+tracker batch 728 -> 651, sensing 297 -> 300). What is left per UAV is spread thin: the
+fleet tracker's packing and new followers (about 13 µs per follower), the avoider's
+situations and the potential field's Python around its compiled call (about 14 µs per
+UAV), the holding circles' verifier where an obstacle is near the ring, the vehicle
+state objects, and the tick's loop itself.
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

@@ -1,6 +1,7 @@
-"""The holding circle's distance screen (:func:`uavfleet.sim.flyable.surely_clear`) against
-the verifier it stands in for: it never calls a circle clear that the verifier refuses,
-so the holding circles chosen are the verifier's own, on random maps and poses."""
+"""The holding circle's distance screens (:func:`uavfleet.sim.flyable.surely_clear`,
+:func:`~uavfleet.sim.flyable.surely_blocked`) against the verifier they stand in for:
+neither overrules it, so the holding circles chosen are the verifier's own, on random
+maps and poses."""
 
 from __future__ import annotations
 
@@ -11,7 +12,13 @@ import pytest
 from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath
-from uavfleet.sim.flyable import HOLD_RADII, FlyablePlans, planning_reserve_m, surely_clear
+from uavfleet.sim.flyable import (
+    HOLD_RADII,
+    FlyablePlans,
+    planning_reserve_m,
+    surely_blocked,
+    surely_clear,
+)
 from uavfleet.world import UAVSpec
 
 
@@ -45,7 +52,7 @@ def test_holding_circles_screened_by_distance_are_the_verifiers(seed: int) -> No
     margin = float(rng.choice([0.0, 0.5, 3.0]))
     plans = FlyablePlans(obstacles, margin)
     v = plans.planner(r0, planning_reserve_m(spec)).verifier
-    sure = found = refused = 0
+    sure = found = refused = blocked = 0
     for _ in range(150):
         p = (float(rng.uniform(0, field)), float(rng.uniform(0, field)))
         h = float(rng.uniform(-math.pi, math.pi))
@@ -57,8 +64,11 @@ def test_holding_circles_screened_by_distance_are_the_verifiers(seed: int) -> No
             arc = Arc(p, k * r0, h, float(rng.choice([-1.0, 1.0])) * 2.0 * math.pi)
             if surely_clear(v, arc):
                 sure += 1
-                assert v.segment_clear(arc)
+                assert v.segment_clear(arc) and not surely_blocked(v, arc)
             elif not v.segment_clear(arc):
                 refused += 1
+                blocked += surely_blocked(v, arc)
+            else:  # the screen never refuses a circle the verifier finds clear
+                assert not surely_blocked(v, arc)
     assert found and refused  # both outcomes met
-    assert margin <= 1e-3 or sure  # the screen decided some circles
+    assert margin <= 1e-3 or (sure and blocked)  # the screens decided some circles

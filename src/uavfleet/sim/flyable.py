@@ -168,6 +168,21 @@ def surely_clear(v: Verifier, arc: Arc) -> bool:
     return v.point_clearance(arc.center) > (bound + v.margin) * (1.0 + 1e-9) + 1e-6
 
 
+def surely_blocked(v: Verifier, arc: Arc) -> bool:
+    """Whether the verifier ``v`` certainly refuses the full circle ``arc``, from one
+    distance: with ``rho`` the distance of its centre to the nearest obstacle, the circle
+    passes within ``|rho - radius|`` of it (the circle's point towards the obstacle's
+    nearest point), and the polygons the verifier checks contain the circle; nearer than
+    the margin (less a slack far above GEOS' rounding), it is refused. False decides
+    nothing."""
+    if not v.polygons or v.margin <= _SURE_MIN_MARGIN_M:
+        return False
+    if abs(abs(arc.sweep) - 2.0 * math.pi) > 1e-12:  # not a full circle: the bound needs one
+        return False
+    gap = abs(v.point_clearance(arc.center) - arc.radius)
+    return gap < v.margin - 1e-6 - 1e-9 * arc.radius
+
+
 _SURE_MIN_MARGIN_M = 1e-3
 """The least margin (m) at which :func:`surely_clear` screens (far above the verifier's
 graze tolerance, below which it checks polygons shrunk by it)."""
@@ -235,7 +250,9 @@ class FlyablePlans:
                 cy = position[1] + side * r * math.cos(heading_rad)
                 a0 = math.atan2(position[1] - cy, position[0] - cx)
                 arc = Arc((cx, cy), r, a0, side * 2.0 * math.pi)
-                if surely_clear(v, arc) or v.segment_clear(arc):
+                if surely_clear(v, arc):
+                    return FlyablePath((arc,))
+                if not surely_blocked(v, arc) and v.segment_clear(arc):
                     return FlyablePath((arc,))
         return None
 

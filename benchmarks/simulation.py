@@ -146,7 +146,11 @@ tracker batch 728 -> 651, sensing 297 -> 300). What is left per UAV is spread th
 fleet tracker's packing and new followers (about 13 µs per follower), the avoider's
 situations and the potential field's Python around its compiled call (about 14 µs per
 UAV), the holding circles' verifier where an obstacle is near the ring, the vehicle
-state objects, and the tick's loop itself.
+state objects, and the tick's loop itself. At 200 UAVs x 400 tasks (200 ticks, median of
+3, load about 5): the tick 35434 -> 28290 µs (177 -> 141 µs per UAV), task completion
+2224 -> 1077, vehicle steps 2105 -> 1438, separation 1352 -> 943, the arc tracker with
+its replans 5826 -> 4427; the avoider batch (8 ms, not changed here) is now its largest
+piece.
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row

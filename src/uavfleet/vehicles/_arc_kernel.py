@@ -168,6 +168,12 @@ def _project(segs, off, px, py, s_min, s_max):
             mid = g[4] + 0.5 * g[5]
             rel = _wrap(ang - mid) * g[8]
             u = (rel + 0.5 * abs(g[5])) * g[3]
+            if not (lo <= u <= hi):  # a full turn: its start and its end are the same point
+                c = 2.0 * math.pi * g[3]
+                if lo <= u - c <= hi:
+                    u -= c
+                elif lo <= u + c <= hi:
+                    u += c
         u = _pmin(_pmax(u, lo), hi)
         qx, qy, _ = _seg_pose(g, u)
         d = py_hypot(px - qx, py - qy)

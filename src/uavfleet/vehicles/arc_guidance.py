@@ -61,6 +61,12 @@ def project(path: FlyablePath, p: Point, s_min: float, s_max: float) -> Projecti
                 u = 0.0
         else:
             u = _arc_local(g, p)
+            if not lo <= u <= hi:  # a full turn: its start and its end are the same point
+                c = 2.0 * math.pi * g.radius
+                if lo <= u - c <= hi:
+                    u -= c
+                elif lo <= u + c <= hi:
+                    u += c
         u = min(max(u, lo), hi)
         qx, qy, _ = g.pose(u)
         d = math.hypot(p[0] - qx, p[1] - qy)

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
-from uavfleet.planning.dubins import Arc, FlyablePath
+from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.sim.flyable import (
     HOLD_RADII,
+    HOLD_RUNOUTS,
     FlyablePlans,
     planning_reserve_m,
     surely_blocked,
@@ -34,6 +35,19 @@ def _hold_by_verifier(plans: FlyablePlans, spec: UAVSpec, p: tuple[float, float]
             arc = Arc((cx, cy), r, math.atan2(p[1] - cy, p[0] - cx), side * 2.0 * math.pi)
             if v.segment_clear(arc):
                 return FlyablePath((arc,))
+    for d in HOLD_RUNOUTS:  # every run-out length (the shipped one stops at the first blocked)
+        end = (p[0] + d * r0 * math.cos(h), p[1] + d * r0 * math.sin(h))
+        run = Line((float(p[0]), float(p[1])), end)
+        if not v.segment_clear(run):
+            continue
+        for k in HOLD_RADII:
+            r = k * r0
+            for side in (1.0, -1.0):
+                cx = end[0] - side * r * math.sin(h)
+                cy = end[1] + side * r * math.cos(h)
+                arc = Arc((cx, cy), r, math.atan2(end[1] - cy, end[0] - cx), side * 2.0 * math.pi)
+                if v.segment_clear(arc):
+                    return FlyablePath((run, arc))
     return None
 
 

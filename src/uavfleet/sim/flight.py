@@ -28,6 +28,7 @@ import numpy as np
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
+from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
 from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge
@@ -254,8 +255,9 @@ class Flight:
                 return self._fly_vertices(u, s, near, dt)
             f, nominal, off_m = u.hold.command(u.spec, s, dt)
             off = False
-        elif f.done:
-            f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
+        elif f.done:  # the circle again (without the run-out it may have started with)
+            lap = f.path if len(f.path.segments) == 1 else FlyablePath(f.path.segments[-1:])
+            f, nominal, off_m = ArcFollower.start(lap, u.spec).command(u.spec, s, dt)
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 

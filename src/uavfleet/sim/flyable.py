@@ -51,7 +51,8 @@ planners keep beyond the margin.
 Holding (no task, or waiting for a plan): a fixed-wing with flyable plans circles on a
 verified circle tangent to its pose (:meth:`FlyablePlans.hold`: 1.5, 1.25 or 1 turn radii,
 left or right, the first that keeps the margin), flown by the tracker like a plan; where
-no such circle is clear it loiters as before (a left circle of 1.5 turn radii, steered by
+none is clear, such a circle after a clear straight run-out of 1, 2 or 4 turn radii; where
+none of those is clear either it loiters as before (a left circle of 1.5 turn radii, steered by
 the avoider near obstacles).
 
 Where no flyable plan exists from the pose (``cannot_round``; a start inside the margin
@@ -76,7 +77,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from shapely.geometry import Polygon
 
-from uavfleet.planning.dubins import Arc, FlyablePath
+from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult, Verifier
 from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.vehicles import _arc_kernel as _kernel
@@ -93,6 +94,9 @@ turn radius of the arcs (at most 5 cm): a faithful drawing, a few dozen points a
 
 
 HOLD_RADII = (1.5, 1.25, 1.0)
+HOLD_RUNOUTS = (1.0, 2.0, 4.0)
+"""Straight run-outs (turn radii) tried before a holding circle when none is clear from the
+pose (:meth:`FlyablePlans.hold`)."""
 """Radii of the holding circles tried (turn radii): the loiter's 1.5 first."""
 
 
@@ -240,7 +244,9 @@ class FlyablePlans:
         """A holding circle for ``spec`` from the pose (m, rad): the first of the circles
         tangent to it (radius ``HOLD_RADII`` turn radii, to the left, then to the right)
         that keeps the margin (plus :func:`planning_reserve_m`) from every known obstacle
-        (checked like the planner's arcs), as one full turn; None when none does."""
+        (checked like the planner's arcs), as one full turn; where none does, a clear
+        straight run-out (``HOLD_RUNOUTS``) and the first such circle at its end (the path's
+        last segment is the circle); None when none does."""
         r0 = spec.min_turn_radius_m
         v = self.planner(r0, planning_reserve_m(spec)).verifier
         for k in HOLD_RADII:
@@ -254,6 +260,23 @@ class FlyablePlans:
                     return FlyablePath((arc,))
                 if not surely_blocked(v, arc) and v.segment_clear(arc):
                     return FlyablePath((arc,))
+        # none from the pose: straight on first (a clear run-out of ``HOLD_RUNOUTS`` turn
+        # radii), then the circles tangent at its end
+        c, sn = math.cos(heading_rad), math.sin(heading_rad)
+        for d in HOLD_RUNOUTS:
+            end = (position[0] + d * r0 * c, position[1] + d * r0 * sn)
+            run = Line((float(position[0]), float(position[1])), end)
+            if not v.segment_clear(run):
+                break  # a longer run-out crosses the same obstacle
+            for k in HOLD_RADII:
+                r = k * r0
+                for side in (1.0, -1.0):
+                    cx, cy = end[0] - side * r * sn, end[1] + side * r * c
+                    arc = Arc((cx, cy), r, math.atan2(end[1] - cy, end[0] - cx), side * 2 * math.pi)
+                    if surely_clear(v, arc) or (
+                        not surely_blocked(v, arc) and v.segment_clear(arc)
+                    ):
+                        return FlyablePath((run, arc))
         return None
 
     def plan(

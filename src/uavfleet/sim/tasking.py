@@ -76,7 +76,7 @@ def start_loiter(u: UAVRecord, plans: FlyablePlans | None = None) -> None:
         circle = plans.hold(u.spec, s.position, s.heading_rad)
         if circle is not None:
             u.hold = ArcFollower.start(circle, u.spec)
-            u.loiter_center = circle.segments[0].center  # type: ignore[union-attr]
+            u.loiter_center = circle.segments[-1].center  # type: ignore[union-attr]
             return
     from uavfleet.vehicles.kinematics import loiter_radius
 

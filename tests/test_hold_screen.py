@@ -1,5 +1,5 @@
-"""The holding circle's distance screens (:func:`uavfleet.sim.flyable.surely_clear`,
-:func:`~uavfleet.sim.flyable.surely_blocked`) against the verifier they stand in for:
+"""The holding circle's distance screens (:func:`uavfleet.sim.hold_screen.surely_clear`,
+:func:`~uavfleet.sim.hold_screen.surely_blocked`) against the verifier they stand in for:
 neither overrules it, so the holding circles chosen are the verifier's own, on random
 maps and poses."""
 

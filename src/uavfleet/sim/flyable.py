@@ -78,8 +78,9 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
-from uavfleet.planning.flyable import FlyablePlanner, FlyableResult, Verifier
+from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
 from uavfleet.planning.wind import wind_bound_mps
+from uavfleet.sim.hold_screen import surely_blocked, surely_clear
 from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
 from uavfleet.vehicles.arc_guidance import ArcTracker
@@ -155,41 +156,6 @@ def tracking_spec(spec: UAVSpec) -> UAVSpec:
         return spec
     rate = _aircraft.turn_rate_rad_s(spec.speed_mps, _aircraft.BANK_AUTHORITY_DEG)
     return replace(spec, max_turn_rate_rad_s=max(rate, spec.max_turn_rate_rad_s))
-
-
-def surely_clear(v: Verifier, arc: Arc) -> bool:
-    """Whether the verifier ``v`` certainly finds ``arc`` clear, from one distance: the
-    polygons it checks an arc as (:meth:`Verifier.arc_region`) lie within
-    ``radius / cos(step / 2)`` of the centre (``step`` the arc's chord angle, at most
-    10 degrees), so with the nearest obstacle farther from the centre than that plus the
-    margin (and a slack far above GEOS' rounding), none comes within the margin. False
-    decides nothing (the verifier is asked)."""
-    if not v.polygons:
-        return True
-    if v.margin <= _SURE_MIN_MARGIN_M:  # below it, the verifier checks shrunk polygons
-        return False
-    bound = arc.radius / math.cos(0.5 * arc.chord_angle(v.chord_error_m))
-    return v.point_clearance(arc.center) > (bound + v.margin) * (1.0 + 1e-9) + 1e-6
-
-
-def surely_blocked(v: Verifier, arc: Arc) -> bool:
-    """Whether the verifier ``v`` certainly refuses the full circle ``arc``, from one
-    distance: with ``rho`` the distance of its centre to the nearest obstacle, the circle
-    passes within ``|rho - radius|`` of it (the circle's point towards the obstacle's
-    nearest point), and the polygons the verifier checks contain the circle; nearer than
-    the margin (less a slack far above GEOS' rounding), it is refused. False decides
-    nothing."""
-    if not v.polygons or v.margin <= _SURE_MIN_MARGIN_M:
-        return False
-    if abs(abs(arc.sweep) - 2.0 * math.pi) > 1e-12:  # not a full circle: the bound needs one
-        return False
-    gap = abs(v.point_clearance(arc.center) - arc.radius)
-    return gap < v.margin - 1e-6 - 1e-9 * arc.radius
-
-
-_SURE_MIN_MARGIN_M = 1e-3
-"""The least margin (m) at which :func:`surely_clear` screens (far above the verifier's
-graze tolerance, below which it checks polygons shrunk by it)."""
 
 
 class FlyablePlans:

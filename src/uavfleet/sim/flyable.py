@@ -77,8 +77,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from shapely.geometry import Polygon
 
+from uavfleet.planning._verify import ShapelyVerifier
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
-from uavfleet.planning.flyable import FlyablePlanner, FlyableResult, Verifier
+from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
 from uavfleet.planning.wind import wind_bound_mps
 from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
@@ -157,9 +158,9 @@ def tracking_spec(spec: UAVSpec) -> UAVSpec:
     return replace(spec, max_turn_rate_rad_s=max(rate, spec.max_turn_rate_rad_s))
 
 
-def surely_clear(v: Verifier, arc: Arc) -> bool:
+def surely_clear(v: ShapelyVerifier, arc: Arc) -> bool:
     """Whether the verifier ``v`` certainly finds ``arc`` clear, from one distance: the
-    polygons it checks an arc as (:meth:`Verifier.arc_region`) lie within
+    polygons it checks an arc as (:meth:`~uavfleet.planning._verify.ShapelyVerifier.arc_region`) lie within
     ``radius / cos(step / 2)`` of the centre (``step`` the arc's chord angle, at most
     10 degrees), so with the nearest obstacle farther from the centre than that plus the
     margin (and a slack far above GEOS' rounding), none comes within the margin. False
@@ -172,7 +173,7 @@ def surely_clear(v: Verifier, arc: Arc) -> bool:
     return v.point_clearance(arc.center) > (bound + v.margin) * (1.0 + 1e-9) + 1e-6
 
 
-def surely_blocked(v: Verifier, arc: Arc) -> bool:
+def surely_blocked(v: ShapelyVerifier, arc: Arc) -> bool:
     """Whether the verifier ``v`` certainly refuses the full circle ``arc``, from one
     distance: with ``rho`` the distance of its centre to the nearest obstacle, the circle
     passes within ``|rho - radius|`` of it (the circle's point towards the obstacle's

@@ -638,35 +638,51 @@ def via_trees(
 
     Lazy and exact: a row takes its best candidate not known to be blocked and
     segment-tests it (once per point and candidate, remembered for its other rows), until
-    the best is free; so only the few segments near each optimum are tested. Returns the
-    answers (flat like ``rows``) and the last segment-test tick used."""
+    the best is free; so only the few segments near each optimum are tested. A candidate
+    found blocked leaves the point's packed list, so the rows after it scan only the rest
+    (about 70 % of the candidates are blocked on the generated maps). Returns the answers
+    (flat like ``rows``) and the last segment-test tick used."""
     out = np.full(len(rows), np.inf)
+    width = 0
+    for k in range(len(px)):
+        width = max(width, at[k + 1] - at[k])
+    # the point's candidates not known to be blocked, packed: their index, vertex id and
+    # distance; a blocked one is swapped out, so later scans skip it (the minimum over
+    # the rest is the same number whichever of equal values a scan meets first)
+    live = np.empty(width, dtype=np.int64)
+    lv = np.empty(width, dtype=np.int64)
+    ld = np.empty(width)
+    state = np.zeros(width, dtype=np.int8)  # 0 untested, 1 free
     for k in range(len(px)):
         c0, c1 = at[k], at[k + 1]
-        kc = c1 - c0
-        if kc == 0:
+        nl = c1 - c0
+        if nl == 0:
             continue
-        state = np.zeros(kc, dtype=np.int8)  # 0 untested, 1 free, -1 blocked
+        for c in range(nl):
+            live[c] = c
+            lv[c] = cand[c0 + c]
+            ld[c] = dc[c0 + c]
+            state[c] = 0
         for q in range(rat[k], rat[k + 1]):
-            r = rows[q]
+            tr = trees[rows[q]]
             while True:
-                best = -1
+                bp = -1
                 bv = math.inf
-                for c in range(kc):
-                    if state[c] >= 0:
-                        v = trees[r, cand[c0 + c]] + dc[c0 + c]
-                        if v < bv:
-                            bv = v
-                            best = c
-                if best < 0:
+                for p in range(nl):
+                    v = tr[lv[p]] + ld[p]
+                    if v < bv:
+                        bv = v
+                        bp = p
+                if bp < 0:
                     break
-                if state[best] == 0:
+                c = live[bp]
+                if state[c] == 0:
                     tick += 1
-                    hit = seg_blocked(
+                    if seg_blocked(
                         px[k],
                         py[k],
-                        cx[c0 + best],
-                        cy[c0 + best],
+                        cx[c0 + c],
+                        cy[c0 + c],
                         ax,
                         ay,
                         bx,
@@ -680,11 +696,13 @@ def via_trees(
                         items,
                         stamp,
                         tick,
-                    )
-                    state[best] = -1 if hit else 1
-                if state[best] == 1:
-                    out[q] = bv
-                    break
+                    ):
+                        nl -= 1
+                        live[bp], lv[bp], ld[bp] = live[nl], lv[nl], ld[nl]
+                        continue
+                    state[c] = 1
+                out[q] = bv
+                break
     return out, tick
 
 

@@ -41,6 +41,12 @@ class EuclideanCosts:
         diff = a[:, None, :] - b[None, :, :]
         return np.asarray(np.hypot(diff[..., 0], diff[..., 1]), dtype=np.float64)
 
+    def costs_masked(
+        self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
+    ) -> FloatMatrix:
+        """:meth:`costs` (every pair: they cost next to nothing); ``mask`` is ignored."""
+        return self.costs(origins, destinations)
+
     def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
         """The straight segment from ``origin`` to ``destination``."""
         return (origin, destination)
@@ -86,6 +92,7 @@ class PlannerCosts:
         self._rows: OrderedDict[Point, FloatMatrix] = OrderedDict()
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
+        self._trees_only = True  # every length kept since the map changed came from trees
 
     def _check_version(self) -> None:
         v = self.planner.obstacle_map.version
@@ -93,6 +100,10 @@ class PlannerCosts:
             self._cols.clear()
             self._rows.clear()
             self._version = v
+            self._trees_only = True
+
+    def _searched(self) -> int:
+        return int(getattr(self.planner, "searched_pairs", 0))
 
     def _col(self, d: Point) -> int:
         c = self._cols.get(d)
@@ -128,11 +139,65 @@ class PlannerCosts:
             md_idx = list(dict.fromkeys(int(j) for j in np.flatnonzero(unknown.any(axis=0))))
             md = [dest[j] for j in md_idx]
             self.queries += 1
+            before = self._searched()
             got = np.asarray(self.planner.lengths(mo, md), dtype=np.float64)
+            if self._searched() != before:
+                self._trees_only = False
             md_cols = cols[md_idx]
             for a, o in enumerate(mo):
                 self._row(o)[md_cols] = got[a]
             for r in np.flatnonzero(unknown.any(axis=1)):
+                out[r] = self._rows[orig[r]][cols]
+        while len(self._rows) > self.max_origins:
+            self._rows.popitem(last=False)
+        return out
+
+    def costs_masked(
+        self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
+    ) -> FloatMatrix:
+        """:meth:`costs` for the pairs where ``mask[i, j]`` (the other entries are
+        whatever the cache holds, NaN where it holds nothing): only the missing asked pairs
+        go to the planner (``planner.lengths_masked``), so an assignment that needs a few
+        pairs per UAV pays for those. The same numbers as :meth:`costs` gives them.
+
+        It answers as :meth:`costs` (every pair) when the planner cannot answer pairs, or
+        some length kept since the map last changed came from a per-pair search rather
+        than the trees (the whole matrix's query would give those pairs the trees'
+        numbers, which may differ from the search's in the last bits)."""
+        self._check_version()
+        ask_pairs = getattr(self.planner, "lengths_masked", None)
+        if ask_pairs is None or not self._trees_only:
+            return self.costs(origins, destinations)
+        orig = [(float(x), float(y)) for x, y in origins]
+        dest = [(float(x), float(y)) for x, y in destinations]
+        want = np.asarray(mask, dtype=bool).reshape(len(orig), len(dest))
+        cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
+        out = np.empty((len(orig), len(dest)), dtype=np.float64)
+        for i, o in enumerate(orig):
+            out[i] = self._row(o)[cols]
+        unknown = np.isnan(out) & want
+        if unknown.any():
+            rows = np.flatnonzero(unknown.any(axis=1))
+            md_idx = np.flatnonzero(unknown.any(axis=0))
+            # one row per distinct origin point, asking what any of its rows asks
+            first: dict[Point, int] = {}
+            for r in rows.tolist():
+                first.setdefault(orig[r], len(first))
+            mo = list(first)
+            sub = np.zeros((len(mo), len(md_idx)), dtype=bool)
+            for r in rows.tolist():
+                sub[first[orig[r]]] |= unknown[r, md_idx]
+            got = ask_pairs(mo, [dest[j] for j in md_idx.tolist()], sub)
+            if got is None:  # not in use yet: the whole matrix decides it
+                return self.costs(origins, destinations)
+            self.queries += 1
+            got = np.asarray(got, dtype=np.float64)
+            md_cols = cols[md_idx]
+            for a, o in enumerate(mo):
+                row = self._row(o)
+                hit = sub[a]
+                row[md_cols[hit]] = got[a, hit]
+            for r in rows.tolist():
                 out[r] = self._rows[orig[r]][cols]
         while len(self._rows) > self.max_origins:
             self._rows.popitem(last=False)

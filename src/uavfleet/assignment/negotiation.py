@@ -38,6 +38,7 @@ matching that takes the cheapest remaining feasible ``(cost, uav id, task id)`` 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -51,8 +52,8 @@ from uavfleet.assignment.base import (
     AssignmentProblem,
     CostOracle,
 )
-from uavfleet.assignment.costs import cost_matrix
-from uavfleet.assignment.labels import CostsInput, Label
+from uavfleet.assignment.costs import character_costs, cost_matrix
+from uavfleet.assignment.labels import CostsInput, Label, label_key
 from uavfleet.assignment.labels import normalise as _normalise
 
 if TYPE_CHECKING:
@@ -265,6 +266,88 @@ def negotiate_counts(
     )
 
 
+LAZY_CHUNK = 8
+"""Pairs an agent asks for at once in :func:`negotiate_lazy` (doubled at every ask)."""
+_LB_REL, _LB_ABS = 1e-9, 1e-6
+"""The straight distance is shrunk by this much (relative, m) to bound path lengths
+that are sums of segments from below whatever their rounding."""
+
+
+def negotiate_lazy(
+    problem: AssignmentProblem, oracle: CostOracle, chunk: int = LAZY_CHUNK
+) -> NegotiationResult | None:
+    """:func:`negotiate_counts` of Eq. 1 for ``problem`` (what ``cost_matrix`` gives it),
+    asking ``oracle`` only for the pairs the exchanges need: the same outcome, costs and
+    counts. None (ask the whole matrix) when the oracle cannot answer pairs
+    (``costs_masked``) or ``w_d`` is negative.
+
+    Why it is the same: ``oracle.costs_masked`` gives lengths no shorter than the straight
+    line (a path around obstacles, a turn), so ``w_d * |a - t| + w_c * J_character`` bounds
+    ``J`` from below, and an agent's bid needs the exact cost only of the tasks whose
+    bound is not above its best known bid and whose claim the bound would beat
+    (:func:`uavfleet.assignment._exchange.lazy_exchanges`). The exact costs asked are the
+    same numbers as the matrix's (the oracle's, then Eq. 1 elementwise)."""
+    from uavfleet.assignment import _exchange
+
+    masked = getattr(oracle, "costs_masked", None)
+    cfg = problem.config
+    if masked is None or not cfg.w_d >= 0.0:
+        return None
+    agents, tasks = problem.agents, problem.tasks
+    ur = sorted(range(len(agents)), key=lambda i: label_key(agents[i].id))
+    tr = sorted(range(len(tasks)), key=lambda j: label_key(tasks[j].id))
+    if len({a.id for a in agents}) != len(agents) or len({t.id for t in tasks}) != len(tasks):
+        return None  # the matrix path reports the duplicate
+    n, m = len(agents), len(tasks)
+    origins = [agents[i].position for i in ur]
+    dests = [tasks[j].position for j in tr]
+    char = character_costs([agents[i] for i in ur], [tasks[j] for j in tr], cfg)
+    a = np.asarray(origins, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(dests, dtype=np.float64).reshape(-1, 2)
+    far = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    with np.errstate(invalid="ignore"):  # 0 * inf where w_c is 0: that pair is known
+        extra = np.where(np.isinf(char), 0.0, cfg.w_c * char)
+    lb = cfg.w_d * np.maximum(far * (1.0 - _LB_REL) - _LB_ABS, 0.0) + extra
+    known = np.isinf(char)
+    mat = np.full((n, m), np.inf)
+    lost = np.zeros((n, m), dtype=np.bool_)
+    task = np.full(n, -1, dtype=np.int64)
+    ccost = np.full(m, np.inf)
+    cuav = np.full(m, -1, dtype=np.int64)
+    counts = np.zeros(3, dtype=np.int64)
+    want = np.zeros((n, m), dtype=np.bool_)
+    size = max(1, int(chunk))
+    while not _exchange.lazy_exchanges(
+        mat, known, np.ascontiguousarray(lb), lost, task, ccost, cuav, counts, want, size
+    ):
+        ii, jj = np.nonzero(want)
+        dist = np.asarray(masked(origins, dests, want), dtype=np.float64)[ii, jj]
+        ch = char[ii, jj]
+        with np.errstate(invalid="ignore"):
+            j = cfg.w_d * dist + np.where(np.isinf(ch), 0.0, cfg.w_c * ch)
+        mat[ii, jj] = np.where(np.isinf(ch) | ~np.isfinite(dist), math.inf, j)
+        known[ii, jj] = True
+        want[ii, jj] = False
+        size *= 2
+    u_labels = [agents[i].id for i in ur]
+    t_labels = [tasks[j].id for j in tr]
+    assignment: dict[Label, Label | None] = {}
+    won: dict[Label, float] = {}
+    for i, ti in enumerate(task.tolist()):
+        assignment[u_labels[i]] = None if ti < 0 else t_labels[ti]
+        if ti >= 0:
+            won[u_labels[i]] = float(mat[i, ti])
+    rounds, exchanges, messages = (int(x) for x in counts)
+    return NegotiationResult(
+        assignment=assignment,
+        costs=won,
+        rounds=rounds,
+        exchanges=exchanges,
+        messages=messages,
+        deliveries=messages * (n - 1),
+    )
+
+
 def negotiate(
     costs: CostsInput,
     uavs: Sequence[Label] | None = None,
@@ -300,6 +383,11 @@ class NegotiationAssigner:
 
     def assign(self, problem: AssignmentProblem, costs: CostOracle) -> Assignment:
         t0 = time.perf_counter()
+        ch = self.channel
+        if (ch is None or not ch.config.enabled) and problem.agents and problem.tasks:
+            lazy = negotiate_lazy(problem, costs)
+            if lazy is not None:
+                return self._assignment(lazy, t0)
         j, _ = cost_matrix(problem, costs)
         uavs = [a.id for a in problem.agents]
         tasks = [t.id for t in problem.tasks]
@@ -333,6 +421,9 @@ class NegotiationAssigner:
                 },
             )
         res = negotiate_counts(j, uavs=uavs, tasks=tasks)
+        return self._assignment(res, t0)
+
+    def _assignment(self, res: NegotiationResult, t0: float) -> Assignment:
         return Assignment(
             tasks={str(u): (None if t is None else str(t)) for u, t in res.assignment.items()},
             costs={str(u): c for u, c in res.costs.items()},

@@ -338,6 +338,10 @@ class CompletedGraph:
             return at, np.zeros(0, dtype=np.int64), np.zeros(0)
         return at, np.concatenate(parts).astype(np.int64), np.concatenate(dists)
 
+    def has_tree(self, p: Point) -> bool:
+        """Whether the point ``p`` (local frame) has a kept tree."""
+        return p in self._trees
+
     def trees_for(self, points: list[Point]) -> FloatArray:
         """Rows ``[k, v]``: shortest length (m) from vertex ``v`` to ``points[k]`` over the
         completed graph (inf if unreachable). Computed by the compiled Dijkstra

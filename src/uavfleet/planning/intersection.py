@@ -315,5 +315,71 @@ class IntersectionPlanner(EditableMap):
             out[i, j] = self._search(os_[i], ds[j], float("inf"))[0]
         return out
 
+    @property
+    def searched_pairs(self) -> int:
+        """Pairs :meth:`lengths` answered by one lazy A* each, over all calls (the rest
+        came from the trees or a straight line)."""
+        return self._lazy_pairs
+
+    def lengths_masked(
+        self,
+        origins: Sequence[Point],
+        destinations: Sequence[Point],
+        mask: npt.NDArray[np.bool_],
+    ) -> npt.NDArray[np.float64] | None:
+        """:meth:`lengths` for the pairs where ``mask[i, j]`` only (the other entries are
+        inf): the same numbers for those pairs. None while the trees are not in use (the
+        full :meth:`lengths` decides when to start using them, on the pairs it counts).
+
+        The trees are kept as :meth:`lengths` of the whole matrix keeps them: a
+        destination without a tree gets one when any origin's straight line to it is
+        blocked, asked or not (so a tree is built in the same call, and repaired after the
+        same map changes, whichever pairs are asked)."""
+        m = self.obstacle_map
+        self._sync()
+        if not self._graph.active or not self._use_graph(0):
+            return None
+        os_, ds = local_endpoints(m, origins, destinations)
+        out = np.full((len(os_), len(ds)), np.inf)
+        if not os_ or not ds:
+            return out
+        ask = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
+        dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        o_reg = self._regions.locate_many(oxy)
+        sel = o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :])
+        # destinations without a tree: every origin's straight line to them decides
+        # whether one is built now (as the whole matrix's query would)
+        g = self._graph
+        fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & sel.any(axis=0)
+        look = sel & (ask | fresh[None, :])
+        ii, jj = np.nonzero(look)
+        if not len(ii):
+            return out
+        direct = self._corners.grid.free(oxy[ii], dxy[jj])
+        wanted = ask[ii, jj]
+        di, dj = ii[direct & wanted], jj[direct & wanted]
+        out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
+        build = np.unique(jj[~direct & fresh[jj]])
+        blocked = ~direct & wanted
+        ti, tj = ii[blocked], jj[blocked]
+        self._graph.complete()
+        if len(build):
+            g.trees_for([ds[j] for j in build.tolist()])
+        g.trim_point_vis([ds[j] for j in np.flatnonzero(sel.any(axis=0)).tolist()])
+        if not len(ti):
+            return out
+        cols = np.unique(tj)
+        trees = g.trees_for([ds[j] for j in cols.tolist()])
+        row_of = np.full(len(ds), -1, dtype=np.int64)
+        row_of[cols] = np.arange(len(cols))
+        firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+        at = np.append(firsts, len(ti)).astype(np.int64)
+        out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
+        return out
+
 
 PLANNERS.register("intersection")(IntersectionPlanner)

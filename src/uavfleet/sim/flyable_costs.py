@@ -95,6 +95,35 @@ def dubins_to_points(
     return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
 
 
+def dubins_pairs(
+    positions: FloatMatrix, headings_rad: FloatMatrix, radii_m: FloatMatrix, goals: FloatMatrix
+) -> FloatMatrix:
+    """:func:`dubins_to_points` pair by pair: pose ``k`` (``positions[k]`` m,
+    ``headings_rad[k]``, ``radii_m[k]``) to ``goals[k]`` (m), ``(p,)``: the same
+    operations on the same numbers element by element, so the same floats."""
+    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(headings_rad, dtype=np.float64).reshape(-1)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)
+    best = np.full(len(g), math.inf)
+    inside = np.zeros(best.shape, dtype=bool)
+    two_pi = 2.0 * math.pi
+    for direction in (1.0, -1.0):
+        cx = p[:, 0] - direction * r * np.sin(h)
+        cy = p[:, 1] + direction * r * np.cos(h)
+        dx, dy = g[:, 0] - cx, g[:, 1] - cy
+        d2 = dx * dx + dy * dy
+        ok = d2 >= (r * (1.0 + 1e-12)) ** 2
+        inside |= ~ok
+        t = np.sqrt(np.maximum(0.0, d2 - r * r))
+        phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
+        phi0 = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
+        sweep = np.mod(direction * (phi - phi0), two_pi)
+        sweep = np.where(sweep > two_pi - 1e-9, 0.0, sweep)
+        best = np.where(ok, np.minimum(best, r * sweep + t), best)
+    return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
+
+
 class FlyableCosts:
     """``base``'s travel costs (m), with the UAV-to-task legs of the fixed-wings whose
     poses were observed raised to :func:`dubins_to_point` where that is longer (see the
@@ -132,6 +161,38 @@ class FlyableCosts:
         turn = dubins_to_points(arr[:, :2], arr[:, 2], arr[:, 3], np.asarray(destinations))
         sub = out[rows]
         out[rows] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
+        return out
+
+    def costs_masked(
+        self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
+    ) -> FloatMatrix:
+        """:meth:`costs` for the pairs where ``mask[i, j]`` (``base.costs_masked``, then
+        the turn of :func:`dubins_pairs` on those pairs only: the same numbers); the other
+        entries are not meaningful. :meth:`costs` when ``base`` cannot answer pairs."""
+        ask = getattr(self.base, "costs_masked", None)
+        if ask is None:
+            return self.costs(origins, destinations)
+        want = np.asarray(mask, dtype=bool).reshape(len(origins), len(destinations))
+        out = np.array(ask(origins, destinations, want), dtype=np.float64, copy=True)
+        if not self._poses or out.size == 0:
+            return out
+        rows, poses = [], []
+        for i, o in enumerate(origins):
+            pose = self._poses.get((float(o[0]), float(o[1])))
+            if pose is not None:
+                rows.append(i)
+                poses.append((float(o[0]), float(o[1]), pose[1], pose[0].min_turn_radius_m))
+        if not rows:
+            return out
+        arr = np.array(poses, dtype=np.float64)
+        k, jj = np.nonzero(want[rows])
+        if not len(k):
+            return out
+        ii = np.asarray(rows, dtype=np.intp)[k]
+        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)[jj]
+        turn = dubins_pairs(arr[k, :2], arr[k, 2], arr[k, 3], goals)
+        sub = out[ii, jj]
+        out[ii, jj] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
         return out
 
     def leg(

@@ -25,6 +25,8 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
@@ -249,19 +251,46 @@ class Tasking:
     def _report_infeasible(self, t: float, agents: Sequence[Agent], tasks: Sequence[Task]) -> None:
         if not tasks:
             return
-        d = self.costs.costs([a.position for a in agents], [tk.position for tk in tasks])
-        for j, tk in enumerate(tasks):
-            ok = False
-            for i, a in enumerate(agents):
-                if tk.id in a.excluded_tasks:
-                    continue
-                if tk.type is not None and tk.type not in a.capabilities:
-                    continue
-                if math.isfinite(float(d[i, j])):
-                    ok = True
-                    break
-            if not ok:
-                self.mark_unreachable(t, tk.id, None, "no UAV can reach it")
+        for j in np.flatnonzero(~self._reachable(agents, tasks)).tolist():
+            self.mark_unreachable(t, tasks[j].id, None, "no UAV can reach it")
+
+    def _reachable(self, agents: Sequence[Agent], tasks: Sequence[Task]) -> npt.NDArray[np.bool_]:
+        """Per task: whether some UAV that may do it (capable, not excluded) has a finite
+        travel cost to it. With an oracle that answers pairs (``costs_masked``), each task
+        asks its UAVs nearest first and stops at the first finite cost (the pairs the
+        assignment asked are kept by the oracle); else the whole matrix."""
+        origins = [a.position for a in agents]
+        dests = [tk.position for tk in tasks]
+        able = np.array(
+            [
+                [
+                    tk.id not in a.excluded_tasks and (tk.type is None or tk.type in a.capabilities)
+                    for tk in tasks
+                ]
+                for a in agents
+            ],
+            dtype=bool,
+        ).reshape(len(agents), len(tasks))
+        masked = getattr(self.costs, "costs_masked", None)
+        if masked is None:
+            d = np.asarray(self.costs.costs(origins, dests), dtype=np.float64)
+            return np.asarray((able & np.isfinite(d)).any(axis=0))
+        a = np.asarray(origins, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(dests, dtype=np.float64).reshape(-1, 2)
+        near = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+        order = np.argsort(np.where(able, near, np.inf), axis=0, kind="stable")
+        left = able.sum(axis=0)
+        reach = np.zeros(len(tasks), dtype=bool)
+        cols = np.arange(len(tasks))
+        for k in range(len(agents)):
+            todo = cols[~reach & (left > k)]
+            if not len(todo):
+                break
+            ask = np.zeros(able.shape, dtype=bool)
+            ask[order[k, todo], todo] = True
+            d = np.asarray(masked(origins, dests, ask), dtype=np.float64)
+            reach[todo] = np.isfinite(d[order[k, todo], todo])
+        return reach
 
     def mark_unreachable(self, t: float, tid: str, uid: str | None, reason: str) -> None:
         """Task ``tid`` (if still open) can be done by nobody: it closes as unreachable and

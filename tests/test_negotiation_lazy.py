@@ -243,9 +243,34 @@ def test_lazy_on_the_planners_lengths_over_events(seed: int) -> None:
         whole = full.costs(o, d)
         assert np.array_equal(part[mask], whole[mask])
         assert sorted(ip_full._graph._trees) == sorted(ip_lazy._graph._trees)
+        assert ip_full._graph.active == ip_lazy._graph.active  # the same choice, same call
         # drop a few tasks, move the UAVs a little
         tasks = [t for t in tasks if rng.random() > 0.15] or tasks[:1]
         uav = [(x + float(rng.normal()) * 3, y + float(rng.normal()) * 3) for x, y in uav]
+
+
+@pytest.mark.parametrize("min_pairs", [1, 256, 10_000])
+def test_first_event_starts_the_trees_when_the_whole_matrix_would(min_pairs: int) -> None:
+    """The first query of a map decides whether the trees are used from the pairs the
+    whole matrix would search: the lazy side makes the same choice (from a few blocked
+    lines) and then answers the same, asking fewer pairs."""
+    rng = np.random.default_rng(31)
+    obs = {f"o{k}": p for k, p in enumerate(random_obstacles(30, rng, spacing=35.0))}
+    side = map_side(30, 35.0)
+    pts = random_points(110, rng, side)
+    ips = [IntersectionPlanner(obs, margin_m=2.0, graph_min_pairs=min_pairs) for _ in "ab"]
+    full, lazy = (PlannerCosts(ip) for ip in ips)
+    agents = tuple(Agent(id=f"u{i:02d}", position=p) for i, p in enumerate(pts[:20]))
+    tasks = tuple(Task(id=f"t{k:02d}", position=p) for k, p in enumerate(pts[20:]))
+    problem = AssignmentProblem(agents=agents, tasks=tasks, config=AssignmentConfig(), t_s=0.0)
+    got = negotiate_lazy(problem, lazy)
+    assert got is not None
+    _same_result(got, _full(problem, full))
+    assert ips[0]._graph.active == ips[1]._graph.active == (min_pairs <= 256)
+    assert ips[0].searched_pairs == ips[1].searched_pairs
+    if ips[1]._graph.active:
+        kept = sum(int(np.isfinite(r).sum()) for r in lazy._rows.values())
+        assert kept < 0.5 * len(agents) * len(tasks)
 
 
 def test_lengths_masked_waits_for_the_trees_and_then_matches() -> None:

@@ -170,6 +170,11 @@ class PlannerCosts:
             return self.costs(origins, destinations)
         orig = [(float(x), float(y)) for x, y in origins]
         dest = [(float(x), float(y)) for x, y in destinations]
+        start = getattr(self.planner, "start_trees", None)
+        if not self._rows and start is not None:
+            # nothing kept since the map changed: the whole matrix's query would be every
+            # origin to every destination, so its choice of trees can be made now
+            start(list(dict.fromkeys(orig)), dest)
         want = np.asarray(mask, dtype=bool).reshape(len(orig), len(dest))
         cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
         out = np.empty((len(orig), len(dest)), dtype=np.float64)
@@ -177,27 +182,26 @@ class PlannerCosts:
             out[i] = self._row(o)[cols]
         unknown = np.isnan(out) & want
         if unknown.any():
-            rows = np.flatnonzero(unknown.any(axis=1))
-            md_idx = np.flatnonzero(unknown.any(axis=0))
-            # one row per distinct origin point, asking what any of its rows asks
+            # every distinct origin and every destination goes to the planner (only the
+            # unknown asked pairs are computed): it builds a missing destination tree
+            # when any origin's line to it is blocked, as the whole matrix's query would
             first: dict[Point, int] = {}
-            for r in rows.tolist():
-                first.setdefault(orig[r], len(first))
+            for o in orig:
+                first.setdefault(o, len(first))
             mo = list(first)
-            sub = np.zeros((len(mo), len(md_idx)), dtype=bool)
-            for r in rows.tolist():
-                sub[first[orig[r]]] |= unknown[r, md_idx]
-            got = ask_pairs(mo, [dest[j] for j in md_idx.tolist()], sub)
+            at = np.fromiter((first[o] for o in orig), dtype=np.intp, count=len(orig))
+            sub = np.zeros((len(mo), len(dest)), dtype=bool)
+            np.logical_or.at(sub, at, unknown)
+            got = ask_pairs(mo, dest, sub)
             if got is None:  # not in use yet: the whole matrix decides it
                 return self.costs(origins, destinations)
             self.queries += 1
             got = np.asarray(got, dtype=np.float64)
-            md_cols = cols[md_idx]
-            for a, o in enumerate(mo):
-                row = self._row(o)
+            for a in np.flatnonzero(sub.any(axis=1)).tolist():
+                row = self._row(mo[a])
                 hit = sub[a]
-                row[md_cols[hit]] = got[a, hit]
-            for r in rows.tolist():
+                row[cols[hit]] = got[a, hit]
+            for r in np.flatnonzero(unknown.any(axis=1)).tolist():
                 out[r] = self._rows[orig[r]][cols]
         while len(self._rows) > self.max_origins:
             self._rows.popitem(last=False)

@@ -321,6 +321,38 @@ class IntersectionPlanner(EditableMap):
         came from the trees or a straight line)."""
         return self._lazy_pairs
 
+    def start_trees(self, origins: Sequence[Point], destinations: Sequence[Point]) -> bool:
+        """Start using the trees now if :meth:`lengths` of ``origins`` x ``destinations``
+        would (its rule: at least ``graph_min_pairs`` pairs searched so far, these
+        included), finding that out from as few of its blocked straight lines as it
+        takes, so :meth:`lengths_masked` can answer pairs from the first query of a
+        mission on. Whether the trees are in use (afterwards)."""
+        self._sync()
+        if self._graph.active:
+            return self._use_graph(0)
+        if int(self._corners.alive.sum()) > self.graph_max_vertices:
+            return False
+        os_, ds = local_endpoints(self.obstacle_map, origins, destinations)
+        if not os_ or not ds:
+            return False
+        dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_reg = self._regions.locate_many(oxy)
+        ii, jj = np.nonzero(o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :]))
+        need = max(1, self.graph_min_pairs - self._lazy_pairs)
+        blocked = 0
+        step = max(64, 2 * need)
+        for a in range(0, len(ii), step):
+            i, j = ii[a : a + step], jj[a : a + step]
+            blocked += int((~self._corners.grid.free(oxy[i], dxy[j])).sum())
+            if blocked >= need:
+                self._graph.complete()
+                return True
+        return False
+
     def lengths_masked(
         self,
         origins: Sequence[Point],

@@ -38,6 +38,7 @@ through :meth:`Simulator._on_detection`).
 
 from __future__ import annotations
 
+import gc
 import heapq
 import itertools
 import math
@@ -243,6 +244,16 @@ class Simulator:
 
     # -- run --------------------------------------------------------------------------------
     def run(self) -> Trace:
+        # What the set-up built (maps, graph, trees, records) stays out of the collector's
+        # full passes while the mission runs (they cost 100-230 ms at 200 UAVs, inside
+        # whatever step they fall in), and goes back to it when the run ends.
+        gc.freeze()
+        try:
+            return self._run()
+        finally:
+            gc.unfreeze()
+
+    def _run(self) -> Trace:
         cfg = self.cfg
         dt = cfg.dt_s
         n_ticks = math.floor(cfg.t_max_s / dt + 1e-9)

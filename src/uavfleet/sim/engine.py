@@ -38,7 +38,6 @@ through :meth:`Simulator._on_detection`).
 
 from __future__ import annotations
 
-import gc
 import heapq
 import itertools
 import math
@@ -55,6 +54,7 @@ from uavfleet.environment import EnvironmentConfig
 from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
+from uavfleet.sim._frozen import frozen_setup
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
@@ -243,17 +243,8 @@ class Simulator:
         self.events.append(TraceEvent(t_s, type_, data))
 
     # -- run --------------------------------------------------------------------------------
+    @frozen_setup  # the set-up stays out of the collector's full passes until the end
     def run(self) -> Trace:
-        # What the set-up built (maps, graph, trees, records) stays out of the collector's
-        # full passes while the mission runs (they cost 100-230 ms at 200 UAVs, inside
-        # whatever step they fall in), and goes back to it when the run ends.
-        gc.freeze()
-        try:
-            return self._run()
-        finally:
-            gc.unfreeze()
-
-    def _run(self) -> Trace:
         cfg = self.cfg
         dt = cfg.dt_s
         n_ticks = math.floor(cfg.t_max_s / dt + 1e-9)

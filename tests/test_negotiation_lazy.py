@@ -4,8 +4,8 @@ the same costs bit for bit, the same rounds, exchanges and messages; on seeded m
 with ties, infeasible pairs, capabilities and exclusions (an oracle that answers NaN
 outside what it was asked, so reading an unasked pair shows), and on the planner's own
 lengths over events with moving UAVs, pop-ups and new tasks. The pieces under it
-(``lengths_masked``, ``PlannerCosts.costs_masked``, ``FlyableCosts.costs_masked``,
-``dubins_pairs``) give the whole matrix's numbers on the pairs they are asked."""
+(``lengths_masked``/``pair_lengths``, ``PlannerCosts.pair_costs``,
+``FlyableCosts.pair_costs``, ``dubins_pairs``) give the whole matrix's numbers on the pairs they are asked."""
 
 from __future__ import annotations
 
@@ -53,6 +53,9 @@ class MatrixOracle:
         m = np.asarray(mask, dtype=bool)
         self.asked += int(m.sum())
         return np.where(m, self._sub(origins, dests), math.nan)
+
+    def pair_costs(self, origins: list[Point], dests: list[Point]) -> object:
+        return lambda mask: self.costs_masked(origins, dests, mask)
 
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         return (a, b)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -46,6 +46,13 @@ class EuclideanCosts:
     ) -> FloatMatrix:
         """:meth:`costs` (every pair: they cost next to nothing); ``mask`` is ignored."""
         return self.costs(origins, destinations)
+
+    def pair_costs(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.ArrayLike], FloatMatrix]:
+        """:meth:`costs_masked` as a function of the mask (the whole matrix, once)."""
+        whole = self.costs(origins, destinations)
+        return lambda mask: whole
 
     def path(self, origin: Point, destination: Point) -> tuple[Point, ...]:
         """The straight segment from ``origin`` to ``destination``."""
@@ -155,19 +162,29 @@ class PlannerCosts:
     def costs_masked(
         self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
     ) -> FloatMatrix:
-        """:meth:`costs` for the pairs where ``mask[i, j]`` (the other entries are
-        whatever the cache holds, NaN where it holds nothing): only the missing asked pairs
-        go to the planner (``planner.lengths_masked``), so an assignment that needs a few
-        pairs per UAV pays for those. The same numbers as :meth:`costs` gives them.
+        """:meth:`costs` for the pairs where ``mask[i, j]`` (see :meth:`pair_costs`)."""
+        return self.pair_costs(origins, destinations)(mask)
+
+    def pair_costs(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.ArrayLike], FloatMatrix]:
+        """:meth:`costs` of ``origins`` x ``destinations`` for the pairs of a mask, as a
+        function of the mask (an assignment event asks several in a row): entry
+        ``[i, j]`` where ``mask[i, j]`` is :meth:`costs`' number, the others are whatever
+        the cache holds (NaN where it holds nothing). Only the missing asked pairs go to
+        the planner (``planner.pair_lengths``), so an assignment that needs a few pairs
+        per UAV pays for those.
 
         It answers as :meth:`costs` (every pair) when the planner cannot answer pairs, or
         some length kept since the map last changed came from a per-pair search rather
         than the trees (the whole matrix's query would give those pairs the trees'
-        numbers, which may differ from the search's in the last bits)."""
+        numbers, which may differ from the search's in the last bits). After a map
+        change the function starts again (it answers as a new one would)."""
         self._check_version()
-        ask_pairs = getattr(self.planner, "lengths_masked", None)
-        if ask_pairs is None or not self._trees_only:
-            return self.costs(origins, destinations)
+        version = self._version
+        open_pairs = getattr(self.planner, "pair_lengths", None)
+        if open_pairs is None or not self._trees_only:
+            return lambda mask: self.costs(origins, destinations)
         orig = [(float(x), float(y)) for x, y in origins]
         dest = [(float(x), float(y)) for x, y in destinations]
         start = getattr(self.planner, "start_trees", None)
@@ -175,37 +192,50 @@ class PlannerCosts:
             # nothing kept since the map changed: the whole matrix's query would be every
             # origin to every destination, so its choice of trees can be made now
             start(list(dict.fromkeys(orig)), dest)
-        want = np.asarray(mask, dtype=bool).reshape(len(orig), len(dest))
         cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
-        out = np.empty((len(orig), len(dest)), dtype=np.float64)
-        for i, o in enumerate(orig):
-            out[i] = self._row(o)[cols]
-        unknown = np.isnan(out) & want
-        if unknown.any():
-            # every distinct origin and every destination goes to the planner (only the
-            # unknown asked pairs are computed): it builds a missing destination tree
-            # when any origin's line to it is blocked, as the whole matrix's query would
-            first: dict[Point, int] = {}
-            for o in orig:
-                first.setdefault(o, len(first))
-            mo = list(first)
-            at = np.fromiter((first[o] for o in orig), dtype=np.intp, count=len(orig))
-            sub = np.zeros((len(mo), len(dest)), dtype=bool)
-            np.logical_or.at(sub, at, unknown)
-            got = ask_pairs(mo, dest, sub)
-            if got is None:  # not in use yet: the whole matrix decides it
-                return self.costs(origins, destinations)
-            self.queries += 1
-            got = np.asarray(got, dtype=np.float64)
-            for a in np.flatnonzero(sub.any(axis=1)).tolist():
-                row = self._row(mo[a])
-                hit = sub[a]
-                row[cols[hit]] = got[a, hit]
-            for r in np.flatnonzero(unknown.any(axis=1)).tolist():
-                out[r] = self._rows[orig[r]][cols]
+        # every distinct origin and every destination goes to the planner (only the
+        # unknown asked pairs are computed): it builds a missing destination tree when
+        # any origin's line to it is blocked, as the whole matrix's query would
+        first: dict[Point, int] = {}
+        for o in orig:
+            first.setdefault(o, len(first))
+        mo = list(first)
+        at = np.fromiter((first[o] for o in orig), dtype=np.intp, count=len(orig))
+        planner_ask = open_pairs(mo, dest)
+        if planner_ask is None:  # not in use yet: the whole matrix decides it
+            return lambda mask: self.costs(origins, destinations)
+        rows = [self._row(o) for o in mo]  # as wide as ``cols`` needs, kept in the cache
         while len(self._rows) > self.max_origins:
             self._rows.popitem(last=False)
-        return out
+
+        def ask(mask: npt.ArrayLike) -> FloatMatrix:
+            self._check_version()
+            if self._version != version:
+                return self.pair_costs(origins, destinations)(mask)
+            want = np.asarray(mask, dtype=bool).reshape(len(orig), len(dest))
+            out = np.full((len(orig), len(dest)), math.nan)
+            asking = np.flatnonzero(want.any(axis=1))
+            if not len(asking):
+                return out
+            out[asking] = np.stack([rows[k] for k in at[asking].tolist()])[:, cols]
+            unknown = np.isnan(out) & want
+            if not unknown.any():
+                return out
+            if len(mo) == len(orig):  # no two origins at one point: rows as they are
+                sub = unknown
+            else:
+                sub = np.zeros((len(mo), len(dest)), dtype=bool)
+                np.logical_or.at(sub, at, unknown)
+            self.queries += 1
+            got = np.asarray(planner_ask(sub), dtype=np.float64)
+            for a in np.flatnonzero(sub.any(axis=1)).tolist():
+                hit = sub[a]
+                rows[a][cols[hit]] = got[a, hit]
+            redo = np.flatnonzero(unknown.any(axis=1))
+            out[redo] = np.stack([rows[k] for k in at[redo].tolist()])[:, cols]
+            return out
+
+        return ask
 
     def prepare(self, destinations: Sequence[Point], origins: int) -> None:
         """Let the planner build ahead what queries from about ``origins`` points to

@@ -279,9 +279,9 @@ def negotiate_lazy(
     """:func:`negotiate_counts` of Eq. 1 for ``problem`` (what ``cost_matrix`` gives it),
     asking ``oracle`` only for the pairs the exchanges need: the same outcome, costs and
     counts. None (ask the whole matrix) when the oracle cannot answer pairs
-    (``costs_masked``) or ``w_d`` is negative.
+    (``pair_costs``: a function of the mask) or ``w_d`` is negative.
 
-    Why it is the same: ``oracle.costs_masked`` gives lengths no shorter than the straight
+    Why it is the same: ``oracle.pair_costs`` gives lengths no shorter than the straight
     line (a path around obstacles, a turn), so ``w_d * |a - t| + w_c * J_character`` bounds
     ``J`` from below, and an agent's bid needs the exact cost only of the tasks whose
     bound is not above its best known bid and whose claim the bound would beat
@@ -289,9 +289,9 @@ def negotiate_lazy(
     same numbers as the matrix's (the oracle's, then Eq. 1 elementwise)."""
     from uavfleet.assignment import _exchange
 
-    masked = getattr(oracle, "costs_masked", None)
+    open_pairs = getattr(oracle, "pair_costs", None)
     cfg = problem.config
-    if masked is None or not cfg.w_d >= 0.0:
+    if open_pairs is None or not cfg.w_d >= 0.0:
         return None
     agents, tasks = problem.agents, problem.tasks
     ur = sorted(range(len(agents)), key=lambda i: label_key(agents[i].id))
@@ -317,11 +317,14 @@ def negotiate_lazy(
     counts = np.zeros(3, dtype=np.int64)
     want = np.zeros((n, m), dtype=np.bool_)
     size = max(1, int(chunk))
+    ask = None
     while not _exchange.lazy_exchanges(
         mat, known, np.ascontiguousarray(lb), lost, task, ccost, cuav, counts, want, size
     ):
         ii, jj = np.nonzero(want)
-        dist = np.asarray(masked(origins, dests, want), dtype=np.float64)[ii, jj]
+        if ask is None:
+            ask = open_pairs(origins, dests)
+        dist = np.asarray(ask(want), dtype=np.float64)[ii, jj]
         ch = char[ii, jj]
         with np.errstate(invalid="ignore"):
             j = cfg.w_d * dist + np.where(np.isinf(ch), 0.0, cfg.w_c * ch)

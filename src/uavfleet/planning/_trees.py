@@ -101,6 +101,9 @@ class CompletedGraph:
         # the free edges as CSR (indptr, indices, lengths) over ``n`` vertices, until the
         # graph changes
         self._csr: tuple[int, IntArray, IntArray, FloatArray] | None = None
+        # per origin point: the corners it sees along a tangent and their distances
+        # (:meth:`_seen_from`), until the corners change
+        self._seen: dict[Point, tuple[IntArray, FloatArray]] = {}
         kern.warm_up()
 
     def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
@@ -114,6 +117,7 @@ class CompletedGraph:
         blocked to free, as when a pop-up joins the map, merged with others or not, every
         old edge left was an edge before: the trees are kept and repaired on their next
         use (:meth:`_refresh`); otherwise (a removal) they are dropped."""
+        self._seen.clear()
         freed = self._repair_point_vis(removed, added, first_new)
         if self.built:
             freed |= self._repair_graph(removed, added)
@@ -486,6 +490,31 @@ class CompletedGraph:
         out = self.via_trees_flat(np.asarray(points, dtype=np.float64), trees, rat, flat)
         return [np.asarray(out[rat[k] : rat[k + 1]]) for k in range(len(rows))]
 
+    def _seen_from(self, pts: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
+        """:meth:`seen_many` of the points (``(n, 2)``) with each corner's distance (m),
+        flat; kept per point until the corners change (an assignment asks from the same
+        UAV positions several times in one event)."""
+        keys = [(float(x), float(y)) for x, y in pts.tolist()]
+        miss = [k for k, p in enumerate(dict.fromkeys(keys)) if p not in self._seen]
+        if miss:
+            if len(self._seen) > 8192:
+                self._seen.clear()
+                miss = list(range(len(dict.fromkeys(keys))))
+            uniq = list(dict.fromkeys(keys))
+            new = np.asarray([uniq[k] for k in miss], dtype=np.float64).reshape(-1, 2)
+            ids, at = self.seen_many(new)
+            owner = np.repeat(np.arange(len(new)), np.diff(at))
+            dc = np.hypot(*(self.c.xy[ids] - new[owner]).T)  # as |p - v| in the reference
+            for q, k in enumerate(miss):
+                self._seen[uniq[k]] = (ids[at[q] : at[q + 1]], dc[at[q] : at[q + 1]])
+        parts = [self._seen[p] for p in keys]
+        at = np.zeros(len(keys) + 1, dtype=np.int64)
+        at[1:] = np.cumsum([len(i) for i, _ in parts])
+        if not at[-1]:
+            return np.zeros(0, dtype=np.int64), at, np.zeros(0)
+        ids = np.concatenate([i for i, _ in parts]).astype(np.int64)
+        return ids, at, np.concatenate([d for _, d in parts])
+
     def via_trees_flat(
         self, points: FloatArray, trees: FloatArray, rat: IntArray, flat: IntArray
     ) -> FloatArray:
@@ -495,10 +524,8 @@ class CompletedGraph:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if not len(pts):
             return np.zeros(0)
-        ids, at = self.seen_many(pts)
-        owner = np.repeat(np.arange(len(pts)), np.diff(at))
+        ids, at, dc = self._seen_from(pts)
         cxy = self.c.xy[ids]
-        dc = np.hypot(*(cxy - pts[owner]).T)  # as |p - v| in the reference: same floats
         g = self.c.grid
         out, tick = kern.via_trees(
             np.ascontiguousarray(pts[:, 0]),

@@ -73,7 +73,7 @@ keeping a candidate; validity is decided by the segment test, shared with the or
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -362,6 +362,17 @@ class IntersectionPlanner(EditableMap):
         """:meth:`lengths` for the pairs where ``mask[i, j]`` only (the other entries are
         inf): the same numbers for those pairs. None while the trees are not in use (the
         full :meth:`lengths` decides when to start using them, on the pairs it counts).
+        See :meth:`pair_lengths`."""
+        ask = self.pair_lengths(origins, destinations)
+        return None if ask is None else ask(mask)
+
+    def pair_lengths(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.NDArray[np.bool_]], npt.NDArray[np.float64]] | None:
+        """:meth:`lengths_masked` of ``origins`` x ``destinations`` as a function of the
+        mask, for asking several masks in a row (an assignment event): the endpoint and
+        region checks are made once. None while the trees are not in use. After a map
+        change the function checks again (it answers as a new one would).
 
         The trees are kept as :meth:`lengths` of the whole matrix keeps them: a
         destination without a tree gets one when any origin's straight line to it is
@@ -372,10 +383,9 @@ class IntersectionPlanner(EditableMap):
         if not self._graph.active or not self._use_graph(0):
             return None
         os_, ds = local_endpoints(m, origins, destinations)
-        out = np.full((len(os_), len(ds)), np.inf)
         if not os_ or not ds:
-            return out
-        ask = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
+            return lambda mask: np.full((len(os_), len(ds)), np.inf)
+        version = m.version
         dxy = np.asarray(ds, dtype=float)
         oxy = np.asarray(os_, dtype=float)
         d_ok = self._corners.blocker.points_free(dxy)
@@ -383,35 +393,50 @@ class IntersectionPlanner(EditableMap):
         o_ok = self._corners.blocker.points_free(oxy)
         o_reg = self._regions.locate_many(oxy)
         sel = o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :])
-        # destinations without a tree: every origin's straight line to them decides
-        # whether one is built now (as the whole matrix's query would)
+        seen_any = sel.any(axis=0)
+        keep = [ds[j] for j in np.flatnonzero(seen_any).tolist()]
         g = self._graph
-        fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & sel.any(axis=0)
-        look = sel & (ask | fresh[None, :])
-        ii, jj = np.nonzero(look)
-        if not len(ii):
+
+        def ask(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+            if m.version != version:  # the map changed since: as a new one
+                again = self.pair_lengths(origins, destinations)
+                if again is None:
+                    return self.lengths(origins, destinations)
+                return again(mask)
+            want = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
+            out = np.full((len(os_), len(ds)), np.inf)
+            # destinations without a tree: every origin's straight line to them decides
+            # whether one is built now (as the whole matrix's query would)
+            fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & seen_any
+            look = sel & want
+            if fresh.any():
+                look |= sel & fresh[None, :]
+            ii, jj = np.nonzero(look)
+            if not len(ii):
+                return out
+            direct = self._corners.grid.free(oxy[ii], dxy[jj])
+            wanted = want[ii, jj]
+            di, dj = ii[direct & wanted], jj[direct & wanted]
+            out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
+            build = np.unique(jj[~direct & fresh[jj]])
+            blocked = ~direct & wanted
+            ti, tj = ii[blocked], jj[blocked]
+            g.complete()
+            if len(build):
+                g.trees_for([ds[j] for j in build.tolist()])
+            g.trim_point_vis(keep)
+            if not len(ti):
+                return out
+            cols = np.unique(tj)
+            trees = g.trees_for([ds[j] for j in cols.tolist()])
+            row_of = np.full(len(ds), -1, dtype=np.int64)
+            row_of[cols] = np.arange(len(cols))
+            firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+            at = np.append(firsts, len(ti)).astype(np.int64)
+            out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
             return out
-        direct = self._corners.grid.free(oxy[ii], dxy[jj])
-        wanted = ask[ii, jj]
-        di, dj = ii[direct & wanted], jj[direct & wanted]
-        out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
-        build = np.unique(jj[~direct & fresh[jj]])
-        blocked = ~direct & wanted
-        ti, tj = ii[blocked], jj[blocked]
-        self._graph.complete()
-        if len(build):
-            g.trees_for([ds[j] for j in build.tolist()])
-        g.trim_point_vis([ds[j] for j in np.flatnonzero(sel.any(axis=0)).tolist()])
-        if not len(ti):
-            return out
-        cols = np.unique(tj)
-        trees = g.trees_for([ds[j] for j in cols.tolist()])
-        row_of = np.full(len(ds), -1, dtype=np.int64)
-        row_of[cols] = np.arange(len(cols))
-        firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
-        at = np.append(firsts, len(ti)).astype(np.int64)
-        out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
-        return out
+
+        return ask
 
 
 PLANNERS.register("intersection")(IntersectionPlanner)

@@ -36,7 +36,7 @@ closed-form correction costs microseconds per pair on top of the polyline matrix
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -166,34 +166,44 @@ class FlyableCosts:
     def costs_masked(
         self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
     ) -> FloatMatrix:
-        """:meth:`costs` for the pairs where ``mask[i, j]`` (``base.costs_masked``, then
-        the turn of :func:`dubins_pairs` on those pairs only: the same numbers); the other
-        entries are not meaningful. :meth:`costs` when ``base`` cannot answer pairs."""
-        ask = getattr(self.base, "costs_masked", None)
-        if ask is None:
-            return self.costs(origins, destinations)
-        want = np.asarray(mask, dtype=bool).reshape(len(origins), len(destinations))
-        out = np.array(ask(origins, destinations, want), dtype=np.float64, copy=True)
-        if not self._poses or out.size == 0:
-            return out
-        rows, poses = [], []
+        """:meth:`costs` for the pairs where ``mask[i, j]`` (see :meth:`pair_costs`)."""
+        return self.pair_costs(origins, destinations)(mask)
+
+    def pair_costs(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.ArrayLike], FloatMatrix]:
+        """:meth:`costs` for the pairs of a mask, as a function of the mask
+        (``base.pair_costs``, then the turn of :func:`dubins_pairs` on the asked pairs
+        only: the same numbers); the other entries are not meaningful. The poses are the
+        ones observed when it is made. :meth:`costs` when ``base`` cannot answer pairs."""
+        open_base = getattr(self.base, "pair_costs", None)
+        if open_base is None:
+            return lambda mask: self.costs(origins, destinations)
+        base_ask = open_base(origins, destinations)
+        n, m = len(origins), len(destinations)
+        has = np.zeros(n, dtype=bool)
+        pose = np.zeros((n, 4))
         for i, o in enumerate(origins):
-            pose = self._poses.get((float(o[0]), float(o[1])))
-            if pose is not None:
-                rows.append(i)
-                poses.append((float(o[0]), float(o[1]), pose[1], pose[0].min_turn_radius_m))
-        if not rows:
+            p = self._poses.get((float(o[0]), float(o[1])))
+            if p is not None:
+                has[i] = True
+                pose[i] = (float(o[0]), float(o[1]), p[1], p[0].min_turn_radius_m)
+        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+
+        def ask(mask: npt.ArrayLike) -> FloatMatrix:
+            want = np.asarray(mask, dtype=bool).reshape(n, m)
+            out = np.array(base_ask(want), dtype=np.float64, copy=True)
+            if not has.any() or out.size == 0:
+                return out
+            ii, jj = np.nonzero(want & has[:, None])
+            if not len(ii):
+                return out
+            turn = dubins_pairs(pose[ii, :2], pose[ii, 2], pose[ii, 3], goals[jj])
+            sub = out[ii, jj]
+            out[ii, jj] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
             return out
-        arr = np.array(poses, dtype=np.float64)
-        k, jj = np.nonzero(want[rows])
-        if not len(k):
-            return out
-        ii = np.asarray(rows, dtype=np.intp)[k]
-        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)[jj]
-        turn = dubins_pairs(arr[k, :2], arr[k, 2], arr[k, 3], goals)
-        sub = out[ii, jj]
-        out[ii, jj] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
-        return out
+
+        return ask
 
     def leg(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point

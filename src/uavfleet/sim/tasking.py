@@ -256,7 +256,7 @@ class Tasking:
 
     def _reachable(self, agents: Sequence[Agent], tasks: Sequence[Task]) -> npt.NDArray[np.bool_]:
         """Per task: whether some UAV that may do it (capable, not excluded) has a finite
-        travel cost to it. With an oracle that answers pairs (``costs_masked``), each task
+        travel cost to it. With an oracle that answers pairs (``pair_costs``), each task
         asks its UAVs nearest first and stops at the first finite cost (the pairs the
         assignment asked are kept by the oracle); else the whole matrix."""
         origins = [a.position for a in agents]
@@ -271,8 +271,8 @@ class Tasking:
             ],
             dtype=bool,
         ).reshape(len(agents), len(tasks))
-        masked = getattr(self.costs, "costs_masked", None)
-        if masked is None:
+        opener = getattr(self.costs, "pair_costs", None)
+        if opener is None:
             d = np.asarray(self.costs.costs(origins, dests), dtype=np.float64)
             return np.asarray((able & np.isfinite(d)).any(axis=0))
         a = np.asarray(origins, dtype=np.float64).reshape(-1, 2)
@@ -282,13 +282,16 @@ class Tasking:
         left = able.sum(axis=0)
         reach = np.zeros(len(tasks), dtype=bool)
         cols = np.arange(len(tasks))
+        ask = None
         for k in range(len(agents)):
             todo = cols[~reach & (left > k)]
             if not len(todo):
                 break
-            ask = np.zeros(able.shape, dtype=bool)
-            ask[order[k, todo], todo] = True
-            d = np.asarray(masked(origins, dests, ask), dtype=np.float64)
+            pick = np.zeros(able.shape, dtype=bool)
+            pick[order[k, todo], todo] = True
+            if ask is None:
+                ask = opener(origins, dests)
+            d = np.asarray(ask(pick), dtype=np.float64)
             reach[todo] = np.isfinite(d[order[k, todo], todo])
         return reach
 

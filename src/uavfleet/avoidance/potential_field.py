@@ -30,11 +30,13 @@ Python objects:
   heading offsets reached at each sample with their cos and sin: rotated per call instead
   of evaluating trigonometric functions per sample) and the kernel's parameter/output
   buffer;
-* per set of obstacle views (cached by identity): the edges of all polygons as one flat
-  table with per-obstacle bounding boxes, velocities and known flags (a polygon's edges
-  are extracted once, by :func:`uavfleet.geometry.clearance.polygon_edges`: pop-ups are
-  new polygons every tick); the kernel's clearances and nearest boundary points are that
-  module's compiled primitives too;
+* per set of obstacle views (cached by identity, and by what the views hold: each
+  polygon's edges, velocity and known flag): the edges of all polygons as one flat table
+  with per-obstacle bounding boxes, velocities and known flags (a polygon's edges are
+  extracted once, by :func:`uavfleet.geometry.clearance.polygon_edges`, and found again
+  by its coordinates when it comes back as a new object: a pop-up is a new polygon every
+  tick, usually at the same place); the kernel's clearances and nearest boundary points
+  are that module's compiled primitives too;
 * per call: the nominal command (the same guidance call as the reference), one flat
   vector with the pose, waypoint and neighbours, the kernel call, and the preview tuple.
 
@@ -47,12 +49,12 @@ of a lower bound of their totals (attraction, progress and bias: the other terms
 stopping once the bound is beyond the best total's tie threshold. Both leave some scores
 unwritten; ``last_scores`` then scores that situation in full when asked.
 
-What remains per decision (process CPU time, means over the replayed ticks of a ring of 24
-multirotors on the shared 2-core host at a load average of about 30): about 10 µs in the
-kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and in
-Python 15-20 µs for one call (the situation's neighbours to one float vector, the preview
-back to tuples, the :class:`Command`) or about 10 µs in a batched call; the reference takes
-1.4 ms. ``benchmarks/avoidance.py`` prints these and ORCA's.
+What remains per decision (process CPU time, ring of 24 multirotors, ``benchmarks/
+avoidance.py`` on the shared 2-core host at a load average of about 5): about 10-12 µs in
+the kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and
+in Python about 10 µs for one call (the situation's neighbours to one float vector, the
+preview back to tuples, the :class:`Command`) or 2-4 µs in a batched call; the reference
+takes about 0.9 ms. The script prints these and ORCA's.
 
 A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
 (the simulator's way): one compiled loop (:func:`uavfleet.avoidance._pf_kernel.decide_many`)
@@ -60,9 +62,14 @@ over all situations, reading the neighbours from one crowd table of the fleet (e
 vehicle but the decider's own, :class:`~uavfleet.avoidance.base.Crowd`) instead of
 flattening each situation's neighbour tuple, one ``W`` buffer per profile (vehicles with
 equal specs share one), the outputs copied out per decision. The decisions are those of
-one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). In a 50-UAV
-mission the kernel's share is then about 6 µs per decision; what remains per vehicle is
-Python: its nominal command (the guidance call), its head row and its :class:`Command`.
+one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). What a batch
+of the same profiles keeps between ticks (stacked ``W`` buffers and tables, the output
+buffers, constant inputs) is one cached object, found by the tuple of profiles. In a
+50-UAV mission the kernel's share is then about 6 µs per decision; what remains per
+vehicle is Python: its head row, profile and obstacle-table look-ups, its preview tuples
+and its :class:`Command`. The last two are what survives the call: in a closed loop that
+keeps the commands, the garbage collector's young-generation pass (about one a tick) starts
+inside the batched call, 2-3 µs of the median agent-step in the ring of 24.
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.
@@ -76,6 +83,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import shapely
 from shapely.geometry import Polygon
 
 from uavfleet.avoidance import _pf_kernel as kern
@@ -115,6 +123,16 @@ def horizon(spec: UAVSpec, cfg: AvoidanceConfig, dt_s: float, margin_m: float) -
     if steps > MAX_SAMPLES:
         steps = MAX_SAMPLES
     return t / steps, steps
+
+
+class _Poly:
+    """One polygon's edge rows ``(E, 6)`` for the kernel and its bounding box ``(x0, y0,
+    x1, y1)``; hashed by identity (a key of the obstacle-table cache, which holds it)."""
+
+    __slots__ = ("bounds", "rows")
+
+    def __init__(self, rows: FloatArray, bounds: tuple[float, float, float, float]) -> None:
+        self.rows, self.bounds = rows, bounds
 
 
 class _Profile:
@@ -219,16 +237,21 @@ class PotentialFieldAvoider:
             tuple[int, int, float, float, float], tuple[UAVSpec, AvoidanceConfig, _Profile]
         ] = {}
         self._shared: dict[tuple[Any, ...], _Profile] = {}
-        self._edges: dict[int, tuple[Polygon, FloatArray, tuple[float, float, float, float]]] = {}
+        self._edges: dict[int, tuple[Polygon, _Poly]] = {}
+        self._by_coords: dict[bytes, _Poly] = {}
+        self._by_content: dict[
+            tuple[tuple[_Poly, float, float, bool], ...], tuple[FloatArray, FloatArray]
+        ] = {}
         self._tables: dict[
             tuple[int, ...], tuple[tuple[ObstacleView, ...], FloatArray, FloatArray]
         ] = {}
         self._last: tuple[FloatArray, int, int] | Situation | None = None
-        self._stacks: dict[
+        self._stacks: dict[tuple[_Profile, ...], _Batch] = {}
+        self._joins: dict[
             tuple[int, ...],
             tuple[
-                tuple[_Profile, ...],
-                tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool],
+                tuple[FloatArray, ...],
+                tuple[FloatArray, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.int64]],
             ],
         ] = {}
         self._by_spec: dict[
@@ -285,37 +308,70 @@ class PotentialFieldAvoider:
 
     def _edges_of(self, poly: Polygon) -> tuple[FloatArray, tuple[float, float, float, float]]:
         """``poly``'s edge rows ``(E, 6)`` for the kernel and its bounding box (cached)."""
+        entry = self._entry_of(poly)
+        return entry.rows, entry.bounds
+
+    def _entry_of(self, poly: Polygon) -> _Poly:
+        """``poly``'s edge rows ``(E, 6)`` for the kernel and its bounding box, cached by
+        the polygon's identity and, for a polygon without holes, by its coordinates: a
+        pop-up's view is a new polygon every tick, usually at the same place."""
         hit = self._edges.get(id(poly))
         if hit is not None and hit[0] is poly:
-            return hit[1], hit[2]
-        if poly.is_empty:  # no boundary: the reference's stand-in edge, far away
+            return hit[1]
+        coords = shapely.get_coordinates(poly)
+        if len(coords) == 0:  # empty, no boundary: the reference's stand-in edge, far away
             e = _Edges.of(poly)
             rows = np.column_stack([e.ax, e.ay, e.dx, e.dy, e.inv_ll, e.slope])
-            bounds = e.bounds
+            entry = _Poly(rows, e.bounds)
+        elif shapely.get_num_interior_rings(poly) == 0:
+            # the edge rows are a function of the coordinates alone (polygon_edges reads
+            # exactly these): equal bytes, equal rows
+            key = coords.tobytes()
+            found = self._by_coords.get(key)
+            if found is None:
+                found = _Poly(*polygon_edges(poly))
+                if len(self._by_coords) >= _CACHE_SIZE:
+                    self._by_coords.pop(next(iter(self._by_coords)))
+                self._by_coords[key] = found
+            entry = found
         else:  # the reference's _Edges.of values, compiled (geometry's one clearance engine)
-            rows, bounds = polygon_edges(poly)
+            entry = _Poly(*polygon_edges(poly))
         if len(self._edges) >= _CACHE_SIZE:
             self._edges.pop(next(iter(self._edges)))
-        self._edges[id(poly)] = (poly, rows, bounds)
-        return rows, bounds
+        self._edges[id(poly)] = (poly, entry)
+        return entry
 
     def _obstacle_table(self, views: Sequence[ObstacleView]) -> tuple[FloatArray, FloatArray]:
-        """The kernel's edge and obstacle tables of ``views`` (cached by their identity)."""
+        """The kernel's edge and obstacle tables of ``views``: cached by the views'
+        identity, and by what they hold (each polygon's edge entry, velocity and known
+        flag) when the views are new but say the same (a pop-up's view every tick)."""
         if not views:
             return _NO_EDGES, _NO_OBSTACLES
         key = tuple(map(id, views))
         hit = self._tables.get(key)
         if hit is not None and all(a is b for a, b in zip(hit[0], views, strict=True)):
             return hit[1], hit[2]
-        parts = [self._edges_of(v.polygon) for v in views]
-        table = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])
-        rows = []
-        start = 0
-        for v, (e, bounds) in zip(views, parts, strict=True):
-            end = start + len(e)
-            rows.append((start, end, *bounds, *v.velocity, 1.0 if v.known else 0.0))
-            start = end
-        ob = np.array(rows, dtype=np.float64)
+        parts = [self._entry_of(v.polygon) for v in views]
+        # velocities compare as floats (0.0 == -0.0: the kernel only adds, multiplies and
+        # compares them, where a zero's sign changes no result)
+        what = tuple(
+            (p, v.velocity[0], v.velocity[1], v.known) for p, v in zip(parts, views, strict=True)
+        )
+        same = self._by_content.get(what)
+        if same is not None:
+            table, ob = same
+        else:
+            table = parts[0].rows if len(parts) == 1 else np.concatenate([p.rows for p in parts])
+            rows = []
+            start = 0
+            for v, p in zip(views, parts, strict=True):
+                end = start + len(p.rows)
+                rows.append((start, end, *p.bounds, *v.velocity, 1.0 if v.known else 0.0))
+                start = end
+            ob = np.array(rows, dtype=np.float64)
+            if len(self._by_content) >= _CACHE_SIZE:
+                self._by_content.pop(next(iter(self._by_content)))
+            self._by_content[what] = (table, ob)
         if len(self._tables) >= _CACHE_SIZE:
             self._tables.pop(next(iter(self._tables)))
         self._tables[key] = (tuple(views), table, ob)
@@ -395,32 +451,47 @@ class PotentialFieldAvoider:
         self._remember(situation, code, w, p)
         return self._result(w, p, code, nominal)
 
-    def _stacked(
-        self, profiles: Sequence[_Profile]
-    ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64], int, bool]:
-        """The distinct profiles' ``W`` buffers and candidate tables, each stacked in one
-        array padded to the largest, each situation's profile index in them, the largest
-        sample count and whether every profile has it (cached by the profiles' identity:
-        a tick's fleet is usually the last tick's)."""
-        key = tuple(map(id, profiles))
+    def _batch(self, profiles: list[_Profile]) -> _Batch:
+        """The stacked profiles of a batch and its output buffers (see :class:`_Batch`),
+        cached by the profiles (a tick's fleet is usually the last tick's): the key is the
+        tuple of the profiles themselves, hashed and compared by identity and held, so it
+        cannot be reused."""
+        key = tuple(profiles)
         hit = self._stacks.get(key)
-        if hit is not None and all(a is b for a, b in zip(hit[0], profiles, strict=True)):
-            return hit[1]
-        uniq = list({id(p): p for p in profiles}.values())
-        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
-        tall = np.zeros((len(uniq), *shape))
-        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
-        for i, p in enumerate(uniq):
-            a, b, c = p.T.shape
-            tall[i, :a, :b, :c] = p.T
-            wp[i, : len(p.W)] = p.W
-        index = {id(p): i for i, p in enumerate(uniq)}
-        pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
-        k_max = max(p.k for p in uniq)
-        out = (wp, tall, pidx, k_max, all(p.k == k_max for p in uniq))
+        if hit is not None:
+            return hit
+        out = _Batch(profiles)
         if len(self._stacks) >= 64:
             self._stacks.pop(next(iter(self._stacks)))
-        self._stacks[key] = (tuple(profiles), out)
+        self._stacks[key] = out
+        return out
+
+    def _joined(
+        self, es: list[FloatArray], obs: list[FloatArray]
+    ) -> tuple[FloatArray, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.int64]]:
+        """A batch's distinct obstacle tables (edge tables ``es`` and their obstacle rows
+        ``obs``) joined: all edges, their offsets, all rows, their offsets. Cached by the
+        identity of the row arrays (held; each comes with one edge table, see
+        :meth:`_obstacle_table`): a tick's tables are usually the last tick's."""
+        key = tuple(map(id, obs))
+        hit = self._joins.get(key)
+        if hit is not None and all(a is b for a, b in zip(hit[0], obs, strict=True)):
+            return hit[1]
+        if len(es) == 1:
+            e_all, o_all = es[0], obs[0]
+            e_off = np.array([0, len(e_all)], dtype=np.int64)
+            o_off = np.array([0, len(o_all)], dtype=np.int64)
+        else:
+            e_off = np.zeros(len(es) + 1, dtype=np.int64)
+            np.cumsum([len(e) for e in es], out=e_off[1:])
+            o_off = np.zeros(len(obs) + 1, dtype=np.int64)
+            np.cumsum([len(o) for o in obs], out=o_off[1:])
+            e_all = np.concatenate(es)
+            o_all = np.concatenate(obs)
+        out = (e_all, e_off, o_all, o_off)
+        if len(self._joins) >= 64:
+            self._joins.pop(next(iter(self._joins)))
+        self._joins[key] = (tuple(obs), out)
         return out
 
     def command_many(
@@ -446,7 +517,10 @@ class PotentialFieldAvoider:
         nb_counts: list[int] = []
         table_of = self._obstacle_table
         by_spec = self._by_spec
-        seen_tables: dict[int, int] = {}  # the tables are cached: equal views, same arrays
+        # each distinct table once, known by its obstacle rows (a table of one polygon
+        # shares that polygon's edge array with the tables of other velocities or flags)
+        seen_tables: dict[int, int] = {}
+        any_obstacles = False
         for sit in situations:
             st = sit.state
             wp = sit.waypoint
@@ -478,10 +552,11 @@ class PotentialFieldAvoider:
             else:
                 profiles.append(hit[5])
             if sit.obstacles:
+                any_obstacles = True
                 e, ob = table_of(sit.obstacles)
-                t = seen_tables.get(id(e))
+                t = seen_tables.get(id(ob))
                 if t is None:
-                    t = seen_tables[id(e)] = len(es)
+                    t = seen_tables[id(ob)] = len(es)
                     es.append(e)
                     obs.append(ob)
                 o_idx.append(t)
@@ -493,55 +568,49 @@ class PotentialFieldAvoider:
                     nb_rows += nb.position
                     nb_rows += nb.velocity
                 nb_counts.append(len(nbs))
+        batch = self._batch(profiles)
         if crowd is None:
             table = np.array(nb_rows, dtype=np.float64).reshape(-1, 4)
-            own = np.full(n, -1, dtype=np.int64)
+            own = batch.no_own
             nb_off = np.zeros(n + 1, dtype=np.int64)
             np.cumsum(nb_counts, out=nb_off[1:])
         else:
-            table = np.ascontiguousarray(crowd.table, dtype=np.float64).reshape(-1, 4)
-            own = np.ascontiguousarray(crowd.own, dtype=np.int64)
+            table = crowd.table
+            if table.dtype != np.float64 or not table.flags.c_contiguous or table.ndim != 2:
+                table = np.ascontiguousarray(table, dtype=np.float64).reshape(-1, 4)
+            own = crowd.own
+            if own.dtype != np.int64 or not own.flags.c_contiguous:
+                own = np.ascontiguousarray(own, dtype=np.int64)
             nb_off = _NO_OFFSETS
-        wp_, tall, pidx, k_max, same_k = self._stacked(profiles)
         # obstacle tables: each distinct one once; situation a reads number o_idx[a]
-        if len(es) == 1:
-            e_all, o_all = es[0], obs[0]
-            e_off = np.array([0, len(e_all)], dtype=np.int64)
-            o_off = np.array([0, len(o_all)], dtype=np.int64)
-        elif es:
-            e_off = np.zeros(len(es) + 1, dtype=np.int64)
-            np.cumsum([len(e) for e in es], out=e_off[1:])
-            o_off = np.zeros(len(obs) + 1, dtype=np.int64)
-            np.cumsum([len(o) for o in obs], out=o_off[1:])
-            e_all = np.concatenate(es)
-            o_all = np.concatenate(obs)
-        else:
+        if not any_obstacles:
             e_off = o_off = _ZERO_OFFSET
             e_all, o_all = _NO_EDGES, _NO_OBSTACLES
-        codes = np.empty(n, dtype=np.int64)
-        ts = np.empty((n, 2))
-        px_ = np.empty((n, k_max + 1))
-        py_ = np.empty((n, k_max + 1))
+            oi = batch.no_obstacles
+        else:
+            e_all, e_off, o_all, o_off = self._joined(es, obs)
+            oi = np.array(o_idx, dtype=np.int64)
+        codes, ts, px_, py_ = batch.codes, batch.ts, batch.px, batch.py
         kern.decide_many(
             np.array(heads, dtype=np.float64).reshape(n, kern.X_HEAD),
             table,
             nb_off,
             own,
             crowd is not None,
-            wp_,
-            tall,
-            pidx,
+            batch.W,
+            batch.T,
+            batch.pidx,
             e_all,
             e_off,
             o_all,
             o_off,
-            np.array(o_idx, dtype=np.int64),
+            oi,
             codes,
             ts,
             px_,
             py_,
         )
-        if same_k:
+        if batch.same_k:
             previews = list(map(tuple, map(zip, px_.tolist(), py_.tolist())))
         else:
             xs, ys = px_.tolist(), py_.tolist()
@@ -549,16 +618,50 @@ class PotentialFieldAvoider:
                 tuple(zip(xs[a][: p.k + 1], ys[a][: p.k + 1], strict=True))
                 for a, p in enumerate(profiles)
             ]
-        got: list[Command] = []
-        for code, (turn, speed), nom, preview in zip(
-            codes.tolist(), ts.tolist(), nominals, previews, strict=True
-        ):
-            if code < 0:
-                got.append(Command(nom.turn_rate_rad_s, nom.speed_mps, preview))
-            else:
-                got.append(Command(turn, speed, preview))
-        self._remember(situations[-1], int(codes[-1]), wp_[int(pidx[-1])], profiles[-1])
+        code_list = codes.tolist()
+        got = [
+            Command(turn, speed, preview)
+            if code >= 0
+            else Command(nom.turn_rate_rad_s, nom.speed_mps, preview)
+            for code, (turn, speed), nom, preview in zip(
+                code_list, ts.tolist(), nominals, previews, strict=True
+            )
+        ]
+        self._remember(situations[-1], code_list[-1], batch.w_last, profiles[-1])
         return got
+
+
+class _Batch:
+    """What stays the same for a batch of situations with the same profiles, in order:
+    the distinct profiles' ``W`` buffers and candidate tables stacked in one array each,
+    padded to the largest (``W``, ``T``), each situation's profile index in them
+    (``pidx``), whether every profile has the largest sample count (``same_k``), the
+    kernel's output buffers (read out before the call returns, so reused) and the
+    constant inputs of a batch without obstacles or without per-situation neighbours."""
+
+    def __init__(self, profiles: Sequence[_Profile]) -> None:
+        self.profiles = tuple(profiles)  # held: the cache is keyed by their identity
+        n = len(profiles)
+        uniq = list({id(p): p for p in profiles}.values())
+        shape = [max(p.T.shape[d] for p in uniq) for d in range(3)]
+        tall = np.zeros((len(uniq), *shape))
+        wp = np.zeros((len(uniq), max(len(p.W) for p in uniq)))
+        for i, p in enumerate(uniq):
+            a, b, c = p.T.shape
+            tall[i, :a, :b, :c] = p.T
+            wp[i, : len(p.W)] = p.W
+        index = {id(p): i for i, p in enumerate(uniq)}
+        self.pidx = np.array([index[id(p)] for p in profiles], dtype=np.int64)
+        k_max = max(p.k for p in uniq)
+        self.W, self.T = wp, tall
+        self.same_k = all(p.k == k_max for p in uniq)
+        self.w_last = wp[int(self.pidx[-1])]
+        self.codes = np.empty(n, dtype=np.int64)
+        self.ts = np.empty((n, 2))
+        self.px = np.empty((n, k_max + 1))
+        self.py = np.empty((n, k_max + 1))
+        self.no_obstacles = np.full(n, -1, dtype=np.int64)
+        self.no_own = np.full(n, -1, dtype=np.int64)
 
 
 def warm_up() -> None:

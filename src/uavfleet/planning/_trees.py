@@ -494,25 +494,24 @@ class CompletedGraph:
         """:meth:`seen_many` of the points (``(n, 2)``) with each corner's distance (m),
         flat; kept per point until the corners change (an assignment asks from the same
         UAV positions several times in one event)."""
-        keys = [(float(x), float(y)) for x, y in pts.tolist()]
-        miss = [k for k, p in enumerate(dict.fromkeys(keys)) if p not in self._seen]
+        keys = [(x, y) for x, y in pts.tolist()]
+        seen = self._seen
+        if len(seen) > 8192:
+            seen.clear()
+        miss = list(dict.fromkeys(p for p in keys if p not in seen))
         if miss:
-            if len(self._seen) > 8192:
-                self._seen.clear()
-                miss = list(range(len(dict.fromkeys(keys))))
-            uniq = list(dict.fromkeys(keys))
-            new = np.asarray([uniq[k] for k in miss], dtype=np.float64).reshape(-1, 2)
+            new = np.asarray(miss, dtype=np.float64).reshape(-1, 2)
             ids, at = self.seen_many(new)
             owner = np.repeat(np.arange(len(new)), np.diff(at))
             dc = np.hypot(*(self.c.xy[ids] - new[owner]).T)  # as |p - v| in the reference
-            for q, k in enumerate(miss):
-                self._seen[uniq[k]] = (ids[at[q] : at[q + 1]], dc[at[q] : at[q + 1]])
-        parts = [self._seen[p] for p in keys]
+            for q, p in enumerate(miss):
+                seen[p] = (ids[at[q] : at[q + 1]], dc[at[q] : at[q + 1]])
+        parts = [seen[p] for p in keys]
         at = np.zeros(len(keys) + 1, dtype=np.int64)
-        at[1:] = np.cumsum([len(i) for i, _ in parts])
+        np.cumsum([len(i) for i, _ in parts], out=at[1:])
         if not at[-1]:
             return np.zeros(0, dtype=np.int64), at, np.zeros(0)
-        ids = np.concatenate([i for i, _ in parts]).astype(np.int64)
+        ids = np.concatenate([i for i, _ in parts])
         return ids, at, np.concatenate([d for _, d in parts])
 
     def via_trees_flat(

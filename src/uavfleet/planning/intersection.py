@@ -145,6 +145,9 @@ class IntersectionPlanner(EditableMap):
         self._regions = Regions()
         self._last_parent: dict[int, int] = {_START: _START}
         self._version = -1
+        # per point (local frame): free, and its region, on the map of ``_checks_version``
+        self._checks: dict[Point, tuple[bool, int]] = {}
+        self._checks_version = -1
         self._sync()
         _lazy.warm_up()
 
@@ -366,6 +369,30 @@ class IntersectionPlanner(EditableMap):
         ask = self.pair_lengths(origins, destinations)
         return None if ask is None else ask(mask)
 
+    def _checked_points(
+        self, pts: list[Point], xy: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
+        """Whether each point (local frame) is free and its free region, kept per point
+        for the current map (the tasks of one mission are asked at every event)."""
+        if self._checks_version != self._version:
+            self._checks.clear()
+            self._checks_version = self._version
+        miss = [k for k, p in enumerate(pts) if p not in self._checks]
+        if miss:
+            if len(self._checks) > 16_384:
+                self._checks.clear()
+                miss = list(range(len(pts)))
+            sub = xy[miss]
+            ok = self._corners.blocker.points_free(sub).tolist()
+            reg = self._regions.locate_many(sub).tolist()
+            for q, k in enumerate(miss):
+                self._checks[pts[k]] = (bool(ok[q]), int(reg[q]))
+        got = [self._checks[p] for p in pts]
+        return (
+            np.fromiter((a for a, _ in got), dtype=bool, count=len(got)),
+            np.fromiter((b for _, b in got), dtype=np.int64, count=len(got)),
+        )
+
     def pair_lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> Callable[[npt.NDArray[np.bool_]], npt.NDArray[np.float64]] | None:
@@ -388,8 +415,7 @@ class IntersectionPlanner(EditableMap):
         version = m.version
         dxy = np.asarray(ds, dtype=float)
         oxy = np.asarray(os_, dtype=float)
-        d_ok = self._corners.blocker.points_free(dxy)
-        d_reg = self._regions.locate_many(dxy)
+        d_ok, d_reg = self._checked_points(ds, dxy)
         o_ok = self._corners.blocker.points_free(oxy)
         o_reg = self._regions.locate_many(oxy)
         sel = o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :])

@@ -28,6 +28,7 @@ import numpy as np
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
+from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
 from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge
@@ -96,7 +97,7 @@ class Flight:
         self._seen_at: dict[str, int] = {}
         self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
         self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
-        self._close: dict[float, list[list[int]]] = {}  # this tick's close pairs, by r
+        self._close: dict[float, list[bool]] = {}  # this tick's "anyone closer than r", by r
         self._watch = watch_m(scenario, [u.spec for u in uavs.values()], disturbances)
         self._tracked = FirstCommands()  # this tick's tracker commands, computed together
 
@@ -117,7 +118,9 @@ class Flight:
         if not alive:
             return
         d = self.disturbances
-        truth = {u.id: u.driver.state() for u in alive}
+        ids = [u.id for u in alive]
+        truth_list = [u.driver.state() for u in alive]
+        truth = dict(zip(ids, truth_list, strict=True))
         if d.wind is not None:
             d.set_winds(dt, {u.id: u.driver for u in alive})
         # decisions use what each UAV believes of itself, the measurements the truth (the
@@ -171,25 +174,19 @@ class Flight:
             decided = iter(commands(self.avoider, sits, crowd))
             cmds = [c if c is not None else next(decided) for c in cmds]
         moved = apply_orders([u.driver for u in alive], cmds, targets, t, dt)
-        new_states = {u.id: st for u, st in zip(alive, moved, strict=True)}
         t1 = t + dt
         d.advance_navigation(dt)
         self.update_beliefs()
         believed = {u.id: u.nav_state() for u in alive}
-        for u in alive:
-            a, b = truth[u.id].position, new_states[u.id].position
+        before = [st.position for st in truth_list]
+        after = [st.position for st in moved]
+        for u, a, b in zip(alive, before, after, strict=True):
             if u.task is None or u.follower is None:  # holding: no task, or waiting for a plan
-                u.loiter_distance_m += dist(a, b)
+                u.loiter_distance_m += math.hypot(a[0] - b[0], a[1] - b[1])  # dist(a, b)
             else:
-                u.distance_m += dist(a, b)
-        self.events += self.safety.flown_many(
-            t1,
-            [u.id for u in alive],
-            [truth[u.id].position for u in alive],
-            [new_states[u.id].position for u in alive],
-            self.knowledge.shapes(t1),
-        )
-        self._check_separation(t1, alive, new_states)
+                u.distance_m += math.hypot(a[0] - b[0], a[1] - b[1])
+        self.events += self.safety.flown_many(t1, ids, before, after, self.knowledge.shapes(t1))
+        self._check_separation(t1, dict(zip(ids, after, strict=True)))
         self.tasking.check_tasks(t1, alive, states, believed)
         self.tasking.check_progress(t1, alive, believed)
 
@@ -258,8 +255,9 @@ class Flight:
                 return self._fly_vertices(u, s, near, dt)
             f, nominal, off_m = u.hold.command(u.spec, s, dt)
             off = False
-        elif f.done:
-            f, nominal, off_m = ArcFollower.start(f.path, u.spec).command(u.spec, s, dt)
+        elif f.done:  # the circle again (without the run-out it may have started with)
+            lap = f.path if len(f.path.segments) == 1 else FlyablePath(f.path.segments[-1:])
+            f, nominal, off_m = ArcFollower.start(lap, u.spec).command(u.spec, s, dt)
         u.hold = f
         return self._through_avoider(u, s, f, nominal, busy or off, near, dt)
 
@@ -364,10 +362,28 @@ class Flight:
         if len(fleet) <= _LOOP_UP_TO:
             p = fleet[i].position
             return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
-        close = self._close.get(r)
-        if close is None:  # every pair once per tick, not a fleet's row per UAV
-            close = self._close[r] = self._close_pairs(self._seen_xy, r)
-        return self._anyone_within(i, fleet, self._seen_xy, r, close[i])
+        crowded = self._close.get(r)
+        if crowded is None:  # the whole fleet once per tick and distance
+            crowded = self._close[r] = self._crowded_all(fleet, self._seen_xy, r)
+        return crowded[i]
+
+    @staticmethod
+    def _crowded_all(seen: Sequence[_Placed], xy: np.ndarray, r: float) -> list[bool]:
+        """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
+        :func:`~uavfleet.sim.state.dist` says: numpy's nearest other decides all but the
+        UAVs whose nearest is about ``r`` (numpy's and math's hypot differ by an ulp at
+        most), which are measured again the loop's way."""
+        d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
+        np.fill_diagonal(d, np.inf)
+        lo = d.min(axis=1)
+        above = r * (1.0 + 1e-9) + 1e-9
+        below = r * (1.0 - 1e-9) - 1e-9
+        out: list[bool] = (lo < below).tolist()
+        for i in np.flatnonzero((lo >= below) & (lo < above)).tolist():
+            p = seen[i].position
+            cand = np.flatnonzero(d[i] < above).tolist()
+            out[i] = any(dist(seen[j].position, p) < r for j in cand if j != i)
+        return out
 
     @staticmethod
     def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
@@ -453,15 +469,14 @@ class Flight:
         for u in alive:
             p = states[u.id].position
             self._check_safety(t, u, p, p)
-        self._check_separation(t, alive, states)
+        self._check_separation(t, {u.id: states[u.id].position for u in alive})
 
     def _check_safety(self, t: float, u: UAVRecord, a: XY, b: XY) -> None:
         self.events += self.safety.flown(t, u.id, a, b, self.knowledge.shapes(t))
 
-    def _check_separation(
-        self, t: float, alive: Sequence[UAVRecord], states: Mapping[str, UAVState]
-    ) -> None:
-        self.events += self.safety.separation(t, {u.id: states[u.id].position for u in alive})
+    def _check_separation(self, t: float, positions: Mapping[str, XY]) -> None:
+        """Every pair of the live UAVs at ``positions`` (id -> m, in visiting order)."""
+        self.events += self.safety.separation(t, positions)
 
 
 def _driver_allowance(u: UAVRecord) -> float:

@@ -73,7 +73,7 @@ keeping a candidate; validity is decided by the segment test, shared with the or
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -145,6 +145,9 @@ class IntersectionPlanner(EditableMap):
         self._regions = Regions()
         self._last_parent: dict[int, int] = {_START: _START}
         self._version = -1
+        # per point (local frame): free, and its region, on the map of ``_checks_version``
+        self._checks: dict[Point, tuple[bool, int]] = {}
+        self._checks_version = -1
         self._sync()
         _lazy.warm_up()
 
@@ -314,6 +317,152 @@ class IntersectionPlanner(EditableMap):
         for i, j in zip(ti.tolist(), tj.tolist(), strict=True):
             out[i, j] = self._search(os_[i], ds[j], float("inf"))[0]
         return out
+
+    @property
+    def searched_pairs(self) -> int:
+        """Pairs :meth:`lengths` answered by one lazy A* each, over all calls (the rest
+        came from the trees or a straight line)."""
+        return self._lazy_pairs
+
+    def start_trees(self, origins: Sequence[Point], destinations: Sequence[Point]) -> bool:
+        """Start using the trees now if :meth:`lengths` of ``origins`` x ``destinations``
+        would (its rule: at least ``graph_min_pairs`` pairs searched so far, these
+        included), finding that out from as few of its blocked straight lines as it
+        takes, so :meth:`lengths_masked` can answer pairs from the first query of a
+        mission on. Whether the trees are in use (afterwards)."""
+        self._sync()
+        if self._graph.active:
+            return self._use_graph(0)
+        if int(self._corners.alive.sum()) > self.graph_max_vertices:
+            return False
+        os_, ds = local_endpoints(self.obstacle_map, origins, destinations)
+        if not os_ or not ds:
+            return False
+        dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok = self._corners.blocker.points_free(dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        d_reg = self._regions.locate_many(dxy)
+        o_reg = self._regions.locate_many(oxy)
+        ii, jj = np.nonzero(o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :]))
+        need = max(1, self.graph_min_pairs - self._lazy_pairs)
+        blocked = 0
+        step = max(64, 2 * need)
+        for a in range(0, len(ii), step):
+            i, j = ii[a : a + step], jj[a : a + step]
+            blocked += int((~self._corners.grid.free(oxy[i], dxy[j])).sum())
+            if blocked >= need:
+                self._graph.complete()
+                return True
+        return False
+
+    def lengths_masked(
+        self,
+        origins: Sequence[Point],
+        destinations: Sequence[Point],
+        mask: npt.NDArray[np.bool_],
+    ) -> npt.NDArray[np.float64] | None:
+        """:meth:`lengths` for the pairs where ``mask[i, j]`` only (the other entries are
+        inf): the same numbers for those pairs. None while the trees are not in use (the
+        full :meth:`lengths` decides when to start using them, on the pairs it counts).
+        See :meth:`pair_lengths`."""
+        ask = self.pair_lengths(origins, destinations)
+        return None if ask is None else ask(mask)
+
+    def _checked_points(
+        self, pts: list[Point], xy: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
+        """Whether each point (local frame) is free and its free region, kept per point
+        for the current map (the tasks of one mission are asked at every event)."""
+        if self._checks_version != self._version:
+            self._checks.clear()
+            self._checks_version = self._version
+        miss = [k for k, p in enumerate(pts) if p not in self._checks]
+        if miss:
+            if len(self._checks) > 16_384:
+                self._checks.clear()
+                miss = list(range(len(pts)))
+            sub = xy[miss]
+            ok = self._corners.blocker.points_free(sub).tolist()
+            reg = self._regions.locate_many(sub).tolist()
+            for q, k in enumerate(miss):
+                self._checks[pts[k]] = (bool(ok[q]), int(reg[q]))
+        got = [self._checks[p] for p in pts]
+        return (
+            np.fromiter((a for a, _ in got), dtype=bool, count=len(got)),
+            np.fromiter((b for _, b in got), dtype=np.int64, count=len(got)),
+        )
+
+    def pair_lengths(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.NDArray[np.bool_]], npt.NDArray[np.float64]] | None:
+        """:meth:`lengths_masked` of ``origins`` x ``destinations`` as a function of the
+        mask, for asking several masks in a row (an assignment event): the endpoint and
+        region checks are made once. None while the trees are not in use. After a map
+        change the function checks again (it answers as a new one would).
+
+        The trees are kept as :meth:`lengths` of the whole matrix keeps them: a
+        destination without a tree gets one when any origin's straight line to it is
+        blocked, asked or not (so a tree is built in the same call, and repaired after the
+        same map changes, whichever pairs are asked)."""
+        m = self.obstacle_map
+        self._sync()
+        if not self._graph.active or not self._use_graph(0):
+            return None
+        os_, ds = local_endpoints(m, origins, destinations)
+        if not os_ or not ds:
+            return lambda mask: np.full((len(os_), len(ds)), np.inf)
+        version = m.version
+        dxy = np.asarray(ds, dtype=float)
+        oxy = np.asarray(os_, dtype=float)
+        d_ok, d_reg = self._checked_points(ds, dxy)
+        o_ok = self._corners.blocker.points_free(oxy)
+        o_reg = self._regions.locate_many(oxy)
+        sel = o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :])
+        seen_any = sel.any(axis=0)
+        keep = [ds[j] for j in np.flatnonzero(seen_any).tolist()]
+        g = self._graph
+
+        def ask(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+            if m.version != version:  # the map changed since: as a new one
+                again = self.pair_lengths(origins, destinations)
+                if again is None:
+                    return self.lengths(origins, destinations)
+                return again(mask)
+            want = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
+            out = np.full((len(os_), len(ds)), np.inf)
+            # destinations without a tree: every origin's straight line to them decides
+            # whether one is built now (as the whole matrix's query would)
+            fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & seen_any
+            look = sel & want
+            if fresh.any():
+                look |= sel & fresh[None, :]
+            ii, jj = np.nonzero(look)
+            if not len(ii):
+                return out
+            direct = self._corners.grid.free(oxy[ii], dxy[jj])
+            wanted = want[ii, jj]
+            di, dj = ii[direct & wanted], jj[direct & wanted]
+            out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
+            build = np.unique(jj[~direct & fresh[jj]])
+            blocked = ~direct & wanted
+            ti, tj = ii[blocked], jj[blocked]
+            g.complete()
+            if len(build):
+                g.trees_for([ds[j] for j in build.tolist()])
+            g.trim_point_vis(keep)
+            if not len(ti):
+                return out
+            cols = np.unique(tj)
+            trees = g.trees_for([ds[j] for j in cols.tolist()])
+            row_of = np.full(len(ds), -1, dtype=np.int64)
+            row_of[cols] = np.arange(len(cols))
+            firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+            at = np.append(firsts, len(ti)).astype(np.int64)
+            out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
+            return out
+
+        return ask
 
 
 PLANNERS.register("intersection")(IntersectionPlanner)

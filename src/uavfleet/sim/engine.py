@@ -54,6 +54,7 @@ from uavfleet.environment import EnvironmentConfig
 from uavfleet.geometry import geometry_of
 from uavfleet.planning.base import Planner
 from uavfleet.sim import events as ev
+from uavfleet.sim._frozen import frozen_setup
 from uavfleet.sim.clock import Clock, SimClock
 from uavfleet.sim.components import Components
 from uavfleet.sim.components import build as build_components
@@ -242,6 +243,7 @@ class Simulator:
         self.events.append(TraceEvent(t_s, type_, data))
 
     # -- run --------------------------------------------------------------------------------
+    @frozen_setup  # the set-up stays out of the collector's full passes until the end
     def run(self) -> Trace:
         cfg = self.cfg
         dt = cfg.dt_s

@@ -36,7 +36,7 @@ closed-form correction costs microseconds per pair on top of the polyline matrix
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -95,6 +95,35 @@ def dubins_to_points(
     return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
 
 
+def dubins_pairs(
+    positions: FloatMatrix, headings_rad: FloatMatrix, radii_m: FloatMatrix, goals: FloatMatrix
+) -> FloatMatrix:
+    """:func:`dubins_to_points` pair by pair: pose ``k`` (``positions[k]`` m,
+    ``headings_rad[k]``, ``radii_m[k]``) to ``goals[k]`` (m), ``(p,)``: the same
+    operations on the same numbers element by element, so the same floats."""
+    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(headings_rad, dtype=np.float64).reshape(-1)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)
+    best = np.full(len(g), math.inf)
+    inside = np.zeros(best.shape, dtype=bool)
+    two_pi = 2.0 * math.pi
+    for direction in (1.0, -1.0):
+        cx = p[:, 0] - direction * r * np.sin(h)
+        cy = p[:, 1] + direction * r * np.cos(h)
+        dx, dy = g[:, 0] - cx, g[:, 1] - cy
+        d2 = dx * dx + dy * dy
+        ok = d2 >= (r * (1.0 + 1e-12)) ** 2
+        inside |= ~ok
+        t = np.sqrt(np.maximum(0.0, d2 - r * r))
+        phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
+        phi0 = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
+        sweep = np.mod(direction * (phi - phi0), two_pi)
+        sweep = np.where(sweep > two_pi - 1e-9, 0.0, sweep)
+        best = np.where(ok, np.minimum(best, r * sweep + t), best)
+    return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
+
+
 class FlyableCosts:
     """``base``'s travel costs (m), with the UAV-to-task legs of the fixed-wings whose
     poses were observed raised to :func:`dubins_to_point` where that is longer (see the
@@ -133,6 +162,48 @@ class FlyableCosts:
         sub = out[rows]
         out[rows] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
         return out
+
+    def costs_masked(
+        self, origins: Sequence[Point], destinations: Sequence[Point], mask: npt.ArrayLike
+    ) -> FloatMatrix:
+        """:meth:`costs` for the pairs where ``mask[i, j]`` (see :meth:`pair_costs`)."""
+        return self.pair_costs(origins, destinations)(mask)
+
+    def pair_costs(
+        self, origins: Sequence[Point], destinations: Sequence[Point]
+    ) -> Callable[[npt.ArrayLike], FloatMatrix]:
+        """:meth:`costs` for the pairs of a mask, as a function of the mask
+        (``base.pair_costs``, then the turn of :func:`dubins_pairs` on the asked pairs
+        only: the same numbers); the other entries are not meaningful. The poses are the
+        ones observed when it is made. :meth:`costs` when ``base`` cannot answer pairs."""
+        open_base = getattr(self.base, "pair_costs", None)
+        if open_base is None:
+            return lambda mask: self.costs(origins, destinations)
+        base_ask = open_base(origins, destinations)
+        n, m = len(origins), len(destinations)
+        has = np.zeros(n, dtype=bool)
+        pose = np.zeros((n, 4))
+        for i, o in enumerate(origins):
+            p = self._poses.get((float(o[0]), float(o[1])))
+            if p is not None:
+                has[i] = True
+                pose[i] = (float(o[0]), float(o[1]), p[1], p[0].min_turn_radius_m)
+        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+
+        def ask(mask: npt.ArrayLike) -> FloatMatrix:
+            want = np.asarray(mask, dtype=bool).reshape(n, m)
+            out = np.array(base_ask(want), dtype=np.float64, copy=True)
+            if not has.any() or out.size == 0:
+                return out
+            ii, jj = np.nonzero(want & has[:, None])
+            if not len(ii):
+                return out
+            turn = dubins_pairs(pose[ii, :2], pose[ii, 2], pose[ii, 3], goals[jj])
+            sub = out[ii, jj]
+            out[ii, jj] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
+            return out
+
+        return ask
 
     def leg(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from types import MappingProxyType
@@ -305,12 +305,14 @@ class Scenario:
 @dataclass(frozen=True)
 class Command:
     """What a vehicle holds for the next tick: turn rate (rad/s, CCW positive) and speed
-    (m/s); ``preview`` is the path it expects to fly (m, for plots). Produced by guidance
-    and avoidance, consumed by the kinematics and vehicle drivers."""
+    (m/s); ``preview`` is the path it expects to fly (m, for plots): ``(x, y)`` points, a
+    tuple or an immutable sequence equal to (and hashed as) that tuple (the avoider's
+    :class:`uavfleet.avoidance.preview.Preview`). Produced by guidance and avoidance,
+    consumed by the kinematics and vehicle drivers."""
 
     turn_rate_rad_s: float
     speed_mps: float
-    preview: tuple[Point, ...] = ()
+    preview: Sequence[Point] = ()
 
 
 @dataclass(frozen=True)

@@ -100,6 +100,7 @@ from uavfleet.avoidance.potential_field_reference import (
     Scores,
     _Edges,
 )
+from uavfleet.avoidance.preview import Preview
 from uavfleet.geometry.clearance import polygon_edges
 from uavfleet.vehicles.guidance import heading_command
 from uavfleet.vehicles.kinematics import arc_samples
@@ -409,13 +410,13 @@ class PotentialFieldAvoider:
 
     @staticmethod
     def _result(w: FloatArray, p: _Profile, code: int, nominal: Command) -> Command:
-        out = w[kern.W_OUT : p.o_turn + 2].tolist()  # preview (x, y interleaved), turn, speed
-        speed = out.pop()
-        turn = out.pop()
-        xy = iter(out)
-        preview = tuple(zip(xy, xy, strict=True))
+        # preview (x, y interleaved), then turn and speed
+        xy = w[kern.W_OUT : p.o_turn].reshape(1, -1, 2).copy()
+        xy.flags.writeable = False
+        preview = Preview(xy, 0, p.k + 1)
         if code < 0:
             return Command(nominal.turn_rate_rad_s, nominal.speed_mps, preview)
+        turn, speed = w[p.o_turn : p.o_turn + 2].tolist()
         return Command(turn, speed, preview)
 
     def _inputs(
@@ -610,14 +611,14 @@ class PotentialFieldAvoider:
             px_,
             py_,
         )
+        # the previews: one read-only copy of the output rows, shared (module doc)
+        xy = np.stack((px_, py_), axis=2)
+        xy.flags.writeable = False
         if batch.same_k:
-            previews = list(map(tuple, map(zip, px_.tolist(), py_.tolist())))
+            k1 = xy.shape[1]
+            previews = [Preview(xy, a, k1) for a in range(n)]
         else:
-            xs, ys = px_.tolist(), py_.tolist()
-            previews = [
-                tuple(zip(xs[a][: p.k + 1], ys[a][: p.k + 1], strict=True))
-                for a, p in enumerate(profiles)
-            ]
+            previews = [Preview(xy, a, p.k + 1) for a, p in enumerate(profiles)]
         code_list = codes.tolist()
         got = [
             Command(turn, speed, preview)

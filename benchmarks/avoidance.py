@@ -47,7 +47,7 @@ ticks are proved quiet before any candidate is built (2 µs), and candidates are
 the order of a lower bound of their total, stopping once the bound is beyond the best
 total's tie threshold: a scoring decision's kernel time drops from 16 to 11 µs in the
 ring (fixed-wings, 12 candidates, gain little). What is left per agent-step is about half
-Python (the situation objects in, the preview tuples and :class:`Command` out) and half
+Python (the situation objects in, the preview and :class:`Command` out) and half
 the candidates' construction and attraction, which every decision needs.
 
 The batched call in the closed loop (ring of 24 multirotors, process CPU, medians per
@@ -70,6 +70,19 @@ random-16 21-23 -> 16-19 µs. The pop-up rows stay 3-4x the others: one agent pa
 whole call (inputs, dispatch, outputs: about 11 µs replayed) and, in the closed loop,
 shapely's reads of a polygon that is new every tick and caches cooled by the harness's
 geometry work between calls.
+
+The previews (a tuple of 22 ``(x, y)`` tuples per multirotor decision) were most of what
+a batched call left for the collector: about 650 on its young-generation counter for a
+tick of 25, against a threshold of 700. A decision's preview is now one lazy
+:class:`~uavfleet.avoidance.preview.Preview` over a read-only copy of the batch's output
+(two tracked objects per decision, about 126 on the counter). Interleaved runs of the
+dense rows before and after (5 each, medians of the runs' medians, load average 4-7,
+``batched per tick``): multirotor ring-24 25.4 -> 20.1 µs, random-16 28.9 -> 27.6 µs;
+fixed-wing ring-24 24.0 -> 18.0 µs, random-16 20.3 -> 18.0 µs; the collector's share
+of the batched CPU in the multirotor ring-24 40-53 -> 24-28 %, random-16 15-42 -> 3 %,
+fixed-wing ring-24 22-50 -> 8-10 % (fixed-wing random-16 stays at 40-50 %: the rare full
+passes of the run's growing heap). Per-run medians spread by +-5 µs at this load, more
+than what is left to gain in Python.
 
 Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
 (``--quick``: rings of 8 and 16 and the crossings only, and no integrated run).

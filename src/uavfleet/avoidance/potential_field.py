@@ -38,7 +38,8 @@ Python objects:
   tick, usually at the same place); the kernel's clearances and nearest boundary points
   are that module's compiled primitives too;
 * per call: the nominal command (the same guidance call as the reference), one flat
-  vector with the pose, waypoint and neighbours, the kernel call, and the preview tuple.
+  vector with the pose, waypoint and neighbours, the kernel call, and the preview (a
+  :class:`~uavfleet.avoidance.preview.Preview` over a copy of the output, no tuples).
 
 Inside the kernel, neighbours that cannot come within the influence distance of any
 candidate's samples are skipped exactly (their terms are 0), so the cost grows with the
@@ -53,7 +54,7 @@ What remains per decision (process CPU time, ring of 24 multirotors, ``benchmark
 avoidance.py`` on the shared 2-core host at a load average of about 5): about 10-12 µs in
 the kernel (a decision that scores its candidates 11 µs, a tick proved quiet 2 µs), and
 in Python about 10 µs for one call (the situation's neighbours to one float vector, the
-preview back to tuples, the :class:`Command`) or 2-4 µs in a batched call; the reference
+preview, the :class:`Command`) or 2-4 µs in a batched call; the reference
 takes about 0.9 ms. The script prints these and ORCA's.
 
 A tick's vehicles can be decided in one call, :meth:`PotentialFieldAvoider.command_many`
@@ -66,10 +67,15 @@ one :meth:`~PotentialFieldAvoider.command` call each, bit for bit (tested). What
 of the same profiles keeps between ticks (stacked ``W`` buffers and tables, the output
 buffers, constant inputs) is one cached object, found by the tuple of profiles. In a
 50-UAV mission the kernel's share is then about 6 µs per decision; what remains per
-vehicle is Python: its head row, profile and obstacle-table look-ups, its preview tuples
-and its :class:`Command`. The last two are what survives the call: in a closed loop that
-keeps the commands, the garbage collector's young-generation pass (about one a tick) starts
-inside the batched call, 2-3 µs of the median agent-step in the ring of 24.
+vehicle is Python: its head row, profile and obstacle-table look-ups, its preview and its
+:class:`Command`. The last two are what survives the call. The preview was a tuple of 22
+``(x, y)`` tuples per multirotor decision: a tick of 25 added about 650 to the collector's
+young-generation counter (threshold 700), so in a closed loop that keeps the commands a
+young-generation pass started inside the batched call about every tick. A
+:class:`~uavfleet.avoidance.preview.Preview` (one per decision, over one read-only copy of
+the batch's output rows, the tuples built only when read) leaves two tracked objects per
+decision (about 126 on the counter for 25): the collector's share of the batched CPU in the
+ring of 24 fell from about 50 to 25 % (``benchmarks/avoidance.py``).
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.

@@ -53,8 +53,9 @@ class Fleet:
 
     Each node traces its stages to stderr (``--trace``); ``pause`` stops one node with
     SIGSTOP when it traces a given stage and continues it (SIGCONT) when the others are
-    ready: all exited (they decided without it), or one of them has timed out on it (it
-    resumes in the middle of the others' view change) or decided.
+    ready: all decided without it (it wakes while they still answer with the decision), or
+    one of them has timed out on it (it resumes in the middle of the others' view change) or
+    decided.
     """
 
     def __init__(self, tmp: Path) -> None:
@@ -110,17 +111,21 @@ class Fleet:
         when: Mapping[str, Any],
         resume: str,
     ) -> None:
+        decided: set[str] = set()  # the nodes that traced their decision
         while True:  # the stage to stop the target at
             u, ev = events.get(timeout=120)
+            if ev.get("stage") == "decided":
+                decided.add(u)
             if u == target and all(ev.get(k) == v for k, v in when.items()):
                 break
             assert not (u == target and ev.get("stage") == "decided"), f"never reached {when}"
         os.kill(procs[target].pid, signal.SIGSTOP)
         self.stopped.append(procs[target].pid)
-        others = [p for u, p in procs.items() if u != target]
-        if resume == "others-done":
-            for p in others:
-                p.wait(timeout=120)
+        if resume == "others-done":  # every other node has decided without it
+            while not set(procs) - {target} <= decided:
+                u, ev = events.get(timeout=120)
+                if ev.get("stage") == "decided":
+                    decided.add(u)
         else:  # "view-change": as soon as another node has timed out on it (or decided)
             while True:
                 u, ev = events.get(timeout=120)

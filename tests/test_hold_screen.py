@@ -23,31 +23,33 @@ from uavfleet.sim.flyable import (
 from uavfleet.world import UAVSpec
 
 
-def _hold_by_verifier(plans: FlyablePlans, spec: UAVSpec, p: tuple[float, float], h: float):  # type: ignore[no-untyped-def]
-    """The oracle: :meth:`FlyablePlans.hold` asking the verifier for every candidate."""
-    r0 = spec.min_turn_radius_m
-    v = plans.planner(r0, planning_reserve_m(spec)).verifier
+def _circles(r0: float, p: tuple[float, float], h: float) -> list[Arc]:
+    """The candidate holding circles tangent to the pose, in the order they are tried."""
+    out = []
     for k in HOLD_RADII:
         r = k * r0
         for side in (1.0, -1.0):
             cx = p[0] - side * r * math.sin(h)
             cy = p[1] + side * r * math.cos(h)
-            arc = Arc((cx, cy), r, math.atan2(p[1] - cy, p[0] - cx), side * 2.0 * math.pi)
-            if v.segment_clear(arc):
-                return FlyablePath((arc,))
+            out.append(Arc((cx, cy), r, math.atan2(p[1] - cy, p[0] - cx), side * 2.0 * math.pi))
+    return out
+
+
+def _hold_by_verifier(plans: FlyablePlans, spec: UAVSpec, p: tuple[float, float], h: float):  # type: ignore[no-untyped-def]
+    """The oracle: :meth:`FlyablePlans.hold` asking the verifier for every candidate."""
+    r0 = spec.min_turn_radius_m
+    v = plans.planner(r0, planning_reserve_m(spec)).verifier
+    for arc in _circles(r0, p, h):
+        if v.segment_clear(arc):
+            return FlyablePath((arc,))
     for d in HOLD_RUNOUTS:  # every run-out length (the shipped one stops at the first blocked)
         end = (p[0] + d * r0 * math.cos(h), p[1] + d * r0 * math.sin(h))
         run = Line((float(p[0]), float(p[1])), end)
         if not v.segment_clear(run):
             continue
-        for k in HOLD_RADII:
-            r = k * r0
-            for side in (1.0, -1.0):
-                cx = end[0] - side * r * math.sin(h)
-                cy = end[1] + side * r * math.cos(h)
-                arc = Arc((cx, cy), r, math.atan2(end[1] - cy, end[0] - cx), side * 2.0 * math.pi)
-                if v.segment_clear(arc):
-                    return FlyablePath((run, arc))
+        for arc in _circles(r0, end, h):
+            if v.segment_clear(arc):
+                return FlyablePath((run, arc))
     return None
 
 

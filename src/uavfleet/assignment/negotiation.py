@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -249,20 +249,32 @@ def negotiate_counts(
     order = np.ascontiguousarray(np.argsort(mat, axis=1, kind="stable"), dtype=np.int64)
     cnt = np.isfinite(mat).sum(axis=1).astype(np.int64)  # inf sorts last: finite first
     task, rounds, exchanges, messages = _exchange.exchanges(mat, order, cnt)
-    deliveries = int(messages) * (n - 1)
+    return _result(task, mat, u_labels, t_labels, (rounds, exchanges, messages))
+
+
+def _result(
+    task: np.ndarray,
+    mat: np.ndarray,
+    u_labels: Sequence[Label],
+    t_labels: Sequence[Label],
+    counts: Iterable[Any],
+) -> NegotiationResult:
+    """The exchanges' outcome as a result: ``task[i]`` the column UAV ``i`` won (-1:
+    none), its cost from ``mat``, and ``counts`` (rounds, exchanges, messages)."""
     assignment: dict[Label, Label | None] = {}
     won: dict[Label, float] = {}
     for i, ti in enumerate(task.tolist()):
         assignment[u_labels[i]] = None if ti < 0 else t_labels[ti]
         if ti >= 0:
             won[u_labels[i]] = float(mat[i, ti])
+    rounds, exchanges, messages = (int(x) for x in counts)
     return NegotiationResult(
         assignment=assignment,
         costs=won,
-        rounds=int(rounds),
-        exchanges=int(exchanges),
-        messages=int(messages),
-        deliveries=deliveries,
+        rounds=rounds,
+        exchanges=exchanges,
+        messages=messages,
+        deliveries=messages * (len(u_labels) - 1),
     )
 
 
@@ -334,21 +346,7 @@ def negotiate_lazy(
         size *= 2
     u_labels = [agents[i].id for i in ur]
     t_labels = [tasks[j].id for j in tr]
-    assignment: dict[Label, Label | None] = {}
-    won: dict[Label, float] = {}
-    for i, ti in enumerate(task.tolist()):
-        assignment[u_labels[i]] = None if ti < 0 else t_labels[ti]
-        if ti >= 0:
-            won[u_labels[i]] = float(mat[i, ti])
-    rounds, exchanges, messages = (int(x) for x in counts)
-    return NegotiationResult(
-        assignment=assignment,
-        costs=won,
-        rounds=rounds,
-        exchanges=exchanges,
-        messages=messages,
-        deliveries=messages * (n - 1),
-    )
+    return _result(task, mat, u_labels, t_labels, counts)
 
 
 def negotiate(

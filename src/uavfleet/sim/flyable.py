@@ -87,6 +87,7 @@ from uavfleet.vehicles.arc_guidance import ArcTracker
 from uavfleet.world import Command, Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
 
 if TYPE_CHECKING:
+    from uavfleet.planning._verify import ShapelyVerifier
     from uavfleet.sim.disturbances import Disturbances
 
 CHORD_FRACTION = 0.005
@@ -158,6 +159,21 @@ def tracking_spec(spec: UAVSpec) -> UAVSpec:
     return replace(spec, max_turn_rate_rad_s=max(rate, spec.max_turn_rate_rad_s))
 
 
+def _first_clear_circle(v: ShapelyVerifier, r0: float, p: Point, heading_rad: float) -> Arc | None:
+    """The first full turn tangent to the pose (``p`` m, heading rad) of ``HOLD_RADII``
+    times ``r0`` (m), to the left, then to the right, that ``v`` finds clear (the distance
+    screens first); None when none is."""
+    for k in HOLD_RADII:
+        r = k * r0
+        for side in (1.0, -1.0):
+            cx = p[0] - side * r * math.sin(heading_rad)
+            cy = p[1] + side * r * math.cos(heading_rad)
+            arc = Arc((cx, cy), r, math.atan2(p[1] - cy, p[0] - cx), side * 2.0 * math.pi)
+            if surely_clear(v, arc) or (not surely_blocked(v, arc) and v.segment_clear(arc)):
+                return arc
+    return None
+
+
 class FlyablePlans:
     """One :class:`FlyablePlanner` per turn radius (m) over the run's known obstacles
     (``obstacles``: id -> raw polygon, m) with ``margin_m`` (m); pop-ups join every planner
@@ -215,17 +231,9 @@ class FlyablePlans:
         last segment is the circle); None when none does."""
         r0 = spec.min_turn_radius_m
         v = self.planner(r0, planning_reserve_m(spec)).verifier
-        for k in HOLD_RADII:
-            r = k * r0
-            for side in (1.0, -1.0):
-                cx = position[0] - side * r * math.sin(heading_rad)
-                cy = position[1] + side * r * math.cos(heading_rad)
-                a0 = math.atan2(position[1] - cy, position[0] - cx)
-                arc = Arc((cx, cy), r, a0, side * 2.0 * math.pi)
-                if surely_clear(v, arc):
-                    return FlyablePath((arc,))
-                if not surely_blocked(v, arc) and v.segment_clear(arc):
-                    return FlyablePath((arc,))
+        arc = _first_clear_circle(v, r0, position, heading_rad)
+        if arc is not None:
+            return FlyablePath((arc,))
         # none from the pose: straight on first (a clear run-out of ``HOLD_RUNOUTS`` turn
         # radii), then the circles tangent at its end
         c, sn = math.cos(heading_rad), math.sin(heading_rad)
@@ -234,15 +242,9 @@ class FlyablePlans:
             run = Line((float(position[0]), float(position[1])), end)
             if not v.segment_clear(run):
                 break  # a longer run-out crosses the same obstacle
-            for k in HOLD_RADII:
-                r = k * r0
-                for side in (1.0, -1.0):
-                    cx, cy = end[0] - side * r * sn, end[1] + side * r * c
-                    arc = Arc((cx, cy), r, math.atan2(end[1] - cy, end[0] - cx), side * 2 * math.pi)
-                    if surely_clear(v, arc) or (
-                        not surely_blocked(v, arc) and v.segment_clear(arc)
-                    ):
-                        return FlyablePath((run, arc))
+            arc = _first_clear_circle(v, r0, end, heading_rad)
+            if arc is not None:
+                return FlyablePath((run, arc))
         return None
 
     def plan(

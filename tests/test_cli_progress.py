@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from uavfleet.cli.progress import STEPS, Progress
@@ -48,6 +48,7 @@ def _plain(stream: io.StringIO) -> list[str]:
     steps=st.lists(st.integers(0, 40), max_size=60),
     grow=st.integers(0, 20),
 )
+@example(total=200, steps=[39, 40, 40, 40, 40], grow=0)  # 199 of 200 printed as 100 %
 def test_plain_lines_follow_the_work(total: int, steps: list[int], grow: int) -> None:
     """Off a terminal: a first line, at most one per tenth of the work, a last line; the
     counts never go backwards and the last line carries the work done and the time."""

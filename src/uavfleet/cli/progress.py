@@ -107,9 +107,10 @@ class Progress:
         """The line after the label: the count, the share, the detail, the time."""
         frac = self.fraction()
         elapsed = time.monotonic() - self._start
-        parts = [f"{100 * frac:.0f} %"]
+        pct = min(100, int(100 * frac + 1e-9))  # rounded down: 99.5 % of the work is not 100 %
+        parts = [f"{pct} %"]
         if self.unit:
-            parts = [self._count(), f"({100 * frac:.0f} %)"]
+            parts = [self._count(), f"({pct} %)"]
         if self.detail:
             parts.append(self.detail)
         if final:

@@ -276,6 +276,10 @@ WHERE = [
     ("Tasking", "check_progress", "  progress watch"),
     ("Simulator", "_record", "recording"),
     ("Tasking", "negotiate", "assignment events (incl. plans)"),
+    ("NegotiationAssigner", "assign", "  the assigner (cost queries included)"),
+    ("FlyableCosts", "observe_poses", "  fixed-wings' poses for the costs"),
+    ("Tasking", "_report_infeasible", "  reachability of the open tasks"),
+    ("Tasking", "plan_flyable", "  flyable plans (at events and retries)"),
 ]
 """The pieces ``--where`` times: (class or module, attribute, label)."""
 
@@ -283,7 +287,8 @@ WHERE = [
 def where(name: str, reps: int = 5) -> None:
     """Each piece's process CPU per tick (inclusive) over ``reps`` runs of one row, from
     wrappers around its calls, and its share of the run (``run`` itself timed alike)."""
-    from uavfleet.sim import engine, flight, nearby, safety, tasking
+    from uavfleet.assignment import negotiation
+    from uavfleet.sim import engine, flight, flyable_costs, nearby, safety, tasking
 
     owners = {
         "Flight": flight.Flight,
@@ -292,6 +297,8 @@ def where(name: str, reps: int = 5) -> None:
         "SafetyMonitor": safety.SafetyMonitor,
         "Tasking": tasking.Tasking,
         "Simulator": engine.Simulator,
+        "NegotiationAssigner": negotiation.NegotiationAssigner,
+        "FlyableCosts": flyable_costs.FlyableCosts,
     }
     spent: dict[str, int] = {}
     real: list[tuple[object, str, object]] = []

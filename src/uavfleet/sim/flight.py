@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Protocol
 
 import numpy as np
 
 from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.dubins import FlyablePath
+from uavfleet.sim import _values, closeness
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
 from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge
@@ -38,20 +38,9 @@ from uavfleet.sim.state import UAVRecord, alive_records, dist
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
 from uavfleet.sim.vehicles import apply_orders
-from uavfleet.world import Command, Scenario, UAVState
+from uavfleet.world import Command, Scenario, UAVSpec, UAVState
 
 XY = tuple[float, float]
-
-_LOOP_UP_TO = 8
-"""Up to this many UAVs, the closeness test loops over the fleet instead of screening it
-with numpy."""
-
-
-class _Placed(Protocol):
-    """Anything with a position (m): a :class:`Neighbour`, a :class:`UAVState`."""
-
-    @property
-    def position(self) -> XY: ...
 
 
 class Flight:
@@ -100,6 +89,8 @@ class Flight:
         self._close: dict[float, list[bool]] = {}  # this tick's "anyone closer than r", by r
         self._watch = watch_m(scenario, [u.spec for u in uavs.values()], disturbances)
         self._tracked = FirstCommands()  # this tick's tracker commands, computed together
+        self._allowance: dict[int, tuple[UAVSpec, float, float]] = {}
+        """Per spec (by identity: the spec, dt, its :func:`tracking_allowance_m`)."""
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -141,27 +132,7 @@ class Flight:
         self._tracked = (
             self._track_all(alive, states, dt) if self.batch_tracker else FirstCommands()
         )
-        targets: list[XY | None] = []
-        cmds: list[Command | None] = []
-        sits: list[Situation] = []
-        own: list[int] = []
-        for i, u in enumerate(alive):
-            s = states[u.id]
-            near = near_all[i]
-            order: Command | Situation
-            if u.task is not None and isinstance(u.follower, ArcFollower):
-                order, target = self._fly_arcs(t, u, s, near, dt)
-            elif (u.task is None or u.follower is None) and u.hold is not None:
-                order, target = self._fly_hold(u, s, near, dt)
-            else:
-                order, target = self._fly_vertices(u, s, near, dt)
-            targets.append(target)
-            if isinstance(order, Situation):  # decided below, with the tick's others
-                cmds.append(None)
-                sits.append(order)
-                own.append(i)
-            else:
-                cmds.append(order)
+        targets, cmds, sits, own = self._orders(t, dt, alive, near_all)
         if sits:
             crowd = (
                 Crowd(
@@ -189,6 +160,73 @@ class Flight:
         self._check_separation(t1, dict(zip(ids, after, strict=True)))
         self.tasking.check_tasks(t1, alive, states, believed)
         self.tasking.check_progress(t1, alive, believed)
+
+    def _orders(
+        self,
+        t: float,
+        dt: float,
+        alive: Sequence[UAVRecord],
+        near_all: Sequence[tuple[ObstacleView, ...]],
+    ) -> tuple[list[XY | None], list[Command | None], list[Situation], list[int]]:
+        """Each UAV's order of the tick (a command, or None where the avoider decides its
+        situation, listed with its index). With the fleet's tracker batch, a UAV on its
+        plan or holding circle that needs no replan and no new circle (the common tick) is
+        decided here, in :meth:`_fly_arcs`' and :meth:`_fly_hold`'s order of tests and with
+        their values; the others (and every UAV without the batch: the reference) by one
+        call of those methods or :meth:`_fly_vertices`."""
+        targets: list[XY | None] = []
+        cmds: list[Command | None] = []
+        sits: list[Situation] = []
+        own: list[int] = []
+        fleet, tracked, watch = self._fleet, self._tracked, self._watch
+        horizon = max(self.scenario.avoidance.horizon_s, 2.0)
+        allowance, batch = self._allowance, self.batch_tracker
+        for i, u in enumerate(alive):
+            s = fleet[i]
+            near = near_all[i]
+            order: Command | Situation
+            target: XY | None
+            arcs = u.task is not None and isinstance(u.follower, ArcFollower)
+            f = u.follower if arcs else u.hold
+            if not (arcs or u.task is None or u.follower is None) or f is None:
+                order, target = self._fly_vertices(u, s, near, dt)
+            elif not batch:
+                if arcs:
+                    order, target = self._fly_arcs(t, u, s, near, dt)
+                else:
+                    order, target = self._fly_hold(u, s, near, dt)
+            else:
+                assert isinstance(f, ArcFollower)
+                busy = any(not v.known for v in near) or self._crowded(u, watch)
+                f1, nominal, off_m = tracked.command(f, u.spec, s, dt)
+                allow = allowance.get(id(u.spec))
+                if allow is None or allow[0] is not u.spec or allow[1] != dt:
+                    allow = (u.spec, dt, tracking_allowance_m(u.spec, dt))
+                    allowance[id(u.spec)] = allow
+                off = off_m > max(allow[2], _driver_allowance(u))
+                if (off and not busy) or f1.done:  # a replan, a new circle or another lap
+                    if arcs:
+                        order, target = self._fly_arcs(t, u, s, near, dt)
+                    else:
+                        order, target = self._fly_hold(u, s, near, dt)
+                else:
+                    if arcs:
+                        u.follower = f1
+                    else:
+                        u.hold = f1
+                    target = f1.carrot(s.speed_mps, horizon)
+                    if busy or off:
+                        order = self._situation(u, s, target, near, dt, nominal=nominal)
+                    else:
+                        order = nominal
+            targets.append(target)
+            if isinstance(order, Situation):  # decided below, with the tick's others
+                cmds.append(None)
+                sits.append(order)
+                own.append(i)
+            else:
+                cmds.append(order)
+        return targets, cmds, sits, own
 
     def _fly_vertices(
         self,
@@ -320,10 +358,10 @@ class Flight:
         seen = self._seen_list
         if seen is None:
             seen = self._seen_list = [
-                Neighbour(
-                    id=uid,
-                    position=st.position,
-                    velocity=(
+                _values.neighbour(
+                    uid,
+                    st.position,
+                    (
                         st.speed_mps * math.cos(st.heading_rad),
                         st.speed_mps * math.sin(st.heading_rad),
                     ),
@@ -359,7 +397,7 @@ class Flight:
         if self._heard is not None:  # what it has heard of the others
             p = fleet[i].position
             return any(dist(n.position, p) < r for n in self._neighbours(i))
-        if len(fleet) <= _LOOP_UP_TO:
+        if len(fleet) <= closeness.LOOP_UP_TO:
             p = fleet[i].position
             return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
         crowded = self._close.get(r)
@@ -367,55 +405,9 @@ class Flight:
             crowded = self._close[r] = self._crowded_all(fleet, self._seen_xy, r)
         return crowded[i]
 
-    @staticmethod
-    def _crowded_all(seen: Sequence[_Placed], xy: np.ndarray, r: float) -> list[bool]:
-        """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
-        :func:`~uavfleet.sim.state.dist` says: numpy's nearest other decides all but the
-        UAVs whose nearest is about ``r`` (numpy's and math's hypot differ by an ulp at
-        most), which are measured again the loop's way."""
-        d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
-        np.fill_diagonal(d, np.inf)
-        lo = d.min(axis=1)
-        above = r * (1.0 + 1e-9) + 1e-9
-        below = r * (1.0 - 1e-9) - 1e-9
-        out: list[bool] = (lo < below).tolist()
-        for i in np.flatnonzero((lo >= below) & (lo < above)).tolist():
-            p = seen[i].position
-            cand = np.flatnonzero(d[i] < above).tolist()
-            out[i] = any(dist(seen[j].position, p) < r for j in cand if j != i)
-        return out
-
-    @staticmethod
-    def _close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
-        """Per UAV (row of ``xy``, m), the other UAVs that numpy finds within ``r`` (m) or
-        about it: the candidates :meth:`_anyone_within` measures again."""
-        d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
-        ri, rj = np.nonzero(d < r * (1.0 + 1e-9) + 1e-9)
-        out: list[list[int]] = [[] for _ in range(len(xy))]
-        for a, b in zip(ri.tolist(), rj.tolist(), strict=True):
-            if a != b:
-                out[a].append(b)
-        return out
-
-    @staticmethod
-    def _anyone_within(
-        i: int,
-        seen: Sequence[_Placed],
-        xy: np.ndarray,
-        r: float,
-        cand: Sequence[int] | None = None,
-    ) -> bool:
-        """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
-        :func:`~uavfleet.sim.state.dist` says: up to a few UAVs by the loop, else numpy
-        screens the fleet (``cand``: its candidates from :meth:`_close_pairs`, if known) and
-        only the UAVs near ``r`` are measured again."""
-        p = seen[i].position
-        if len(seen) <= _LOOP_UP_TO:
-            return any(dist(o.position, p) < r for j, o in enumerate(seen) if j != i)
-        if cand is None:
-            d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
-            cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
-        return any(dist(seen[j].position, p) < r for j in cand if j != i)
+    _crowded_all = staticmethod(closeness.crowded_all)
+    _close_pairs = staticmethod(closeness.close_pairs)
+    _anyone_within = staticmethod(closeness.anyone_within)
 
     def _situation(
         self,
@@ -428,17 +420,17 @@ class Flight:
     ) -> Situation:
         """What the avoider sees this tick: the one place a :class:`Situation` is built
         (``nominal``: plain guidance's command, when it is not steering for ``waypoint``)."""
-        return Situation(
-            state=s,
-            spec=self.disturbances.guidance_spec(u.spec, s),
-            waypoint=waypoint,
-            obstacles=near,
-            neighbours=self._neighbours(self._seen_at[u.id]),
-            dt_s=dt,
-            margin_m=self.scenario.margin_m + self.disturbances.navigation_allowance_m,
-            separation_m=self.cfg.separation_m + self.disturbances.separation_allowance_m,
-            config=self.scenario.avoidance,
-            nominal=nominal,
+        return _values.situation(
+            s,
+            self.disturbances.guidance_spec(u.spec, s),
+            waypoint,
+            near,
+            self._neighbours(self._seen_at[u.id]),
+            dt,
+            self.scenario.margin_m + self.disturbances.navigation_allowance_m,
+            self.cfg.separation_m + self.disturbances.separation_allowance_m,
+            self.scenario.avoidance,
+            nominal,
         )
 
     def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:

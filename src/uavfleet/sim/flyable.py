@@ -80,6 +80,7 @@ from shapely.geometry import Polygon
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
 from uavfleet.planning.wind import wind_bound_mps
+from uavfleet.sim import _values
 from uavfleet.sim.hold_screen import surely_blocked, surely_clear
 from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
@@ -478,5 +479,5 @@ def command_many(
             f1 = ArcFollower._moved(
                 f, tr.advanced(s1), (states[k].speed_mps, horizon_s, (cx, cy)), (x, y)
             )
-            out[k] = (f1, Command(w, sp.speed_mps), off)
+            out[k] = (f1, _values.command(w, sp.speed_mps), off)
     return out  # type: ignore[return-value]

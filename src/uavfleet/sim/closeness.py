@@ -1,0 +1,77 @@
+"""The tick's closeness tests: which UAVs have another closer than a distance, screened
+with numpy over the whole fleet and decided exactly as :func:`~uavfleet.sim.state.dist`
+says (numpy's and math's ``hypot`` may differ by an ulp: the UAVs about the distance are
+measured again the loop's way). Frame and units: local east-north plane, metres."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from uavfleet.sim.state import dist
+
+XY = tuple[float, float]
+
+LOOP_UP_TO = 8
+"""Up to this many UAVs, the closeness test loops over the fleet instead of screening it
+with numpy."""
+
+
+class Placed(Protocol):
+    """Anything with a position (m): a :class:`~uavfleet.avoidance.base.Neighbour`, a
+    :class:`~uavfleet.world.UAVState`."""
+
+    @property
+    def position(self) -> XY: ...
+
+
+def crowded_all(seen: Sequence[Placed], xy: np.ndarray, r: float) -> list[bool]:
+    """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
+    :func:`~uavfleet.sim.state.dist` says: numpy's nearest other decides all but the
+    UAVs whose nearest is about ``r`` (numpy's and math's hypot differ by an ulp at
+    most), which are measured again the loop's way."""
+    d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
+    np.fill_diagonal(d, np.inf)
+    lo = d.min(axis=1)
+    above = r * (1.0 + 1e-9) + 1e-9
+    below = r * (1.0 - 1e-9) - 1e-9
+    out: list[bool] = (lo < below).tolist()
+    for i in np.flatnonzero((lo >= below) & (lo < above)).tolist():
+        p = seen[i].position
+        cand = np.flatnonzero(d[i] < above).tolist()
+        out[i] = any(dist(seen[j].position, p) < r for j in cand if j != i)
+    return out
+
+
+def close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:
+    """Per UAV (row of ``xy``, m), the other UAVs that numpy finds within ``r`` (m) or
+    about it: the candidates :func:`anyone_within` measures again."""
+    d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
+    ri, rj = np.nonzero(d < r * (1.0 + 1e-9) + 1e-9)
+    out: list[list[int]] = [[] for _ in range(len(xy))]
+    for a, b in zip(ri.tolist(), rj.tolist(), strict=True):
+        if a != b:
+            out[a].append(b)
+    return out
+
+
+def anyone_within(
+    i: int,
+    seen: Sequence[Placed],
+    xy: np.ndarray,
+    r: float,
+    cand: Sequence[int] | None = None,
+) -> bool:
+    """Whether a UAV other than ``seen[i]`` is closer than ``r`` (m) to it, as
+    :func:`~uavfleet.sim.state.dist` says: up to a few UAVs by the loop, else numpy
+    screens the fleet (``cand``: its candidates from :func:`close_pairs`, if known) and
+    only the UAVs near ``r`` are measured again."""
+    p = seen[i].position
+    if len(seen) <= LOOP_UP_TO:
+        return any(dist(o.position, p) < r for j, o in enumerate(seen) if j != i)
+    if cand is None:
+        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        cand = np.flatnonzero(d < r * (1.0 + 1e-9) + 1e-9).tolist()
+    return any(dist(seen[j].position, p) < r for j in cand if j != i)

@@ -1,4 +1,4 @@
-"""The compiled arc tracker for a whole fleet (``flyable.command_many``) gives exactly what
+"""The compiled arc tracker for a whole fleet (``fleet_tracker.command_many``) gives exactly what
 the per-UAV Python gives (``ArcFollower.command`` then ``carrot``): the same floats, signed
 zeros included, on random plans, progresses, poses, speeds and gains; and the compiled
 ``hypot`` is CPython's ``math.hypot`` to the bit."""
@@ -20,7 +20,8 @@ from uavfleet.environment import EnvironmentConfig, WindConfig
 from uavfleet.planning.dubins import Arc, FlyablePath, Line, corner_arc, start_turn
 from uavfleet.scenario.generate import generate_scenario
 from uavfleet.sim import flight
-from uavfleet.sim.flyable import ArcFollower, FirstCommands, command_many
+from uavfleet.sim.fleet_tracker import FirstCommands, command_many
+from uavfleet.sim.flyable import ArcFollower
 from uavfleet.vehicles._arc_kernel import py_hypot
 from uavfleet.world import Dynamics, Scenario, UAVSpec, UAVState
 

@@ -22,7 +22,8 @@ from shapely.geometry import LineString, Polygon
 from uavfleet import api
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.scenario.generate import generate_scenario
-from uavfleet.sim.flyable import ArcFollower, FlyablePlans, command_many
+from uavfleet.sim.fleet_tracker import command_many
+from uavfleet.sim.flyable import ArcFollower, FlyablePlans
 from uavfleet.world import Obstacle, SimConfig, Task, TaskAddedEvent, UAVState
 
 KW = {"speed_mps": 15.0, "max_turn_rate_dps": 15.0, "obstacle_size_m": 40.0}

@@ -30,7 +30,8 @@ from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim import _values, closeness
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.flyable import ArcFollower, FirstCommands, tracking_allowance_m, watch_m
+from uavfleet.sim.fleet_tracker import FirstCommands
+from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge
 from uavfleet.sim.nearby import Nearby
 from uavfleet.sim.safety import SafetyMonitor
@@ -50,7 +51,7 @@ class Flight:
 
     batch_tracker = True
     """The arc tracker of every UAV on a flyable plan (or holding circle) in one compiled
-    call at the start of the tick (:func:`~uavfleet.sim.flyable.command_many`); False: one
+    call at the start of the tick (:func:`~uavfleet.sim.fleet_tracker.command_many`); False: one
     Python call per UAV (the reference it is tested against; the same results)."""
 
     def __init__(
@@ -305,13 +306,18 @@ class Flight:
         """The tracker's first command of the tick for every UAV that :meth:`_fly_arcs` or
         :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
         follower, the spec and the state alone, so computing them first changes nothing."""
-        todo = []
+        fs, specs, sts = [], [], []
         for u in alive:
             if u.task is not None and isinstance(u.follower, ArcFollower):
-                todo.append((u.follower, u.spec, states[u.id]))
+                f = u.follower
             elif (u.task is None or u.follower is None) and u.hold is not None:
-                todo.append((u.hold, u.spec, states[u.id]))
-        return FirstCommands(todo, dt, max(self.scenario.avoidance.horizon_s, 2.0))
+                f = u.hold
+            else:
+                continue
+            fs.append(f)
+            specs.append(u.spec)
+            sts.append(states[u.id])
+        return FirstCommands.of(fs, specs, sts, dt, max(self.scenario.avoidance.horizon_s, 2.0))
 
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
         """Something a flyable plan does not account for is near: another UAV within

@@ -80,9 +80,7 @@ from shapely.geometry import Polygon
 from uavfleet.planning.dubins import Arc, FlyablePath, Line
 from uavfleet.planning.flyable import FlyablePlanner, FlyableResult
 from uavfleet.planning.wind import wind_bound_mps
-from uavfleet.sim import _values
 from uavfleet.sim.hold_screen import surely_blocked, surely_clear
-from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles import aircraft as _aircraft
 from uavfleet.vehicles.arc_guidance import ArcTracker
 from uavfleet.world import Command, Dynamics, Point, Scenario, UAVSpec, UAVState, VehicleKind
@@ -305,24 +303,6 @@ class ArcFollower:
             tracker = ArcTracker.start(path, spec, radius)
         return cls(tracker, pts, ss)
 
-    @staticmethod
-    def _moved(
-        f: ArcFollower, tracker: ArcTracker, carrot: tuple[float, float, Point], at_s: Point
-    ) -> ArcFollower:
-        """``ArcFollower(tracker, f.points, f.s_of_points)`` that knows its carrot
-        ``(speed, horizon, point)`` and the plan's point at its progress: built without the
-        frozen dataclass's per-field ``__init__`` (the fields are plain values; no
-        ``__post_init__``), which cost more than the batch's arithmetic."""
-        new = object.__new__(ArcFollower)
-        new.__dict__.update(
-            tracker=tracker,
-            points=f.points,
-            s_of_points=f.s_of_points,
-            _carrot=carrot,
-            _at_s=at_s,
-        )
-        return new
-
     @property
     def path(self) -> FlyablePath:
         return self.tracker.path
@@ -359,7 +339,7 @@ class ArcFollower:
     def carrot(self, speed_mps: float, horizon_s: float) -> Point:
         """The plan's point ``speed * horizon`` (m) beyond the progress (its end at most):
         the waypoint the avoider scores its candidates against (already known when this
-        follower came from :func:`command_many` with the same speed and horizon)."""
+        follower came from :func:`~uavfleet.sim.fleet_tracker.command_many` with the same speed and horizon)."""
         known = self.__dict__.get("_carrot")
         if known is not None and known[0] == speed_mps and known[1] == horizon_s:
             return known[2]  # type: ignore[no-any-return]
@@ -376,108 +356,3 @@ class ArcFollower:
         x, y, _ = tr.path.pose_at(tr.s)
         off = math.hypot(state.position[0] - x, state.position[1] - y)
         return ArcFollower(tr, self.points, self.s_of_points), cmd, off
-
-
-class FirstCommands:
-    """The tracker's commands of one tick computed together: ``todo`` lists ``(follower,
-    spec, state)``; :meth:`command` answers ``follower.command(spec, state, dt_s)`` from the
-    batch (:func:`command_many`) when it holds those very objects, else by the Python."""
-
-    def __init__(
-        self,
-        todo: Sequence[tuple[ArcFollower, UAVSpec, UAVState]] = (),
-        dt_s: float = 0.0,
-        horizon_s: float = 0.0,
-    ) -> None:
-        fs, specs, states = [t[0] for t in todo], [t[1] for t in todo], [t[2] for t in todo]
-        got = command_many(fs, specs, states, dt_s, horizon_s) if todo else []
-        self._got = {id(f): (f, sp, st, r) for (f, sp, st), r in zip(todo, got, strict=True)}
-
-    def __contains__(self, f: object) -> bool:
-        return id(f) in self._got
-
-    def command(
-        self, f: ArcFollower, spec: UAVSpec, state: UAVState, dt_s: float
-    ) -> tuple[ArcFollower, Command, float]:
-        hit = self._got.get(id(f))
-        if hit is not None and hit[0] is f and hit[1] is spec and hit[2] is state:
-            return hit[3]
-        return f.command(spec, state, dt_s)
-
-
-_TABLES: list[tuple[tuple[FlyablePath, ...], tuple[np.ndarray, ...]]] = []
-"""The last fleet's stacked path tables (plans change at replans, not every tick)."""
-
-
-def _tables(paths: Sequence[FlyablePath]) -> tuple[np.ndarray, ...]:
-    """``paths``' tables (``FlyablePath.packed``) stacked, with the row ranges of each
-    (see :mod:`uavfleet.vehicles._arc_kernel`); the last ones again for the very same
-    paths."""
-    if _TABLES:
-        last, got = _TABLES[0]
-        if len(last) == len(paths) and all(a is b for a, b in zip(last, paths, strict=True)):
-            return got
-    tabs = [p.packed() for p in paths]
-    seg0 = np.zeros(len(tabs) + 1, dtype=np.int64)
-    np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
-    off0 = seg0 + np.arange(len(tabs) + 1)
-    got = (np.concatenate([t[0] for t in tabs]), np.concatenate([t[1] for t in tabs]), seg0, off0)
-    _TABLES[:] = [(tuple(paths), got)]
-    return got
-
-
-def command_many(
-    followers: Sequence[ArcFollower],
-    specs: Sequence[UAVSpec],
-    states: Sequence[UAVState],
-    dt_s: float,
-    horizon_s: float,
-) -> list[tuple[ArcFollower, Command, float]]:
-    """``[f.command(spec, state, dt_s) ...]`` for many followers in one compiled call
-    (:func:`uavfleet.vehicles._arc_kernel.track_many`: the same floats bit for bit,
-    tested against the per-follower Python on random plans); each new follower also
-    knows its :meth:`ArcFollower.carrot` for ``(state.speed_mps, horizon_s)`` and the
-    plan's point at its progress (for :meth:`ArcFollower.remaining_m`)."""
-    n = len(followers)
-    out: list[tuple[ArcFollower, Command, float] | None] = [None] * n
-    todo = [k for k, f in enumerate(followers) if f.tracker.path.segments]
-    for k in range(n):
-        if not followers[k].tracker.path.segments:  # no table for an empty path
-            out[k] = followers[k].command(specs[k], states[k], dt_s)
-    if todo:
-        segs, offs, seg0, off0 = _tables([followers[k].tracker.path for k in todo])
-        trk = np.array(
-            [
-                (tr.s, tr.lookahead_m, tr.heading_gain_per_s, tr.back_m, tr.window_m, tr.lead_s)
-                for tr in (followers[k].tracker for k in todo)
-            ],
-            dtype=np.float64,
-        )
-        tspecs = [tracking_spec(specs[k]) for k in todo]
-        veh = np.array(
-            [
-                (*st.position, st.heading_rad, st.speed_mps, sp.speed_mps, sp.max_turn_rate_rad_s)
-                for st, sp in zip((states[k] for k in todo), tspecs, strict=True)
-            ],
-            dtype=np.float64,
-        )
-        got = np.empty((len(todo), _kernel.OUT_COLUMNS))
-        horizon = max(horizon_s, 1e-3)
-        _kernel.track_many(
-            segs,
-            offs,
-            seg0,
-            off0,
-            trk,
-            veh,
-            float(dt_s),
-            horizon,
-            got,
-        )
-        for k, sp, (s1, w, off, cx, cy, x, y) in zip(todo, tspecs, got.tolist(), strict=True):
-            f, tr = followers[k], followers[k].tracker
-            f1 = ArcFollower._moved(
-                f, tr.advanced(s1), (states[k].speed_mps, horizon_s, (cx, cy)), (x, y)
-            )
-            out[k] = (f1, _values.command(w, sp.speed_mps), off)
-    return out  # type: ignore[return-value]

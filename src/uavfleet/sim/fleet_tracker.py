@@ -1,0 +1,176 @@
+"""The arc tracker of every fixed-wing on a flyable plan or holding circle, for one tick, in
+one compiled call (:func:`command_many`, :mod:`uavfleet.vehicles._arc_kernel`), and the
+tick's record of those commands (:class:`FirstCommands`), which
+:class:`~uavfleet.sim.flight.Flight` reads back per UAV. Each answer is exactly what
+:meth:`~uavfleet.sim.flyable.ArcFollower.command` gives (tested in
+``tests/test_arc_batch.py``). Frame and units: local east-north plane, metres, seconds,
+radians (CCW from east).
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Sequence
+
+import numpy as np
+
+from uavfleet.planning.dubins import FlyablePath
+from uavfleet.sim import _values
+from uavfleet.sim.flyable import ArcFollower, tracking_spec
+from uavfleet.vehicles import _arc_kernel as _kernel
+from uavfleet.vehicles.arc_guidance import ArcTracker
+from uavfleet.world import Command, UAVSpec, UAVState
+
+
+class FirstCommands:
+    """The tracker's commands of one tick computed together: ``todo`` lists ``(follower,
+    spec, state)``; :meth:`command` answers ``follower.command(spec, state, dt_s)`` from the
+    batch (:func:`command_many`) when it holds those very objects, else by the Python."""
+
+    def __init__(
+        self,
+        todo: Sequence[tuple[ArcFollower, UAVSpec, UAVState]] = (),
+        dt_s: float = 0.0,
+        horizon_s: float = 0.0,
+    ) -> None:
+        fs, specs, states = [t[0] for t in todo], [t[1] for t in todo], [t[2] for t in todo]
+        self._fill(fs, specs, states, dt_s, horizon_s)
+
+    @classmethod
+    def of(
+        cls,
+        followers: Sequence[ArcFollower],
+        specs: Sequence[UAVSpec],
+        states: Sequence[UAVState],
+        dt_s: float,
+        horizon_s: float,
+    ) -> FirstCommands:
+        """``FirstCommands(list(zip(followers, specs, states)), dt_s, horizon_s)``."""
+        new = object.__new__(cls)
+        new._fill(followers, specs, states, dt_s, horizon_s)
+        return new
+
+    def _fill(
+        self,
+        fs: Sequence[ArcFollower],
+        specs: Sequence[UAVSpec],
+        states: Sequence[UAVState],
+        dt_s: float,
+        horizon_s: float,
+    ) -> None:
+        got = command_many(fs, specs, states, dt_s, horizon_s) if fs else []
+        self._got = {
+            id(f): (f, sp, st, r) for f, sp, st, r in zip(fs, specs, states, got, strict=True)
+        }
+
+    def __contains__(self, f: object) -> bool:
+        return id(f) in self._got
+
+    def command(
+        self, f: ArcFollower, spec: UAVSpec, state: UAVState, dt_s: float
+    ) -> tuple[ArcFollower, Command, float]:
+        hit = self._got.get(id(f))
+        if hit is not None and hit[0] is f and hit[1] is spec and hit[2] is state:
+            return hit[3]
+        return f.command(spec, state, dt_s)
+
+
+_GAINS = operator.attrgetter(
+    "s", "lookahead_m", "heading_gain_per_s", "back_m", "window_m", "lead_s"
+)
+"""A tracker's row of the kernel's ``trk`` table."""
+_MOTION = operator.attrgetter("heading_rad", "speed_mps")
+_LIMITS = operator.attrgetter("speed_mps", "max_turn_rate_rad_s")
+_TRACKING_SPECS: dict[int, tuple[UAVSpec, UAVSpec]] = {}
+"""Per spec (by identity), the spec and its :func:`tracking_spec`."""
+
+
+def _tracking_spec(spec: UAVSpec) -> UAVSpec:
+    """:func:`tracking_spec`, computed once per spec object."""
+    got = _TRACKING_SPECS.get(id(spec))
+    if got is None or got[0] is not spec:
+        if len(_TRACKING_SPECS) > 4096:  # specs of runs gone
+            _TRACKING_SPECS.clear()
+        got = _TRACKING_SPECS[id(spec)] = (spec, tracking_spec(spec))
+    return got[1]
+
+
+_TABLES: list[tuple[tuple[FlyablePath, ...], tuple[np.ndarray, ...]]] = []
+"""The last fleet's stacked path tables (plans change at replans, not every tick)."""
+
+
+def _tables(paths: Sequence[FlyablePath]) -> tuple[np.ndarray, ...]:
+    """``paths``' tables (``FlyablePath.packed``) stacked, with the row ranges of each
+    (see :mod:`uavfleet.vehicles._arc_kernel`); the last ones again for the very same
+    paths."""
+    if _TABLES:
+        last, got = _TABLES[0]
+        if len(last) == len(paths) and all(a is b for a, b in zip(last, paths, strict=True)):
+            return got
+    tabs = [p.packed() for p in paths]
+    seg0 = np.zeros(len(tabs) + 1, dtype=np.int64)
+    np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
+    off0 = seg0 + np.arange(len(tabs) + 1)
+    got = (np.concatenate([t[0] for t in tabs]), np.concatenate([t[1] for t in tabs]), seg0, off0)
+    _TABLES[:] = [(tuple(paths), got)]
+    return got
+
+
+def command_many(
+    followers: Sequence[ArcFollower],
+    specs: Sequence[UAVSpec],
+    states: Sequence[UAVState],
+    dt_s: float,
+    horizon_s: float,
+) -> list[tuple[ArcFollower, Command, float]]:
+    """``[f.command(spec, state, dt_s) ...]`` for many followers in one compiled call
+    (:func:`uavfleet.vehicles._arc_kernel.track_many`: the same floats bit for bit,
+    tested against the per-follower Python on random plans); each new follower also
+    knows its :meth:`ArcFollower.carrot` for ``(state.speed_mps, horizon_s)`` and the
+    plan's point at its progress (for :meth:`ArcFollower.remaining_m`)."""
+    n = len(followers)
+    out: list[tuple[ArcFollower, Command, float] | None] = [None] * n
+    trackers = [f.tracker for f in followers]
+    todo = [k for k, tr in enumerate(trackers) if tr.path.segments]
+    if len(todo) < n:
+        for k in range(n):
+            if not trackers[k].path.segments:  # no table for an empty path
+                out[k] = followers[k].command(specs[k], states[k], dt_s)
+    if todo:
+        if len(todo) < n:
+            followers = [followers[k] for k in todo]
+            trackers = [trackers[k] for k in todo]
+            specs = [specs[k] for k in todo]
+            states = [states[k] for k in todo]
+        segs, offs, seg0, off0 = _tables([tr.path for tr in trackers])
+        trk = np.array(list(map(_GAINS, trackers)), dtype=np.float64)
+        tspecs = [_tracking_spec(sp) for sp in specs]
+        veh = np.empty((len(todo), 6))
+        veh[:, :2] = [st.position for st in states]
+        veh[:, 2:4] = list(map(_MOTION, states))
+        veh[:, 4:] = list(map(_LIMITS, tspecs))
+        got = np.empty((len(todo), _kernel.OUT_COLUMNS))
+        horizon = max(horizon_s, 1e-3)
+        _kernel.track_many(segs, offs, seg0, off0, trk, veh, float(dt_s), horizon, got)
+        # the new trackers (``tr.advanced(s1)``, inline) and followers: built without the
+        # frozen dataclasses' per-field ``__init__`` (plain fields, no ``__post_init__``),
+        # which cost more than the batch's arithmetic; each follower also knows its carrot
+        # ``(speed, horizon, point)`` and the plan's point at its progress
+        new, command = object.__new__, _values.command
+        for k, f, tr, st, sp, (s1, w, off, cx, cy, x, y) in zip(
+            todo, followers, trackers, states, tspecs, got.tolist(), strict=True
+        ):
+            tr1 = new(ArcTracker)
+            d = tr1.__dict__
+            d.update(tr.__dict__)
+            d["s"] = s1
+            f1 = new(ArcFollower)
+            f1.__dict__.update(
+                tracker=tr1,
+                points=f.points,
+                s_of_points=f.s_of_points,
+                _carrot=(st.speed_mps, horizon_s, (cx, cy)),
+                _at_s=(x, y),
+            )
+            out[k] = (f1, command(w, sp.speed_mps), off)
+    return out  # type: ignore[return-value]

@@ -9,8 +9,9 @@ radians (CCW from east).
 
 from __future__ import annotations
 
+import itertools
 import operator
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -79,10 +80,18 @@ _GAINS = operator.attrgetter(
     "s", "lookahead_m", "heading_gain_per_s", "back_m", "window_m", "lead_s"
 )
 """A tracker's row of the kernel's ``trk`` table."""
+_POSITION = operator.attrgetter("position")
 _MOTION = operator.attrgetter("heading_rad", "speed_mps")
 _LIMITS = operator.attrgetter("speed_mps", "max_turn_rate_rad_s")
 _TRACKING_SPECS: dict[int, tuple[UAVSpec, UAVSpec]] = {}
 """Per spec (by identity), the spec and its :func:`tracking_spec`."""
+
+
+def _rows(rows: Iterable[Sequence[float]], n: int, k: int) -> np.ndarray:
+    """``np.array(list(rows), dtype=np.float64)`` for ``n`` rows of ``k`` numbers (the same
+    floats), read in one pass without numpy's inspection of each row."""
+    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=np.float64, count=n * k)
+    return flat.reshape(n, k)
 
 
 def _tracking_spec(spec: UAVSpec) -> UAVSpec:
@@ -143,12 +152,16 @@ def command_many(
             specs = [specs[k] for k in todo]
             states = [states[k] for k in todo]
         segs, offs, seg0, off0 = _tables([tr.path for tr in trackers])
-        trk = np.array(list(map(_GAINS, trackers)), dtype=np.float64)
+        m = len(todo)
+        trk = _rows(map(_GAINS, trackers), m, 6)
         tspecs = [_tracking_spec(sp) for sp in specs]
-        veh = np.empty((len(todo), 6))
-        veh[:, :2] = [st.position for st in states]
-        veh[:, 2:4] = list(map(_MOTION, states))
-        veh[:, 4:] = list(map(_LIMITS, tspecs))
+        veh = np.column_stack(
+            (
+                _rows(map(_POSITION, states), m, 2),
+                _rows(map(_MOTION, states), m, 2),
+                _rows(map(_LIMITS, tspecs), m, 2),
+            )
+        )
         got = np.empty((len(todo), _kernel.OUT_COLUMNS))
         horizon = max(horizon_s, 1e-3)
         _kernel.track_many(segs, offs, seg0, off0, trk, veh, float(dt_s), horizon, got)

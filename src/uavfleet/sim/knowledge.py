@@ -43,6 +43,23 @@ class PopUpTrack:
     in_planner: bool = False
     seen_by: set[str] = field(default_factory=set)
     grown: Polygon | None = None  # inflated footprint, once in the planner's map
+    _shapes: dict[float, Polygon] = field(default_factory=dict, repr=False, compare=False)
+    """The last shapes built (:meth:`shape_at`), by time: one for a static pop-up."""
+
+    def shape_at(self, t_s: float) -> Polygon:
+        """``popup.shape_at(t_s)``, built once per time (a tick asks for the same times
+        several times: its views, its sensing, the next tick's measurements) and once in
+        all for a static pop-up (its drawn ring plus zero times any time: the same
+        floats, and shapely geometries are immutable)."""
+        p = self.popup
+        key = 0.0 if not p.moving else t_s
+        got = self._shapes.get(key)
+        if got is None:
+            got = p.shape_at(t_s)
+            if len(self._shapes) >= 2:  # a moving one: the two latest times
+                del self._shapes[next(iter(self._shapes))]
+            self._shapes[key] = got
+        return got
 
 
 @dataclass(frozen=True)
@@ -134,7 +151,7 @@ class Knowledge:
                 ask.append(uid)
             if not ask:
                 continue
-            shape = p.shape_at(t)
+            shape = tr.shape_at(t)
             pts = shapely.points(np.array([positions[u] for u in ask], dtype=np.float64))
             # the same GEOS distances as one shape.distance(Point(p)) per UAV, in one call
             gaps = dict(zip(ask, shapely.distance(shape, pts).tolist(), strict=True))
@@ -163,7 +180,7 @@ class Knowledge:
                 tr,
                 ObstacleView(
                     id=tr.popup.id,
-                    polygon=tr.popup.shape_at(t),
+                    polygon=tr.shape_at(t),
                     velocity=tr.popup.velocity_mps,
                     known=tr.in_planner,
                 ),
@@ -174,4 +191,4 @@ class Knowledge:
 
     def shapes(self, t: float) -> dict[str, Polygon]:
         """Every pop-up that has appeared, id -> its shape at ``t`` (known or not)."""
-        return {pid: tr.popup.shape_at(t) for pid, tr in self.tracks.items() if tr.appeared}
+        return {pid: tr.shape_at(t) for pid, tr in self.tracks.items() if tr.appeared}

@@ -1,9 +1,11 @@
-"""The tick's caches give what they stand for: a pop-up track's shapes are the pop-up's
-own (``PopUp.shape_at``), coordinate for coordinate, at any sequence of times."""
+"""The tick's short cuts give what they stand for: a pop-up track's shapes are the pop-up's
+own (``PopUp.shape_at``), coordinate for coordinate, at any sequence of times; the fleet's
+safety measurement is the per-UAV one's."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -34,3 +36,42 @@ def test_track_shapes_are_the_popups(
         b = shapely.get_coordinates(want)
         assert a.tobytes() == b.tobytes()  # the same floats, signed zeros too
         assert np.array_equal(np.signbit(a), np.signbit(b))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fleet_measurement_with_a_popup_named_like_an_obstacle(seed: int) -> None:
+    """The fleet's measurement hands the pop-ups' distances on only where a margin event
+    may follow; with a pop-up that has an obstacle's id (a scenario that was not
+    validated) too, it gives the per-UAV calls' events and counters."""
+    from shapely.geometry import Polygon
+
+    from uavfleet.geometry import MarginGeometry
+    from uavfleet.sim.safety import SafetyMonitor
+
+    rng = np.random.default_rng(seed)
+
+    def poly(spread: float) -> Polygon:
+        cx, cy = rng.uniform(0, spread, 2)
+        w, h = rng.uniform(2, 15, 2)
+        return Polygon([(cx, cy), (cx + w, cy), (cx + w, cy + h), (cx, cy + h)])
+
+    statics = {f"o{i}": poly(60) for i in range(6)}
+    one = SafetyMonitor(MarginGeometry(statics, margin_m=3.0), separation_m=2.0)
+    many = SafetyMonitor(MarginGeometry(statics, margin_m=3.0), separation_m=2.0)
+    ids = [f"u{i}" for i in range(20)]
+    pos = rng.uniform(0, 60, (20, 2))
+    popups = {"o1": poly(60), "p": poly(60)}
+    events = 0
+    for k in range(80):
+        new = pos + rng.normal(0, 2.0, (20, 2))
+        t = 0.1 * (k + 1)
+        want = []
+        for i, u in enumerate(ids):
+            want += one.flown(t, u, tuple(map(float, pos[i])), tuple(map(float, new[i])), popups)
+        got = many.flown_many(t, ids, pos, new, popups)
+        assert [(e.t_s, e.type, e.data) for e in got] == [(e.t_s, e.type, e.data) for e in want]
+        events += len(want)
+        pos = new
+    assert events > 0
+    for attr in ("intrusions", "breaches", "min_clearance_m"):
+        assert getattr(many, attr) == getattr(one, attr), attr

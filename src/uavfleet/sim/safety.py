@@ -204,30 +204,39 @@ class SafetyMonitor:
         # to begin or end: its (empty or far) distances are not handed on
         breaching = {k[0] for k in self._breaching} if self._breaching else set()
         pids = list(popups.items())
+        margin = self.margin_m > 0
         for i, uid in enumerate(uids):
             bi = (float(pb[i, 0]), float(pb[i, 1]))
             if i in blocked_set:
                 ai = (float(pa[i, 0]), float(pa[i, 1]))
                 for j in self._raw.blocking(ai, bi):
                     out += self._intrusion(t, uid, self._ids[j], bi)
+            cl = close[i]
             if pids:
                 row, near = gaps[i], reach[i]
-                seg: BaseGeometry | None = None
-                for k, (pid, shape) in enumerate(pids):
-                    d = row[k]
-                    close[i][pid] = d
-                    if near[k]:  # the segment may enter it: measured the per-UAV way
-                        if seg is None:
-                            ai = (float(pa[i, 0]), float(pa[i, 1]))
-                            seg = LineString([ai, bi]) if ai != bi else Point(bi)
-                        out += self._popup(t, uid, pid, shape, seg, bi)
-                    elif self._intruding:  # farther than the segment is long: out of it
+                if True in near:  # a segment that may enter a pop-up: measured the per-UAV way
+                    seg: BaseGeometry | None = None
+                    for k, (pid, shape) in enumerate(pids):
+                        if near[k]:
+                            if seg is None:
+                                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                                seg = LineString([ai, bi]) if ai != bi else Point(bi)
+                            out += self._popup(t, uid, pid, shape, seg, bi)
+                        elif self._intruding:  # farther than the segment is long: out of it
+                            self._intruding.discard((uid, pid))
+                elif self._intruding:
+                    for pid, _ in pids:
                         self._intruding.discard((uid, pid))
-            if self.margin_m > 0 and close[i]:
-                if uid in breaching or min(close[i].values()) < limit:
-                    out += self._margin_events(t, uid, bi, close[i])
-            elif self.margin_m > 0 and uid in breaching:
-                out += self._margin_events(t, uid, bi, close[i])
+                # a UAV with no breach going on and nothing within the limit has no margin
+                # event (a screen: the events read the distances, pop-ups' after the static
+                # ones', and decide)
+                if margin and (
+                    uid in breaching or min(row) < limit or (cl and min(cl.values()) < limit)
+                ):
+                    cl.update(zip(popups, row, strict=True))
+                    out += self._margin_events(t, uid, bi, cl)
+            elif margin and (uid in breaching or (cl and min(cl.values()) < limit)):
+                out += self._margin_events(t, uid, bi, cl)
         return out
 
     def _popup_gaps(

@@ -75,3 +75,37 @@ def test_fleet_measurement_with_a_popup_named_like_an_obstacle(seed: int) -> Non
     assert events > 0
     for attr in ("intrusions", "breaches", "min_clearance_m"):
         assert getattr(many, attr) == getattr(one, attr), attr
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_separation_screen_of_large_fleets_decides_like_the_pair_loop(seed: int) -> None:
+    """The compiled screen of every pair, on fleets up to 200 with pairs at the limit, on
+    top of each other, and pairs in a loss thrown far apart (their loss must end): the pair
+    loop's losses in its order, its minimum and its open losses."""
+    from uavfleet.geometry import MarginGeometry
+    from uavfleet.sim.safety import SafetyMonitor
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(17, 201))
+    ids = [f"u{i}" for i in range(n)]
+    fast = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
+    slow = SafetyMonitor(MarginGeometry({}, margin_m=0.0), separation_m=2.0)
+    pos = rng.uniform(0, 3.0 * np.sqrt(n), (n, 2))
+    lost = ended = 0
+    for k in range(40):
+        pos = pos + rng.normal(0, 0.5, (n, 2))
+        if k % 4 == 0:
+            pos[1] = pos[0] + (2.0, 0.0)  # exactly at the limit
+            pos[3] = pos[2]  # on top of each other
+        if k % 7 == 6 and slow._sep_lost:  # a pair in a loss, far apart at once
+            a = sorted(slow._sep_lost)[0][0]
+            pos[ids.index(a)] += (500.0, 0.0)
+            ended += 1
+        positions = {u: (float(x), float(y)) for u, (x, y) in zip(ids, pos, strict=True)}
+        got = fast.separation(0.1 * k, positions)
+        want = slow._separation_loop(0.1 * k, ids, positions)
+        assert [e.data for e in got] == [e.data for e in want]
+        assert fast.min_separation_m == slow.min_separation_m
+        assert fast._sep_lost == slow._sep_lost
+        lost += len(want)
+    assert lost > 5 and ended > 0

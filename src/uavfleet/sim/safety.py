@@ -81,8 +81,8 @@ class SafetyMonitor:
         self._anchors: dict[str, tuple[float, float, float]] = {}
         """Per UAV, a point (m) where :meth:`flown_many` measured its clearance (m) to the
         static obstacles: a lower bound of it nearby (see there)."""
-        self._triu: tuple[int, npt.NDArray[np.intp], npt.NDArray[np.intp]] | None = None
-        """The pair indices of the last fleet size :meth:`separation` screened."""
+        self._pair_buf: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None
+        """The separation screen's output buffers (one slot per pair of the fleet)."""
         self.min_separation_m = math.inf
         self.min_clearance_m = math.inf
         self.intrusions = 0
@@ -356,29 +356,30 @@ class SafetyMonitor:
         ids = list(positions)
         if len(ids) <= _PAIRS_BY_LOOP:
             return self._separation_lean(t, ids, positions)
-        # numpy screens every pair; the pairs that can decide something (the closest, those
-        # near or below the limit, those in a loss) are measured again with math.hypot, so
-        # the outcome is exactly the loop's
+        # a compiled screen of every pair; the pairs that can decide something (the
+        # closest, those near or below the limit, those in a loss) are measured again with
+        # math.hypot, so the outcome is exactly the loop's
+        n = len(ids)
         pts = np.array([positions[u] for u in ids], dtype=np.float64)
-        pairs = self._triu
-        if pairs is None or pairs[0] != len(ids):  # the fleet's size changes rarely
-            pairs = self._triu = (len(ids), *np.triu_indices(len(ids), 1))
-        _, ia, ib = pairs
-        d = np.hypot(pts[ia, 0] - pts[ib, 0], pts[ia, 1] - pts[ib, 1])
-        lo = float(d.min())
-        check = (d <= lo * (1.0 + _SCREEN_REL) + _SCREEN_ABS) | (
-            d < self.separation_m * (1.0 + _SCREEN_REL) + _SCREEN_ABS
-        )
+        buf = self._pair_buf
+        if buf is None or len(buf[0]) != n * (n - 1) // 2:  # the fleet's size changes rarely
+            size = n * (n - 1) // 2
+            buf = self._pair_buf = (np.empty(size, np.int64), np.empty(size, np.int64))
+        ia, ib = buf
+        lim = self.separation_m * (1.0 + _SCREEN_REL) + _SCREEN_ABS
+        m = _screen_pairs(pts, lim, _SCREEN_REL, _SCREEN_ABS, ia, ib)
+        check = list(zip(ia[:m].tolist(), ib[:m].tolist(), strict=True))
         if self._sep_lost:
             at = {u: k for k, u in enumerate(ids)}
-            n = len(ids)
+            known = set(check)
             for a, b in self._sep_lost:
                 ka, kb = at.get(a), at.get(b)
-                if ka is not None and kb is not None and ka < kb:
-                    check[ka * n - ka * (ka + 1) // 2 + (kb - ka - 1)] = True
+                if ka is not None and kb is not None and ka < kb and (ka, kb) not in known:
+                    check.append((ka, kb))
+            check.sort()  # the pairs' order, as the loop visits them
         out: list[TraceEvent] = []
-        for k in np.flatnonzero(check).tolist():
-            a, b = ids[ia[k]], ids[ib[k]]
+        for i, j in check:
+            a, b = ids[i], ids[j]
             out += self._pair(t, a, b, positions[a], positions[b])
         return out
 
@@ -429,6 +430,30 @@ def _pairs(points: npt.ArrayLike) -> list[list[float]]:
         got: list[list[float]] = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
         return got
     return [[float(x), float(y)] for x, y in cast(Sequence[Sequence[float]], points)]
+
+
+@njit(cache=True)
+def _screen_pairs(xy, lim, rel, tol, ia, ib):  # type: ignore[no-untyped-def]
+    """The pairs ``i < j`` of the points ``xy`` (m) within ``lim`` (m) of each other or
+    about as close as the closest pair (within ``rel`` of it, plus ``tol`` m), into
+    ``ia``, ``ib`` in the loop's order; returns how many."""
+    n = xy.shape[0]
+    lo = math.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
+            if d < lo:
+                lo = d
+    top = lo * (1.0 + rel) + tol
+    m = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
+            if d <= top or d < lim:
+                ia[m] = i
+                ib[m] = j
+                m += 1
+    return m
 
 
 @njit(cache=True)

@@ -5,10 +5,12 @@ measured again the loop's way). Frame and units: local east-north plane, metres.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from uavfleet.sim.state import dist
 
@@ -29,20 +31,37 @@ class Placed(Protocol):
 
 def crowded_all(seen: Sequence[Placed], xy: np.ndarray, r: float) -> list[bool]:
     """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
-    :func:`~uavfleet.sim.state.dist` says: numpy's nearest other decides all but the
-    UAVs whose nearest is about ``r`` (numpy's and math's hypot differ by an ulp at
-    most), which are measured again the loop's way."""
-    d = np.hypot(xy[:, 0, None] - xy[None, :, 0], xy[:, 1, None] - xy[None, :, 1])
-    np.fill_diagonal(d, np.inf)
-    lo = d.min(axis=1)
+    :func:`~uavfleet.sim.state.dist` says: the compiled nearest other decides all but the
+    UAVs whose nearest is about ``r`` (its hypot and math's differ by an ulp at most),
+    which are measured again the loop's way."""
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    lo = np.empty(len(xy))
+    _nearest_other(xy, lo)
     above = r * (1.0 + 1e-9) + 1e-9
     below = r * (1.0 - 1e-9) - 1e-9
     out: list[bool] = (lo < below).tolist()
     for i in np.flatnonzero((lo >= below) & (lo < above)).tolist():
         p = seen[i].position
-        cand = np.flatnonzero(d[i] < above).tolist()
+        d = np.hypot(xy[:, 0] - xy[i, 0], xy[:, 1] - xy[i, 1])
+        cand = np.flatnonzero(d < above).tolist()
         out[i] = any(dist(seen[j].position, p) < r for j in cand if j != i)
     return out
+
+
+@njit(cache=True)
+def _nearest_other(xy, out):  # type: ignore[no-untyped-def]
+    """``out[i]``: the distance (m) from point ``i`` of ``xy`` to the nearest other one
+    (inf for a single point): within an ulp of ``math.hypot``'s."""
+    n = xy.shape[0]
+    for i in range(n):
+        out[i] = math.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
+            if d < out[i]:
+                out[i] = d
+            if d < out[j]:
+                out[j] = d
 
 
 def close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:

@@ -109,3 +109,35 @@ def test_separation_screen_of_large_fleets_decides_like_the_pair_loop(seed: int)
         assert fast._sep_lost == slow._sep_lost
         lost += len(want)
     assert lost > 5 and ended > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_task_completion_bound_only_leaves_out_segments_beyond_the_radius(seed: int) -> None:
+    """Task completion measures only the segments the bound does not call far: numpy's
+    bound (large fleets) calls far only segments that stay farther than the radius (GEOS'
+    distance), also about the bound's edge, and agrees with the loop's bound elsewhere."""
+    from uavfleet.sim.tasking import _FAR_TOL_M, beyond_reach
+
+    rng = np.random.default_rng(seed)
+    r = float(rng.choice([0.5, 2.0, 10.0]))
+    edge = 0
+    for _ in range(60):
+        n = int(rng.integers(9, 80))
+        a = rng.uniform(-500, 500, (n, 2))
+        b = a + rng.normal(0, 5, (n, 2))
+        g = b + rng.normal(0, 3 * r, (n, 2))
+        for i in range(0, n, 3):  # ends exactly at length + r (+ tol) from the task
+            u = (b[i] - a[i]) / max(np.hypot(*(b[i] - a[i])), 1e-12)
+            g[i] = b[i] + u * (np.hypot(*(b[i] - a[i])) + r + _FAR_TOL_M * rng.choice([0, 1, 2]))
+        pts = [[(float(x), float(y)) for x, y in m] for m in (a, b, g)]
+        got = beyond_reach(*pts, r)
+        loop = beyond_reach(*(m[:8] for m in pts), r)  # the loop's bound
+        segs = shapely.linestrings(np.stack([a, b], axis=1))
+        d = shapely.distance(segs, shapely.points(g))
+        for i in range(n):
+            if got[i]:
+                assert d[i] > r
+        assert sum(x != y for x, y in zip(got[:8], loop, strict=True)) <= 1
+        bound = np.hypot(*(b - g).T) - np.hypot(*(b - a).T) - r - _FAR_TOL_M
+        edge += int((np.abs(bound) < 1e-9).sum())
+    assert edge > 20

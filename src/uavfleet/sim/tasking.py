@@ -40,6 +40,8 @@ from uavfleet.sim.trace import TraceEvent
 from uavfleet.vehicles.guidance import PathFollower
 from uavfleet.world import Scenario, Task, UAVState, VehicleKind
 
+_SCREEN_BY_LOOP = 8
+"""Up to this many UAVs, task completion's distance bound is a loop; above, numpy."""
 _FAR_TOL_M = 1e-6
 """A swept segment is left out of the task-completion measurement only when its end is
 this much (m) beyond what its length and the task radius allow (far above rounding)."""
@@ -58,6 +60,7 @@ polyline and tries again every ``R / v`` seconds (one turn radius further on), a
 times."""
 
 XY = tuple[float, float]
+Point2 = tuple[float, float]
 
 ScheduleFn = Callable[[float, str, Any], None]
 """Asks the loop to run work of ``kind`` with ``payload`` at mission time ``t_s``:
@@ -86,6 +89,27 @@ def start_loiter(u: UAVRecord, plans: FlyablePlans | None = None) -> None:
     # Circle to the left of the current heading: the turn starts at once, no overshoot.
     h = s.heading_rad
     u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
+
+
+def beyond_reach(
+    a: Sequence[Point2], b: Sequence[Point2], goals: Sequence[Point2], r: float
+) -> list[bool]:
+    """Per swept segment ``a[i]``-``b[i]`` (m), whether its end is farther from
+    ``goals[i]`` than its length plus ``r`` (m) plus ``_FAR_TOL_M``: then the whole segment
+    stays farther than ``r`` from it. Up to a few segments by ``math.hypot``; above, by
+    numpy's (within an ulp of it, far below the tolerance: a segment it calls far stays
+    farther than ``r``, which is all the task-completion test reads)."""
+    if len(a) <= _SCREEN_BY_LOOP:
+        return [
+            dist(q, g) - dist(p, q) > r + _FAR_TOL_M for p, q, g in zip(a, b, goals, strict=True)
+        ]
+    pa = np.array(a, dtype=np.float64).reshape(-1, 2)
+    pb = np.array(b, dtype=np.float64).reshape(-1, 2)
+    pg = np.array(goals, dtype=np.float64).reshape(-1, 2)
+    ends = np.hypot(pb[:, 0] - pg[:, 0], pb[:, 1] - pg[:, 1])
+    lengths = np.hypot(pb[:, 0] - pa[:, 0], pb[:, 1] - pa[:, 1])
+    far: list[bool] = (ends - lengths > r + _FAR_TOL_M).tolist()
+    return far
 
 
 class Tasking:
@@ -514,17 +538,18 @@ class Tasking:
         # the radius (they cannot pass within it: gap set above the radius)
         gap: dict[str, float] = {}
         holding = []
-        for u in alive:
-            if u.task is not None and u.task in self.open:
-                a, b, goal = (
-                    before[u.id].position,
-                    after[u.id].position,
-                    self.tasks[u.task].position,
-                )
-                if dist(b, goal) - dist(a, b) > r + _FAR_TOL_M:
-                    gap[u.id] = math.inf
-                else:
-                    holding.append(u)
+        todo = [u for u in alive if u.task is not None and u.task in self.open]
+        far = beyond_reach(
+            [before[u.id].position for u in todo],
+            [after[u.id].position for u in todo],
+            [self.tasks[str(u.task)].position for u in todo],
+            r,
+        )
+        for u, f in zip(todo, far, strict=True):
+            if f:
+                gap[u.id] = math.inf
+            else:
+                holding.append(u)
         if holding:
             segs = shapely.linestrings(
                 [[before[u.id].position, after[u.id].position] for u in holding]

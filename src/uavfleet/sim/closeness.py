@@ -32,7 +32,7 @@ class Placed(Protocol):
 def crowded_all(seen: Sequence[Placed], xy: np.ndarray, r: float) -> list[bool]:
     """Per UAV (row of ``xy``, m), whether another is closer than ``r`` (m), as
     :func:`~uavfleet.sim.state.dist` says: the compiled nearest other decides all but the
-    UAVs whose nearest is about ``r`` (its hypot and math's differ by an ulp at most),
+    UAVs whose nearest is about ``r`` (it and math's hypot differ by a few ulps at most),
     which are measured again the loop's way."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     lo = np.empty(len(xy))
@@ -51,17 +51,22 @@ def crowded_all(seen: Sequence[Placed], xy: np.ndarray, r: float) -> list[bool]:
 @njit(cache=True)
 def _nearest_other(xy, out):  # type: ignore[no-untyped-def]
     """``out[i]``: the distance (m) from point ``i`` of ``xy`` to the nearest other one
-    (inf for a single point): within an ulp of ``math.hypot``'s."""
+    (inf for a single point), from the squared distances: within a few ulps of
+    ``math.hypot``'s."""
     n = xy.shape[0]
     for i in range(n):
         out[i] = math.inf
     for i in range(n):
+        xi, yi = xy[i, 0], xy[i, 1]
         for j in range(i + 1, n):
-            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
-            if d < out[i]:
-                out[i] = d
-            if d < out[j]:
-                out[j] = d
+            dx, dy = xi - xy[j, 0], yi - xy[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < out[i]:
+                out[i] = d2
+            if d2 < out[j]:
+                out[j] = d2
+    for i in range(n):
+        out[i] = math.sqrt(out[i])
 
 
 def close_pairs(xy: np.ndarray, r: float) -> list[list[int]]:

@@ -436,20 +436,26 @@ def _pairs(points: npt.ArrayLike) -> list[list[float]]:
 def _screen_pairs(xy, lim, rel, tol, ia, ib):  # type: ignore[no-untyped-def]
     """The pairs ``i < j`` of the points ``xy`` (m) within ``lim`` (m) of each other or
     about as close as the closest pair (within ``rel`` of it, plus ``tol`` m), into
-    ``ia``, ``ib`` in the loop's order; returns how many."""
+    ``ia``, ``ib`` in the loop's order; returns how many. On squared distances (a few ulps
+    from the hypot's squares, far inside ``rel``: a screen, not a measurement)."""
     n = xy.shape[0]
-    lo = math.inf
+    lo2 = math.inf
     for i in range(n):
+        xi, yi = xy[i, 0], xy[i, 1]
         for j in range(i + 1, n):
-            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
-            if d < lo:
-                lo = d
-    top = lo * (1.0 + rel) + tol
+            dx, dy = xi - xy[j, 0], yi - xy[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < lo2:
+                lo2 = d2
+    top = math.sqrt(lo2) * (1.0 + rel) + tol
+    top2, lim2 = top * top, lim * lim
     m = 0
     for i in range(n):
+        xi, yi = xy[i, 0], xy[i, 1]
         for j in range(i + 1, n):
-            d = math.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
-            if d <= top or d < lim:
+            dx, dy = xi - xy[j, 0], yi - xy[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 <= top2 or d2 < lim2:
                 ia[m] = i
                 ib[m] = j
                 m += 1

@@ -182,6 +182,8 @@ class Flight:
         fleet, tracked, watch = self._fleet, self._tracked, self._watch
         horizon = max(self.scenario.avoidance.horizon_s, 2.0)
         allowance, batch = self._allowance, self.batch_tracker
+        quick = self._heard is None and len(fleet) > closeness.LOOP_UP_TO
+        crowded: list[bool] | None = None
         for i, u in enumerate(alive):
             s = fleet[i]
             near = near_all[i]
@@ -198,7 +200,16 @@ class Flight:
                     order, target = self._fly_hold(u, s, near, dt)
             else:
                 assert isinstance(f, ArcFollower)
-                busy = any(not v.known for v in near) or self._crowded(u, watch)
+                busy = any(not v.known for v in near)
+                if busy:
+                    pass
+                elif quick:  # the fleet's screen, read once per tick (see _crowded)
+                    if crowded is None:
+                        self._crowded(u, watch)
+                        crowded = self._close[watch]
+                    busy = crowded[i]
+                else:
+                    busy = self._crowded(u, watch)
                 f1, nominal, off_m = tracked.command(f, u.spec, s, dt)
                 allow = allowance.get(id(u.spec))
                 if allow is None or allow[0] is not u.spec or allow[1] != dt:

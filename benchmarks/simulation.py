@@ -152,6 +152,26 @@ state objects, and the tick's loop itself. At 200 UAVs x 400 tasks (200 ticks, m
 its replans 5826 -> 4427; the avoider batch (8 ms, not changed here) is now its largest
 piece.
 
+The fleet tick's per-UAV Python, cut again (same runs bit for bit; ``--where``, both trees
+back to back on a 2-core host at load 2-5, whose speed drifted by up to 30 % between runs
+even on untouched pieces): the common order of a UAV on its plan or holding circle is
+decided in one loop from the fleet's tracker batch (so ``_fly_arcs`` and ``_fly_hold`` now
+time only the replans, new circles and laps), ``Command``, ``Neighbour`` and ``Situation``
+are built without the frozen dataclasses' per-field ``__init__`` (5 µs a ``Situation``),
+pop-up shapes once per time (once for a static one; the avoider's identity caches then hit
+too), the safety measurement walks a UAV's pop-ups only when its segment may reach one,
+separation and closeness are compiled screens on squared distances, and task completion's
+bound is numpy. µs of CPU per tick, before -> after: at 50 UAVs x 200 tasks the tick 3571 ->
+2831 (without the vehicle steps and the avoider batch 2780 -> 2089, -25 %; a second pair
+of runs, where the untouched pieces ran 18 % slower in the second, 3899 -> 3833), the
+fleet batch 506 -> 432, separation 111 -> 41; at 200
+UAVs x 400 tasks the tick 17118 -> 12916 (without the vehicle steps and avoider 13003 ->
+9681, -26 %), separation 864 -> 162, the avoider batch 2937 -> 2097. Left per UAV: the
+fleet tracker's packing and new followers (about 14 µs per UAV at 200, half of it
+re-stacking the path tables when any plan changed), the situations' neighbour tuples,
+task completion with its holding circles, the sensing's replans after a detection (most
+of ``sensing`` at 50 UAVs: two detections, each replanning the fleet).
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

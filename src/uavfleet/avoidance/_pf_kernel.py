@@ -178,7 +178,7 @@ def _integrate(x, y, ch, sh, h, v, c, W, px, py):
 
 
 @njit(cache=True)
-def _nominal_path(X, W, x, y, ch, sh, spd):
+def _nominal_path(X, W, x, y, ch, sh, spd, h):
     """Row 0 of the candidate arrays: the nominal command flown over the horizon."""
     k = int(W[W_K])
     dt = W[W_DT]
@@ -209,7 +209,6 @@ def _nominal_path(X, W, x, y, ch, sh, spd):
                 y[0, i] = py + r * (c0 - ch[0, i])
         return
     w = min(max(X[X_NOM_TURN], -wmax), wmax)
-    h = np.empty(k + 1)
     for i in range(k + 1):
         tk = i * dt
         h[i] = h0 + w * tk
@@ -263,9 +262,26 @@ def _all_far(X, W, nb_idx, J):
 
 
 @njit(cache=True)
+def scratch_sizes(k, C, nobs, n_all):
+    """Float and integer scratch lengths :func:`_decide` needs for ``k`` samples, ``C``
+    candidates, ``nobs`` obstacles and ``n_all`` neighbours."""
+    nf = 6 * C + 24 * k + 1 + 2 * n_all * k + 4 * n_all
+    ni = nobs + 2 * n_all + 4 * C + k
+    return nf, ni
+
+
+@njit(cache=True)
 def decide(X, W, T, E, OB):
     """The avoider's decision for one situation (module doc): writes the preview, command
     and cost terms into ``W``'s output area and returns the candidate code."""
+    nf, ni = scratch_sizes(int(W[W_K]), int(W[W_C]), OB.shape[0], int(X[X_NB]))
+    return _decide(X, W, T, E, OB, np.empty(nf), np.empty(ni, np.int64))
+
+
+@njit(cache=True)
+def _decide(X, W, T, E, OB, F, NI):
+    """:func:`decide` with its scratch: ``F`` float and ``NI`` integer arrays of at least
+    :func:`scratch_sizes` (their contents on entry are never read)."""
     k = int(W[W_K])
     dt = W[W_DT]
     n = int(W[W_N])
@@ -289,7 +305,50 @@ def decide(X, W, T, E, OB):
 
     # -- what can matter at all (the reference's exact screening) ---------------------------
     nobs = OB.shape[0]
-    kind = np.zeros(nobs, np.int64)  # 0 dropped, 1 known, 2 unknown
+    n_all = int(X[X_NB])
+    # scratch: integer arrays, then float arrays (what were per-call allocations)
+    kind = NI[0:nobs]  # 0 dropped, 1 known, 2 unknown
+    nb_idx = NI[nobs : nobs + n_all]
+    near = NI[nobs + n_all : nobs + 2 * n_all]
+    oi = nobs + 2 * n_all
+    order = NI[oi : oi + C]
+    done = NI[oi + C : oi + 2 * C]
+    hrow = NI[oi + 2 * C : oi + 3 * C]  # each candidate's row of ``ch``, ``sh``
+    vrow = NI[oi + 3 * C : oi + 4 * C]  # and of ``spd``
+    small = NI[oi + 4 * C : oi + 4 * C + k]
+    turn = F[0:C]
+    cspeed = F[C : 2 * C]
+    lean = F[2 * C : 3 * C]
+    ba = F[3 * C : 4 * C]
+    lbc = F[4 * C : 5 * C]
+    tot = F[5 * C : 6 * C]
+    of = 6 * C
+    al = F[of : of + 3 * k].reshape((3, k))
+    p1 = F[of + 3 * k : of + 6 * k].reshape((3, k))
+    p2 = F[of + 6 * k : of + 9 * k].reshape((3, k))
+    p3 = F[of + 9 * k : of + 12 * k].reshape((3, k))
+    of += 12 * k
+    ww = F[of : of + k]
+    hw2 = F[of + k : of + 2 * k]
+    iw = F[of + 2 * k : of + 3 * k]
+    dcs = F[of + 3 * k : of + 4 * k]
+    dss = F[of + 4 * k : of + 5 * k]
+    of += 5 * k
+    viol_o = F[of : of + k]
+    sdu = F[of + k : of + 2 * k]
+    ring2 = F[of + 2 * k : of + 3 * k]
+    dmin = F[of + 3 * k : of + 4 * k]
+    d2 = F[of + 4 * k : of + 5 * k]
+    viol_u = F[of + 5 * k : of + 6 * k]
+    of += 6 * k
+    hnom = F[of : of + k + 1]
+    of += k + 1
+    qx = F[of : of + n_all * k].reshape((n_all, k))
+    qy = F[of + n_all * k : of + 2 * n_all * k].reshape((n_all, k))
+    of += 2 * n_all * k
+    nbox = F[of : of + 4 * n_all].reshape((n_all, 4))
+    for o in range(nobs):
+        kind[o] = 0
     n_unknown = 0
     n_known = 0
     for o in range(nobs):
@@ -303,9 +362,7 @@ def decide(X, W, T, E, OB):
         elif OB[o, 8] != 0.0 and lb <= slack:
             kind[o] = 1
             n_known += 1
-    n_all = int(X[X_NB])
     sep = W[W_SEP]
-    nb_idx = np.empty(n_all, np.int64)
     J = 0
     for j in range(n_all):
         b = X_HEAD + 4 * j
@@ -329,7 +386,7 @@ def decide(X, W, T, E, OB):
     ch = W[o_scr + 2 * cells : o_scr + 3 * cells].reshape((C, k + 1))
     sh = W[o_scr + 3 * cells : o_scr + 4 * cells].reshape((C, k + 1))
     spd = W[o_scr + 4 * cells : o_scr + 5 * cells].reshape((C, k + 1))
-    _nominal_path(X, W, x, y, ch, sh, spd)
+    _nominal_path(X, W, x, y, ch, sh, spd, hnom)
 
     if W[W_SHORTCUT] != 0.0 and J == 0 and n_unknown == 0:
         free = True
@@ -372,9 +429,6 @@ def decide(X, W, T, E, OB):
         d_wp = 0.0
         refx = math.cos(h0)
         refy = math.sin(h0)
-    turn = np.empty(C)
-    cspeed = np.empty(C)
-    lean = np.empty(C)
     wmax = W[W_WMAX]
     speed = W[W_SPEED]
     c0 = math.cos(h0)
@@ -394,8 +448,10 @@ def decide(X, W, T, E, OB):
                 y[c, kk] = py + s0 * bx + c0 * by
                 ch[c, kk] = c0 * bc - s0 * bs
                 sh[c, kk] = s0 * bc + c0 * bs
-                spd[c, kk] = speed
+        # every candidate flies the top speed: the nominal row's speeds (all ``speed``)
         for c in range(C):
+            hrow[c] = c
+            vrow[c] = 0
             cspeed[c] = speed
             lean[c] = turn[c] / wmax
     else:
@@ -404,9 +460,12 @@ def decide(X, W, T, E, OB):
         v0 = X[X_V0]
         accel = W[W_ACCEL]
         # the speed profile depends on the level only, the heading profile on the offset
-        # only: each is computed once and the tick's closed form combines them
-        vl = np.empty((3, k + 1))
-        al = np.empty((3, k))
+        # only: each is computed once (speed level ``lv`` in row ``1 + lv`` of ``spd``,
+        # offset ``i`` in row ``1 + i`` of ``ch`` and ``sh``; candidate ``c`` reads rows
+        # ``vrow[c]`` and ``hrow[c]``) and the tick's closed form combines them
+        vl = spd[1:4]
+        hrow[0] = 0
+        vrow[0] = 0
         for lv in range(3):
             for kk in range(k + 1):
                 vl[lv, kk] = _speed_level(T[4, 0, lv], v0, speed, kk * dt, accel)
@@ -418,9 +477,6 @@ def decide(X, W, T, E, OB):
         s4 = W[W_DT4]
         # the closed form's factors that depend on the speed level and the tick only (the
         # same operations in the same order as written out per candidate: same values)
-        p1 = np.empty((3, k))
-        p2 = np.empty((3, k))
-        p3 = np.empty((3, k))
         for lv in range(3):
             for j in range(k):
                 va = vl[lv, j]
@@ -428,15 +484,9 @@ def decide(X, W, T, E, OB):
                 p1[lv, j] = va * s1 + 0.5 * a * s2
                 p2[lv, j] = va * s3 / 3.0 + 0.25 * a * s4
                 p3[lv, j] = 0.5 * va * s2 + a * s3 / 3.0
-        hc = np.empty(k + 1)
-        hs = np.empty(k + 1)
-        ww = np.empty(k)
-        hw2 = np.empty(k)
-        iw = np.empty(k)
-        dcs = np.empty(k)
-        dss = np.empty(k)
-        small = np.empty(k, np.bool_)
         for i in range(n):
+            hc = ch[1 + i]
+            hs = sh[1 + i]
             for kk in range(k + 1):
                 ca = T[1, i, kk]
                 sa = T[2, i, kk]
@@ -447,26 +497,24 @@ def decide(X, W, T, E, OB):
                 w = wdt / dt
                 ww[j] = w
                 hw2[j] = 0.5 * (w * w)
-                small[j] = abs(wdt) < _SMALL_TURN
-                iw[j] = 1.0 / w if not small[j] else 0.0
+                small[j] = 1 if abs(wdt) < _SMALL_TURN else 0
+                iw[j] = 1.0 / w if small[j] == 0 else 0.0
                 dcs[j] = hc[j + 1] - hc[j]
                 dss[j] = hs[j + 1] - hs[j]
             for lv in range(3):
                 c = 1 + 3 * i + lv
+                hrow[c] = 1 + i
+                vrow[c] = 1 + lv
                 turn[c] = T[3, i, 0]
                 cspeed[c] = T[4, 0, lv]
                 x[c, 0] = px
                 y[c, 0] = py
                 accx = 0.0
                 accy = 0.0
-                for kk in range(k + 1):
-                    ch[c, kk] = hc[kk]
-                    sh[c, kk] = hs[kk]
-                    spd[c, kk] = vl[lv, kk]
                 for j in range(k):
                     cc0 = hc[j]
                     ss0 = hs[j]
-                    if small[j]:
+                    if small[j] != 0:
                         re = p1[lv, j] - hw2[j] * p2[lv, j]
                         im = ww[j] * p3[lv, j]
                         dx = cc0 * re - ss0 * im
@@ -529,8 +577,6 @@ def decide(X, W, T, E, OB):
     scale_o = max(margin, 1.0)
     w_obs = W[W_W_OBS]
     c_obs = W[W_C_OBS]
-    viol_o = np.empty(k)
-    sdu = np.empty(k)
 
     # -- other UAVs, predicted at constant velocity: what all candidates share -----------
     sepb = W[W_SEP_BUF]
@@ -543,12 +589,8 @@ def decide(X, W, T, E, OB):
     far = max(sep + r_inf, sepb) * (1.0 + 1e-6) + 1e-6
     far2 = far * far
     sepb2 = sepb * sepb * (1.0 + 1e-9)
-    qx = np.empty((J, k))
-    qy = np.empty((J, k))
-    near = np.empty(J, np.int64)
     JN = 0
     if J > 0:
-        ring2 = np.empty(k)
         for i in range(k):
             m = 0.0
             for c in range(C):
@@ -579,7 +621,6 @@ def decide(X, W, T, E, OB):
     # apart has every squared distance at least ``far2`` (rounding is monotone), so it is
     # skipped exactly as the test ``m >= far2`` would skip it (its distances, all above
     # ``sepb``, cannot make a violation either)
-    nbox = np.empty((JN, 4))
     for jj in range(JN):
         x0 = x1 = qx[jj, 0]
         y0 = y1 = qy[jj, 0]
@@ -592,9 +633,6 @@ def decide(X, W, T, E, OB):
         nbox[jj, 1] = x1
         nbox[jj, 2] = y0
         nbox[jj, 3] = y1
-    dmin = np.empty(k)
-    d2 = np.empty(k)
-    viol_u = np.empty(k)
 
     # -- the candidates in the order of a lower bound of their totals ---------------------
     # Every term but the attraction, the progress and the bias is >= 0, and rounding is
@@ -605,14 +643,12 @@ def decide(X, W, T, E, OB):
     # rest (sorted) are not scored (with the short cut only; ``W[W_PARTIAL]`` then says
     # that the scores of those candidates were left 0).
     prune = W[W_SHORTCUT] != 0.0
-    ba = np.empty(C)
-    lbc = np.empty(C)
     for c in range(C):
         ba[c] = W[W_BIAS] * lean[c]
         lbc[c] = attraction[c] + progress[c] + ba[c]
-    order = np.argsort(lbc)
-    tot = np.empty(C)
-    done = np.zeros(C, np.bool_)
+    _argsort(lbc, C, order)
+    for c in range(C):
+        done[c] = 0
     conflict = False
     threat = False
     best_t = math.inf
@@ -648,8 +684,9 @@ def decide(X, W, T, E, OB):
                     nx, ny = nearest_vector(
                         E, e0, e1, x[c, ks + 1] - ovx * tk, y[c, ks + 1] - ovy * tk, tie
                     )
-                    rvx = spd[c, ks + 1] * ch[c, ks + 1] - ovx
-                    rvy = spd[c, ks + 1] * sh[c, ks + 1] - ovy
+                    vs = spd[vrow[c], ks + 1]
+                    rvx = vs * ch[hrow[c], ks + 1] - ovx
+                    rvy = vs * sh[hrow[c], ks + 1] - ovy
                     cs = _cos(nx, ny, rvx, rvy)
                     g = _decay(max(d_at - margin, 0.0), r_inf, lam, floor)
                     obstacle[c] += w_obs * (0.5 * cs + 0.5 + c_obs) * g
@@ -686,8 +723,9 @@ def decide(X, W, T, E, OB):
                 ks = _first_at_most(d2, k, m + tie * max(1.0, m))
                 d_at = math.sqrt(d2[ks])
                 b = near[jj]
-                rvx = spd[c, ks + 1] * ch[c, ks + 1] - X[b + 2]
-                rvy = spd[c, ks + 1] * sh[c, ks + 1] - X[b + 3]
+                vs = spd[vrow[c], ks + 1]
+                rvx = vs * ch[hrow[c], ks + 1] - X[b + 2]
+                rvy = vs * sh[hrow[c], ks + 1] - X[b + 3]
                 cs = _cos(qx[jj, ks] - x[c, ks + 1], qy[jj, ks] - y[c, ks + 1], rvx, rvy)
                 g = _decay(max(d_at - sep, 0.0), r_inf, lam, floor)
                 if g > 0.0:
@@ -705,7 +743,7 @@ def decide(X, W, T, E, OB):
             hard[c] += _hard_row(viol_u, k, scale_u, hp)
         tot[c] = attraction[c] + progress[c] + obstacle[c] + uav[c] + hard[c] + ba[c]
         best_t = min(best_t, tot[c])
-        done[c] = True
+        done[c] = 1
         n_done += 1
 
     W[W_PARTIAL] = 0.0 if n_done == C else 1.0
@@ -714,12 +752,12 @@ def decide(X, W, T, E, OB):
             bias[c] = ba[c]
         m = math.inf
         for c in range(C):
-            if done[c] and tot[c] < m:
+            if done[c] != 0 and tot[c] < m:
                 m = tot[c]
         thr = m + tie * max(1.0, abs(m))
         best = 0
         for c in range(C):
-            if done[c] and tot[c] <= thr:
+            if done[c] != 0 and tot[c] <= thr:
                 best = c
                 break
         _write_preview(W, x, y, best, k)
@@ -746,6 +784,19 @@ def decide(X, W, T, E, OB):
     W[o_turn] = turn[best]
     W[o_turn + 1] = cspeed[best]
     return best
+
+
+@njit(cache=True)
+def _argsort(v, n, out):
+    """``out[:n]``: the indices of ``v[:n]`` in ascending order of their values (stable:
+    equal values keep their index order; insertion sort, ``n`` is a few dozen)."""
+    for i in range(n):
+        vi = v[i]
+        j = i
+        while j > 0 and v[out[j - 1]] > vi:
+            out[j] = out[j - 1]
+            j -= 1
+        out[j] = i
 
 
 @njit(cache=True)
@@ -786,6 +837,18 @@ def decide_many(
         for a in range(N):
             width = max(width, NBOFF[a + 1] - NBOFF[a])
     X = np.empty(X_HEAD + 4 * width)
+    # one scratch for all the situations: sized for the largest profile and table
+    k_max = 0
+    c_max = 0
+    for p in range(WP.shape[0]):
+        k_max = max(k_max, int(WP[p, W_K]))
+        c_max = max(c_max, int(WP[p, W_C]))
+    o_max = 0
+    for t in range(OBOFF.shape[0] - 1):
+        o_max = max(o_max, OBOFF[t + 1] - OBOFF[t])
+    nf, ni = scratch_sizes(k_max, c_max, o_max, width)
+    F = np.empty(nf)
+    NI = np.empty(ni, np.int64)
     e_none = E[0:0]
     ob_none = OB[0:0]
     for a in range(N):
@@ -814,14 +877,16 @@ def decide_many(
         W = WP[PIDX[a]]
         t = OIDX[a]
         if t < 0:
-            CODES[a] = decide(X, W, TALL[PIDX[a]], e_none, ob_none)
+            CODES[a] = _decide(X, W, TALL[PIDX[a]], e_none, ob_none, F, NI)
         else:
-            CODES[a] = decide(
+            CODES[a] = _decide(
                 X,
                 W,
                 TALL[PIDX[a]],
                 E[EOFF[t] : EOFF[t + 1]],
                 OB[OBOFF[t] : OBOFF[t + 1]],
+                F,
+                NI,
             )
         k = int(W[W_K])
         for i in range(k + 1):

@@ -813,9 +813,7 @@ def _hard_row(v, k, scale, hp):
 
 
 @njit(cache=True)
-def decide_many(
-    S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, OIDX, CODES, TS, PX, PY
-):
+def decide_many(S, NB, NBOFF, OWN, crowd, WP, TALL, PIDX, E, EOFF, OB, OBOFF, OIDX, CODES, TS, XY):
     """:func:`decide` for every situation of a tick in one call (same inputs, same decision).
 
     Per situation ``a``: ``S[a]`` the head of its ``X``; its neighbours are the rows
@@ -826,9 +824,9 @@ def decide_many(
     obstacles are table number ``t = OIDX[a]`` (``-1``: none): edges ``E[EOFF[t]:EOFF[t +
     1]]`` and obstacle rows ``OB[OBOFF[t]:OBOFF[t + 1]]`` (edge indices relative to the
     table's own edges), so situations sharing a table share its rows. Writes the candidate
-    codes into ``CODES``, the chosen turn rate and speed into ``TS[a]`` and the preview's
-    ``x`` and ``y`` (K+1 points) into ``PX[a]``, ``PY[a]``; the cost terms of the last
-    situation of each profile stay in its ``W``."""
+    codes into ``CODES``, the chosen turn rate and speed into ``TS[a]`` and the preview
+    (K+1 points) into ``XY[a, :K+1]`` (``x, y`` in the last axis); the cost terms of the
+    last situation of each profile stay in its ``W``."""
     N = S.shape[0]
     if crowd:
         width = NB.shape[0]
@@ -890,7 +888,7 @@ def decide_many(
             )
         k = int(W[W_K])
         for i in range(k + 1):
-            PX[a, i] = W[W_OUT + 2 * i]
-            PY[a, i] = W[W_OUT + 2 * i + 1]
+            XY[a, i, 0] = W[W_OUT + 2 * i]
+            XY[a, i, 1] = W[W_OUT + 2 * i + 1]
         TS[a, 0] = W[W_OUT + 2 * (k + 1)]
         TS[a, 1] = W[W_OUT + 2 * (k + 1) + 1]

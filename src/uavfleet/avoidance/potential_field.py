@@ -597,7 +597,9 @@ class PotentialFieldAvoider:
         else:
             e_all, e_off, o_all, o_off = self._joined(es, obs)
             oi = np.array(o_idx, dtype=np.int64)
-        codes, ts, px_, py_ = batch.codes, batch.ts, batch.px, batch.py
+        codes, ts = batch.codes, batch.ts
+        # the previews: one array, written by the kernel and read-only after (module doc)
+        xy = np.empty((n, batch.k1, 2))
         kern.decide_many(
             np.array(heads, dtype=np.float64).reshape(n, kern.X_HEAD),
             table,
@@ -614,14 +616,11 @@ class PotentialFieldAvoider:
             oi,
             codes,
             ts,
-            px_,
-            py_,
+            xy,
         )
-        # the previews: one read-only copy of the output rows, shared (module doc)
-        xy = np.stack((px_, py_), axis=2)
         xy.flags.writeable = False
         if batch.same_k:
-            k1 = xy.shape[1]
+            k1 = batch.k1
             previews = [Preview(xy, a, k1) for a in range(n)]
         else:
             previews = [Preview(xy, a, p.k + 1) for a, p in enumerate(profiles)]
@@ -665,8 +664,7 @@ class _Batch:
         self.w_last = wp[int(self.pidx[-1])]
         self.codes = np.empty(n, dtype=np.int64)
         self.ts = np.empty((n, 2))
-        self.px = np.empty((n, k_max + 1))
-        self.py = np.empty((n, k_max + 1))
+        self.k1 = k_max + 1
         self.no_obstacles = np.full(n, -1, dtype=np.int64)
         self.no_own = np.full(n, -1, dtype=np.int64)
 

@@ -501,35 +501,69 @@ def _decide(X, W, T, E, OB, F, NI):
                 iw[j] = 1.0 / w if small[j] == 0 else 0.0
                 dcs[j] = hc[j + 1] - hc[j]
                 dss[j] = hs[j + 1] - hs[j]
+            # the three speed levels of this offset side by side (three independent sums:
+            # each candidate's operations and their order are those of one at a time)
+            ca_ = 1 + 3 * i
             for lv in range(3):
-                c = 1 + 3 * i + lv
+                c = ca_ + lv
                 hrow[c] = 1 + i
                 vrow[c] = 1 + lv
                 turn[c] = T[3, i, 0]
                 cspeed[c] = T[4, 0, lv]
                 x[c, 0] = px
                 y[c, 0] = py
-                accx = 0.0
-                accy = 0.0
-                for j in range(k):
-                    cc0 = hc[j]
-                    ss0 = hs[j]
-                    if small[j] != 0:
-                        re = p1[lv, j] - hw2[j] * p2[lv, j]
-                        im = ww[j] * p3[lv, j]
-                        dx = cc0 * re - ss0 * im
-                        dy = ss0 * re + cc0 * im
-                    else:
-                        va = vl[lv, j]
-                        vb = vl[lv, j + 1]
-                        inv = iw[j]
-                        aw2 = al[lv, j] * inv * inv
-                        dx = (vb * hs[j + 1] - va * ss0) * inv + aw2 * dcs[j]
-                        dy = (va * cc0 - vb * hc[j + 1]) * inv + aw2 * dss[j]
-                    accx += dx
-                    accy += dy
-                    x[c, j + 1] = accx + px
-                    y[c, j + 1] = accy + py
+            ax0 = ay0 = ax1 = ay1 = ax2 = ay2 = 0.0
+            for j in range(k):
+                cc0 = hc[j]
+                ss0 = hs[j]
+                if small[j] != 0:
+                    hw = hw2[j]
+                    wj = ww[j]
+                    re = p1[0, j] - hw * p2[0, j]
+                    im = wj * p3[0, j]
+                    dx0 = cc0 * re - ss0 * im
+                    dy0 = ss0 * re + cc0 * im
+                    re = p1[1, j] - hw * p2[1, j]
+                    im = wj * p3[1, j]
+                    dx1 = cc0 * re - ss0 * im
+                    dy1 = ss0 * re + cc0 * im
+                    re = p1[2, j] - hw * p2[2, j]
+                    im = wj * p3[2, j]
+                    dx2 = cc0 * re - ss0 * im
+                    dy2 = ss0 * re + cc0 * im
+                else:
+                    inv = iw[j]
+                    hs1 = hs[j + 1]
+                    hc1 = hc[j + 1]
+                    dc = dcs[j]
+                    ds = dss[j]
+                    va = vl[0, j]
+                    vb = vl[0, j + 1]
+                    aw2 = al[0, j] * inv * inv
+                    dx0 = (vb * hs1 - va * ss0) * inv + aw2 * dc
+                    dy0 = (va * cc0 - vb * hc1) * inv + aw2 * ds
+                    va = vl[1, j]
+                    vb = vl[1, j + 1]
+                    aw2 = al[1, j] * inv * inv
+                    dx1 = (vb * hs1 - va * ss0) * inv + aw2 * dc
+                    dy1 = (va * cc0 - vb * hc1) * inv + aw2 * ds
+                    va = vl[2, j]
+                    vb = vl[2, j + 1]
+                    aw2 = al[2, j] * inv * inv
+                    dx2 = (vb * hs1 - va * ss0) * inv + aw2 * dc
+                    dy2 = (va * cc0 - vb * hc1) * inv + aw2 * ds
+                ax0 += dx0
+                ay0 += dy0
+                ax1 += dx1
+                ay1 += dy1
+                ax2 += dx2
+                ay2 += dy2
+                x[ca_, j + 1] = ax0 + px
+                y[ca_, j + 1] = ay0 + py
+                x[ca_ + 1, j + 1] = ax1 + px
+                y[ca_ + 1, j + 1] = ay1 + py
+                x[ca_ + 2, j + 1] = ax2 + px
+                y[ca_ + 2, j + 1] = ay2 + py
         rs = W[W_REACH_SIDE]
         for c in range(C):
             side = refx * (y[c, k] - py) - refy * (x[c, k] - px)

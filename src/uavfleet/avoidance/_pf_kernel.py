@@ -28,6 +28,13 @@ Array layouts (float64, C order, m, s, rad, m/s):
   points are that module's compiled primitives.
 * ``OB`` ``(obstacles, 9)``: first and end edge row, bounding box ``x0, y0, x1, y1``,
   velocity ``vx, vy``, known (1.0) or not (0.0).
+* The candidates' sample arrays in ``W`` (x, y, cos, sin, speed; C x (K+1) each): x and y
+  one row per candidate; a fixed-wing candidate's headings in its own row of cos and sin,
+  its speeds the nominal row's; a multirotor's headings once per offset (rows ``1 + i``)
+  and speeds once per level (rows ``1..3``), read through each candidate's row indices.
+* Scratch (:func:`scratch_sizes`): every other working array of a decision, one float and
+  one integer array (a batched call allocates them once for all its situations, sized for
+  the largest; nothing is read from them before it is written in the same decision).
 
 Return value: -1 the quiet short cut (nominal command, no scores), -2 full scoring that
 left the nominal command (nothing active), -3 the same outcome as -2 proved before any

@@ -72,10 +72,36 @@ vehicle is Python: its head row, profile and obstacle-table look-ups, its previe
 ``(x, y)`` tuples per multirotor decision: a tick of 25 added about 650 to the collector's
 young-generation counter (threshold 700), so in a closed loop that keeps the commands a
 young-generation pass started inside the batched call about every tick. A
-:class:`~uavfleet.avoidance.preview.Preview` (one per decision, over one read-only copy of
-the batch's output rows, the tuples built only when read) leaves two tracked objects per
+:class:`~uavfleet.avoidance.preview.Preview` (one per decision, over one array per call
+that the kernel fills with the batch's previews and that is read-only after, the tuples
+built only when read) leaves two tracked objects per
 decision (about 126 on the counter for 25): the collector's share of the batched CPU in the
 ring of 24 fell from about 50 to 25 % (``benchmarks/avoidance.py``).
+
+In the closed loop the kernel took about 12.6 µs per agent-step where the same inputs
+replayed took about 6. Replaying the recorded ticks once each (not the least of three), the
+kernel timed alone, gave 9.2 and 9.8 µs against 11.5 and 14.5 µs in the closed loop (ring
+of 24 and random crossings of 16 multirotors, load average 4), and in a second run at the
+same load 15-16 µs against 14-15 µs: part of the gap is the replay's least-of-three on warm
+caches, the rest follows the closed loop's work between ticks (the harness's kinematics and
+shapely) and the host's other processes, within a noise as large as the gap. Nothing is
+rebuilt per call in the closed loop that a replay keeps (the profiles, batch buffers and
+joined obstacle tables are found by identity each tick). What the kernel did
+per decision that it need not do: about 30 small allocations (its working arrays, and
+``np.argsort``'s), now one float and one integer scratch per batched call; and every
+multirotor candidate's headings (cos, sin) and speeds copied into its own rows (3 x 34 x 21
+values a decision), now stored once per heading offset and per speed level and read by
+row index, which also shrinks what a cold cache must fetch; a multirotor offset's three
+speed levels are integrated side by side. On the recorded ticks (mean over all
+agent-steps, least of 5 passes, collector paused, load average 7) the kernel's share per
+multirotor agent-step went from 8.7 to 8.4 µs in the ring and 8.5 to 7.9 µs in the random
+crossings with the last of these, after the first two had cut the closed loop's batched
+median from 17.8 to 14.3 µs in the ring and 20.0 to 18.5 µs in the random crossings
+(interleaved runs, load average 5-7; the fixed-wings, which copied no rows, unchanged
+within the noise). Inside the kernel, cumulatively per multirotor agent-step in the ring
+(replayed): screening and the nominal path 1.9 µs, the candidates 4.3, the attraction and
+progress 5.2, the neighbour prefilter 6.0, scoring 9.0 µs (random crossings: 1.8, 5.0, 5.8,
+6.6, 13.2); the Python around the call is 3-4 µs per agent-step.
 
 The kernels are loaded (compiled the very first time, then from numba's cache) when the
 first avoider is made, not in the first tick.

@@ -84,6 +84,18 @@ fixed-wing ring-24 22-50 -> 8-10 % (fixed-wing random-16 stays at 40-50 %: the r
 passes of the run's growing heap). Per-run medians spread by +-5 µs at this load, more
 than what is left to gain in Python.
 
+The kernel's own waste (see :mod:`uavfleet.avoidance.potential_field`): about 30 small
+allocations per decision, now one scratch per batched call, and a multirotor's headings and
+speeds copied into all 34 candidates' rows, now stored once per offset and per level; a
+multirotor offset's three speed levels are integrated side by side. Same commands bit for
+bit. Interleaved runs of the tree before and after (``batched per tick`` medians of 3 runs
+each, load average 4-7; the host's speed drifts between runs, so only the pairs compare):
+multirotor ring-24 17.8 -> 14.3 and 18.5 -> 16.3 µs, random-16 20.0 -> 18.5 and 21.8 ->
+19.6 µs; the fixed-wings (12 candidates, no copied rows) unchanged within the noise (ring-24
+13.3 -> 13.4 and 14.3 -> 15.5 µs, random-16 13.5 -> 13.5 and 15.6 -> 15.2 µs). Replayed,
+the kernel's share per multirotor agent-step is about 8 µs and the Python around it 3-4 µs;
+the rest of a closed-loop agent-step follows the work between ticks and the host's load.
+
 Run: ``make bench`` (installs pyrvo with --no-deps) or ``python benchmarks/avoidance.py``
 (``--quick``: rings of 8 and 16 and the crossings only, and no integrated run).
 """

@@ -74,6 +74,7 @@ notion of the map (the raw polygons, the per-width polyline planners) and fail t
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -131,23 +132,33 @@ class FlyableResult:
     """``path``: lines and arcs from the start pose to the goal (None unless FOUND);
     ``length`` (m, inf without a path); ``lower_bound``: the shortest polyline at the margin
     (m, inf if none); ``clearance_m``: the least distance from the path to a raw obstacle
-    (m, from chords within 1 cm of the arcs); ``variant``: which candidate won (extra width
-    in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
-    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time."""
+    of the map it was planned on (m, from chords within 1 cm of the arcs; measured when
+    first read: the simulator never reads it); ``variant``: which candidate won (extra
+    width in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
+    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time (without
+    the clearance)."""
 
     status: FlyableStatus
     path: FlyablePath | None = None
     length: float = math.inf
     lower_bound: float = math.inf
-    clearance_m: float = math.inf
     variant: str = ""
     reason: str = ""
     candidates: int = 0
     elapsed_s: float = 0.0
+    measure: ShapelyVerifier | None = field(default=None, repr=False, compare=False)
+    """The map's checks that measure ``clearance_m`` when it is first read."""
 
     @property
     def ok(self) -> bool:
         return self.status is FlyableStatus.FOUND
+
+    @functools.cached_property
+    def clearance_m(self) -> float:
+        """The least distance (m) from the path to a raw obstacle (inf without a path)."""
+        if self.path is None or self.measure is None:
+            return math.inf
+        return self.measure.clearance(self.path)
 
 
 def turn_radius_of(spec: UAVSpec, min_turn_radius_m: float | None = None) -> float:
@@ -506,7 +517,7 @@ class FlyablePlanner:
             path=best.path,
             length=best.path.length,
             lower_bound=lower,
-            clearance_m=v.clearance(best.path),
+            measure=v,
             variant=best.variant,
             candidates=count,
         )

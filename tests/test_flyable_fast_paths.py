@@ -19,10 +19,12 @@ from uavfleet.planning.random_maps import map_side, random_obstacles, random_poi
 
 
 class _Reference(FlyablePlanner):
-    """The planner as it was: shapely checks, every polyline query asked."""
+    """The planner as it was: shapely checks, every polyline query asked, the plain
+    rounding."""
 
     verifier_type = ShapelyVerifier
     quick_screen = False
+    fast_rounding = False
 
 
 def _same(a: FlyableResult, b: FlyableResult) -> None:

@@ -454,14 +454,20 @@ class Regions:
 
 
 def screen(
-    blocker: Blocker, regions: Regions, s: Point, g: Point, deadline: float
+    blocker: Blocker,
+    regions: Regions,
+    s: Point,
+    g: Point,
+    deadline: float,
+    ends_free: bool = False,
 ) -> tuple[PlanStatus, tuple[Point, ...]] | None:
     """The answers every planner gives before searching (local frame): an endpoint not
-    free, the budget already spent, a free straight line, or endpoints in different free
-    regions; ``None`` when a search is needed."""
-    if not blocker.point_free(s):
+    free (not asked with ``ends_free``: the caller has the map's index say so), the budget
+    already spent, a free straight line, or endpoints in different free regions; ``None``
+    when a search is needed."""
+    if not ends_free and not blocker.point_free(s):
         return PlanStatus.INVALID_START, ()
-    if not blocker.point_free(g):
+    if not ends_free and not blocker.point_free(g):
         return PlanStatus.INVALID_GOAL, ()
     if time.perf_counter() >= deadline:
         return PlanStatus.TIMEOUT, ()

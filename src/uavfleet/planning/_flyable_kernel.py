@@ -243,6 +243,84 @@ def point_distance(
     return best
 
 
+@njit(cache=True)
+def point_state(
+    x: float,
+    y: float,
+    lim: float,
+    deep: float,
+    ex0: Arr,
+    ey0: Arr,
+    ex1: Arr,
+    ey1: Arr,
+    off: IntArr,
+    bb: Arr,
+) -> int:
+    """1 when ``(x, y)`` lies outside every polygon and farther than ``lim`` (m) from each
+    (what :func:`line_blocked` calls clear for the point), 0 when it lies inside a polygon
+    farther than ``deep`` (m) from that polygon's boundary, -1 otherwise."""
+    state = 1
+    for k in range(len(off) - 1):
+        lo = off[k]
+        hi = off[k + 1]
+        if hi <= lo:
+            continue
+        if bb[k, 0] - lim > x or bb[k, 2] + lim < x or bb[k, 1] - lim > y or bb[k, 3] + lim < y:
+            continue
+        if _inside_edges(x, y, ex0, ey0, ex1, ey1, lo, hi):
+            for e in range(lo, hi):  # deep inside: no edge within ``deep``
+                ax = ex0[e]
+                ay = ey0[e]
+                bx = ex1[e]
+                by = ey1[e]
+                if (
+                    min(ax, bx) - deep > x
+                    or max(ax, bx) + deep < x
+                    or min(ay, by) - deep > y
+                    or max(ay, by) + deep < y
+                ):
+                    continue
+                if _pt_seg(x, y, ax, ay, bx, by) <= deep:
+                    return -1
+            return 0
+        for e in range(lo, hi):
+            ax = ex0[e]
+            ay = ey0[e]
+            bx = ex1[e]
+            by = ey1[e]
+            if (
+                min(ax, bx) - lim > x
+                or max(ax, bx) + lim < x
+                or min(ay, by) - lim > y
+                or max(ay, by) + lim < y
+            ):
+                continue
+            if _pt_seg(x, y, ax, ay, bx, by) <= lim:
+                state = -1
+                break
+    return state
+
+
+@njit(cache=True)
+def points_state(
+    px: Arr,
+    py: Arr,
+    lim: float,
+    deep: float,
+    ex0: Arr,
+    ey0: Arr,
+    ex1: Arr,
+    ey1: Arr,
+    off: IntArr,
+    bb: Arr,
+) -> npt.NDArray[np.int8]:
+    """:func:`point_state` of every point."""
+    out = np.empty(len(px), dtype=np.int8)
+    for i in range(len(px)):
+        out[i] = point_state(px[i], py[i], lim, deep, ex0, ey0, ex1, ey1, off, bb)
+    return out
+
+
 def edges_of(
     rings_per_polygon: list[list[Arr]],
 ) -> tuple[Arr, Arr, Arr, Arr, IntArr, Arr]:

@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely import STRtree
 from shapely.geometry import LineString, Polygon
@@ -25,6 +26,11 @@ from uavfleet.planning.dubins import TINY, Arc, FlyablePath, Line, Segment
 from uavfleet.world import Point
 
 _TOL = 1e-7  # m: what a check may graze (as the polyline planners' tolerance)
+# How deep (m) inside an inflated polygon a point must lie for the screen to call it
+# blocked without the map's index: far beyond the tolerance the index erodes the polygons
+# by (its mitred joins reach at most a few tolerances inwards) and GEOS's rounding.
+DEEP_M = 1e-6
+DEEP_TOLS = 1000.0
 
 
 class ShapelyVerifier:
@@ -172,13 +178,45 @@ class FreeScreen:
     (``local``: its merged inflated polygons in the local frame of ``origin``): a point or
     segment it calls *clearly free* stays more than ``SLIVER`` away from every one of them,
     so it is free for the map's index and the planner's blocker too (both test the same
-    polygons eroded by the map's tolerance); anything else is left to those."""
+    polygons eroded by the map's tolerance); a point it calls *clearly blocked*
+    (:meth:`states`) lies deeper inside one than those erode it; anything else is left to
+    those."""
 
-    def __init__(self, local: Sequence[Polygon], origin: Point, local_limit_m: float) -> None:
+    def __init__(
+        self, local: Sequence[Polygon], origin: Point, local_limit_m: float, tol: float = 1e-7
+    ) -> None:
         self.origin = (float(origin[0]), float(origin[1]))
         self.limit = float(local_limit_m)
+        self.deep = max(DEEP_M, DEEP_TOLS * float(tol))
         self._edges = _k.edges_of([_rings(g) for g in local])
         self._empty = len(local) == 0
+
+    def states(self, pts: npt.ArrayLike) -> npt.NDArray[np.int8]:
+        """Per point of the ``(n, 2)`` array ``pts`` (m): 1 when clearly free (as
+        :meth:`clearly_free`), 0 when clearly blocked (inside a polygon, more than
+        ``deep`` m from its boundary: inside the polygon eroded by the map's tolerance,
+        which the index tests), -1 when only the map's index can say."""
+        a = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        x = a[:, 0] - self.origin[0]
+        y = a[:, 1] - self.origin[1]
+        if self._empty:
+            out = np.ones(len(a), dtype=np.int8)
+        else:
+            out = _k.points_state(
+                np.ascontiguousarray(x), np.ascontiguousarray(y), _k.SLIVER, self.deep,
+                *self._edges,
+            )  # fmt: skip
+        out[~(np.maximum(np.abs(x), np.abs(y)) <= self.limit)] = -1
+        return out
+
+    def state(self, p: Point) -> int:
+        """:meth:`states` of the one point ``p`` (m), without the arrays."""
+        x, y = float(p[0]) - self.origin[0], float(p[1]) - self.origin[1]
+        if not max(abs(x), abs(y)) <= self.limit:
+            return -1
+        if self._empty:
+            return 1
+        return int(_k.point_state(x, y, _k.SLIVER, self.deep, *self._edges))
 
     def clearly_free(self, a: Point, b: Point | None = None) -> bool:
         """Whether the point ``a`` (or the segment ``ab``) is clearly free; False also when

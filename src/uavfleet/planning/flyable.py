@@ -95,6 +95,7 @@ from uavfleet.planning._common import (
     margin_keyword,
     polyline_length,
 )
+from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, round_fast
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
@@ -114,7 +115,6 @@ from uavfleet.world import Point, UAVSpec
 
 DEFAULT_EXTRAS = (1.1, 0.5, 0.0, 1.5, 2.5)  # extra inflation widths, in turn radii
 RUN_OUTS = (1.0, 2.0, 4.0)  # straight run-outs tried last, in turn radii
-_MAX_ROUNDING_STEPS = 200
 
 
 class FlyableStatus(StrEnum):
@@ -220,7 +220,7 @@ def round_polyline(
     if len(pts) < 2 or math.hypot(pts[-1][0] - start[0], pts[-1][1] - start[1]) <= TINY:
         return path_from([Line(start, start)]), ""
     pts = pts[1:]  # the waypoints after the start
-    for _ in range(_MAX_ROUNDING_STEPS):
+    for _ in range(MAX_ROUNDING_STEPS):
         st = start_turn(start, heading, radius, direction, pts[0])
         if st is None:
             if len(pts) > 1:
@@ -228,7 +228,7 @@ def round_polyline(
                 continue
             return None, "goal inside the turning circle"
         arc0, exit_p = st
-        verts = _distinct([exit_p, *pts])
+        verts = distinct([exit_p, *pts])
         n = len(verts)
         if n < 2:
             return path_from([arc0]), ""
@@ -282,19 +282,6 @@ def round_polyline(
     return None, "rounding did not settle"
 
 
-def _distinct(verts: list[Point]) -> list[Point]:
-    """``verts`` without points within 1e-9 m of the one before (the last one is kept, its
-    too-close predecessor dropped), so every corner has two legs of positive length."""
-    out: list[Point] = []
-    for q in verts:
-        if out and math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) <= TINY:
-            if len(out) > 1:
-                out[-1] = q
-            continue
-        out.append(q)
-    return out
-
-
 def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:
     segs: list[Segment] = [arc0]
     cur = verts[0]
@@ -326,11 +313,14 @@ class FlyablePlanner:
     ``verifier_type``: the segment checks' class, the compiled :class:`Verifier` (the
     shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower);
     ``quick_screen``: answer the routes at the extra widths that are plainly free (free
-    endpoints, a free straight line) without the polyline planners (the same routes).
+    endpoints, a free straight line) without the polyline planners (the same routes);
+    ``fast_rounding``: round the corners with :func:`~uavfleet.planning._rounding.
+    round_fast` (the same paths as :func:`round_polyline`, with less Python).
     """
 
     verifier_type: type[ShapelyVerifier] = Verifier
     quick_screen: bool = True  # answer plainly free straight routes without the planners
+    fast_rounding: bool = True  # round corners with ``_rounding.round_fast`` (the same floats)
 
     def __init__(
         self,
@@ -386,7 +376,7 @@ class FlyablePlanner:
         sc = self._screens.get(extra)
         if sc is None:
             m = self._planner(extra).obstacle_map
-            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m)
+            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m, m.tol)
             self._screens[extra] = sc
         return sc
 
@@ -447,6 +437,7 @@ class FlyablePlanner:
                 FlyableStatus(lb_res.status.value),
                 reason=f"{which} inside the polygonal approximation of the margin",
             )
+        rounding = round_fast if self.fast_rounding else round_polyline
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
@@ -478,7 +469,7 @@ class FlyablePlanner:
                 for direction in (1.0, -1.0):
                     hit = rounded.get((poly, direction))
                     if hit is None:
-                        cand, why = round_polyline(s1, h, poly, self.radius, direction)
+                        cand, why = rounding(s1, h, poly, self.radius, direction)
                         if cand is not None and prefix:
                             cand = path_from([*prefix, *cand.segments])
                         hit = rounded[(poly, direction)] = (cand, why)
@@ -549,18 +540,28 @@ class FlyablePlanner:
         screen = self._screen(extra) if self.quick_screen else None
 
         def point_free(p: Point) -> bool:
-            return (screen is not None and screen.clearly_free(p)) or index.is_free(p)
+            if screen is None:
+                return index.is_free(p)
+            state = screen.state(p)
+            return index.is_free(p) if state < 0 else state == 1
 
         if point_free(s) and point_free(g):
             if screen is not None and screen.clearly_free(s, g):
                 return (s, g)
-            r = planner.plan(s, g)
+            r = planner.plan(s, g, ends_free=screen is not None)
             if r.ok:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
             return None
         pts, seg = _densify(base, 0.25 * self.radius)
-        free = index.are_free(pts)
+        if screen is not None:  # the index only where the screen cannot tell
+            states = screen.states(pts)
+            free = states == 1
+            unsure = states < 0
+            if unsure.any():
+                free[unsure] = index.are_free(pts[unsure])
+        else:
+            free = index.are_free(pts)
         if free.all() or not free.any():
             return None  # the same route as at the margin (or none): nothing new
         i = int(np.argmax(free))  # first free sample from the start

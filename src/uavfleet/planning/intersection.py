@@ -198,9 +198,13 @@ class IntersectionPlanner(EditableMap):
         return dedup_path((s, *mid, g))
 
     # -- public queries -------------------------------------------------------------------
-    def plan(self, start: Point, goal: Point, budget_s: float | None = None) -> PlanResult:
+    def plan(
+        self, start: Point, goal: Point, budget_s: float | None = None, *, ends_free: bool = False
+    ) -> PlanResult:
         """Shortest free path from ``start`` to ``goal`` (m); TIMEOUT once ``budget_s``
-        (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`."""
+        (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`. ``ends_free``: the
+        caller found both endpoints free with ``obstacle_map.index`` (the same test on the
+        same eroded polygons), so they are not tested again."""
         t0 = time.perf_counter()
         m = self.obstacle_map
         s_w = as_point(start, "start")
@@ -216,7 +220,7 @@ class IntersectionPlanner(EditableMap):
             out = world_path(m, path, s_w, g_w)
             return PlanResult(status, out, length, n, time.perf_counter() - t0)
 
-        early = screen(self._corners.blocker, self._regions, s, g, deadline)
+        early = screen(self._corners.blocker, self._regions, s, g, deadline, ends_free)
         if early is not None:
             return done(*early)
         try:

@@ -516,12 +516,16 @@ class FlyablePlanner:
     def _base_plan(self, s: Point, g: Point) -> PlanResult:
         """The polyline planner's answer at the margin, without asking it where the
         straight line is plainly free (what it returns then: the line, its length taken
-        in its local frame)."""
-        if self.quick_screen and self._screen(0.0).clearly_free(s, g):
+        in its local frame), nor testing endpoints the screen calls free."""
+        if not self.quick_screen:
+            return self._base.plan(s, g)
+        screen = self._screen(0.0)
+        if screen.clearly_free(s, g):
             m = self._base.obstacle_map
             local = (m.to_local(s, "start"), m.to_local(g, "goal"))
             return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
-        return self._base.plan(s, g)
+        # endpoints the screen calls free are free for the planner's own test too
+        return self._base.plan(s, g, ends_free=screen.state(s) == 1 and screen.state(g) == 1)
 
     def _polyline(
         self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures

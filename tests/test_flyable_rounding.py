@@ -13,14 +13,24 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shapely.geometry import Polygon
 
 from uavfleet.planning import IntersectionPlanner
 from uavfleet.planning._rounding import round_fast
-from uavfleet.planning._verify import FreeScreen
-from uavfleet.planning.flyable import round_polyline
+from uavfleet.planning._verify import FreeScreen, ShapelyVerifier
+from uavfleet.planning.flyable import FlyablePlanner, round_polyline
 from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
 
 coord = st.floats(-200.0, 200.0, allow_nan=False)
+
+
+class _Reference(FlyablePlanner):
+    """The planner without its quick pieces: shapely checks, every polyline query asked
+    (endpoints tested again), the plain rounding."""
+
+    verifier_type = ShapelyVerifier
+    quick_screen = False
+    fast_rounding = False
 
 
 def _same(a, b) -> None:
@@ -102,3 +112,34 @@ def test_point_states_are_one_sided(seed: int, grow: float) -> None:
     assert all(bool(screen.clearly_free(p)) == (s == 1) for p, s in zip(pts, states, strict=True))
     assert (states == 0).any() and (states == 1).any()
     assert [screen.state(p) for p in pts] == states.tolist()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 100_000), exhaustive=st.booleans())
+def test_plans_near_walls_equal_the_reference(seed: int, exhaustive: bool) -> None:
+    """Poses and goals just outside the margin of an obstacle (inside the wider inflations,
+    where the routes follow the margin's polyline out: the shared samples, the endpoints
+    passed as free) and the run-outs: every field as the planner without quick pieces."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(4, 20))
+    obs = random_obstacles(n, rng)
+    radius = float(rng.uniform(3.0, 20.0))
+    margin = float(rng.choice([1.0, 2.0]))
+    fast = FlyablePlanner(obs, margin_m=margin, turn_radius_m=radius, exhaustive=exhaustive)
+    ref = _Reference(obs, margin_m=margin, turn_radius_m=radius, exhaustive=exhaustive)
+    near = []
+    for ring in obs[:6]:
+        shell = Polygon(ring).buffer(margin + float(rng.uniform(0.01, 1.5) * radius))
+        xy = np.asarray(shell.exterior.coords)
+        near += [(float(x), float(y)) for x, y in xy[rng.integers(0, len(xy) - 1, size=2)]]
+    side = map_side(n)
+    for k in range(0, len(near) - 1, 2):
+        h = float(rng.uniform(-math.pi, math.pi))
+        far = random_points(1, rng, side)[0]
+        for s, g in ((near[k], near[k + 1]), (near[k], far), (far, near[k + 1])):
+            a, b = fast.plan(s, h, g), ref.plan(s, h, g)
+            assert a.status is b.status and a.path == b.path
+            assert (a.length, a.lower_bound, a.variant, a.reason, a.candidates) == (
+                b.length, b.lower_bound, b.variant, b.reason, b.candidates,
+            )  # fmt: skip
+            assert a.clearance_m == b.clearance_m or not a.ok

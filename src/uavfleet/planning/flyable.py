@@ -461,9 +461,10 @@ class FlyablePlanner:
             # widths often give the same route (the straight line, say): its candidates and
             # their checks are then the ones already made, so they are reused (same outcome)
             rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            samples: list[tuple[np.ndarray, list[int]]] = []  # ``base`` densified, once
             verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
             for extra in self.extras:
-                poly = self._polyline(extra, s1, g, base, failures)
+                poly = self._polyline(extra, s1, g, base, failures, samples)
                 if poly is None:
                     continue
                 for direction in (1.0, -1.0):
@@ -528,13 +529,20 @@ class FlyablePlanner:
         return self._base.plan(s, g, ends_free=screen.state(s) == 1 and screen.state(g) == 1)
 
     def _polyline(
-        self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures
+        self,
+        extra: float,
+        s: Point,
+        g: Point,
+        base: tuple[Point, ...],
+        failures: _Failures,
+        samples: list[tuple[np.ndarray, list[int]]] | None = None,
     ) -> tuple[Point, ...] | None:
         """The route at width ``extra`` (turn radii): the shortest polyline among the
         obstacles inflated by ``margin + extra R``; where the start or the goal lies inside
         that inflation (closer than ``margin + extra R`` to an obstacle), the route follows
         the exact polyline at the margin (``base``) from the start until it first leaves
-        the wider inflation, and likewise into the goal."""
+        the wider inflation, and likewise into the goal. ``samples``: where the caller
+        keeps ``base``'s samples across widths (filled on first use)."""
         if extra == 0.0:
             return base
         planner = self._planner(extra)
@@ -557,7 +565,11 @@ class FlyablePlanner:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
             return None
-        pts, seg = _densify(base, 0.25 * self.radius)
+        if samples is None:
+            samples = []
+        if not samples:  # the same samples at every width: made once per ``base``
+            samples.append(_densify(base, 0.25 * self.radius))
+        pts, seg = samples[0]
         if screen is not None:  # the index only where the screen cannot tell
             states = screen.states(pts)
             free = states == 1
@@ -573,7 +585,7 @@ class FlyablePlanner:
         if i >= j:
             return None
         a, b = (float(pts[i, 0]), float(pts[i, 1])), (float(pts[j, 0]), float(pts[j, 1]))
-        r = planner.plan(a, b)
+        r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found above
         if not r.ok:
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
             return None

@@ -37,7 +37,17 @@ polylines and on flyable plans and with JSBSim on flyable plans, in the same run
 planning reserve's measurement). ``--costs``: the assignment event with and without the
 fixed-wings' flyable costs at 20 UAVs x 200 tasks. ``--plan-cost CASE``: the CPU of one
 flyable plan, on the plans a simulated mission asks for (a case of
-``benchmarks/simulation.py``), the planner as shipped against its shapely reference.
+``benchmarks/simulation.py``), the planner as shipped against its reference (shapely
+checks, every route and endpoint asked of the polyline planners, the plain rounding),
+every result compared; the clearance is measured when first read, outside the timing, as
+the simulator never reads it. At 50x200x80x10 (427 plans, load average about 6 on the
+shared 2-core machine): shipped 0.91 ms median, 4.3 ms p95 (reference 2.7 / 8.4), no
+result differing. Against the planner before its per-width screens, the fast rounding and
+the lazy clearance, replayed alternately in one process (load 7.4): median 1.24 -> 0.82 ms,
+mean 1.87 -> 1.35, p95 4.7 -> 3.6, the same results. What is left is about half the
+polyline planners' exact queries (their searches and segment tests, some 2.3 a plan),
+a sixth the rounding's Python, the rest the candidate loop; the first plan of a run also
+builds the four wider planners (about 160 ms there).
 
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
         [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]
@@ -554,7 +564,7 @@ def bench_plan_cost(name: str, reps: int = 3) -> None:
     planners warmed by one pass: the shapely reference against the planner as shipped,
     alternating plan by plan in the same run, every result compared."""
     calls = record_plans(name)
-    kinds = {"shapely checks, every route asked": _ShapelyChecks, "shipped": FlyablePlanner}
+    kinds = {"reference (shapely, every route asked)": _ShapelyChecks, "shipped": FlyablePlanner}
     planners: dict[tuple[str, int], FlyablePlanner] = {}
     maps: dict[tuple[str, ...], int] = {}
 

@@ -54,7 +54,7 @@ def _path(segs: list[Line | Arc], lengths: list[float]) -> FlyablePath:
     segments longer than ``TINY`` (the first one when none is), with the path's length
     (their sum, in order) already known."""
     kept = [g for g, n in zip(segs, lengths, strict=True) if n > TINY]
-    total = 0
+    total: float = 0  # as ``sum`` starts
     for n in lengths:
         if n > TINY:
             total = total + n

@@ -35,6 +35,7 @@ from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOra
 from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
 from uavfleet.sim.flyable import ArcFollower, FlyablePlans
+from uavfleet.sim.reach import Reachability
 from uavfleet.sim.state import UAVRecord, alive_records, dist, path_length
 from uavfleet.sim.trace import TraceEvent
 from uavfleet.vehicles.guidance import PathFollower
@@ -126,6 +127,7 @@ class Tasking:
         self.plan_timeouts = 0
         self.makespan = 0.0  # mission time (s) of the last task completed
         self._flyable_tries: dict[tuple[str, str], int] = {}  # (uav, task) -> holds so far
+        self._reach = Reachability(costs, planner)
         # the cost oracle builds what the task costs need before the clock starts (the
         # planner's graph and task trees), not in the first assignment event
         prepare = getattr(costs, "prepare", None)
@@ -176,6 +178,12 @@ class Tasking:
         q = nearest_points(poly.boundary, Point(p))[0]
         return (float(q.x), float(q.y))
 
+    def anchors(self, points: Sequence[XY]) -> list[XY]:
+        """:meth:`anchor` of each of ``points``: one spatial query for them all, the
+        nearest boundary point only for those inside an obstacle."""
+        free = self.planner.obstacle_map.index.are_free(points).tolist() if points else []
+        return [p if ok else self.anchor(p) for p, ok in zip(points, free, strict=True)]
+
     def negotiate(self, t: float) -> None:
         """Run the assignment layer on the open tasks and the live UAVs (its triggers are
         the requests since the last one) and give every UAV its task."""
@@ -189,25 +197,28 @@ class Tasking:
             return
         self.assignments += 1
         k = self.assignments
+        states = [u.nav_state() for u in alive]
+        points = self.anchors([s.position for s in states])
         agents = tuple(
             Agent(
                 id=u.id,
-                position=self.anchor(u.nav_state().position),
+                position=p,
                 capabilities=u.spec.capabilities,
                 current_task=u.task,
                 speed_mps=u.spec.speed_mps,
                 excluded_tasks=frozenset(u.excluded),
             )
-            for u in alive
+            for u, p in zip(alive, points, strict=True)
         )
         observe = getattr(self.costs, "observe_poses", None)
         if observe is not None:  # fixed-wings' legs from their pose (sim/flyable_costs.py)
-            fw = [
-                (a, u)
-                for a, u in zip(agents, alive, strict=True)
-                if self.flyable.applies(u.spec, u.driver)
-            ]
-            observe({a.position: (u.spec, u.nav_state().heading_rad) for a, u in fw})
+            observe(
+                {
+                    a.position: (u.spec, s.heading_rad)
+                    for a, u, s in zip(agents, alive, states, strict=True)
+                    if self.flyable.applies(u.spec, u.driver)
+                }
+            )
         tasks = tuple(self.tasks[tid] for tid in sorted(self.open))
         problem = AssignmentProblem(
             agents=agents,
@@ -256,44 +267,9 @@ class Tasking:
 
     def _reachable(self, agents: Sequence[Agent], tasks: Sequence[Task]) -> npt.NDArray[np.bool_]:
         """Per task: whether some UAV that may do it (capable, not excluded) has a finite
-        travel cost to it. With an oracle that answers pairs (``pair_costs``), each task
-        asks its UAVs nearest first and stops at the first finite cost (the pairs the
-        assignment asked are kept by the oracle); else the whole matrix."""
-        origins = [a.position for a in agents]
-        dests = [tk.position for tk in tasks]
-        able = np.array(
-            [
-                [
-                    tk.id not in a.excluded_tasks and (tk.type is None or tk.type in a.capabilities)
-                    for tk in tasks
-                ]
-                for a in agents
-            ],
-            dtype=bool,
-        ).reshape(len(agents), len(tasks))
-        opener = getattr(self.costs, "pair_costs", None)
-        if opener is None:
-            d = np.asarray(self.costs.costs(origins, dests), dtype=np.float64)
-            return np.asarray((able & np.isfinite(d)).any(axis=0))
-        a = np.asarray(origins, dtype=np.float64).reshape(-1, 2)
-        b = np.asarray(dests, dtype=np.float64).reshape(-1, 2)
-        near = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-        order = np.argsort(np.where(able, near, np.inf), axis=0, kind="stable")
-        left = able.sum(axis=0)
-        reach = np.zeros(len(tasks), dtype=bool)
-        cols = np.arange(len(tasks))
-        ask = None
-        for k in range(len(agents)):
-            todo = cols[~reach & (left > k)]
-            if not len(todo):
-                break
-            pick = np.zeros(able.shape, dtype=bool)
-            pick[order[k, todo], todo] = True
-            if ask is None:
-                ask = opener(origins, dests)
-            d = np.asarray(ask(pick), dtype=np.float64)
-            reach[todo] = np.isfinite(d[order[k, todo], todo])
-        return reach
+        travel cost to it (:class:`~uavfleet.sim.reach.Reachability`: what is still known
+        from earlier events is not asked again)."""
+        return self._reach(agents, tasks)
 
     def mark_unreachable(self, t: float, tid: str, uid: str | None, reason: str) -> None:
         """Task ``tid`` (if still open) can be done by nobody: it closes as unreachable and

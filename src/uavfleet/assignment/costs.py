@@ -100,9 +100,18 @@ class PlannerCosts:
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
         self._trees_only = True  # every length kept since the map changed came from trees
+        self._unsaved: list[Callable[[], None]] = []
+        """The asks of :meth:`pair_costs` keep what they add in their own array; it joins
+        the rows here at the next :meth:`costs` or :meth:`pair_costs` (one pass per row,
+        not one per ask)."""
 
     def _check_version(self) -> None:
         v = self.planner.obstacle_map.version
+        if self._unsaved:  # what the asks of pair_costs added, if the map is the same
+            unsaved, self._unsaved = self._unsaved, []
+            if v == self._version:
+                for save in unsaved:
+                    save()
         if v != self._version:
             self._cols.clear()
             self._rows.clear()
@@ -171,9 +180,10 @@ class PlannerCosts:
         """:meth:`costs` of ``origins`` x ``destinations`` for the pairs of a mask, as a
         function of the mask (an assignment event asks several in a row): entry
         ``[i, j]`` where ``mask[i, j]`` is :meth:`costs`' number, the others are whatever
-        the cache holds (NaN where it holds nothing). Only the missing asked pairs go to
-        the planner (``planner.pair_lengths``), so an assignment that needs a few pairs
-        per UAV pays for those.
+        the cache held when they were last gathered (NaN where it held nothing). Only the
+        missing asked pairs go to the planner (``planner.pair_lengths``), so an assignment
+        that needs a few pairs per UAV pays for those. The answer is one array kept by
+        the function and filled in by each ask (read it, do not change it).
 
         It answers as :meth:`costs` (every pair) when the planner cannot answer pairs, or
         some length kept since the map last changed came from a per-pair search rather
@@ -208,32 +218,61 @@ class PlannerCosts:
         while len(self._rows) > self.max_origins:
             self._rows.popitem(last=False)
 
+        n, width = len(orig), len(dest)
+        # the distinct origins' rows at ``cols`` as known so far (gathered at the first
+        # ask), what the asks added to them since they were last saved to the cache, and
+        # the answer (one row per origin of ``orig``)
+        kept: FloatMatrix | None = None
+        added = np.zeros((len(mo), width), dtype=bool)
+        block: FloatMatrix | None = None
+        waiting = False
+
+        def save() -> None:
+            # the asks' new lengths into the cache's rows (where they are still kept)
+            nonlocal waiting
+            waiting = False
+            assert kept is not None
+            for a in np.flatnonzero(added.any(axis=1)).tolist():
+                row = self._rows.get(mo[a])
+                if row is not None:
+                    hit = added[a]
+                    row[cols[hit]] = kept[a, hit]
+            added[:] = False
+
         def ask(mask: npt.ArrayLike) -> FloatMatrix:
-            self._check_version()
-            if self._version != version:
+            nonlocal kept, block, waiting
+            if self.planner.obstacle_map.version != version:
+                self._check_version()
                 return self.pair_costs(origins, destinations)(mask)
-            want = np.asarray(mask, dtype=bool).reshape(len(orig), len(dest))
-            out = np.full((len(orig), len(dest)), math.nan)
-            asking = np.flatnonzero(want.any(axis=1))
-            if not len(asking):
-                return out
-            out[asking] = np.stack([rows[k] for k in at[asking].tolist()])[:, cols]
-            unknown = np.isnan(out) & want
+            want = np.asarray(mask, dtype=bool).reshape(n, width)
+            if kept is None:
+                if mo and width:  # rows may differ in length (grown at different times)
+                    wide = int(cols.max()) + 1
+                    kept = np.stack([r[:wide] for r in rows])[:, cols]
+                else:
+                    kept = np.full((len(mo), width), math.nan)
+                block = kept if len(mo) == n else kept[at]
+            assert block is not None
+            unknown = want & np.isnan(block)
             if not unknown.any():
-                return out
-            if len(mo) == len(orig):  # no two origins at one point: rows as they are
+                return block
+            if len(mo) == n:  # no two origins at one point: rows as they are
                 sub = unknown
             else:
-                sub = np.zeros((len(mo), len(dest)), dtype=bool)
+                sub = np.zeros((len(mo), width), dtype=bool)
                 np.logical_or.at(sub, at, unknown)
             self.queries += 1
             got = np.asarray(planner_ask(sub), dtype=np.float64)
-            for a in np.flatnonzero(sub.any(axis=1)).tolist():
-                hit = sub[a]
-                rows[a][cols[hit]] = got[a, hit]
-            redo = np.flatnonzero(unknown.any(axis=1))
-            out[redo] = np.stack([rows[k] for k in at[redo].tolist()])[:, cols]
-            return out
+            ii, jj = np.nonzero(sub)
+            kept[ii, jj] = got[ii, jj]
+            added[ii, jj] = True
+            if not waiting:
+                waiting = True
+                self._unsaved.append(save)
+            if block is not kept:
+                redo = np.flatnonzero(unknown.any(axis=1))
+                block[redo] = kept[at[redo]]
+            return block
 
         return ask
 

@@ -38,6 +38,7 @@ matching that takes the cheapest remaining feasible ``(cost, uav id, task id)`` 
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -278,6 +279,18 @@ def _result(
     )
 
 
+_known_key = functools.lru_cache(maxsize=1 << 16, typed=True)(label_key)
+
+
+def _label_key(label: Label) -> tuple[int, int, str]:
+    """:func:`label_key`, remembered per id (a run asks for the same ids at every event;
+    typed, so ``True`` is not taken for ``1``)."""
+    try:
+        return _known_key(label)
+    except TypeError:  # unhashable: label_key says what is wrong with it
+        return label_key(label)
+
+
 LAZY_CHUNK = 8
 """Pairs an agent asks for at once in :func:`negotiate_lazy` (doubled at every ask)."""
 _LB_REL, _LB_ABS = 1e-9, 1e-6
@@ -306,8 +319,10 @@ def negotiate_lazy(
     if open_pairs is None or not cfg.w_d >= 0.0:
         return None
     agents, tasks = problem.agents, problem.tasks
-    ur = sorted(range(len(agents)), key=lambda i: label_key(agents[i].id))
-    tr = sorted(range(len(tasks)), key=lambda j: label_key(tasks[j].id))
+    ak = [_label_key(a.id) for a in agents]
+    tk = [_label_key(t.id) for t in tasks]
+    ur = sorted(range(len(agents)), key=ak.__getitem__)
+    tr = sorted(range(len(tasks)), key=tk.__getitem__)
     if len({a.id for a in agents}) != len(agents) or len({t.id for t in tasks}) != len(tasks):
         return None  # the matrix path reports the duplicate
     n, m = len(agents), len(tasks)

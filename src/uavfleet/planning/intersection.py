@@ -422,6 +422,7 @@ class IntersectionPlanner(EditableMap):
         seen_any = sel.any(axis=0)
         keep = [ds[j] for j in np.flatnonzero(seen_any).tolist()]
         g = self._graph
+        fresh = seen_any.copy()  # may still lack a tree (checked again at every ask)
 
         def ask(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
             if m.version != version:  # the map changed since: as a new one
@@ -432,8 +433,11 @@ class IntersectionPlanner(EditableMap):
             want = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
             out = np.full((len(os_), len(ds)), np.inf)
             # destinations without a tree: every origin's straight line to them decides
-            # whether one is built now (as the whole matrix's query would)
-            fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & seen_any
+            # whether one is built now (as the whole matrix's query would); a tree, once
+            # kept, stays until the map changes, so only those without one are looked at
+            left = np.flatnonzero(fresh)
+            if len(left):
+                fresh[left] = [not g.has_tree(ds[j]) for j in left.tolist()]
             look = sel & want
             if fresh.any():
                 look |= sel & fresh[None, :]

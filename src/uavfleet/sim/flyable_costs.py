@@ -134,14 +134,17 @@ class FlyableCosts:
         self.base = base
         self.plans = plans
         self._poses: dict[Point, Pose] = {}
+        self._rows: dict[Point, tuple[float, float]] = {}
+        """Per observed position: ``(heading, turn radius)``, as the costs use them."""
 
     def observe_poses(self, poses: Mapping[Point, Pose]) -> None:
         """The fixed-wings' poses at this event, keyed by the position the assigner will
         ask from (m); replaces the previous event's."""
         self._poses = {(float(p[0]), float(p[1])): v for p, v in poses.items()}
+        self._rows = {p: (v[1], v[0].min_turn_radius_m) for p, v in self._poses.items()}
 
     def __getattr__(self, name: str) -> Any:
-        if name in ("base", "plans", "_poses"):
+        if name in ("base", "plans", "_poses", "_rows"):
             raise AttributeError(name)
         return getattr(self.base, name)
 
@@ -183,11 +186,13 @@ class FlyableCosts:
         n, m = len(origins), len(destinations)
         has = np.zeros(n, dtype=bool)
         pose = np.zeros((n, 4))
-        for i, o in enumerate(origins):
-            p = self._poses.get((float(o[0]), float(o[1])))
-            if p is not None:
-                has[i] = True
-                pose[i] = (float(o[0]), float(o[1]), p[1], p[0].min_turn_radius_m)
+        if self._rows:
+            for i, o in enumerate(origins):
+                x, y = float(o[0]), float(o[1])
+                p = self._rows.get((x, y))
+                if p is not None:
+                    has[i] = True
+                    pose[i] = (x, y, p[0], p[1])
         goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
 
         def ask(mask: npt.ArrayLike) -> FloatMatrix:

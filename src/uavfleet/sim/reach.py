@@ -174,7 +174,7 @@ class Reachability:
         if self._tree is None:
             self._tree = shapely.STRtree(list(self._map.polygons))
         clear = np.ones(len(a), dtype=bool)
-        if len(a) and len(self._map.polygons):
+        if len(a) and len(self._tree):
             lines = shapely.linestrings(np.stack([a, b], axis=1))
             hit = self._tree.query(lines, predicate="intersects")
             clear[hit[0]] = False

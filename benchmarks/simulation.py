@@ -152,6 +152,23 @@ state objects, and the tick's loop itself. At 200 UAVs x 400 tasks (200 ticks, m
 its replans 5826 -> 4427; the avoider batch (8 ms, not changed here) is now its largest
 piece.
 
+The assignment events at 50 UAVs x 200 tasks x 80 obstacles x 10 pop-ups and at 200 x
+400 x 80 x 10 (``--where``, median of 5, the code before and after one after the other,
+load about 5-7 on 2 cores), µs of CPU per tick before -> after: the open tasks'
+reachability 692 -> 117 and 7187 -> 707 (it remembers why each task was reachable, a UAV
+and the planning point it was reached from, while the map is unchanged, the UAV takes
+part and may still do the task, and each move of that point is a segment clear of every
+inflated obstacle: ``sim/reach.py``; it asks the oracle only for the tasks without such a
+witness, at 3 of 153 events in the 50-UAV run), the assigner with its cost queries 1672 ->
+1530 and 18804 -> 17517 (the cost cache's rows saved once per event instead of at every
+ask, the poses and the ids' sort keys looked up once), the events with their plans 4926 ->
+3878 and 38887 -> 27621, the run 9624 -> 8509 and 56580 -> 44427; same traces bit for bit
+(fingerprints of both rows and of seeded missions with lost UAVs and added tasks). What is
+left of the assigner: the intersection planner's pair asks (the compiled tree minimum and
+the Python around it, half of it at 50 UAVs), the exchanges' kernel rescanning every
+agent's row at every ask (about 6 asks per event at 200 UAVs), and the Eq. 1 and mask
+arithmetic over the whole UAV x task matrix in each layer at every ask.
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

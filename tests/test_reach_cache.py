@@ -131,7 +131,6 @@ def test_seeded_walks_answer_as_from_scratch(seed: int) -> None:
             )
             for a in _agents(rng, pos, ex)
         ]
-        before = r.asked
         got = r(agents, tasks)
         want = reach.reachable(costs, agents, tasks)
         assert got.tolist() == want.tolist(), step

@@ -100,18 +100,20 @@ class PlannerCosts:
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
         self._trees_only = True  # every length kept since the map changed came from trees
-        self._unsaved: list[Callable[[], None]] = []
-        """The asks of :meth:`pair_costs` keep what they add in their own array; it joins
-        the rows here at the next :meth:`costs` or :meth:`pair_costs` (one pass per row,
-        not one per ask)."""
+        self._unsaved: list[Callable[[set[Point]], None]] = []
+        """The asks of :meth:`pair_costs` keep what they add in their own array; the rows
+        of the origins the next :meth:`costs` or :meth:`pair_costs` asks from get it then
+        (UAVs are somewhere new at every event: the other rows would not be read again;
+        one pass per row, not one per ask)."""
 
-    def _check_version(self) -> None:
+    def _check_version(self, asking: Sequence[Point] = ()) -> None:
         v = self.planner.obstacle_map.version
         if self._unsaved:  # what the asks of pair_costs added, if the map is the same
             unsaved, self._unsaved = self._unsaved, []
-            if v == self._version:
+            if v == self._version and asking:
+                again = set(asking)
                 for save in unsaved:
-                    save()
+                    save(again)
         if v != self._version:
             self._cols.clear()
             self._rows.clear()
@@ -142,8 +144,8 @@ class PlannerCosts:
         return row
 
     def costs(self, origins: Sequence[Point], destinations: Sequence[Point]) -> FloatMatrix:
-        self._check_version()
         orig = [(float(x), float(y)) for x, y in origins]
+        self._check_version(orig)
         dest = [(float(x), float(y)) for x, y in destinations]
         cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
         out = np.empty((len(orig), len(dest)), dtype=np.float64)
@@ -190,12 +192,12 @@ class PlannerCosts:
         than the trees (the whole matrix's query would give those pairs the trees'
         numbers, which may differ from the search's in the last bits). After a map
         change the function starts again (it answers as a new one would)."""
-        self._check_version()
+        orig = [(float(x), float(y)) for x, y in origins]
+        self._check_version(orig)
         version = self._version
         open_pairs = getattr(self.planner, "pair_lengths", None)
         if open_pairs is None or not self._trees_only:
             return lambda mask: self.costs(origins, destinations)
-        orig = [(float(x), float(y)) for x, y in origins]
         dest = [(float(x), float(y)) for x, y in destinations]
         start = getattr(self.planner, "start_trees", None)
         if not self._rows and start is not None:
@@ -227,13 +229,14 @@ class PlannerCosts:
         block: FloatMatrix | None = None
         waiting = False
 
-        def save() -> None:
-            # the asks' new lengths into the cache's rows (where they are still kept)
+        def save(again: set[Point]) -> None:
+            # the asks' new lengths into the cache's rows of the origins asked again
+            # (where they are still kept)
             nonlocal waiting
             waiting = False
             assert kept is not None
             for a in np.flatnonzero(added.any(axis=1)).tolist():
-                row = self._rows.get(mo[a])
+                row = self._rows.get(mo[a]) if mo[a] in again else None
                 if row is not None:
                     hit = added[a]
                     row[cols[hit]] = kept[a, hit]

@@ -154,20 +154,24 @@ piece.
 
 The assignment events at 50 UAVs x 200 tasks x 80 obstacles x 10 pop-ups and at 200 x
 400 x 80 x 10 (``--where``, median of 5, the code before and after one after the other,
-load about 5-7 on 2 cores), µs of CPU per tick before -> after: the open tasks'
-reachability 692 -> 117 and 7187 -> 707 (it remembers why each task was reachable, a UAV
-and the planning point it was reached from, while the map is unchanged, the UAV takes
-part and may still do the task, and each move of that point is a segment clear of every
-inflated obstacle: ``sim/reach.py``; it asks the oracle only for the tasks without such a
-witness, at 3 of 153 events in the 50-UAV run), the assigner with its cost queries 1672 ->
-1530 and 18804 -> 17517 (the cost cache's rows saved once per event instead of at every
-ask, the poses and the ids' sort keys looked up once), the events with their plans 4926 ->
-3878 and 38887 -> 27621, the run 9624 -> 8509 and 56580 -> 44427; same traces bit for bit
-(fingerprints of both rows and of seeded missions with lost UAVs and added tasks). What is
-left of the assigner: the intersection planner's pair asks (the compiled tree minimum and
-the Python around it, half of it at 50 UAVs), the exchanges' kernel rescanning every
-agent's row at every ask (about 6 asks per event at 200 UAVs), and the Eq. 1 and mask
-arithmetic over the whole UAV x task matrix in each layer at every ask.
+twice, load 4-10 on 2 cores), µs of CPU per tick before -> after: the open tasks'
+reachability 632-692 -> 115-117 and 7064-7187 -> 707-709 (it remembers why each task was
+reachable, a UAV and the planning point it was reached from, while the map is unchanged,
+the UAV takes part and may still do the task, and each move of that point is a segment
+clear of every inflated obstacle: ``sim/reach.py``; the oracle is asked only for the
+tasks without such a witness, at 3 of 153 events in the 50-UAV run), the events with
+their plans 4592-4926 -> 3878-3935 and 37700-38887 -> 27621-29321, the run 9189-9624 ->
+8435-8509 and 55074-56580 -> 44427-47517; same traces bit for bit (fingerprints of both
+rows and of seeded missions with lost UAVs and added tasks). The assigner with its cost
+queries moved by 1-8 % (1557-1672 -> 1530-1539, 18294-18804 -> 17517-17935), about the
+drift of the untouched pieces between the runs: its Python per ask is smaller (the cost
+cache's rows saved once per event, for the origins asked again, instead of at every
+ask; the poses and the ids' sort keys looked up once), but what it spends is elsewhere:
+the intersection planner's pair asks (the compiled tree minimum, the origins' visible
+corners gathered in Python and the trees stacked at every ask: about half of it at 50
+UAVs), the exchanges' kernel rescanning every agent's row at each of the event's asks
+(about 5 per event at 200 UAVs) and the mask and Eq. 1 arithmetic over the whole UAV x
+task matrix in each layer at every ask.
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row

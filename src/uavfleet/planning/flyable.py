@@ -74,6 +74,7 @@ notion of the map (the raw polygons, the per-width polyline planners) and fail t
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -94,6 +95,7 @@ from uavfleet.planning._common import (
     margin_keyword,
     polyline_length,
 )
+from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, round_fast
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
@@ -113,7 +115,6 @@ from uavfleet.world import Point, UAVSpec
 
 DEFAULT_EXTRAS = (1.1, 0.5, 0.0, 1.5, 2.5)  # extra inflation widths, in turn radii
 RUN_OUTS = (1.0, 2.0, 4.0)  # straight run-outs tried last, in turn radii
-_MAX_ROUNDING_STEPS = 200
 
 
 class FlyableStatus(StrEnum):
@@ -131,23 +132,33 @@ class FlyableResult:
     """``path``: lines and arcs from the start pose to the goal (None unless FOUND);
     ``length`` (m, inf without a path); ``lower_bound``: the shortest polyline at the margin
     (m, inf if none); ``clearance_m``: the least distance from the path to a raw obstacle
-    (m, from chords within 1 cm of the arcs); ``variant``: which candidate won (extra width
-    in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
-    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time."""
+    of the map it was planned on (m, from chords within 1 cm of the arcs; measured when
+    first read: the simulator never reads it); ``variant``: which candidate won (extra
+    width in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
+    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time (without
+    the clearance)."""
 
     status: FlyableStatus
     path: FlyablePath | None = None
     length: float = math.inf
     lower_bound: float = math.inf
-    clearance_m: float = math.inf
     variant: str = ""
     reason: str = ""
     candidates: int = 0
     elapsed_s: float = 0.0
+    measure: ShapelyVerifier | None = field(default=None, repr=False, compare=False)
+    """The map's checks that measure ``clearance_m`` when it is first read."""
 
     @property
     def ok(self) -> bool:
         return self.status is FlyableStatus.FOUND
+
+    @functools.cached_property
+    def clearance_m(self) -> float:
+        """The least distance (m) from the path to a raw obstacle (inf without a path)."""
+        if self.path is None or self.measure is None:
+            return math.inf
+        return self.measure.clearance(self.path)
 
 
 def turn_radius_of(spec: UAVSpec, min_turn_radius_m: float | None = None) -> float:
@@ -209,7 +220,7 @@ def round_polyline(
     if len(pts) < 2 or math.hypot(pts[-1][0] - start[0], pts[-1][1] - start[1]) <= TINY:
         return path_from([Line(start, start)]), ""
     pts = pts[1:]  # the waypoints after the start
-    for _ in range(_MAX_ROUNDING_STEPS):
+    for _ in range(MAX_ROUNDING_STEPS):
         st = start_turn(start, heading, radius, direction, pts[0])
         if st is None:
             if len(pts) > 1:
@@ -217,7 +228,7 @@ def round_polyline(
                 continue
             return None, "goal inside the turning circle"
         arc0, exit_p = st
-        verts = _distinct([exit_p, *pts])
+        verts = distinct([exit_p, *pts])
         n = len(verts)
         if n < 2:
             return path_from([arc0]), ""
@@ -271,19 +282,6 @@ def round_polyline(
     return None, "rounding did not settle"
 
 
-def _distinct(verts: list[Point]) -> list[Point]:
-    """``verts`` without points within 1e-9 m of the one before (the last one is kept, its
-    too-close predecessor dropped), so every corner has two legs of positive length."""
-    out: list[Point] = []
-    for q in verts:
-        if out and math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) <= TINY:
-            if len(out) > 1:
-                out[-1] = q
-            continue
-        out.append(q)
-    return out
-
-
 def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:
     segs: list[Segment] = [arc0]
     cur = verts[0]
@@ -315,11 +313,14 @@ class FlyablePlanner:
     ``verifier_type``: the segment checks' class, the compiled :class:`Verifier` (the
     shapely reference, :class:`ShapelyVerifier`, gives the same verdicts, slower);
     ``quick_screen``: answer the routes at the extra widths that are plainly free (free
-    endpoints, a free straight line) without the polyline planners (the same routes).
+    endpoints, a free straight line) without the polyline planners (the same routes);
+    ``fast_rounding``: round the corners with :func:`~uavfleet.planning._rounding.
+    round_fast` (the same paths as :func:`round_polyline`, with less Python).
     """
 
     verifier_type: type[ShapelyVerifier] = Verifier
     quick_screen: bool = True  # answer plainly free straight routes without the planners
+    fast_rounding: bool = True  # round corners with ``_rounding.round_fast`` (the same floats)
 
     def __init__(
         self,
@@ -375,7 +376,7 @@ class FlyablePlanner:
         sc = self._screens.get(extra)
         if sc is None:
             m = self._planner(extra).obstacle_map
-            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m)
+            sc = FreeScreen(m.local_polygons, m.origin, m.local_limit_m, m.tol)
             self._screens[extra] = sc
         return sc
 
@@ -436,6 +437,7 @@ class FlyablePlanner:
                 FlyableStatus(lb_res.status.value),
                 reason=f"{which} inside the polygonal approximation of the margin",
             )
+        rounding = round_fast if self.fast_rounding else round_polyline
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
@@ -459,15 +461,16 @@ class FlyablePlanner:
             # widths often give the same route (the straight line, say): its candidates and
             # their checks are then the ones already made, so they are reused (same outcome)
             rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            samples: list[tuple[np.ndarray, list[int]]] = []  # ``base`` densified, once
             verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
             for extra in self.extras:
-                poly = self._polyline(extra, s1, g, base, failures)
+                poly = self._polyline(extra, s1, g, base, failures, samples)
                 if poly is None:
                     continue
                 for direction in (1.0, -1.0):
                     hit = rounded.get((poly, direction))
                     if hit is None:
-                        cand, why = round_polyline(s1, h, poly, self.radius, direction)
+                        cand, why = rounding(s1, h, poly, self.radius, direction)
                         if cand is not None and prefix:
                             cand = path_from([*prefix, *cand.segments])
                         hit = rounded[(poly, direction)] = (cand, why)
@@ -506,7 +509,7 @@ class FlyablePlanner:
             path=best.path,
             length=best.path.length,
             lower_bound=lower,
-            clearance_m=v.clearance(best.path),
+            measure=v,
             variant=best.variant,
             candidates=count,
         )
@@ -514,21 +517,32 @@ class FlyablePlanner:
     def _base_plan(self, s: Point, g: Point) -> PlanResult:
         """The polyline planner's answer at the margin, without asking it where the
         straight line is plainly free (what it returns then: the line, its length taken
-        in its local frame)."""
-        if self.quick_screen and self._screen(0.0).clearly_free(s, g):
+        in its local frame), nor testing endpoints the screen calls free."""
+        if not self.quick_screen:
+            return self._base.plan(s, g)
+        screen = self._screen(0.0)
+        if screen.clearly_free(s, g):
             m = self._base.obstacle_map
             local = (m.to_local(s, "start"), m.to_local(g, "goal"))
             return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
-        return self._base.plan(s, g)
+        # endpoints the screen calls free are free for the planner's own test too
+        return self._base.plan(s, g, ends_free=screen.state(s) == 1 and screen.state(g) == 1)
 
     def _polyline(
-        self, extra: float, s: Point, g: Point, base: tuple[Point, ...], failures: _Failures
+        self,
+        extra: float,
+        s: Point,
+        g: Point,
+        base: tuple[Point, ...],
+        failures: _Failures,
+        samples: list[tuple[np.ndarray, list[int]]] | None = None,
     ) -> tuple[Point, ...] | None:
         """The route at width ``extra`` (turn radii): the shortest polyline among the
         obstacles inflated by ``margin + extra R``; where the start or the goal lies inside
         that inflation (closer than ``margin + extra R`` to an obstacle), the route follows
         the exact polyline at the margin (``base``) from the start until it first leaves
-        the wider inflation, and likewise into the goal."""
+        the wider inflation, and likewise into the goal. ``samples``: where the caller
+        keeps ``base``'s samples across widths (filled on first use)."""
         if extra == 0.0:
             return base
         planner = self._planner(extra)
@@ -538,18 +552,32 @@ class FlyablePlanner:
         screen = self._screen(extra) if self.quick_screen else None
 
         def point_free(p: Point) -> bool:
-            return (screen is not None and screen.clearly_free(p)) or index.is_free(p)
+            if screen is None:
+                return index.is_free(p)
+            state = screen.state(p)
+            return index.is_free(p) if state < 0 else state == 1
 
         if point_free(s) and point_free(g):
             if screen is not None and screen.clearly_free(s, g):
                 return (s, g)
-            r = planner.plan(s, g)
+            r = planner.plan(s, g, ends_free=screen is not None)
             if r.ok:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
             return None
-        pts, seg = _densify(base, 0.25 * self.radius)
-        free = index.are_free(pts)
+        if samples is None:
+            samples = []
+        if not samples:  # the same samples at every width: made once per ``base``
+            samples.append(_densify(base, 0.25 * self.radius))
+        pts, seg = samples[0]
+        if screen is not None:  # the index only where the screen cannot tell
+            states = screen.states(pts)
+            free = states == 1
+            unsure = states < 0
+            if unsure.any():
+                free[unsure] = index.are_free(pts[unsure])
+        else:
+            free = index.are_free(pts)
         if free.all() or not free.any():
             return None  # the same route as at the margin (or none): nothing new
         i = int(np.argmax(free))  # first free sample from the start
@@ -557,7 +585,7 @@ class FlyablePlanner:
         if i >= j:
             return None
         a, b = (float(pts[i, 0]), float(pts[i, 1])), (float(pts[j, 0]), float(pts[j, 1]))
-        r = planner.plan(a, b)
+        r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found above
         if not r.ok:
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
             return None

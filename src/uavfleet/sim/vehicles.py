@@ -168,9 +168,9 @@ def apply_orders(
     driver) and its new state, in order. The plain kinematic vehicles
     (exactly :class:`SimulatedVehicle`, whose ``apply`` is
     :func:`~uavfleet.vehicles.kinematics.step` of its state) are stepped together by
-    :func:`~uavfleet.vehicles.kinematics.step_many` (the same states bit for bit); any
+    :func:`~uavfleet.vehicles.fleet_step.step_many` (the same states bit for bit); any
     other driver gets its own ``apply`` call."""
-    from uavfleet.vehicles.kinematics import step_many
+    from uavfleet.vehicles.fleet_step import step_many
 
     orders = [c for c in commands if c is not None]
     assert len(orders) == len(drivers)

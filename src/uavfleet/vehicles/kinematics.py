@@ -30,6 +30,7 @@ closed form). The scheme is exact for the commanded motion: no integration error
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from typing import Any
 
@@ -137,7 +138,7 @@ def _spec_columns(specs: Sequence[UAVSpec]) -> tuple[FloatArray, ...]:
     arrays (the last fleet's reused when it is the very same specs)."""
     if _SPEC_COLUMNS:
         last, cols = _SPEC_COLUMNS[0]
-        if len(last) == len(specs) and all(a is b for a, b in zip(last, specs, strict=True)):
+        if len(last) == len(specs) and all(map(operator.is_, last, specs)):
             return cols
     cols = (
         np.array([sp.kind is VehicleKind.FIXED_WING for sp in specs], dtype=bool),
@@ -151,13 +152,13 @@ def _spec_columns(specs: Sequence[UAVSpec]) -> tuple[FloatArray, ...]:
     return cols
 
 
-def step_many(
+def step_many_reference(
     specs: Sequence[UAVSpec], states: Sequence[UAVState], commands: Sequence[Command], dt_s: float
 ) -> list[UAVState]:
     """``[step(spec, state, command, dt_s) ...]`` for many vehicles in one set of array
     operations: the same expressions element by element, so the same states bit for bit
-    (tested); a simulator's fleet costs a few array calls per tick instead of a dozen per
-    vehicle."""
+    (tested). The reference of :func:`step_many`, which computes the same in one compiled
+    call (some 30 numpy calls on a handful of vehicles cost about 10x that)."""
     if dt_s <= 0.0:
         raise ValueError(f"dt_s: must be positive, got {dt_s}")
     n = len(states)
@@ -195,6 +196,17 @@ def step_many(
         for i, s in enumerate(states)
     ]
     return out
+
+
+def step_many(
+    specs: Sequence[UAVSpec], states: Sequence[UAVState], commands: Sequence[Command], dt_s: float
+) -> list[UAVState]:
+    """``[step(spec, state, command, dt_s) ...]`` for many vehicles: the numpy of
+    :func:`step_many_reference` in one compiled call, the same states bit for bit
+    (:func:`uavfleet.vehicles.fleet_step.step_many`)."""
+    from uavfleet.vehicles.fleet_step import step_many as compiled
+
+    return compiled(specs, states, commands, dt_s)
 
 
 def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int) -> FloatArray:

@@ -222,3 +222,33 @@ def test_bad_lengths_and_tick() -> None:
     with pytest.raises(ValueError, match="commands"):
         step_many([spec], [s0], [], 0.1)
     assert step_many([], [], [], 0.1) == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(fleets(), st.integers(2, 12), st.integers(0, 2**32 - 1))
+def test_a_fleet_stepped_tick_after_tick_is_the_numpy_fleet(
+    fleet: tuple[list[UAVSpec], list[UAVState], list[Command], float],
+    ticks: int,
+    seed: int,
+) -> None:
+    """Fed its own states back (it then reads their floats from its last call), with new
+    commands each tick and now and then a state from elsewhere or a vehicle lost, the
+    compiled step stays the numpy one bit for bit."""
+    specs, states, cmds, dt = fleet
+    rng = np.random.default_rng(seed)
+    mine, ref = list(states), list(states)
+    for _ in range(ticks):
+        cmds = [
+            Command(float(rng.choice([0.0, rng.normal(0, 1), 1e-4])), float(rng.uniform(0, 30)))
+            for _ in cmds
+        ]
+        mine = step_many(specs, mine, cmds, dt)
+        ref = step_many_reference(specs, ref, cmds, dt)
+        assert [state_bits(s) for s in mine] == [state_bits(s) for s in ref]
+        k = int(rng.integers(0, len(mine)))
+        if rng.random() < 0.2:  # a state from elsewhere, equal in value: a new object
+            s = mine[k]
+            mine[k] = UAVState(s.id, s.t_s, s.position, s.heading_rad, s.speed_mps, s.alive)
+        if rng.random() < 0.1:  # a vehicle lost
+            s = mine[k]
+            mine[k] = ref[k] = UAVState(s.id, s.t_s, s.position, s.heading_rad, 0.0, False)

@@ -95,21 +95,21 @@ def _exp_i(x):
 
 
 @njit(cache=True, error_model="numpy")
-def step_many(fixed, top, lim, acc, cols, dt, s2, s3, s4, out):
-    """One tick of every vehicle: ``cols`` rows speed, heading, commanded turn rate,
-    commanded speed, x, y (``(6, n)``); ``fixed``, ``top``, ``lim``, ``acc`` the specs'
-    columns; ``s2, s3, s4`` numpy's ``dt**2``, ``dt**3``, ``dt**4``. Writes x, y, heading
-    (wrapped) and speed after the tick into ``out`` (``(4, n)``)."""
-    n = cols.shape[1]
+def step_many(fixed, top, lim, acc, state, cmd, dt, s2, s3, s4, out):
+    """One tick of every vehicle: ``state`` rows x, y, heading, speed (``(4, n)``), ``cmd``
+    rows commanded turn rate and speed (``(2, n)``); ``fixed``, ``top``, ``lim``, ``acc``
+    the specs' columns; ``s2, s3, s4`` numpy's ``dt**2``, ``dt**3``, ``dt**4``. Writes x, y,
+    heading (wrapped) and speed after the tick into ``out`` (``(4, n)``, not ``state``)."""
+    n = state.shape[1]
     s = dt
     for i in range(n):
-        v0 = top[i] if fixed[i] else cols[0, i]
-        h0 = cols[1, i]
-        w = _clip(cols[2, i], -lim[i], lim[i])
+        v0 = top[i] if fixed[i] else state[3, i]
+        h0 = state[2, i]
+        w = _clip(cmd[0, i], -lim[i], lim[i])
         if fixed[i]:
             a = 0.0
         else:
-            target = _clip(cols[3, i], 0.0, top[i])
+            target = _clip(cmd[1, i], 0.0, top[i])
             a = _clip((target - v0) / dt, -acc[i], acc[i])
         ws = w * s
         if abs(ws) < SMALL_TURN:
@@ -135,8 +135,8 @@ def step_many(fixed, top, lim, acc, cols, dt, s2, s3, s4, out):
         hr, hi = _exp_i(h0)
         dx, dy = _cmul(hr, hi, pr, pi)
         v1 = v0 + a * dt
-        out[0, i] = cols[4, i] + dx
-        out[1, i] = cols[5, i] + dy
+        out[0, i] = state[0, i] + dx
+        out[1, i] = state[1, i] + dy
         out[2, i] = ((h0 + w * dt) + math.pi) % _TWO_PI - math.pi
         out[3, i] = v1 if v1 > 0.0 else 0.0
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from operator import is_
+from typing import Any
 
 import numpy as np
 
@@ -38,40 +40,62 @@ def step_many(
     fixed, top, lim, acc = _spec_columns(specs)
     if len(commands) != n:
         raise ValueError(f"commands: {len(commands)} for {n} states")
-    flat: list[float] = []
-    put = flat.extend
-    for s, c in zip(states, commands, strict=True):
-        put((s.speed_mps, s.heading_rad, c.turn_rate_rad_s, c.speed_mps, *s.position))
-    cols = np.array(flat, dtype=np.float64).reshape(n, 6)
+    last = _LAST
+    if len(last) == 2 and len(last[0]) == n and all(map(is_, states, last[0])):
+        state = last[1]  # the floats of these very states, from the last call
+        alive = True
+    else:
+        flat: list[float] = []
+        put = flat.extend
+        for s in states:
+            put(s.position)
+            put((s.heading_rad, s.speed_mps))
+        state = np.array(flat, dtype=np.float64).reshape(n, 4).T
+        alive = all(s.alive for s in states)
+    orders: list[float] = []
+    put = orders.extend
+    for c in commands:
+        put((c.turn_rate_rad_s, c.speed_mps))
+    cmd = np.array(orders, dtype=np.float64).reshape(n, 2).T
     powers = _POWERS.get(dt_s)
     if powers is None:
         if len(_POWERS) > 64:  # many tick lengths (a sweep): keep the table small
             _POWERS.clear()
         powers = _POWERS[dt_s] = _step_kernel.powers(dt_s)
     out = np.empty((4, n))
-    _step_kernel.step_many(fixed, top, lim, acc, cols.T, dt_s, *powers, out)
+    _step_kernel.step_many(fixed, top, lim, acc, state, cmd, dt_s, *powers, out)
     x1, y1, h1, v1 = out.tolist()
+    if not (alive and _FAST_STATE):
+        moved = [
+            UAVState(s.id, s.t_s + dt_s, (x1[i], y1[i]), h1[i], v1[i], True)
+            if s.alive
+            else step(specs[i], s, commands[i], dt_s)
+            for i, s in enumerate(states)
+        ]
+        _LAST[:] = []
+        return moved
     moved = [_new(UAVState) for _ in range(n)]
-    for i, (st, s) in enumerate(zip(moved, states, strict=True)):
-        if not s.alive:
-            moved[i] = step(specs[i], s, commands[i], dt_s)
-        elif _FAST_STATE:
-            _set(
-                st,
-                "__dict__",
-                {
-                    "id": s.id,
-                    "t_s": s.t_s + dt_s,
-                    "position": (x1[i], y1[i]),
-                    "heading_rad": h1[i],
-                    "speed_mps": v1[i],
-                    "alive": True,
-                },
-            )
-        else:  # pragma: no cover - UAVState has changed its fields
-            moved[i] = UAVState(s.id, s.t_s + dt_s, (x1[i], y1[i]), h1[i], v1[i], True)
+    for st, s, p, h, v in zip(moved, states, zip(x1, y1, strict=True), h1, v1, strict=True):
+        _set(
+            st,
+            "__dict__",
+            {
+                "id": s.id,
+                "t_s": s.t_s + dt_s,
+                "position": p,
+                "heading_rad": h,
+                "speed_mps": v,
+                "alive": True,
+            },
+        )
+    _LAST[:] = [tuple(moved), out]  # a copy: the caller may change its list
     return moved
 
+
+_LAST: list[Any] = []
+"""The last call's states and their floats (``[states, (4, n) array]``, when all were
+alive): a fleet steps the states it was given last time, so their floats are read from
+the array instead of from each state."""
 
 _POWERS: dict[float, tuple[float, float, float]] = {}
 """numpy's ``dt**2``, ``dt**3``, ``dt**4`` per tick length (a run keeps one)."""

@@ -41,9 +41,14 @@ def step_many(
     if len(commands) != n:
         raise ValueError(f"commands: {len(commands)} for {n} states")
     last = _LAST
-    if len(last) == 2 and len(last[0]) == n and all(map(is_, states, last[0])):
+    ids: list[str] | None = None
+    t1: float | None = None
+    if len(last) == 4 and len(last[0]) == n and all(map(is_, states, last[0])):
         state = last[1]  # the floats of these very states, from the last call
         alive = True
+        ids = last[2]
+        if last[3] is not None:  # they are all at one time: one sum for all
+            t1 = last[3] + dt_s
     else:
         flat: list[float] = []
         put = flat.extend
@@ -74,28 +79,29 @@ def step_many(
         ]
         _LAST[:] = []
         return moved
+    if ids is None:
+        ids = [s.id for s in states]
+    if t1 is None:
+        ts = [s.t_s + dt_s for s in states]
+        t_one = ts[0] if ts.count(ts[0]) == n else None
+    else:
+        ts = [t1] * n
+        t_one = t1
     moved = [_new(UAVState) for _ in range(n)]
-    for st, s, p, h, v in zip(moved, states, zip(x1, y1, strict=True), h1, v1, strict=True):
+    for st, i, t, p, h, v in zip(moved, ids, ts, zip(x1, y1, strict=True), h1, v1, strict=True):
         _set(
             st,
             "__dict__",
-            {
-                "id": s.id,
-                "t_s": s.t_s + dt_s,
-                "position": p,
-                "heading_rad": h,
-                "speed_mps": v,
-                "alive": True,
-            },
+            {"id": i, "t_s": t, "position": p, "heading_rad": h, "speed_mps": v, "alive": True},
         )
-    _LAST[:] = [tuple(moved), out]  # a copy: the caller may change its list
+    _LAST[:] = [tuple(moved), out, ids, t_one]  # a copy: the caller may change its list
     return moved
 
 
 _LAST: list[Any] = []
-"""The last call's states and their floats (``[states, (4, n) array]``, when all were
-alive): a fleet steps the states it was given last time, so their floats are read from
-the array instead of from each state."""
+"""The last call's states, their floats, ids and time (``[states, (4, n) array, ids,
+the time if they all have the same one]``, when all were alive): a fleet steps the states
+it was given last time, so what they hold is read from here instead of from each state."""
 
 _POWERS: dict[float, tuple[float, float, float]] = {}
 """numpy's ``dt**2``, ``dt**3``, ``dt**4`` per tick length (a run keeps one)."""

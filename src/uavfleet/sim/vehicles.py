@@ -174,13 +174,20 @@ def apply_orders(
 
     orders = [c for c in commands if c is not None]
     assert len(orders) == len(drivers)
+    if len(drivers) > 1:  # a fleet of plain vehicles: one step, no lookups
+        specs: list[UAVSpec] = []
+        states: list[UAVState] = []
+        for d in drivers:
+            if type(d) is not SimulatedVehicle:
+                break
+            specs.append(d.spec)
+            states.append(d._state)
+        else:
+            moved = step_many(specs, states, orders, dt_s)
+            for sv, st in zip(cast(Sequence[SimulatedVehicle], drivers), moved, strict=True):
+                sv._state = st  # what its apply would have set
+            return moved
     plain = [i for i, d in enumerate(drivers) if type(d) is SimulatedVehicle]
-    if len(plain) == len(drivers) > 1:  # a fleet of plain vehicles: one step, no lookups
-        sims = cast(Sequence[SimulatedVehicle], drivers)
-        moved = step_many([sv.spec for sv in sims], [sv._state for sv in sims], orders, dt_s)
-        for sv, st in zip(sims, moved, strict=True):
-            sv._state = st  # what its apply would have set
-        return moved
     stepped: dict[int, UAVState] = {}
     if len(plain) > 1:
         got = step_many(

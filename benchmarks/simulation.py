@@ -152,6 +152,18 @@ state objects, and the tick's loop itself. At 200 UAVs x 400 tasks (200 ticks, m
 its replans 5826 -> 4427; the avoider batch (8 ms, not changed here) is now its largest
 piece.
 
+The vehicle steps are now one compiled call over the fleet (``vehicles/fleet_step.py``:
+numpy's operations of ``kinematics.step_many_reference`` written out element by element,
+its fused complex multiply included, so the same floats bit for bit; the states a fleet
+was handed back are read from the last call's array). ``--where``, µs of CPU per tick,
+the code before against after, back to back (load 4.5-7 on 2 cores): paper 312 -> 61
+(the run 1060 -> 727; ``--only paper`` 209x -> 311x by CPU), 50x200x80x10 437 -> 170 and
+650 -> 177 in two pairs, 200x400x80x10 1618 -> 653 (the untouched pieces moved by 10-18 %
+between the runs of a pair). What is left of them is Python per UAV: one new state
+object (the frozen dataclass, its dict, its position tuple) and the command read, about
+3 µs per UAV inside a run against 1 µs in a loop on its own (the compiled step itself is
+about 0.15 µs per UAV).
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

@@ -52,6 +52,21 @@ def _floats(rng: np.random.Generator, n: int) -> np.ndarray:
     return x
 
 
+def _numpy_fuses() -> bool:
+    """Whether numpy's complex multiply uses fused multiply-adds on this CPU (it does where
+    the CPU has them). The kernel always fuses, as the golden runs were made; where numpy
+    does not, the comparisons with numpy in this file cannot hold and are skipped."""
+    rng = np.random.default_rng(7)
+    a = _floats(rng, 4000) + 1j * _floats(rng, 4000)
+    b = _floats(rng, 4000) + 1j * _floats(rng, 4000)
+    return bool(np.count_nonzero((a * b).real != a.real * b.real - a.imag * b.imag))
+
+
+pytestmark = pytest.mark.skipif(
+    not _numpy_fuses(), reason="numpy's complex multiply does not fuse on this CPU"
+)
+
+
 def test_complex_multiply_is_numpys() -> None:
     """numpy's complex multiply (on this CPU: fused multiply-adds) equals the kernel's
     ``_cmul`` bit for bit, at every array length (SIMD body and tail alike)."""

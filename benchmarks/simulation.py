@@ -152,6 +152,39 @@ state objects, and the tick's loop itself. At 200 UAVs x 400 tasks (200 ticks, m
 its replans 5826 -> 4427; the avoider batch (8 ms, not changed here) is now its largest
 piece.
 
+The assignment events at 50 UAVs x 200 tasks x 80 obstacles x 10 pop-ups and at 200 x
+400 x 80 x 10 (``--where``, median of 5, the code before and after one after the other,
+twice, load 4-10 on 2 cores), µs of CPU per tick before -> after: the open tasks'
+reachability 632-692 -> 115-117 and 7064-7187 -> 707-709 (it remembers why each task was
+reachable, a UAV and the planning point it was reached from, while the map is unchanged,
+the UAV takes part and may still do the task, and each move of that point is a segment
+clear of every inflated obstacle: ``sim/reach.py``; the oracle is asked only for the
+tasks without such a witness, at 3 of 153 events in the 50-UAV run), the events with
+their plans 4592-4926 -> 3878-3935 and 37700-38887 -> 27621-29321, the run 9189-9624 ->
+8435-8509 and 55074-56580 -> 44427-47517; same traces bit for bit (fingerprints of both
+rows and of seeded missions with lost UAVs and added tasks). The assigner with its cost
+queries moved by 1-8 % (1557-1672 -> 1530-1539, 18294-18804 -> 17517-17935), about the
+drift of the untouched pieces between the runs: its Python per ask is smaller (the cost
+cache's rows saved once per event, for the origins asked again, instead of at every
+ask; the poses and the ids' sort keys looked up once), but what it spends is elsewhere:
+the intersection planner's pair asks (the compiled tree minimum, the origins' visible
+corners gathered in Python and the trees stacked at every ask: about half of it at 50
+UAVs), the exchanges' kernel rescanning every agent's row at each of the event's asks
+(about 5 per event at 200 UAVs) and the mask and Eq. 1 arithmetic over the whole UAV x
+task matrix in each layer at every ask.
+
+The vehicle steps are now one compiled call over the fleet (``vehicles/fleet_step.py``:
+numpy's operations of ``kinematics.step_many_reference`` written out element by element,
+its fused complex multiply included, so the same floats bit for bit; the states a fleet
+was handed back are read from the last call's array). ``--where``, µs of CPU per tick,
+the code before against after, back to back (load 4.5-7 on 2 cores): paper 312 -> 61
+(the run 1060 -> 727; ``--only paper`` 209x -> 311x by CPU), 50x200x80x10 437 -> 170 and
+650 -> 177 in two pairs, 200x400x80x10 1618 -> 653 (the untouched pieces moved by 10-18 %
+between the runs of a pair). What is left of them is Python per UAV: one new state
+object (the frozen dataclass, its dict, its position tuple) and the command read, about
+3 µs per UAV inside a run against 1 µs in a loop on its own (the compiled step itself is
+about 0.15 µs per UAV).
+
 The fleet tick's per-UAV Python, cut again (same runs bit for bit; ``--where``, both trees
 back to back on a 2-core host at load 2-5, whose speed drifted by up to 30 % between runs
 even on untouched pieces): the common order of a UAV on its plan or holding circle is
@@ -161,11 +194,11 @@ are built without the frozen dataclasses' per-field ``__init__`` (5 µs a ``Situ
 pop-up shapes once per time (once for a static one; the avoider's identity caches then hit
 too), the safety measurement walks a UAV's pop-ups only when its segment may reach one,
 separation and closeness are compiled screens on squared distances, and task completion's
-bound is numpy. µs of CPU per tick, before -> after: at 50 UAVs x 200 tasks the tick 3571 ->
+bound is numpy. µs of CPU per tick, before -> after (both before the compiled vehicle
+steps): at 50 UAVs x 200 tasks the tick 3571 ->
 2831 (without the vehicle steps and the avoider batch 2780 -> 2089, -25 %; a second pair
 of runs, where the untouched pieces ran 18 % slower in the second, 3899 -> 3833), the
-fleet batch 506 -> 432, separation 111 -> 41; at 200
-UAVs x 400 tasks the tick 17118 -> 12916 (without the vehicle steps and avoider 13003 ->
+fleet batch 506 -> 432, separation 111 -> 41; at 200 UAVs x 400 tasks the tick 17118 -> 12916 (without the vehicle steps and avoider 13003 ->
 9681, -26 %), separation 864 -> 162, the avoider batch 2937 -> 2097. Left per UAV: the
 fleet tracker's packing and new followers (about 14 µs per UAV at 200, half of it
 re-stacking the path tables when any plan changed), the situations' neighbour tuples,

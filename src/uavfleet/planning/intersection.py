@@ -198,9 +198,13 @@ class IntersectionPlanner(EditableMap):
         return dedup_path((s, *mid, g))
 
     # -- public queries -------------------------------------------------------------------
-    def plan(self, start: Point, goal: Point, budget_s: float | None = None) -> PlanResult:
+    def plan(
+        self, start: Point, goal: Point, budget_s: float | None = None, *, ends_free: bool = False
+    ) -> PlanResult:
         """Shortest free path from ``start`` to ``goal`` (m); TIMEOUT once ``budget_s``
-        (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`."""
+        (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`. ``ends_free``: the
+        caller found both endpoints free with ``obstacle_map.index`` (the same test on the
+        same eroded polygons), so they are not tested again."""
         t0 = time.perf_counter()
         m = self.obstacle_map
         s_w = as_point(start, "start")
@@ -216,7 +220,7 @@ class IntersectionPlanner(EditableMap):
             out = world_path(m, path, s_w, g_w)
             return PlanResult(status, out, length, n, time.perf_counter() - t0)
 
-        early = screen(self._corners.blocker, self._regions, s, g, deadline)
+        early = screen(self._corners.blocker, self._regions, s, g, deadline, ends_free)
         if early is not None:
             return done(*early)
         try:
@@ -422,6 +426,7 @@ class IntersectionPlanner(EditableMap):
         seen_any = sel.any(axis=0)
         keep = [ds[j] for j in np.flatnonzero(seen_any).tolist()]
         g = self._graph
+        fresh = seen_any.copy()  # may still lack a tree (checked again at every ask)
 
         def ask(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
             if m.version != version:  # the map changed since: as a new one
@@ -432,8 +437,11 @@ class IntersectionPlanner(EditableMap):
             want = np.asarray(mask, dtype=bool).reshape(len(os_), len(ds))
             out = np.full((len(os_), len(ds)), np.inf)
             # destinations without a tree: every origin's straight line to them decides
-            # whether one is built now (as the whole matrix's query would)
-            fresh = np.array([not g.has_tree(p) for p in ds], dtype=bool) & seen_any
+            # whether one is built now (as the whole matrix's query would); a tree, once
+            # kept, stays until the map changes, so only those without one are looked at
+            left = np.flatnonzero(fresh)
+            if len(left):
+                fresh[left] = [not g.has_tree(ds[j]) for j in left.tolist()]
             look = sel & want
             if fresh.any():
                 look |= sel & fresh[None, :]

@@ -23,7 +23,7 @@ Python, then one compiled call: 11 %), the obstacles near each UAV (one spatial 
 UAV: 13 %) and the task-completion tests (a shapely segment per UAV). The paper's 3-UAV
 run spent 30 % of its time in the safety checks, 17 % in the vehicle steps and 16 % in
 its ten assignment events. The tick now makes one call per layer for the whole fleet
-(avoider batch, ``kinematics.step_many``, ``SafetyMonitor.flown_many``, one spatial
+(avoider batch, ``step_many``, ``SafetyMonitor.flown_many``, one spatial
 query for the nearby obstacles), so what is left per UAV is Python bookkeeping (the
 situation, the neighbour tuple, the follower, the nominal guidance command: the compiled
 avoider itself is about 6 µs of a decision). Measured after (CPU, same run): a tick costs

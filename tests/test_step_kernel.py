@@ -1,6 +1,6 @@
 """The fleet's compiled vehicle step against its numpy reference, bit for bit.
 
-:func:`uavfleet.vehicles.kinematics.step_many` (one compiled call) must give exactly the
+:func:`uavfleet.vehicles.fleet_step.step_many` (one compiled call) must give exactly the
 floats of :func:`~uavfleet.vehicles.kinematics.step_many_reference` (numpy) and of the
 per-vehicle :func:`~uavfleet.vehicles.kinematics.step`, signed zeros included: first each
 numpy operation the kernel writes out (complex multiply and divide, ``exp(1j x)``,
@@ -23,7 +23,8 @@ from hypothesis import strategies as st
 
 from uavfleet.sim.vehicles import SimulatedVehicle, WindVehicle, apply_orders
 from uavfleet.vehicles import _step_kernel as kernel
-from uavfleet.vehicles.kinematics import step, step_many, step_many_reference
+from uavfleet.vehicles.fleet_step import step_many
+from uavfleet.vehicles.kinematics import step, step_many_reference
 from uavfleet.world import Command, UAVSpec, UAVState, VehicleKind
 
 

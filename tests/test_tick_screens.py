@@ -23,7 +23,8 @@ from uavfleet.sim import flight, nearby
 from uavfleet.sim.flight import Flight
 from uavfleet.sim.safety import SafetyMonitor
 from uavfleet.sim.state import dist
-from uavfleet.vehicles.kinematics import step, step_many
+from uavfleet.vehicles.fleet_step import step_many
+from uavfleet.vehicles.kinematics import step
 from uavfleet.world import Command, UAVSpec, UAVState, VehicleKind
 
 

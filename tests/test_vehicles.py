@@ -288,7 +288,7 @@ def test_step_many_is_step_bit_for_bit(seed: int) -> None:
     """The fleet's vectorised step gives exactly each vehicle's own :func:`step` (both kinds
     mixed, turn rates at, beyond and far below the limit, speeds to clip, hovering, tiny
     turns on the series branch, a dead vehicle)."""
-    from uavfleet.vehicles.kinematics import step_many
+    from uavfleet.vehicles.fleet_step import step_many
 
     rng = np.random.default_rng(seed)
     for _ in range(50):

@@ -157,7 +157,8 @@ def step_many_reference(
 ) -> list[UAVState]:
     """``[step(spec, state, command, dt_s) ...]`` for many vehicles in one set of array
     operations: the same expressions element by element, so the same states bit for bit
-    (tested). The reference of :func:`step_many`, which computes the same in one compiled
+    (tested). The reference of
+    :func:`uavfleet.vehicles.fleet_step.step_many`, which computes the same in one compiled
     call (some 30 numpy calls on a handful of vehicles cost about 10x that)."""
     if dt_s <= 0.0:
         raise ValueError(f"dt_s: must be positive, got {dt_s}")
@@ -196,17 +197,6 @@ def step_many_reference(
         for i, s in enumerate(states)
     ]
     return out
-
-
-def step_many(
-    specs: Sequence[UAVSpec], states: Sequence[UAVState], commands: Sequence[Command], dt_s: float
-) -> list[UAVState]:
-    """``[step(spec, state, command, dt_s) ...]`` for many vehicles: the numpy of
-    :func:`step_many_reference` in one compiled call, the same states bit for bit
-    (:func:`uavfleet.vehicles.fleet_step.step_many`)."""
-    from uavfleet.vehicles.fleet_step import step_many as compiled
-
-    return compiled(specs, states, commands, dt_s)
 
 
 def sweep(spec: UAVSpec, state: UAVState, command: Command, dt_s: float, n: int) -> FloatArray:

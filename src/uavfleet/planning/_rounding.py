@@ -173,31 +173,45 @@ def round_fast(
                 break
         if bad is None:
             return _assemble(_arc(c, radius, phi0, sw), radius * abs(sw), verts, radius), ""
-        if bad == 0:  # the first corner does not fit after the start turn: aim past it
-            pts = pts[1:]
-            continue
-        if bad == n - 2:  # the last corner does not fit before the goal: aim past it
-            pts = pts[: n - 3] + pts[n - 2 :]
-            continue
-        t1, t2 = theta[bad], theta[bad + 1]
-        if t1 * t2 <= 0.0:
-            # an S-bend too short for two turns: drop the smaller turn
-            if len(pts) <= 2:
-                return None, "corners too close for the turn radius"
-            drop = bad if abs(t1) <= abs(t2) else bad + 1  # index in verts
-            pts = [*pts[: drop - 1], *pts[drop:]]
-            continue
-        if abs(t1 + t2) >= math.pi - 1e-3:
-            return None, "corners too close for the turn radius"
-        a, b = verts[bad - 1], verts[bad]
-        cc, dd = verts[bad + 2], verts[bad + 1]
-        try:
-            w, s, t = line_intersection(
-                b, (b[0] - a[0], b[1] - a[1]), dd, (dd[0] - cc[0], dd[1] - cc[1])
-            )
-        except ZeroDivisionError:
-            return None, "corners too close for the turn radius"
-        if s < 0.0 or t < 0.0:
-            return None, "corners too close for the turn radius"
-        pts = [*pts[: bad - 1], w, *pts[bad + 1 :]]
+        nxt, why = next_waypoints(pts, verts, theta, bad)
+        if nxt is None:
+            return None, why
+        pts = nxt
     return None, "rounding did not settle"
+
+
+TOO_CLOSE = "corners too close for the turn radius"
+
+
+def next_waypoints(
+    pts: list[Point], verts: list[Point], theta: list[float], bad: int
+) -> tuple[list[Point] | None, str]:
+    """The rounding's repair where corner ``bad`` does not fit (``verts``: the start
+    turn's exit point, then the waypoints ``pts``; ``theta``: the turn at each vertex):
+    the waypoints to try next, or None and why there are none. The one step that
+    ``round_polyline`` and :func:`round_fast` share."""
+    n = len(verts)
+    if bad == 0:  # the first corner does not fit after the start turn: aim past it
+        return pts[1:], ""
+    if bad == n - 2:  # the last corner does not fit before the goal: aim past it
+        return pts[: n - 3] + pts[n - 2 :], ""
+    t1, t2 = theta[bad], theta[bad + 1]
+    if t1 * t2 <= 0.0:
+        # an S-bend too short for two turns: drop the smaller turn (the line then cuts
+        # that corner; the verification decides whether it keeps the margin)
+        if len(pts) <= 2:
+            return None, TOO_CLOSE
+        drop = bad if abs(t1) <= abs(t2) else bad + 1  # index in verts
+        return [*pts[: drop - 1], *pts[drop:]], ""
+    if abs(t1 + t2) >= math.pi - 1e-3:
+        return None, TOO_CLOSE
+    a, b = verts[bad - 1], verts[bad]
+    c, d = verts[bad + 2], verts[bad + 1]
+    try:
+        w, s, t = line_intersection(b, (b[0] - a[0], b[1] - a[1]), d, (d[0] - c[0], d[1] - c[1]))
+    except ZeroDivisionError:
+        return None, TOO_CLOSE
+    if s < 0.0 or t < 0.0:
+        return None, TOO_CLOSE
+    # verts[bad] is pts[bad - 1] (verts[0] is the exit point)
+    return [*pts[: bad - 1], w, *pts[bad + 1 :]], ""

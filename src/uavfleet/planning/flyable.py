@@ -95,7 +95,7 @@ from uavfleet.planning._common import (
     margin_keyword,
     polyline_length,
 )
-from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, round_fast
+from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, next_waypoints, round_fast
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
@@ -105,7 +105,6 @@ from uavfleet.planning.dubins import (
     Line,
     Segment,
     corner_arc,
-    line_intersection,
     path_from,
     start_turn,
     turn_angle,
@@ -250,35 +249,10 @@ def round_polyline(
         )
         if bad is None:
             return _assemble(start, arc0, verts, radius), ""
-        if bad == 0:  # the first corner does not fit after the start turn: aim past it
-            pts = pts[1:]
-            continue
-        if bad == n - 2:  # the last corner does not fit before the goal: aim past it
-            pts = pts[: n - 3] + pts[n - 2 :]
-            continue
-        t1, t2 = theta[bad], theta[bad + 1]
-        if t1 * t2 <= 0.0:
-            # an S-bend too short for two turns: drop the smaller turn (the line then cuts
-            # that corner; the verification decides whether it keeps the margin)
-            if len(pts) <= 2:
-                return None, "corners too close for the turn radius"
-            drop = bad if abs(t1) <= abs(t2) else bad + 1  # index in verts
-            pts = [*pts[: drop - 1], *pts[drop:]]
-            continue
-        if abs(t1 + t2) >= math.pi - 1e-3:
-            return None, "corners too close for the turn radius"
-        a, b = verts[bad - 1], verts[bad]
-        c, d = verts[bad + 2], verts[bad + 1]
-        try:
-            w, s, t = line_intersection(
-                b, (b[0] - a[0], b[1] - a[1]), d, (d[0] - c[0], d[1] - c[1])
-            )
-        except ZeroDivisionError:
-            return None, "corners too close for the turn radius"
-        if s < 0.0 or t < 0.0:
-            return None, "corners too close for the turn radius"
-        # verts[bad] is pts[bad - 1] (verts[0] is the exit point)
-        pts = [*pts[: bad - 1], w, *pts[bad + 1 :]]
+        nxt, why = next_waypoints(pts, verts, theta, bad)
+        if nxt is None:
+            return None, why
+        pts = nxt
     return None, "rounding did not settle"
 
 

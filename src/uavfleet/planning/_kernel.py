@@ -596,6 +596,20 @@ def seen_many(px, py, X, Y, UPX, UPY, UNX, UNY, alive, eps):
 
 
 @njit(cache=True)
+def seen_many_dist(px, py, X, Y, UPX, UPY, UNX, UNY, alive, eps):
+    """:func:`seen_many` with each corner's distance (m) from its point,
+    ``hypot(X[c] - px[k], Y[c] - py[k])``: the same float numpy's ``hypot`` gives for the
+    same differences (both are the C library's ``hypot``), flat like ``ids``."""
+    ids, at = seen_many(px, py, X, Y, UPX, UPY, UNX, UNY, alive, eps)
+    dc = np.empty(len(ids))
+    for k in range(len(px)):
+        for q in range(at[k], at[k + 1]):
+            c = ids[q]
+            dc[q] = math.hypot(X[c] - px[k], Y[c] - py[k])
+    return ids, at, dc
+
+
+@njit(cache=True)
 def _tangent_from_point(px, py, cx, cy, upx, upy, unx, uny, eps):
     """Whether the segment from the point ``p`` to the corner ``c`` is tangent at ``c``
     (the test :func:`candidates` applies for ``x = -2``)."""
@@ -612,8 +626,8 @@ def via_trees(
     at,
     cand,
     dc,
-    cx,
-    cy,
+    X,
+    Y,
     trees,
     rat,
     rows,
@@ -634,7 +648,7 @@ def via_trees(
     """For each free point ``k`` (at ``px[k], py[k]``) and each of its tree rows ``r`` in
     ``rows[rat[k]:rat[k + 1]]``: ``min over the candidates c that the point sees of
     trees[r, cand[c]] + dc[c]`` (m; its candidates ``cand[at[k]:at[k + 1]]`` with their
-    distances ``dc``, at ``cx, cy``), ``inf`` if none is finite.
+    distances ``dc``, corner ``v`` at ``X[v], Y[v]``), ``inf`` if none is finite.
 
     Lazy and exact: a row takes its best candidate not known to be blocked and
     segment-tests it (once per point and candidate, remembered for its other rows), until
@@ -681,8 +695,8 @@ def via_trees(
                     if seg_blocked(
                         px[k],
                         py[k],
-                        cx[c0 + c],
-                        cy[c0 + c],
+                        X[lv[bp]],
+                        Y[lv[bp]],
                         ax,
                         ay,
                         bx,
@@ -880,6 +894,7 @@ def warm_up() -> None:
     zi = np.zeros(1, dtype=np.int64)
     at = np.array([0, 1], dtype=np.int64)
     seen_many(z, z, z, z, z, z, z, z, np.ones(1, dtype=np.bool_), 1e-9)
+    seen_many_dist(z, z, z, z, z, z, z, z, np.ones(1, dtype=np.bool_), 1e-9)
     point_trees(
         np.zeros(2, dtype=np.int64),
         zi[:0],

@@ -104,6 +104,9 @@ class CompletedGraph:
         # per origin point: the corners it sees along a tangent and their distances
         # (:meth:`_seen_from`), until the corners change
         self._seen: dict[Point, tuple[IntArray, FloatArray]] = {}
+        # every kept tree as one row of a table, and each tree's row (:meth:`tree_table`),
+        # until a tree is added, repaired or dropped
+        self._table: tuple[FloatArray, dict[Point, int]] | None = None
         kern.warm_up()
 
     def _crossing(self, geoms: list[object], u: IntArray, w: IntArray) -> BoolArray:
@@ -129,6 +132,7 @@ class CompletedGraph:
             self._cut.clear()
 
     def _drop_trees(self) -> None:
+        self._table = None
         self._trees.clear()
         self._pred.clear()
         self._stale = False
@@ -352,18 +356,37 @@ class CompletedGraph:
         (:func:`uavfleet.planning._kernel.point_trees`, one per point without a cached
         tree) over the graph's CSR kept between calls; cached until the map changes.
         :meth:`trees_reference` is scipy's answer it must equal."""
+        self._ensure_trees(points)
+        n = len(self.c.xy)
+        return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def _ensure_trees(self, points: list[Point]) -> None:
+        """Repair the kept trees if stale, then search the trees of ``points`` not kept."""
         if self._stale:
             self._refresh()
         missing = [p for p in dict.fromkeys(points) if p not in self._trees]
-        n = len(self.c.xy)
         if missing:
+            self._table = None
+            n = len(self.c.xy)
             out = np.full((len(missing), n), np.inf)
             pred = np.full((len(missing), n), -2, dtype=np.int64)
             self._search(missing, out, pred, np.zeros(out.shape, dtype=np.bool_))
             for k, p in enumerate(missing):
                 self._trees[p] = out[k]
                 self._pred[p] = pred[k]
-        return np.stack([self._trees[p] for p in points]) if points else np.zeros((0, n))
+
+    def tree_table(self, points: list[Point]) -> tuple[FloatArray, IntArray]:
+        """:meth:`trees_for` without copying the rows at every call: a table holding
+        every kept tree as a row (the same numbers; kept until a tree is added, repaired
+        or dropped) and the row of each of ``points``."""
+        self._ensure_trees(points)
+        if self._table is None:
+            keys = list(self._trees)
+            n = len(self.c.xy)
+            table = np.stack([self._trees[p] for p in keys]) if keys else np.zeros((0, n))
+            self._table = (table, {p: k for k, p in enumerate(keys)})
+        table, row = self._table
+        return table, np.fromiter((row[p] for p in points), dtype=np.int64, count=len(points))
 
     def _search(
         self,
@@ -396,6 +419,7 @@ class CompletedGraph:
         the other old ones are searched again, from the intact ones; then the new
         vertices join (:func:`uavfleet.planning._kernel.point_trees`)."""
         self._stale = False
+        self._table = None
         pts = list(self._trees)
         cut = np.unique(np.concatenate(self._cut)) if self._cut else np.zeros(0, np.int64)
         self._cut.clear()
@@ -501,11 +525,25 @@ class CompletedGraph:
         miss = list(dict.fromkeys(p for p in keys if p not in seen))
         if miss:
             new = np.asarray(miss, dtype=np.float64).reshape(-1, 2)
-            ids, at = self.seen_many(new)
-            owner = np.repeat(np.arange(len(new)), np.diff(at))
-            dc = np.hypot(*(self.c.xy[ids] - new[owner]).T)  # as |p - v| in the reference
+            X, Y, upx, upy, unx, uny = self.c.cols
+            # the distances as |p - v| in the reference (np.hypot of the same differences)
+            ids, at, dc = kern.seen_many_dist(
+                np.ascontiguousarray(new[:, 0]),
+                np.ascontiguousarray(new[:, 1]),
+                X,
+                Y,
+                upx,
+                upy,
+                unx,
+                uny,
+                self.c.alive,
+                ANGLE_EPS,
+            )
+            cut = at.tolist()
             for q, p in enumerate(miss):
-                seen[p] = (ids[at[q] : at[q + 1]], dc[at[q] : at[q + 1]])
+                seen[p] = (ids[cut[q] : cut[q + 1]], dc[cut[q] : cut[q + 1]])
+            if miss == keys:  # all new (the first ask from these points): as computed
+                return ids, at, dc
         parts = [seen[p] for p in keys]
         at = np.zeros(len(keys) + 1, dtype=np.int64)
         np.cumsum([len(i) for i, _ in parts], out=at[1:])
@@ -524,7 +562,6 @@ class CompletedGraph:
         if not len(pts):
             return np.zeros(0)
         ids, at, dc = self._seen_from(pts)
-        cxy = self.c.xy[ids]
         g = self.c.grid
         out, tick = kern.via_trees(
             np.ascontiguousarray(pts[:, 0]),
@@ -532,8 +569,8 @@ class CompletedGraph:
             at,
             ids,
             np.ascontiguousarray(dc),
-            np.ascontiguousarray(cxy[:, 0]),
-            np.ascontiguousarray(cxy[:, 1]),
+            self.c.cols[0],
+            self.c.cols[1],
             np.ascontiguousarray(trees, dtype=np.float64),
             np.ascontiguousarray(rat, dtype=np.int64),
             np.ascontiguousarray(flat, dtype=np.int64),

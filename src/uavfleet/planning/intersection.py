@@ -462,9 +462,9 @@ class IntersectionPlanner(EditableMap):
             if not len(ti):
                 return out
             cols = np.unique(tj)
-            trees = g.trees_for([ds[j] for j in cols.tolist()])
+            trees, rows = g.tree_table([ds[j] for j in cols.tolist()])
             row_of = np.full(len(ds), -1, dtype=np.int64)
-            row_of[cols] = np.arange(len(cols))
+            row_of[cols] = rows
             firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
             at = np.append(firsts, len(ti)).astype(np.int64)
             out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])

@@ -100,6 +100,10 @@ class PlannerCosts:
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
         self._trees_only = True  # every length kept since the map changed came from trees
+        self._dests: tuple[int | None, list[Point], list[Point], npt.NDArray[np.intp]] | None = None
+        """The last :meth:`pair_costs`' destinations as asked and as floats, with their
+        columns, for the map version they were found in (an assignment event asks for the
+        same open tasks as the one before, until one closes or the map changes)."""
         self._unsaved: list[Callable[[set[Point]], None]] = []
         """The asks of :meth:`pair_costs` keep what they add in their own array; the rows
         of the origins the next :meth:`costs` or :meth:`pair_costs` asks from get it then
@@ -128,6 +132,41 @@ class PlannerCosts:
         if c is None:
             c = self._cols[d] = len(self._cols)
         return c
+
+    def _dest_cols(self, destinations: Sequence[Point]) -> tuple[list[Point], npt.NDArray[np.intp]]:
+        """``destinations`` as float pairs and their columns (new ones get one), as
+        :meth:`costs` finds them; the last answer again (the same list) when they equal the
+        last ones and the map is the same (the columns only grow until the map changes)."""
+        memo = self._dests
+        if memo is not None and memo[0] == self._version:
+            try:
+                same = memo[1] == list(destinations)
+            except (TypeError, ValueError):  # points that do not compare plainly
+                same = False
+            if same is True:
+                return memo[2], memo[3]
+        dest = [(float(x), float(y)) for x, y in destinations]
+        cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
+        if all(type(p) is tuple for p in destinations):
+            self._dests = (self._version, list(destinations), dest, cols)
+        return dest, cols
+
+    def _rows_of(self, origins: list[Point]) -> list[FloatMatrix]:
+        """:meth:`_row` of each of ``origins`` (distinct) in turn (the same rows, used in
+        the same order), the new ones (UAVs are somewhere new at every event) views of one
+        block rather than one array each."""
+        width = len(self._cols)
+        new = [o not in self._rows for o in origins]
+        k = sum(new)
+        fresh = iter(np.full((k, max(16, width)), math.nan)) if k else iter(())
+        out = []
+        for o, is_new in zip(origins, new, strict=True):
+            if is_new:
+                row = self._rows[o] = next(fresh)
+            else:
+                row = self._row(o)
+            out.append(row)
+        return out
 
     def _row(self, o: Point) -> FloatMatrix:
         """Origin ``o``'s row, as wide as the destinations seen (NaN: not asked yet)."""
@@ -198,13 +237,12 @@ class PlannerCosts:
         open_pairs = getattr(self.planner, "pair_lengths", None)
         if open_pairs is None or not self._trees_only:
             return lambda mask: self.costs(origins, destinations)
-        dest = [(float(x), float(y)) for x, y in destinations]
+        dest, cols = self._dest_cols(destinations)
         start = getattr(self.planner, "start_trees", None)
         if not self._rows and start is not None:
             # nothing kept since the map changed: the whole matrix's query would be every
             # origin to every destination, so its choice of trees can be made now
             start(list(dict.fromkeys(orig)), dest)
-        cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
         # every distinct origin and every destination goes to the planner (only the
         # unknown asked pairs are computed): it builds a missing destination tree when
         # any origin's line to it is blocked, as the whole matrix's query would
@@ -216,7 +254,7 @@ class PlannerCosts:
         planner_ask = open_pairs(mo, dest)
         if planner_ask is None:  # not in use yet: the whole matrix decides it
             return lambda mask: self.costs(origins, destinations)
-        rows = [self._row(o) for o in mo]  # as wide as ``cols`` needs, kept in the cache
+        rows = self._rows_of(mo)  # as wide as ``cols`` needs, kept in the cache
         while len(self._rows) > self.max_origins:
             self._rows.popitem(last=False)
 

@@ -148,6 +148,10 @@ class IntersectionPlanner(EditableMap):
         # per point (local frame): free, and its region, on the map of ``_checks_version``
         self._checks: dict[Point, tuple[bool, int]] = {}
         self._checks_version = -1
+        # the last pair query's destinations as asked, with what was found of them (local
+        # points and array, free, region) on the map of that version (an assignment event
+        # asks for the same open tasks as the one before): see :meth:`_destinations`
+        self._dest_memo: tuple[list[Point], int, object, tuple[object, ...]] | None = None
         self._sync()
         _lazy.warm_up()
 
@@ -397,6 +401,29 @@ class IntersectionPlanner(EditableMap):
             np.fromiter((b for _, b in got), dtype=np.int64, count=len(got)),
         )
 
+    def _destinations(
+        self, destinations: Sequence[Point]
+    ) -> tuple[list[Point], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
+        """The destinations of a pair query in the local frame (:func:`local_endpoints`),
+        as an array, whether each is free and its region (:meth:`_checked_points`); the
+        same objects again when they equal the last query's on the same map."""
+        m = self.obstacle_map
+        memo = self._dest_memo
+        if memo is not None and memo[1] == m.version and memo[2] == m.origin:
+            try:
+                same = memo[0] == list(destinations)
+            except (TypeError, ValueError):  # points that do not compare plainly
+                same = False
+            if same is True:
+                return memo[3]  # type: ignore[return-value]
+        _, ds = local_endpoints(m, (), destinations)
+        dxy = np.asarray(ds, dtype=float)
+        d_ok, d_reg = self._checked_points(ds, dxy)
+        found = (ds, dxy, d_ok, d_reg)
+        if all(type(p) is tuple for p in destinations):
+            self._dest_memo = (list(destinations), m.version, m.origin, found)
+        return found
+
     def pair_lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
     ) -> Callable[[npt.NDArray[np.bool_]], npt.NDArray[np.float64]] | None:
@@ -413,13 +440,12 @@ class IntersectionPlanner(EditableMap):
         self._sync()
         if not self._graph.active or not self._use_graph(0):
             return None
-        os_, ds = local_endpoints(m, origins, destinations)
+        os_, _ = local_endpoints(m, origins, ())
+        ds, dxy, d_ok, d_reg = self._destinations(destinations)
         if not os_ or not ds:
             return lambda mask: np.full((len(os_), len(ds)), np.inf)
         version = m.version
-        dxy = np.asarray(ds, dtype=float)
         oxy = np.asarray(os_, dtype=float)
-        d_ok, d_reg = self._checked_points(ds, dxy)
         o_ok = self._corners.blocker.points_free(oxy)
         o_reg = self._regions.locate_many(oxy)
         sel = o_ok[:, None] & d_ok[None, :] & (o_reg[:, None] == d_reg[None, :])

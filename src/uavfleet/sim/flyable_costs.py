@@ -136,6 +136,9 @@ class FlyableCosts:
         self._poses: dict[Point, Pose] = {}
         self._rows: dict[Point, tuple[float, float]] = {}
         """Per observed position: ``(heading, turn radius)``, as the costs use them."""
+        self._goals: tuple[list[Point], FloatMatrix] | None = None
+        """The last :meth:`pair_costs`' destinations as asked and as an array (an
+        assignment event asks for the same open tasks as the one before)."""
 
     def observe_poses(self, poses: Mapping[Point, Pose]) -> None:
         """The fixed-wings' poses at this event, keyed by the position the assigner will
@@ -144,7 +147,7 @@ class FlyableCosts:
         self._rows = {p: (v[1], v[0].min_turn_radius_m) for p, v in self._poses.items()}
 
     def __getattr__(self, name: str) -> Any:
-        if name in ("base", "plans", "_poses", "_rows"):
+        if name in ("base", "plans", "_poses", "_rows", "_goals"):
             raise AttributeError(name)
         return getattr(self.base, name)
 
@@ -187,13 +190,13 @@ class FlyableCosts:
         has = np.zeros(n, dtype=bool)
         pose = np.zeros((n, 4))
         if self._rows:
-            for i, o in enumerate(origins):
-                x, y = float(o[0]), float(o[1])
-                p = self._rows.get((x, y))
-                if p is not None:
-                    has[i] = True
-                    pose[i] = (x, y, p[0], p[1])
-        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+            xy = [(float(o[0]), float(o[1])) for o in origins]
+            found = [self._rows.get(p) for p in xy]
+            hit = [i for i, p in enumerate(found) if p is not None]
+            if hit:
+                has[hit] = True
+                pose[hit] = [(*xy[i], *found[i]) for i in hit]  # type: ignore[misc]
+        goals = self._goals_of(destinations)
 
         def ask(mask: npt.ArrayLike) -> FloatMatrix:
             want = np.asarray(mask, dtype=bool).reshape(n, m)
@@ -209,6 +212,22 @@ class FlyableCosts:
             return out
 
         return ask
+
+    def _goals_of(self, destinations: Sequence[Point]) -> FloatMatrix:
+        """``destinations`` as an ``(n, 2)`` array (m); the last one again when they
+        equal the last ones."""
+        memo = self._goals
+        if memo is not None:
+            try:
+                same = memo[0] == list(destinations)
+            except (TypeError, ValueError):  # points that do not compare plainly
+                same = False
+            if same is True:
+                return memo[1]
+        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        if all(type(p) is tuple for p in destinations):
+            self._goals = (list(destinations), goals)
+        return goals
 
     def leg(
         self, spec: UAVSpec, position: Point, heading_rad: float, goal: Point

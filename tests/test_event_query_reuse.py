@@ -26,7 +26,7 @@ from uavfleet.planning import _kernel as kern
 from uavfleet.planning._common import ANGLE_EPS
 from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
 from uavfleet.sim.flyable import FlyablePlans
-from uavfleet.sim.flyable_costs import FlyableCosts
+from uavfleet.sim.flyable_costs import FlyableCosts, dubins_pairs, dubins_pairs_of, turn_centres
 from uavfleet.world import Point, UAVSpec
 
 
@@ -142,3 +142,21 @@ def test_kept_goals_of_the_fixed_wings_legs(seed: int) -> None:
         )
         twin.observe_poses(oracle._poses)
         assert np.array_equal(got, twin.costs(origins, dests)), event
+
+
+def test_turns_from_the_poses_centres_equal_dubins_pairs_bit_for_bit() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        k, n = int(rng.integers(1, 40)), int(rng.integers(1, 300))
+        p = rng.uniform(-500, 500, (k, 2))
+        h = rng.uniform(-7, 7, k)
+        r = rng.uniform(5, 80, k)
+        g = rng.uniform(-500, 500, (n, 2))
+        if trial % 3 == 0:  # goals near the poses: inside turning circles too
+            g[: n // 2] = p[rng.integers(0, k, n // 2)] + rng.normal(0, 30, (n // 2, 2))
+        if trial % 5 == 0:  # goals on the poses and on the circles' edges
+            g[:k] = p[: min(k, n)][: len(g[:k])]
+        ii, jj = np.nonzero(rng.random((k, n)) < rng.random())
+        ref = dubins_pairs(p[ii], h[ii], r[ii], g[jj])
+        got = dubins_pairs_of(turn_centres(p, h, r), r, ii, g[jj])
+        assert got.view(np.int64).tolist() == ref.view(np.int64).tolist()

@@ -124,6 +124,53 @@ def dubins_pairs(
     return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
 
 
+TurnCentres = tuple[tuple[FloatMatrix, FloatMatrix, FloatMatrix], ...]
+"""Per turn direction (left, then right), per pose: the turning circle's centre (m) and
+the pose's angle on it (rad), as :func:`dubins_pairs` computes them."""
+
+
+def turn_centres(
+    positions: FloatMatrix, headings_rad: FloatMatrix, radii_m: FloatMatrix
+) -> TurnCentres:
+    """What :func:`dubins_pairs` computes of each pose alone (``(k, 2)`` m, ``(k,)`` rad,
+    ``(k,)`` m), once per pose rather than once per pair (:func:`dubins_pairs_of`)."""
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(headings_rad, dtype=np.float64).reshape(-1)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)
+    out = []
+    for direction in (1.0, -1.0):
+        cx = p[:, 0] - direction * r * np.sin(h)
+        cy = p[:, 1] + direction * r * np.cos(h)
+        out.append((cx, cy, np.arctan2(p[:, 1] - cy, p[:, 0] - cx)))
+    return tuple(out)
+
+
+def dubins_pairs_of(
+    centres: TurnCentres, radii_m: FloatMatrix, poses: npt.NDArray[np.intp], goals: FloatMatrix
+) -> FloatMatrix:
+    """:func:`dubins_pairs` of pose ``poses[k]`` (its :func:`turn_centres`, radius
+    ``radii_m[poses[k]]`` m) to ``goals[k]`` (m): the same operations on the same numbers
+    element by element, the pose's own terms computed once per pose, so the same floats."""
+    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)[poses]
+    gx, gy = g[:, 0], g[:, 1]
+    best = np.full(len(g), math.inf)
+    inside = np.zeros(best.shape, dtype=bool)
+    two_pi = 2.0 * math.pi
+    r2, rr = r * r, (r * (1.0 + 1e-12)) ** 2
+    for direction, (cxs, cys, phi0s) in zip((1.0, -1.0), centres, strict=True):
+        dx, dy = gx - cxs[poses], gy - cys[poses]
+        d2 = dx * dx + dy * dy
+        ok = d2 >= rr
+        inside |= ~ok
+        t = np.sqrt(np.maximum(0.0, d2 - r2))
+        phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
+        sweep = np.mod(direction * (phi - phi0s[poses]), two_pi)
+        sweep = np.where(sweep > two_pi - 1e-9, 0.0, sweep)
+        best = np.where(ok, np.minimum(best, r * sweep + t), best)
+    return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
+
+
 class FlyableCosts:
     """``base``'s travel costs (m), with the UAV-to-task legs of the fixed-wings whose
     poses were observed raised to :func:`dubins_to_point` where that is longer (see the
@@ -197,6 +244,8 @@ class FlyableCosts:
                 has[hit] = True
                 pose[hit] = [(*xy[i], *found[i]) for i in hit]  # type: ignore[misc]
         goals = self._goals_of(destinations)
+        centres = turn_centres(pose[:, :2], pose[:, 2], pose[:, 3]) if has.any() else ()
+        radii = pose[:, 3]
 
         def ask(mask: npt.ArrayLike) -> FloatMatrix:
             want = np.asarray(mask, dtype=bool).reshape(n, m)
@@ -206,7 +255,7 @@ class FlyableCosts:
             ii, jj = np.nonzero(want & has[:, None])
             if not len(ii):
                 return out
-            turn = dubins_pairs(pose[ii, :2], pose[ii, 2], pose[ii, 3], goals[jj])
+            turn = dubins_pairs_of(centres, radii, ii, goals[jj])  # dubins_pairs' numbers
             sub = out[ii, jj]
             out[ii, jj] = np.where(np.isfinite(sub), np.maximum(sub, turn), sub)
             return out

@@ -479,6 +479,10 @@ class IntersectionPlanner(EditableMap):
             di, dj = ii[direct & wanted], jj[direct & wanted]
             out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
             build = np.unique(jj[~direct & fresh[jj]])
+            # every origin's line to each of them is now tested: those with a blocked one
+            # get their tree below, the others never will from these origins (a tree is
+            # only dropped with a map change, which makes this function ask as a new one)
+            fresh[:] = False
             blocked = ~direct & wanted
             ti, tj = ii[blocked], jj[blocked]
             g.complete()

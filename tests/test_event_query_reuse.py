@@ -24,6 +24,7 @@ from uavfleet.assignment.costs import PlannerCosts
 from uavfleet.planning import IntersectionPlanner
 from uavfleet.planning import _kernel as kern
 from uavfleet.planning._common import ANGLE_EPS
+from uavfleet.planning._reuse import LastPoints
 from uavfleet.planning.random_maps import map_side, random_obstacles, random_points
 from uavfleet.sim.flyable import FlyablePlans
 from uavfleet.sim.flyable_costs import FlyableCosts, dubins_pairs, dubins_pairs_of, turn_centres
@@ -160,3 +161,35 @@ def test_turns_from_the_poses_centres_equal_dubins_pairs_bit_for_bit() -> None:
         ref = dubins_pairs(p[ii], h[ii], r[ii], g[jj])
         got = dubins_pairs_of(turn_centres(p, h, r), r, ii, g[jj])
         assert got.view(np.int64).tolist() == ref.view(np.int64).tolist()
+
+
+def test_kept_destinations_follow_the_map() -> None:
+    planner, pts = _planner(700)
+    dests = [p for p in pts if planner._corners.blocker.point_free(p)]
+    first = planner._destinations(dests)
+    assert first[2].all()
+    again = planner._destinations(dests[2:])  # tasks done: the rest of the same points
+    assert again[0] == first[0][2:] and again[1].tolist() == first[1][2:].tolist()
+    x, y = dests[3]
+    planner.obstacle_map.add("late", box(x - 4.0, y - 4.0, x + 4.0, y + 4.0))
+    planner._sync()  # as a pair query does first
+    after = planner._destinations(dests[2:])
+    assert not after[2][1] and after[2][0]  # the task under the pop-up is no longer free
+    fresh = IntersectionPlanner(planner.obstacle_map.copy(), margin_m=2.0, graph_min_pairs=1)
+    ref = fresh._destinations([(float(a), float(b)) for a, b in dests[2:]])
+    assert after[0] == ref[0] and after[1].tolist() == ref[1].tolist()
+    assert after[2].tolist() == ref[2].tolist() and after[3].tolist() == ref[3].tolist()
+
+
+def test_last_points_selects_only_its_own_objects() -> None:
+    memo = LastPoints()
+    pts = [(1.0, 2.0), (3.0, 4.0), (5.0, 6.0)]
+    assert memo.find(pts, 1) is None  # nothing kept
+    memo.keep(pts, 1, "v")
+    assert memo.find(pts[::-1], 1).tolist() == [2, 1, 0]
+    assert memo.find(pts[1:], 1).tolist() == [1, 2]
+    assert memo.find(pts, 2) is None  # another key (map version)
+    assert memo.find([(float("1"), 2.0)], 1) is None  # equal, but not the same object
+    assert memo.find([*pts, (7.0, 8.0)], 1) is None  # a new point
+    memo.keep([[1.0, 2.0]], 1, "w")  # lists can change: not kept
+    assert memo.find([[1.0, 2.0]], 1) is None and memo.value is None

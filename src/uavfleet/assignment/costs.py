@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.assignment.base import Agent, AssignmentProblem, CostOracle
+from uavfleet.planning._reuse import LastPoints
 from uavfleet.world import AssignmentConfig, Point, Task
 
 FloatMatrix = npt.NDArray[np.float64]
@@ -100,10 +101,10 @@ class PlannerCosts:
         self.queries = 0
         """Number of batch calls made to the planner (for benchmarks)."""
         self._trees_only = True  # every length kept since the map changed came from trees
-        self._dests: tuple[int | None, list[Point], list[Point], npt.NDArray[np.intp]] | None = None
-        """The last :meth:`pair_costs`' destinations as asked and as floats, with their
+        self._dests = LastPoints()
+        """The last :meth:`pair_costs`' destinations as asked, as floats with their
         columns, for the map version they were found in (an assignment event asks for the
-        same open tasks as the one before, until one closes or the map changes)."""
+        open tasks of the one before, less those done since)."""
         self._unsaved: list[Callable[[set[Point]], None]] = []
         """The asks of :meth:`pair_costs` keep what they add in their own array; the rows
         of the origins the next :meth:`costs` or :meth:`pair_costs` asks from get it then
@@ -135,20 +136,18 @@ class PlannerCosts:
 
     def _dest_cols(self, destinations: Sequence[Point]) -> tuple[list[Point], npt.NDArray[np.intp]]:
         """``destinations`` as float pairs and their columns (new ones get one), as
-        :meth:`costs` finds them; the last answer again (the same list) when they equal the
-        last ones and the map is the same (the columns only grow until the map changes)."""
+        :meth:`costs` finds them; selected from the last query's when every destination is
+        one of its points and the map is the same (the columns only grow until then)."""
         memo = self._dests
-        if memo is not None and memo[0] == self._version:
-            try:
-                same = memo[1] == list(destinations)
-            except (TypeError, ValueError):  # points that do not compare plainly
-                same = False
-            if same is True:
-                return memo[2], memo[3]
-        dest = [(float(x), float(y)) for x, y in destinations]
-        cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
-        if all(type(p) is tuple for p in destinations):
-            self._dests = (self._version, list(destinations), dest, cols)
+        idx = memo.find(destinations, self._version)
+        if idx is not None:
+            last, last_cols = memo.value
+            dest = [last[k] for k in idx.tolist()]
+            cols = last_cols[idx]
+        else:
+            dest = [(float(x), float(y)) for x, y in destinations]
+            cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
+        memo.keep(destinations, self._version, (dest, cols))
         return dest, cols
 
     def _rows_of(self, origins: list[Point]) -> list[FloatMatrix]:

@@ -95,6 +95,7 @@ from uavfleet.planning._common import (
     world_path,
 )
 from uavfleet.planning._corners import Corners
+from uavfleet.planning._reuse import LastPoints
 from uavfleet.planning._trees import CompletedGraph
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
 from uavfleet.world import Point
@@ -148,10 +149,7 @@ class IntersectionPlanner(EditableMap):
         # per point (local frame): free, and its region, on the map of ``_checks_version``
         self._checks: dict[Point, tuple[bool, int]] = {}
         self._checks_version = -1
-        # the last pair query's destinations as asked, with what was found of them (local
-        # points and array, free, region) on the map of that version (an assignment event
-        # asks for the same open tasks as the one before): see :meth:`_destinations`
-        self._dest_memo: tuple[list[Point], int, object, tuple[object, ...]] | None = None
+        self._dest_memo = LastPoints()  # the last pair query's destinations, as found
         self._sync()
         _lazy.warm_up()
 
@@ -406,22 +404,19 @@ class IntersectionPlanner(EditableMap):
     ) -> tuple[list[Point], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
         """The destinations of a pair query in the local frame (:func:`local_endpoints`),
         as an array, whether each is free and its region (:meth:`_checked_points`); the
-        same objects again when they equal the last query's on the same map."""
+        last query's entries when each is one of its points on the same (synced) map."""
         m = self.obstacle_map
-        memo = self._dest_memo
-        if memo is not None and memo[1] == m.version and memo[2] == m.origin:
-            try:
-                same = memo[0] == list(destinations)
-            except (TypeError, ValueError):  # points that do not compare plainly
-                same = False
-            if same is True:
-                return memo[3]  # type: ignore[return-value]
-        _, ds = local_endpoints(m, (), destinations)
-        dxy = np.asarray(ds, dtype=float)
-        d_ok, d_reg = self._checked_points(ds, dxy)
-        found = (ds, dxy, d_ok, d_reg)
-        if all(type(p) is tuple for p in destinations):
-            self._dest_memo = (list(destinations), m.version, m.origin, found)
+        key = (self._version, m.origin)
+        idx = (memo := self._dest_memo).find(destinations, key)
+        if idx is not None:
+            last, xy, ok, reg = memo.value
+            found = ([last[k] for k in idx.tolist()], xy[idx].reshape(-1, 2), ok[idx], reg[idx])
+        else:
+            _, ds = local_endpoints(m, (), destinations)
+            dxy = np.asarray(ds, dtype=float)
+            d_ok, d_reg = self._checked_points(ds, dxy)
+            found = (ds, dxy, d_ok, d_reg)
+        memo.keep(destinations, key, found)
         return found
 
     def pair_lengths(
@@ -479,9 +474,8 @@ class IntersectionPlanner(EditableMap):
             di, dj = ii[direct & wanted], jj[direct & wanted]
             out[di, dj] = np.hypot(*(dxy[dj] - oxy[di]).T)
             build = np.unique(jj[~direct & fresh[jj]])
-            # every origin's line to each of them is now tested: those with a blocked one
-            # get their tree below, the others never will from these origins (a tree is
-            # only dropped with a map change, which makes this function ask as a new one)
+            # all their lines are tested now: the ones with a blocked line get a tree below,
+            # the others never do from these origins (until a map change: asked anew)
             fresh[:] = False
             blocked = ~direct & wanted
             ti, tj = ii[blocked], jj[blocked]

@@ -43,6 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uavfleet.assignment.base import CostOracle
+from uavfleet.planning._reuse import LastPoints
 from uavfleet.planning.dubins import Line, path_from, start_turn
 from uavfleet.sim.flyable import FlyablePlans, planning_reserve_m
 from uavfleet.world import Point, UAVSpec
@@ -183,9 +184,9 @@ class FlyableCosts:
         self._poses: dict[Point, Pose] = {}
         self._rows: dict[Point, tuple[float, float]] = {}
         """Per observed position: ``(heading, turn radius)``, as the costs use them."""
-        self._goals: tuple[list[Point], FloatMatrix] | None = None
+        self._goals = LastPoints()
         """The last :meth:`pair_costs`' destinations as asked and as an array (an
-        assignment event asks for the same open tasks as the one before)."""
+        assignment event asks for the open tasks of the one before, less those done)."""
 
     def observe_poses(self, poses: Mapping[Point, Pose]) -> None:
         """The fixed-wings' poses at this event, keyed by the position the assigner will
@@ -263,19 +264,14 @@ class FlyableCosts:
         return ask
 
     def _goals_of(self, destinations: Sequence[Point]) -> FloatMatrix:
-        """``destinations`` as an ``(n, 2)`` array (m); the last one again when they
-        equal the last ones."""
-        memo = self._goals
-        if memo is not None:
-            try:
-                same = memo[0] == list(destinations)
-            except (TypeError, ValueError):  # points that do not compare plainly
-                same = False
-            if same is True:
-                return memo[1]
-        goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
-        if all(type(p) is tuple for p in destinations):
-            self._goals = (list(destinations), goals)
+        """``destinations`` as an ``(n, 2)`` array (m); rows of the last one when every
+        destination is one of the last query's points."""
+        idx = self._goals.find(destinations, None)
+        if idx is not None:
+            goals = np.asarray(self._goals.value[idx]).reshape(-1, 2)
+        else:
+            goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        self._goals.keep(destinations, None, goals)
         return goals
 
     def leg(

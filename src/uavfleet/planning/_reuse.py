@@ -1,0 +1,59 @@
+"""What a pair query found of its destinations, for the next query from the same list.
+
+An assignment event asks for the open tasks; the next event asks for the same tasks
+less the ones done since (or more, when tasks are added): the same position tuples,
+mostly. :class:`LastPoints` keeps the last list of points with what was derived from it
+(floats, columns, arrays, free tests) and says, for a new list, where each of its points
+sits in the last one, when every one of them is one of the last list's own objects
+(identity: a tuple of numbers never changes, so what was derived from it still holds
+for the same key, e.g. the same map version). Then the caller selects those entries
+instead of deriving them again: the same numbers, element by element.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+
+class LastPoints:
+    """The last list of points (tuples) with a key and a value derived from it."""
+
+    def __init__(self) -> None:
+        self._points: list[object] = []
+        self._at: dict[int, int] = {}
+        self._key: Hashable = None
+        self.value: Any = None
+        """What was derived from the last list (None: nothing kept)."""
+
+    def find(self, points: Sequence[object], key: Hashable) -> npt.NDArray[np.intp] | None:
+        """Where each of ``points`` is in the last list, when the key is the last one's
+        and every point is an object of that list (identity), else None."""
+        if self.value is None or key != self._key:
+            return None
+        at = self._at
+        try:
+            idx = [at[id(p)] for p in points]
+        except (KeyError, TypeError):
+            return None
+        last = self._points
+        for k, p in zip(idx, points, strict=True):
+            if last[k] is not p:  # another object where a kept one was
+                return None
+        return np.asarray(idx, dtype=np.intp).reshape(-1)
+
+    def keep(self, points: Sequence[object], key: Hashable, value: Any) -> None:
+        """Remember ``points`` (kept only when every one is a tuple) with ``key`` and
+        ``value``."""
+        pts = list(points)
+        if not all(type(p) is tuple for p in pts):
+            self.value = None
+            self._points, self._at = [], {}
+            return
+        self._points = pts
+        self._at = {id(p): k for k, p in enumerate(pts)}
+        self._key = key
+        self.value = value

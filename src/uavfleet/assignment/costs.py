@@ -147,7 +147,7 @@ class PlannerCosts:
         else:
             dest = [(float(x), float(y)) for x, y in destinations]
             cols = np.fromiter((self._col(d) for d in dest), dtype=np.intp, count=len(dest))
-        memo.keep(destinations, self._version, (dest, cols))
+            memo.keep(destinations, self._version, (dest, cols))
         return dest, cols
 
     def _rows_of(self, origins: list[Point]) -> list[FloatMatrix]:

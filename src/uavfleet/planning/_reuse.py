@@ -20,7 +20,9 @@ import numpy.typing as npt
 
 
 class LastPoints:
-    """The last list of points (tuples) with a key and a value derived from it."""
+    """The last list of points (tuples) with a key and a value derived from it. A caller
+    whose new list was found in it need not keep the new one (a part of the kept list):
+    the kept one still answers for every later list made of its points."""
 
     def __init__(self) -> None:
         self._points: list[object] = []
@@ -35,14 +37,10 @@ class LastPoints:
         if self.value is None or key != self._key:
             return None
         at = self._at
-        try:
+        try:  # the kept list holds its points alive: no other object has one of their ids
             idx = [at[id(p)] for p in points]
-        except (KeyError, TypeError):
+        except KeyError:
             return None
-        last = self._points
-        for k, p in zip(idx, points, strict=True):
-            if last[k] is not p:  # another object where a kept one was
-                return None
         return np.asarray(idx, dtype=np.intp).reshape(-1)
 
     def keep(self, points: Sequence[object], key: Hashable, value: Any) -> None:

@@ -416,7 +416,7 @@ class IntersectionPlanner(EditableMap):
             dxy = np.asarray(ds, dtype=float)
             d_ok, d_reg = self._checked_points(ds, dxy)
             found = (ds, dxy, d_ok, d_reg)
-        memo.keep(destinations, key, found)
+            memo.keep(destinations, key, found)
         return found
 
     def pair_lengths(

@@ -271,7 +271,7 @@ class FlyableCosts:
             goals = np.asarray(self._goals.value[idx]).reshape(-1, 2)
         else:
             goals = np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
-        self._goals.keep(destinations, None, goals)
+            self._goals.keep(destinations, None, goals)
         return goals
 
     def leg(

@@ -146,17 +146,21 @@ def test_kept_goals_of_the_fixed_wings_legs(seed: int) -> None:
 
 
 def test_turns_from_the_poses_centres_equal_dubins_pairs_bit_for_bit() -> None:
+    """The compiled turn costs against the numpy definition: far and near goals, goals
+    on the poses and inside the circles, headings on the axes, large coordinates."""
     rng = np.random.default_rng(7)
-    for trial in range(300):
+    for trial in range(600):
         k, n = int(rng.integers(1, 40)), int(rng.integers(1, 300))
-        p = rng.uniform(-500, 500, (k, 2))
+        scale = (1.0, 1e3, 1e5)[trial % 3]
+        p = rng.uniform(-500, 500, (k, 2)) * scale
         h = rng.uniform(-7, 7, k)
-        r = rng.uniform(5, 80, k)
-        g = rng.uniform(-500, 500, (n, 2))
-        if trial % 3 == 0:  # goals near the poses: inside turning circles too
-            g[: n // 2] = p[rng.integers(0, k, n // 2)] + rng.normal(0, 30, (n // 2, 2))
-        if trial % 5 == 0:  # goals on the poses and on the circles' edges
-            g[:k] = p[: min(k, n)][: len(g[:k])]
+        if trial % 4 == 0:
+            h = rng.integers(-8, 8, k) * (math.pi / 4)
+        r = rng.uniform(0.5, 80, k)
+        g = rng.uniform(-500, 500, (n, 2)) * scale
+        if trial % 2 == 0:  # goals near the poses: inside turning circles, on the poses
+            near = rng.normal(0, 30, (n // 2, 2)) * rng.choice([0, 1e-9, 1, 3], (n // 2, 1))
+            g[: n // 2] = p[rng.integers(0, k, n // 2)] + near
         ii, jj = np.nonzero(rng.random((k, n)) < rng.random())
         ref = dubins_pairs(p[ii], h[ii], r[ii], g[jj])
         got = dubins_pairs_of(turn_centres(p, h, r), r, ii, g[jj])

@@ -45,6 +45,7 @@ import numpy.typing as npt
 from uavfleet.assignment.base import CostOracle
 from uavfleet.planning._reuse import LastPoints
 from uavfleet.planning.dubins import Line, path_from, start_turn
+from uavfleet.sim import _turn_kernel
 from uavfleet.sim.flyable import FlyablePlans, planning_reserve_m
 from uavfleet.world import Point, UAVSpec
 
@@ -151,25 +152,29 @@ def dubins_pairs_of(
 ) -> FloatMatrix:
     """:func:`dubins_pairs` of pose ``poses[k]`` (its :func:`turn_centres`, radius
     ``radii_m[poses[k]]`` m) to ``goals[k]`` (m): the same operations on the same numbers
-    element by element, the pose's own terms computed once per pose, so the same floats."""
+    element by element, so the same floats; the pose's own terms computed once per pose,
+    the rest in two compiled loops around numpy's ``arctan2``
+    (:mod:`uavfleet.sim._turn_kernel`)."""
     g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
-    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)[poses]
-    gx, gy = g[:, 0], g[:, 1]
-    best = np.full(len(g), math.inf)
-    inside = np.zeros(best.shape, dtype=bool)
-    two_pi = 2.0 * math.pi
-    r2, rr = r * r, (r * (1.0 + 1e-12)) ** 2
-    for direction, (cxs, cys, phi0s) in zip((1.0, -1.0), centres, strict=True):
-        dx, dy = gx - cxs[poses], gy - cys[poses]
-        d2 = dx * dx + dy * dy
-        ok = d2 >= rr
-        inside |= ~ok
-        t = np.sqrt(np.maximum(0.0, d2 - r2))
-        phi = np.arctan2(dy, dx) - direction * np.arctan2(t, r)
-        sweep = np.mod(direction * (phi - phi0s[poses]), two_pi)
-        sweep = np.where(sweep > two_pi - 1e-9, 0.0, sweep)
-        best = np.where(ok, np.minimum(best, r * sweep + t), best)
-    return np.asarray(np.where(inside | ~np.isfinite(best), 0.0, best), dtype=np.float64)
+    r = np.ascontiguousarray(radii_m, dtype=np.float64).reshape(-1)
+    idx = np.ascontiguousarray(poses, dtype=np.int64).reshape(-1)
+    (cxl, cyl, phil), (cxr, cyr, phir) = centres
+    dx, dy, t, ok, rp = _turn_kernel.turn_legs(
+        np.ascontiguousarray(g[:, 0]),
+        np.ascontiguousarray(g[:, 1]),
+        idx,
+        cxl,
+        cyl,
+        cxr,
+        cyr,
+        r,
+        r * r,
+        (r * (1.0 + 1e-12)) ** 2,
+    )
+    a = np.arctan2(dy, dx)
+    b = np.arctan2(t, rp[None, :])
+    out = _turn_kernel.turn_costs(a, b, t, ok, idx, phil, phir, rp)
+    return np.asarray(out, dtype=np.float64)
 
 
 class FlyableCosts:
@@ -181,6 +186,7 @@ class FlyableCosts:
     def __init__(self, base: CostOracle, plans: FlyablePlans) -> None:
         self.base = base
         self.plans = plans
+        _turn_kernel.warm_up()
         self._poses: dict[Point, Pose] = {}
         self._rows: dict[Point, tuple[float, float]] = {}
         """Per observed position: ``(heading, turn radius)``, as the costs use them."""

@@ -361,19 +361,21 @@ def character_costs(
     out = np.tile(np.asarray(extra, dtype=np.float64).reshape(1, -1), (len(agents), 1))
     # whole blocks at a time (the rule of :func:`capable`): a typed task's column is inf
     # for the UAVs lacking its type, and a UAV's row for the tasks it excluded
-    cols_of: dict[str, list[int]] = {}
     by_type: dict[str, list[int]] = {}
     for j, t in enumerate(tasks):
-        cols_of.setdefault(t.id, []).append(j)
         if t.type is not None:
             by_type.setdefault(t.type, []).append(j)
     for ty, cols in by_type.items():
         lacking = [i for i, a in enumerate(agents) if ty not in a.capabilities]
         if lacking:
             out[np.ix_(lacking, cols)] = math.inf
-    for i, a in enumerate(agents):
-        for tid in a.excluded_tasks:
-            out[i, cols_of.get(tid, [])] = math.inf
+    if any(a.excluded_tasks for a in agents):  # the columns by id only when some are
+        cols_of: dict[str, list[int]] = {}
+        for j, t in enumerate(tasks):
+            cols_of.setdefault(t.id, []).append(j)
+        for i, a in enumerate(agents):
+            for tid in a.excluded_tasks:
+                out[i, cols_of.get(tid, [])] = math.inf
     return out
 
 

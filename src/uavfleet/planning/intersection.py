@@ -315,7 +315,7 @@ class IntersectionPlanner(EditableMap):
             row_of = np.full(len(ds), -1, dtype=np.int64)
             row_of[cols] = np.arange(len(cols))
             # each origin's blocked pairs: ti[at[k]:at[k + 1]] (ti ascending)
-            firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+            firsts = np.concatenate(([0], np.flatnonzero(ti[1:] != ti[:-1]) + 1))
             at = np.append(firsts, len(ti)).astype(np.int64)
             out[ti, tj] = self._graph.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
             return out
@@ -489,7 +489,7 @@ class IntersectionPlanner(EditableMap):
             trees, rows = g.tree_table([ds[j] for j in cols.tolist()])
             row_of = np.full(len(ds), -1, dtype=np.int64)
             row_of[cols] = rows
-            firsts = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+            firsts = np.concatenate(([0], np.flatnonzero(ti[1:] != ti[:-1]) + 1))
             at = np.append(firsts, len(ti)).astype(np.int64)
             out[ti, tj] = g.via_trees_flat(oxy[ti[firsts]], trees, at, row_of[tj])
             return out

@@ -197,3 +197,19 @@ def test_last_points_selects_only_its_own_objects() -> None:
     assert memo.find([*pts, (7.0, 8.0)], 1) is None  # a new point
     memo.keep([[1.0, 2.0]], 1, "w")  # lists can change: not kept
     assert memo.find([[1.0, 2.0]], 1) is None and memo.value is None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_many_points_tangent_corners_equal_the_single_query(seed: int) -> None:
+    """``seen_many`` (a square root only where the tangency is close) against
+    ``Corners.seen_from_point`` (the single query's tangency test) for free points
+    anywhere and for points on the corners themselves and next to them."""
+    planner, pts = _planner(800 + seed)
+    c = planner._corners
+    rng = np.random.default_rng(seed)
+    near = c.xy[rng.integers(0, len(c.xy), 40)] + rng.normal(0, 1e-6, (40, 2))
+    xy = np.concatenate([np.asarray(pts, dtype=np.float64), c.xy[:40], near])
+    xy = xy[[c.blocker.point_free(tuple(p)) for p in xy.tolist()]]
+    ids, at = planner._graph.seen_many(xy)
+    for k, p in enumerate(xy):
+        assert ids[at[k] : at[k + 1]].tolist() == c.seen_from_point(p).tolist()

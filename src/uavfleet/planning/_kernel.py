@@ -615,6 +615,16 @@ def _tangent_from_point(px, py, cx, cy, upx, upy, unx, uny, eps):
     (the test :func:`candidates` applies for ``x = -2``)."""
     dx = cx - px
     dy = cy - py
+    a1 = dx * upy - dy * upx
+    a2 = dx * uny - dy * unx
+    # _separates needs a1 and a2 of strict opposite signs (thr >= 0, or NaN: no), and
+    # then both beyond thr; eps (|dx| + |dy|) (1 + 1e-12) bounds the computed thr from
+    # above (a few roundings of a length no longer than |dx| + |dy|), so the square root
+    # is taken only where the answer is close
+    if not ((a1 > 0.0 and a2 < 0.0) or (a1 < 0.0 and a2 > 0.0)):
+        return True
+    if min(abs(a1), abs(a2)) > eps * (abs(dx) + abs(dy)) * (1.0 + 1e-12):
+        return False
     thr = eps * math.sqrt(dx * dx + dy * dy)
     return not _separates(dx, dy, thr, upx, upy, unx, uny)
 

@@ -149,7 +149,6 @@ class IntersectionPlanner(EditableMap):
         # per point (local frame): free, and its region, on the map of ``_checks_version``
         self._checks: dict[Point, tuple[bool, int]] = {}
         self._checks_version = -1
-        self._dest_memo = LastPoints()  # the last pair query's destinations, as found
         self._sync()
         _lazy.warm_up()
 
@@ -407,7 +406,8 @@ class IntersectionPlanner(EditableMap):
         last query's entries when each is one of its points on the same (synced) map."""
         m = self.obstacle_map
         key = (self._version, m.origin)
-        idx = (memo := self._dest_memo).find(destinations, key)
+        memo = self.__dict__.setdefault("_dest_memo", LastPoints())  # the last query's
+        idx = memo.find(destinations, key)
         if idx is not None:
             last, xy, ok, reg = memo.value
             found = ([last[k] for k in idx.tolist()], xy[idx].reshape(-1, 2), ok[idx], reg[idx])

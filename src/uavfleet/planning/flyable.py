@@ -358,6 +358,13 @@ class FlyablePlanner:
     def verifier(self) -> ShapelyVerifier:
         return self._verifier
 
+    def prepare(self) -> None:
+        """Build now what a plan builds on first use: the polyline planner and the free
+        screen of every width (a real-time caller does this before its clock starts, so
+        that no decision waits for it; the plans are the same either way)."""
+        for extra in (0.0, *self.extras):
+            self._screen(extra)
+
     def add_obstacle(self, oid: str, polygon: PolygonLike) -> None:
         """Add (or replace) a raw obstacle; the next plan sees it."""
         poly = checked_polygon(polygon, f"obstacle {oid!r}")

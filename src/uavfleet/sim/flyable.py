@@ -70,7 +70,7 @@ The assignment's costs for fixed-wings with flyable plans come from
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -214,6 +214,13 @@ class FlyablePlans:
             p = FlyablePlanner(dict(self._obstacles), self.margin_m + reserve_m, radius_m)
             self._planners[key] = p
         return p
+
+    def prepare(self, specs: Iterable[UAVSpec]) -> None:
+        """Build the planner of every one of ``specs`` (the fleet's fixed-wings with flyable
+        plans) with all its widths (:meth:`FlyablePlanner.prepare`), before the run's clock
+        starts rather than inside its first assignment event."""
+        for spec in specs:
+            self.planner(spec.min_turn_radius_m, planning_reserve_m(spec)).prepare()
 
     def add_obstacle(self, oid: str, polygon: Polygon) -> None:
         """A static pop-up joins the map of every planner (and of those built later)."""

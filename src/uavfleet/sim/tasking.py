@@ -157,6 +157,12 @@ class Tasking:
         prepare = getattr(costs, "prepare", None)
         if prepare is not None:
             prepare([t.position for t in scenario.tasks], len(uavs))
+        # and the flyable planners of the fixed-wings, every width (a first plan would
+        # otherwise build them inside the first assignment event: hundreds of ms at 80
+        # obstacles, longer than a tick)
+        self.flyable.prepare(
+            u.spec for u in uavs.values() if self.flyable.applies(u.spec, u.driver)
+        )
 
     def _emit(self, t_s: float, type_: str, **data: Any) -> None:
         self.events.append(TraceEvent(t_s, type_, data))

@@ -18,7 +18,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from uavfleet.planning.dubins import TINY, TWO_PI, Arc, FlyablePath, Line, line_intersection
+from uavfleet.planning.dubins import (
+    TINY,
+    TWO_PI,
+    Arc,
+    FlyablePath,
+    Line,
+    line_intersection,
+    path_from,
+)
 from uavfleet.world import Point
 
 MAX_ROUNDING_STEPS = 200
@@ -105,21 +113,83 @@ def _assemble(arc0: Arc, arc0_length: float, verts: list[Point], radius: float) 
     return _path(segs, lengths)
 
 
-def round_fast(
+class Rounded:
+    """A rounding that settled (:func:`settle`): the start turn and the vertices whose
+    corners it rounds, the path assembled only when asked (:meth:`path`, once), and a
+    cheap ``estimate`` (m) of that path's length from the settled corners' turns and
+    tangent lengths (the length in exact arithmetic: the legs, less twice each corner's
+    tangent length, plus its arc), within ``slack`` (m) of the assembled float length.
+    :meth:`surely_not_shorter` says, without assembling, that the path is at least so
+    long; the planner skips the candidates it rules out so."""
+
+    __slots__ = ("_args", "_inner", "_path", "_prefix", "estimate", "slack")
+
+    def __init__(
+        self,
+        args: tuple[Arc, float, list[Point], float] | None,
+        estimate: float,
+        slack: float,
+        inner: FlyablePath | None = None,
+        prefix: tuple[Line, ...] = (),
+    ) -> None:
+        self._args = args  # ``_assemble``'s arguments, or None with ``inner`` given
+        self._inner = inner
+        self._prefix = prefix
+        self._path: FlyablePath | None = inner if not prefix else None
+        self.estimate = estimate
+        self.slack = slack
+
+    @classmethod
+    def of(cls, path: FlyablePath) -> Rounded:
+        """An assembled ``path`` (its estimate is its length)."""
+        return cls(None, path.length, 0.0, path)
+
+    def with_prefix(self, line: Line) -> Rounded:
+        """This rounding flown after the straight run-out ``line``: the path
+        ``path_from([line, *self.path().segments])``."""
+        return Rounded(
+            self._args,
+            line.length + self.estimate,
+            self.slack + 1e-6,
+            self._inner,
+            (line, *self._prefix),
+        )
+
+    def surely_not_shorter(self, length: float) -> bool:
+        """Whether the path is surely at least ``length`` (m) long (False: it may not be)."""
+        return self.estimate - self.slack >= length
+
+    def path(self) -> FlyablePath:
+        """The path (assembled on the first call)."""
+        path = self._path
+        if path is None:
+            inner = self._inner
+            if inner is None:
+                assert self._args is not None
+                inner = self._inner = _assemble(*self._args)
+            path = path_from([*self._prefix, *inner.segments]) if self._prefix else inner
+            self._path = path
+        return path
+
+
+def settle(
     start: Point,
     heading: float,
     polyline: Sequence[Point],
     radius: float,
     direction: float,
-) -> tuple[FlyablePath | None, str]:
-    """:func:`uavfleet.planning.flyable.round_polyline`'s answer (the same path, floats and
-    reason), computed with less Python (module doc)."""
+) -> tuple[Rounded | None, str]:
+    """:func:`round_fast` without assembling the path: a :class:`Rounded` (its
+    :meth:`Rounded.path` is ``round_fast``'s path, the same floats), or None and the same
+    reason."""
     pts = [(float(x), float(y)) for x, y in polyline]
     if len(pts) < 2 or math.hypot(pts[-1][0] - start[0], pts[-1][1] - start[1]) <= TINY:
         seg = _line(start, start)
-        return _path([seg], [math.hypot(start[0] - start[0], start[1] - start[1])]), ""
+        path = _path([seg], [math.hypot(start[0] - start[0], start[1] - start[1])])
+        return Rounded.of(path), ""
     pts = pts[1:]  # the waypoints after the start
     hypot, atan2, tan = math.hypot, math.atan2, math.tan
+    limit = math.pi - 1e-6
     # the start turn's circle (``turn_center``) and the start's polar angle on it
     c = (
         start[0] - direction * radius * math.sin(heading),
@@ -154,30 +224,63 @@ def round_fast(
         verts = distinct([exit_p, *pts])
         n = len(verts)
         if n < 2:
-            return _path([_arc(c, radius, phi0, sw)], [radius * abs(sw)]), ""
+            return Rounded.of(_path([_arc(c, radius, phi0, sw)], [radius * abs(sw)])), ""
+        # the turns, tangent lengths and legs in one pass (the floats of ``round_fast``)
         theta = [0.0]
-        for i in range(1, n - 1):
-            p, q, r = verts[i - 1], verts[i], verts[i + 1]
-            ux, uy = q[0] - p[0], q[1] - p[1]
-            vx, vy = r[0] - q[0], r[1] - q[1]
-            theta.append(atan2(ux * vy - uy * vx, ux * vx + uy * vy))
-        theta.append(0.0)
-        if any(abs(t) > math.pi - 1e-6 for t in theta):
+        tl = [0.0]
+        legs = []
+        px, py = verts[0]
+        qx, qy = verts[1]
+        ux, uy = qx - px, qy - py
+        legs.append(hypot(ux, uy))
+        reverses = False
+        for i in range(2, n):
+            rx, ry = verts[i]
+            vx, vy = rx - qx, ry - qy
+            th = atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+            if abs(th) > limit:
+                reverses = True
+                break
+            theta.append(th)
+            tl.append(radius * tan(0.5 * abs(th)))
+            legs.append(hypot(vx, vy))
+            qx, qy, ux, uy = rx, ry, vx, vy
+        if reverses:
             return None, "a corner reverses the direction"
-        tl = [radius * tan(0.5 * abs(t)) for t in theta]
+        theta.append(0.0)
+        tl.append(0.0)
         bad = None
         for j in range(n - 1):
-            a, b = verts[j], verts[j + 1]
-            if tl[j] + tl[j + 1] > hypot(b[0] - a[0], b[1] - a[1]) * (1.0 + 1e-12) + 1e-9:
+            if tl[j] + tl[j + 1] > legs[j] * (1.0 + 1e-12) + 1e-9:
                 bad = j
                 break
         if bad is None:
-            return _assemble(_arc(c, radius, phi0, sw), radius * abs(sw), verts, radius), ""
+            arc_len = radius * abs(sw)
+            turned = 0.0
+            for th in theta:
+                turned += abs(th)
+            est = arc_len + sum(legs) - 2.0 * sum(tl) + radius * turned
+            # float error of the assembled sum: far below a micrometre per segment
+            slack = 1e-6 * (2 * n + 1) + 1e-12 * est
+            return Rounded((_arc(c, radius, phi0, sw), arc_len, verts, radius), est, slack), ""
         nxt, why = next_waypoints(pts, verts, theta, bad)
         if nxt is None:
             return None, why
         pts = nxt
     return None, "rounding did not settle"
+
+
+def round_fast(
+    start: Point,
+    heading: float,
+    polyline: Sequence[Point],
+    radius: float,
+    direction: float,
+) -> tuple[FlyablePath | None, str]:
+    """:func:`uavfleet.planning.flyable.round_polyline`'s answer (the same path, floats and
+    reason), computed with less Python (module doc)."""
+    r, why = settle(start, heading, polyline, radius, direction)
+    return (None if r is None else r.path()), why
 
 
 TOO_CLOSE = "corners too close for the turn radius"

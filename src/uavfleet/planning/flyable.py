@@ -95,7 +95,13 @@ from uavfleet.planning._common import (
     margin_keyword,
     polyline_length,
 )
-from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, next_waypoints, round_fast
+from uavfleet.planning._rounding import (
+    MAX_ROUNDING_STEPS,
+    Rounded,
+    distinct,
+    next_waypoints,
+    settle,
+)
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
@@ -256,6 +262,14 @@ def round_polyline(
     return None, "rounding did not settle"
 
 
+def _settled_reference(
+    start: Point, heading: float, polyline: Sequence[Point], radius: float, direction: float
+) -> tuple[Rounded | None, str]:
+    """:func:`round_polyline`'s answer as the planner takes it (an assembled rounding)."""
+    path, why = round_polyline(start, heading, polyline, radius, direction)
+    return (None if path is None else Rounded.of(path)), why
+
+
 def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:
     segs: list[Segment] = [arc0]
     cur = verts[0]
@@ -289,12 +303,13 @@ class FlyablePlanner:
     ``quick_screen``: answer the routes at the extra widths that are plainly free (free
     endpoints, a free straight line) without the polyline planners (the same routes);
     ``fast_rounding``: round the corners with :func:`~uavfleet.planning._rounding.
-    round_fast` (the same paths as :func:`round_polyline`, with less Python).
+    settle` (the same paths as :func:`round_polyline`, with less Python, each assembled
+    only when its length estimate cannot rule it out against the best so far).
     """
 
     verifier_type: type[ShapelyVerifier] = Verifier
     quick_screen: bool = True  # answer plainly free straight routes without the planners
-    fast_rounding: bool = True  # round corners with ``_rounding.round_fast`` (the same floats)
+    fast_rounding: bool = True  # round corners with ``_rounding.settle`` (the same floats)
 
     def __init__(
         self,
@@ -411,7 +426,7 @@ class FlyablePlanner:
                 FlyableStatus(lb_res.status.value),
                 reason=f"{which} inside the polygonal approximation of the margin",
             )
-        rounding = round_fast if self.fast_rounding else round_polyline
+        rounding = settle if self.fast_rounding else _settled_reference
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
@@ -434,7 +449,7 @@ class FlyablePlanner:
                 continue
             # widths often give the same route (the straight line, say): its candidates and
             # their checks are then the ones already made, so they are reused (same outcome)
-            rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            rounded: dict[tuple[tuple[Point, ...], float], tuple[Rounded | None, str]] = {}
             samples: list[tuple[np.ndarray, list[int]]] = []  # ``base`` densified, once
             verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
             for extra in self.extras:
@@ -446,13 +461,17 @@ class FlyablePlanner:
                     if hit is None:
                         cand, why = rounding(s1, h, poly, self.radius, direction)
                         if cand is not None and prefix:
-                            cand = path_from([*prefix, *cand.segments])
+                            cand = cand.with_prefix(prefix[0])
                         hit = rounded[(poly, direction)] = (cand, why)
-                    path, why = hit
-                    if path is None:
+                    cand, why = hit
+                    if cand is None:
                         failures.add(why)
                         continue
                     count += 1
+                    # a candidate surely not shorter than the best is not even assembled
+                    if best is not None and cand.surely_not_shorter(best.path.length):
+                        continue
+                    path = cand.path()
                     if best is not None and path.length >= best.path.length:
                         continue
                     blocked = verdicts.get(id(path), -1)

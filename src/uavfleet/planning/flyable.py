@@ -578,14 +578,18 @@ class FlyablePlanner:
         if i >= j:
             return None
         a, b = (float(pts[i, 0]), float(pts[i, 1])), (float(pts[j, 0]), float(pts[j, 1]))
-        r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found above
-        if not r.ok:
-            failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
-            return None
+        mid: tuple[Point, ...] = ()
+        # a plainly free line between the samples is the planner's answer (its ends)
+        if screen is None or not screen.clearly_free(a, b):
+            r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found
+            if not r.ok:
+                failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
+                return None
+            mid = r.path[1:-1]
         head = [*base[: seg[i] + 1], a]
         tail = [b, *base[seg[j] + 1 :]]
         out: list[Point] = []
-        for q in [*head, *r.path[1:-1], *tail]:
+        for q in [*head, *mid, *tail]:
             if not out or math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) > TINY:
                 out.append(q)
         return tuple(out)

@@ -460,18 +460,20 @@ def screen(
     g: Point,
     deadline: float,
     ends_free: bool = False,
+    line_blocked: bool = False,
 ) -> tuple[PlanStatus, tuple[Point, ...]] | None:
     """The answers every planner gives before searching (local frame): an endpoint not
     free (not asked with ``ends_free``: the caller has the map's index say so), the budget
-    already spent, a free straight line, or endpoints in different free regions; ``None``
-    when a search is needed."""
+    already spent, a free straight line (not asked with ``line_blocked``: the caller found
+    the line blocked), or endpoints in different free regions; ``None`` when a search is
+    needed."""
     if not ends_free and not blocker.point_free(s):
         return PlanStatus.INVALID_START, ()
     if not ends_free and not blocker.point_free(g):
         return PlanStatus.INVALID_GOAL, ()
     if time.perf_counter() >= deadline:
         return PlanStatus.TIMEOUT, ()
-    if s == g or blocker.segment_free(s, g):
+    if s == g or (not line_blocked and blocker.segment_free(s, g)):
         return PlanStatus.EXACT, (s, g)
     if regions.locate(s) != regions.locate(g):
         return PlanStatus.NO_PATH, ()

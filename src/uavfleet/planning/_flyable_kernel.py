@@ -321,6 +321,67 @@ def points_state(
     return out
 
 
+@njit(cache=True)
+def segment_deep(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    lim: float,
+    deep: float,
+    ex0: Arr,
+    ey0: Arr,
+    ex1: Arr,
+    ey1: Arr,
+    off: IntArr,
+    bb: Arr,
+) -> bool:
+    """Whether a point of the segment ``ab`` is found inside a polygon farther than
+    ``deep`` (m) from its boundary (:func:`point_state` 0): the midpoints of the pieces
+    between the segment's crossings with each nearby polygon's edges are tried. True is
+    certain (such a point exists); False only means none was found."""
+    x0 = min(ax, bx)
+    x1 = max(ax, bx)
+    y0 = min(ay, by)
+    y1 = max(ay, by)
+    dx = bx - ax
+    dy = by - ay
+    for k in range(len(off) - 1):
+        lo = off[k]
+        hi = off[k + 1]
+        if hi <= lo:
+            continue
+        if bb[k, 0] > x1 or bb[k, 2] < x0 or bb[k, 1] > y1 or bb[k, 3] < y0:
+            continue
+        ts = np.empty(hi - lo + 2)
+        m = 0
+        ts[m] = 0.0
+        m += 1
+        for e in range(lo, hi):
+            cx = ex0[e]
+            cy = ey0[e]
+            fx = ex1[e] - cx
+            fy = ey1[e] - cy
+            den = dx * fy - dy * fx
+            if den == 0.0:
+                continue
+            wx = cx - ax
+            wy = cy - ay
+            t = (wx * fy - wy * fx) / den
+            u = (wx * dy - wy * dx) / den
+            if 0.0 < t < 1.0 and 0.0 <= u <= 1.0:
+                ts[m] = t
+                m += 1
+        ts[m] = 1.0
+        m += 1
+        tt = np.sort(ts[:m])  # without crossings: the whole segment, its midpoint tried
+        for i in range(m - 1):
+            f = 0.5 * (tt[i] + tt[i + 1])
+            if point_state(ax + f * dx, ay + f * dy, lim, deep, ex0, ey0, ex1, ey1, off, bb) == 0:
+                return True
+    return False
+
+
 def edges_of(
     rings_per_polygon: list[list[Arr]],
 ) -> tuple[Arr, Arr, Arr, Arr, IntArr, Arr]:

@@ -218,6 +218,18 @@ class FreeScreen:
             return 1
         return int(_k.point_state(x, y, _k.SLIVER, self.deep, *self._edges))
 
+    def clearly_blocked(self, a: Point, b: Point) -> bool:
+        """Whether the segment ``ab`` (m) has a point clearly blocked (as :meth:`states`
+        0: deep inside a polygon, so inside the polygons the map's index and the
+        planner's blocker test): then the planner's straight-line test fails too. False
+        also when it cannot tell (or a point lies beyond the map's local range)."""
+        ox, oy = self.origin
+        ax, ay = float(a[0]) - ox, float(a[1]) - oy
+        bx, by = float(b[0]) - ox, float(b[1]) - oy
+        if self._empty or not max(abs(ax), abs(ay), abs(bx), abs(by)) <= self.limit:
+            return False
+        return bool(_k.segment_deep(ax, ay, bx, by, _k.SLIVER, self.deep, *self._edges))
+
     def clearly_free(self, a: Point, b: Point | None = None) -> bool:
         """Whether the point ``a`` (or the segment ``ab``) is clearly free; False also when
         a point lies beyond the map's local range (the planner then says why)."""

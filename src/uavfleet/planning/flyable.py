@@ -431,7 +431,7 @@ class FlyablePlanner:
         count = 0
         best: _Candidate | None = None
         for run_out in (0.0, *RUN_OUTS):
-            prefix: list[Segment] = []
+            prefix: list[Line] = []
             s1 = s
             if run_out > 0.0:
                 s1 = (
@@ -518,8 +518,14 @@ class FlyablePlanner:
             m = self._base.obstacle_map
             local = (m.to_local(s, "start"), m.to_local(g, "goal"))
             return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
-        # endpoints the screen calls free are free for the planner's own test too
-        return self._base.plan(s, g, ends_free=screen.state(s) == 1 and screen.state(g) == 1)
+        # endpoints the screen calls free are free for the planner's own test too, and a
+        # line it finds blocked is blocked for the planner's
+        return self._base.plan(
+            s,
+            g,
+            ends_free=screen.state(s) == 1 and screen.state(g) == 1,
+            line_blocked=screen.clearly_blocked(s, g),
+        )
 
     def _polyline(
         self,
@@ -553,7 +559,9 @@ class FlyablePlanner:
         if point_free(s) and point_free(g):
             if screen is not None and screen.clearly_free(s, g):
                 return (s, g)
-            r = planner.plan(s, g, ends_free=screen is not None)
+            # a line the screen finds blocked is not tested again by the planner
+            blocked = screen is not None and screen.clearly_blocked(s, g)
+            r = planner.plan(s, g, ends_free=screen is not None, line_blocked=blocked)
             if r.ok:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
@@ -581,7 +589,9 @@ class FlyablePlanner:
         mid: tuple[Point, ...] = ()
         # a plainly free line between the samples is the planner's answer (its ends)
         if screen is None or not screen.clearly_free(a, b):
-            r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found
+            blocked = screen is not None and screen.clearly_blocked(a, b)
+            # the samples are free, as found above
+            r = planner.plan(a, b, ends_free=screen is not None, line_blocked=blocked)
             if not r.ok:
                 failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
                 return None

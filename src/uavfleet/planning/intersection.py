@@ -199,12 +199,20 @@ class IntersectionPlanner(EditableMap):
 
     # -- public queries -------------------------------------------------------------------
     def plan(
-        self, start: Point, goal: Point, budget_s: float | None = None, *, ends_free: bool = False
+        self,
+        start: Point,
+        goal: Point,
+        budget_s: float | None = None,
+        *,
+        ends_free: bool = False,
+        line_blocked: bool = False,
     ) -> PlanResult:
         """Shortest free path from ``start`` to ``goal`` (m); TIMEOUT once ``budget_s``
         (s) is spent. See :class:`~uavfleet.planning.base.PlanResult`. ``ends_free``: the
         caller found both endpoints free with ``obstacle_map.index`` (the same test on the
-        same eroded polygons), so they are not tested again."""
+        same eroded polygons), so they are not tested again; ``line_blocked``: the caller
+        found a point of the straight line inside those polygons, so the line is not
+        tested again."""
         t0 = time.perf_counter()
         m = self.obstacle_map
         s_w = as_point(start, "start")
@@ -220,7 +228,9 @@ class IntersectionPlanner(EditableMap):
             out = world_path(m, path, s_w, g_w)
             return PlanResult(status, out, length, n, time.perf_counter() - t0)
 
-        early = screen(self._corners.blocker, self._regions, s, g, deadline, ends_free)
+        early = screen(
+            self._corners.blocker, self._regions, s, g, deadline, ends_free, line_blocked
+        )
         if early is not None:
             return done(*early)
         try:

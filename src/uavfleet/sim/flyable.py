@@ -257,7 +257,53 @@ class FlyablePlans:
 
 def densify(path: FlyablePath, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Points of ``path`` (``(n, 2)``, m) and their arc lengths (``(n,)``, m): every line's
-    ends, and each arc as chords within ``CHORD_FRACTION * radius_m`` (at most 5 cm)."""
+    ends, and each arc as chords within ``CHORD_FRACTION * radius_m`` (at most 5 cm).
+
+    One pass of numpy over all the arcs' chord points: each arc's arc lengths as
+    ``np.linspace`` makes them (``i * (length / n)``, the last one ``length``), its angles
+    and points as :meth:`~uavfleet.planning.dubins.Arc.points_at` computes them, element by
+    element the same operations, so the same floats as :func:`densify_reference` (the
+    segment-by-segment reference, ``tests/test_sim_flyable_densify.py``)."""
+    err = min(0.05, max(1e-3, CHORD_FRACTION * radius_m))
+    segs = path.segments
+    off = path.offset_list()  # arc length at each segment's start: the sums in order
+    ss_l = [0.0]
+    pts_l = [path.start]
+    arcs: list[tuple[int, int, Arc, float]] = []  # (first row, points, arc, its start s)
+    for k, g in enumerate(segs):
+        if isinstance(g, Arc):
+            n = max(1, math.ceil(abs(g.sweep) / g.chord_angle(err)))
+            arcs.append((len(ss_l), n, g, off[k]))
+            ss_l.extend([0.0] * n)
+            pts_l.extend([(0.0, 0.0)] * n)
+        else:
+            ss_l.append(off[k] + g.length)
+            pts_l.append(g.end)
+    pts = np.array(pts_l, dtype=np.float64)
+    ss = np.array(ss_l, dtype=np.float64)
+    if not arcs:
+        return pts, ss
+    ns = np.array([n for _, n, _, _ in arcs])
+    per = np.array(
+        [(g.length / n, g.length, g.start_angle, g.direction, g.radius, *g.center, s0)
+         for _, n, g, s0 in arcs]
+    )  # fmt: skip
+    step, length, a0, d, rad, cx, cy, s0 = np.repeat(per, ns, axis=0).T
+    first = np.cumsum(ns) - ns  # each arc's first chord point, in the arcs' rows
+    idx = np.arange(1, len(step) + 1) - np.repeat(first, ns)
+    u = idx * step + 0.0  # ``np.linspace(0, L, n + 1)[1:]``: its formula, its last value L
+    ends = first + ns - 1
+    u[ends] = length[ends]
+    ang = a0 + d * np.clip(u, 0.0, length) / rad
+    rows = np.repeat(np.array([r for r, _, _, _ in arcs]), ns) + idx - 1
+    pts[rows, 0] = cx + rad * np.cos(ang)
+    pts[rows, 1] = cy + rad * np.sin(ang)
+    ss[rows] = s0 + u
+    return pts, ss
+
+
+def densify_reference(path: FlyablePath, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`densify` segment by segment (the reference its tests compare it with)."""
     err = min(0.05, max(1e-3, CHORD_FRACTION * radius_m))
     pts: list[np.ndarray] = [np.array([path.start], dtype=np.float64)]
     ss: list[np.ndarray] = [np.zeros(1)]

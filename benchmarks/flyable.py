@@ -529,11 +529,13 @@ def print_tracking(seeds: int = 8) -> None:
 
 class _ShapelyChecks(FlyablePlanner):
     """The planner before its quick paths: shapely segment checks, every route asked of
-    the polyline planners, the plain rounding (the reference the tests compare it with)."""
+    the polyline planners, the plain rounding, the candidates checked in order (the
+    reference the tests compare it with)."""
 
     verifier_type = ShapelyVerifier
     quick_screen = False
     fast_rounding = False
+    ordered_checks = False
 
 
 def record_plans(name: str) -> list[tuple[dict[str, Any], Point, float, Point]]:

@@ -1,6 +1,7 @@
 """The flyable planner's quick paths give the plans of the plain ones, bit for bit: the
 compiled segment checks against the shapely reference, and the free-line screen of the
-per-width polyline queries against asking the polyline planner every time, on random maps
+per-width polyline queries against asking the polyline planner every time, the candidates
+checked shortest first against checking them in order (the same pick), on random maps
 with random poses (run-outs and pop-up obstacles included). Also: the screen never calls
 free what the map's index or the polyline planner would not."""
 
@@ -20,11 +21,12 @@ from uavfleet.planning.random_maps import map_side, random_obstacles, random_poi
 
 class _Reference(FlyablePlanner):
     """The planner as it was: shapely checks, every polyline query asked, the plain
-    rounding."""
+    rounding, the candidates checked in order."""
 
     verifier_type = ShapelyVerifier
     quick_screen = False
     fast_rounding = False
+    ordered_checks = False
 
 
 def _same(a: FlyableResult, b: FlyableResult) -> None:

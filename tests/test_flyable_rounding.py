@@ -26,11 +26,12 @@ coord = st.floats(-200.0, 200.0, allow_nan=False)
 
 class _Reference(FlyablePlanner):
     """The planner without its quick pieces: shapely checks, every polyline query asked
-    (endpoints tested again), the plain rounding."""
+    (endpoints tested again), the plain rounding, the candidates checked in order."""
 
     verifier_type = ShapelyVerifier
     quick_screen = False
     fast_rounding = False
+    ordered_checks = False
 
 
 def _same(a, b) -> None:

@@ -310,6 +310,7 @@ class FlyablePlanner:
     verifier_type: type[ShapelyVerifier] = Verifier
     quick_screen: bool = True  # answer plainly free straight routes without the planners
     fast_rounding: bool = True  # round corners with ``_rounding.settle`` (the same floats)
+    ordered_checks: bool = True  # exhaustive: check the candidates shortest first (same pick)
 
     def __init__(
         self,
@@ -427,6 +428,7 @@ class FlyablePlanner:
                 reason=f"{which} inside the polygonal approximation of the margin",
             )
         rounding = settle if self.fast_rounding else _settled_reference
+        ordered = self.ordered_checks and self.exhaustive
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
@@ -452,6 +454,7 @@ class FlyablePlanner:
             rounded: dict[tuple[tuple[Point, ...], float], tuple[Rounded | None, str]] = {}
             samples: list[tuple[np.ndarray, list[int]]] = []  # ``base`` densified, once
             verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
+            pending: list[tuple[Rounded, float, float]] = []  # with ``ordered``, in order
             for extra in self.extras:
                 poly = self._polyline(extra, s1, g, base, failures, samples)
                 if poly is None:
@@ -468,6 +471,9 @@ class FlyablePlanner:
                         failures.add(why)
                         continue
                     count += 1
+                    if ordered:
+                        pending.append((cand, extra, direction))
+                        continue
                     # a candidate surely not shorter than the best is not even assembled
                     if best is not None and cand.surely_not_shorter(best.path.length):
                         continue
@@ -488,6 +494,8 @@ class FlyablePlanner:
                     best = _Candidate(path, name)
                 if best is not None and not self.exhaustive:
                     break
+            if ordered:
+                best = self._shortest_clear(pending, run_out, failures)
             if best is not None:
                 break
         if best is None:
@@ -506,6 +514,47 @@ class FlyablePlanner:
             variant=best.variant,
             candidates=count,
         )
+
+    def _shortest_clear(
+        self,
+        pending: list[tuple[Rounded, float, float]],
+        run_out: float,
+        failures: _Failures,
+    ) -> _Candidate | None:
+        """The candidate the exhaustive loop keeps (the first, in ``pending``'s order, of
+        the shortest that verify), checking them from the shortest estimate up: a
+        candidate whose length cannot beat the best so far is neither assembled nor
+        checked, so fewer are than in order; failures are noted as that loop notes them
+        (every candidate is checked when none verifies)."""
+        v = self._verifier
+        order = sorted(
+            range(len(pending)), key=lambda i: pending[i][0].estimate - pending[i][0].slack
+        )
+        best: _Candidate | None = None
+        best_at = -1
+        verdicts: dict[int, int | None] = {}
+        for i in order:
+            cand, extra, direction = pending[i]
+            if best is not None and cand.estimate - cand.slack > best.path.length:
+                break  # this one and every one after it is longer than the best
+            path = cand.path()
+            if best is not None and (
+                path.length > best.path.length or (path.length == best.path.length and i > best_at)
+            ):
+                continue
+            blocked = verdicts.get(id(path), -1)
+            if blocked == -1:
+                blocked = verdicts[id(path)] = v.first_blocked(path)
+            if blocked is not None:
+                kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
+                failures.add(f"an {kind} cuts the margin")
+                continue
+            side = "left" if direction > 0 else "right"
+            name = f"extra {extra:g}R, start turn {side}"
+            if run_out > 0.0:
+                name += f", run-out {run_out:g}R"
+            best, best_at = _Candidate(path, name), i
+        return best
 
     def _base_plan(self, s: Point, g: Point) -> PlanResult:
         """The polyline planner's answer at the margin, without asking it where the

@@ -95,3 +95,24 @@ def test_plain_and_degenerate_lines() -> None:
     assert not screen.clearly_blocked((-1.0 - 1e-12, -5.0), (-1.0 - 1e-12, 15.0))  # grazing
     empty = FreeScreen([], (0.0, 0.0), 1e6)
     assert not empty.clearly_blocked((0.0, 0.0), (1.0, math.pi))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 100_000), grow=st.sampled_from([0.0, 1.0, 10.0]))
+def test_route_is_the_three_tests_in_one_call(seed: int, grow: float) -> None:
+    """``FreeScreen.route``: the states of both ends and what the line is, as the
+    separate tests say, beyond the map's local range and on an empty map too."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 15))
+    obs = random_obstacles(n, rng)
+    side = map_side(n)
+    m = IntersectionPlanner(obs, margin_m=2.0 + grow).obstacle_map
+    screens = [
+        FreeScreen(m.local_polygons, m.origin, m.local_limit_m, m.tol),
+        FreeScreen(m.local_polygons, m.origin, 0.5 * side, m.tol),  # some ends out of range
+        FreeScreen([], m.origin, 0.5 * side),
+    ]
+    for screen in screens:
+        for a, b in _lines(m, rng, side, 60):
+            line = 1 if screen.clearly_free(a, b) else 0 if screen.clearly_blocked(a, b) else -1
+            assert screen.route(a, b) == (screen.state(a), screen.state(b), line)

@@ -382,6 +382,34 @@ def segment_deep(
     return False
 
 
+@njit(cache=True)
+def route_states(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    lim: float,
+    deep: float,
+    ex0: Arr,
+    ey0: Arr,
+    ex1: Arr,
+    ey1: Arr,
+    off: IntArr,
+    bb: Arr,
+) -> int:
+    """:func:`point_state` of ``a`` and of ``b`` and what the segment ``ab`` is (1: not
+    within ``lim`` of a polygon, as :func:`line_blocked` says; 0: :func:`segment_deep`;
+    -1: neither) in one call, packed as ``9 * (sa + 1) + 3 * (sb + 1) + (line + 1)``."""
+    sa = point_state(ax, ay, lim, deep, ex0, ey0, ex1, ey1, off, bb)
+    sb = point_state(bx, by, lim, deep, ex0, ey0, ex1, ey1, off, bb)
+    line = -1
+    if not line_blocked(ax, ay, bx, by, lim, ex0, ey0, ex1, ey1, off, bb):
+        line = 1
+    elif segment_deep(ax, ay, bx, by, lim, deep, ex0, ey0, ex1, ey1, off, bb):
+        line = 0
+    return 9 * (sa + 1) + 3 * (sb + 1) + (line + 1)
+
+
 def edges_of(
     rings_per_polygon: list[list[Arr]],
 ) -> tuple[Arr, Arr, Arr, Arr, IntArr, Arr]:

@@ -218,6 +218,23 @@ class FreeScreen:
             return 1
         return int(_k.point_state(x, y, _k.SLIVER, self.deep, *self._edges))
 
+    def route(self, a: Point, b: Point) -> tuple[int, int, int]:
+        """``(state(a), state(b), line)`` in one compiled call, ``line`` 1 when
+        :meth:`clearly_free` ``(a, b)``, 0 when :meth:`clearly_blocked`, -1 otherwise."""
+        ox, oy = self.origin
+        ax, ay = float(a[0]) - ox, float(a[1]) - oy
+        bx, by = float(b[0]) - ox, float(b[1]) - oy
+        lim = self.limit
+        in_a = max(abs(ax), abs(ay)) <= lim
+        in_b = max(abs(bx), abs(by)) <= lim
+        if self._empty:
+            return (1 if in_a else -1), (1 if in_b else -1), (1 if in_a and in_b else -1)
+        code = _k.route_states(ax, ay, bx, by, _k.SLIVER, self.deep, *self._edges)
+        sa, sb, line = code // 9 - 1, (code // 3) % 3 - 1, code % 3 - 1
+        if not (in_a and in_b):
+            line = -1
+        return (sa if in_a else -1), (sb if in_b else -1), line
+
     def clearly_blocked(self, a: Point, b: Point) -> bool:
         """Whether the segment ``ab`` (m) has a point clearly blocked (as :meth:`states`
         0: deep inside a polygon, so inside the polygons the map's index and the

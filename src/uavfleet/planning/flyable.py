@@ -562,18 +562,15 @@ class FlyablePlanner:
         in its local frame), nor testing endpoints the screen calls free."""
         if not self.quick_screen:
             return self._base.plan(s, g)
-        screen = self._screen(0.0)
-        if screen.clearly_free(s, g):
+        state_s, state_g, line = self._screen(0.0).route(s, g)
+        if line == 1:
             m = self._base.obstacle_map
             local = (m.to_local(s, "start"), m.to_local(g, "goal"))
             return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
         # endpoints the screen calls free are free for the planner's own test too, and a
         # line it finds blocked is blocked for the planner's
         return self._base.plan(
-            s,
-            g,
-            ends_free=screen.state(s) == 1 and screen.state(g) == 1,
-            line_blocked=screen.clearly_blocked(s, g),
+            s, g, ends_free=state_s == 1 and state_g == 1, line_blocked=line == 0
         )
 
     def _polyline(
@@ -599,18 +596,17 @@ class FlyablePlanner:
         # endpoints, and a free straight line, which the planner returns as it is
         screen = self._screen(extra) if self.quick_screen else None
 
-        def point_free(p: Point) -> bool:
-            if screen is None:
-                return index.is_free(p)
-            state = screen.state(p)
+        # the screen's states of both endpoints and of the line, in one call
+        state_s, state_g, line = screen.route(s, g) if screen is not None else (-1, -1, -1)
+
+        def point_free(p: Point, state: int) -> bool:
             return index.is_free(p) if state < 0 else state == 1
 
-        if point_free(s) and point_free(g):
-            if screen is not None and screen.clearly_free(s, g):
+        if point_free(s, state_s) and point_free(g, state_g):
+            if line == 1:
                 return (s, g)
             # a line the screen finds blocked is not tested again by the planner
-            blocked = screen is not None and screen.clearly_blocked(s, g)
-            r = planner.plan(s, g, ends_free=screen is not None, line_blocked=blocked)
+            r = planner.plan(s, g, ends_free=screen is not None, line_blocked=line == 0)
             if r.ok:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")

@@ -95,7 +95,13 @@ from uavfleet.planning._common import (
     margin_keyword,
     polyline_length,
 )
-from uavfleet.planning._rounding import MAX_ROUNDING_STEPS, distinct, next_waypoints, round_fast
+from uavfleet.planning._rounding import (
+    MAX_ROUNDING_STEPS,
+    Rounded,
+    distinct,
+    next_waypoints,
+    settle,
+)
 from uavfleet.planning._verify import FreeScreen, ShapelyVerifier, Verifier
 from uavfleet.planning.base import PlanResult, PlanStatus
 from uavfleet.planning.dubins import (
@@ -256,6 +262,14 @@ def round_polyline(
     return None, "rounding did not settle"
 
 
+def _settled_reference(
+    start: Point, heading: float, polyline: Sequence[Point], radius: float, direction: float
+) -> tuple[Rounded | None, str]:
+    """:func:`round_polyline`'s answer as the planner takes it (an assembled rounding)."""
+    path, why = round_polyline(start, heading, polyline, radius, direction)
+    return (None if path is None else Rounded.of(path)), why
+
+
 def _assemble(start: Point, arc0: Arc, verts: list[Point], radius: float) -> FlyablePath:
     segs: list[Segment] = [arc0]
     cur = verts[0]
@@ -289,12 +303,14 @@ class FlyablePlanner:
     ``quick_screen``: answer the routes at the extra widths that are plainly free (free
     endpoints, a free straight line) without the polyline planners (the same routes);
     ``fast_rounding``: round the corners with :func:`~uavfleet.planning._rounding.
-    round_fast` (the same paths as :func:`round_polyline`, with less Python).
+    settle` (the same paths as :func:`round_polyline`, with less Python, each assembled
+    only when its length estimate cannot rule it out against the best so far).
     """
 
     verifier_type: type[ShapelyVerifier] = Verifier
     quick_screen: bool = True  # answer plainly free straight routes without the planners
-    fast_rounding: bool = True  # round corners with ``_rounding.round_fast`` (the same floats)
+    fast_rounding: bool = True  # round corners with ``_rounding.settle`` (the same floats)
+    ordered_checks: bool = True  # exhaustive: check the candidates shortest first (same pick)
 
     def __init__(
         self,
@@ -418,12 +434,13 @@ class FlyablePlanner:
                 FlyableStatus(lb_res.status.value),
                 reason=f"{which} inside the polygonal approximation of the margin",
             )
-        rounding = round_fast if self.fast_rounding else round_polyline
+        rounding = settle if self.fast_rounding else _settled_reference
+        ordered = self.ordered_checks and self.exhaustive
         failures = _Failures()
         count = 0
         best: _Candidate | None = None
         for run_out in (0.0, *RUN_OUTS):
-            prefix: list[Segment] = []
+            prefix: list[Line] = []
             s1 = s
             if run_out > 0.0:
                 s1 = (
@@ -441,9 +458,10 @@ class FlyablePlanner:
                 continue
             # widths often give the same route (the straight line, say): its candidates and
             # their checks are then the ones already made, so they are reused (same outcome)
-            rounded: dict[tuple[tuple[Point, ...], float], tuple[FlyablePath | None, str]] = {}
+            rounded: dict[tuple[tuple[Point, ...], float], tuple[Rounded | None, str]] = {}
             samples: list[tuple[np.ndarray, list[int]]] = []  # ``base`` densified, once
             verdicts: dict[int, int | None] = {}  # id of a path kept in ``rounded``
+            pending: list[tuple[Rounded, float, float]] = []  # with ``ordered``, in order
             for extra in self.extras:
                 poly = self._polyline(extra, s1, g, base, failures, samples)
                 if poly is None:
@@ -453,13 +471,20 @@ class FlyablePlanner:
                     if hit is None:
                         cand, why = rounding(s1, h, poly, self.radius, direction)
                         if cand is not None and prefix:
-                            cand = path_from([*prefix, *cand.segments])
+                            cand = cand.with_prefix(prefix[0])
                         hit = rounded[(poly, direction)] = (cand, why)
-                    path, why = hit
-                    if path is None:
+                    cand, why = hit
+                    if cand is None:
                         failures.add(why)
                         continue
                     count += 1
+                    if ordered:
+                        pending.append((cand, extra, direction))
+                        continue
+                    # a candidate surely not shorter than the best is not even assembled
+                    if best is not None and cand.surely_not_shorter(best.path.length):
+                        continue
+                    path = cand.path()
                     if best is not None and path.length >= best.path.length:
                         continue
                     blocked = verdicts.get(id(path), -1)
@@ -476,6 +501,8 @@ class FlyablePlanner:
                     best = _Candidate(path, name)
                 if best is not None and not self.exhaustive:
                     break
+            if ordered:
+                best = self._shortest_clear(pending, run_out, failures)
             if best is not None:
                 break
         if best is None:
@@ -495,19 +522,63 @@ class FlyablePlanner:
             candidates=count,
         )
 
+    def _shortest_clear(
+        self,
+        pending: list[tuple[Rounded, float, float]],
+        run_out: float,
+        failures: _Failures,
+    ) -> _Candidate | None:
+        """The candidate the exhaustive loop keeps (the first, in ``pending``'s order, of
+        the shortest that verify), checking them from the shortest estimate up: a
+        candidate whose length cannot beat the best so far is neither assembled nor
+        checked, so fewer are than in order; failures are noted as that loop notes them
+        (every candidate is checked when none verifies)."""
+        v = self._verifier
+        order = sorted(
+            range(len(pending)), key=lambda i: pending[i][0].estimate - pending[i][0].slack
+        )
+        best: _Candidate | None = None
+        best_at = -1
+        verdicts: dict[int, int | None] = {}
+        for i in order:
+            cand, extra, direction = pending[i]
+            if best is not None and cand.estimate - cand.slack > best.path.length:
+                break  # this one and every one after it is longer than the best
+            path = cand.path()
+            if best is not None and (
+                path.length > best.path.length or (path.length == best.path.length and i > best_at)
+            ):
+                continue
+            blocked = verdicts.get(id(path), -1)
+            if blocked == -1:
+                blocked = verdicts[id(path)] = v.first_blocked(path)
+            if blocked is not None:
+                kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
+                failures.add(f"an {kind} cuts the margin")
+                continue
+            side = "left" if direction > 0 else "right"
+            name = f"extra {extra:g}R, start turn {side}"
+            if run_out > 0.0:
+                name += f", run-out {run_out:g}R"
+            best, best_at = _Candidate(path, name), i
+        return best
+
     def _base_plan(self, s: Point, g: Point) -> PlanResult:
         """The polyline planner's answer at the margin, without asking it where the
         straight line is plainly free (what it returns then: the line, its length taken
         in its local frame), nor testing endpoints the screen calls free."""
         if not self.quick_screen:
             return self._base.plan(s, g)
-        screen = self._screen(0.0)
-        if screen.clearly_free(s, g):
+        state_s, state_g, line = self._screen(0.0).route(s, g)
+        if line == 1:
             m = self._base.obstacle_map
             local = (m.to_local(s, "start"), m.to_local(g, "goal"))
             return PlanResult(PlanStatus.EXACT, (s, g), polyline_length(local))
-        # endpoints the screen calls free are free for the planner's own test too
-        return self._base.plan(s, g, ends_free=screen.state(s) == 1 and screen.state(g) == 1)
+        # endpoints the screen calls free are free for the planner's own test too, and a
+        # line it finds blocked is blocked for the planner's
+        return self._base.plan(
+            s, g, ends_free=state_s == 1 and state_g == 1, line_blocked=line == 0
+        )
 
     def _polyline(
         self,
@@ -532,16 +603,17 @@ class FlyablePlanner:
         # endpoints, and a free straight line, which the planner returns as it is
         screen = self._screen(extra) if self.quick_screen else None
 
-        def point_free(p: Point) -> bool:
-            if screen is None:
-                return index.is_free(p)
-            state = screen.state(p)
+        # the screen's states of both endpoints and of the line, in one call
+        state_s, state_g, line = screen.route(s, g) if screen is not None else (-1, -1, -1)
+
+        def point_free(p: Point, state: int) -> bool:
             return index.is_free(p) if state < 0 else state == 1
 
-        if point_free(s) and point_free(g):
-            if screen is not None and screen.clearly_free(s, g):
+        if point_free(s, state_s) and point_free(g, state_g):
+            if line == 1:
                 return (s, g)
-            r = planner.plan(s, g, ends_free=screen is not None)
+            # a line the screen finds blocked is not tested again by the planner
+            r = planner.plan(s, g, ends_free=screen is not None, line_blocked=line == 0)
             if r.ok:
                 return r.path
             failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
@@ -566,14 +638,20 @@ class FlyablePlanner:
         if i >= j:
             return None
         a, b = (float(pts[i, 0]), float(pts[i, 1])), (float(pts[j, 0]), float(pts[j, 1]))
-        r = planner.plan(a, b, ends_free=screen is not None)  # free samples, as found above
-        if not r.ok:
-            failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
-            return None
+        mid: tuple[Point, ...] = ()
+        # a plainly free line between the samples is the planner's answer (its ends)
+        if screen is None or not screen.clearly_free(a, b):
+            blocked = screen is not None and screen.clearly_blocked(a, b)
+            # the samples are free, as found above
+            r = planner.plan(a, b, ends_free=screen is not None, line_blocked=blocked)
+            if not r.ok:
+                failures.add(f"no polyline at extra {extra:g}R ({r.status.value})")
+                return None
+            mid = r.path[1:-1]
         head = [*base[: seg[i] + 1], a]
         tail = [b, *base[seg[j] + 1 :]]
         out: list[Point] = []
-        for q in [*head, *r.path[1:-1], *tail]:
+        for q in [*head, *mid, *tail]:
             if not out or math.hypot(q[0] - out[-1][0], q[1] - out[-1][1]) > TINY:
                 out.append(q)
         return tuple(out)

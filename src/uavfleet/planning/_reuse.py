@@ -12,11 +12,21 @@ instead of deriving them again: the same numbers, element by element.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from uavfleet.geometry import ObstacleMap
+from uavfleet.planning._endpoints import local_endpoints
+from uavfleet.world import Point
+
+Destinations = tuple[
+    list[Point], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.int64]
+]
+"""A pair query's destinations in the local frame, as an ``(n, 2)`` array (m), whether
+each is free and its free region."""
 
 
 class LastPoints:
@@ -55,3 +65,26 @@ class LastPoints:
         self._at = {id(p): k for k, p in enumerate(pts)}
         self._key = key
         self.value = value
+
+
+def kept_destinations(
+    memo: LastPoints,
+    key: Hashable,
+    om: ObstacleMap,
+    destinations: Sequence[Point],
+    check: Callable[[list[Point], npt.NDArray[np.float64]], tuple[Any, Any]],
+) -> Destinations:
+    """The destinations of a pair query in ``om``'s local frame (:func:`local_endpoints`,
+    its errors naming the bad one), as an array, and ``check``'s answer for them (free,
+    region); the entries of the list kept in ``memo`` when every destination is one of
+    its points and ``key`` (the map as the answers were found on) is the same."""
+    idx = memo.find(destinations, key)
+    if idx is not None:
+        last, xy, ok, reg = memo.value
+        return ([last[k] for k in idx.tolist()], xy[idx].reshape(-1, 2), ok[idx], reg[idx])
+    _, ds = local_endpoints(om, (), destinations)
+    dxy = np.asarray(ds, dtype=float)
+    d_ok, d_reg = check(ds, dxy)
+    found = (ds, dxy, d_ok, d_reg)
+    memo.keep(destinations, key, found)
+    return found

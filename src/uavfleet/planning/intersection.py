@@ -95,7 +95,7 @@ from uavfleet.planning._common import (
     world_path,
 )
 from uavfleet.planning._corners import Corners
-from uavfleet.planning._reuse import LastPoints
+from uavfleet.planning._reuse import Destinations, LastPoints, kept_destinations
 from uavfleet.planning._trees import CompletedGraph
 from uavfleet.planning.base import PLANNERS, PlanResult, PlanStatus
 from uavfleet.world import Point
@@ -408,26 +408,12 @@ class IntersectionPlanner(EditableMap):
             np.fromiter((b for _, b in got), dtype=np.int64, count=len(got)),
         )
 
-    def _destinations(
-        self, destinations: Sequence[Point]
-    ) -> tuple[list[Point], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
-        """The destinations of a pair query in the local frame (:func:`local_endpoints`),
-        as an array, whether each is free and its region (:meth:`_checked_points`); the
-        last query's entries when each is one of its points on the same (synced) map."""
-        m = self.obstacle_map
-        key = (self._version, m.origin)
+    def _destinations(self, destinations: Sequence[Point]) -> Destinations:
+        """:func:`~uavfleet.planning._reuse.kept_destinations` on the synced map, checked
+        by :meth:`_checked_points`."""
         memo = self.__dict__.setdefault("_dest_memo", LastPoints())  # the last query's
-        idx = memo.find(destinations, key)
-        if idx is not None:
-            last, xy, ok, reg = memo.value
-            found = ([last[k] for k in idx.tolist()], xy[idx].reshape(-1, 2), ok[idx], reg[idx])
-        else:
-            _, ds = local_endpoints(m, (), destinations)
-            dxy = np.asarray(ds, dtype=float)
-            d_ok, d_reg = self._checked_points(ds, dxy)
-            found = (ds, dxy, d_ok, d_reg)
-            memo.keep(destinations, key, found)
-        return found
+        key = (self._version, self.obstacle_map.origin)
+        return kept_destinations(memo, key, self.obstacle_map, destinations, self._checked_points)
 
     def pair_lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]

@@ -165,21 +165,33 @@ def _fixed_wings(seed: int, windy: bool) -> Scenario:
 def test_batched_tracker_flies_like_the_per_uav_one(
     seed: int, windy: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The same run with the fleet's tracker batch as with one Python tracker call per UAV
+    and tick; with the batch, the Python tracker only runs for a follower started in the
+    tick (after a replan, a new holding circle or another lap): every first command of a
+    tick came from the batch."""
     s = _fixed_wings(seed, windy)
     hits = Counter[bool]()
     cmd = FirstCommands.command
+    python = Counter[bool]()
+    one = ArcFollower.command
 
     def counted(self: FirstCommands, f: Any, *a: Any) -> Any:
         hits[f in self] += 1
         return cmd(self, f, *a)
 
+    def counted_one(self: ArcFollower, *a: Any) -> Any:
+        python[flight.Flight.batch_tracker] += 1
+        return one(self, *a)
+
     monkeypatch.setattr(FirstCommands, "command", counted)
+    monkeypatch.setattr(ArcFollower, "command", counted_one)
     got = api.simulate(s, seed=seed)
-    assert hits[True] > 1000 and hits[False] == 0  # the batch answered every first command
+    assert hits[False] == 0  # a replan's test of the first command read the batch too
     monkeypatch.setattr(flight.Flight, "batch_tracker", False)
     want = api.simulate(s, seed=seed)
     assert got.fingerprint() == want.fingerprint()
     assert got.summary["tasks_completed"] == want.summary["tasks_completed"]
+    assert python[False] > 1000 and python[True] < python[False] / 20
 
 
 def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:

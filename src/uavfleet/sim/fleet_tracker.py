@@ -51,6 +51,23 @@ class FirstCommands:
         new._fill(followers, specs, states, dt_s, horizon_s)
         return new
 
+    @classmethod
+    def known(
+        cls,
+        followers: Sequence[ArcFollower],
+        specs: Sequence[UAVSpec],
+        states: Sequence[UAVState],
+        got: Sequence[tuple[ArcFollower, Command, float]],
+    ) -> FirstCommands:
+        """The record of ``got``, :func:`command_many`'s answers for those followers,
+        specs and states (computed by the caller)."""
+        new = object.__new__(cls)
+        new._got = {
+            id(f): (f, sp, st, r)
+            for f, sp, st, r in zip(followers, specs, states, got, strict=True)
+        }
+        return new
+
     def _fill(
         self,
         fs: Sequence[ArcFollower],

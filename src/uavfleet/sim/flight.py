@@ -25,26 +25,29 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
+from uavfleet.avoidance.base import Avoider, Crowd, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.dubins import FlyablePath
-from uavfleet.sim import _values, closeness
+from uavfleet.sim import closeness
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
-from uavfleet.sim.fleet_tracker import FirstCommands
+from uavfleet.sim.fleet_tracker import FirstCommands, command_many
+from uavfleet.sim.fleet_view import FleetView
 from uavfleet.sim.flyable import ArcFollower, tracking_allowance_m, watch_m
 from uavfleet.sim.knowledge import Detection, Knowledge
 from uavfleet.sim.nearby import Nearby
 from uavfleet.sim.safety import SafetyMonitor
-from uavfleet.sim.state import UAVRecord, alive_records, dist
+from uavfleet.sim.state import UAVRecord, alive_records
 from uavfleet.sim.tasking import Tasking, start_loiter
 from uavfleet.sim.trace import TraceEvent
 from uavfleet.sim.vehicles import apply_orders
 from uavfleet.world import Command, Scenario, UAVSpec, UAVState
 
 XY = tuple[float, float]
+_Row = tuple[ArcFollower, tuple[ArcFollower, Command, float], float, bool]
+"""A UAV's row of the tick's tracker batch (see :meth:`Flight._track_all`)."""
 
 
-class Flight:
+class Flight(FleetView):
     """The tick of one run (see the module doc). ``events`` is the run's event log (this
     piece appends the tick's safety events to it); ``on_detection`` is called with each
     detection, in order, while the tick senses."""
@@ -79,19 +82,15 @@ class Flight:
         self.events = events
         self._on_detection = on_detection
         self.nearby = Nearby(scenario, geometry, safety, knowledge)
-        # this tick's fleet (set by tick; read by the closeness test and the situations):
-        # its states, and as the avoider sees it (built on first use, see ``_seen``)
-        self._fleet: list[UAVState] = []
-        self._seen_list: list[Neighbour] | None = None
-        self._xy: np.ndarray | None = None
-        self._seen_at: dict[str, int] = {}
-        self._heard: Callable[[int, str], tuple[Neighbour, ...]] | None = None
-        self._nb: list[tuple[Neighbour, ...] | None] = []  # per UAV, built on demand
-        self._close: dict[float, list[bool]] = {}  # this tick's "anyone closer than r", by r
+        self._view([], [], None)
         self._watch = watch_m(scenario, [u.spec for u in uavs.values()], disturbances)
         self._tracked = FirstCommands()  # this tick's tracker commands, computed together
         self._allowance: dict[int, tuple[UAVSpec, float, float]] = {}
         """Per spec (by identity: the spec, dt, its :func:`tracking_allowance_m`)."""
+        self._rows: list[_Row | None] = []  # this tick's rows of the tracker batch
+        self._unknown: dict[int, tuple[tuple[ObstacleView, ...], bool]] = {}
+        """Per tuple of nearby obstacles (by identity): it, and whether one is unknown to
+        the planner (the tuples of static obstacles come back from tick to tick)."""
 
     def update_beliefs(self) -> None:
         """Each live UAV's navigation solution from its true state (navigation noise on)."""
@@ -123,13 +122,8 @@ class Flight:
         # every UAV as the others see it, built on first use in the tick; with position
         # reports lost or late (comms), each UAV has its own view of the others (``heard``)
         heard = None if d.positions is None else d.neighbours(t, states)
-        self._heard = heard
         near_all = self.nearby.near(alive, states, views)
-        self._fleet = [states[u.id] for u in alive]
-        self._seen_list, self._xy = None, None
-        self._seen_at = {u.id: i for i, u in enumerate(alive)}
-        self._nb = [None] * len(alive)
-        self._close = {}
+        self._view(ids, [states[uid] for uid in ids], heard)
         self._tracked = (
             self._track_all(alive, states, dt) if self.batch_tracker else FirstCommands()
         )
@@ -172,51 +166,57 @@ class Flight:
         """Each UAV's order of the tick (a command, or None where the avoider decides its
         situation, listed with its index). With the fleet's tracker batch, a UAV on its
         plan or holding circle that needs no replan and no new circle (the common tick) is
-        decided here, in :meth:`_fly_arcs`' and :meth:`_fly_hold`'s order of tests and with
-        their values; the others (and every UAV without the batch: the reference) by one
-        call of those methods or :meth:`_fly_vertices`."""
+        decided here from its row of the batch (``_rows``), in :meth:`_fly_arcs`' and
+        :meth:`_fly_hold`'s order of tests and with their values; the others (and every
+        UAV without the batch: the reference) by :meth:`_order` (one call of those
+        methods or :meth:`_fly_vertices`)."""
         targets: list[XY | None] = []
         cmds: list[Command | None] = []
         sits: list[Situation] = []
         own: list[int] = []
-        fleet, tracked, watch = self._fleet, self._tracked, self._watch
+        fleet, watch = self._fleet, self._watch
         horizon = max(self.scenario.avoidance.horizon_s, 2.0)
-        allowance, batch = self._allowance, self.batch_tracker
+        rows = self._rows if self.batch_tracker else [None] * len(alive)
         quick = self._heard is None and len(fleet) > closeness.LOOP_UP_TO
         crowded: list[bool] | None = None
+        unknown = self._unknown
+        if len(unknown) > 4096:  # tuples of ticks gone
+            unknown.clear()
+        situation = self._situation_of(dt)
         for i, u in enumerate(alive):
             s = fleet[i]
             near = near_all[i]
             order: Command | Situation
             target: XY | None
-            arcs = u.task is not None and isinstance(u.follower, ArcFollower)
-            f = u.follower if arcs else u.hold
-            if not (arcs or u.task is None or u.follower is None) or f is None:
-                order, target = self._fly_vertices(u, s, near, dt)
-            elif not batch:
-                if arcs:
-                    order, target = self._fly_arcs(t, u, s, near, dt)
-                else:
-                    order, target = self._fly_hold(u, s, near, dt)
+            row = rows[i]
+            if row is not None:
+                f, (f1, nominal, off_m), limit, done = row
+                arcs = u.task is not None and isinstance(u.follower, ArcFollower)
+                if f is not (u.follower if arcs else u.hold):
+                    row = None  # (not met: the batch asked the follower this test finds)
+            if row is None:
+                order, target = self._order(t, dt, u, s, near)
             else:
-                assert isinstance(f, ArcFollower)
-                busy = any(not v.known for v in near)
+                # an obstacle the planner does not know near (by the tuple: the nearby
+                # obstacles' tuples are reused from tick to tick), else a UAV closer than
+                # the watch distance (the fleet's screen once per tick, see _crowded)
+                busy = False
+                if near:
+                    hit = unknown.get(id(near))
+                    if hit is None or hit[0] is not near:
+                        hit = unknown[id(near)] = (near, any(not v.known for v in near))
+                    busy = hit[1]
                 if busy:
                     pass
-                elif quick:  # the fleet's screen, read once per tick (see _crowded)
+                elif quick:
                     if crowded is None:
                         self._crowded(u, watch)
                         crowded = self._close[watch]
                     busy = crowded[i]
                 else:
                     busy = self._crowded(u, watch)
-                f1, nominal, off_m = tracked.command(f, u.spec, s, dt)
-                allow = allowance.get(id(u.spec))
-                if allow is None or allow[0] is not u.spec or allow[1] != dt:
-                    allow = (u.spec, dt, tracking_allowance_m(u.spec, dt))
-                    allowance[id(u.spec)] = allow
-                off = off_m > max(allow[2], _driver_allowance(u))
-                if (off and not busy) or f1.done:  # a replan, a new circle or another lap
+                off = off_m > limit
+                if (off and not busy) or done:  # a replan, a new circle or another lap
                     if arcs:
                         order, target = self._fly_arcs(t, u, s, near, dt)
                     else:
@@ -227,10 +227,7 @@ class Flight:
                     else:
                         u.hold = f1
                     target = f1.carrot(s.speed_mps, horizon)
-                    if busy or off:
-                        order = self._situation(u, s, target, near, dt, nominal=nominal)
-                    else:
-                        order = nominal
+                    order = situation(u, s, target, near, i, nominal) if busy or off else nominal
             targets.append(target)
             if isinstance(order, Situation):  # decided below, with the tick's others
                 cmds.append(None)
@@ -239,6 +236,26 @@ class Flight:
             else:
                 cmds.append(order)
         return targets, cmds, sits, own
+
+    def _order(
+        self,
+        t: float,
+        dt: float,
+        u: UAVRecord,
+        s: UAVState,
+        near: tuple[ObstacleView, ...],
+    ) -> tuple[Command | Situation, XY | None]:
+        """One UAV's order of the tick by the methods (:meth:`_fly_vertices`,
+        :meth:`_fly_arcs`, :meth:`_fly_hold`): a UAV on a polyline or loitering, every
+        UAV without the fleet's tracker batch (the reference), and a follower the batch
+        did not ask."""
+        arcs = u.task is not None and isinstance(u.follower, ArcFollower)
+        f = u.follower if arcs else u.hold
+        if not (arcs or u.task is None or u.follower is None) or f is None:
+            return self._fly_vertices(u, s, near, dt)
+        if arcs:
+            return self._fly_arcs(t, u, s, near, dt)
+        return self._fly_hold(u, s, near, dt)
 
     def _fly_vertices(
         self,
@@ -316,9 +333,12 @@ class Flight:
     ) -> FirstCommands:
         """The tracker's first command of the tick for every UAV that :meth:`_fly_arcs` or
         :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
-        follower, the spec and the state alone, so computing them first changes nothing."""
-        fs, specs, sts = [], [], []
-        for u in alive:
+        follower, the spec and the state alone, so computing them first changes nothing.
+        Also sets ``_rows``: per UAV of the tick, None, or the follower asked, the batch's
+        ``(follower, command, off_m)``, the tracking allowance (m) its off-track test reads
+        and whether the new follower reached its plan's end (what :meth:`_orders` reads)."""
+        fs, specs, sts, at = [], [], [], []
+        for i, u in enumerate(alive):
             if u.task is not None and isinstance(u.follower, ArcFollower):
                 f = u.follower
             elif (u.task is None or u.follower is None) and u.hold is not None:
@@ -328,7 +348,21 @@ class Flight:
             fs.append(f)
             specs.append(u.spec)
             sts.append(states[u.id])
-        return FirstCommands.of(fs, specs, sts, dt, max(self.scenario.avoidance.horizon_s, 2.0))
+            at.append(i)
+        horizon = max(self.scenario.avoidance.horizon_s, 2.0)
+        got = command_many(fs, specs, sts, dt, horizon) if fs else []
+        rows: list[_Row | None] = [None] * len(alive)
+        allowance = self._allowance
+        for i, f, sp, r in zip(at, fs, specs, got, strict=True):
+            allow = allowance.get(id(sp))
+            if allow is None or allow[0] is not sp or allow[1] != dt:
+                allow = (sp, dt, tracking_allowance_m(sp, dt))
+                allowance[id(sp)] = allow
+            limit = max(allow[2], _driver_allowance(alive[i]))
+            tr = r[0].tracker
+            rows[i] = (f, r, limit, tr.s >= tr.path.length - 1e-6)  # ArcTracker.done
+        self._rows = rows
+        return FirstCommands.known(fs, specs, sts, got)
 
     def _busy(self, u: UAVRecord, near: tuple[ObstacleView, ...]) -> bool:
         """Something a flyable plan does not account for is near: another UAV within
@@ -367,88 +401,6 @@ class Flight:
         if not near and not self._crowded(u, self.scenario.avoidance.influence_m):
             return loiter_command(u.spec, s, u.loiter_center)
         return self._situation(u, s, u.loiter_center, near, dt)
-
-    @property
-    def _seen(self) -> list[Neighbour]:
-        """This tick's fleet as the others see it (with a perfect link), in visiting order:
-        built on first use, once per tick."""
-        seen = self._seen_list
-        if seen is None:
-            seen = self._seen_list = [
-                _values.neighbour(
-                    uid,
-                    st.position,
-                    (
-                        st.speed_mps * math.cos(st.heading_rad),
-                        st.speed_mps * math.sin(st.heading_rad),
-                    ),
-                )
-                for uid, st in zip(self._seen_at, self._fleet, strict=True)
-            ]
-        return seen
-
-    @property
-    def _seen_xy(self) -> np.ndarray:
-        """This tick's fleet's positions as an ``(n, 2)`` array (m), built on first use."""
-        xy = self._xy
-        if xy is None:
-            xy = self._xy = np.array([st.position for st in self._fleet], dtype=np.float64)
-        return xy
-
-    def _neighbours(self, i: int) -> tuple[Neighbour, ...]:
-        """The other UAVs of this tick as UAV ``i`` (its index in the tick's fleet) sees
-        them: every other one, or with a lossy position link what it heard. Built on first
-        use, at most once per UAV per tick, and only for the UAVs that ask (an avoider
-        situation, a closeness test over what was heard)."""
-        nb = self._nb[i]
-        if nb is None:
-            seen, heard = self._seen, self._heard
-            nb = (*seen[:i], *seen[i + 1 :]) if heard is None else heard(i, seen[i].id)
-            self._nb[i] = nb
-        return nb
-
-    def _crowded(self, u: UAVRecord, r: float) -> bool:
-        """Another UAV of this tick is closer than ``r`` (m) to ``u``."""
-        i = self._seen_at[u.id]
-        fleet = self._fleet
-        if self._heard is not None:  # what it has heard of the others
-            p = fleet[i].position
-            return any(dist(n.position, p) < r for n in self._neighbours(i))
-        if len(fleet) <= closeness.LOOP_UP_TO:
-            p = fleet[i].position
-            return any(dist(o.position, p) < r for j, o in enumerate(fleet) if j != i)
-        crowded = self._close.get(r)
-        if crowded is None:  # the whole fleet once per tick and distance
-            crowded = self._close[r] = self._crowded_all(fleet, self._seen_xy, r)
-        return crowded[i]
-
-    _crowded_all = staticmethod(closeness.crowded_all)
-    _close_pairs = staticmethod(closeness.close_pairs)
-    _anyone_within = staticmethod(closeness.anyone_within)
-
-    def _situation(
-        self,
-        u: UAVRecord,
-        s: UAVState,
-        waypoint: XY | None,
-        near: tuple[ObstacleView, ...],
-        dt: float,
-        nominal: Command | None = None,
-    ) -> Situation:
-        """What the avoider sees this tick: the one place a :class:`Situation` is built
-        (``nominal``: plain guidance's command, when it is not steering for ``waypoint``)."""
-        return _values.situation(
-            s,
-            self.disturbances.guidance_spec(u.spec, s),
-            waypoint,
-            near,
-            self._neighbours(self._seen_at[u.id]),
-            dt,
-            self.scenario.margin_m + self.disturbances.navigation_allowance_m,
-            self.cfg.separation_m + self.disturbances.separation_allowance_m,
-            self.scenario.avoidance,
-            nominal,
-        )
 
     def _target(self, u: UAVRecord, s: UAVState) -> tuple[float, float] | None:
         """The path vertex to steer for (the follower skips vertices reached or passed);

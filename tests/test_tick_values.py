@@ -85,3 +85,39 @@ def test_the_classes_have_no_post_init() -> None:
     or derives anything at construction."""
     for cls in (Command, Neighbour, Situation):
         assert not hasattr(cls, "__post_init__")
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    rows=st.lists(
+        st.tuples(st.text(max_size=3), pt, st.floats(-10.0, 10.0), st.floats(0.0, 50.0)),
+        max_size=8,
+    )
+)
+def test_fleet_neighbours(rows: list[tuple[str, tuple[float, float], float, float]]) -> None:
+    """The fleet as the others see it: one Neighbour per UAV state, velocity from the
+    heading and speed; and the crowd table of them is the obvious numpy array."""
+    import math
+
+    import numpy as np
+
+    from uavfleet.sim.flight import _crowd_table
+
+    states = [UAVState(u, 0.0, p, h, v) for u, p, h, v in rows]
+    got = _values.fleet_neighbours([r[0] for r in rows], states)
+    want = [
+        Neighbour(
+            s.id,
+            s.position,
+            (s.speed_mps * math.cos(s.heading_rad), s.speed_mps * math.sin(s.heading_rad)),
+        )
+        for s in states
+    ]
+    assert len(got) == len(want)
+    for g, w in zip(got, want, strict=True):
+        _same(g, w)
+    if got:
+        table = _crowd_table(got)
+        ref = np.array([[*n.position, *n.velocity] for n in want], dtype=np.float64)
+        assert table.shape == ref.shape
+        assert table.tobytes() == ref.tobytes()

@@ -11,6 +11,9 @@ holds them to the constructors and to the classes' field lists.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
+
 from uavfleet.avoidance.base import Neighbour, ObstacleView, Situation
 from uavfleet.world import AvoidanceConfig, Command, Point, UAVSpec, UAVState
 
@@ -29,6 +32,20 @@ def neighbour(uid: str, position: Point, velocity: Point) -> Neighbour:
     n = _new(Neighbour)
     n.__dict__.update(id=uid, position=position, velocity=velocity)
     return n
+
+
+def fleet_neighbours(ids: Iterable[str], states: Iterable[UAVState]) -> list[Neighbour]:
+    """``[Neighbour(uid, s.position, (s.speed_mps * cos(s.heading_rad), s.speed_mps *
+    sin(s.heading_rad))) ...]`` for the pairs of ``ids`` and ``states``: the fleet as the
+    others see it."""
+    out = []
+    cos, sin = math.cos, math.sin
+    for uid, st in zip(ids, states, strict=True):
+        v, h = st.speed_mps, st.heading_rad
+        n = _new(Neighbour)
+        n.__dict__.update(id=uid, position=st.position, velocity=(v * cos(h), v * sin(h)))
+        out.append(n)
+    return out
 
 
 def situation(

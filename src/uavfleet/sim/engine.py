@@ -368,15 +368,18 @@ class Simulator:
         return self.finished and len(self.completed) == len(self.tasks)
 
     def _record(self, states: np.ndarray, alive: np.ndarray, k: int) -> None:
-        bel = self._believed
+        """Row ``k`` of the trace (true states, beliefs with noise), one write per row."""
+        bel, live, rows = self._believed, [], []
         for j, u in enumerate(self.uavs.values()):
             if u.alive:
                 s = u.driver.state()
-                states[k, j] = (s.position[0], s.position[1], s.heading_rad, s.speed_mps)
-                alive[k, j] = True
-                if bel is not None and u.believed is not None:
-                    b = u.believed
+                live.append(j)
+                rows.append((s.position[0], s.position[1], s.heading_rad, s.speed_mps))
+                if bel is not None and (b := u.believed) is not None:
                     bel[k, j] = (b.position[0], b.position[1], b.heading_rad)
+        if live:
+            states[k, live] = rows
+            alive[k, live] = True
 
     # -- events -----------------------------------------------------------------------------
     def _on_uav_lost(self, t: float, uid: str) -> None:

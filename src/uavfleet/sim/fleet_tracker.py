@@ -97,9 +97,6 @@ _GAINS = operator.attrgetter(
     "s", "lookahead_m", "heading_gain_per_s", "back_m", "window_m", "lead_s"
 )
 """A tracker's row of the kernel's ``trk`` table."""
-_POSITION = operator.attrgetter("position")
-_MOTION = operator.attrgetter("heading_rad", "speed_mps")
-_LIMITS = operator.attrgetter("speed_mps", "max_turn_rate_rad_s")
 _TRACKING_SPECS: dict[int, tuple[UAVSpec, UAVSpec]] = {}
 """Per spec (by identity), the spec and its :func:`tracking_spec`."""
 
@@ -121,25 +118,51 @@ def _tracking_spec(spec: UAVSpec) -> UAVSpec:
     return got[1]
 
 
-_TABLES: list[tuple[tuple[FlyablePath, ...], tuple[np.ndarray, ...]]] = []
-"""The last fleet's stacked path tables (plans change at replans, not every tick)."""
+class _Stack:
+    """The path tables (``FlyablePath.packed``) of the fleet's plans, stacked in one table
+    as the plans come (plans change at replans, not every tick): each path's rows are
+    appended once and found again by the path's identity. Started afresh when it grows
+    past ``LIMIT`` rows (the paths of plans gone)."""
+
+    LIMIT = 1 << 16
+
+    def __init__(self) -> None:
+        self._clear()
+
+    def _clear(self) -> None:
+        self.segs = np.empty((256, _kernel.SEG_COLUMNS))
+        self.offs = np.empty(256 + 64)
+        self.n_seg = self.n_off = 0
+        self.where: dict[int, tuple[FlyablePath, tuple[int, int, int, int]]] = {}
+
+    def at(self, paths: Sequence[FlyablePath]) -> np.ndarray:
+        """Per path, its rows and offsets in :attr:`segs` and :attr:`offs` (``(n, 4)``:
+        the kernel's ``at``), appending the paths not stacked yet."""
+        if self.n_seg > self.LIMIT:
+            self._clear()
+        where, rows = self.where, []
+        for p in paths:
+            hit = where.get(id(p))
+            if hit is None or hit[0] is not p:
+                hit = where[id(p)] = (p, self._append(p))
+            rows.append(hit[1])
+        return np.array(rows, dtype=np.int64).reshape(-1, 4)
+
+    def _append(self, path: FlyablePath) -> tuple[int, int, int, int]:
+        tab, off = path.packed()
+        s0, o0 = self.n_seg, self.n_off
+        s1, o1 = s0 + len(tab), o0 + len(off)
+        if s1 > len(self.segs):
+            self.segs = np.concatenate([self.segs[:s0], np.empty((s1 + s0, tab.shape[1]))])
+        if o1 > len(self.offs):
+            self.offs = np.concatenate([self.offs[:o0], np.empty(o1 + o0)])
+        self.segs[s0:s1] = tab
+        self.offs[o0:o1] = off
+        self.n_seg, self.n_off = s1, o1
+        return s0, s1, o0, o1
 
 
-def _tables(paths: Sequence[FlyablePath]) -> tuple[np.ndarray, ...]:
-    """``paths``' tables (``FlyablePath.packed``) stacked, with the row ranges of each
-    (see :mod:`uavfleet.vehicles._arc_kernel`); the last ones again for the very same
-    paths."""
-    if _TABLES:
-        last, got = _TABLES[0]
-        if len(last) == len(paths) and all(a is b for a, b in zip(last, paths, strict=True)):
-            return got
-    tabs = [p.packed() for p in paths]
-    seg0 = np.zeros(len(tabs) + 1, dtype=np.int64)
-    np.cumsum([len(t[0]) for t in tabs], out=seg0[1:])
-    off0 = seg0 + np.arange(len(tabs) + 1)
-    got = (np.concatenate([t[0] for t in tabs]), np.concatenate([t[1] for t in tabs]), seg0, off0)
-    _TABLES[:] = [(tuple(paths), got)]
-    return got
+_STACK = _Stack()
 
 
 def command_many(
@@ -168,20 +191,21 @@ def command_many(
             trackers = [trackers[k] for k in todo]
             specs = [specs[k] for k in todo]
             states = [states[k] for k in todo]
-        segs, offs, seg0, off0 = _tables([tr.path for tr in trackers])
+        at = _STACK.at([tr.path for tr in trackers])
         m = len(todo)
         trk = _rows(map(_GAINS, trackers), m, 6)
         tspecs = [_tracking_spec(sp) for sp in specs]
-        veh = np.column_stack(
-            (
-                _rows(map(_POSITION, states), m, 2),
-                _rows(map(_MOTION, states), m, 2),
-                _rows(map(_LIMITS, tspecs), m, 2),
-            )
+        veh = _rows(
+            [
+                (*st.position, st.heading_rad, st.speed_mps, sp.speed_mps, sp.max_turn_rate_rad_s)
+                for st, sp in zip(states, tspecs, strict=True)
+            ],
+            m,
+            6,
         )
         got = np.empty((len(todo), _kernel.OUT_COLUMNS))
         horizon = max(horizon_s, 1e-3)
-        _kernel.track_many(segs, offs, seg0, off0, trk, veh, float(dt_s), horizon, got)
+        _kernel.track_many(_STACK.segs, _STACK.offs, at, trk, veh, float(dt_s), horizon, got)
         # the new trackers (``tr.advanced(s1)``, inline) and followers: built without the
         # frozen dataclasses' per-field ``__init__`` (plain fields, no ``__post_init__``),
         # which cost more than the batch's arithmetic; each follower also knows its carrot

@@ -6,7 +6,6 @@ once per tick and distance), and each UAV's :class:`~uavfleet.avoidance.base.Sit
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -48,17 +47,7 @@ class FleetView:
         built on first use, once per tick."""
         seen = self._seen_list
         if seen is None:
-            seen = self._seen_list = [
-                _values.neighbour(
-                    uid,
-                    st.position,
-                    (
-                        st.speed_mps * math.cos(st.heading_rad),
-                        st.speed_mps * math.sin(st.heading_rad),
-                    ),
-                )
-                for uid, st in zip(self._seen_at, self._fleet, strict=True)
-            ]
+            seen = self._seen_list = _values.fleet_neighbours(self._seen_at, self._fleet)
         return seen
 
     @property

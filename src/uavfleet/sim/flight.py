@@ -22,10 +22,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from itertools import chain
 
 import numpy as np
 
-from uavfleet.avoidance.base import Avoider, Crowd, ObstacleView, Situation, commands
+from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Situation, commands
 from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim import closeness
@@ -130,10 +131,7 @@ class Flight(FleetView):
         targets, cmds, sits, own = self._orders(t, dt, alive, near_all)
         if sits:
             crowd = (
-                Crowd(
-                    np.array([[*n.position, *n.velocity] for n in self._seen], dtype=np.float64),
-                    np.array(own, dtype=np.int64),
-                )
+                Crowd(_crowd_table(self._seen), np.array(own, dtype=np.int64))
                 if heard is None
                 else None  # the tuples differ per UAV: the avoider reads them
             )
@@ -438,6 +436,13 @@ class Flight(FleetView):
     def _check_separation(self, t: float, positions: Mapping[str, XY]) -> None:
         """Every pair of the live UAVs at ``positions`` (id -> m, in visiting order)."""
         self.events += self.safety.separation(t, positions)
+
+
+def _crowd_table(seen: Sequence[Neighbour]) -> np.ndarray:
+    """``np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64)`` (the
+    same floats), read in one pass."""
+    flat = chain.from_iterable((*n.position, *n.velocity) for n in seen)
+    return np.fromiter(flat, dtype=np.float64, count=4 * len(seen)).reshape(len(seen), 4)
 
 
 def _driver_allowance(u: UAVRecord) -> float:

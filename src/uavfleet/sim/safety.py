@@ -172,7 +172,7 @@ class SafetyMonitor:
             return []  # the bounds decided every UAV: nothing to measure or report
         pa = np.array(pal, dtype=np.float64).reshape(-1, 2)
         pb = np.array(pbl, dtype=np.float64).reshape(-1, 2)
-        close: list[dict[str, float]] = [{} for _ in range(n)]
+        close: dict[int, dict[str, float]] = {}  # per UAV with one, the obstacles within
         blocked = np.zeros(0, dtype=np.int64)
         self.measured += len(need)
         if need:
@@ -196,30 +196,39 @@ class SafetyMonitor:
                     ui, oi = hit[0][order], hit[1][order]
                     dd = shapely.distance(polys[oi], pts[ui])
                     for u, o, d in zip(sel[ui].tolist(), oi.tolist(), dd.tolist(), strict=True):
-                        close[u][self._ids[o]] = d
+                        close.setdefault(u, {})[self._ids[o]] = d
         out = []
         blocked_set = set(blocked.tolist())
-        gaps, reach = self._popup_gaps(pb, pa, popups)
+        gaps, reach, hot = self._popup_gaps(pb, pa, popups, limit)
         # a UAV with no breach going on and nothing within the limit has no margin event
         # to begin or end: its (empty or far) distances are not handed on
         breaching = {k[0] for k in self._breaching} if self._breaching else set()
         pids = list(popups.items())
         margin = self.margin_m > 0
-        for i, uid in enumerate(uids):
-            bi = (float(pb[i, 0]), float(pb[i, 1]))
+        # the UAVs the loop below can do something for (the others pass every test of it
+        # without an event or a change): a blocked segment, a pop-up within reach or
+        # within the limit (``hot``), an obstacle within the limit, a breach or an
+        # intrusion of its own going on (each UAV's processing only touches its own)
+        who = breaching | {k[0] for k in self._intruding} if self._intruding else breaching
+        todo = blocked_set.union(close, hot)
+        if who:
+            todo.update(i for i, uid in enumerate(uids) if uid in who)
+        for i in sorted(todo):
+            uid = uids[i]
+            bi = (pbl[i][0], pbl[i][1])
             if i in blocked_set:
-                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                ai = (pal[i][0], pal[i][1])
                 for j in self._raw.blocking(ai, bi):
                     out += self._intrusion(t, uid, self._ids[j], bi)
-            cl = close[i]
+            cl = close.get(i) or {}
             if pids:
-                row, near = gaps[i], reach[i]
+                row, near = gaps[i].tolist(), reach[i].tolist()
                 if True in near:  # a segment that may enter a pop-up: measured the per-UAV way
                     seg: BaseGeometry | None = None
                     for k, (pid, shape) in enumerate(pids):
                         if near[k]:
                             if seg is None:
-                                ai = (float(pa[i, 0]), float(pa[i, 1]))
+                                ai = (pal[i][0], pal[i][1])
                                 seg = LineString([ai, bi]) if ai != bi else Point(bi)
                             out += self._popup(t, uid, pid, shape, seg, bi)
                         elif self._intruding:  # farther than the segment is long: out of it
@@ -244,20 +253,23 @@ class SafetyMonitor:
         pb: npt.NDArray[np.float64],
         pa: npt.NDArray[np.float64],
         popups: Mapping[str, Polygon],
-    ) -> tuple[list[list[float]], list[list[bool]]]:
+        limit: float,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_], list[int]]:
         """Per UAV and pop-up (in ``popups``' order), the distance (m) of the segment's end
         ``pb[i]`` to the pop-up (GEOS, one call per pop-up: the per-UAV calls' floats), and
         whether the swept segment from ``pa[i]`` may reach it (the distance is 1-Lipschitz:
         an end farther from it than the segment is long, plus ``_LIPSCHITZ_SLACK_M``, keeps
-        the whole segment out). Lowers the minimum clearance by the nearest of them."""
+        the whole segment out); and the UAVs with a pop-up it may reach or nearer than
+        ``limit`` (m). Lowers the minimum clearance by the nearest of them."""
         if not popups:
-            return [], []
+            return np.zeros((len(pb), 0)), np.zeros((len(pb), 0), dtype=np.bool_), []
         pts = shapely.points(pb)
         cols = np.stack([shapely.distance(shape, pts) for shape in popups.values()], axis=1)
         length = np.hypot(pb[:, 0] - pa[:, 0], pb[:, 1] - pa[:, 1])
         reach = cols <= (length + _LIPSCHITZ_SLACK_M)[:, None]
         self.min_clearance_m = min(self.min_clearance_m, float(cols.min()))
-        return cols.tolist(), reach.tolist()
+        hot: list[int] = np.flatnonzero(reach.any(axis=1) | (cols.min(axis=1) < limit)).tolist()
+        return cols, reach, hot
 
     def raw_clearances(self, xy: npt.ArrayLike) -> npt.NDArray[np.float64] | None:
         """Each point's (``(n, 2)``, m) distance (m, 0 inside) to each raw obstacle, in the

@@ -19,8 +19,8 @@ A path table (``FlyablePath.packed``): one row per segment, ``SEG_COLUMNS`` colu
 ``kind`` (0 line, 1 arc), then a line's ``ax, ay, bx, by, 0`` or an arc's
 ``cx, cy, radius, start_angle, sweep``, then ``length, curvature, heading`` (a line's
 heading; an arc's direction, +1 or -1); and its offsets (arc length at each segment's
-start, then the total). Many paths are stacked; ``seg0[k]:seg0[k + 1]`` are path ``k``'s
-rows and ``off0[k]:off0[k + 1]`` its offsets.
+start, then the total). Many paths are stacked in one table; vehicle ``k``'s path is
+rows ``at[k, 0]:at[k, 1]`` of it and offsets ``at[k, 2]:at[k, 3]``.
 
 Frame and units: local east-north plane, metres, seconds, radians (CCW from east).
 """
@@ -199,7 +199,7 @@ def _heading_change(segs, off, s0, s1):
 
 
 @njit(cache=True)
-def track_many(segs, offs, seg0, off0, trk, veh, dt, horizon, out):
+def track_many(segs, offs, at, trk, veh, dt, horizon, out):
     """Per vehicle ``k``: the tracker row ``trk[k]`` (``s, lookahead_m, heading_gain_per_s,
     back_m, window_m, lead_s``) on path ``k`` and the vehicle row ``veh[k]`` (``x, y,
     heading, speed, spec speed, turn-rate limit``) give ``out[k]``: the new progress, the
@@ -208,8 +208,8 @@ def track_many(segs, offs, seg0, off0, trk, veh, dt, horizon, out):
     ``ArcFollower.command`` then ``ArcFollower.carrot`` return) and the plan's point at
     the new progress (x, y)."""
     for k in range(trk.shape[0]):
-        segs_k = segs[seg0[k] : seg0[k + 1]]
-        off_k = offs[off0[k] : off0[k + 1]]
+        segs_k = segs[at[k, 0] : at[k, 1]]
+        off_k = offs[at[k, 2] : at[k, 3]]
         s0 = trk[k, 0]
         px = veh[k, 0]
         py = veh[k, 1]

@@ -106,17 +106,22 @@ class Nearby:
         # ``polygon.distance(Point(p))`` per UAV), then per UAV the ones it knows within reach
         pts = shapely.points(np.array(pos, dtype=np.float64).reshape(-1, 2))
         ids = [u.id for u in alive]
-        cols: list[tuple[ObstacleView, list[bool] | None, list[float]]] = []
+        cols: list[ObstacleView] = []
+        hits: list[np.ndarray] = []  # per column: the UAVs that know it and have it in reach
+        r = np.array(reach, dtype=np.float64)
         for tr, v in views:
             everyone = self.knowledge.knows_all(tr)
             who = None if everyone else [self.knowledge.knows(uid, tr) for uid in ids]
             if everyone or any(who or ()):
-                cols.append((v, who, shapely.distance(v.polygon, pts).tolist()))
-        out = []
-        for i in range(len(alive)):
-            ri = reach[i]
-            extra = tuple(v for v, who, d in cols if (who is None or who[i]) and d[i] <= ri)
-            out.append(static[i] + extra if extra else static[i])
+                hit = shapely.distance(v.polygon, pts) <= r
+                cols.append(v)
+                hits.append(hit if who is None else hit & np.array(who, dtype=np.bool_))
+        if not cols:
+            return static
+        table = np.stack(hits, axis=1)
+        out = list(static)
+        for i in np.flatnonzero(table.any(axis=1)).tolist():  # the UAVs with a pop-up near
+            out[i] = static[i] + tuple(cols[k] for k in np.flatnonzero(table[i]).tolist())
         return out
 
     def near_one_by_one(

@@ -146,7 +146,8 @@ class _Stack:
             if hit is None or hit[0] is not p:
                 hit = where[id(p)] = (p, self._append(p))
             rows.append(hit[1])
-        return np.array(rows, dtype=np.int64).reshape(-1, 4)
+        flat = itertools.chain.from_iterable(rows)
+        return np.fromiter(flat, dtype=np.int64, count=4 * len(rows)).reshape(-1, 4)
 
     def _append(self, path: FlyablePath) -> tuple[int, int, int, int]:
         tab, off = path.packed()

@@ -19,6 +19,7 @@ points near a threshold are measured again the per-UAV way).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import cast
@@ -170,8 +171,7 @@ class SafetyMonitor:
             need = self._screen(need, uids, pal, pbl, floor)
         if not need and not popups and not (self.margin_m > 0 and self._breaching):
             return []  # the bounds decided every UAV: nothing to measure or report
-        pa = np.array(pal, dtype=np.float64).reshape(-1, 2)
-        pb = np.array(pbl, dtype=np.float64).reshape(-1, 2)
+        pa, pb = _array(pal), _array(pbl)
         close: dict[int, dict[str, float]] = {}  # per UAV with one, the obstacles within
         blocked = np.zeros(0, dtype=np.int64)
         self.measured += len(need)
@@ -200,15 +200,12 @@ class SafetyMonitor:
         out = []
         blocked_set = set(blocked.tolist())
         gaps, reach, hot = self._popup_gaps(pb, pa, popups, limit)
-        # a UAV with no breach going on and nothing within the limit has no margin event
-        # to begin or end: its (empty or far) distances are not handed on
         breaching = {k[0] for k in self._breaching} if self._breaching else set()
         pids = list(popups.items())
         margin = self.margin_m > 0
-        # the UAVs the loop below can do something for (the others pass every test of it
-        # without an event or a change): a blocked segment, a pop-up within reach or
-        # within the limit (``hot``), an obstacle within the limit, a breach or an
-        # intrusion of its own going on (each UAV's processing only touches its own)
+        # the UAVs the loop can act for (a blocked segment, a pop-up within reach or the
+        # limit, an obstacle within the limit, a breach or intrusion of its own going on):
+        # the others pass every test below without an event or a change (each touches its own)
         who = breaching | {k[0] for k in self._intruding} if self._intruding else breaching
         todo = blocked_set.union(close, hot)
         if who:
@@ -434,6 +431,12 @@ class SafetyMonitor:
         else:
             self._sep_lost.discard(key)
         return []
+
+
+def _array(pairs: Sequence[Sequence[float]]) -> npt.NDArray[np.float64]:
+    """``np.array(pairs, dtype=np.float64).reshape(-1, 2)`` (the same floats), in one pass."""
+    flat = itertools.chain.from_iterable(pairs)
+    return np.fromiter(flat, dtype=np.float64, count=2 * len(pairs)).reshape(-1, 2)
 
 
 def _pairs(points: npt.ArrayLike) -> list[list[float]]:

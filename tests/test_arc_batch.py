@@ -204,3 +204,35 @@ def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:
         ((g, cmd, off),) = command_many([f], [spec], [st_], 0.1, HORIZON)
         f1, cmd1, off1 = f.command(spec, st_, 0.1)
         assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    fleet=st.lists(paths(), min_size=1, max_size=6),
+    picks=st.lists(st.integers(0, 5), min_size=1, max_size=24),
+    xy=st.tuples(coord, coord),
+)
+def test_the_path_stack_answers_like_the_python_as_it_grows_and_starts_afresh(
+    fleet: list[FlyablePath], picks: list[int], xy: tuple[float, float]
+) -> None:
+    """The fleet's paths stacked once each (found again by identity, the table grown as
+    new ones come, started afresh past its limit): every batch answer is the per-follower
+    Python's, whatever was stacked before, for paths met again, new and repeated."""
+    from uavfleet.sim import fleet_tracker
+
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 20.0)
+    state = UAVState("u", 0.0, xy, 0.3, 20.0)
+    stack = fleet_tracker._Stack()
+    stack.LIMIT = 3  # starts afresh often
+    real, fleet_tracker._STACK = fleet_tracker._STACK, stack
+    try:
+        for k in range(0, len(picks), 3):
+            chosen = [fleet[p % len(fleet)] for p in picks[k : k + 3]]
+            fs = [ArcFollower.start(p, spec) for p in chosen]
+            got = command_many(fs, [spec] * len(fs), [state] * len(fs), 0.1, HORIZON)
+            for f, (g, cmd, off) in zip(fs, got, strict=True):
+                f1, cmd1, off1 = f.command(spec, state, 0.1)
+                assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)
+                assert g.carrot(state.speed_mps, HORIZON) == f1.carrot(state.speed_mps, HORIZON)
+    finally:
+        fleet_tracker._STACK = real

@@ -377,9 +377,9 @@ class Simulator:
                 rows.append((s.position[0], s.position[1], s.heading_rad, s.speed_mps))
                 if bel is not None and (b := u.believed) is not None:
                     bel[k, j] = (b.position[0], b.position[1], b.heading_rad)
-        if live:
-            states[k, live] = rows
-            alive[k, live] = True
+        if live:  # a plain row write when every UAV flies (faster than a list index)
+            at = slice(None) if len(live) == states.shape[1] else live
+            states[k, at], alive[k, at] = rows, True
 
     # -- events -----------------------------------------------------------------------------
     def _on_uav_lost(self, t: float, uid: str) -> None:

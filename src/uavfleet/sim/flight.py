@@ -188,7 +188,7 @@ class Flight(FleetView):
             target: XY | None
             row = rows[i]
             if row is not None:
-                f, (f1, nominal, off_m), limit, done = row
+                f, (f1, nominal, off_m), allow, done = row
                 arcs = u.task is not None and isinstance(u.follower, ArcFollower)
                 if f is not (u.follower if arcs else u.hold):
                     row = None  # (not met: the batch asked the follower this test finds)
@@ -213,7 +213,8 @@ class Flight(FleetView):
                     busy = crowded[i]
                 else:
                     busy = self._crowded(u, watch)
-                off = off_m > limit
+                # off_m > max(allow, the driver's): the driver asked only past the spec's
+                off = off_m > allow and off_m > max(allow, _driver_allowance(u))
                 if (off and not busy) or done:  # a replan, a new circle or another lap
                     if arcs:
                         order, target = self._fly_arcs(t, u, s, near, dt)
@@ -333,8 +334,9 @@ class Flight(FleetView):
         :meth:`_fly_hold` will ask (the same tests), in one call: each is a function of the
         follower, the spec and the state alone, so computing them first changes nothing.
         Also sets ``_rows``: per UAV of the tick, None, or the follower asked, the batch's
-        ``(follower, command, off_m)``, the tracking allowance (m) its off-track test reads
-        and whether the new follower reached its plan's end (what :meth:`_orders` reads)."""
+        ``(follower, command, off_m)``, the spec's tracking allowance (m, the off-track
+        test reads the driver's too) and whether the new follower reached its plan's end
+        (what :meth:`_orders` reads)."""
         fs, specs, sts, at = [], [], [], []
         for i, u in enumerate(alive):
             if u.task is not None and isinstance(u.follower, ArcFollower):
@@ -356,9 +358,8 @@ class Flight(FleetView):
             if allow is None or allow[0] is not sp or allow[1] != dt:
                 allow = (sp, dt, tracking_allowance_m(sp, dt))
                 allowance[id(sp)] = allow
-            limit = max(allow[2], _driver_allowance(alive[i]))
             tr = r[0].tracker
-            rows[i] = (f, r, limit, tr.s >= tr.path.length - 1e-6)  # ArcTracker.done
+            rows[i] = (f, r, allow[2], tr.s >= tr.path.length - 1e-6)  # ArcTracker.done
         self._rows = rows
         return FirstCommands.known(fs, specs, sts, got)
 

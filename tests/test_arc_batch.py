@@ -165,21 +165,33 @@ def _fixed_wings(seed: int, windy: bool) -> Scenario:
 def test_batched_tracker_flies_like_the_per_uav_one(
     seed: int, windy: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The same run with the fleet's tracker batch as with one Python tracker call per UAV
+    and tick; with the batch, the Python tracker only runs for a follower started in the
+    tick (after a replan, a new holding circle or another lap): every first command of a
+    tick came from the batch."""
     s = _fixed_wings(seed, windy)
     hits = Counter[bool]()
     cmd = FirstCommands.command
+    python = Counter[bool]()
+    one = ArcFollower.command
 
     def counted(self: FirstCommands, f: Any, *a: Any) -> Any:
         hits[f in self] += 1
         return cmd(self, f, *a)
 
+    def counted_one(self: ArcFollower, *a: Any) -> Any:
+        python[flight.Flight.batch_tracker] += 1
+        return one(self, *a)
+
     monkeypatch.setattr(FirstCommands, "command", counted)
+    monkeypatch.setattr(ArcFollower, "command", counted_one)
     got = api.simulate(s, seed=seed)
-    assert hits[True] > 1000 and hits[False] == 0  # the batch answered every first command
+    assert hits[False] == 0  # a replan's test of the first command read the batch too
     monkeypatch.setattr(flight.Flight, "batch_tracker", False)
     want = api.simulate(s, seed=seed)
     assert got.fingerprint() == want.fingerprint()
     assert got.summary["tasks_completed"] == want.summary["tasks_completed"]
+    assert python[False] > 1000 and python[True] < python[False] / 20
 
 
 def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:
@@ -192,3 +204,35 @@ def test_stacked_tables_are_reused_only_for_the_same_paths() -> None:
         ((g, cmd, off),) = command_many([f], [spec], [st_], 0.1, HORIZON)
         f1, cmd1, off1 = f.command(spec, st_, 0.1)
         assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    fleet=st.lists(paths(), min_size=1, max_size=6),
+    picks=st.lists(st.integers(0, 5), min_size=1, max_size=24),
+    xy=st.tuples(coord, coord),
+)
+def test_the_path_stack_answers_like_the_python_as_it_grows_and_starts_afresh(
+    fleet: list[FlyablePath], picks: list[int], xy: tuple[float, float]
+) -> None:
+    """The fleet's paths stacked once each (found again by identity, the table grown as
+    new ones come, started afresh past its limit): every batch answer is the per-follower
+    Python's, whatever was stacked before, for paths met again, new and repeated."""
+    from uavfleet.sim import fleet_tracker
+
+    spec = UAVSpec("u", (0.0, 0.0), 0.0, 20.0)
+    state = UAVState("u", 0.0, xy, 0.3, 20.0)
+    stack = fleet_tracker._Stack()
+    stack.LIMIT = 3  # starts afresh often
+    real, fleet_tracker._STACK = fleet_tracker._STACK, stack
+    try:
+        for k in range(0, len(picks), 3):
+            chosen = [fleet[p % len(fleet)] for p in picks[k : k + 3]]
+            fs = [ArcFollower.start(p, spec) for p in chosen]
+            got = command_many(fs, [spec] * len(fs), [state] * len(fs), 0.1, HORIZON)
+            for f, (g, cmd, off) in zip(fs, got, strict=True):
+                f1, cmd1, off1 = f.command(spec, state, 0.1)
+                assert (g.tracker, cmd, off) == (f1.tracker, cmd1, off1)
+                assert g.carrot(state.speed_mps, HORIZON) == f1.carrot(state.speed_mps, HORIZON)
+    finally:
+        fleet_tracker._STACK = real

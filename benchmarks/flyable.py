@@ -46,8 +46,12 @@ result differing. Against the planner before its per-width screens, the fast rou
 the lazy clearance, replayed alternately in one process (load 7.4): median 1.24 -> 0.82 ms,
 mean 1.87 -> 1.35, p95 4.7 -> 3.6, the same results. What is left is about half the
 polyline planners' exact queries (their searches and segment tests, some 2.3 a plan),
-a sixth the rounding's Python, the rest the candidate loop; the first plan of a run also
-builds the four wider planners (about 160 ms there).
+a sixth the rounding's Python, the rest the candidate loop. Since then (the candidates'
+length estimates, shortest checked first, one screen call per width), alternated three
+times at load about 4: median 0.88-1.27 -> 0.57-0.75 ms, mean 1.47-1.98 -> 1.00-1.47,
+the same results; about half of a plan is now the polyline planner's own search. The
+simulator builds the four wider planners at its set-up (``FlyablePlans.prepare``), not
+in the first plan of a run as before (about 160-270 ms there).
 
     python benchmarks/flyable.py [--sizes 10,50] [--radii 5,15] [--queries 30]
         [--ompl-queries 10] [--ompl-budget 1.0] [--no-ompl] [--no-jsbsim] [--missions 12]

@@ -205,6 +205,19 @@ re-stacking the path tables when any plan changed), the situations' neighbour tu
 task completion with its holding circles, the sensing's replans after a detection (most
 of ``sensing`` at 50 UAVs: two detections, each replanning the fleet).
 
+The next round (same traces bit for bit; the code before and after alternated, least
+process CPU of ``sim.run()`` over 3-5 alternations of 2-4 runs, a quiet 2-core host whose
+speed drifted by up to 1.5x between runs): paper 0.232 -> 0.190 s, 10x40x30x5 0.606 ->
+0.512, 50x200x80x10 4.28 -> 3.15, 200x400x80x10 8.16 -> 6.40. The flyable planners'
+wider polyline planners are built at set-up (``FlyablePlans.prepare``: 150-270 ms that
+the first plan of a run spent inside its assignment event), the flyable planner builds
+and checks fewer candidates (shortest first), an event keeps what the previous one found
+of the open tasks, the fixed-wings' turn costs are compiled, and the tick decides a UAV
+on its plan from its row of the tracker batch and measures safety only where it can
+report (about 5 % of the tick). ``--where 50x200x80x10`` after, at a slow hour (the
+untouched avoider batch 556 µs against 429 in the morning): the tick 3637 µs per tick
+(53 %), the assigner 1447 (21 %), the flyable plans 1225 (18 %), reachability 129.
+
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row
 with the per-UAV arc tracker, then with the batched one; ``--profile CASE``: a cProfile of

@@ -217,6 +217,8 @@ on its plan from its row of the tracker batch and measures safety only where it 
 report (about 5 % of the tick). ``--where 50x200x80x10`` after, at a slow hour (the
 untouched avoider batch 556 µs against 429 in the morning): the tick 3637 µs per tick
 (53 %), the assigner 1447 (21 %), the flyable plans 1225 (18 %), reachability 129.
+With the machine idle, ``--only 50x200x80x10`` alternated five times: old 16.2-20.5x,
+new 20.6-25.3x (``x CPU``).
 
 Run: ``make bench`` or ``python benchmarks/simulation.py`` (``--quick``: the three smaller
 rows; ``--only CASE[,CASE]``: those rows, ``paper`` or ``UxTxO``; ``--compare``: each row

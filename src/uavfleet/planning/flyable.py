@@ -140,8 +140,9 @@ class FlyableResult:
     of the map it was planned on (m, from chords within 1 cm of the arcs; measured when
     first read: the simulator never reads it); ``variant``: which candidate won (extra
     width in turn radii, start turn side, run-out); ``reason``: why not, when not FOUND;
-    ``candidates``: how many candidates were verified; ``elapsed_s``: wall time (without
-    the clearance)."""
+    ``candidates``: how many candidates the rounding gave (every width and start turn
+    that could be rounded, those left unverified because a shorter one was found
+    included); ``elapsed_s``: wall time (without the clearance)."""
 
     status: FlyableStatus
     path: FlyablePath | None = None

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import itertools
 import operator
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim import _values
+from uavfleet.sim._arrays import float_rows
 from uavfleet.sim.flyable import ArcFollower, tracking_spec
 from uavfleet.vehicles import _arc_kernel as _kernel
 from uavfleet.vehicles.arc_guidance import ArcTracker
@@ -99,13 +100,6 @@ _GAINS = operator.attrgetter(
 """A tracker's row of the kernel's ``trk`` table."""
 _TRACKING_SPECS: dict[int, tuple[UAVSpec, UAVSpec]] = {}
 """Per spec (by identity), the spec and its :func:`tracking_spec`."""
-
-
-def _rows(rows: Iterable[Sequence[float]], n: int, k: int) -> np.ndarray:
-    """``np.array(list(rows), dtype=np.float64)`` for ``n`` rows of ``k`` numbers (the same
-    floats), read in one pass without numpy's inspection of each row."""
-    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=np.float64, count=n * k)
-    return flat.reshape(n, k)
 
 
 def _tracking_spec(spec: UAVSpec) -> UAVSpec:
@@ -194,9 +188,9 @@ def command_many(
             states = [states[k] for k in todo]
         at = _STACK.at([tr.path for tr in trackers])
         m = len(todo)
-        trk = _rows(map(_GAINS, trackers), m, 6)
+        trk = float_rows(map(_GAINS, trackers), m, 6)
         tspecs = [_tracking_spec(sp) for sp in specs]
-        veh = _rows(
+        veh = float_rows(
             [
                 (*st.position, st.heading_rad, st.speed_mps, sp.speed_mps, sp.max_turn_rate_rad_s)
                 for st, sp in zip(states, tspecs, strict=True)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from itertools import chain
 
 import numpy as np
 
@@ -30,6 +29,7 @@ from uavfleet.avoidance.base import Avoider, Crowd, Neighbour, ObstacleView, Sit
 from uavfleet.geometry import MarginGeometry
 from uavfleet.planning.dubins import FlyablePath
 from uavfleet.sim import closeness
+from uavfleet.sim._arrays import float_rows
 from uavfleet.sim.disturbances import Disturbances, lookahead_m
 from uavfleet.sim.fleet_tracker import FirstCommands, command_many
 from uavfleet.sim.fleet_view import FleetView
@@ -442,8 +442,7 @@ class Flight(FleetView):
 def _crowd_table(seen: Sequence[Neighbour]) -> np.ndarray:
     """``np.array([[*n.position, *n.velocity] for n in seen], dtype=np.float64)`` (the
     same floats), read in one pass."""
-    flat = chain.from_iterable((*n.position, *n.velocity) for n in seen)
-    return np.fromiter(flat, dtype=np.float64, count=4 * len(seen)).reshape(len(seen), 4)
+    return float_rows(((*n.position, *n.velocity) for n in seen), len(seen), 4)
 
 
 def _driver_allowance(u: UAVRecord) -> float:

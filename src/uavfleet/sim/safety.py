@@ -19,7 +19,6 @@ points near a threshold are measured again the per-UAV way).
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import cast
@@ -34,6 +33,7 @@ from shapely.geometry.base import BaseGeometry
 from uavfleet.geometry import MarginGeometry
 from uavfleet.geometry.clearance import polygon_edges, signed_clearance
 from uavfleet.sim import events as ev
+from uavfleet.sim._arrays import xy_array
 from uavfleet.sim.trace import TraceEvent
 
 XY = tuple[float, float]
@@ -171,7 +171,7 @@ class SafetyMonitor:
             need = self._screen(need, uids, pal, pbl, floor)
         if not need and not popups and not (self.margin_m > 0 and self._breaching):
             return []  # the bounds decided every UAV: nothing to measure or report
-        pa, pb = _array(pal), _array(pbl)
+        pa, pb = xy_array(pal), xy_array(pbl)
         close: dict[int, dict[str, float]] = {}  # per UAV with one, the obstacles within
         blocked = np.zeros(0, dtype=np.int64)
         self.measured += len(need)
@@ -431,12 +431,6 @@ class SafetyMonitor:
         else:
             self._sep_lost.discard(key)
         return []
-
-
-def _array(pairs: Sequence[Sequence[float]]) -> npt.NDArray[np.float64]:
-    """``np.array(pairs, dtype=np.float64).reshape(-1, 2)`` (the same floats), in one pass."""
-    flat = itertools.chain.from_iterable(pairs)
-    return np.fromiter(flat, dtype=np.float64, count=2 * len(pairs)).reshape(-1, 2)
 
 
 def _pairs(points: npt.ArrayLike) -> list[list[float]]:

@@ -20,7 +20,6 @@ planning of fixed-wings lives in :mod:`~uavfleet.sim.flyable` and is only called
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -35,6 +34,7 @@ from shapely.ops import nearest_points
 from uavfleet.assignment.base import Agent, Assigner, AssignmentProblem, CostOracle
 from uavfleet.planning.base import Planner, PlanStatus
 from uavfleet.sim import events as ev
+from uavfleet.sim._arrays import xy_array
 from uavfleet.sim.flyable import ArcFollower, FlyablePlans
 from uavfleet.sim.reach import Reachability
 from uavfleet.sim.state import UAVRecord, alive_records, dist, path_length
@@ -93,12 +93,6 @@ def start_loiter(u: UAVRecord, plans: FlyablePlans | None = None) -> None:
     u.loiter_center = (s.position[0] - r * math.sin(h), s.position[1] + r * math.cos(h))
 
 
-def _xy(points: Sequence[Point2]) -> npt.NDArray[np.float64]:
-    """``np.array(points, dtype=np.float64).reshape(-1, 2)`` (the same floats), one pass."""
-    flat = itertools.chain.from_iterable(points)
-    return np.fromiter(flat, dtype=np.float64, count=2 * len(points)).reshape(-1, 2)
-
-
 def beyond_reach(
     a: Sequence[Point2], b: Sequence[Point2], goals: Sequence[Point2], r: float
 ) -> list[bool]:
@@ -111,7 +105,7 @@ def beyond_reach(
         return [
             dist(q, g) - dist(p, q) > r + _FAR_TOL_M for p, q, g in zip(a, b, goals, strict=True)
         ]
-    pa, pb, pg = _xy(a), _xy(b), _xy(goals)
+    pa, pb, pg = xy_array(a), xy_array(b), xy_array(goals)
     ends = np.hypot(pb[:, 0] - pg[:, 0], pb[:, 1] - pg[:, 1])
     lengths = np.hypot(pb[:, 0] - pa[:, 0], pb[:, 1] - pa[:, 1])
     far: list[bool] = (ends - lengths > r + _FAR_TOL_M).tolist()

@@ -488,18 +488,9 @@ class FlyablePlanner:
                     path = cand.path()
                     if best is not None and path.length >= best.path.length:
                         continue
-                    blocked = verdicts.get(id(path), -1)
-                    if blocked == -1:
-                        blocked = verdicts[id(path)] = v.first_blocked(path)
-                    if blocked is not None:
-                        kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
-                        failures.add(f"an {kind} cuts the margin")
-                        continue
-                    side = "left" if direction > 0 else "right"
-                    name = f"extra {extra:g}R, start turn {side}"
-                    if run_out > 0.0:
-                        name += f", run-out {run_out:g}R"
-                    best = _Candidate(path, name)
+                    got = self._verified(path, extra, direction, run_out, verdicts, failures)
+                    if got is not None:
+                        best = got
                 if best is not None and not self.exhaustive:
                     break
             if ordered:
@@ -534,7 +525,6 @@ class FlyablePlanner:
         candidate whose length cannot beat the best so far is neither assembled nor
         checked, so fewer are than in order; failures are noted as that loop notes them
         (every candidate is checked when none verifies)."""
-        v = self._verifier
         order = sorted(
             range(len(pending)), key=lambda i: pending[i][0].estimate - pending[i][0].slack
         )
@@ -550,19 +540,35 @@ class FlyablePlanner:
                 path.length > best.path.length or (path.length == best.path.length and i > best_at)
             ):
                 continue
-            blocked = verdicts.get(id(path), -1)
-            if blocked == -1:
-                blocked = verdicts[id(path)] = v.first_blocked(path)
-            if blocked is not None:
-                kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
-                failures.add(f"an {kind} cuts the margin")
-                continue
-            side = "left" if direction > 0 else "right"
-            name = f"extra {extra:g}R, start turn {side}"
-            if run_out > 0.0:
-                name += f", run-out {run_out:g}R"
-            best, best_at = _Candidate(path, name), i
+            got = self._verified(path, extra, direction, run_out, verdicts, failures)
+            if got is not None:
+                best, best_at = got, i
         return best
+
+    def _verified(
+        self,
+        path: FlyablePath,
+        extra: float,
+        direction: float,
+        run_out: float,
+        verdicts: dict[int, int | None],
+        failures: _Failures,
+    ) -> _Candidate | None:
+        """``path`` named by its width, start turn and run-out if the verifier clears it
+        (its verdict kept in ``verdicts`` by the path's identity, for a route rounded at
+        several widths); None, with the failure noted, if a segment cuts the margin."""
+        blocked = verdicts.get(id(path), -1)
+        if blocked == -1:
+            blocked = verdicts[id(path)] = self._verifier.first_blocked(path)
+        if blocked is not None:
+            kind = "arc" if isinstance(path.segments[blocked], Arc) else "line"
+            failures.add(f"an {kind} cuts the margin")
+            return None
+        side = "left" if direction > 0 else "right"
+        name = f"extra {extra:g}R, start turn {side}"
+        if run_out > 0.0:
+            name += f", run-out {run_out:g}R"
+        return _Candidate(path, name)
 
     def _base_plan(self, s: Point, g: Point) -> PlanResult:
         """The polyline planner's answer at the margin, without asking it where the

@@ -149,6 +149,7 @@ class IntersectionPlanner(EditableMap):
         # per point (local frame): free, and its region, on the map of ``_checks_version``
         self._checks: dict[Point, tuple[bool, int]] = {}
         self._checks_version = -1
+        self._dest_memo = LastPoints()  # the last pair query's destinations (``_reuse``)
         self._sync()
         _lazy.warm_up()
 
@@ -411,9 +412,10 @@ class IntersectionPlanner(EditableMap):
     def _destinations(self, destinations: Sequence[Point]) -> Destinations:
         """:func:`~uavfleet.planning._reuse.kept_destinations` on the synced map, checked
         by :meth:`_checked_points`."""
-        memo = self.__dict__.setdefault("_dest_memo", LastPoints())  # the last query's
         key = (self._version, self.obstacle_map.origin)
-        return kept_destinations(memo, key, self.obstacle_map, destinations, self._checked_points)
+        return kept_destinations(
+            self._dest_memo, key, self.obstacle_map, destinations, self._checked_points
+        )
 
     def pair_lengths(
         self, origins: Sequence[Point], destinations: Sequence[Point]
